@@ -1,0 +1,39 @@
+# Set-up and everyday jobs. Every target creates .venv and installs into it first.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+DEMO_DIR := demo
+DEMO_STORE := $(DEMO_DIR)/brdfdb.sqlite
+
+.PHONY: install demo test bench lint samples clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+samples: $(STAMP)
+	$(BIN)/python samples/generate.py
+
+demo: $(STAMP)
+	$(BIN)/python samples/generate.py --if-missing
+	rm -rf $(DEMO_DIR) && mkdir -p $(DEMO_DIR)
+	$(BIN)/brdfdb ingest --store $(DEMO_STORE) samples/*.astm samples/*.csv samples/*.binary
+	$(BIN)/brdfdb ls --store $(DEMO_STORE)
+
+test: $(STAMP)
+	$(BIN)/ruff check brdfdb cli reports tests bench samples
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python -m bench
+
+lint: $(STAMP)
+	$(BIN)/ruff check brdfdb cli reports tests bench samples
+
+clean:
+	rm -rf $(VENV) $(DEMO_DIR) build *.egg-info

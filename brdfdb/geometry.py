@@ -1,0 +1,113 @@
+"""Directions in the local shading frame (DESIGN.md, Geometry and units).
+
+The surface normal is +z; ``wi`` points from the surface toward the light and ``wo`` toward
+the viewer, both unit vectors. Angles are radians. Half/difference coordinates follow
+Rusinkiewicz, "A New Change of Variables for Efficient BRDF Representation", EGWR 1998, Sec. 3.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from brdfdb.safemath import COS_EPSILON, FloatArray, safe_acos, safe_sqrt
+
+
+def spherical_to_vector(theta: ArrayLike, phi: ArrayLike) -> FloatArray:
+    """Unit vectors (..., 3) from polar angle theta (from +z) and azimuth phi."""
+    theta = np.asarray(theta, dtype=np.float64)
+    phi = np.asarray(phi, dtype=np.float64)
+    sin_theta = np.sin(theta)
+    return np.stack([sin_theta * np.cos(phi), sin_theta * np.sin(phi), np.cos(theta)], axis=-1)
+
+
+def vector_to_spherical(w: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """(theta, phi) of vectors (..., 3); phi in (-pi, pi]. Vectors need not be normalised."""
+    w = np.asarray(w, dtype=np.float64)
+    norm = np.linalg.norm(w, axis=-1)
+    cos_theta = np.divide(w[..., 2], norm, out=np.ones_like(norm), where=norm > 0)
+    return safe_acos(cos_theta), np.arctan2(w[..., 1], w[..., 0])
+
+
+def angles_to_directions(angles: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """(wi, wo) from an (..., 4) array of [theta_i, phi_i, theta_o, phi_o] in radians."""
+    a = np.asarray(angles, dtype=np.float64)
+    return spherical_to_vector(a[..., 0], a[..., 1]), spherical_to_vector(a[..., 2], a[..., 3])
+
+
+def directions_to_angles(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
+    """Inverse of :func:`angles_to_directions`."""
+    ti, pi_ = vector_to_spherical(wi)
+    to, po = vector_to_spherical(wo)
+    return np.stack([ti, pi_, to, po], axis=-1)
+
+
+def normalize(v: ArrayLike) -> FloatArray:
+    """v / |v|, with the zero vector mapped to zero (not NaN)."""
+    v = np.asarray(v, dtype=np.float64)
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    return np.divide(v, norm, out=np.zeros_like(v), where=norm > 0)
+
+
+def above_horizon(wi: ArrayLike, wo: ArrayLike) -> np.ndarray:
+    """The shared horizon mask: True where both directions are strictly above the surface.
+
+    Every model evaluates to 0 where this is False (DESIGN.md).
+    """
+    return (np.asarray(wi)[..., 2] > COS_EPSILON) & (np.asarray(wo)[..., 2] > COS_EPSILON)
+
+
+def mirror(w: ArrayLike) -> FloatArray:
+    """Mirror reflection of w about the normal +z: (-x, -y, z)."""
+    w = np.asarray(w, dtype=np.float64)
+    return w * np.array([-1.0, -1.0, 1.0])
+
+
+def _rot_z(v: FloatArray, angle: FloatArray) -> FloatArray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]], axis=-1)
+
+
+def _rot_y(v: FloatArray, angle: FloatArray) -> FloatArray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * v[..., 0] + s * v[..., 2], v[..., 1], -s * v[..., 0] + c * v[..., 2]], axis=-1)
+
+
+def to_half_diff(wi: ArrayLike, wo: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Rusinkiewicz (1998) coordinates (theta_h, phi_h, theta_d, phi_d) of direction pairs.
+
+    A zero half vector (wi = -wo) is mapped to the normal so the result stays finite.
+    """
+    wi = np.asarray(wi, dtype=np.float64)
+    wo = np.asarray(wo, dtype=np.float64)
+    h = normalize(wi + wo)
+    degenerate = ~np.any(h != 0.0, axis=-1)
+    h = np.where(degenerate[..., None], np.array([0.0, 0.0, 1.0]), h)
+    theta_h, phi_h = vector_to_spherical(h)
+    d = _rot_y(_rot_z(wi, -phi_h), -theta_h)
+    theta_d, phi_d = vector_to_spherical(d)
+    return theta_h, phi_h, theta_d, phi_d
+
+
+def from_half_diff(
+    theta_h: ArrayLike, phi_h: ArrayLike, theta_d: ArrayLike, phi_d: ArrayLike
+) -> tuple[FloatArray, FloatArray]:
+    """Inverse of :func:`to_half_diff`: (wi, wo) from half/difference angles."""
+    theta_h = np.asarray(theta_h, dtype=np.float64)
+    phi_h = np.asarray(phi_h, dtype=np.float64)
+    d = spherical_to_vector(theta_d, phi_d)
+    h = spherical_to_vector(theta_h, phi_h)
+    wi = _rot_z(_rot_y(d, theta_h), phi_h)
+    wo = 2.0 * np.sum(wi * h, axis=-1, keepdims=True) * h - wi
+    return wi, normalize(wo)
+
+
+def cos_theta(w: ArrayLike) -> FloatArray:
+    """cos(theta) of unit vectors (their z component)."""
+    return np.asarray(w, dtype=np.float64)[..., 2]
+
+
+def sin_theta(w: ArrayLike) -> FloatArray:
+    """sin(theta) of unit vectors, never NaN (pbrt-v4 clamps Sin2Theta at 0)."""
+    w = np.asarray(w, dtype=np.float64)
+    return safe_sqrt(1.0 - w[..., 2] ** 2)

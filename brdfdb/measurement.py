@@ -1,0 +1,140 @@
+"""The one in-memory type every reader produces and the store keeps (DESIGN.md, Data flow)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.geometry import angles_to_directions
+from brdfdb.safemath import FloatArray
+
+#: Value semantics recorded at ingest: values are always stored as BRDF (sr^-1).
+BRDF = "brdf"
+BRDF_COS_CONVERTED = "brdf_cos_converted"  # the source stored f*cos(theta_o); divided at ingest
+
+#: Default RGB working space: linear sRGB / Rec.709 primaries, D65 white.
+DEFAULT_RGB_SPACE = "sRGB"
+
+
+@dataclass(frozen=True)
+class Channels:
+    """What the value columns mean: wavelengths in nm, or channels of a linear RGB space."""
+
+    names: tuple[str, ...]
+    wavelengths_nm: tuple[float, ...] | None = None
+    rgb_space: str | None = None  # colour-science RGB colourspace name, linear encoding
+
+    @classmethod
+    def rgb(cls, space: str = DEFAULT_RGB_SPACE) -> Channels:
+        return cls(names=("R", "G", "B"), rgb_space=space)
+
+    @classmethod
+    def spectral(cls, wavelengths_nm: list[float] | tuple[float, ...]) -> Channels:
+        wl = tuple(float(w) for w in wavelengths_nm)
+        return cls(names=tuple(f"{w:g}nm" for w in wl), wavelengths_nm=wl)
+
+    @property
+    def kind(self) -> str:
+        if self.wavelengths_nm is not None:
+            return "spectral"
+        return "rgb" if self.rgb_space is not None else "named"
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def describe(self) -> str:
+        """One short human description, e.g. ``RGB (sRGB, linear)`` or ``31 bands 400-700 nm``."""
+        if self.wavelengths_nm is not None:
+            wl = self.wavelengths_nm
+            return f"{len(wl)} bands {wl[0]:g}-{wl[-1]:g} nm" if len(wl) > 1 else f"{wl[0]:g} nm"
+        if self.rgb_space is not None:
+            return f"RGB ({self.rgb_space}, linear)"
+        return ",".join(self.names)
+
+    def to_dict(self) -> dict:
+        return {"names": list(self.names), "wavelengths_nm": None if self.wavelengths_nm is None
+                else list(self.wavelengths_nm), "rgb_space": self.rgb_space}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Channels:
+        wl = d.get("wavelengths_nm")
+        return cls(names=tuple(d["names"]), wavelengths_nm=None if wl is None else tuple(wl),
+                   rgb_space=d.get("rgb_space"))
+
+
+@dataclass
+class SourceInfo:
+    """Where a measurement came from and how its file was interpreted."""
+
+    file_name: str
+    format: str
+    sha256: str = ""
+    angle_unit: str = "radians"  # as found in (or decided from) the file
+    angle_unit_stated: bool = False  # True if the file said so, False if decided from values
+    value_semantics: str = BRDF
+
+
+@dataclass
+class Measurement:
+    """Goniometric samples: N direction pairs by C channels.
+
+    ``angles`` is (N, 4) float64 [theta_i, phi_i, theta_o, phi_o] in radians (DESIGN.md frame);
+    ``values`` is (N, C) BRDF in sr^-1; ``valid`` is (N, C) bool. Invalid entries (negative,
+    NaN, flagged by the source) hold 0 in ``values`` and are never used by a fit.
+    ``grid`` is ``scattered`` for free samples, or the name of a regular grid (``merl``,
+    ``native``) whose samples carry solid-angle ``weights``.
+    """
+
+    name: str
+    angles: FloatArray
+    values: FloatArray
+    valid: np.ndarray
+    channels: Channels
+    source: SourceInfo
+    metadata: dict[str, str] = field(default_factory=dict)
+    description: str = ""
+    grid: str = "scattered"
+    weights: FloatArray | None = None
+
+    def __post_init__(self) -> None:
+        self.angles = np.ascontiguousarray(self.angles, dtype=np.float64)
+        self.values = np.ascontiguousarray(self.values, dtype=np.float64)
+        self.valid = np.ascontiguousarray(self.valid, dtype=bool)
+        n = self.angles.shape[0]
+        if self.angles.ndim != 2 or self.angles.shape[1] != 4:
+            raise BrdfdbError(f"{self.source.file_name}: angles must be (N, 4), got {self.angles.shape}")
+        if self.values.shape != (n, len(self.channels)) or self.valid.shape != self.values.shape:
+            raise BrdfdbError(
+                f"{self.source.file_name}: values {self.values.shape} and mask {self.valid.shape} "
+                f"do not match {n} samples x {len(self.channels)} channels"
+            )
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.angles.shape[0])
+
+    @property
+    def n_masked(self) -> int:
+        """Number of (sample, channel) entries that are invalid."""
+        return int(self.valid.size - np.count_nonzero(self.valid))
+
+    def directions(self) -> tuple[FloatArray, FloatArray]:
+        """(wi, wo), each (N, 3) unit vectors."""
+        return angles_to_directions(self.angles)
+
+    def theta_range_deg(self) -> tuple[float, float, float, float]:
+        """(min theta_i, max theta_i, min theta_o, max theta_o) in degrees, for listings."""
+        d = np.degrees(self.angles)
+        return (float(d[:, 0].min()), float(d[:, 0].max()), float(d[:, 2].min()), float(d[:, 2].max()))
+
+
+def mask_invalid(values: np.ndarray) -> tuple[FloatArray, np.ndarray]:
+    """Split raw values into (clean values, valid mask): NaN, inf and negatives are invalid.
+
+    Invalid entries become 0 in the clean array, so that nothing non-finite is stored.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    valid = np.isfinite(values) & (values >= 0.0)
+    return np.where(valid, values, 0.0), valid

@@ -1,0 +1,145 @@
+"""What every reflectance model declares and how it is evaluated (DESIGN.md, Models).
+
+A model is one module with one (or a few variant) :class:`Model` subclasses. Evaluation is
+split so the fitter can reuse work:
+
+* :meth:`Model.prepare` computes the parameter-independent geometry once per direction set
+  (:class:`Geometry`, whose derived quantities are cached on first use);
+* :meth:`Model.lobes` returns, for the current non-linear parameters, the basis that each
+  *linear* parameter multiplies, so that f = sum_p params[p] * lobes[p] (+ lobes[None], a term
+  with no linear coefficient). The fitter solves the linear parameters in closed form
+  (variable projection) and searches only the non-linear ones.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.geometry import above_horizon, mirror, normalize
+from brdfdb.safemath import FloatArray
+
+ParamValues = Mapping[str, "float | ArrayLike"]
+
+
+@dataclass(frozen=True)
+class Param:
+    """One model parameter: its unit, bounds, default and how it is searched."""
+
+    name: str
+    unit: str  # "1" for dimensionless, "sr^-1" ...
+    lower: float
+    upper: float
+    default: float
+    per_channel: bool  # colour parameters vary per channel; shape parameters are shared
+    log_scale: bool  # searched in log space (spans decades)
+    linear: bool  # enters f linearly (solved in closed form by the fitter)
+    guide: str  # one line of plain guidance on sensible values
+
+
+class Geometry:
+    """Parameter-independent quantities of N direction pairs, flattened to (N,).
+
+    Everything is computed on first use and cached, so a model pays only for what it reads.
+    ``mask`` is the shared horizon mask (DESIGN.md): models return 0 where it is False.
+    """
+
+    def __init__(self, wi: ArrayLike, wo: ArrayLike) -> None:
+        wi = np.asarray(wi, dtype=np.float64)
+        wo = np.asarray(wo, dtype=np.float64)
+        wi, wo = np.broadcast_arrays(wi, wo)
+        if wi.shape[-1] != 3:
+            raise BrdfdbError(f"directions must have 3 components, got shape {wi.shape}")
+        self.batch_shape: tuple[int, ...] = wi.shape[:-1]
+        self.wi: FloatArray = wi.reshape(-1, 3)
+        self.wo: FloatArray = wo.reshape(-1, 3)
+
+    @property
+    def n(self) -> int:
+        return self.wi.shape[0]
+
+    @cached_property
+    def mask(self) -> np.ndarray:
+        return above_horizon(self.wi, self.wo)
+
+    @cached_property
+    def cos_i(self) -> FloatArray:
+        return self.wi[:, 2]
+
+    @cached_property
+    def cos_o(self) -> FloatArray:
+        return self.wo[:, 2]
+
+    @cached_property
+    def half(self) -> FloatArray:
+        """Unit half vector; the zero vector where wi = -wo (callers must treat it as 0)."""
+        return normalize(self.wi + self.wo)
+
+    @cached_property
+    def cos_h(self) -> FloatArray:
+        """N.H."""
+        return self.half[:, 2]
+
+    @cached_property
+    def cos_d(self) -> FloatArray:
+        """wi.H = wo.H (the Rusinkiewicz difference cosine); 0 for a zero half vector."""
+        return np.einsum("ij,ij->i", self.wi, self.half)
+
+    @cached_property
+    def cos_r(self) -> FloatArray:
+        """R.V with R the mirror direction of wi (Phong 1975)."""
+        return np.einsum("ij,ij->i", mirror(self.wi), self.wo)
+
+
+class Model(ABC):
+    """A reflectance model variant. Subclasses set the class attributes and :meth:`lobes`."""
+
+    name: ClassVar[str]  # module name, author and year, e.g. "cook_torrance1982"
+    variant: ClassVar[str]  # e.g. "classic", "normalized", "beckmann"
+    title: ClassVar[str]  # human title for listings and reports
+    category: ClassVar[str]  # "simplistic", "heuristic", "simulation", "renderer", "empirical"
+    reference: ClassVar[str]  # paper and equation
+    params: ClassVar[tuple[Param, ...]]
+
+    @property
+    def key(self) -> str:
+        return f"{self.name}:{self.variant}"
+
+    def param(self, name: str) -> Param:
+        for p in self.params:
+            if p.name == name:
+                return p
+        raise BrdfdbError(f"model {self.key} has no parameter {name!r}")
+
+    def defaults(self) -> dict[str, float]:
+        return {p.name: p.default for p in self.params}
+
+    def prepare(self, wi: ArrayLike, wo: ArrayLike) -> Geometry:
+        return Geometry(wi, wo)
+
+    @abstractmethod
+    def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
+        """Basis (N, C) or (N, 1) for each linear parameter (key None: coefficient 1)."""
+
+    def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
+        """f (N, C) in sr^-1 for prepared geometry; 0 below the horizon."""
+        total: FloatArray | None = None
+        for pname, basis in self.lobes(params, geom).items():
+            coeff = 1.0 if pname is None else np.atleast_1d(np.asarray(params[pname], np.float64))
+            term = basis * coeff
+            total = term if total is None else total + term
+        assert total is not None
+        return np.where(geom.mask[:, None], total, 0.0)
+
+    def eval(self, params: ParamValues, wi: ArrayLike, wo: ArrayLike) -> FloatArray:
+        """f(wi, wo) with shape batch_shape + (C,), float64, finite and >= 0 within bounds."""
+        geom = self.prepare(wi, wo)
+        out = self.eval_prepared(params, geom)
+        return out.reshape(geom.batch_shape + (out.shape[-1],))

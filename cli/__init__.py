@@ -1,0 +1,1 @@
+"""The ``brdfdb`` command (installed as ``brdfdb.cli``): parse, call the library, print."""

@@ -1,0 +1,44 @@
+"""Options and output helpers shared by every command."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+from rich.console import Console
+
+DEFAULT_STORE = "brdfdb.sqlite"
+STORE_ENV = "BRDFDB_STORE"
+
+console = Console(highlight=False)
+
+
+def resolve_store_path(option: str | None) -> Path:
+    """--store PATH, then $BRDFDB_STORE, then ./brdfdb.sqlite."""
+    return Path(option or os.environ.get(STORE_ENV) or DEFAULT_STORE)
+
+
+def store_option(func: Callable[..., Any]) -> Callable[..., Any]:
+    """``--store PATH`` for a command."""
+    return click.option(
+        "--store", "store_path", type=click.Path(dir_okay=False), default=None,
+        help=f"SQLite store file [default: ${STORE_ENV}, else ./{DEFAULT_STORE}]",
+    )(func)
+
+
+def json_option(func: Callable[..., Any]) -> Callable[..., Any]:
+    return click.option("--json", "as_json", is_flag=True, help="Print JSON instead of a table.")(func)
+
+
+def print_json(obj: Any) -> None:
+    click.echo(json.dumps(obj, indent=2, default=str))
+
+
+def safe_text(text: object) -> str:
+    """Text for the terminal: control characters (escape sequences) shown as \\xNN, never sent."""
+    s = str(text)
+    return "".join(ch if ch.isprintable() or ch == " " else f"\\x{ord(ch):02x}" for ch in s)

@@ -1,0 +1,50 @@
+"""Entry point: the command group, and one-line errors for user mistakes (DESIGN.md, Errors)."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+import click
+
+from brdfdb import __version__
+from brdfdb.errors import BrdfdbError
+
+#: Modules in brdfdb.cli that each define ``register(group)``.
+_COMMAND_MODULES = ("data_cmds",)
+
+CONTEXT = {"help_option_names": ["-h", "--help"], "show_default": True, "max_content_width": 100}
+
+
+@click.group(context_settings=CONTEXT)
+@click.version_option(__version__, prog_name="brdfdb")
+def cli() -> None:
+    """brdfdb: measured-BRDF database, model fitting, reports and renderer export."""
+
+
+for _name in _COMMAND_MODULES:
+    importlib.import_module(f"brdfdb.cli.{_name}").register(cli)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI; a BrdfdbError becomes ``brdfdb: <message>`` and exit status 1."""
+    try:
+        cli.main(args=argv, prog_name="brdfdb", standalone_mode=False)
+    except BrdfdbError as exc:
+        click.echo(f"brdfdb: {' '.join(str(exc).split())}", err=True)
+        return 1
+    except click.exceptions.Abort:
+        click.echo("brdfdb: aborted", err=True)
+        return 1
+    except click.ClickException as exc:
+        exc.show()
+        return exc.exit_code
+    except click.exceptions.Exit as exc:
+        return exc.exit_code
+    except BrokenPipeError:
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

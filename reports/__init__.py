@@ -1,0 +1,1 @@
+"""HTML report generation (installed as ``brdfdb.reports``)."""
