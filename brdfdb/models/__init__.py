@@ -10,7 +10,7 @@ from brdfdb.models.base import Geometry, Model, Param
 
 _MODULES: tuple[str, ...] = ()
 
-__all__ = ["Geometry", "Model", "Param", "get_model", "all_models"]
+__all__ = ["Geometry", "Model", "Param", "all_models", "get_model"]
 
 
 def all_models() -> list[Model]:

@@ -142,4 +142,4 @@ class Model(ABC):
         """f(wi, wo) with shape batch_shape + (C,), float64, finite and >= 0 within bounds."""
         geom = self.prepare(wi, wo)
         out = self.eval_prepared(params, geom)
-        return out.reshape(geom.batch_shape + (out.shape[-1],))
+        return out.reshape((*geom.batch_shape, out.shape[-1]))

@@ -1,0 +1,266 @@
+"""The embedded SQLite store of measurements and fits (DESIGN.md, Store).
+
+Every write is one transaction (``BEGIN IMMEDIATE`` ... ``COMMIT``), so a failed ingest or fit
+leaves the store exactly as it was. The journal is WAL, so readers (``brdfdb report``) never
+block a writer; a writer waits for another writer with SQLite's busy timeout.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from brdfdb.errors import NotFoundError, StoreError
+from brdfdb.measurement import Channels, Measurement, SourceInfo
+from brdfdb.store import arrays
+from brdfdb.store.schema import migrate
+
+#: How long a writer waits for another writer before giving up (ms).
+BUSY_TIMEOUT_MS = 60_000
+
+#: Arrays of a measurement kept as BLOBs; weights are optional.
+_SAMPLE_ARRAYS = ("angles", "values", "valid", "weights")
+
+
+@dataclass(frozen=True)
+class IngestOutcome:
+    """What an ingest did: ``added``, ``replaced`` or ``duplicate`` (same bytes already stored)."""
+
+    status: str
+    name: str
+    existing_name: str | None = None
+
+
+class Store:
+    """A brdfdb store in one SQLite file (created on first use)."""
+
+    def __init__(self, path: str | Path, *, read_only: bool = False) -> None:
+        self.path = Path(path)
+        self._conn = _connect(self.path, read_only)
+        try:
+            self._conn.execute("PRAGMA foreign_keys = ON")
+            if not read_only:
+                self._conn.execute("PRAGMA journal_mode = WAL")
+                migrate(self._conn)
+        except sqlite3.DatabaseError as exc:
+            self._conn.close()
+            raise StoreError(f"{self.path}: not a usable brdfdb store ({exc})") from None
+        except RuntimeError as exc:
+            self._conn.close()
+            raise StoreError(f"{self.path}: {exc}") from None
+
+    # -- lifetime -----------------------------------------------------------------------------
+    def close(self) -> None:
+        self._conn.close()
+
+    def __enter__(self) -> Store:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @contextmanager
+    def transaction(self) -> Iterator[sqlite3.Connection]:
+        """One write transaction; rolled back on any exception (KeyboardInterrupt included)."""
+        try:
+            self._conn.execute("BEGIN IMMEDIATE")
+        except sqlite3.OperationalError as exc:
+            raise _store_error(self.path, exc) from None
+        try:
+            yield self._conn
+            self._conn.execute("COMMIT")
+        except BaseException as exc:
+            self._conn.execute("ROLLBACK")
+            if isinstance(exc, sqlite3.OperationalError | sqlite3.IntegrityError):
+                raise _store_error(self.path, exc) from None
+            raise
+
+    # -- measurements ---------------------------------------------------------------------------
+    def ingest(self, m: Measurement, *, replace: bool = False) -> IngestOutcome:
+        """Add a measurement in one transaction; same bytes (and grid) already stored: duplicate."""
+        with self.transaction() as conn:
+            dup = conn.execute("SELECT name FROM measurements WHERE sha256 = ? AND grid = ?",
+                               (m.source.sha256, m.grid)).fetchone()
+            if dup is not None and not (replace and dup[0] == m.name):
+                return IngestOutcome("duplicate", m.name, dup[0])
+            clash = conn.execute("SELECT id FROM measurements WHERE name = ?", (m.name,)).fetchone()
+            if clash is not None and not replace:
+                raise StoreError(f"{self.path}: a measurement named {m.name!r} exists already "
+                                 "(use --replace to overwrite it, or --name to choose another)")
+            if clash is not None:
+                conn.execute("DELETE FROM measurements WHERE id = ?", (clash[0],))
+            self._insert_measurement(conn, m)
+        return IngestOutcome("replaced" if clash is not None else "added", m.name)
+
+    def _insert_measurement(self, conn: sqlite3.Connection, m: Measurement) -> None:
+        ti0, ti1, to0, to1 = m.theta_range_deg()
+        ch = m.channels
+        cur = conn.execute(
+            "INSERT INTO measurements (name, description, source_file, format, sha256, grid, ingested_at,"
+            " n_samples, n_channels, n_masked, channel_kind, channel_names, rgb_space, wavelengths_nm,"
+            " value_semantics, angle_unit, angle_unit_stated, theta_i_min_deg, theta_i_max_deg,"
+            " theta_o_min_deg, theta_o_max_deg) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+            (m.name, m.description, m.source.file_name, m.source.format, m.source.sha256, m.grid,
+             _now(), m.n_samples, len(ch), m.n_masked, ch.kind, ",".join(ch.names), ch.rgb_space,
+             None if ch.wavelengths_nm is None else json.dumps(list(ch.wavelengths_nm)),
+             m.source.value_semantics, m.source.angle_unit, int(m.source.angle_unit_stated),
+             ti0, ti1, to0, to1),
+        )
+        mid = cur.lastrowid
+        conn.executemany("INSERT INTO metadata (measurement_id, ord, key, value) VALUES (?,?,?,?)",
+                         [(mid, i, k, str(v)) for i, (k, v) in enumerate(m.metadata.items())])
+        for name in _SAMPLE_ARRAYS:
+            value = getattr(m, name)
+            if value is not None:
+                _insert_array(conn, "sample_arrays", mid, name, value)
+
+    def _measurement_row(self, name: str) -> sqlite3.Row:
+        row = self._conn.execute("SELECT * FROM measurements WHERE name = ?", (name,)).fetchone()
+        if row is None:
+            raise self._not_found(name)
+        return row
+
+    def _not_found(self, name: str) -> NotFoundError:
+        return NotFoundError(f"{self.path}: no measurement named {name!r}{_suggest(name, self.names())}")
+
+    def load(self, name: str) -> Measurement:
+        """The stored measurement, arrays decoded."""
+        row = self._measurement_row(name)
+        blobs = {r["name"]: arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"]) for r in
+                 self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ?", (row["id"],))}
+        return Measurement(
+            name=row["name"], angles=blobs["angles"], values=blobs["values"], valid=blobs["valid"],
+            channels=_channels(row), source=_source(row), metadata=self.metadata(name),
+            description=row["description"], grid=row["grid"], weights=blobs.get("weights"),
+        )
+
+    def metadata(self, name: str) -> dict[str, str]:
+        row = self._measurement_row(name)
+        return {r["key"]: r["value"] for r in self._conn.execute(
+            "SELECT key, value FROM metadata WHERE measurement_id = ? ORDER BY ord", (row["id"],))}
+
+    def names(self) -> list[str]:
+        return [r[0] for r in self._conn.execute("SELECT name FROM measurements ORDER BY name")]
+
+    def summaries(self) -> list[dict[str, Any]]:
+        """One catalogue row per measurement, with its fit count, for listings."""
+        rows = self._conn.execute(
+            "SELECT m.*, (SELECT COUNT(*) FROM fits f WHERE f.measurement_id = m.id) AS n_fits"
+            " FROM measurements m ORDER BY m.name")
+        return [dict(r) for r in rows]
+
+    def summary(self, name: str) -> dict[str, Any]:
+        for s in self.summaries():
+            if s["name"] == name:
+                return s
+        raise self._not_found(name)
+
+    def remove(self, name: str) -> None:
+        """Delete a measurement with its fits (one transaction)."""
+        with self.transaction() as conn:
+            if conn.execute("DELETE FROM measurements WHERE name = ?", (name,)).rowcount == 0:
+                raise self._not_found(name)
+
+    # -- fits ---------------------------------------------------------------------------------
+    def save_fit(self, name: str, record: dict[str, Any], fit_arrays: dict[str, np.ndarray],
+                 *, replace: bool = True) -> int:
+        """Store one fit result and its arrays in one transaction; returns the fit id."""
+        text = json.dumps(record, allow_nan=False)  # a NaN parameter is never stored
+        bands = ",".join(str(b) for b in record.get("bands") or [])
+        with self.transaction() as conn:
+            mid = self._measurement_row(name)["id"]
+            key = (mid, record["model"], record["metric"], bands)
+            old = conn.execute(
+                "SELECT id FROM fits WHERE measurement_id=? AND model=? AND metric=? AND bands=?", key).fetchone()
+            if old is not None and not replace:
+                raise StoreError(f"{self.path}: {name!r} has a {record['model']} fit already (use --refit)")
+            if old is not None:
+                conn.execute("DELETE FROM fits WHERE id = ?", (old[0],))
+            cur = conn.execute(
+                "INSERT INTO fits (measurement_id, model, metric, bands, error, wall_time_s, ns_per_sample,"
+                " n_evals, created_at, record) VALUES (?,?,?,?,?,?,?,?,?,?)",
+                (*key, record.get("error"), record.get("wall_time_s"), record.get("ns_per_sample"),
+                 record.get("n_evals"), _now(), text))
+            fit_id = int(cur.lastrowid)
+            for aname, value in fit_arrays.items():
+                _insert_array(conn, "fit_arrays", fit_id, aname, value)
+        return fit_id
+
+    def fits(self, name: str) -> list[dict[str, Any]]:
+        """The fit records of a measurement (each with its ``id``), oldest first."""
+        mid = self._measurement_row(name)["id"]
+        rows = self._conn.execute("SELECT id, record FROM fits WHERE measurement_id = ? ORDER BY id", (mid,))
+        return [{"id": r["id"], **json.loads(r["record"])} for r in rows]
+
+    def fit_arrays(self, fit_id: int) -> dict[str, np.ndarray]:
+        rows = self._conn.execute("SELECT * FROM fit_arrays WHERE fit_id = ?", (fit_id,))
+        return {r["name"]: arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"]) for r in rows}
+
+    def integrity_check(self) -> str:
+        return str(self._conn.execute("PRAGMA integrity_check").fetchone()[0])
+
+
+def _connect(path: Path, read_only: bool) -> sqlite3.Connection:
+    if path.is_dir():
+        raise StoreError(f"{path}: is a directory, expected a store file")
+    if read_only and not path.exists():
+        raise StoreError(f"{path}: no such store")
+    if not read_only and not path.parent.exists():
+        raise StoreError(f"{path}: folder {path.parent} does not exist")
+    uri = f"{path.resolve().as_uri()}?mode={'ro' if read_only else 'rwc'}"
+    try:
+        conn = sqlite3.connect(uri, uri=True, isolation_level=None, timeout=BUSY_TIMEOUT_MS / 1000)
+    except sqlite3.OperationalError as exc:
+        raise StoreError(f"{path}: cannot open store: {exc}") from None
+    conn.row_factory = sqlite3.Row
+    conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
+    return conn
+
+
+def _insert_array(conn: sqlite3.Connection, table: str, owner_id: int, name: str, value: np.ndarray) -> None:
+    """One compressed array row; ``table`` is one of our two array tables, never user input."""
+    conn.execute(f"INSERT INTO {table} VALUES (?,?,?,?,?,?)", (owner_id, name, *arrays.encode(value)))
+
+
+def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
+    text = str(exc)
+    if "readonly" in text or "read-only" in text:
+        return StoreError(f"{path}: the store is read-only; nothing was changed")
+    if "full" in text:
+        return StoreError(f"{path}: the disk or the store is full; nothing was changed")
+    if "locked" in text or "busy" in text:
+        return StoreError(f"{path}: the store stayed locked by another brdfdb process; nothing was changed")
+    return StoreError(f"{path}: store error: {text}; nothing was changed")
+
+
+def _channels(row: sqlite3.Row) -> Channels:
+    wl = row["wavelengths_nm"]
+    return Channels(names=tuple(row["channel_names"].split(",")),
+                    wavelengths_nm=None if wl is None else tuple(json.loads(wl)), rgb_space=row["rgb_space"])
+
+
+def _source(row: sqlite3.Row) -> SourceInfo:
+    return SourceInfo(file_name=row["source_file"], format=row["format"], sha256=row["sha256"],
+                      angle_unit=row["angle_unit"], angle_unit_stated=bool(row["angle_unit_stated"]),
+                      value_semantics=row["value_semantics"])
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def _suggest(name: str, names: list[str]) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, names, n=3)
+    return f" (did you mean {', '.join(map(repr, close))}?)" if close else ""
+
+
