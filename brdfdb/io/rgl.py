@@ -1,0 +1,527 @@
+"""Reader of the RGL material database ``.bsdf`` files (EPFL Realistic Graphics Lab).
+
+The files hold the adaptive parameterisation of Dupuy & Jakob, "An Adaptive Parameterization
+for Efficient Material Acquisition and Rendering", ACM TOG 37(6) (SIGGRAPH Asia 2018): the
+reflectance is tabulated not on an angular grid but on the unit square obtained by warping the
+microfacet normal through the inverse of the visible normal distribution (VNDF) of the incident
+direction (Sec. 4-5 of the paper). Evaluating f(wi, wo) therefore takes
+
+1. the half vector m = normalize(wi + wo) and the unit coordinates
+   u(theta) = sqrt(2 theta / pi), u(phi) = (phi + pi) / (2 pi) of m and of wi,
+2. the inverse of the VNDF warp (a piecewise-bilinear marginal/conditional 2D distribution,
+   ``Marginal2D::invert``), interpolated linearly over the incidence grid (phi_i, theta_i),
+3. a bilinear look-up of the ``rgb`` table at the warped point, and
+4. when the file's ``jacobian`` flag is set, the factor D(m) / (4 sigma(wi)) of the
+   microfacet model (``ndf`` and projected area ``sigma`` tables), which gives f * cos(theta_o)
+   (``powitacq_rgb.h``: "Evaluate f_r * cos"; Mitsuba's ``eval`` returns it as is), and
+5. a division by cos(theta_o), since this project stores BRDF values (DESIGN.md).
+
+Near grazing outgoing angles the tabulated f * cos does not always fall as fast as cos, so the
+BRDF there can be large (e.g. tens of sr^-1 at theta_o = 89.9 deg for white paper); that is the
+data's own interpolation, not a reader artefact.
+
+This is a vectorised numpy port of RGL's ``brdf-loader`` (``powitacq_rgb.inl``, ``BRDF::eval``)
+and of Mitsuba 3's ``measured`` plugin (``src/bsdfs/measured.cpp`` with
+``include/mitsuba/core/distr_2d.h``); it agrees with Mitsuba 3 ``scalar_rgb`` to float32
+round-off (see ``tests/io/test_rgl.py``). Like ``powitacq_rgb`` the colour values are clamped
+at 0 (the RGB tables go slightly negative where the measured spectra leave the gamut).
+
+Colour: the RGB files hold linear Rec.709/sRGB primaries, the working space of Mitsuba 3's RGB
+variants that render them.
+
+File container ("tensor_file", version 1.0, little-endian): 12-byte magic ``tensor_file\\0``,
+2 version bytes, u32 field count, then per field u16 name length, name, u16 ndim, u8 dtype
+code, u64 byte offset, ndim u64 extents. Every offset and extent is checked against the file
+size before any array is made; arrays are zero-copy ``np.frombuffer`` views.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from brdfdb.errors import BrdfdbError, FormatError
+from brdfdb.geometry import above_horizon, directions_to_angles, normalize, spherical_to_vector
+from brdfdb.grids import merl_directions, merl_solid_angle_weights
+from brdfdb.measurement import Channels, Measurement, SourceInfo, mask_invalid
+from brdfdb.safemath import FloatArray, safe_asin, safe_div
+
+FORMAT = "rgl"
+EXTENSIONS = (".bsdf",)
+MAGIC = b"tensor_file\x00"
+SUPPORTED_VERSION = (1, 0)
+GRIDS = ("native", "merl")
+
+#: dtype codes of the tensor_file format (``Tensor::Type`` in brdf-loader); all little-endian.
+DTYPES: dict[int, np.dtype] = {
+    1: np.dtype("<u1"), 2: np.dtype("<i1"), 3: np.dtype("<u2"), 4: np.dtype("<i2"),
+    5: np.dtype("<u4"), 6: np.dtype("<i4"), 7: np.dtype("<u8"), 8: np.dtype("<i8"),
+    9: np.dtype("<f2"), 10: np.dtype("<f4"), 11: np.dtype("<f8"),
+}
+
+#: Outgoing directions of the ``native`` grid: theta_o at the centres of 1-degree bands
+#: (0.5..89.5 deg), phi_o every 2 deg (0..358 deg). 16,200 outgoing directions per incidence,
+#: so 129,600 samples for the 8 incidence angles of an isotropic database file.
+NATIVE_THETA_O_STEP_DEG = 1.0
+NATIVE_PHI_O_STEP_DEG = 2.0
+
+#: Pairs evaluated per block when resampling, to bound temporary memory (~200 MB).
+EVAL_CHUNK = 262_144
+
+
+# ---------------------------------------------------------------------------------------------
+# tensor_file container
+# ---------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class TensorField:
+    """One named array of a tensor file; ``header_at`` is where its header entry starts."""
+
+    name: str
+    dtype_code: int
+    offset: int
+    shape: tuple[int, ...]
+    header_at: int
+    array: np.ndarray = field(repr=False)
+
+    def describe(self) -> str:
+        return f"{DTYPES[self.dtype_code].name}[{'x'.join(str(s) for s in self.shape)}]"
+
+
+@dataclass(frozen=True)
+class TensorFile:
+    """A parsed tensor file: format version and fields by name (in file order)."""
+
+    version: tuple[int, int]
+    fields: dict[str, TensorField]
+
+
+class _Cursor:
+    """Sequential little-endian reads that refuse to run past the end of the data."""
+
+    def __init__(self, data: bytes, source: str) -> None:
+        self.data, self.source, self.pos = data, source, 0
+
+    def take(self, fmt: str, what: str) -> tuple:
+        size = struct.calcsize(fmt)
+        if self.pos + size > len(self.data):
+            raise FormatError(self.source, f"byte {self.pos}",
+                              f"file truncated while reading {what} ({size} bytes needed, "
+                              f"{len(self.data) - self.pos} left)")
+        out = struct.unpack_from(fmt, self.data, self.pos)
+        self.pos += size
+        return out
+
+    def take_bytes(self, n: int, what: str) -> bytes:
+        if self.pos + n > len(self.data):
+            raise FormatError(self.source, f"byte {self.pos}",
+                              f"file truncated while reading {what} ({n} bytes needed, "
+                              f"{len(self.data) - self.pos} left)")
+        out = self.data[self.pos:self.pos + n]
+        self.pos += n
+        return out
+
+
+def sniff(head: bytes) -> bool:
+    """Does the file start with the tensor_file magic?"""
+    return head[:len(MAGIC)] == MAGIC
+
+
+def parse_tensor_file(data: bytes, source: str) -> TensorFile:
+    """Parse the tensor_file container, checking every field against the file size first."""
+    cur = _Cursor(data, source)
+    magic = cur.take_bytes(len(MAGIC), "the magic")
+    if magic != MAGIC:
+        raise FormatError(source, "byte 0", f"not an RGL tensor file (magic {magic!r}, "
+                          f"expected {MAGIC!r})")
+    version = cur.take("<BB", "the version")
+    if version != SUPPORTED_VERSION:
+        raise FormatError(source, "byte 12", f"unsupported tensor_file version "
+                          f"{version[0]}.{version[1]} (expected 1.0)")
+    (n_fields,) = cur.take("<I", "the field count")
+    fields: dict[str, TensorField] = {}
+    for _ in range(n_fields):
+        f = _parse_field(cur, data, source)
+        if f.name in fields:
+            raise FormatError(source, f"byte {f.header_at}", f"duplicate field {f.name!r}")
+        fields[f.name] = f
+    return TensorFile(version=version, fields=fields)
+
+
+def _parse_field(cur: _Cursor, data: bytes, source: str) -> TensorField:
+    at = cur.pos
+    (name_len,) = cur.take("<H", "a field name length")
+    raw_name = cur.take_bytes(name_len, "a field name")
+    try:
+        name = raw_name.decode("utf-8")
+    except UnicodeDecodeError:
+        raise FormatError(source, f"byte {at + 2}", f"field name {raw_name!r} is not UTF-8") from None
+    ndim, code, offset = cur.take("<HBQ", f"the header of field {name!r}")
+    if code not in DTYPES:
+        raise FormatError(source, f"byte {at + 4 + name_len}",
+                          f"field {name!r} has unknown dtype code {code} (known: 1-11)")
+    shape = cur.take(f"<{ndim}Q", f"the shape of field {name!r}") if ndim else ()
+    # Python ints: the product cannot overflow, so a huge claimed shape is refused, not wrapped.
+    n_items = int(np.prod([int(s) for s in shape], dtype=object)) if shape else 1
+    n_bytes = n_items * DTYPES[code].itemsize
+    if offset > len(data) or n_bytes > len(data) - offset:
+        raise FormatError(source, f"byte {at}",
+                          f"field {name!r} claims {n_bytes} bytes at byte offset {offset}, "
+                          f"past the end of the {len(data)}-byte file (truncated or corrupt)")
+    array = np.frombuffer(data, dtype=DTYPES[code], count=n_items, offset=offset).reshape(shape)
+    return TensorField(name, code, int(offset), tuple(int(s) for s in shape), at, array)
+
+
+# ---------------------------------------------------------------------------------------------
+# Piecewise-bilinear 2D tables conditioned on the incidence grid (Marginal2D)
+# ---------------------------------------------------------------------------------------------
+
+def _axis_weights(values: FloatArray, x: FloatArray) -> list[tuple[np.ndarray, FloatArray]]:
+    """Linear interpolation over one parameter grid: [(index, weight), ...] per sample.
+
+    Same interval search as Mitsuba's ``math::find_interval`` (last node strictly below x,
+    clamped to [0, n-2]) and weight clamped to [0, 1], i.e. constant extrapolation.
+    """
+    n = values.size
+    if n == 1:
+        return [(np.zeros(x.shape, dtype=np.intp), np.ones_like(x))]
+    idx = np.clip(np.searchsorted(values, x, side="left") - 1, 0, n - 2)
+    p0, p1 = values[idx], values[idx + 1]
+    w1 = np.clip(safe_div(x - p0, p1 - p0), 0.0, 1.0)
+    return [(idx, 1.0 - w1), (idx + 1, w1)]
+
+
+def _slice_weights(phi_values: FloatArray, theta_values: FloatArray, phi: FloatArray,
+                   theta: FloatArray) -> list[tuple[np.ndarray, FloatArray]]:
+    """(flat slice index, weight) pairs over the (phi_i, theta_i) grid, phi-major as stored."""
+    n_theta = theta_values.size
+    return [(ip * n_theta + it, wp * wt)
+            for ip, wp in _axis_weights(phi_values, phi)
+            for it, wt in _axis_weights(theta_values, theta)]
+
+
+def _cell(u: FloatArray, size: int) -> tuple[np.ndarray, FloatArray]:
+    """Patch index and fractional position of unit coordinates on a grid of ``size`` nodes."""
+    s = np.clip(u, 0.0, 1.0) * (size - 1)
+    i = np.minimum(s.astype(np.intp), size - 2)
+    return i, s - i
+
+
+class _Table2D:
+    """Values on a regular (H, W) node grid over [0,1]^2, one table per incidence slice.
+
+    ``x`` (the last, contiguous axis, W nodes) is the theta coordinate and ``y`` the phi
+    coordinate. With ``warp=True`` each slice is normalised to a density with unit integral
+    and the conditional (per-row) and marginal CDFs of the bilinear interpolant are built, as
+    in Mitsuba's ``Marginal2D<Float, D, true>``; they serve :meth:`invert`.
+    """
+
+    def __init__(self, data: np.ndarray, warp: bool) -> None:
+        d = np.asarray(data, dtype=np.float64)
+        self.h, self.w = d.shape[-2:]
+        d = d.reshape(-1, self.h, self.w)
+        if warp:
+            # Integral of the linear interpolant along x, then along y (trapezoid rule).
+            row_cdf = np.cumsum(0.5 * (d[:, :, 1:] + d[:, :, :-1]), axis=2) / (self.w - 1)
+            self.cond = np.concatenate([np.zeros((d.shape[0], self.h, 1)), row_cdf], axis=2)
+            rows = self.cond[:, :, -1]
+            marg = np.cumsum(0.5 * (rows[:, 1:] + rows[:, :-1]), axis=1) / (self.h - 1)
+            self.marg = np.concatenate([np.zeros((d.shape[0], 1)), marg], axis=1)
+            norm = safe_div(1.0, self.marg[:, -1])
+            d = d * norm[:, None, None]
+            self.cond *= norm[:, None, None]
+            self.marg *= norm[:, None]
+        self.data = d
+
+    def _corners(self, table: np.ndarray, slices: list[tuple[np.ndarray, FloatArray]],
+                 iy: np.ndarray, ix: np.ndarray) -> tuple[FloatArray, ...]:
+        """v00, v10, v01, v11 at cell (iy, ix), interpolated over the incidence slices."""
+        out = [np.zeros(ix.shape) for _ in range(4)]
+        for s, w in slices:
+            for k, (dy, dx) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+                out[k] += w * table[s, iy + dy, ix + dx]
+        return tuple(out)
+
+    def eval(self, ux: FloatArray, uy: FloatArray,
+             slices: list[tuple[np.ndarray, FloatArray]]) -> FloatArray:
+        """Bilinear interpolation at (ux, uy) (Mitsuba ``Marginal2D::eval``)."""
+        ix, fx = _cell(ux, self.w)
+        iy, fy = _cell(uy, self.h)
+        v00, v10, v01, v11 = self._corners(self.data, slices, iy, ix)
+        return (1 - fy) * ((1 - fx) * v00 + fx * v10) + fy * ((1 - fx) * v01 + fx * v11)
+
+    def invert(self, ux: FloatArray, uy: FloatArray,
+               slices: list[tuple[np.ndarray, FloatArray]]) -> tuple[FloatArray, FloatArray]:
+        """Inverse of the marginal/conditional warp: the point of [0,1]^2 that maps to (ux, uy).
+
+        x: CDF of the bilinear density along x at fixed y, up to ux, over the row total;
+        y: marginal CDF up to uy (Mitsuba ``Marginal2D::invert_continuous``).
+        """
+        ix, fx = _cell(ux, self.w)
+        iy, fy = _cell(uy, self.h)
+        v00, v10, v01, v11 = self._corners(self.data, slices, iy, ix)
+        c0 = v00 + (v01 - v00) * fy
+        c1 = v10 + (v11 - v10) * fy
+        # Partial integral over the current patch, plus the CDF up to the patch's left edge.
+        sx = fx * (c0 + (c1 - c0) * 0.5 * fx) / (self.w - 1)
+        last = np.full_like(ix, self.w - 1)
+        cond0, cond1, r0, r1 = (np.zeros(ix.shape) for _ in range(4))
+        for s, w in slices:
+            cond0 += w * self.cond[s, iy, ix]
+            cond1 += w * self.cond[s, iy + 1, ix]
+            r0 += w * self.cond[s, iy, last]
+            r1 += w * self.cond[s, iy + 1, last]
+        sx = safe_div(sx + cond0 + (cond1 - cond0) * fy, r0 + (r1 - r0) * fy)
+        sy = fy * (r0 + (r1 - r0) * 0.5 * fy) / (self.h - 1)
+        for s, w in slices:
+            sy += w * self.marg[s, iy]
+        return sx, sy
+
+
+# ---------------------------------------------------------------------------------------------
+# The material
+# ---------------------------------------------------------------------------------------------
+
+def _theta2u(theta: FloatArray) -> FloatArray:
+    """Unit coordinate of an elevation, u = sqrt(2 theta / pi) (Dupuy & Jakob 2018, Sec. 5)."""
+    return np.sqrt(np.maximum(theta, 0.0) * (2.0 / np.pi))
+
+
+def _phi2u(phi: FloatArray) -> FloatArray:
+    """Unit coordinate of an azimuth in [-pi, pi]: (phi + pi) / (2 pi)."""
+    return (phi + np.pi) / (2.0 * np.pi)
+
+
+def _elevation(d: FloatArray) -> FloatArray:
+    """Polar angle of unit vectors, 2 asin(|d - z| / 2): accurate near the normal, unlike acos."""
+    dist = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + (d[..., 2] - 1.0) ** 2)
+    return 2.0 * safe_asin(0.5 * dist)
+
+
+def _mulsign_neg(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a * -sign(b), with the sign bit of b deciding (dr::mulsign_neg, used for folding)."""
+    return np.where(np.signbit(b), a, -a)
+
+
+#: (ndim, dtype code) every field must have; shapes are cross-checked in RGLMaterial.
+_REQUIRED = {"description": (1, 1), "theta_i": (1, 10), "phi_i": (1, 10), "ndf": (2, 10),
+             "sigma": (2, 10), "vndf": (4, 10), "luminance": (4, 10), "rgb": (5, 10),
+             "jacobian": (1, 1)}
+
+
+class RGLMaterial:
+    """An RGL database material (RGB), evaluated at arbitrary direction pairs.
+
+    Attributes: ``description`` (the file's text), ``theta_i`` / ``phi_i`` (incidence grid,
+    radians), ``is_isotropic``, ``jacobian`` (whether D/(4 sigma) is applied), ``version``,
+    ``fields`` (the parsed :class:`TensorField` s), ``valid_bits`` (the file's packed ``valid``
+    mask unpacked to (phi_i, theta_i, H, W) over the rgb table, big-endian bit order, or None;
+    neither brdf-loader nor Mitsuba uses it in evaluation, so neither does :meth:`eval`).
+    """
+
+    def __init__(self, tf: TensorFile, source: str) -> None:
+        self.source = source
+        self.version = tf.version
+        self.fields = tf.fields
+        f = self._check_fields(tf, source)
+        self.description = bytes(f["description"].array).decode("utf-8", "replace").rstrip("\x00")
+        self.theta_i = f["theta_i"].array.astype(np.float64)
+        self.phi_i = f["phi_i"].array.astype(np.float64)
+        self.is_isotropic = self.phi_i.size <= 2  # as in brdf-loader and Mitsuba
+        self.jacobian = bool(f["jacobian"].array[0])
+        self.reduction = 1
+        if not self.is_isotropic:
+            span = self.phi_i[-1] - self.phi_i[0]
+            self.reduction = int(np.rint(2 * np.pi / span)) if span > 0 else 0
+            if self.reduction not in (1, 2, 4):
+                raise FormatError(source, f"byte {f['phi_i'].header_at}",
+                                  f"phi_i spans {np.degrees(span):.3g} deg; expected 360, 180 or 90")
+        self._ndf = _Table2D(f["ndf"].array, warp=False)
+        self._sigma = _Table2D(f["sigma"].array, warp=False)
+        self._vndf = _Table2D(f["vndf"].array, warp=True)
+        self._rgb = _Table2D(f["rgb"].array, warp=False)  # slices ordered (phi_i, theta_i, channel)
+        self.valid_bits = self._unpack_valid(tf, f["rgb"].shape)
+
+    @staticmethod
+    def _check_fields(tf: TensorFile, source: str) -> dict[str, TensorField]:
+        """Field presence, types and the shape relations that brdf-loader requires."""
+        f = tf.fields
+        for name, (ndim, code) in _REQUIRED.items():
+            if name not in f:
+                raise FormatError(source, None, f"field {name!r} is missing (fields: {', '.join(f)})")
+            if len(f[name].shape) != ndim or f[name].dtype_code != code:
+                raise FormatError(source, f"byte {f[name].header_at}",
+                                  f"field {name!r} is {f[name].describe()}, expected {ndim}-D "
+                                  f"{DTYPES[code].name}")
+        n_phi, n_theta = f["phi_i"].shape[0], f["theta_i"].shape[0]
+        lum, rgb = f["luminance"].shape, f["rgb"].shape
+        checks = [
+            ("vndf", f["vndf"].shape[:2] == (n_phi, n_theta), "(phi_i, theta_i, H, W)"),
+            ("luminance", lum[:2] == (n_phi, n_theta), "(phi_i, theta_i, H, W)"),
+            ("rgb", rgb[:3] == (n_phi, n_theta, 3) and rgb[3:] == lum[2:], "(phi_i, theta_i, 3, H, W)"),
+            ("jacobian", f["jacobian"].shape == (1,), "one byte"),
+        ]
+        for name in ("ndf", "sigma", "vndf", "rgb"):
+            checks.append((name, min(f[name].shape[-2:]) >= 2, "at least 2x2 nodes per table"))
+        checks.append(("theta_i", n_theta >= 1 and n_phi >= 1, "at least one incidence angle"))
+        for name, ok, expected in checks:
+            if not ok:
+                raise FormatError(source, f"byte {f[name].header_at}",
+                                  f"field {name!r} has shape {f[name].shape}, expected {expected}")
+        for name in ("theta_i", "phi_i"):
+            v = f[name].array
+            if not (np.all(np.isfinite(v)) and np.all(np.diff(v) > 0)):
+                raise FormatError(source, f"byte {f[name].offset}",
+                                  f"{name} must be finite and strictly increasing")
+        return f
+
+    @staticmethod
+    def _unpack_valid(tf: TensorFile, rgb_shape: tuple[int, ...]) -> np.ndarray | None:
+        v = tf.fields.get("valid")
+        shape = (rgb_shape[0], rgb_shape[1], rgb_shape[3], rgb_shape[4])
+        if v is None or v.dtype_code != 1 or v.array.size * 8 != int(np.prod(shape)):
+            return None
+        return np.unpackbits(v.array, bitorder="big").astype(bool).reshape(shape)
+
+    @classmethod
+    def from_bytes(cls, data: bytes, source: str) -> RGLMaterial:
+        """Parse a whole ``.bsdf`` file (``source`` names it in error messages)."""
+        return cls(parse_tensor_file(data, source), source)
+
+    def field_summary(self) -> str:
+        """``name:dtype[shape]`` of every field, comma separated, for metadata."""
+        return ", ".join(f"{k}:{v.describe()}" for k, v in self.fields.items())
+
+    def _fold(self, wi: FloatArray, wo: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Map directions into the azimuth range the file covers (Mitsuba ``m_reduction``)."""
+        if self.reduction < 2:
+            return wi, wo
+        sy = wi[:, 1]
+        sx = wi[:, 0] if self.reduction == 4 else sy
+        wi = np.stack([_mulsign_neg(wi[:, 0], sx), _mulsign_neg(wi[:, 1], sy), wi[:, 2]], axis=-1)
+        wo = np.stack([_mulsign_neg(wo[:, 0], sx), _mulsign_neg(wo[:, 1], sy), wo[:, 2]], axis=-1)
+        return wi, wo
+
+    def eval(self, wi: ArrayLike, wo: ArrayLike) -> FloatArray:
+        """BRDF (N, 3) in sr^-1 (not times cos) for unit vectors wi (to light), wo (to viewer).
+
+        ``wi`` is the file's incidence direction (theta_i, phi_i); zero below the horizon.
+        """
+        wi = np.atleast_2d(np.asarray(wi, dtype=np.float64))
+        wo = np.atleast_2d(np.asarray(wo, dtype=np.float64))
+        out = np.zeros((wi.shape[0], 3))
+        for start in range(0, wi.shape[0], EVAL_CHUNK):
+            sl = slice(start, start + EVAL_CHUNK)
+            out[sl] = self._eval_block(wi[sl], wo[sl])
+        return out
+
+    def _eval_block(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
+        ok = above_horizon(wi, wo)
+        out = np.zeros((wi.shape[0], 3))
+        if not np.any(ok):
+            return out
+        wi, wo = self._fold(wi[ok], wo[ok])
+        m = normalize(wi + wo)
+        theta_i, phi_i = _elevation(wi), np.arctan2(wi[:, 1], wi[:, 0])
+        theta_m, phi_m = _elevation(m), np.arctan2(m[:, 1], m[:, 0])
+        ux_m = _theta2u(theta_m)
+        uy_m = _phi2u(phi_m - phi_i if self.is_isotropic else phi_m)
+        uy_m = uy_m - np.floor(uy_m)  # wrap the relative azimuth into [0, 1)
+        slices = _slice_weights(self.phi_i, self.theta_i, phi_i, theta_i)
+        sx, sy = self._vndf.invert(ux_m, uy_m, slices)
+        rgb = np.empty((wi.shape[0], 3))
+        for c in range(3):
+            rgb_slices = [(3 * s + c, w) for s, w in slices]
+            rgb[:, c] = self._rgb.eval(sx, sy, rgb_slices)
+        rgb = np.maximum(rgb, 0.0)  # out-of-gamut spectra give small negatives (powitacq_rgb)
+        # The tables hold f * cos(theta_o) ("Evaluate f_r * cos", powitacq_rgb.h): divide it out.
+        rgb /= wo[:, 2:3]
+        if self.jacobian:
+            none = [(np.zeros(ux_m.shape, dtype=np.intp), np.ones_like(ux_m))]
+            ndf = self._ndf.eval(ux_m, uy_m, none)
+            sigma = self._sigma.eval(_theta2u(theta_i), _phi2u(phi_i), none)
+            rgb *= safe_div(ndf, 4.0 * sigma)[:, None]
+        out[ok] = rgb
+        return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Reader contract
+# ---------------------------------------------------------------------------------------------
+
+def native_directions(material: RGLMaterial) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(wi, wo, weights) of the native grid: file incidences x dense outgoing hemisphere.
+
+    Outgoing theta_o at 1-degree band centres, phi_o every 2 degrees; weights are the relative
+    solid angles of the outgoing cells (cos t0 - cos t1) dphi, scaled to mean 1 like
+    :func:`brdfdb.grids.merl_solid_angle_weights`.
+    """
+    t_step, p_step = np.radians(NATIVE_THETA_O_STEP_DEG), np.radians(NATIVE_PHI_O_STEP_DEG)
+    edges = np.arange(0.0, np.pi / 2 + 1e-12, t_step)
+    theta_o = 0.5 * (edges[:-1] + edges[1:])
+    phi_o = np.arange(0.0, 2 * np.pi - 1e-12, p_step)
+    ti, pi_, to, po = np.meshgrid(material.theta_i, material.phi_i, theta_o, phi_o, indexing="ij")
+    cell = (np.cos(edges[:-1]) - np.cos(edges[1:]))[None, None, :, None] * np.ones(ti.shape)
+    wi = spherical_to_vector(ti.reshape(-1), pi_.reshape(-1))
+    wo = spherical_to_vector(to.reshape(-1), po.reshape(-1))
+    w = cell.reshape(-1)
+    return wi, wo, w / w.mean()
+
+
+def _grid_directions(material: RGLMaterial, grid: str, source: str
+                     ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    if grid == "native":
+        return native_directions(material)
+    if grid == "merl":
+        wi, wo = merl_directions()
+        return wi, wo, merl_solid_angle_weights()
+    raise BrdfdbError(f"{source}: unknown grid {grid!r} for RGL files; choose one of {', '.join(GRIDS)}")
+
+
+def read(data: bytes, source: str, grid: str = "native", **options: object) -> Measurement:
+    """Read an RGL ``.bsdf`` file and resample it on ``grid`` (``native`` or ``merl``).
+
+    Values are BRDF in sr^-1, linear sRGB/Rec.709; pairs below the horizon (e.g. the files'
+    grazing 90-degree incidence) and non-finite/negative values are marked invalid.
+    """
+    if options:
+        raise BrdfdbError(f"{source}: unknown option(s) for RGL files: {', '.join(sorted(options))}")
+    if grid not in GRIDS:
+        raise BrdfdbError(f"{source}: unknown grid {grid!r} for RGL files; choose one of {', '.join(GRIDS)}")
+    material = RGLMaterial.from_bytes(data, source)
+    wi, wo, weights = _grid_directions(material, grid, source)
+    values, valid = mask_invalid(material.eval(wi, wo))
+    valid &= above_horizon(wi, wo)[:, None]
+    values[~valid] = 0.0
+    name = Path(source).stem
+    metadata = {
+        "description": material.description,
+        "tensor_file_version": f"{material.version[0]}.{material.version[1]}",
+        "fields": material.field_summary(),
+        "isotropic": str(material.is_isotropic),
+        "jacobian": str(material.jacobian),
+        "theta_i_deg": ", ".join(f"{t:.4g}" for t in np.degrees(material.theta_i)),
+        "phi_i_deg": ", ".join(f"{p:.4g}" for p in np.degrees(material.phi_i)),
+        "rgb_space": "linear sRGB/Rec.709 (Mitsuba 3 RGB variants)",
+        "grid": grid,
+    }
+    if grid == "native":
+        metadata["native_outgoing_grid"] = (f"theta_o {NATIVE_THETA_O_STEP_DEG:g} deg band centres, "
+                                            f"phi_o every {NATIVE_PHI_O_STEP_DEG:g} deg")
+    return Measurement(
+        name=name,
+        angles=directions_to_angles(wi, wo),
+        values=values,
+        valid=valid,
+        channels=Channels.rgb(),
+        source=SourceInfo(file_name=Path(source).name, format=FORMAT, angle_unit="radians",
+                          angle_unit_stated=True),
+        metadata=metadata,
+        description=material.description,
+        grid=grid,
+        weights=weights,
+    )
