@@ -2,8 +2,163 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from brdfdb import io as bio
+from brdfdb.cli.common import console, json_option, print_json, resolve_store_path, safe_text, store_option
+from brdfdb.errors import BrdfdbError
+from brdfdb.store import Store
+
+GRIDS = ("native", "merl")
+CONVERT_TARGETS = ("merl", "csv")
 
 
 def register(group: click.Group) -> None:
-    """Add this module's commands to the group."""
+    for command in (ingest, ls, show, rm, convert):
+        group.add_command(command)
+
+
+@click.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--name", help="Name in the store (one file only) [default: the file name's stem]")
+@click.option("--format", "fmt", type=click.Choice(["auto", *bio.FORMATS]), default="auto",
+              help="File format; auto detects from the content, then the extension.")
+@click.option("--grid", type=click.Choice(GRIDS), default=None,
+              help="Sampling of formats evaluated at ingest (RGL .bsdf): the file's incidence angles "
+                   "times a dense outgoing grid, or the MERL half/difference grid [default: native]")
+@click.option("--replace", is_flag=True, help="Overwrite a measurement of the same name.")
+@store_option
+def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None, replace: bool,
+           store_path: str | None) -> None:
+    """Read measurement files into the store (each file is one transaction)."""
+    if name and len(files) > 1:
+        raise BrdfdbError("--name needs exactly one file")
+    options = {} if grid is None else {"grid": grid}
+    with Store(resolve_store_path(store_path)) as store, _progress() as progress:
+        task = progress.add_task("ingest", total=len(files))
+        for path in files:
+            progress.update(task, description=f"reading {safe_text(path.name)}")
+            m = bio.read_measurement(path, fmt, name, **options)
+            progress.update(task, description=f"storing {safe_text(m.name)}")
+            outcome = store.ingest(m, replace=replace)
+            progress.advance(task)
+            _report_ingest(progress, path, outcome, m.n_samples, m.n_masked, m.channels.describe())
+
+
+def _report_ingest(progress: Progress, path: Path, outcome, n: int, masked: int, channels: str) -> None:
+    name = safe_text(outcome.name)
+    if outcome.status == "duplicate":
+        progress.console.print(f"{safe_text(path)}: same bytes already stored as "
+                               f"{safe_text(outcome.existing_name)!r}; skipped")
+        return
+    masked_note = f", {masked} masked values" if masked else ""
+    progress.console.print(f"{outcome.status} {name!r}: {n} samples, {channels}{masked_note}")
+
+
+def _progress() -> Progress:
+    return Progress(TextColumn("{task.description}"), BarColumn(),
+                    TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
+                    console=console, transient=True)
+
+
+def _coverage(s: dict) -> str:
+    return (f"θi {s['theta_i_min_deg']:.0f}–{s['theta_i_max_deg']:.0f}°, "
+            f"θo {s['theta_o_min_deg']:.0f}–{s['theta_o_max_deg']:.0f}°")
+
+
+def _channels_text(s: dict) -> str:
+    if s["channel_kind"] == "spectral":
+        import json
+
+        wl = json.loads(s["wavelengths_nm"])
+        return f"spectral {len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm"
+    if s["channel_kind"] == "rgb":
+        return f"RGB ({s['rgb_space']}, linear)"
+    return s["channel_names"]
+
+
+@click.command()
+@json_option
+@store_option
+def ls(as_json: bool, store_path: str | None) -> None:
+    """List the stored measurements."""
+    with Store(resolve_store_path(store_path)) as store:
+        rows = store.summaries()
+    if as_json:
+        print_json([{k: v for k, v in r.items() if k != "id"} for r in rows])
+        return
+    table = Table(title=f"{len(rows)} measurements")
+    for col in ("name", "format", "channels", "samples", "masked", "grid", "coverage", "fits"):
+        table.add_column(col, justify="right" if col in ("samples", "masked", "fits") else "left")
+    for r in rows:
+        table.add_row(safe_text(r["name"]), r["format"], _channels_text(r), f"{r['n_samples']:,}",
+                      f"{r['n_masked']:,}", r["grid"], _coverage(r), str(r["n_fits"]))
+    console.print(table)
+
+
+@click.command()
+@click.argument("name")
+@json_option
+@store_option
+def show(name: str, as_json: bool, store_path: str | None) -> None:
+    """Show one measurement: catalogue entry, source metadata and fits."""
+    with Store(resolve_store_path(store_path)) as store:
+        summary = store.summary(name)
+        metadata = store.metadata(name)
+        fits = store.fits(name)
+    summary.pop("id")
+    if as_json:
+        print_json({"measurement": summary, "metadata": metadata, "fits": fits})
+        return
+    table = Table(show_header=False, title=safe_text(name))
+    table.add_column("field", style="bold")
+    table.add_column("value")
+    for key, value in summary.items():
+        table.add_row(key, safe_text(value))
+    console.print(table)
+    meta = Table(title="source metadata")
+    meta.add_column("key")
+    meta.add_column("value")
+    for key, value in metadata.items():
+        meta.add_row(safe_text(key), safe_text(value))
+    console.print(meta)
+    for fit in fits:
+        console.print(f"fit {fit['id']}: {fit['model']} {fit['metric']} error {fit.get('error')}")
+
+
+@click.command()
+@click.argument("names", nargs=-1, required=True)
+@store_option
+def rm(names: tuple[str, ...], store_path: str | None) -> None:
+    """Remove measurements (and their fits) from the store."""
+    with Store(resolve_store_path(store_path)) as store:
+        for name in names:
+            store.remove(name)
+            console.print(f"removed {safe_text(name)!r}")
+
+
+@click.command()
+@click.argument("name")
+@click.option("--to", "target", type=click.Choice(CONVERT_TARGETS), required=True, help="Output format.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Output file.")
+@click.option("--illuminant", default="D65", help="Illuminant for spectral data written as RGB (MERL).")
+@click.option("--space", default="sRGB", help="Linear RGB working space for spectral data written as RGB.")
+@store_option
+def convert(name: str, target: str, output: Path, illuminant: str, space: str,
+            store_path: str | None) -> None:
+    """Write a stored measurement as a MERL .binary (resampled to its grid) or a goniometer CSV."""
+    from brdfdb.convert import convert_measurement
+
+    with Store(resolve_store_path(store_path)) as store:
+        m = store.load(name)
+    data, note = convert_measurement(m, target, illuminant=illuminant, space=space)
+    try:
+        output.write_bytes(data)
+    except OSError as exc:
+        raise BrdfdbError(f"{output}: cannot write: {exc.strerror}") from None
+    console.print(f"wrote {safe_text(output)} ({target}{', ' + note if note else ''})")

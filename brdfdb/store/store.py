@@ -179,7 +179,8 @@ class Store:
             mid = self._measurement_row(name)["id"]
             key = (mid, record["model"], record["metric"], bands)
             old = conn.execute(
-                "SELECT id FROM fits WHERE measurement_id=? AND model=? AND metric=? AND bands=?", key).fetchone()
+                "SELECT id FROM fits WHERE measurement_id=? AND model=? AND metric=? AND bands=?", key,
+            ).fetchone()
             if old is not None and not replace:
                 raise StoreError(f"{self.path}: {name!r} has a {record['model']} fit already (use --refit)")
             if old is not None:

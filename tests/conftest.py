@@ -1,0 +1,42 @@
+"""Fixtures shared by every test folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdfdb.measurement import Channels, Measurement, SourceInfo
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED_DATA = REPO.parent / "shared" / "data"
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A seeded generator: every test run sees the same numbers."""
+    return np.random.default_rng(20261213)
+
+
+@pytest.fixture
+def shared_data() -> Path:
+    """The real measurements beside the checkout (../shared/data)."""
+    if not SHARED_DATA.is_dir():
+        pytest.skip(f"{SHARED_DATA} is not present")
+    return SHARED_DATA
+
+
+def make_measurement(n: int = 500, channels: Channels | None = None, name: str = "synthetic",
+                     seed: int = 1, sha: str | None = None) -> Measurement:
+    """A small random but valid measurement, for store and CLI tests that need no reader."""
+    gen = np.random.default_rng(seed)
+    channels = channels or Channels.rgb()
+    angles = np.column_stack([gen.uniform(0, 1.4, n), np.zeros(n), gen.uniform(0, 1.4, n),
+                              gen.uniform(-np.pi, np.pi, n)])
+    values = gen.uniform(0, 2, (n, len(channels)))
+    valid = gen.random((n, len(channels))) > 0.05
+    values[~valid] = 0.0
+    source = SourceInfo(file_name=f"{name}.csv", format="csv", sha256=sha or f"{seed:064x}")
+    return Measurement(name=name, angles=angles, values=values, valid=valid, channels=channels,
+                       source=source, metadata={"SAMPLE_NAME": name, "NOTE": "made by a test"})

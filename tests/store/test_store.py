@@ -1,0 +1,145 @@
+"""The SQLite store: schema, round trips, transactions, duplicates, fits."""
+
+from __future__ import annotations
+
+import sqlite3
+
+import numpy as np
+import pytest
+
+from brdfdb.errors import NotFoundError, StoreError
+from brdfdb.measurement import Channels
+from brdfdb.store import Store, arrays
+from brdfdb.store.schema import SCHEMA_VERSION
+from tests.conftest import make_measurement
+
+
+@pytest.fixture
+def store(tmp_path):
+    with Store(tmp_path / "s.sqlite") as s:
+        yield s
+
+
+def dump(path) -> list:
+    """Every row of every table: the whole observable state of a store file."""
+    conn = sqlite3.connect(path)
+    tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table' ORDER BY name")]
+    state = [(t, sorted(conn.execute(f"SELECT * FROM {t}").fetchall())) for t in tables]
+    conn.close()
+    return state
+
+
+def test_new_store_has_schema_version_wal_and_foreign_keys(tmp_path):
+    path = tmp_path / "s.sqlite"
+    Store(path).close()
+    conn = sqlite3.connect(path)
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+    assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+    assert {"measurements", "metadata", "sample_arrays", "fits", "fit_arrays"} <= tables
+
+
+def test_round_trip_is_exact(store):
+    m = make_measurement(channels=Channels.spectral([400, 410, 420]))
+    store.ingest(m)
+    back = store.load(m.name)
+    np.testing.assert_array_equal(back.angles, m.angles)
+    np.testing.assert_array_equal(back.values, m.values)
+    np.testing.assert_array_equal(back.valid, m.valid)
+    assert back.channels == m.channels
+    assert back.metadata == m.metadata
+    assert back.source.sha256 == m.source.sha256
+
+
+def test_catalogue_is_plain_sql(store):
+    m = make_measurement()
+    store.ingest(m)
+    conn = sqlite3.connect(store.path)
+    row = conn.execute("SELECT name, format, channel_kind, rgb_space, n_samples, n_masked FROM measurements")
+    assert row.fetchone() == (m.name, "csv", "rgb", "sRGB", m.n_samples, m.n_masked)
+    meta = conn.execute("SELECT key, value FROM metadata ORDER BY ord").fetchall()
+    assert meta == list(m.metadata.items())
+
+
+def test_same_bytes_twice_is_a_duplicate_not_a_copy(store):
+    store.ingest(make_measurement(name="a", sha="ab" * 32))
+    outcome = store.ingest(make_measurement(name="b", sha="ab" * 32))
+    assert outcome.status == "duplicate" and outcome.existing_name == "a"
+    assert store.names() == ["a"]
+
+
+def test_name_clash_is_an_error_unless_replace(store):
+    store.ingest(make_measurement(name="a", seed=1))
+    with pytest.raises(StoreError, match="exists already"):
+        store.ingest(make_measurement(name="a", seed=2))
+    assert store.ingest(make_measurement(name="a", seed=2), replace=True).status == "replaced"
+    assert store.load("a").source.sha256 == f"{2:064x}"
+
+
+def test_failed_ingest_leaves_store_unchanged(store, monkeypatch):
+    store.ingest(make_measurement(name="kept", seed=1))
+    before = dump(store.path)
+    calls = {"n": 0}
+    real_encode = arrays.encode
+
+    def failing_encode(array):
+        calls["n"] += 1
+        if calls["n"] == 3:  # fail half way through writing the arrays
+            raise OSError("simulated failure")
+        return real_encode(array)
+
+    monkeypatch.setattr(arrays, "encode", failing_encode)
+    with pytest.raises(OSError):
+        store.ingest(make_measurement(name="broken", seed=2))
+    assert dump(store.path) == before
+
+
+def test_missing_name_suggests_close_ones(store):
+    store.ingest(make_measurement(name="garnet_red"))
+    with pytest.raises(NotFoundError, match="garnet_red"):
+        store.load("garnet_rd")
+
+
+def test_fits_round_trip_and_cascade_on_remove(store):
+    m = make_measurement(name="a")
+    store.ingest(m)
+    record = {"model": "lambert1760:default", "metric": "ngan2005", "error": 0.5, "params": {"kd": [0.1]}}
+    trace = np.array([[0.0, 1, 1.0], [0.1, 10, 0.5]])
+    fit_id = store.save_fit("a", record, {"trace": trace})
+    (fit,) = store.fits("a")
+    assert fit["id"] == fit_id and fit["params"] == {"kd": [0.1]}
+    np.testing.assert_array_equal(store.fit_arrays(fit_id)["trace"], trace)
+    store.save_fit("a", dict(record, error=0.4), {})  # same model+metric: replaced, not added
+    assert [f["error"] for f in store.fits("a")] == [0.4]
+    store.remove("a")
+    conn = sqlite3.connect(store.path)
+    assert conn.execute("SELECT COUNT(*) FROM fits").fetchone()[0] == 0
+    assert conn.execute("SELECT COUNT(*) FROM fit_arrays").fetchone()[0] == 0
+
+
+def test_nan_parameters_are_never_stored(store):
+    store.ingest(make_measurement(name="a"))
+    with pytest.raises(ValueError):
+        store.save_fit("a", {"model": "x:y", "metric": "m", "error": float("nan")}, {})
+    assert store.fits("a") == []
+
+
+def test_read_only_store_fails_cleanly(tmp_path):
+    path = tmp_path / "s.sqlite"
+    with Store(path) as s:
+        s.ingest(make_measurement(name="a"))
+    before = dump(path)
+    with Store(path, read_only=True) as ro:
+        assert ro.names() == ["a"]
+        with pytest.raises(StoreError, match="read-only"):
+            ro.ingest(make_measurement(name="b", seed=5))
+    assert dump(path) == before
+
+
+def test_not_a_store(tmp_path):
+    bad = tmp_path / "x.sqlite"
+    bad.write_bytes(b"this is not sqlite" * 100)
+    with pytest.raises(StoreError, match="not a usable brdfdb store"):
+        Store(bad)
+    with pytest.raises(StoreError, match="is a directory"):
+        Store(tmp_path)
