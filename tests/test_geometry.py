@@ -1,0 +1,56 @@
+"""Frames and Rusinkiewicz coordinates (checked against their defining identities)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from brdfdb.geometry import (
+    above_horizon,
+    angles_to_directions,
+    directions_to_angles,
+    from_half_diff,
+    normalize,
+    to_half_diff,
+)
+
+
+def random_pairs(rng, n=2000):
+    wi = normalize(rng.normal(size=(n, 3)) * [1, 1, 0] + [0, 0, 1] * rng.uniform(0.05, 1, (n, 1)))
+    wo = normalize(rng.normal(size=(n, 3)) * [1, 1, 0] + [0, 0, 1] * rng.uniform(0.05, 1, (n, 1)))
+    return wi, wo
+
+
+def test_half_diff_round_trip(rng):
+    wi, wo = random_pairs(rng)
+    th, ph, td, pd = to_half_diff(wi, wo)
+    wi2, wo2 = from_half_diff(th, ph, td, pd)
+    np.testing.assert_allclose(wi2, wi, atol=1e-12)
+    np.testing.assert_allclose(wo2, wo, atol=1e-12)
+
+
+def test_half_diff_definitions(rng):
+    """theta_h is the angle of the half vector; theta_d the angle between wi and it (Rusinkiewicz 1998)."""
+    wi, wo = random_pairs(rng)
+    th, _, td, _ = to_half_diff(wi, wo)
+    h = normalize(wi + wo)
+    np.testing.assert_allclose(np.cos(th), h[:, 2], atol=1e-12)
+    np.testing.assert_allclose(np.cos(td), np.sum(wi * h, axis=1), atol=1e-12)
+
+
+def test_zero_half_vector_stays_finite():
+    wi = np.array([[0.6, 0.0, 0.8]])
+    values = to_half_diff(wi, -wi)
+    assert all(np.isfinite(v).all() for v in values)
+
+
+def test_angles_round_trip(rng):
+    wi, wo = random_pairs(rng)
+    wi2, wo2 = angles_to_directions(directions_to_angles(wi, wo))
+    np.testing.assert_allclose(wi2, wi, atol=1e-12)
+    np.testing.assert_allclose(wo2, wo, atol=1e-12)
+
+
+def test_horizon_mask():
+    up, flat, down = [0, 0, 1.0], [1.0, 0, 0], [0, 0.6, -0.8]
+    mask = above_horizon(np.array([up, up, flat, down]), np.array([up, flat, up, up]))
+    assert mask.tolist() == [True, False, False, False]
