@@ -1,0 +1,446 @@
+"""ASTM E1392 goniometric text files (reader and writer).
+
+Format: ASTM E1392-96, "Standard Practice for Angle Resolved Optical Scatter Measurements on
+Specular or Diffuse Surfaces", as written by the Cornell/Kodak gonioreflectometer (see
+``shared/data/README.md``)::
+
+    SAMPLE_NAME Cayman Metallic        <- header: ``KEY value`` lines, blank lines allowed
+    NUM_POINTS 1439
+    VARS theta_i,phi_i,theta_s,phi_s,400nm,...,700nm
+
+    0.872665,0.000000,0.573513,0.000000,0.000874,...   <- NUM_POINTS comma-separated rows
+
+``VARS`` names the columns in any order. Outgoing angles may be called ``theta_s``/``phi_s``,
+``theta_r``/``phi_r``, ``theta_o``/``phi_o`` or ``theta_v``/``phi_v``. Value columns are
+wavelengths (``400nm``, ``400``, ``400.5 nm``) -> spectral channels, or ``R,G,B`` /
+``red,green,blue`` in any order -> linear RGB, or any other names -> named channels.
+Both directions point away from the surface (phi_i = 0, mirror at phi_s = 180 deg), which is
+DESIGN.md's wi/wo frame, so angles are taken as they are.
+
+Angle unit, in order of precedence:
+
+1. the ``angle_unit`` reader option (``"degrees"``/``"radians"``);
+2. a unit in the ``VARS`` names: ``theta_i_deg``, ``theta_i deg``, ``theta_i(deg)``,
+   ``theta_i[rad]`` (``deg``, ``degree(s)``, ``rad``, ``radian(s)``);
+3. a header key ``ANGLE_UNIT``, ``ANGLE_UNITS``, ``ANGLES``, ``UNITS`` or ``UNIT`` whose value
+   contains one of those words (a ``UNITS 1/sr`` line is ignored);
+4. otherwise decided from the values (:func:`decide_angle_unit`), recorded as not stated.
+
+Every header line is kept verbatim in ``metadata`` (a repeated key keeps all its values,
+joined with newlines). Negative, NaN and infinite values are invalid (masked); their count is
+``metadata["brdfdb.masked_count"]``.
+
+The text-table helpers here (number parsing with line/column errors, angle units and ranges,
+channel names) are shared with :mod:`brdfdb.io.gonio_csv`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from brdfdb.errors import BrdfdbError, FormatError
+from brdfdb.measurement import Channels, Measurement, SourceInfo, mask_invalid
+from brdfdb.safemath import FloatArray
+
+FORMAT = "astm"
+EXTENSIONS = (".astm",)
+
+#: Printed angles are rounded (Cornell prints 6 decimals: pi/2 -> 1.570796, pi -> 3.141593),
+#: so range checks allow this much slack in radians before refusing a value.
+ANGLE_TOL_RAD = 1e-5
+
+#: Metadata key for the number of masked (sample, channel) entries.
+MASKED_COUNT_KEY = "brdfdb.masked_count"
+
+#: Column roles, in Measurement.angles order.
+ANGLE_ROLES = ("theta_i", "phi_i", "theta_o", "phi_o")
+
+_UNIT_WORDS = {"deg": "degrees", "degree": "degrees", "degrees": "degrees",
+               "rad": "radians", "radian": "radians", "radians": "radians"}
+_UNIT_RE = r"(deg|degrees?|rad|radians?)"
+_ANGLE_NAME = re.compile(
+    r"^(theta|phi)[_ ]?(i|in|s|r|o|out|v)"
+    rf"(?:[_ ]*{_UNIT_RE}|\s*\[\s*{_UNIT_RE}\s*\]|\s*\(\s*{_UNIT_RE}\s*\))?$",
+    re.IGNORECASE,
+)
+_OUT_SUFFIXES = {"s", "r", "o", "out", "v"}
+_WAVELENGTH_NAME = re.compile(r"^(\d+(?:\.\d*)?)\s*(?:nm)?$", re.IGNORECASE)
+_NUMBER = re.compile(r"^[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|nan|inf|infinity)$", re.IGNORECASE)
+_UNIT_KEYS = {"ANGLE_UNIT", "ANGLE_UNITS", "ANGLES", "UNITS", "UNIT"}
+_UNIT_IN_TEXT = re.compile(r"\b(deg|degrees?|rad|radians?)\b", re.IGNORECASE)
+
+
+# ---------------------------------------------------------------------------------------------
+# Shared text-table helpers (also used by brdfdb.io.gonio_csv)
+
+
+def decode_text(data: bytes, source: str, what: str) -> str:
+    """Bytes -> str (UTF-8, else Latin-1); a NUL byte means a binary file, refused."""
+    nul = data.find(b"\x00")
+    if nul >= 0:
+        raise FormatError(source, f"byte {nul}", f"binary data (NUL byte); expected {what} text")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")  # lab software often writes Latin-1 headers
+
+
+def is_number(field: str) -> bool:
+    """Does a field look like a decimal number (nan/inf included)?"""
+    return _NUMBER.match(field.strip()) is not None
+
+
+def parse_number_rows(rows: list[list[str]], line_numbers: list[int], columns: list[str],
+                      source: str) -> FloatArray:
+    """(N, len(columns)) float64 from rows of text fields, with line/column errors.
+
+    Every row must have exactly ``len(columns)`` fields. The fast path lets numpy convert all
+    fields at once; only when that fails are the fields checked one by one to name the culprit.
+    """
+    ncol = len(columns)
+    for fields, line in zip(rows, line_numbers, strict=True):
+        if len(fields) != ncol:
+            raise FormatError(source, f"line {line}", f"expected {ncol} fields, found {len(fields)}")
+    flat = [f for fields in rows for f in fields]
+    if not flat:
+        return np.zeros((0, ncol))
+    if not any("_" in f for f in flat):  # numpy (like float()) would accept 1_000
+        try:
+            return np.asarray(flat).astype(np.float64).reshape(len(rows), ncol)
+        except ValueError:
+            pass
+    for fields, line in zip(rows, line_numbers, strict=True):
+        for j, f in enumerate(fields):
+            if not is_number(f):
+                raise FormatError(source, f"line {line}, column {j + 1} ({columns[j]})",
+                                  f"expected a number, found {f.strip()[:40]!r}")
+    raise FormatError(source, None, "unparseable number")  # unreachable: a field failed above
+
+
+def unit_word(word: str | None) -> str | None:
+    """'deg'/'Radians'/... -> 'degrees'/'radians' (None stays None)."""
+    return None if word is None else _UNIT_WORDS[word.lower()]
+
+
+def unit_in_text(text: str) -> str | None:
+    """The angle unit named in free text (``degrees``, ``rad``...), None if none; both -> None."""
+    found = {unit_word(w) for w in _UNIT_IN_TEXT.findall(text)}
+    return found.pop() if len(found) == 1 else None
+
+
+def parse_angle_name(name: str) -> tuple[str, str | None] | None:
+    """('theta_o', 'degrees') for 'theta_s_deg'; None if the column is not an angle."""
+    m = _ANGLE_NAME.match(name.strip())
+    if m is None:
+        return None
+    kind, side = m.group(1).lower(), m.group(2).lower()
+    role = f"{kind}_{'o' if side in _OUT_SUFFIXES else 'i'}"
+    word = m.group(3) or m.group(4) or m.group(5)
+    return role, unit_word(word)
+
+
+@dataclass
+class ColumnPlan:
+    """Which column holds each angle role and each channel, and what the names said."""
+
+    angle_cols: list[int]  # column index of theta_i, phi_i, theta_o, phi_o
+    channel_cols: list[int]  # column index of each channel, in Channels order
+    channels: Channels
+    unit: str | None  # unit stated by the column names, if any
+
+
+def plan_columns(names: list[str], source: str, where: str) -> ColumnPlan:
+    """Sort header column names into the four angles and the channels."""
+    roles: dict[str, int] = {}
+    units: set[str] = set()
+    others: list[int] = []
+    for j, name in enumerate(names):
+        parsed = parse_angle_name(name)
+        if parsed is None:
+            others.append(j)
+            continue
+        role, unit = parsed
+        if role in roles:
+            raise FormatError(source, where, f"two columns for {role}: {names[roles[role]]!r} and {name!r}")
+        roles[role] = j
+        if unit:
+            units.add(unit)
+    missing = [r for r in ANGLE_ROLES if r not in roles]
+    if missing:
+        raise FormatError(source, where, f"no {', '.join(missing)} column; expected theta_i, phi_i, "
+                          "theta_o (or theta_s/theta_r), phi_o (or phi_s/phi_r)")
+    if len(units) > 1:
+        raise FormatError(source, where, "angle columns disagree on the unit (degrees and radians)")
+    if not others:
+        raise FormatError(source, where, "no channel columns after the angles; expected wavelengths "
+                          "(e.g. 550nm) or channel names (e.g. R,G,B)")
+    channels, order = channels_from_names([names[j] for j in others], source, where)
+    return ColumnPlan([roles[r] for r in ANGLE_ROLES], [others[k] for k in order], channels,
+                      units.pop() if units else None)
+
+
+def channels_from_names(names: list[str], source: str, where: str) -> tuple[Channels, list[int]]:
+    """Channels for value-column names, and the column order that matches them.
+
+    All wavelengths -> spectral, sorted by wavelength; exactly R,G,B or red,green,blue (any
+    order, any case) -> RGB; anything else -> named channels in file order.
+    """
+    stripped = [n.strip() for n in names]
+    if len({n.lower() for n in stripped}) != len(stripped):
+        raise FormatError(source, where, f"repeated channel column in {','.join(stripped)}")
+    matches = [_WAVELENGTH_NAME.match(n) for n in stripped]
+    if all(matches):
+        wl = [float(m.group(1)) for m in matches if m]
+        if len(set(wl)) != len(wl):
+            raise FormatError(source, where, "the same wavelength appears twice")
+        order = sorted(range(len(wl)), key=wl.__getitem__)
+        return Channels.spectral([wl[k] for k in order]), order
+    lower = [n.lower() for n in stripped]
+    for rgb in (["r", "g", "b"], ["red", "green", "blue"]):
+        if sorted(lower) == sorted(rgb):
+            return Channels.rgb(), [lower.index(c) for c in rgb]
+    return Channels(names=tuple(stripped)), list(range(len(stripped)))
+
+
+def decide_angle_unit(theta: FloatArray, phi: FloatArray, source: str) -> str:
+    """Radians or degrees from the values, for files that do not say.
+
+    Radians if every |theta| <= pi/2 and every |phi| <= 2 pi (plus rounding slack ANGLE_TOL_RAD);
+    degrees if some |theta| exceeds 2 pi (no radian polar angle can). Anything in between (e.g.
+    theta up to 1.6 with phi up to 180) could be either, so the file must state its unit.
+    """
+    t = float(np.max(np.abs(theta), initial=0.0))
+    p = float(np.max(np.abs(phi), initial=0.0))
+    if t <= math.pi / 2 + ANGLE_TOL_RAD and p <= 2 * math.pi + ANGLE_TOL_RAD:
+        return "radians"
+    if t > 2 * math.pi + ANGLE_TOL_RAD:
+        return "degrees"
+    raise FormatError(source, None, f"cannot tell whether angles are degrees or radians (largest "
+                      f"|theta| {t:g}, largest |phi| {p:g}); state the unit in the file or pass angle_unit")
+
+
+def angles_in_radians(raw: FloatArray, unit: str, line_numbers: list[int], names: list[str],
+                      source: str) -> FloatArray:
+    """(N, 4) [theta_i, phi_i, theta_o, phi_o] in the file's unit -> radians, range-checked.
+
+    theta must be in [0, 90 deg] and phi in [-360, 360 deg] (rounding slack allowed, theta then
+    clipped into range); NaN or infinite angles are refused. ``names`` are the file's column
+    names for the four roles, for messages.
+    """
+    rad = np.radians(raw) if unit == "degrees" else raw.copy()
+    limits = [(0.0, math.pi / 2), (-2 * math.pi, 2 * math.pi)] * 2
+    for k, (lo, hi) in enumerate(limits):
+        col = rad[:, k]
+        bad = ~np.isfinite(col) | (col < lo - ANGLE_TOL_RAD) | (col > hi + ANGLE_TOL_RAD)
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            shown = f"{raw[i, k]:g} {unit}"
+            rng = f"[{math.degrees(lo):g}, {math.degrees(hi):g}] degrees"
+            raise FormatError(source, f"line {line_numbers[i]} ({names[k]})",
+                              f"angle {shown} is not in {rng}")
+    rad[:, 0] = np.clip(rad[:, 0], 0.0, math.pi / 2)
+    rad[:, 2] = np.clip(rad[:, 2], 0.0, math.pi / 2)
+    return rad
+
+
+def check_angle_unit_option(value: object, source: str) -> str | None:
+    """The ``angle_unit`` reader option: None/'auto' -> None, else 'degrees' or 'radians'."""
+    if value is None or value == "auto":
+        return None
+    if isinstance(value, str) and value.lower() in _UNIT_WORDS:
+        return unit_word(value)
+    raise BrdfdbError(f"{source}: angle_unit must be 'degrees', 'radians' or 'auto', not {value!r}")
+
+
+def check_options(options: dict, allowed: set[str], source: str) -> None:
+    """Refuse reader options that this reader does not know (a typo would be silently ignored)."""
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise BrdfdbError(f"{source}: unknown reader option(s) {', '.join(unknown)}; "
+                          f"known: {', '.join(sorted(allowed)) or 'none'}")
+
+
+def masked_values(raw: FloatArray) -> tuple[FloatArray, np.ndarray, int]:
+    """(clean values, valid mask, number masked) via measurement.mask_invalid."""
+    values, valid = mask_invalid(raw)
+    return values, valid, int(valid.size - np.count_nonzero(valid))
+
+
+def fmt_float(x: float) -> str:
+    """Shortest text that reads back to exactly the same float64 (Python repr)."""
+    return repr(float(x))
+
+
+# ---------------------------------------------------------------------------------------------
+# ASTM reader
+
+
+@dataclass
+class _Parsed:
+    header: list[tuple[int, str, str]]  # (line, key, value)
+    vars_line: int
+    names: list[str]
+    rows: list[list[str]]
+    row_lines: list[int]
+
+
+def sniff(head: bytes) -> bool:
+    """An ASTM file has a ``VARS`` (or ``NUM_POINTS``) header line among its first lines."""
+    if b"\x00" in head:
+        return False
+    text = head.decode("latin-1")
+    return re.search(r"^\s*(VARS|NUM_POINTS)[ \t]", text, re.MULTILINE) is not None
+
+
+def _split_fields(line: str) -> list[str]:
+    """Comma-separated fields (whitespace-separated if the line has no comma)."""
+    fields = line.split(",") if "," in line else line.split()
+    if len(fields) > 1 and fields[-1].strip() == "":
+        fields = fields[:-1]  # tolerate one trailing comma
+    return [f.strip() for f in fields]
+
+
+def _is_data_line(line: str) -> bool:
+    return is_number(_split_fields(line)[0])
+
+
+def _parse_lines(text: str, source: str) -> _Parsed:
+    header: list[tuple[int, str, str]] = []
+    vars_line = 0
+    names: list[str] = []
+    rows: list[list[str]] = []
+    row_lines: list[int] = []
+    for n, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        if rows or _is_data_line(line):
+            if not vars_line:
+                raise FormatError(source, f"line {n}", "data row before any VARS line; expected "
+                                  "'VARS theta_i,phi_i,theta_s,phi_s,<channels>' in the header")
+            rows.append(_split_fields(line))
+            row_lines.append(n)
+            continue
+        parts = line.strip().split(None, 1)
+        key, value = parts[0], parts[1].strip() if len(parts) > 1 else ""
+        header.append((n, key, value))
+        if key.upper() == "VARS":
+            if vars_line:
+                raise FormatError(source, f"line {n}", f"second VARS line (first on line {vars_line})")
+            vars_line, names = n, _split_fields(value)
+    if not vars_line:
+        raise FormatError(source, None, "no VARS line; expected 'VARS theta_i,phi_i,theta_s,phi_s,"
+                          "<channels>' before the data")
+    return _Parsed(header, vars_line, names, rows, row_lines)
+
+
+def _header_metadata(header: list[tuple[int, str, str]]) -> dict[str, str]:
+    meta: dict[str, str] = {}
+    for _, key, value in header:
+        meta[key] = f"{meta[key]}\n{value}" if key in meta else value
+    return meta
+
+
+def _check_num_points(p: _Parsed, source: str) -> None:
+    for line, key, value in p.header:
+        if key.upper() != "NUM_POINTS":
+            continue
+        if not re.fullmatch(r"\d+", value):
+            raise FormatError(source, f"line {line}", f"NUM_POINTS must be a whole number, found {value!r}")
+        if int(value) != len(p.rows):
+            span = f" (lines {p.row_lines[0]}-{p.row_lines[-1]})" if p.rows else ""
+            raise FormatError(source, f"line {line}", f"NUM_POINTS says {int(value)} but the file has "
+                              f"{len(p.rows)} data rows{span}")
+
+
+def _stated_unit(p: _Parsed, plan: ColumnPlan, option: str | None, source: str) -> str | None:
+    """The unit the reader option, the VARS names or a header key states (None if none)."""
+    if option:
+        return option
+    header_unit = None
+    for line, key, value in p.header:
+        if key.upper() in _UNIT_KEYS and (u := unit_in_text(value)):
+            if header_unit and u != header_unit:
+                raise FormatError(source, f"line {line}",
+                                  f"{key} says {u} but an earlier line says {header_unit}")
+            header_unit = u
+    if plan.unit and header_unit and plan.unit != header_unit:
+        raise FormatError(source, f"line {p.vars_line}",
+                          f"VARS names say {plan.unit} but the header says {header_unit}")
+    return plan.unit or header_unit
+
+
+def read(data: bytes, source: str, **options: object) -> Measurement:
+    """Parse an ASTM E1392 file (see the module docstring). Option: ``angle_unit``."""
+    check_options(options, {"angle_unit"}, source)
+    option_unit = check_angle_unit_option(options.get("angle_unit"), source)
+    p = _parse_lines(decode_text(data, source, "ASTM E1392"), source)
+    _check_num_points(p, source)
+    plan = plan_columns(p.names, source, f"line {p.vars_line} (VARS)")
+    if not p.rows:
+        raise FormatError(source, None, "no data rows after the header")
+    table = parse_number_rows(p.rows, p.row_lines, p.names, source)
+    raw_angles = table[:, plan.angle_cols]
+    unit = _stated_unit(p, plan, option_unit, source)
+    stated = unit is not None
+    if unit is None:
+        unit = decide_angle_unit(raw_angles[:, [0, 2]], raw_angles[:, [1, 3]], source)
+    angles = angles_in_radians(raw_angles, unit, p.row_lines, [p.names[j] for j in plan.angle_cols], source)
+    values, valid, n_masked = masked_values(table[:, plan.channel_cols])
+    meta = _header_metadata(p.header)
+    meta[MASKED_COUNT_KEY] = str(n_masked)
+    return Measurement(
+        name=Path(source).stem, angles=angles, values=values, valid=valid, channels=plan.channels,
+        source=SourceInfo(file_name=Path(source).name, format=FORMAT, angle_unit=unit,
+                          angle_unit_stated=stated),
+        metadata=meta, description=meta.get("SAMPLE_NAME", "").split("\n")[0],
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# ASTM writer
+
+#: Header keys the writer regenerates (or drops, as the angles are always written in radians).
+_REGENERATED = {"NUM_POINTS", "VARS"} | _UNIT_KEYS
+
+#: Written for invalid entries: negative, so that the mask survives a round trip.
+INVALID_VALUE = -1.0
+
+
+def _header_lines(m: Measurement) -> list[str]:
+    lines = []
+    for key, value in m.metadata.items():
+        if key.startswith("brdfdb.") or key.upper() in _REGENERATED:
+            continue
+        token = re.sub(r"\s+", "_", key.strip()) or "KEY"
+        lines += [f"{token} {v}".rstrip() for v in value.split("\n")]
+    if "SAMPLE_NAME" not in m.metadata and m.description:
+        lines.append(f"SAMPLE_NAME {m.description.splitlines()[0]}")
+    return lines
+
+
+def _channel_names(ch: Channels) -> list[str]:
+    if ch.wavelengths_nm is not None:
+        return [f"{w:g}nm" for w in ch.wavelengths_nm]
+    bad = [n for n in ch.names if not n or re.search(r"[\s,]", n)]
+    if bad:
+        raise BrdfdbError(f"cannot write channel name {bad[0]!r} to ASTM (no commas or spaces allowed)")
+    return list(ch.names)
+
+
+def write(m: Measurement) -> bytes:
+    """ASTM E1392 text of a measurement: header from metadata, angles in radians.
+
+    Values are written with repr (shortest exact float64 text), so reading the file back gives
+    the same angles and values bit for bit; invalid entries are written as -1.
+    """
+    names = ["theta_i", "phi_i", "theta_s", "phi_s", *_channel_names(m.channels)]
+    lines = _header_lines(m)
+    lines += [f"NUM_POINTS {m.n_samples}", f"VARS {','.join(names)}", ""]
+    table = np.concatenate([m.angles, np.where(m.valid, m.values, INVALID_VALUE)], axis=1)
+    lines += [",".join(map(repr, row)) for row in table.tolist()]
+    return ("\n".join(lines) + "\n").encode("utf-8")
