@@ -8,7 +8,11 @@ from __future__ import annotations
 from brdfdb.errors import BrdfdbError
 from brdfdb.models.base import Geometry, Model, Param
 
-_MODULES: tuple[str, ...] = ()
+_MODULES: tuple[str, ...] = (
+    "lambert1760",
+    "phong1975",
+    "blinn1977",
+)
 
 __all__ = ["Geometry", "Model", "Param", "all_models", "get_model"]
 

@@ -1,0 +1,97 @@
+"""Blinn-Phong: Phong's lobe on the half vector (heuristic), as a BRDF.
+
+References
+----------
+J. F. Blinn, "Models of Light Reflection for Computer Synthesized Pictures", SIGGRAPH 1977,
+Sec. "The Phong model" and distribution D1 = cos^c(alpha), alpha the angle between the normal N
+and the half vector H = (L + V) / |L + V|.
+T. Akenine-Moller, E. Haines, N. Hoffman, *Real-Time Rendering*, 3rd ed., 2008, Sec. 7.6,
+eq. (7.48): the normalisation (n + 8) / (8 pi).
+
+BRDF form used here (both variants; Blinn's cos(i) belongs to the rendering equation):
+
+* ``classic``:    f = kd / pi + ks (N.H)^n
+* ``normalized``: f = kd / pi + ks (n + 8) / (8 pi) (N.H)^n
+
+Both are reciprocal (H is symmetric in wi and wo). For wi = -wo the half vector is zero; both
+directions cannot then be above the horizon, so the shared mask already returns 0 there.
+``classic`` is not energy-normalised: ks is the lobe's peak in sr^-1. In ``normalized`` the
+(n + 8) / (8 pi) factor is an approximation: with ks = 1 the directional albedo is exactly 1
+at n = 0 and tends to 1 for large n at normal incidence, but it peaks at 1.075 near n = 10 at
+normal incidence (and falls below 1 away from it), so kd + ks <= 1 conserves energy only to
+within about 8 %.
+
+Parameters
+----------
+========  ======  =========  =======  ==========================================================
+name      unit    bounds     default  guide
+========  ======  =========  =======  ==========================================================
+kd        1       [0, 1]     0.5      per channel, linear: diffuse albedo (see lambert1760)
+ks        sr^-1   [0, 1e6]   1        ``classic``: per channel, linear; peak of the lobe above kd/pi
+ks        1       [0, 1]     0.5      ``normalized``: per channel, linear; about the specular albedo
+n         1       [0, 1e6]   10       shared, log scale: 1-10 broad sheen, 100-1000 glossy
+                                      plastic/paint, 1e4 and above near mirror (a Blinn n is
+                                      about 4 times the Phong n of the same highlight)
+========  ======  =========  =======  ==========================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar
+
+import mpmath
+import numpy as np
+
+from brdfdb.models.base import Geometry, Model, ParamValues
+from brdfdb.models.lambert1760 import KD, above_horizon_mp, channels_mp, diffuse_basis
+from brdfdb.models.phong1975 import KS_ALBEDO, KS_PEAK, N_EXPONENT, lobe_mp, shared_scalar
+from brdfdb.safemath import FloatArray, spow
+
+
+class _BlinnPhong(Model):
+    name = "blinn1977"
+    category = "heuristic"
+    normalized: ClassVar[bool]
+
+    def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
+        n = shared_scalar(params, "n")
+        scale = (n + 8.0) / (8.0 * np.pi) if self.normalized else 1.0
+        lobe = np.where(geom.mask, spow(geom.cos_h, n), 0.0)
+        if scale != 1.0:
+            lobe *= scale
+        return {"kd": diffuse_basis(geom), "ks": lobe[:, None]}
+
+    def reference_mp(self, params: ParamValues, wi: Sequence[float], wo: Sequence[float]) -> list:
+        """kd/pi + ks [(n+8)/(8 pi)] (N.H)^n from the exact float inputs, in mpmath."""
+        count, ch = channels_mp(params, ["kd", "ks"])
+        if not above_horizon_mp(wi, wo):
+            return [mpmath.mpf(0)] * count
+        h = [mpmath.mpf(float(a)) + mpmath.mpf(float(b)) for a, b in zip(wi, wo, strict=True)]
+        norm = mpmath.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2)
+        cos_h = h[2] / norm if norm > 0 else mpmath.mpf(0)
+        return [kd / mpmath.pi + ks * lobe_mp(cos_h, params, self.normalized, 8)
+                for kd, ks in zip(ch["kd"], ch["ks"], strict=True)]
+
+
+class BlinnPhongClassic(_BlinnPhong):
+    """f = kd/pi + ks (N.H)^n, Blinn 1977 (distribution D1) in BRDF form; not energy-normalised."""
+
+    variant = "classic"
+    title = "Blinn-Phong (classic)"
+    reference = "Blinn, SIGGRAPH 1977, D1 = (N.H)^c; BRDF f = kd/pi + ks (N.H)^n"
+    normalized = False
+    params = (KD, KS_PEAK, N_EXPONENT)
+
+
+class BlinnPhongNormalized(_BlinnPhong):
+    """f = kd/pi + ks (n+8)/(8 pi) (N.H)^n (Real-Time Rendering 3rd ed., eq. 7.48); approximate."""
+
+    variant = "normalized"
+    title = "Blinn-Phong (normalised, (n+8)/(8 pi))"
+    reference = "Blinn, SIGGRAPH 1977; normalisation (n+8)/(8 pi), Akenine-Moller et al., RTR3 eq. 7.48"
+    normalized = True
+    params = (KD, KS_ALBEDO, N_EXPONENT)
+
+
+VARIANTS = (BlinnPhongClassic, BlinnPhongNormalized)

@@ -1,0 +1,180 @@
+"""Phong's specular highlight around the mirror direction (heuristic), as a BRDF.
+
+References
+----------
+B. T. Phong, "Illumination for Computer Generated Pictures", CACM 18(6), 311-317, 1975,
+eq. (1)-(2): I = Ia + kd cos(i) + W(i) cos^n(s), with s the angle between the mirror direction
+R of the light and the view direction V.
+R. R. Lewis, "Making Shaders More Physically Plausible", Computer Graphics Forum 13(2), 1994,
+Sec. 3: the normalisation (n + 2) / (2 pi) of the lobe.
+
+BRDF form used here (both variants): the cos(i) of Phong's illumination equation is the
+cos(theta_i) of the rendering equation, not part of f, so
+
+* ``classic``:    f = kd / pi + ks (R.V)^n
+* ``normalized``: f = kd / pi + ks (n + 2) / (2 pi) (R.V)^n
+
+with R.V clamped at 0 and R = (-x, -y, z) the mirror of wi about the normal. Both are
+reciprocal (R.V is symmetric in wi and wo). ``classic`` is *not* energy-normalised: its ks is the
+peak value in sr^-1 and the specular albedo at normal incidence is 2 pi ks / (n + 2).
+``normalized`` makes ks the specular albedo at normal incidence (exactly; lower elsewhere, as
+the horizon cuts the lobe), so kd + ks <= 1 conserves energy. Phong's ambient term Ia is a
+stand-in for indirect light, a property of the scene and not of the surface: it has no place in
+a BRDF and is left out. Phong's W(i) (constant in practice) becomes the constant ks.
+
+Parameters
+----------
+========  ======  =========  =======  ==========================================================
+name      unit    bounds     default  guide
+========  ======  =========  =======  ==========================================================
+kd        1       [0, 1]     0.5      per channel, linear: diffuse albedo (see lambert1760)
+ks        sr^-1   [0, 1e6]   1        ``classic``: per channel, linear; peak of the lobe above kd/pi
+ks        1       [0, 1]     0.5      ``normalized``: per channel, linear; specular albedo
+n         1       [0, 1e6]   10       shared, log scale: 1-10 broad sheen, 100-1000 glossy
+                                      plastic/paint, 1e4 and above near mirror
+========  ======  =========  =======  ==========================================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import cached_property
+from typing import ClassVar
+
+import mpmath
+import numpy as np
+from numpy.typing import ArrayLike
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.models.base import Geometry, Model, Param, ParamValues
+from brdfdb.models.lambert1760 import KD, above_horizon_mp, channels_mp, diffuse_basis
+from brdfdb.safemath import FloatArray, spow
+
+N_EXPONENT = Param(
+    name="n", unit="1", lower=0.0, upper=1e6, default=10.0, per_channel=False, log_scale=True,
+    linear=False, guide="1-10 broad sheen, 100-1000 glossy plastic/paint, 1e4+ near mirror",
+)
+KS_PEAK = Param(
+    name="ks", unit="sr^-1", lower=0.0, upper=1e6, default=1.0, per_channel=True, log_scale=False,
+    linear=True, guide="lobe peak in sr^-1; specular albedo at normal incidence is 2 pi ks/(n+2)",
+)
+KS_ALBEDO = Param(
+    name="ks", unit="1", lower=0.0, upper=1.0, default=0.5, per_channel=True, log_scale=False,
+    linear=True, guide="specular albedo at normal incidence; kd + ks <= 1 conserves energy",
+)
+
+#: Relative cancellation (sum |terms| / |dot|) beyond which R.V is recomputed in double-double:
+#: 16 means more than 4 bits lost to cancellation in the naive dot product.
+_CANCELLATION_LIMIT = 16.0
+_SPLITTER = 134217729.0  # 2^27 + 1, Dekker/Veltkamp splitting of a float64
+
+
+def shared_scalar(params: ParamValues, name: str) -> float:
+    """A shared (not per-channel) parameter as one float."""
+    value = np.asarray(params[name], dtype=np.float64)
+    if value.size != 1:
+        raise BrdfdbError(f"parameter {name!r} is shared across channels; give one value, got {value.size}")
+    return float(value.reshape(-1)[0])
+
+
+def _two_product(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """a*b = p + e exactly (Dekker 1971), without FMA."""
+    p = a * b
+    ca, cb = _SPLITTER * a, _SPLITTER * b
+    ah, bh = ca - (ca - a), cb - (cb - b)
+    al, bl = a - ah, b - bh
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+def _compensated_dot(x: FloatArray, y: FloatArray) -> FloatArray:
+    """Row-wise dot of (K, 3) arrays as if in twice the precision (Ogita, Rump & Oishi 2005, Dot2)."""
+    p, s = _two_product(x[:, 0], y[:, 0])
+    for k in (1, 2):
+        h, r = _two_product(x[:, k], y[:, k])
+        t = p + h
+        z = t - p
+        s = s + ((p - (t - z)) + (h - z)) + r
+        p = t
+    return p + s
+
+
+def mirror_cosine(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
+    """R.V for R the mirror of wi, accurate to about 1 ulp even where the terms cancel.
+
+    Near R.V = 0 (e.g. theta_i = 30 deg, theta_o = 60 deg in one plane) the naive dot loses all
+    its digits, which (R.V)^n with small n and kd = 0 exposes directly.
+    """
+    r = np.asarray(wi, dtype=np.float64) * np.array([-1.0, -1.0, 1.0])
+    wo = np.asarray(wo, dtype=np.float64)
+    terms = r * wo
+    dot = terms.sum(axis=1)
+    bad = np.abs(terms).sum(axis=1) > _CANCELLATION_LIMIT * np.abs(dot)
+    if np.any(bad):
+        dot[bad] = _compensated_dot(r[bad], wo[bad])
+    return dot
+
+
+class MirrorGeometry(Geometry):
+    """Geometry whose R.V is computed without cancellation error (see :func:`mirror_cosine`)."""
+
+    @cached_property
+    def cos_r(self) -> FloatArray:
+        return mirror_cosine(self.wi, self.wo)
+
+
+class _Phong(Model):
+    name = "phong1975"
+    category = "heuristic"
+    normalized: ClassVar[bool]
+
+    def prepare(self, wi: ArrayLike, wo: ArrayLike) -> Geometry:
+        return MirrorGeometry(wi, wo)
+
+    def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
+        n = shared_scalar(params, "n")
+        scale = (n + 2.0) / (2.0 * np.pi) if self.normalized else 1.0
+        lobe = np.where(geom.mask, spow(geom.cos_r, n), 0.0)
+        if scale != 1.0:
+            lobe *= scale
+        return {"kd": diffuse_basis(geom), "ks": lobe[:, None]}
+
+    def reference_mp(self, params: ParamValues, wi: Sequence[float], wo: Sequence[float]) -> list:
+        """kd/pi + ks [(n+2)/(2 pi)] max(R.V, 0)^n from the exact float inputs, in mpmath."""
+        count, ch = channels_mp(params, ["kd", "ks"])
+        if not above_horizon_mp(wi, wo):
+            return [mpmath.mpf(0)] * count
+        x = [mpmath.mpf(float(v)) for v in wi]
+        y = [mpmath.mpf(float(v)) for v in wo]
+        return [kd / mpmath.pi + ks * lobe_mp(-x[0] * y[0] - x[1] * y[1] + x[2] * y[2], params,
+                                              self.normalized, 2)
+                for kd, ks in zip(ch["kd"], ch["ks"], strict=True)]
+
+
+def lobe_mp(cosine: mpmath.mpf, params: ParamValues, normalized: bool, k: int) -> mpmath.mpf:
+    """max(cosine, 0)^n, times (n + k) / (k pi) when normalized (k = 2 Phong, 8 Blinn)."""
+    n = mpmath.mpf(shared_scalar(params, "n"))
+    value = mpmath.power(max(cosine, mpmath.mpf(0)), n)  # mpmath: 0**0 = 1
+    return value * (n + k) / (k * mpmath.pi) if normalized else value
+
+
+class PhongClassic(_Phong):
+    """f = kd/pi + ks (R.V)^n, Phong 1975 eq. (2) in BRDF form; not energy-normalised."""
+
+    variant = "classic"
+    title = "Phong (classic)"
+    reference = "Phong, CACM 18(6) 1975, eq. (2); BRDF f = kd/pi + ks (R.V)^n"
+    normalized = False
+    params = (KD, KS_PEAK, N_EXPONENT)
+
+
+class PhongNormalized(_Phong):
+    """f = kd/pi + ks (n+2)/(2 pi) (R.V)^n, Phong's lobe with Lewis' 1994 normalisation."""
+
+    variant = "normalized"
+    title = "Phong (energy-normalised, Lewis 1994)"
+    reference = "Phong, CACM 18(6) 1975, eq. (2); normalisation (n+2)/(2 pi), Lewis, CGF 13(2) 1994"
+    normalized = True
+    params = (KD, KS_ALBEDO, N_EXPONENT)
+
+
+VARIANTS = (PhongClassic, PhongNormalized)
