@@ -274,10 +274,9 @@ def test_huge_claimed_shape_is_refused_without_allocation(good_file: bytes) -> N
 def test_truncated_file(good_file: bytes) -> None:
     # Inside the fixed header, inside a field header, and inside the data of the last fields.
     _expect_format_error(good_file[:15], 14, "truncated")
-    _expect_format_error(good_file[:40], None, "truncated")
-    cut = len(good_file) - 10
-    err = _expect_format_error(good_file[:cut], None, "past the end")
-    assert "byte " in str(err)
+    _expect_format_error(good_file[:40], 38, "truncated while reading the shape of field 'version'")
+    last = list(rgl.parse_tensor_file(good_file, "x").fields.values())[-1]
+    _expect_format_error(good_file[:-10], last.header_at, f"field {last.name!r} claims")
 
 
 def test_missing_and_mistyped_fields(good_file: bytes) -> None:
