@@ -1,0 +1,106 @@
+"""The empirical model: a stored measurement itself, evaluable at any direction pair.
+
+So that reports and comparisons treat a measurement and its fits the same way, a measurement is
+wrapped as a :class:`~brdfdb.models.base.Model` with no parameters. Isotropic data is
+interpolated in Rusinkiewicz (1998) half/difference coordinates, where specular and retro
+features are aligned with the axes:
+
+* on the MERL grid (Matusik et al. 2003), trilinear interpolation between bin centres in index
+  space (the theta_h index is sqrt-spaced, as in the grid), phi_d periodic with period pi;
+* for scattered samples, inverse-distance weighting of the k nearest samples in the embedding
+  (theta_h, theta_d cos phi_d, theta_d sin phi_d), with phi_d folded to [0, pi/2] by reciprocity
+  (phi_d ~ phi_d + pi) and bilateral symmetry (phi_d ~ -phi_d). The embedding keeps theta_d = 0
+  a single point, where phi_d has no meaning. A sample point is reproduced exactly.
+
+Invalid (masked) samples never contribute; where no valid neighbour exists the value is 0.
+Directions below the horizon evaluate to 0 through the shared mask.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.geometry import angles_to_directions, to_half_diff
+from brdfdb.grids import MERL_PHI_D, MERL_SHAPE, MERL_THETA_D, MERL_THETA_H
+from brdfdb.measurement import Measurement
+from brdfdb.models.base import Geometry, Model, ParamValues
+from brdfdb.safemath import FloatArray
+
+#: Neighbours used by inverse-distance weighting of scattered samples.
+NEIGHBOURS = 8
+#: Distances below this (radians, in the embedding) count as "at the sample": exact reproduction.
+SAME_POINT = 1e-9
+
+
+def _embed(wi: FloatArray, wo: FloatArray) -> FloatArray:
+    theta_h, _, theta_d, phi_d = to_half_diff(wi, wo)
+    phi_d = np.mod(phi_d, np.pi)
+    phi_d = np.where(phi_d > np.pi / 2, np.pi - phi_d, phi_d)
+    return np.column_stack([theta_h, theta_d * np.cos(phi_d), theta_d * np.sin(phi_d)])
+
+
+class Empirical(Model):
+    """A measurement as a BRDF (no parameters); build it with :meth:`from_measurement`."""
+
+    name = "empirical"
+    variant = "interpolated"
+    title = "Measurement (interpolated)"
+    category = "empirical"
+    reference = "Rusinkiewicz 1998 half/difference coordinates; MERL grid of Matusik et al. 2003"
+    params = ()
+
+    def __init__(self, measurement: Measurement | None = None) -> None:
+        self.measurement = measurement
+        self._tree = None
+
+    @classmethod
+    def from_measurement(cls, m: Measurement) -> Empirical:
+        return cls(m)
+
+    def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
+        if self.measurement is None:
+            raise BrdfdbError("the empirical model needs a measurement (Empirical.from_measurement)")
+        if self.measurement.grid == "merl":
+            return {None: self._merl_trilinear(geom.wi, geom.wo)}
+        return {None: self._scattered_idw(geom.wi, geom.wo)}
+
+    def _merl_trilinear(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
+        m = self.measurement
+        values = m.values.reshape(*MERL_SHAPE, -1)
+        valid = m.valid.reshape(*MERL_SHAPE, -1).astype(np.float64)
+        theta_h, _, theta_d, phi_d = to_half_diff(wi, wo)
+        # continuous index coordinates, bin centres at integers
+        u = np.clip(np.sqrt(theta_h / (np.pi / 2)) * MERL_THETA_H - 0.5, 0, MERL_THETA_H - 1)
+        v = np.clip(theta_d / (np.pi / 2) * MERL_THETA_D - 0.5, 0, MERL_THETA_D - 1)
+        w = np.mod(phi_d, np.pi) / np.pi * MERL_PHI_D - 0.5
+        i0, j0, k0 = np.floor(u).astype(int), np.floor(v).astype(int), np.floor(w).astype(int)
+        fu, fv, fw = u - i0, v - j0, w - k0
+        i1, j1 = np.minimum(i0 + 1, MERL_THETA_H - 1), np.minimum(j0 + 1, MERL_THETA_D - 1)
+        k0, k1 = np.mod(k0, MERL_PHI_D), np.mod(k0 + 1, MERL_PHI_D)
+        num = np.zeros((wi.shape[0], values.shape[-1]))
+        den = np.zeros_like(num)
+        for ii, wu in ((i0, 1 - fu), (i1, fu)):
+            for jj, wv in ((j0, 1 - fv), (j1, fv)):
+                for kk, ww in ((k0, 1 - fw), (k1, fw)):
+                    weight = (wu * wv * ww)[:, None] * valid[ii, jj, kk]
+                    num += weight * values[ii, jj, kk]
+                    den += weight
+        return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
+
+    def _scattered_idw(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
+        from scipy.spatial import cKDTree
+
+        m = self.measurement
+        if self._tree is None:
+            self._tree = cKDTree(_embed(*angles_to_directions(m.angles)))
+        k = min(NEIGHBOURS, m.n_samples)
+        dist, idx = self._tree.query(_embed(wi, wo), k=k)
+        dist, idx = dist.reshape(len(wi), k), idx.reshape(len(wi), k)
+        exact = dist < SAME_POINT
+        weight = np.where(exact.any(axis=1, keepdims=True), exact.astype(float),
+                          1.0 / np.maximum(dist, SAME_POINT) ** 2)
+        weight = weight[:, :, None] * m.valid[idx]
+        num = (weight * m.values[idx]).sum(axis=1)
+        den = weight.sum(axis=1)
+        return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
