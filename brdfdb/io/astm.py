@@ -214,8 +214,9 @@ def decide_angle_unit(theta: FloatArray, phi: FloatArray, source: str) -> str:
     degrees if some |theta| exceeds 2 pi (no radian polar angle can). Anything in between (e.g.
     theta up to 1.6 with phi up to 180) could be either, so the file must state its unit.
     """
-    t = float(np.max(np.abs(theta), initial=0.0))
-    p = float(np.max(np.abs(phi), initial=0.0))
+    with np.errstate(invalid="ignore"):  # NaN angles are refused later, with their line
+        t = float(np.max(np.abs(theta), initial=0.0, where=np.isfinite(theta)))
+        p = float(np.max(np.abs(phi), initial=0.0, where=np.isfinite(phi)))
     if t <= math.pi / 2 + ANGLE_TOL_RAD and p <= 2 * math.pi + ANGLE_TOL_RAD:
         return "radians"
     if t > 2 * math.pi + ANGLE_TOL_RAD:
@@ -229,8 +230,8 @@ def angles_in_radians(raw: FloatArray, unit: str, line_numbers: list[int], names
     """(N, 4) [theta_i, phi_i, theta_o, phi_o] in the file's unit -> radians, range-checked.
 
     theta must be in [0, 90 deg] and phi in [-360, 360 deg] (rounding slack allowed, theta then
-    clipped into range); NaN or infinite angles are refused. ``names`` are the file's column
-    names for the four roles, for messages.
+    clipped into range); NaN or infinite angles are refused. ``names`` say where each of the
+    four columns is, for messages (``column 3 (theta_s)``): see :func:`column_labels`.
     """
     rad = np.radians(raw) if unit == "degrees" else raw.copy()
     limits = [(0.0, math.pi / 2), (-2 * math.pi, 2 * math.pi)] * 2
@@ -239,13 +240,19 @@ def angles_in_radians(raw: FloatArray, unit: str, line_numbers: list[int], names
         bad = ~np.isfinite(col) | (col < lo - ANGLE_TOL_RAD) | (col > hi + ANGLE_TOL_RAD)
         if np.any(bad):
             i = int(np.argmax(bad))
-            shown = f"{raw[i, k]:g} {unit}"
+            where = f"line {line_numbers[i]}, {names[k]}"
+            if not np.isfinite(raw[i, k]):
+                raise FormatError(source, where, f"angle {raw[i, k]:g} is not a finite number")
             rng = f"[{math.degrees(lo):g}, {math.degrees(hi):g}] degrees"
-            raise FormatError(source, f"line {line_numbers[i]} ({names[k]})",
-                              f"angle {shown} is not in {rng}")
+            raise FormatError(source, where, f"angle {raw[i, k]:g} {unit} is not in {rng}")
     rad[:, 0] = np.clip(rad[:, 0], 0.0, math.pi / 2)
     rad[:, 2] = np.clip(rad[:, 2], 0.0, math.pi / 2)
     return rad
+
+
+def column_labels(plan: ColumnPlan, names: list[str]) -> list[str]:
+    """``column 3 (theta_s)`` for each angle column of a plan, for messages."""
+    return [f"column {j + 1} ({names[j]})" for j in plan.angle_cols]
 
 
 def check_angle_unit_option(value: object, source: str) -> str | None:
@@ -389,7 +396,7 @@ def read(data: bytes, source: str, **options: object) -> Measurement:
     stated = unit is not None
     if unit is None:
         unit = decide_angle_unit(raw_angles[:, [0, 2]], raw_angles[:, [1, 3]], source)
-    angles = angles_in_radians(raw_angles, unit, p.row_lines, [p.names[j] for j in plan.angle_cols], source)
+    angles = angles_in_radians(raw_angles, unit, p.row_lines, column_labels(plan, p.names), source)
     values, valid, n_masked = masked_values(table[:, plan.channel_cols])
     meta = _header_metadata(p.header)
     meta[MASKED_COUNT_KEY] = str(n_masked)

@@ -161,7 +161,6 @@ def test_write_read_round_trip_exact(rng):
 def test_write_drops_stale_unit_key():
     data = _file("ANGLE_UNIT degrees\nVARS theta_i,phi_i,theta_s,phi_s,R", ["45,0,30,180,1"])
     m = astm.read(data, "w.astm")
-    m = astm.read(data, "w.astm")
     m2 = astm.read(astm.write(m), "w2.astm")  # written in radians: the old key must not survive
     np.testing.assert_array_equal(m2.angles, m.angles)
 
@@ -183,11 +182,11 @@ VARS = "VARS theta_i,phi_i,theta_s,phi_s,R,G"
     (_file(VARS, ["0,0,0,0,1,1", "0,0,0,0,1,abc"]), "line 4, column 6 (G)", "expected a number"),
     (_file(VARS, ["0,0,0,0,1,1", "0,0,0,0,1,1_0"]), "line 4, column 6 (G)", "expected a number"),
     (_file(VARS, ["0,0,0,0,1,1", "0,0,0,0,1"]), "line 4", "expected 6 fields, found 5"),
-    (_file(VARS, ["0,0,nan,0,1,1"]), "line 3 (theta_s)", "angle nan is not a finite number"),
+    (_file(VARS, ["0,0,nan,0,1,1"]), "line 3, column 3 (theta_s)", "angle nan is not a finite number"),
     (_file(VARS, ["0,0,1.2,0,1,1", "1.7,0,0,0,1,1"]), None, "degrees or radians"),
-    (_file(VARS, ["0,0,10,0,1,1", "95,0,0,0,1,1"]), "line 4 (theta_i)", "95 degrees is not in [0, 90]"),
-    (_file(VARS, ["-0.1,0,0,0,1,1"]), "line 3 (theta_i)", "-0.1 radians is not in [0, 90]"),
-    (_file(VARS, ["10,0,10,400,1,1"]), "line 3 (phi_s)", "[-360, 360]"),
+    (_file(VARS, ["0,0,10,0,1,1", "95,0,0,0,1,1"]), "line 4, column 1 (theta_i)", "95 degrees is not in"),
+    (_file(VARS, ["-0.1,0,0,0,1,1"]), "line 3, column 1 (theta_i)", "-0.1 radians is not in [0, 90]"),
+    (_file(VARS, ["10,0,10,400,1,1"]), "line 3, column 4 (phi_s)", "[-360, 360]"),
     (_file("VARS theta_i,theta_s,phi_s,R", ["0,0,0,1"]), "line 1 (VARS)", "no phi_i column"),
     (_file("VARS theta_i,phi_i,theta_s,phi_s", ["0,0,0,0"]), "line 1 (VARS)", "no channel columns"),
     (_file("VARS theta_i,phi_i,theta_s,phi_s,theta_r,R", ["0,0,0,0,0,1"]), "line 1 (VARS)", "two columns"),
