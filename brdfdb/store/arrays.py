@@ -1,8 +1,9 @@
 """Compressed array BLOBs: how the store keeps sample arrays, masks and chains (DESIGN.md, Store).
 
-zlib at level 1: a 1.46-million-direction RGB measurement (about 100 MB of float64) decodes in
-about a third of a second, where higher levels cost several times more to write for little gain
-on measured (noisy) floats.
+zlib at level 1, kept only where it pays: noisy measured floats shrink by a few percent at
+most, and inflating them costs more than reading the bytes, so an array whose compressed form
+is not at least ``MIN_SAVING`` smaller is stored raw. Masks, weights and regular grids compress
+well. A 1.46-million-direction RGB measurement reads back in about a quarter of a second.
 """
 
 from __future__ import annotations
@@ -12,19 +13,25 @@ import zlib
 
 import numpy as np
 
-CODEC = "zlib1"
+ZLIB = "zlib1"
+RAW = "raw"
 ZLIB_LEVEL = 1
+#: Fraction of the raw size that compression must save to be used.
+MIN_SAVING = 0.2
 
 
 def encode(array: np.ndarray) -> tuple[str, str, str, bytes]:
     """(dtype, shape JSON, codec, blob) for one array, in C order."""
     array = np.ascontiguousarray(array)
-    return array.dtype.str, json.dumps(list(array.shape)), CODEC, zlib.compress(array.tobytes(), ZLIB_LEVEL)
+    raw = array.tobytes()
+    packed = zlib.compress(raw, ZLIB_LEVEL)
+    codec, blob = (ZLIB, packed) if len(packed) <= (1 - MIN_SAVING) * len(raw) else (RAW, raw)
+    return array.dtype.str, json.dumps(list(array.shape)), codec, blob
 
 
 def decode(dtype: str, shape: str, codec: str, blob: bytes) -> np.ndarray:
     """Inverse of :func:`encode`; a writable array."""
-    if codec != CODEC:
+    if codec not in (ZLIB, RAW):
         raise ValueError(f"unknown array codec {codec!r}")
-    raw = zlib.decompress(blob)
+    raw = zlib.decompress(blob) if codec == ZLIB else blob
     return np.frombuffer(bytearray(raw), dtype=np.dtype(dtype)).reshape(json.loads(shape))

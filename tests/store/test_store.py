@@ -143,3 +143,12 @@ def test_not_a_store(tmp_path):
         Store(bad)
     with pytest.raises(StoreError, match="is a directory"):
         Store(tmp_path)
+
+
+def test_array_codec_compresses_only_where_it_pays(rng):
+    mask = np.ones((10_000, 3), bool)
+    noisy = rng.random((10_000, 3))
+    for array, expect in ((mask, arrays.ZLIB), (noisy, arrays.RAW)):
+        dtype, shape, codec, blob = arrays.encode(array)
+        assert codec == expect
+        np.testing.assert_array_equal(arrays.decode(dtype, shape, codec, blob), array)
