@@ -14,7 +14,12 @@ from rich.console import Console
 DEFAULT_STORE = "brdfdb.sqlite"
 STORE_ENV = "BRDFDB_STORE"
 
+#: Wide enough for listings when output is not a terminal (pipes, files, CI logs).
+PIPE_WIDTH = 160
+
 console = Console(highlight=False)
+if not console.is_terminal:
+    console = Console(highlight=False, width=PIPE_WIDTH)
 
 
 def resolve_store_path(option: str | None) -> Path:

@@ -66,7 +66,7 @@ def _progress() -> Progress:
 
 
 def _coverage(s: dict) -> str:
-    return (f"θi {s['theta_i_min_deg']:.0f}–{s['theta_i_max_deg']:.0f}°, "
+    return (f"θi {s['theta_i_min_deg']:.0f}–{s['theta_i_max_deg']:.0f}° "
             f"θo {s['theta_o_min_deg']:.0f}–{s['theta_o_max_deg']:.0f}°")
 
 
@@ -75,7 +75,7 @@ def _channels_text(s: dict) -> str:
         import json
 
         wl = json.loads(s["wavelengths_nm"])
-        return f"spectral {len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm"
+        return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm"
     if s["channel_kind"] == "rgb":
         return f"RGB ({s['rgb_space']}, linear)"
     return s["channel_names"]
@@ -93,7 +93,8 @@ def ls(as_json: bool, store_path: str | None) -> None:
         return
     table = Table(title=f"{len(rows)} measurements")
     for col in ("name", "format", "channels", "samples", "masked", "grid", "coverage", "fits"):
-        table.add_column(col, justify="right" if col in ("samples", "masked", "fits") else "left")
+        table.add_column(col, justify="right" if col in ("samples", "masked", "fits") else "left",
+                         no_wrap=col != "name", overflow="fold")
     for r in rows:
         table.add_row(safe_text(r["name"]), r["format"], _channels_text(r), f"{r['n_samples']:,}",
                       f"{r['n_masked']:,}", r["grid"], _coverage(r), str(r["n_fits"]))
