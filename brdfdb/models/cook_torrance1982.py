@@ -1,0 +1,130 @@
+"""Cook-Torrance: a Beckmann or Gaussian microfacet lobe with V-groove masking and Fresnel.
+
+References
+----------
+R. L. Cook, K. E. Torrance, "A Reflectance Model for Computer Graphics", ACM Transactions on
+Graphics 1(1), 1982, pp. 7-24: eq. (the specular term) R_s = F D G / (pi (N.L)(N.V)); D
+Beckmann = exp(-(tan a / m)^2) / (m^2 cos^4 a), D Gaussian = c exp(-(a/m)^2); G =
+min(1, 2(N.H)(N.V)/(V.H), 2(N.H)(N.L)/(V.H)); F the unpolarised Fresnel reflectance of the
+complex index (Sec. 4.1 and appendix).
+B. Walter et al., "Microfacet Models for Refraction through Rough Surfaces", EGSR 2007, eq. (20):
+the normalised form f = F D G / (4 (N.L)(N.V)) with int D cos(theta_h) d omega = 1.
+C. Schlick, Computer Graphics Forum 13(3), 1994, eq. (15) (the ``_schlick`` variants).
+
+Normalisation, side by side (a = theta_h, D_n the normalised D of :mod:`microfacet`):
+
+=================  ===========================================  ==============================
+variant prefix     specular term                                relation
+=================  ===========================================  ==============================
+(none), published  ks F D_ct G / (pi (N.L)(N.V)),                = 4 x the Walter form
+                   D_ct = pi D_n  (int D_ct cos d omega = pi)
+``walter_``        ks F D_n G / (4 (N.L)(N.V))                  energy-normalised
+=================  ===========================================  ==============================
+
+The published Beckmann D has no pi, so it integrates (times cos a) to pi, not 1; with pi in
+the BRDF denominator this makes the published specular term F D_n G / ((N.L)(N.V)), four
+times the Walter 2007 term. The published Gaussian's c is left open by the paper; here it is
+fixed the same way (c = pi / (pi I(m)) published, 1 / (pi I(m)) ``walter_``, I(m) in closed
+form, :func:`microfacet.gaussian_norm`), so switching D never changes the overall scale. A
+fit with the published form therefore gives ks about 1/4 of the ``walter_`` fit's ks.
+
+The diffuse term is kd/pi in both. G is the V-groove (parameter-free) form, not Smith.
+
+Variants: ``{"", "walter_"} + {"beckmann", "gaussian"} + {"", "_schlick"}``, e.g.
+``cook_torrance1982:beckmann`` (published, complex-index Fresnel — the default),
+``:gaussian_schlick``, ``:walter_beckmann``.
+
+Parameters
+----------
+=====  ====  ==========  =======  ============================================================
+name   unit  bounds      default  guide
+=====  ====  ==========  =======  ============================================================
+kd     1     [0, 1]      0        per channel, linear: diffuse albedo; 0 metals, 0.05-0.8 paints
+ks     1     [0, 1]      1        per channel, linear: weight of the specular term
+m      1     [1e-4, 1]   0.1      shared, log: RMS slope; 0.001-0.01 slight imperfection,
+                                  0.1-0.3 rough, 0.3-0.7 extremely rough
+eta    1     [0.01, 10]  1.5      per channel: real index; 0.05-0.5 Ag/Au/Cu, 1.3-2.5 dielectrics
+kappa  1     [0, 20]     0        per channel: extinction; 0 dielectrics, 2-10 metals
+F0     1     [0, 1]      0.04     ``_schlick`` only, per channel, replaces eta/kappa:
+                                  0.02-0.05 plastics, 0.5-1 metals
+=====  ====  ==========  =======  ============================================================
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import mpmath
+
+from brdfdb.models.base import ParamValues
+from brdfdb.models.microfacet import (
+    DISTRIBUTIONS,
+    DISTRIBUTIONS_MP,
+    FRESNEL_PARAMS,
+    KD,
+    KS,
+    M,
+    MicrofacetGeometry,
+    MicrofacetModel,
+    MpGeometry,
+    shared_value,
+    vgroove_g_mp,
+)
+from brdfdb.safemath import FloatArray
+
+
+class _CookTorrance(MicrofacetModel):
+    name = "cook_torrance1982"
+    category = "simulation"
+    reference = "Cook & Torrance, ACM TOG 1(1) 1982, specular term F D G / (pi (N.L)(N.V))"
+    distribution: ClassVar[str]  # "beckmann" or "gaussian"
+    published: ClassVar[bool]  # True: pi denominator, D_ct = pi D_n; False: Walter 2007 form
+
+    @property
+    def _scale(self) -> float:
+        # published: F (pi D_n) G / (pi ci co) = F D_n G / (ci co); Walter: F D_n G / (4 ci co)
+        return 1.0 if self.published else 0.25
+
+    def specular(self, params: ParamValues, geom: MicrofacetGeometry) -> FloatArray:
+        m = shared_value(params, "m")
+        lut = geom.lut_h
+        d = lut.expand(DISTRIBUTIONS[self.distribution](lut.values, m))
+        spec = d * geom.vgroove_cc
+        if not self.published:
+            spec *= self._scale
+        return spec
+
+    def specular_mp(self, params: ParamValues, geo: MpGeometry) -> mpmath.mpf:
+        m = shared_value(params, "m")
+        d_n = DISTRIBUTIONS_MP[self.distribution](geo.tan2_h, m)
+        if self.published:
+            return mpmath.pi * d_n * vgroove_g_mp(geo) / (mpmath.pi * geo.cos_i * geo.cos_o)
+        return d_n * vgroove_g_mp(geo) / (4 * geo.cos_i * geo.cos_o)
+
+
+def _variant(dist: str, fresnel: str, published: bool) -> type[_CookTorrance]:
+    prefix = "" if published else "walter_"
+    suffix = "_schlick" if fresnel == "schlick" else ""
+    form = "published, pi denominator" if published else "Walter 2007 normalisation"
+    f_name = "Schlick Fresnel" if fresnel == "schlick" else "complex-index Fresnel"
+    attrs = {
+        "variant": f"{prefix}{dist}{suffix}",
+        "title": f"Cook-Torrance ({dist.capitalize()} D, V-groove G, {f_name}; {form})",
+        "distribution": dist,
+        "fresnel": fresnel,
+        "published": published,
+        "params": (KD, KS, M, *FRESNEL_PARAMS[fresnel]),
+        "__doc__": f"Cook-Torrance 1982, {dist} D, {f_name}, {form} (see the module table).",
+        "__module__": __name__,
+    }
+    name = "CookTorrance" + "".join(s.capitalize() for s in (prefix + dist + suffix).split("_"))
+    return type(name, (_CookTorrance,), attrs)
+
+
+VARIANTS = tuple(
+    _variant(dist, fresnel, published)
+    for published in (True, False)
+    for dist in ("beckmann", "gaussian")
+    for fresnel in ("conductor", "schlick")
+)
+globals().update({cls.__name__: cls for cls in VARIANTS})  # importable by name (pickling)
