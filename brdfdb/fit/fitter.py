@@ -1,0 +1,125 @@
+"""One fit, start to end: data, search, polish, errors under every metric, checks, uncertainty."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import nlopt
+import numpy as np
+
+from brdfdb.fit.data import DEFAULT_MAX_THETA_DEG, FitData, prepare_data
+from brdfdb.fit.diagnostics import bound_warnings, conditioning, data_warnings
+from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, get_metric
+from brdfdb.fit.objective import BAD_ERROR, Problem
+from brdfdb.fit.optimize import (
+    SUBSAMPLE_ABOVE,
+    SUBSAMPLE_ROWS,
+    OptimizerSpec,
+    importance_subsample,
+    parse_optimizer,
+    polish_all,
+    search_shape,
+)
+from brdfdb.fit.result import FitResult, ParamEstimate
+from brdfdb.measurement import Measurement
+from brdfdb.models import get_model
+from brdfdb.models.base import Model
+from brdfdb.safemath import FloatArray
+
+#: Evaluations per parameter of the all-parameter polish under a non-quadratic metric.
+POLISH_EVALS_PER_PARAM = 60
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """How to fit; the CLI flags map one to one onto these fields."""
+
+    metric: str = DEFAULT_METRIC
+    bands: str | None = None  # None: colour channels; "all"; "550" or "450,550,650"
+    max_theta_deg: float = DEFAULT_MAX_THETA_DEG
+    weighting: str = "auto"
+    optimizer: str | None = None  # "GLOBAL+LOCAL", e.g. "direct+bobyqa"; None: default
+    seed: int = 0
+    uncertainty: bool = True
+    subsample: bool = True  # subsample the global stage of large data sets
+    walkers: int | None = None  # emcee settings, None: defaults of brdfdb.fit.uncertainty
+    max_steps: int | None = None
+
+
+def fit(measurement: Measurement | FitData, model: Model | str,
+        options: FitOptions | None = None) -> FitResult:
+    """Fit ``model`` to a measurement (or prepared FitData) and return the result."""
+    opts = options or FitOptions()
+    model = get_model(model) if isinstance(model, str) else model
+    metric = get_metric(opts.metric)
+    spec = parse_optimizer(opts.optimizer)
+    t0 = time.perf_counter()
+    data = measurement if isinstance(measurement, FitData) else prepare_data(
+        measurement, opts.bands, opts.max_theta_deg, opts.weighting)
+    nlopt.srand(int(opts.seed))
+    rng = np.random.default_rng(opts.seed)
+    problem = Problem(model, data, metric)
+    problem.t0 = t0
+    entry_evals, sub_evals, stages = _search(problem, spec, rng, opts.subsample)
+    x = problem.best_x.copy()
+    if not metric.quadratic and problem.layout.size:
+        polish_all(problem, x, POLISH_EVALS_PER_PARAM * problem.layout.size)
+        x = problem.best_x.copy()
+        stages.append(f"LN_BOBYQA all parameters under {metric.name}")
+    entry_evals += problem.n_evals * data.y.size
+    errors = {name: problem.exact_error(x, m) for name, m in METRICS.items()}
+    cond, cond_warn = conditioning(problem, x)
+    warnings = data_warnings(problem) + bound_warnings(problem, x) + cond_warn
+    if errors[metric.name] >= BAD_ERROR:
+        warnings.append("the model is not finite anywhere the search went: no usable fit")
+    wall = time.perf_counter() - t0
+    result = FitResult(
+        material=data.name, model=model.key, metric=metric.name, optimizer=spec.label, seed=int(opts.seed),
+        channels=data.channels, bands=data.bands_nm, params=_model_params(problem, x),
+        estimates=_estimates(problem, x), error=errors[metric.name], errors=errors, wall_time_s=wall,
+        n_evals=problem.n_evals + sub_evals, n_samples=data.n, n_masked=data.n_masked,
+        n_angle_cut=data.n_angle_cut, weighting=data.weighting, max_theta_deg=data.max_theta_deg,
+        stages=stages, hessian_condition=cond, warnings=warnings, trace=problem.trace_array(),
+        entry_evals=entry_evals,
+    )
+    if opts.uncertainty and problem.layout.size:
+        from brdfdb.fit.uncertainty import sample_posterior
+
+        sample_posterior(problem, result, x, rng, walkers=opts.walkers, max_steps=opts.max_steps)
+    return result
+
+
+def _search(problem: Problem, spec: OptimizerSpec, rng: np.random.Generator,
+            subsample: bool) -> tuple[int, int, list[str]]:
+    """Shape search, on a subsample first for large data.
+
+    Returns (entries read by subsample evaluations, subsample evaluations, stages).
+    """
+    data = problem.data
+    large = data.y.size > SUBSAMPLE_ABOVE and data.n > SUBSAMPLE_ROWS
+    if not (subsample and problem.layout.searched and large):
+        _, _, stages = search_shape(problem, spec)
+        return 0, 0, stages
+    sub = Problem(problem.model, importance_subsample(data, SUBSAMPLE_ROWS, rng), problem.metric)
+    sub.t0 = problem.t0
+    u, _, stages = search_shape(sub, spec)
+    _, _, polish = search_shape(problem, spec, u0=u, polish_only=True)
+    stages = [f"subsample of {sub.data.n} rows: {s}" for s in stages] + [f"all data: {s}" for s in polish]
+    return sub.n_evals * sub.data.y.size, sub.n_evals, stages
+
+
+def _model_params(problem: Problem, x: FloatArray) -> dict[str, float | list[float]]:
+    out: dict[str, float | list[float]] = {}
+    for name, value in problem.layout.to_params(x).items():
+        is_list = isinstance(value, np.ndarray)
+        out[name] = [float(v) for v in np.atleast_1d(value)] if is_list else float(value)
+    return out
+
+
+def _estimates(problem: Problem, x: FloatArray) -> list[ParamEstimate]:
+    lay = problem.layout
+    return [ParamEstimate(label=e.label, name=e.param.name,
+                          channel=None if e.channel is None else lay.channels[e.channel], unit=e.param.unit,
+                          value=float(x[i]), lower=e.param.lower, upper=e.param.upper)
+            for i, e in enumerate(lay.entries)]

@@ -1,0 +1,236 @@
+"""nlopt stages: a global search of the shape parameters, then multi-start local polish.
+
+The search runs on the *projected* objective (linear colour parameters solved in closed form,
+:mod:`brdfdb.fit.projection`), in search coordinates (log10 for decade-spanning parameters):
+
+1. global: ``GN_DIRECT_L`` (Gablonsky & Kelley 2001, deterministic), ``GN_CRS2_LM`` (Kaelo &
+   Ali 2006) or ``GN_MLSL_LDS`` (Kan & Timmer 1987, with BOBYQA as its local optimiser);
+2. local: the best few distinct points of stage 1 are polished with ``LN_BOBYQA`` (Powell 2009)
+   or ``LD_LBFGS`` (Liu & Nocedal 1989; gradients by central differences), the best one kept;
+3. under a non-quadratic metric (``log``, ``cbrt``) every parameter, the linear ones included,
+   is polished with BOBYQA under the exact metric from the projected optimum.
+
+Large data sets (more than ``SUBSAMPLE_ABOVE`` entries) run stages 1-2 on an importance
+subsample of ``SUBSAMPLE_ROWS`` rows (:func:`importance_subsample`, unbiased for every sum in
+the objective) and then polish once more on all the data from the subsample's optimum. The
+stochastic algorithms are seeded (``nlopt.srand``), so a fit is deterministic for a seed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import nlopt
+import numpy as np
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.fit.data import FitData
+from brdfdb.fit.objective import Problem
+from brdfdb.safemath import FloatArray
+
+#: Entries (samples x channels) above which the search stages use a subsample.
+SUBSAMPLE_ABOVE = 200_000
+#: Rows of that subsample.
+SUBSAMPLE_ROWS = 20_000
+#: Share of the subsample drawn uniformly (the rest in proportion to each row's data energy),
+#: so that flat regions keep samples and a sharp highlight is not missed.
+SUBSAMPLE_UNIFORM_SHARE = 0.5
+#: Minimum distance (in the unit box of the searched parameters) between two local starts.
+START_SEPARATION = 0.05
+
+_ALIASES = {
+    "direct": "GN_DIRECT_L", "direct_l": "GN_DIRECT_L", "crs2": "GN_CRS2_LM", "mlsl": "GN_MLSL_LDS",
+    "bobyqa": "LN_BOBYQA", "lbfgs": "LD_LBFGS", "none": None,
+}
+GLOBAL_ALGS = ("GN_DIRECT_L", "GN_CRS2_LM", "GN_MLSL_LDS")
+LOCAL_ALGS = ("LN_BOBYQA", "LD_LBFGS")
+
+
+@dataclass(frozen=True)
+class OptimizerSpec:
+    """Which nlopt algorithms run and with what budget (evaluations per searched dimension)."""
+
+    global_alg: str | None = "GN_DIRECT_L"
+    local_alg: str = "LN_BOBYQA"
+    global_evals_per_dim: int = 150
+    local_evals_per_dim: int = 150
+    starts: int = 3
+
+    @property
+    def label(self) -> str:
+        return f"{self.global_alg or 'none'}+{self.local_alg}"
+
+
+def parse_optimizer(text: str | None) -> OptimizerSpec:
+    """``GLOBAL+LOCAL`` (e.g. ``direct+bobyqa``, ``crs2+lbfgs``, ``none+bobyqa``), or None: default."""
+    if not text:
+        return OptimizerSpec()
+    parts = [p.strip() for p in text.split("+")]
+    if len(parts) != 2:
+        raise BrdfdbError(f"--optimizer {text!r}: expected GLOBAL+LOCAL, e.g. direct+bobyqa")
+    glob, loc = (_ALIASES.get(p.lower(), p.upper()) for p in parts)
+    if glob is not None and glob not in GLOBAL_ALGS:
+        raise BrdfdbError(f"--optimizer: unknown global algorithm {parts[0]!r}; "
+                          f"known: direct, crs2, mlsl, none")
+    if loc not in LOCAL_ALGS:
+        raise BrdfdbError(f"--optimizer: unknown local algorithm {parts[1]!r}; known: bobyqa, lbfgs")
+    return OptimizerSpec(global_alg=glob, local_alg=loc)
+
+
+@dataclass
+class SearchOutcome:
+    x: FloatArray  # full parameter vector, natural units
+    error: float
+    stages: list[str]
+
+
+def importance_subsample(data: FitData, rows: int, rng: np.random.Generator) -> FitData:
+    """A subsample whose weighted sums estimate the full ones without bias.
+
+    Rows are drawn with replacement with probability p_n (a mix of uniform and data energy
+    w_n sum_c v (y cos theta_i)^2); a row drawn k times gets weight w_n k / (rows p_n)
+    (the Hansen-Hurwitz estimator).
+    """
+    energy = data.w * np.sum(data.valid * (data.y * data.cos_i[:, None]) ** 2, axis=1)
+    p = np.full(data.n, SUBSAMPLE_UNIFORM_SHARE / data.n)
+    if energy.sum() > 0:
+        p += (1.0 - SUBSAMPLE_UNIFORM_SHARE) * energy / energy.sum()
+    p /= p.sum()
+    drawn = rng.choice(data.n, size=rows, replace=True, p=p)
+    idx, counts = np.unique(drawn, return_counts=True)
+    return data.take(idx, counts / (rows * p[idx]))
+
+
+def _unit(u: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    return (u - lo) / np.where(hi > lo, hi - lo, 1.0)
+
+
+def _nlopt_minimize(alg: str, func: Callable[[FloatArray], float], u0: FloatArray, lo: FloatArray,
+                    hi: FloatArray, maxeval: int, step: FloatArray | None = None) -> tuple[FloatArray, float]:
+    """Minimise func over the box with one nlopt algorithm; returns (best u, best value)."""
+    d = u0.size
+    opt = nlopt.opt(getattr(nlopt, alg), d)
+    opt.set_lower_bounds(lo)
+    opt.set_upper_bounds(hi)
+    opt.set_maxeval(int(maxeval))
+    best = [np.clip(u0, lo, hi), np.inf]
+
+    def wrapped(u: FloatArray, grad: FloatArray) -> float:
+        val = func(u)
+        if grad.size:
+            grad[:] = _central_gradient(func, u, lo, hi)
+        if val < best[1]:
+            best[0], best[1] = u.copy(), val
+        return val
+
+    opt.set_min_objective(wrapped)
+    if alg == "GN_MLSL_LDS":
+        local = nlopt.opt(nlopt.LN_BOBYQA, d)
+        local.set_xtol_rel(1e-6)
+        local.set_maxeval(max(20, maxeval // 10))
+        opt.set_local_optimizer(local)
+    if alg.startswith("L"):
+        opt.set_xtol_abs(1e-9 * np.maximum(hi - lo, 1e-300))
+        opt.set_ftol_rel(1e-12)
+        if step is not None:
+            opt.set_initial_step(step)
+    # Keep the best point seen when nlopt gives up (round-off): that is not a bad point.
+    with contextlib.suppress(nlopt.RoundoffLimited, RuntimeError, ValueError):
+        opt.optimize(best[0])
+    return best[0], float(best[1])
+
+
+def _central_gradient(func: Callable[[FloatArray], float], u: FloatArray, lo: FloatArray,
+                      hi: FloatArray) -> FloatArray:
+    """Central differences (one-sided at a bound) for LD_LBFGS."""
+    g = np.zeros_like(u)
+    for i in range(u.size):
+        h = 1e-6 * max(hi[i] - lo[i], 1e-12)
+        up, dn = u.copy(), u.copy()
+        up[i] = min(u[i] + h, hi[i])
+        dn[i] = max(u[i] - h, lo[i])
+        g[i] = (func(up) - func(dn)) / max(up[i] - dn[i], 1e-300)
+    return g
+
+
+class _Searched:
+    """The projected objective as a function of the searched parameters' search coordinates."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        lay = problem.layout
+        self.idx = lay.searched
+        self.log = np.array([lay.entries[i].log for i in self.idx], dtype=bool)
+        self.lo, self.hi = lay.search_bounds(self.idx)
+        self.visited: list[tuple[float, FloatArray]] = []
+
+    def natural(self, u: FloatArray) -> FloatArray:
+        return np.where(self.log, 10.0 ** u, u)
+
+    def search_coords(self, x_full: FloatArray) -> FloatArray:
+        xs = x_full[self.idx]
+        return np.clip(np.where(self.log, np.log10(np.maximum(xs, 1e-300)), xs), self.lo, self.hi)
+
+    def __call__(self, u: FloatArray) -> float:
+        err, _ = self.problem.projected(self.natural(u))
+        self.visited.append((err, u.copy()))
+        return err
+
+
+def _starts(visited: list[tuple[float, FloatArray]], lo: FloatArray, hi: FloatArray,
+            k: int) -> list[FloatArray]:
+    """The best k visited points that are pairwise at least START_SEPARATION apart."""
+    chosen: list[FloatArray] = []
+    for _, u in sorted(visited, key=lambda t: t[0]):
+        z = _unit(u, lo, hi)
+        if all(np.max(np.abs(z - _unit(c, lo, hi))) >= START_SEPARATION for c in chosen):
+            chosen.append(u)
+        if len(chosen) >= k:
+            break
+    return chosen
+
+
+def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = None,
+                 polish_only: bool = False) -> tuple[FloatArray, float, list[str]]:
+    """Global + multi-start local search on the projected objective; (u, error, stages)."""
+    s = _Searched(problem)
+    d = len(s.idx)
+    start = u0 if u0 is not None else s.search_coords(problem.layout.defaults())
+    if d == 0:
+        err, _ = problem.projected(np.zeros(0))
+        return np.zeros(0), err, ["closed form"]
+    stages: list[str] = []
+    s(start)
+    if spec.global_alg and not polish_only:
+        _nlopt_minimize(spec.global_alg, s, start, s.lo, s.hi, spec.global_evals_per_dim * d)
+        stages.append(spec.global_alg)
+    starts = [start] if polish_only else _starts(s.visited, s.lo, s.hi, spec.starts)
+    frac = 0.01 if polish_only else 0.05
+    best_u, best_err = start, np.inf
+    for u in starts:
+        u_opt, err = _nlopt_minimize(spec.local_alg, s, u, s.lo, s.hi, spec.local_evals_per_dim * d + 10,
+                                     step=frac * (s.hi - s.lo))
+        if err < best_err:
+            best_u, best_err = u_opt, err
+    stages.append(f"{spec.local_alg} x{len(starts)}")
+    return best_u, best_err, stages
+
+
+def polish_all(problem: Problem, x0: FloatArray, maxeval: int) -> tuple[FloatArray, float]:
+    """BOBYQA over every parameter under the exact metric, from x0 (natural units)."""
+    lay = problem.layout
+    lo, hi = lay.search_bounds()
+    u0 = np.clip(lay.to_search(x0), lo, hi)
+    span = hi - lo
+    # Shape parameters: 1% of their span; colour parameters: 5% of their value (spans can be 1e6).
+    step = np.array([0.01 * span[i] if i in lay.searched else max(0.05 * abs(u0[i]), 1e-6 * min(span[i], 1.0))
+                     for i in range(lay.size)])
+    step = np.minimum(step, np.maximum(span, 1e-300))
+
+    def func(u: FloatArray) -> float:
+        return problem.full_error(lay.from_search(u))
+
+    u, err = _nlopt_minimize("LN_BOBYQA", func, u0, lo, hi, maxeval, step=step)
+    return lay.from_search(u), err
