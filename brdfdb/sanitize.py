@@ -1,0 +1,99 @@
+"""Safe file names from material names, for everything that writes files named after data.
+
+Measurement names come from other labs' files and from users, so they may hold ``..``, path
+separators, absolute paths, control characters, reserved Windows names or thousands of
+characters. Reports and exporters turn them into file names only through this module:
+
+- :func:`safe_filename` maps any name to one portable path component (ASCII letters, digits,
+  ``-``, ``_``, ``.``; never ``.``/``..``, never hidden, never a Windows device name, at most
+  :data:`MAX_STEM` characters) and resolves collisions against the names already taken;
+- :func:`safe_join` joins a name under an output folder and refuses any result outside it.
+
+The mapping is deterministic (same name and same ``taken`` set, same result), so a re-run of an
+export writes the same files. Distinct names that map to the same text are told apart by a
+short hash of the original name, then by a counter.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import re
+import unicodedata
+from pathlib import Path
+
+from brdfdb.errors import BrdfdbError
+
+#: Longest stem kept from a name; leaves room for a hash, a counter and a long extension
+#: within the 255-byte limit of common file systems.
+MAX_STEM = 80
+
+#: Stem used when nothing printable is left of a name.
+EMPTY_STEM = "unnamed"
+
+#: Device names that Windows refuses as file names whatever the extension (case-insensitive).
+_WINDOWS_RESERVED = {"con", "prn", "aux", "nul", *(f"com{i}" for i in range(1, 10)),
+                     *(f"lpt{i}" for i in range(1, 10))}
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9._-]+")
+_SAFE_EXT = re.compile(r"^\.[A-Za-z0-9]{1,16}(\.[A-Za-z0-9]{1,16})?$")
+
+
+def _stem(name: str) -> str:
+    """Portable text of a name: accents folded to ASCII, every other run of odd characters -> ``_``."""
+    folded = unicodedata.normalize("NFKD", name).encode("ascii", "ignore").decode("ascii")
+    text = _UNSAFE.sub("_", folded).strip("._-")  # no hidden files, no '.' or '..'
+    text = re.sub(r"\.{2,}", ".", text)  # 'a..b' would read as a traversal to a careless eye
+    text = text[:MAX_STEM].rstrip("._-")
+    if not text:
+        return EMPTY_STEM
+    if text.split(".", 1)[0].lower() in _WINDOWS_RESERVED:
+        text = f"file_{text}"
+    return text
+
+
+def _short_hash(name: str) -> str:
+    return hashlib.sha256(name.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+
+
+def safe_filename(name: str, taken: set[str] | None = None, ext: str = "") -> str:
+    """One safe file name for ``name`` (with extension ``ext``, e.g. ``".html"``).
+
+    ``taken`` holds the file names already used in the same folder; the result is added to it,
+    so a loop over names gets distinct files. Comparison is case-insensitive, for case-folding
+    file systems (macOS, Windows). A name whose file name is taken gets ``-<8 hex digits of the
+    sha256 of the name>`` (then ``-2``, ``-3``...), so distinct names stay distinct.
+    """
+    if ext and not _SAFE_EXT.match(ext):
+        raise BrdfdbError(f"unsafe file extension {ext!r}; expected e.g. '.html'")
+    stem = _stem(name)
+    used = {t.lower() for t in taken} if taken is not None else set()
+    candidate = f"{stem}{ext}"
+    k = 1
+    while candidate.lower() in used:
+        suffix = "" if k == 1 else f"-{k}"
+        candidate = f"{stem}-{_short_hash(name)}{suffix}{ext}"
+        k += 1
+    if taken is not None:
+        taken.add(candidate)
+    return candidate
+
+
+def safe_join(root: Path | str, name: str) -> Path:
+    """``root / name`` for a name that must stay inside ``root`` (subfolders allowed).
+
+    Raises BrdfdbError for an absolute ``name``, a ``..`` component, a NUL or control
+    character, or a result that resolves (symbolic links included) outside ``root``.
+    Use it on names built from :func:`safe_filename`, as a last line of defence.
+    """
+    root_path = Path(root)
+    if not name or any(ord(ch) < 32 or ord(ch) == 127 for ch in name):
+        raise BrdfdbError(f"{root_path}: refusing to write {name!r}: empty or control characters")
+    rel = Path(name)
+    if rel.is_absolute() or rel.anchor or ".." in rel.parts or "\\" in name:
+        raise BrdfdbError(f"{root_path}: refusing to write {name!r} outside the output folder")
+    base = root_path.resolve()
+    target = (base / rel).resolve()
+    if target != base and base not in target.parents:
+        raise BrdfdbError(f"{root_path}: refusing to write {name!r}: it resolves to {target}, "
+                          "outside the output folder")
+    return base / rel
