@@ -1,0 +1,67 @@
+"""The registry: every registered model is well declared, resolvable and consistent with its lobes."""
+
+from __future__ import annotations
+
+import importlib
+import re
+
+import numpy as np
+import pytest
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.models import _MODULES, all_models, get_model
+
+MODELS = all_models()
+KEYS = [m.key for m in MODELS]
+CATEGORIES = {"simplistic", "heuristic", "simulation", "renderer", "empirical"}
+
+
+def test_keys_unique_and_ours_present() -> None:
+    assert len(KEYS) == len(set(KEYS))
+    assert {"lambert1760:default", "phong1975:classic", "phong1975:normalized",
+            "blinn1977:classic", "blinn1977:normalized"} <= set(KEYS)
+
+
+@pytest.mark.parametrize("mod_name", _MODULES)
+def test_module_named_by_author_and_year_with_parameter_table(mod_name: str) -> None:
+    assert re.fullmatch(r"[a-z_]+\d{4}", mod_name)
+    mod = importlib.import_module(f"brdfdb.models.{mod_name}")
+    assert mod.VARIANTS and all(cls.name == mod_name for cls in mod.VARIANTS)
+    assert "Parameters" in (mod.__doc__ or "") and "References" in (mod.__doc__ or "")
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_declarations(key: str) -> None:
+    m = get_model(key)
+    assert m.category in CATEGORIES and m.title and m.reference and type(m).__doc__
+    names = [p.name for p in m.params]
+    assert len(names) == len(set(names))
+    for p in m.params:
+        assert np.isfinite([p.lower, p.upper]).all() and p.lower <= p.default <= p.upper, p
+        assert p.unit and p.guide
+        assert not (p.log_scale and p.lower < 0), p
+        assert not (p.linear and p.log_scale), p  # linear parameters are solved, not searched
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_lobes_cover_exactly_the_linear_params(key: str) -> None:
+    m = get_model(key)
+    wi = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [0.0, 0.6, -0.8]])
+    wo = np.array([[0.28, 0.0, 0.96], [-0.6, 0.0, 0.8], [0.0, 0.0, 1.0]])
+    params = m.defaults()
+    geom = m.prepare(wi, wo)
+    lobes = m.lobes(params, geom)
+    assert set(lobes) - {None} == {p.name for p in m.params if p.linear}
+    total = sum(b * (1.0 if k is None else params[k]) for k, b in lobes.items())
+    np.testing.assert_allclose(np.where(geom.mask[:, None], total, 0.0), m.eval(params, wi, wo), rtol=1e-14)
+
+
+def test_name_resolves_to_first_variant() -> None:
+    assert get_model("phong1975").key == "phong1975:classic"
+    assert get_model("lambert1760").key == "lambert1760:default"
+
+
+def test_unknown_model_names_the_known_ones() -> None:
+    with pytest.raises(BrdfdbError, match=r"unknown model 'phong'; known models: .*phong1975:classic") as exc:
+        get_model("phong")
+    assert "\n" not in str(exc.value)
