@@ -171,3 +171,11 @@ def test_bad_files(data, where, what):
     msg = str(exc.value)
     assert msg.startswith(f"bad.csv: {where}:" if where else "bad.csv"), msg
     assert what in msg, msg
+
+
+def test_windows_export_bom_crlf_quotes():
+    text = ('\ufeff"theta_i_deg";"phi_i_deg";"theta_o_deg";"phi_o_deg";"R";"G";"B"\r\n'
+            "30;0;30;180;0.5;0.4;0.3\r\n")
+    m = gonio_csv.read(text.encode("utf-8"), "win.csv")
+    np.testing.assert_array_equal(m.angles, np.radians([[30, 0, 30, 180]]))
+    np.testing.assert_array_equal(m.values, [[0.5, 0.4, 0.3]])

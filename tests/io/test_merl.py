@@ -82,7 +82,7 @@ def test_values_from_scratch_round_trip_to_one_ulp(rng):
     values = rng.uniform(0, 50, (MERL_SIZE, 3))
     valid = rng.random((MERL_SIZE, 3)) > 0.1
     values[~valid] = 0
-    m = Measurement("s", directions_to_angles(*merl_directions()), values, valid, Channels.rgb(),
+    m = Measurement("s", merl._grid_angles(), values, valid, Channels.rgb(),
                     SourceInfo("s.binary", "merl"), grid="merl")
     m2 = merl.read(merl.write(m), "s.binary")
     np.testing.assert_array_equal(m2.valid, valid)
@@ -135,7 +135,7 @@ def test_trailing_bytes_refused():
 
 def test_write_resamples_scattered_data():
     """Two samples in one bin are averaged, one sample fills its bin, every other bin is -1."""
-    grid = directions_to_angles(*merl_directions())
+    grid = merl._grid_angles()
     bins = [1000, 1000, 777_777]
     angles = grid[bins]
     values = np.array([[1.0, 2.0, 3.0], [3.0, 4.0, 5.0], [0.5, 0.25, 0.125]])
