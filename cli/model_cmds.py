@@ -1,0 +1,171 @@
+"""Commands on the reflectance models: models, eval, check-stability."""
+
+from __future__ import annotations
+
+import math
+
+import click
+import numpy as np
+from rich.table import Table
+
+from brdfdb.cli.common import console, json_option, print_json
+from brdfdb.errors import BrdfdbError
+from brdfdb.geometry import spherical_to_vector
+from brdfdb.models import all_models, get_model
+from brdfdb.models.base import Model, Param
+from brdfdb.stability import REL_TOL, StabilityReport, check_model, validate_params
+
+RGB_LABELS = ("r", "g", "b")
+
+
+def register(group: click.Group) -> None:
+    for command in (models, eval_model, check_stability):
+        group.add_command(command)
+
+
+# --- models -----------------------------------------------------------------------------------
+
+
+def _param_dict(p: Param) -> dict[str, object]:
+    return {"name": p.name, "unit": p.unit, "lower": p.lower, "upper": p.upper, "default": p.default,
+            "per_channel": p.per_channel, "log_scale": p.log_scale, "linear": p.linear, "guide": p.guide}
+
+
+def _model_dict(m: Model) -> dict[str, object]:
+    return {"key": m.key, "name": m.name, "variant": m.variant, "title": m.title, "category": m.category,
+            "reference": m.reference, "params": [_param_dict(p) for p in m.params]}
+
+
+@click.command()
+@json_option
+def models(as_json: bool) -> None:
+    """List every model variant with its parameters (unit, bounds, default, how it is fitted)."""
+    registered = all_models()
+    if as_json:
+        print_json([_model_dict(m) for m in registered])
+        return
+    for m in registered:
+        table = Table(title=f"{m.key}: {m.title} ({m.category})", caption=m.reference, title_justify="left")
+        for col in ("param", "unit", "bounds", "default", "channels", "search", "guide"):
+            table.add_column(col, overflow="fold")
+        for p in m.params:
+            search = "linear (solved)" if p.linear else ("log scale" if p.log_scale else "linear scale")
+            table.add_row(p.name, p.unit, f"[{p.lower:g}, {p.upper:g}]", f"{p.default:g}",
+                          "per channel" if p.per_channel else "shared", search, p.guide)
+        console.print(table)
+
+
+# --- eval -------------------------------------------------------------------------------------
+
+
+def parse_param(text: str) -> tuple[str, list[float]]:
+    """``name=v`` or ``name=v1,v2,v3`` into (name, values)."""
+    name, sep, raw = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise BrdfdbError(f"--param {text!r}: expected name=value or name=v1,v2,v3")
+    values = []
+    for item in raw.split(","):
+        try:
+            values.append(float(item))
+        except ValueError:
+            raise BrdfdbError(f"--param {text!r}: {item.strip()!r} is not a number") from None
+    return name, values
+
+
+def _angle(name: str, degrees: float) -> float:
+    if not math.isfinite(degrees):
+        raise BrdfdbError(f"{name} must be a finite angle in degrees, got {degrees}")
+    return math.radians(degrees)
+
+
+@click.command("eval")
+@click.argument("model_key", metavar="MODEL")
+@click.option("--param", "-p", "param_texts", multiple=True, metavar="NAME=V[,V,...]",
+              help="Parameter value, one per channel or one for all; repeat for each [default: the model's]")
+@click.option("--theta-i", type=float, required=True, help="Light polar angle from the normal, degrees.")
+@click.option("--theta-o", type=float, required=True, help="Viewer polar angle from the normal, degrees.")
+@click.option("--phi-o", type=float, required=True, help="Viewer azimuth, degrees.")
+@click.option("--phi-i", type=float, default=0.0, help="Light azimuth, degrees.")
+@json_option
+def eval_model(model_key: str, param_texts: tuple[str, ...], theta_i: float, theta_o: float, phi_o: float,
+               phi_i: float, as_json: bool) -> None:
+    """Evaluate MODEL (name or name:variant) at one direction pair; prints f in sr^-1 per channel."""
+    model = get_model(model_key)
+    raw: dict[str, list[float]] = {}
+    for text in param_texts:
+        name, values = parse_param(text)
+        if name in raw:
+            raise BrdfdbError(f"--param {name} given twice")
+        raw[name] = values
+    params = validate_params(model, raw)
+    wi = spherical_to_vector(_angle("--theta-i", theta_i), _angle("--phi-i", phi_i))
+    wo = spherical_to_vector(_angle("--theta-o", theta_o), _angle("--phi-o", phi_o))
+    values = np.atleast_1d(model.eval(params, wi, wo)).tolist()
+    labels = RGB_LABELS if len(values) == 3 else tuple(f"ch{i}" for i in range(len(values)))
+    if as_json:
+        print_json({"model": model.key, "params": {k: v.tolist() for k, v in params.items()},
+                    "theta_i": theta_i, "phi_i": phi_i, "theta_o": theta_o, "phi_o": phi_o,
+                    "unit": "sr^-1", "values": values})
+        return
+    where = f"theta_i={theta_i:g} phi_i={phi_i:g} theta_o={theta_o:g} phi_o={phi_o:g} deg"
+    given = " ".join(f"{k}={','.join(f'{x:g}' for x in v)}" for k, v in params.items())
+    console.print(f"{model.key} at {where}; {given}")
+    table = Table()
+    table.add_column("channel")
+    table.add_column("f (sr^-1)", justify="right")
+    for label, v in zip(labels, values, strict=True):
+        table.add_row(label, f"{v:.10g}")
+    console.print(table)
+
+
+# --- check-stability --------------------------------------------------------------------------
+
+
+def _report_dict(r: StabilityReport) -> dict[str, object]:
+    return {"model": r.key, "ok": r.ok, "evaluations": r.evaluations, "nonfinite": r.nonfinite,
+            "negative": r.negative, "nonzero_below_horizon": r.nonzero_below_horizon, "raised": r.raised,
+            "has_reference": r.has_reference, "compared": r.compared, "worst_rel_err": r.worst_rel_err,
+            "worst_case": r.worst_case, "inaccurate": r.inaccurate, "underflow_garbage": r.underflow_garbage,
+            "gradient_nonfinite": r.gradient_nonfinite, "examples": r.examples}
+
+
+def _print_report(r: StabilityReport) -> None:
+    status = "[green]ok[/green]" if r.ok else "[red]FAILED[/red]"
+    table = Table(title=f"{r.key}: {status}", title_justify="left", show_header=False)
+    table.add_column("check")
+    table.add_column("result", overflow="fold")
+    worst = (f"{r.worst_rel_err:.3g} (tolerance {REL_TOL:g}, {r.compared} values)" if r.has_reference
+             else "n/a (model has no reference_mp)")
+    rows = [("values checked", str(r.evaluations)), ("non-finite", str(r.nonfinite)),
+            ("negative", str(r.negative)), ("non-zero below horizon", str(r.nonzero_below_horizon)),
+            ("raised", str(r.raised)), ("worst rel. error vs mpmath", worst),
+            ("worst case", r.worst_case or "-"), ("beyond tolerance", str(r.inaccurate)),
+            ("not ~0 where float64 underflows", str(r.underflow_garbage)),
+            ("non-finite parameter gradients", f"{r.gradient_nonfinite} of {r.gradients}")]
+    for check, result in rows:
+        table.add_row(check, result)
+    for example in r.examples:
+        table.add_row("[red]example[/red]", example)
+    console.print(table)
+
+
+@click.command("check-stability")
+@click.argument("model_key", metavar="[MODEL]", required=False)
+@click.option("--no-reference", is_flag=True, help="Skip the comparison with the mpmath reference.")
+@click.option("--no-gradients", is_flag=True, help="Skip the finite-difference gradient check.")
+@json_option
+def check_stability(model_key: str | None, no_reference: bool, no_gradients: bool, as_json: bool) -> None:
+    """Run the extreme-case sweep (grazing, degenerate, parameter bounds) on MODEL or every model.
+
+    Exits 1 if any value is non-finite, negative or non-zero below the horizon, or any other check fails.
+    """
+    chosen = [get_model(model_key)] if model_key else all_models()
+    reports = [check_model(m, reference=not no_reference, gradients=not no_gradients) for m in chosen]
+    if as_json:
+        print_json([_report_dict(r) for r in reports])
+    else:
+        for r in reports:
+            _print_report(r)
+    if not all(r.ok for r in reports):
+        raise click.exceptions.Exit(1)
