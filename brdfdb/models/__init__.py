@@ -12,6 +12,8 @@ _MODULES: tuple[str, ...] = (
     "lambert1760",
     "phong1975",
     "blinn1977",
+    "cook_torrance1982",
+    "walter2007",
 )
 
 __all__ = ["Geometry", "Model", "Param", "all_models", "get_model"]
