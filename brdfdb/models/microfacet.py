@@ -112,29 +112,27 @@ def gaussian_d(tan2_h: ArrayLike, m: float) -> FloatArray:
 # Masking-shadowing
 
 
-def smith_g1_beckmann(tan2: ArrayLike, m: float) -> FloatArray:
+def smith_g1_beckmann(cot: ArrayLike, m: float) -> FloatArray:
     """Exact Smith G1 for Beckmann, Walter 2007 eq. (25): 2 / (1 + erf(a) + exp(-a^2)/(a sqrt(pi))).
 
-    a = 1 / (m tan(theta)); written in x = 1/a so that tan = 0 (normal direction) gives 1.
+    Takes cot(theta) of the direction (inf at the normal); a = cot / m is Walter's a.
     """
-    x = _alpha(m) * np.sqrt(np.asarray(tan2, dtype=np.float64))
-    with np.errstate(divide="ignore", under="ignore"):
-        a = 1.0 / x
-        return 2.0 / (1.0 + special.erf(a) + x * np.exp(-a * a) / _SQRT_PI)
+    a = np.asarray(cot, dtype=np.float64) * (1.0 / _alpha(m))
+    with np.errstate(under="ignore"):
+        return 2.0 / (1.0 + special.erf(a) + np.exp(-a * a) / (_SQRT_PI * a))
 
 
-def smith_g1_beckmann_rational(tan2: ArrayLike, m: float) -> FloatArray:
+def smith_g1_beckmann_rational(cot: ArrayLike, m: float) -> FloatArray:
     """Walter 2007 eq. (27), as in Mitsuba 3: (3.535a + 2.181a^2)/(1 + 2.276a + 2.577a^2), 1 for a >= 1.6.
 
-    Within 0.35 % of :func:`smith_g1_beckmann` in G1 (Walter's claim); the product G1 G1 differs
-    by up to about 0.6 %.
+    Takes cot(theta) (a = cot / m). Within 0.35 % of :func:`smith_g1_beckmann` (Walter's
+    claim); the product G1(i) G1(o) differs by up to about 0.6 %.
     """
-    x = _alpha(m) * np.sqrt(np.asarray(tan2, dtype=np.float64))
-    with np.errstate(divide="ignore"):
-        a = 1.0 / x
+    a = np.asarray(cot, dtype=np.float64) * (1.0 / _alpha(m))
     small = a < RATIONAL_G1_CUTOFF
-    a = np.where(small, a, 0.0)  # keep the unused branch finite
-    g = a * (3.535 + 2.181 * a) / (1.0 + a * (2.276 + 2.577 * a))
+    a = np.minimum(a, RATIONAL_G1_CUTOFF)  # keep the unused branch finite (cot = inf)
+    g = a * (3.535 + 2.181 * a)
+    g /= 1.0 + a * (2.276 + 2.577 * a)
     return np.where(small, g, 1.0)
 
 
@@ -157,10 +155,11 @@ DISTRIBUTIONS: dict[str, Callable[[ArrayLike, float], FloatArray]] = {
     "ggx": ggx_d,
     "gaussian": gaussian_d,
 }
-SMITH_G1: dict[str, Callable[[ArrayLike, float], FloatArray]] = {
-    "beckmann": smith_g1_beckmann,
-    "beckmann_rational": smith_g1_beckmann_rational,
-    "ggx": smith_g1_ggx,
+#: Smith G1 forms and the direction quantity each takes ("cot": cot(theta), "tan2": tan^2(theta)).
+SMITH_G1: dict[str, tuple[Callable[[ArrayLike, float], FloatArray], str]] = {
+    "beckmann": (smith_g1_beckmann, "cot"),
+    "beckmann_rational": (smith_g1_beckmann_rational, "cot"),
+    "ggx": (smith_g1_ggx, "tan2"),
 }
 
 
@@ -193,6 +192,14 @@ def _tan2(w: FloatArray, valid: np.ndarray) -> FloatArray:
     return np.where(valid, (w[:, 0] ** 2 + w[:, 1] ** 2) / (z * z), 0.0)
 
 
+def _cot(w: FloatArray, valid: np.ndarray) -> FloatArray:
+    """z / sqrt(x^2 + y^2): inf at the normal and where not valid (G1 = 1 there)."""
+    r = np.sqrt(w[:, 0] ** 2 + w[:, 1] ** 2)
+    with np.errstate(divide="ignore"):
+        cot = np.where(valid, w[:, 2], 1.0) / r
+    return np.where(valid, cot, np.inf)
+
+
 class MicrofacetGeometry(Geometry):
     """Geometry plus the parameter-free microfacet quantities, all 0 (or neutral) where masked."""
 
@@ -212,6 +219,23 @@ class MicrofacetGeometry(Geometry):
     @cached_property
     def tan2_o(self) -> FloatArray:
         return _tan2(self.wo, self.mask)
+
+    @cached_property
+    def cot_i(self) -> FloatArray:
+        return _cot(self.wi, self.mask)
+
+    @cached_property
+    def cot_o(self) -> FloatArray:
+        return _cot(self.wo, self.mask)
+
+    @cached_property
+    def all_valid(self) -> bool:
+        """Every pair above the horizon (the kd term is then a constant per channel)."""
+        return bool(self.mask.all())
+
+    def smith_arg(self, kind: str, side: str) -> UniqueLut:
+        """The distinct per-direction Smith arguments ("cot" or "tan2") of side "i" or "o"."""
+        return getattr(self, f"lut_{kind}_{side}")
 
     @cached_property
     def cos_d_valid(self) -> FloatArray:
@@ -266,12 +290,20 @@ class MicrofacetGeometry(Geometry):
         return UniqueLut.of(self.one_minus_cos_d)
 
     @cached_property
-    def lut_i(self) -> UniqueLut:
+    def lut_tan2_i(self) -> UniqueLut:
         return UniqueLut.of(self.tan2_i)
 
     @cached_property
-    def lut_o(self) -> UniqueLut:
+    def lut_tan2_o(self) -> UniqueLut:
         return UniqueLut.of(self.tan2_o)
+
+    @cached_property
+    def lut_cot_i(self) -> UniqueLut:
+        return UniqueLut.of(self.cot_i)
+
+    @cached_property
+    def lut_cot_o(self) -> UniqueLut:
+        return UniqueLut.of(self.cot_o)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -378,7 +410,12 @@ class MicrofacetModel(Model):
         out = np.empty((g.n, count))
         diffuse = g.diffuse_basis[:, 0]
         for c in range(count):  # per channel: contiguous (N,) work, strided store
-            out[:, c] = lut.expand(f_ks[c]) * spec + kd[c] * diffuse
+            col = lut.expand(f_ks[c]) * spec
+            if g.all_valid:
+                col += kd[c] / np.pi
+            else:
+                col += kd[c] * diffuse
+            out[:, c] = col
         return out
 
     # --- mpmath reference ------------------------------------------------------------------

@@ -87,8 +87,8 @@ class _Walter(MicrofacetModel):
 
     def specular(self, params: ParamValues, geom: MicrofacetGeometry) -> FloatArray:
         m = shared_value(params, "m")
-        g1 = SMITH_G1[self.g1]
-        lut_h, lut_i, lut_o = geom.lut_h, geom.lut_i, geom.lut_o
+        g1, arg = SMITH_G1[self.g1]
+        lut_h, lut_i, lut_o = geom.lut_h, geom.smith_arg(arg, "i"), geom.smith_arg(arg, "o")
         spec = lut_h.expand(DISTRIBUTIONS[self.distribution](lut_h.values, m))
         spec *= lut_i.expand(g1(lut_i.values, m))
         spec *= lut_o.expand(g1(lut_o.values, m))
