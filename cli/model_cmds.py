@@ -167,5 +167,6 @@ def check_stability(model_key: str | None, no_reference: bool, no_gradients: boo
     else:
         for r in reports:
             _print_report(r)
-    if not all(r.ok for r in reports):
-        raise click.exceptions.Exit(1)
+    failed = [r.key for r in reports if not r.ok]
+    if failed:  # a BrdfdbError: main() prints it on one line and exits 1
+        raise BrdfdbError(f"stability check failed for {', '.join(failed)}")

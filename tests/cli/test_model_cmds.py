@@ -1,0 +1,103 @@
+"""The model commands through the real entry point: models, eval, check-stability."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from brdfdb.cli.main import main
+from brdfdb.models import all_models
+
+
+def run(capsys, *args: str) -> tuple[int, str, str]:
+    code = main(list(args))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_models_json_lists_every_variant_and_param(capsys) -> None:
+    code, out, _ = run(capsys, "models", "--json")
+    assert code == 0
+    listed = {m["key"]: m for m in json.loads(out)}
+    assert set(listed) == {m.key for m in all_models()}
+    n = {p["name"]: p for p in listed["phong1975:normalized"]["params"]}["n"]
+    assert n == {"name": "n", "unit": "1", "lower": 0.0, "upper": 1e6, "default": 10.0, "per_channel": False,
+                 "log_scale": True, "linear": False, "guide": n["guide"]} and n["guide"]
+
+
+def test_models_table_names_each_model(capsys) -> None:
+    code, out, _ = run(capsys, "models")
+    assert code == 0
+    for m in all_models():
+        assert m.key in out
+    assert "per channel" in out and "log scale" in out
+
+
+def test_eval_per_channel_values(capsys) -> None:
+    """Mirror direction, theta 30: f = kd/pi + ks (n+2)/(2 pi), per channel."""
+    code, out, _ = run(capsys, "eval", "phong1975:normalized", "-p", "kd=0.1,0.2,0.3", "-p", "ks=0.5",
+                       "-p", "n=40", "--theta-i", "30", "--theta-o", "30", "--phi-o", "180", "--json")
+    assert code == 0
+    values = json.loads(out)["values"]
+    expected = np.array([0.1, 0.2, 0.3]) / np.pi + 0.5 * 42 / (2 * np.pi)
+    np.testing.assert_allclose(values, expected, rtol=1e-12)
+
+
+def test_eval_table_and_defaults(capsys) -> None:
+    code, out, _ = run(capsys, "eval", "lambert1760", "--theta-i", "10", "--theta-o", "70", "--phi-o", "33")
+    assert code == 0 and "0.1591549431" in out  # default kd 0.5 / pi
+
+
+def test_eval_below_horizon_is_zero(capsys) -> None:
+    code, out, _ = run(capsys, "eval", "blinn1977", "--theta-i", "100", "--theta-o", "30", "--phi-o", "0",
+                       "--json")
+    assert code == 0 and json.loads(out)["values"] == [0.0]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [(["nomodel"], "unknown model 'nomodel'; known models: lambert1760:default"),
+     (["phong1975", "-p", "q=1"], "has no parameter 'q'; its parameters: kd, ks, n"),
+     (["phong1975", "-p", "kd=1.5"], "kd=1.5 is outside its bounds [0, 1]"),
+     (["phong1975", "-p", "n=-1"], "n=-1 is outside its bounds"),
+     (["phong1975", "-p", "kd=x"], "'x' is not a number"),
+     (["phong1975", "-p", "n=1,2,3"], "shared across channels"),
+     (["phong1975", "-p", "kd=0.1,0.2", "-p", "ks=1,2,3"], "disagree on the channel count")],
+)
+def test_eval_errors_are_one_line(capsys, args: list[str], message: str) -> None:
+    code, out, err = run(capsys, "eval", *args, "--theta-i", "0", "--theta-o", "0", "--phi-o", "0")
+    assert code == 1 and out == ""
+    assert err.startswith("brdfdb: ") and message in err and err.count("\n") == 1
+
+
+def test_check_stability_one_model(capsys) -> None:
+    code, out, _ = run(capsys, "check-stability", "phong1975:classic", "--json")
+    assert code == 0
+    (report,) = json.loads(out)
+    assert report["model"] == "phong1975:classic" and report["ok"]
+    assert report["nonfinite"] == 0 and report["negative"] == 0 and report["worst_rel_err"] <= 1e-9
+    assert report["worst_case"]
+
+
+def test_check_stability_table(capsys) -> None:
+    code, out, _ = run(capsys, "check-stability", "lambert1760", "--no-gradients")
+    assert code == 0 and "lambert1760:default" in out and "worst rel. error vs mpmath" in out
+
+
+def test_check_stability_exits_1_on_a_bad_model(capsys, monkeypatch) -> None:
+    """A model that returns NaN on the horizon makes the command fail."""
+    from brdfdb.cli import model_cmds
+    from brdfdb.models.lambert1760 import Lambert
+
+    class Broken(Lambert):
+        variant = "broken"
+
+        def eval_prepared(self, params, geom):
+            return np.where(geom.cos_i > 0, 1.0, np.nan)[:, None]
+
+    monkeypatch.setattr(model_cmds, "get_model", lambda key: Broken())
+    code, out, err = run(capsys, "check-stability", "anything", "--no-reference", "--no-gradients")
+    assert code == 1 and "FAILED" in out and "non-finite" in out
+    assert err == "brdfdb: stability check failed for lambert1760:broken\n"
