@@ -1,0 +1,231 @@
+"""The posterior the sampler explores, vectorised over walkers.
+
+Residuals of the metric (phi(f_fit) - phi(f), :mod:`brdfdb.fit.metrics`) are modelled as
+independent normal with variance sigma^2 / w~_nc, w~ the sample weights scaled to mean 1 over
+the n valid entries, sigma a noise/model-discrepancy scale sampled with the rest. Then
+
+    log L = -n/2 (E^2 / sigma^2) - n log sigma,
+
+with E the metric's error: the optimiser and the sampler read one objective (emcee's advice,
+STYLE.md 5). Priors come from the Param specs: uniform within bounds, log-uniform (flat in
+log10) for log-scale parameters, and log-uniform sigma over six decades around the best fit.
+
+For quadratic metrics E^2 = sum_c (yy - 2 a.b + a'Ga) in the linear parameters a, with Gram
+sums that depend on the shape parameters only (:mod:`brdfdb.fit.projection`). With at most
+``EMULATE_MAX_DIMS`` shape parameters the Gram sums are interpolated by a tensor Chebyshev
+polynomial on a box of ``BOX_SIGMAS`` Laplace standard deviations around the optimum (Trefethen,
+"Approximation Theory and Approximation Practice", 2013, ch. 3-4), checked against exact sums at
+random points; the walkers' log-probabilities then cost O(1) each, all at once. Walkers outside
+the box, more shape parameters, a failed check, or a non-quadratic metric use exact evaluation.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from brdfdb.fit.objective import Problem
+from brdfdb.fit.projection import gram_sums
+from brdfdb.safemath import FloatArray
+
+#: Shape dimensions up to which the Gram sums are emulated.
+EMULATE_MAX_DIMS = 2
+#: Half-width of the emulator box, in Laplace standard deviations.
+BOX_SIGMAS = 8.0
+#: Chebyshev nodes per dimension tried in turn until the check passes.
+NODE_SCHEDULE = {1: (9, 17, 33), 2: (7, 11, 17)}
+#: Largest log-likelihood error of the emulator at the check points.
+EMULATOR_TOL = 0.01
+#: Random points of that check.
+CHECK_POINTS = 8
+#: Decades either side of the best-fit sigma covered by its prior.
+SIGMA_PRIOR_DECADES = 3.0
+
+
+class Posterior:
+    """log p(theta | data) for sampler coordinates theta = (search coordinates..., log10 sigma)."""
+
+    def __init__(self, problem: Problem, x_hat: FloatArray) -> None:
+        self.problem = problem
+        lay = problem.layout
+        self.lay = lay
+        self.lo, self.hi = lay.search_bounds()
+        self.log = np.array([e.log for e in lay.entries], dtype=bool)
+        self.n_eff = int(np.count_nonzero(problem.data.w_valid > 0))
+        e_hat = max(problem.exact_error(x_hat), 1e-300)
+        self.s_lo = np.log10(e_hat) - SIGMA_PRIOR_DECADES
+        self.s_hi = np.log10(e_hat) + SIGMA_PRIOR_DECADES
+        self.searched = np.array(lay.searched, dtype=int)
+        self.lin_idx = [lay.linear_index(n) for n in lay.linear]  # per linear name, (C,) positions
+        self.x_template = x_hat.copy()
+        self.emulator: ChebyshevEmulator | None = None
+        self.n_exact = 0
+
+    @property
+    def ndim(self) -> int:
+        return self.lay.size + 1
+
+    def natural(self, theta: FloatArray) -> FloatArray:
+        """(W, P) natural-unit parameters from (W, P+1) sampler coordinates."""
+        u = theta[:, :-1]
+        return np.where(self.log, 10.0 ** np.where(self.log, u, 0.0), u)
+
+    def gram_exact(self, x: FloatArray) -> FloatArray | None:
+        """Flattened Gram sums (G, b, yy) at natural parameters x; None if not finite."""
+        parts = self.problem.bases(x)
+        if parts is None:
+            return None
+        bases, fixed = parts
+        g = gram_sums(bases, self.problem.data.y - fixed, self.problem.omega)
+        return np.concatenate([g.G.ravel(), g.b.ravel(), g.yy.ravel()])
+
+    def e2_from_gram(self, q: FloatArray, x: FloatArray) -> FloatArray:
+        """E^2 for Gram vectors q (W, M) and natural parameters x (W, P)."""
+        c = self.problem.data.n_channels
+        k = len(self.lin_idx)
+        G = q[:, : c * k * k].reshape(-1, c, k, k)
+        b = q[:, c * k * k: c * k * k + c * k].reshape(-1, c, k)
+        yy = q[:, c * k * k + c * k:].reshape(-1, c)
+        a = np.stack([x[:, idx] for idx in self.lin_idx], axis=-1) if k else np.zeros((x.shape[0], c, 0))
+        s = yy - 2.0 * np.einsum("wck,wck->wc", a, b) + np.einsum("wck,wckl,wcl->wc", a, G, a)
+        return np.maximum(s, 0.0).sum(axis=1)
+
+    def e2(self, x: FloatArray) -> FloatArray:
+        """E^2 (W,) at natural parameters (W, P)."""
+        if not self.problem.metric.quadratic:
+            return np.array([self.problem.exact_error(xi) ** 2 for xi in x])
+        q = np.full((x.shape[0], self._gram_size()), np.nan)
+        inside = np.zeros(x.shape[0], dtype=bool)
+        if self.emulator is not None and self.searched.size:
+            us = self._search_u(x)
+            inside = self.emulator.contains(us)
+            if inside.any():
+                q[inside] = self.emulator(us[inside])
+        elif self.emulator is not None:
+            q[:] = self.emulator.constant
+            inside[:] = True
+        for w in np.flatnonzero(~inside):
+            self.n_exact += 1
+            qw = self.gram_exact(x[w])
+            if qw is not None:
+                q[w] = qw
+        out = self.e2_from_gram(np.nan_to_num(q, nan=0.0), x)
+        return np.where(np.all(np.isfinite(q), axis=1), out, np.inf)
+
+    def __call__(self, theta: FloatArray) -> FloatArray:
+        """log posterior (W,) up to a constant; -inf outside the prior support, never NaN."""
+        theta = np.atleast_2d(theta)
+        u, s = theta[:, :-1], theta[:, -1]
+        ok = np.all((u >= self.lo) & (u <= self.hi), axis=1) & (s >= self.s_lo) & (s <= self.s_hi)
+        out = np.full(theta.shape[0], -np.inf)
+        if not ok.any():
+            return out
+        x = self.natural(theta[ok])
+        e2 = self.e2(x)
+        sig2 = 10.0 ** (2.0 * s[ok])
+        lp = -0.5 * self.n_eff * (e2 / sig2 + np.log(sig2))
+        out[ok] = np.where(np.isfinite(lp), lp, -np.inf)
+        return out
+
+    def build_emulator(self, center: FloatArray, sd: FloatArray, rng: np.random.Generator,
+                       sigma: float) -> str:
+        """Try to emulate the Gram sums around ``center`` (search coords); returns a description."""
+        if not self.problem.metric.quadratic:
+            return "exact (non-quadratic metric)"
+        d = self.searched.size
+        if d == 0:
+            q = self.gram_exact(self.x_template)
+            if q is None:
+                return "exact"
+            self.emulator = ChebyshevEmulator.constant_of(q)
+            return "closed form (no shape parameters)"
+        if d > EMULATE_MAX_DIMS:
+            return "exact (more shape parameters than emulated)"
+        c, half = center[self.searched], BOX_SIGMAS * sd[self.searched]
+        a = np.maximum(c - half, self.lo[self.searched])
+        b = np.minimum(c + half, self.hi[self.searched])
+        for nodes in NODE_SCHEDULE[d]:
+            emu = ChebyshevEmulator.fit(self._gram_at_search, a, b, nodes)
+            if emu is None:
+                return "exact (model not finite in the box)"
+            self.emulator = emu
+            if self._check(rng, a, b, sigma):
+                return f"Chebyshev-emulated Gram sums, {nodes}^{d} nodes"
+        self.emulator = None
+        return "exact (emulator check failed)"
+
+    # -- helpers ------------------------------------------------------------------------------
+    def _gram_size(self) -> int:
+        c, k = self.problem.data.n_channels, len(self.lin_idx)
+        return c * k * k + c * k + c
+
+    def _search_u(self, x: FloatArray) -> FloatArray:
+        xs = x[:, self.searched]
+        logs = self.log[self.searched]
+        return np.where(logs, np.log10(np.maximum(xs, 1e-300)), xs)
+
+    def _gram_at_search(self, us: FloatArray) -> FloatArray | None:
+        x = self.x_template.copy()
+        logs = self.log[self.searched]
+        x[self.searched] = np.where(logs, 10.0 ** us, us)
+        return self.gram_exact(x)
+
+    def _check(self, rng: np.random.Generator, a: FloatArray, b: FloatArray, sigma: float) -> bool:
+        """Emulated against exact E^2 at random box points, in units of log-likelihood."""
+        assert self.emulator is not None
+        us = a + (b - a) * rng.uniform(0.15, 0.85, size=(CHECK_POINTS, a.size))
+        x = np.repeat(self.x_template[None], CHECK_POINTS, axis=0)
+        x[:, self.searched] = np.where(self.log[self.searched], 10.0 ** us, us)
+        q_emu = self.emulator(us)
+        worst = 0.0
+        for i in range(CHECK_POINTS):
+            q = self.gram_exact(x[i])
+            if q is None:
+                return False
+            diff = self.e2_from_gram(q_emu[i: i + 1], x[i: i + 1]) - self.e2_from_gram(q[None], x[i: i + 1])
+            worst = max(worst, 0.5 * self.n_eff * abs(float(diff[0])) / sigma**2)
+        return worst <= EMULATOR_TOL
+
+
+class ChebyshevEmulator:
+    """Tensor Chebyshev interpolant of a vector function on a box (1 or 2 dimensions)."""
+
+    def __init__(self, a: FloatArray, b: FloatArray, coeffs: FloatArray | None,
+                 constant: FloatArray | None = None) -> None:
+        self.a, self.b, self.coeffs, self.constant = a, b, coeffs, constant
+
+    @classmethod
+    def constant_of(cls, q: FloatArray) -> ChebyshevEmulator:
+        return cls(np.zeros(0), np.zeros(0), None, q)
+
+    @classmethod
+    def fit(cls, func, a: FloatArray, b: FloatArray, n: int) -> ChebyshevEmulator | None:
+        d = a.size
+        t = np.cos(np.pi * (np.arange(n) + 0.5) / n)  # Chebyshev points of the first kind
+        grids = np.meshgrid(*[a[i] + (b[i] - a[i]) * (t + 1) / 2 for i in range(d)], indexing="ij")
+        pts = np.stack([g.ravel() for g in grids], axis=1)
+        vals = []
+        for p in pts:
+            q = func(p)
+            if q is None:
+                return None
+            vals.append(q)
+        f = np.array(vals).reshape((n,) * d + (-1,))
+        T = np.cos(np.outer(np.arange(n), np.pi * (np.arange(n) + 0.5) / n)) * (2.0 / n)
+        T[0] /= 2.0
+        c = f
+        for axis in range(d):
+            c = np.moveaxis(np.tensordot(T, c, axes=([1], [axis])), 0, axis)
+        return cls(a, b, c)
+
+    def contains(self, us: FloatArray) -> np.ndarray:
+        return np.all((us >= self.a) & (us <= self.b), axis=1)
+
+    def __call__(self, us: FloatArray) -> FloatArray:
+        if self.coeffs is None:
+            return np.repeat(self.constant[None], us.shape[0], axis=0)
+        n = self.coeffs.shape[0]
+        t = np.clip(2.0 * (us - self.a) / np.where(self.b > self.a, self.b - self.a, 1.0) - 1.0, -1.0, 1.0)
+        Tk = np.cos(np.arange(n)[None, None, :] * np.arccos(t)[:, :, None])  # (W, d, n)
+        if us.shape[1] == 1:
+            return Tk[:, 0] @ self.coeffs
+        return np.einsum("wi,wj,ijm->wm", Tk[:, 0], Tk[:, 1], self.coeffs)

@@ -1,0 +1,185 @@
+"""Posterior uncertainty with emcee (Foreman-Mackey, Hogg, Lang & Goodman, PASP 125, 2013).
+
+The posterior (:mod:`brdfdb.fit.likelihood`) covers every parameter and the noise scale sigma.
+Walkers start from the Laplace approximation at the optimum (Gauss-Newton Hessian of the
+metric's residuals). Two emcee moves are mixed:
+
+* an independence Metropolis-Hastings proposal from a multivariate Student t (``T_DOF`` degrees
+  of freedom) centred on the optimum with the Laplace covariance (Tierney, "Markov chains for
+  exploring posterior distributions", Ann. Stat. 22(4), 1994, Sec. 2.3.3): when the posterior is
+  nearly normal, as it is for hundreds of samples or more, its autocorrelation time is a few steps;
+* the affine-invariant stretch move (Goodman & Weare, CAMCoS 5(1), 2010) with weight
+  ``STRETCH_SHARE``, which keeps the chain moving where the Laplace picture is wrong.
+
+The chain grows in chunks until it is at least ``TAU_MULTIPLE`` integrated autocorrelation times
+long after burn-in (emcee's guidance, ``emcee.autocorr.integrated_time``), or until
+``max_steps``/``max_time_s``; a shorter chain is reported and the result says so in its
+warnings. Reported per parameter: the 2.5/16/50/84/97.5 percentiles, tau and the effective
+sample size (walkers x kept steps / tau).
+"""
+
+from __future__ import annotations
+
+import time
+
+import emcee
+import numpy as np
+
+from brdfdb.fit.diagnostics import jacobian
+from brdfdb.fit.likelihood import Posterior
+from brdfdb.fit.objective import Problem
+from brdfdb.fit.result import PERCENTILES, FitResult
+from brdfdb.safemath import FloatArray
+
+#: Chain length after burn-in, in integrated autocorrelation times (emcee documentation).
+TAU_MULTIPLE = 50.0
+#: Effective samples per parameter wanted before stopping.
+MIN_ESS = 1000.0
+#: Steps per chunk between convergence checks; burn-in is BURN_TAUS tau (at least BURN_MIN).
+CHUNK_STEPS = 100
+BURN_TAUS = 5.0
+BURN_MIN = 20
+DEFAULT_MAX_STEPS = 5000
+DEFAULT_MAX_TIME_S = 10.0
+#: Student-t degrees of freedom of the independence proposal (heavier tails than the target).
+T_DOF = 5.0
+#: Weight of the stretch move in the move mixture.
+STRETCH_SHARE = 0.3
+#: Acceptance fraction under which the sampler is reported as struggling.
+LOW_ACCEPTANCE = 0.1
+
+
+def laplace_covariance(problem: Problem, post: Posterior, x: FloatArray) -> FloatArray:
+    """Covariance (P+1, P+1) of the normal approximation, in sampler coordinates.
+
+    Cov = sigma^2 / n (J'J)^-1 with sigma^2 = E^2 at the optimum (its maximum-likelihood value)
+    and Var(log10 sigma) = 1 / (2 n ln(10)^2). Directions the data does not constrain are capped
+    to a quarter of the parameter's span.
+    """
+    p = problem.layout.size
+    cov = np.zeros((p + 1, p + 1))
+    e2 = max(problem.exact_error(x) ** 2, 1e-300)
+    J = jacobian(problem, x)
+    span = np.where(np.isfinite(post.hi - post.lo), post.hi - post.lo, np.maximum(np.abs(x), 1.0))
+    cap = span / 4.0
+    if J is None:
+        cov[:p, :p] = np.diag(cap**2)
+    else:
+        lam, V = np.linalg.eigh(J.T @ J)
+        lam = np.maximum(lam, max(float(lam.max()), 1e-300) * 1e-14)
+        c = (V / lam) @ V.T * e2 / post.n_eff
+        sd = np.sqrt(np.maximum(np.diag(c), 1e-300))
+        shrink = np.minimum(1.0, cap / sd)
+        cov[:p, :p] = c * np.outer(shrink, shrink)
+    cov[p, p] = 1.0 / (2.0 * max(post.n_eff, 1) * np.log(10.0) ** 2)
+    return cov
+
+
+def independence_move(mu: FloatArray, cov: FloatArray, dof: float = T_DOF) -> emcee.moves.MHMove:
+    """emcee MH move proposing from a fixed multivariate t (mu, cov, dof)."""
+    L = np.linalg.cholesky(cov + 1e-300 * np.eye(cov.shape[0]))
+    Linv = np.linalg.inv(L)
+    d = mu.size
+
+    def log_q(x: FloatArray) -> FloatArray:
+        z = (x - mu) @ Linv.T
+        return -0.5 * (dof + d) * np.log1p(np.sum(z * z, axis=1) / dof)
+
+    def propose(coords: FloatArray, random: np.random.RandomState) -> tuple[FloatArray, FloatArray]:
+        w = coords.shape[0]
+        z = random.standard_normal((w, d)) * np.sqrt(dof / random.chisquare(dof, size=(w, 1)))
+        new = mu + z @ L.T
+        return new, log_q(coords) - log_q(new)
+
+    return emcee.moves.MHMove(propose)
+
+
+def _initial(mu: FloatArray, cov: FloatArray, post: Posterior, walkers: int,
+             rng: np.random.Generator) -> FloatArray:
+    """Walkers drawn from the Laplace normal, redrawn until each has finite log-probability."""
+    lo = np.append(post.lo, post.s_lo)
+    hi = np.append(post.hi, post.s_hi)
+    L = np.linalg.cholesky(cov + 1e-300 * np.eye(mu.size))
+    p0 = np.empty((walkers, mu.size))
+    for w in range(walkers):
+        for _ in range(100):
+            cand = np.clip(mu + L @ rng.standard_normal(mu.size), lo, hi)
+            if np.isfinite(post(cand[None])[0]):
+                break
+        p0[w] = cand
+    return p0
+
+
+def _tau(chain: FloatArray) -> FloatArray:
+    """Integrated autocorrelation time per dimension (steps), never raising (we judge length)."""
+    tau = emcee.autocorr.integrated_time(chain, c=5, tol=0, quiet=True)
+    return np.where(np.isfinite(tau) & (tau > 0), tau, float(chain.shape[0]))
+
+
+def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np.random.Generator,
+                     walkers: int | None = None, max_steps: int | None = None,
+                     max_time_s: float = DEFAULT_MAX_TIME_S) -> None:
+    """Run emcee around the optimum x and fill the result's intervals, summary and warnings."""
+    t0 = time.perf_counter()
+    post = Posterior(problem, x)
+    mu = np.append(np.clip(problem.layout.to_search(x), post.lo, post.hi),
+                   np.log10(max(problem.exact_error(x), 1e-300)))
+    cov = laplace_covariance(problem, post, x)
+    how = post.build_emulator(mu[:-1], np.sqrt(np.diag(cov))[:-1], rng, 10.0 ** mu[-1])
+    nw = walkers or max(16, 4 * post.ndim)
+    nw += nw % 2
+    sampler = emcee.EnsembleSampler(nw, post.ndim, post, vectorize=True, moves=[
+        (independence_move(mu, cov), 1.0 - STRETCH_SHARE), (emcee.moves.StretchMove(), STRETCH_SHARE)])
+    sampler.random_state = np.random.RandomState(int(rng.integers(2**31))).get_state()
+    state = emcee.State(_initial(mu, cov, post, nw, rng))
+    limit = max_steps or DEFAULT_MAX_STEPS
+    while True:
+        state = sampler.run_mcmc(state, CHUNK_STEPS, progress=False)
+        chain = sampler.get_chain()
+        burn, tau = _burn_and_tau(chain)
+        kept = chain.shape[0] - burn
+        done = kept >= TAU_MULTIPLE * tau.max() and nw * kept / tau.max() >= MIN_ESS
+        if done or chain.shape[0] >= limit or time.perf_counter() - t0 > max_time_s:
+            break
+    _summarise(problem, result, post, sampler, burn, tau, how, time.perf_counter() - t0)
+
+
+def _burn_and_tau(chain: FloatArray) -> tuple[int, FloatArray]:
+    """Burn-in BURN_TAUS tau (iterated twice from a first guess) and tau of the rest."""
+    burn = max(BURN_MIN, chain.shape[0] // 5)
+    tau = _tau(chain[burn:])
+    for _ in range(2):
+        burn = int(min(max(BURN_MIN, BURN_TAUS * tau.max()), chain.shape[0] // 2))
+        tau = _tau(chain[burn:])
+    return burn, tau
+
+
+def _summarise(problem: Problem, result: FitResult, post: Posterior, sampler: emcee.EnsembleSampler,
+               burn: int, tau: FloatArray, how: str, seconds: float) -> None:
+    chain = sampler.get_chain(discard=burn)  # (steps, walkers, P+1) sampler coordinates
+    steps, nw, _ = chain.shape
+    flat = chain.reshape(-1, chain.shape[-1])
+    natural = np.column_stack([post.natural(flat), 10.0 ** flat[:, -1]])
+    pct = np.percentile(natural, PERCENTILES, axis=0)  # (5, P+1)
+    ess = nw * steps / tau
+    for i, est in enumerate(result.estimates):
+        est.percentiles = {f"{q:g}": float(pct[k, i]) for k, q in enumerate(PERCENTILES)}
+        est.tau, est.ess = float(tau[i]), float(ess[i])
+    acceptance = float(np.mean(sampler.acceptance_fraction))
+    converged = steps >= TAU_MULTIPLE * tau.max()
+    result.mcmc = {
+        "walkers": nw, "steps": int(sampler.iteration), "burn_in": burn, "kept_steps": steps,
+        "acceptance": acceptance, "tau_max": float(tau.max()), "ess_min": float(ess.min()),
+        "converged": bool(converged), "likelihood": how, "exact_evaluations": post.n_exact,
+        "noise_sigma": {f"{q:g}": float(pct[k, -1]) for k, q in enumerate(PERCENTILES)},
+        "tau_sigma": float(tau[-1]), "moves": f"independence t({T_DOF:g}) + stretch ({STRETCH_SHARE:g})",
+        "time_s": seconds,
+    }
+    result.chain = natural.reshape(steps, nw, -1).astype(np.float32)
+    result.uncertainty_time_s = seconds
+    if not converged:
+        result.warnings.append(f"MCMC chain of {steps} steps is shorter than {TAU_MULTIPLE:g} tau "
+                               f"(tau = {tau.max():.3g} steps): intervals are approximate")
+    if acceptance < LOW_ACCEPTANCE:
+        result.warnings.append(f"MCMC acceptance fraction {acceptance:.2f} is low: the posterior is "
+                               "far from normal or badly scaled")
