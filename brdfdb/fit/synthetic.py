@@ -30,7 +30,7 @@ def random_directions(n: int, rng: np.random.Generator, specular_share: float = 
 
     wi = uniform(n)
     wo = uniform(n)
-    k = int(round(specular_share * n))
+    k = round(specular_share * n)
     if k:
         mirror = wi[:k] * np.array([-1.0, -1.0, 1.0])
         offset = 10.0 ** rng.uniform(-4, np.log10(0.5), k)
