@@ -7,9 +7,16 @@ from brdfdb.measurement import Measurement
 from brdfdb.spectral import to_rgb
 
 
-def convert_measurement(m: Measurement, target: str, *, illuminant: str = "D65",
-                        space: str = "sRGB") -> tuple[bytes, str]:
-    """(file bytes, a note on what the conversion did) for target ``merl`` or ``csv``."""
+def convert_measurement(m: Measurement, target: str, *, illuminant: str = "D65", space: str = "sRGB",
+                        original: bytes | None = None) -> tuple[bytes, str]:
+    """(file bytes, a note on what the conversion did) for target ``merl`` or ``csv``.
+
+    A measurement written to the format it was read from is its ``original`` source bytes, when
+    the store has them: exact, where re-encoding could not be (MERL's channel scale factors are
+    not invertible in float64).
+    """
+    if original is not None and target == m.source.format:
+        return original, "the original file, unchanged"
     if target == "merl":
         from brdfdb.io import merl
 

@@ -74,6 +74,7 @@ class SourceInfo:
     angle_unit: str = "radians"  # as found in (or decided from) the file
     angle_unit_stated: bool = False  # True if the file said so, False if decided from values
     value_semantics: str = BRDF
+    data: bytes | None = field(default=None, repr=False)  # the source bytes, kept by the store
 
 
 @dataclass

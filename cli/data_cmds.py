@@ -157,7 +157,8 @@ def convert(name: str, target: str, output: Path, illuminant: str, space: str,
 
     with Store(resolve_store_path(store_path)) as store:
         m = store.load(name)
-    data, note = convert_measurement(m, target, illuminant=illuminant, space=space)
+        original = store.source_bytes(name)
+    data, note = convert_measurement(m, target, illuminant=illuminant, space=space, original=original)
     try:
         output.write_bytes(data)
     except OSError as exc:

@@ -78,6 +78,7 @@ def read_measurement(path: Path | str, fmt: str = "auto", name: str | None = Non
     m.source.file_name = path.name
     m.source.format = fmt
     m.source.sha256 = hashlib.sha256(data).hexdigest()
+    m.source.data = data
     if name:
         m.name = name
     return m

@@ -20,18 +20,27 @@ ZLIB_LEVEL = 1
 MIN_SAVING = 0.2
 
 
+def pack(raw: bytes) -> tuple[str, bytes]:
+    """(codec, blob): zlib where it saves at least MIN_SAVING, else the bytes as they are."""
+    packed = zlib.compress(raw, ZLIB_LEVEL)
+    return (ZLIB, packed) if len(packed) <= (1 - MIN_SAVING) * len(raw) else (RAW, raw)
+
+
+def unpack(codec: str, blob: bytes) -> bytes:
+    """Inverse of :func:`pack`."""
+    if codec not in (ZLIB, RAW):
+        raise ValueError(f"unknown codec {codec!r}")
+    return zlib.decompress(blob) if codec == ZLIB else blob
+
+
 def encode(array: np.ndarray) -> tuple[str, str, str, bytes]:
     """(dtype, shape JSON, codec, blob) for one array, in C order."""
     array = np.ascontiguousarray(array)
-    raw = array.tobytes()
-    packed = zlib.compress(raw, ZLIB_LEVEL)
-    codec, blob = (ZLIB, packed) if len(packed) <= (1 - MIN_SAVING) * len(raw) else (RAW, raw)
+    codec, blob = pack(array.tobytes())
     return array.dtype.str, json.dumps(list(array.shape)), codec, blob
 
 
 def decode(dtype: str, shape: str, codec: str, blob: bytes) -> np.ndarray:
     """Inverse of :func:`encode`; a writable array."""
-    if codec not in (ZLIB, RAW):
-        raise ValueError(f"unknown array codec {codec!r}")
-    raw = zlib.decompress(blob) if codec == ZLIB else blob
+    raw = unpack(codec, blob)
     return np.frombuffer(bytearray(raw), dtype=np.dtype(dtype)).reshape(json.loads(shape))

@@ -73,8 +73,20 @@ CREATE TABLE fit_arrays (
 CREATE INDEX fits_by_measurement ON fits (measurement_id);
 """
 
+# v2: the source file's bytes, once per distinct sha256, so that a measurement written back to
+# its own format is exact (MERL's per-channel scale is not invertible in float64) and formats
+# evaluated at ingest (RGL) can be evaluated again at any direction.
+_V2 = """
+CREATE TABLE sources (
+    sha256 TEXT PRIMARY KEY,
+    size INTEGER NOT NULL,
+    codec TEXT NOT NULL,
+    data BLOB NOT NULL
+);
+"""
+
 #: migrations[k] takes a store from user_version k to k + 1.
-MIGRATIONS: tuple[str, ...] = (_V1,)
+MIGRATIONS: tuple[str, ...] = (_V1, _V2)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 

@@ -98,6 +98,7 @@ class Store:
             if clash is not None:
                 conn.execute("DELETE FROM measurements WHERE id = ?", (clash[0],))
             self._insert_measurement(conn, m)
+            _drop_orphan_sources(conn)
         return IngestOutcome("replaced" if clash is not None else "added", m.name)
 
     def _insert_measurement(self, conn: sqlite3.Connection, m: Measurement) -> None:
@@ -117,6 +118,10 @@ class Store:
         mid = cur.lastrowid
         conn.executemany("INSERT INTO metadata (measurement_id, ord, key, value) VALUES (?,?,?,?)",
                          [(mid, i, k, str(v)) for i, (k, v) in enumerate(m.metadata.items())])
+        if m.source.data is not None:
+            codec, blob = arrays.pack(m.source.data)
+            conn.execute("INSERT OR IGNORE INTO sources (sha256, size, codec, data) VALUES (?,?,?,?)",
+                         (m.source.sha256, len(m.source.data), codec, blob))
         for name in _SAMPLE_ARRAYS:
             value = getattr(m, name)
             if value is not None:
@@ -147,6 +152,12 @@ class Store:
         return {r["key"]: r["value"] for r in self._conn.execute(
             "SELECT key, value FROM metadata WHERE measurement_id = ? ORDER BY ord", (row["id"],))}
 
+    def source_bytes(self, name: str) -> bytes | None:
+        """The bytes of the file a measurement was read from (None if it came from no file)."""
+        sha = self._measurement_row(name)["sha256"]
+        row = self._conn.execute("SELECT codec, data FROM sources WHERE sha256 = ?", (sha,)).fetchone()
+        return None if row is None else arrays.unpack(row["codec"], row["data"])
+
     def names(self) -> list[str]:
         return [r[0] for r in self._conn.execute("SELECT name FROM measurements ORDER BY name")]
 
@@ -168,6 +179,7 @@ class Store:
         with self.transaction() as conn:
             if conn.execute("DELETE FROM measurements WHERE name = ?", (name,)).rowcount == 0:
                 raise self._not_found(name)
+            _drop_orphan_sources(conn)
 
     # -- fits ---------------------------------------------------------------------------------
     def save_fit(self, name: str, record: dict[str, Any], fit_arrays: dict[str, np.ndarray],
@@ -224,6 +236,10 @@ def _connect(path: Path, read_only: bool) -> sqlite3.Connection:
     conn.row_factory = sqlite3.Row
     conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
     return conn
+
+
+def _drop_orphan_sources(conn: sqlite3.Connection) -> None:
+    conn.execute("DELETE FROM sources WHERE sha256 NOT IN (SELECT sha256 FROM measurements)")
 
 
 def _insert_array(conn: sqlite3.Connection, table: str, owner_id: int, name: str, value: np.ndarray) -> None:

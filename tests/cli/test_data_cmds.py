@@ -96,3 +96,36 @@ def test_help_shows_defaults(capsys):
     assert main(["ingest", "--help"]) == 0
     out = capsys.readouterr().out
     assert "--grid" in out and "--format" in out and "default: auto" in out
+
+
+def test_convert_to_own_format_is_the_original_file(tmp_path, capsys):
+    """A foreign MERL file (raw doubles the scale factors cannot reproduce) comes back byte for byte."""
+    import numpy as np
+
+    from brdfdb.grids import MERL_SIZE
+
+    gen = np.random.default_rng(7)
+    raw = np.exp(gen.uniform(-20, 10, (3, MERL_SIZE)))
+    raw[gen.random(raw.shape) < 0.05] = -0.5
+    original = np.array([90, 90, 180], "<i4").tobytes() + raw.astype("<f8").tobytes()
+    src = tmp_path / "foreign.binary"
+    src.write_bytes(original)
+    store = str(tmp_path / "s.sqlite")
+    assert run(capsys, "ingest", "--store", store, str(src))[0] == 0
+    out = tmp_path / "back.binary"
+    code, _, err = run(capsys, "convert", "foreign", "--to", "merl", "-o", str(out), "--store", store)
+    assert code == 0, err
+    assert out.read_bytes() == original
+    code, _, err = run(capsys, "convert", "foreign", "--to", "csv", "-o", str(tmp_path / "f.csv"),
+                       "--store", store)
+    assert code == 0, err
+
+
+def test_convert_spectral_astm_to_merl(tmp_path, capsys, astm_files):
+    store = str(tmp_path / "s.sqlite")
+    run(capsys, "ingest", "--store", store, str(astm_files[1]))
+    out = tmp_path / "cayman.binary"
+    code, text, err = run(capsys, "convert", "cayman", "--to", "merl", "-o", str(out), "--store", store)
+    assert code == 0, err
+    assert "spectral converted" in text and "resampled" in text
+    assert run(capsys, "ingest", "--store", store, "--name", "cayman_merl", str(out))[0] == 0

@@ -152,3 +152,37 @@ def test_array_codec_compresses_only_where_it_pays(rng):
         dtype, shape, codec, blob = arrays.encode(array)
         assert codec == expect
         np.testing.assert_array_equal(arrays.decode(dtype, shape, codec, blob), array)
+
+
+def test_source_bytes_kept_once_and_dropped_with_last_user(store):
+    m = make_measurement(name="a", sha="cd" * 32)
+    m.source.data = b"the file as it was read"
+    store.ingest(m)
+    assert store.source_bytes("a") == m.source.data
+    twin = make_measurement(name="b", sha="cd" * 32)
+    twin.grid, twin.source.data = "merl", m.source.data  # same file, other grid: one copy
+    store.ingest(twin)
+    conn = sqlite3.connect(store.path)
+    assert conn.execute("SELECT COUNT(*) FROM sources").fetchone()[0] == 1
+    store.remove("a")
+    assert store.source_bytes("b") == m.source.data
+    store.remove("b")
+    assert conn.execute("SELECT COUNT(*) FROM sources").fetchone()[0] == 0
+
+
+def test_version_1_store_is_migrated(tmp_path):
+    """A store written by schema v1 opens, gains the v2 table and keeps its rows."""
+    from brdfdb.store.schema import MIGRATIONS, _statements
+
+    path = tmp_path / "v1.sqlite"
+    conn = sqlite3.connect(path)
+    for statement in _statements(MIGRATIONS[0]):
+        conn.execute(statement)
+    conn.execute("PRAGMA user_version = 1")
+    conn.commit()
+    conn.close()
+    with Store(path) as s:
+        s.ingest(make_measurement(name="after"))
+        assert s.names() == ["after"]
+    conn = sqlite3.connect(path)
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 2
