@@ -126,7 +126,8 @@ def smith_g1_beckmann_rational(cot: ArrayLike, m: float) -> FloatArray:
     """Walter 2007 eq. (27), as in Mitsuba 3: (3.535a + 2.181a^2)/(1 + 2.276a + 2.577a^2), 1 for a >= 1.6.
 
     Takes cot(theta) (a = cot / m). Within 0.35 % of :func:`smith_g1_beckmann` (Walter's
-    claim); the product G1(i) G1(o) differs by up to about 0.6 %.
+    claim; measured 0.31 %); the product G1(i) G1(o) differs by up to 0.63 %. The fit overshoots
+    1 slightly below the cut-off (at most 1.0000613, near a = 1.589); Mitsuba shares this.
     """
     a = np.asarray(cot, dtype=np.float64) * (1.0 / _alpha(m))
     small = a < RATIONAL_G1_CUTOFF
