@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,8 @@ def rng() -> np.random.Generator:
 def shared_data() -> Path:
     """The real measurements beside the checkout (../shared/data)."""
     if not SHARED_DATA.is_dir():
+        if os.environ.get("CI"):  # CI has shared/ beside the clone: its absence is a failure there
+            pytest.fail(f"{SHARED_DATA} is not present")
         pytest.skip(f"{SHARED_DATA} is not present")
     return SHARED_DATA
 

@@ -12,6 +12,9 @@ features are aligned with the axes:
   (phi_d ~ phi_d + pi) and bilateral symmetry (phi_d ~ -phi_d). The embedding keeps theta_d = 0
   a single point, where phi_d has no meaning. A sample point is reproduced exactly.
 
+A measurement read from an RGL ``.bsdf`` file, given its source bytes, is evaluated exactly
+through the file's own warped parameterisation (Dupuy & Jakob 2018) instead.
+
 Invalid (masked) samples never contribute; where no valid neighbour exists the value is 0.
 Directions below the horizon evaluate to 0 through the shared mask.
 """
@@ -50,17 +53,25 @@ class Empirical(Model):
     reference = "Rusinkiewicz 1998 half/difference coordinates; MERL grid of Matusik et al. 2003"
     params = ()
 
-    def __init__(self, measurement: Measurement | None = None) -> None:
+    def __init__(self, measurement: Measurement | None = None, source_bytes: bytes | None = None) -> None:
         self.measurement = measurement
         self._tree = None
+        self._rgl = None
+        if measurement is not None and source_bytes is not None and measurement.source.format == "rgl":
+            from brdfdb.io.rgl import RGLMaterial
+
+            self._rgl = RGLMaterial.from_bytes(source_bytes, measurement.source.file_name)
 
     @classmethod
-    def from_measurement(cls, m: Measurement) -> Empirical:
-        return cls(m)
+    def from_measurement(cls, m: Measurement, source_bytes: bytes | None = None) -> Empirical:
+        """The measurement as a BRDF; pass the store's source bytes to evaluate RGL files exactly."""
+        return cls(m, source_bytes)
 
     def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
         if self.measurement is None:
             raise BrdfdbError("the empirical model needs a measurement (Empirical.from_measurement)")
+        if self._rgl is not None:
+            return {None: self._rgl.eval(geom.wi, geom.wo)}
         if self.measurement.grid == "merl":
             return {None: self._merl_trilinear(geom.wi, geom.wo)}
         return {None: self._scattered_idw(geom.wi, geom.wo)}

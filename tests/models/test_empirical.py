@@ -71,3 +71,15 @@ def test_below_horizon_is_zero_and_unbound_model_errors(rng):
     assert (Empirical(m).eval({}, wi, below) == 0).all()
     with pytest.raises(BrdfdbError):
         Empirical().eval({}, wi, wo)
+
+
+def test_rgl_source_is_evaluated_exactly(shared_data, rng):
+    """With its source bytes, an RGL measurement evaluates through the file itself, off the grid."""
+    from brdfdb.io import read_measurement
+    from brdfdb.io.rgl import RGLMaterial
+
+    path = shared_data / "rgl_epfl" / "paper_white_rgb.bsdf"
+    m = read_measurement(path)
+    wi, wo = random_upper(rng, 200), random_upper(rng, 200)
+    expect = RGLMaterial.from_bytes(path.read_bytes(), path.name).eval(wi, wo)
+    np.testing.assert_array_equal(Empirical.from_measurement(m, m.source.data).eval({}, wi, wo), expect)
