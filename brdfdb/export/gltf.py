@@ -1,0 +1,73 @@
+"""glTF 2.0 export: a metallic-roughness material, written with pygltflib.
+
+glTF 2.0 specification, Sec. 3.9 and Appendix B (the BRDF): roughness is perceptual,
+alpha_GGX = roughness^2, so roughness = sqrt(alpha); masking is separable Smith GGX and metals
+use Schlick's Fresnel with F0 = baseColor. KHR_materials_ior (``ior``, default 1.5) and
+KHR_materials_specular (``specularFactor``, ``specularColorFactor``: dielectric
+f0 = min(((ior - 1)/(ior + 1))^2 specularColor, 1), weight specularFactor) are written when
+they carry the fit (values other than their defaults, dielectrics only). glTF has only GGX,
+so a Beckmann fit arrives as a refitted GGX lobe. The material's ``extras.brdfdb`` holds the
+provenance, the approximations and the error of the glTF BRDF against the measurement.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import pygltflib
+
+from brdfdb.export.material import ExportMaterial, Lobe, PbrParams
+
+#: Values closer than this to an extension's default leave the extension out.
+DEFAULT_TOL = 1e-6
+GENERATOR = "brdfdb export"
+
+
+def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
+    return replace(lobe, masking="separable"), [], ["written as a glTF 2.0 metallic-roughness material"]
+
+
+def extras(mat: ExportMaterial) -> dict[str, Any]:
+    """The provenance block every metallic-roughness target carries."""
+    return {"material": mat.name, "source": mat.provenance, "model": mat.source_model,
+            "fit_metric": mat.fit.get("metric"), "kind": mat.kind, "decision": mat.decision,
+            "approximations": mat.approximations, "notes": mat.notes, "metric": mat.metric,
+            "error": mat.error, "source_error": mat.source_error, "data_rms": mat.data_rms,
+            "refit": None if mat.refit is None else {k: mat.refit[k] for k in ("model", "error")}}
+
+
+def gltf_material(mat: ExportMaterial, name: str | None = None) -> tuple[pygltflib.Material, list[str]]:
+    """The pygltflib Material and the extensions it uses."""
+    p: PbrParams = mat.pbr  # type: ignore[assignment]
+    exts: dict[str, Any] = {}
+    if p.metallic == 0.0 and abs(p.ior - 1.5) > DEFAULT_TOL:
+        exts["KHR_materials_ior"] = {"ior": p.ior}
+    if p.metallic == 0.0 and (abs(p.specular - 1.0) > DEFAULT_TOL or
+                              max(abs(c - 1.0) for c in p.specular_color) > DEFAULT_TOL):
+        exts["KHR_materials_specular"] = {"specularFactor": p.specular,
+                                          "specularColorFactor": list(p.specular_color)}
+    pbr = pygltflib.PbrMetallicRoughness(baseColorFactor=[*p.base_color, 1.0], metallicFactor=p.metallic,
+                                         roughnessFactor=p.roughness)
+    material = pygltflib.Material(name=name or mat.name, pbrMetallicRoughness=pbr, extensions=exts,
+                                  extras={"brdfdb": extras(mat)})
+    return material, sorted(exts)
+
+
+def to_gltf(mat: ExportMaterial) -> pygltflib.GLTF2:
+    material, used = gltf_material(mat)
+    return pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0", generator=GENERATOR), materials=[material],
+                           extensionsUsed=used)
+
+
+def write(mat: ExportMaterial, path: Path) -> list[Path]:
+    """``.gltf`` (JSON) or ``.glb`` (binary)."""
+    from brdfdb.export.material import write_text
+
+    doc = to_gltf(mat)
+    if path.suffix.lower() == ".glb":
+        write_text(path, "")  # checks the folder; then pygltflib writes the bytes
+        doc.save_binary(str(path))
+        return [path]
+    return [write_text(path, doc.gltf_to_json() + "\n")]

@@ -1,0 +1,37 @@
+"""JSON export: every parameter with its unit, the fit's intervals, model, metric, errors, provenance.
+
+The ``lobe`` block is the renderer-neutral material (Walter 2007 form, see
+:mod:`brdfdb.export.material`); ``fit`` is the stored record it came from, with the posterior
+percentiles of every parameter (``estimates``) when the fit sampled them.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from brdfdb.export.material import ExportMaterial, Lobe, write_text
+
+#: Format identifier of the file.
+SCHEMA = "brdfdb-export/1"
+
+UNITS: dict[str, str] = {
+    "kd": "1 (diffuse albedo; f_d = kd / pi sr^-1)", "ks": "1 (specular weight)",
+    "alpha": "1 (Beckmann RMS slope m, or GGX alpha)", "eta": "1 (real part of the index)",
+    "k": "1 (extinction coefficient)", "ior": "1 (int_ior / ext_ior)", "f0": "1 (reflectance at normal incidence)",
+    "error": "sr^-1 (RMS of (f - f_measured) cos(theta_i))", "source_error": "sr^-1", "data_rms": "sr^-1",
+}
+
+
+def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
+    return replace(lobe, masking="separable"), [], ["written as the renderer-neutral lobe (exact)"]
+
+
+def to_json(mat: ExportMaterial) -> dict[str, Any]:
+    return {"schema": SCHEMA, "summary": mat.summary_lines(), "units": UNITS, **mat.to_dict()}
+
+
+def write(mat: ExportMaterial, path: Path) -> list[Path]:
+    return [write_text(path, json.dumps(to_json(mat), indent=2, allow_nan=False, default=str) + "\n")]

@@ -1,0 +1,84 @@
+"""MaterialX export: ``standard_surface`` and ``open_pbr_surface`` materials, validated by MaterialX.
+
+Autodesk Standard Surface (MaterialX ``ND_standard_surface_surfaceshader``) and OpenPBR
+Surface 1.x (``ND_open_pbr_surface_surfaceshader``): ``specular_roughness`` r gives alpha = r^2
+(GGX), so r = sqrt(alpha); dielectrics use ``specular_IOR`` / ``specular_ior`` with
+``specular``/``specular_weight`` and ``specular_color``; metals ``metalness`` /
+``base_metalness`` 1 with ``base_color`` the reflectance at normal incidence (both shading
+models use an F82-style edge tint for metals; white edge tint here). The parameters come from
+the same glTF-style metallic-roughness set (:class:`~brdfdb.export.material.PbrParams`), so
+the stated error is that of the glTF 2.0 reference BRDF, which these models approximate.
+One document holds both materials, ``<name>_standard_surface`` and ``<name>_open_pbr``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import MaterialX as mx
+
+from brdfdb.export.gltf import extras
+from brdfdb.export.gltf import realise as _gltf_realise
+from brdfdb.export.material import ExportMaterial, Lobe, comment_safe, write_text
+
+realise = _gltf_realise
+
+
+def _color(v: tuple[float, float, float]) -> mx.Color3:
+    return mx.Color3(*(float(x) for x in v))
+
+
+def add_materials(doc: mx.Document, mat: ExportMaterial, name: str | None = None) -> list[str]:
+    """Add both surface shaders and their materials to ``doc``; returns the material names."""
+    p = mat.pbr
+    assert p is not None
+    base = mx.createValidName(name or mat.name)
+    info = json.dumps(extras(mat), default=str)
+    ss = doc.addNode("standard_surface", f"{base}_standard_surface_shader", "surfaceshader")
+    for key, value in (("base", 1.0), ("base_color", _color(p.base_color)), ("metalness", p.metallic),
+                       ("specular", p.specular), ("specular_color", _color(p.specular_color)),
+                       ("specular_roughness", p.roughness), ("specular_IOR", p.ior)):
+        ss.setInputValue(key, value if isinstance(value, mx.Color3) else float(value))
+    op = doc.addNode("open_pbr_surface", f"{base}_open_pbr_shader", "surfaceshader")
+    for key, value in (("base_weight", 1.0), ("base_color", _color(p.base_color)),
+                       ("base_metalness", p.metallic), ("specular_weight", p.specular),
+                       ("specular_color", _color(p.specular_color)), ("specular_roughness", p.roughness),
+                       ("specular_ior", p.ior)):
+        op.setInputValue(key, value if isinstance(value, mx.Color3) else float(value))
+    names = []
+    for shader, suffix in ((ss, "standard_surface"), (op, "open_pbr")):
+        m = doc.addMaterialNode(f"{base}_{suffix}", shader)
+        m.setDocString(comment_safe(" | ".join(mat.summary_lines())))
+        m.setAttribute("brdfdb", info)
+        names.append(m.getName())
+    return names
+
+
+def to_document(mat: ExportMaterial) -> mx.Document:
+    doc = mx.createDocument()
+    for line in mat.summary_lines():
+        doc.addChildOfCategory("comment").setDocString(" " + comment_safe(line) + " ")
+    add_materials(doc, mat)
+    return doc
+
+
+def validate(doc: mx.Document) -> None:
+    """Validate against the standard libraries (raises ValueError with MaterialX's message)."""
+    lib = mx.createDocument()
+    mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), lib)
+    checked = mx.createDocument()
+    checked.copyContentFrom(doc)
+    checked.importLibrary(lib)
+    ok, message = checked.validate()
+    if not ok:
+        raise ValueError(f"MaterialX validation failed: {message}")
+
+
+def write(mat: ExportMaterial, path: Path) -> list[Path]:
+    doc = to_document(mat)
+    validate(doc)
+    return [write_text(path, mx.writeToXmlString(doc))]
+
+
+__all__ = ["Lobe", "add_materials", "realise", "to_document", "validate", "write"]

@@ -1,0 +1,145 @@
+"""Mitsuba 3 export: a BSDF as XML (standard library) or as the equivalent ``mi.load_dict`` dict.
+
+Plugins (Mitsuba 3 documentation, "BSDFs"): ``diffuse`` (``reflectance``: f = R / pi),
+``roughconductor`` (``distribution`` beckmann|ggx, ``alpha``, ``eta``, ``k``,
+``specular_reflectance``; Beckmann ``alpha`` is the RMS slope m, masking the rational Smith G1;
+GGX masking the exact Smith G1; ``material="none"`` gives F = 1) and ``blendbsdf``
+(``weight`` w: f = (1 - w) f_bsdf0 + w f_bsdf1). Mitsuba's ``eval`` returns f cos(theta_o).
+
+Forms written (stated in the file):
+
+* diffuse: ``diffuse`` with reflectance kd;
+* specular: ``roughconductor`` with ``specular_reflectance`` ks and the fit's eta/k; a
+  dielectric's Fresnel is the conductor Fresnel with k = 0 (the same formula for a real index);
+* blend: ``blendbsdf`` of ``diffuse`` (reflectance kd / (1 - w)) and ``roughconductor``
+  (specular_reflectance ks / w), w = max ks / (max ks + max kd), which keeps both reflectances
+  at most 1 whenever max kd + max ks <= 1. This is exact; ``roughplastic`` is not written for a
+  fit with a diffuse term because its diffuse layer includes the coating's internal scattering
+  and is not kd / pi (TOOLCHAIN.md).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from brdfdb.export.material import ExportMaterial, Lobe, comment_safe, schlick_as_conductor, write_text
+
+#: Mitsuba scene-description version written in the files.
+XML_VERSION = "3.0.0"
+
+
+def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
+    """Mitsuba expresses every lobe exactly, except Schlick Fresnel (no such roughconductor)."""
+    approx: list[str] = []
+    if lobe.fresnel == "schlick":
+        lobe, note = schlick_as_conductor(lobe)
+        approx.append(note)
+    lobe = replace(lobe, masking="separable")
+    return lobe, approx, [_form_note(lobe)]
+
+
+def _form_note(lobe: Lobe) -> str:
+    return {
+        "diffuse": "written as Mitsuba 'diffuse' (exact)",
+        "specular": "written as Mitsuba 'roughconductor' (exact)",
+        "blend": "written as Mitsuba 'blendbsdf' of 'diffuse' and 'roughconductor' with reflectances "
+                 "scaled for the blend weight (exact; 'roughplastic' would not be kd/pi)",
+    }[lobe.form]
+
+
+def _rgb(values: tuple[float, ...] | np.ndarray) -> dict[str, Any]:
+    v = [float(x) for x in np.atleast_1d(values)]
+    return {"type": "rgb", "value": v * 3 if len(v) == 1 else v}
+
+
+def _conductor(lobe: Lobe, scale: float = 1.0) -> dict[str, Any]:
+    d: dict[str, Any] = {"type": "roughconductor", "distribution": lobe.distribution, "alpha": float(lobe.alpha),
+                         "specular_reflectance": _rgb(np.asarray(lobe.ks) * scale)}
+    if lobe.fresnel == "none":
+        d["material"] = "none"
+    elif lobe.fresnel == "dielectric":
+        d.update(eta=_rgb((lobe.ior,)), k=_rgb((0.0,)))
+    else:
+        d.update(eta=_rgb(lobe.eta), k=_rgb(lobe.k))
+    return d
+
+
+def blend_weight(lobe: Lobe) -> float:
+    """w = max ks / (max ks + max kd): the weight of the specular BSDF in the blend."""
+    ks, kd = max(lobe.ks), max(lobe.kd)
+    return float(ks / (ks + kd))
+
+
+def bsdf_dict(mat: ExportMaterial | Lobe) -> dict[str, Any]:
+    """The ``mi.load_dict`` dictionary of the material's BSDF."""
+    lobe = mat.lobe if isinstance(mat, ExportMaterial) else mat
+    if lobe.form == "diffuse":
+        return {"type": "diffuse", "reflectance": _rgb(lobe.kd)}
+    if lobe.form == "specular":
+        return _conductor(lobe)
+    w = blend_weight(lobe)
+    return {"type": "blendbsdf", "weight": w,
+            "bsdf_0": {"type": "diffuse", "reflectance": _rgb(np.asarray(lobe.kd) / (1.0 - w))},
+            "bsdf_1": _conductor(lobe, 1.0 / w)}
+
+
+def _fmt(x: float) -> str:
+    return repr(float(x))
+
+
+def dict_to_element(d: dict[str, Any], tag: str = "bsdf", obj_id: str | None = None) -> ET.Element:
+    """A Mitsuba XML element from a load_dict dictionary (rgb, float, string, bool, nested objects)."""
+    el = ET.Element(tag, {"type": d["type"]})
+    if obj_id is not None:
+        el.set("id", obj_id)
+    for key, value in d.items():
+        if key in ("type", "id"):
+            continue
+        if isinstance(value, dict) and value.get("type") == "rgb":
+            ET.SubElement(el, "rgb", name=key, value=", ".join(_fmt(v) for v in value["value"]))
+        elif isinstance(value, dict):
+            el.append(dict_to_element(value, "bsdf"))  # nested BSDFs: order is what counts
+        elif isinstance(value, bool):
+            ET.SubElement(el, "boolean", name=key, value=str(value).lower())
+        elif isinstance(value, int | float):
+            ET.SubElement(el, "float", name=key, value=_fmt(value))
+        else:
+            ET.SubElement(el, "string", name=key, value=str(value))
+    return el
+
+
+def bsdf_element(mat: ExportMaterial, obj_id: str | None = None) -> ET.Element:
+    return dict_to_element(bsdf_dict(mat), "bsdf", obj_id if obj_id is not None else mat.name)
+
+
+def comments(mat: ExportMaterial) -> list[ET.Element]:
+    return [ET.Comment(" " + comment_safe(line) + " ") for line in mat.summary_lines()]
+
+
+def to_xml(mat: ExportMaterial) -> str:
+    """A standalone Mitsuba 3 file whose root is the BSDF (``mi.load_file`` returns the BSDF)."""
+    root = bsdf_element(mat)
+    root.set("version", XML_VERSION)
+    for i, c in enumerate(comments(mat)):
+        root.insert(i, c)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def to_python(mat: ExportMaterial) -> str:
+    """Python source defining ``BSDF``, the dict for ``mi.load_dict``."""
+    import pprint
+
+    head = "".join(f"# {comment_safe(line)}\n" for line in mat.summary_lines())
+    return f"{head}BSDF = {pprint.pformat(bsdf_dict(mat), sort_dicts=False)}\n"
+
+
+def write(mat: ExportMaterial, path: Path) -> list[Path]:
+    """XML, or a Python dict when the path ends in ``.py``."""
+    text = to_python(mat) if path.suffix == ".py" else to_xml(mat)
+    return [write_text(path, text)]

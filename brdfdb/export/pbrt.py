@@ -1,0 +1,171 @@
+"""pbrt-v4 export: scene-file material statements (pbrt-v4 "File Format", Materials).
+
+``conductor`` takes ``roughness`` and ``remaproughness``; with ``remaproughness false`` the
+roughness *is* the Trowbridge-Reitz (GGX) alpha (with the default ``true`` pbrt-v4 takes
+alpha = sqrt(roughness), ``TrowbridgeReitzDistribution::RoughnessToAlpha``). pbrt-v4 has no
+Beckmann distribution, so a Beckmann fit arrives here as a refitted GGX lobe, and its masking
+is the height-correlated Smith G = 1 / (1 + Lambda(wi) + Lambda(wo)), which the error
+reported in the file accounts for. ``conductor`` has no specular weight, so ks enters as the
+``amount`` of a ``mix`` material (pbrt-v4 ``MixMaterial``: amount 0 is the first material, 1
+the second, chosen stochastically per intersection, so the expected BSDF is the blend):
+
+* diffuse fit: ``diffuse`` (``reflectance`` kd);
+* specular fit with ks = 1: ``conductor`` alone (a dielectric's Fresnel as eta = ior, k = 0:
+  reflection only, as for the opaque measured sample; pbrt's ``dielectric`` would transmit);
+* otherwise ``mix`` of ``diffuse`` (reflectance kd / (1 - a)) and that ``conductor``, a = ks
+  (grey; per-channel ks is approximated by its mean and the approximation stated).
+
+``coateddiffuse`` (a stochastic layered BSDF whose diffuse part is not kd / pi) is not written,
+for the same reason Mitsuba's ``roughplastic`` is not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from brdfdb.export.material import ExportMaterial, Lobe, comment_safe, schlick_as_conductor, write_text
+
+#: ks within this of 1 in every channel needs no mix (the conductor alone).
+UNIT_KS_TOL = 1e-6
+
+
+def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
+    """What pbrt-v4 evaluates for a GGX lobe: grey ks, height-correlated masking."""
+    approx: list[str] = []
+    if lobe.form != "diffuse" and lobe.fresnel in ("schlick", "none"):
+        lobe, note = schlick_as_conductor(lobe)
+        approx.append(note)
+    lobe = replace(lobe, masking="height_correlated")
+    if lobe.form == "diffuse":
+        return lobe, approx, ["written as pbrt-v4 'diffuse'"]
+    approx.append("separable Smith masking of the fit evaluated by pbrt-v4 as height-correlated Smith")
+    ks = np.asarray(lobe.ks)
+    a = float(min(ks.mean(), 1.0))
+    if np.ptp(ks) > UNIT_KS_TOL or ks.max() > 1.0:
+        approx.append(f"per-channel ks ({', '.join(f'{v:.4g}' for v in ks)}) written as the grey mix "
+                      f"amount {a:.4g}")
+    reflect = np.asarray(lobe.kd) / max(1.0 - a, 1e-12) if a < 1.0 else np.zeros(lobe.channels)
+    if reflect.max() > 1.0 or (a >= 1.0 and lobe.has_diffuse):
+        approx.append("diffuse reflectance kd / (1 - amount) clamped to 1 (pbrt-v4 clamps reflectance)")
+    reflect = np.clip(reflect, 0.0, 1.0)
+    lobe = replace(lobe, ks=(a,) * lobe.channels, kd=tuple(float(v) for v in (1.0 - a) * reflect))
+    single = a >= 1.0 - UNIT_KS_TOL and not lobe.has_diffuse
+    note = "written as pbrt-v4 'conductor'" if single else \
+        "written as pbrt-v4 'mix' of 'diffuse' and 'conductor' (amount = ks)"
+    return lobe, approx, [note]
+
+
+def _q(text: str) -> str:
+    """A pbrt string literal (no quotes or line breaks inside)."""
+    return '"' + comment_safe(text).replace('"', "'") + '"'
+
+
+def _rgb(values: tuple[float, ...] | np.ndarray) -> str:
+    v = [float(x) for x in np.atleast_1d(values)]
+    v = v * 3 if len(v) == 1 else v
+    return "[ " + " ".join(repr(x) for x in v) + " ]"
+
+
+def _conductor_params(lobe: Lobe) -> list[str]:
+    eta, k = ((lobe.ior,), (0.0,)) if lobe.fresnel == "dielectric" else (lobe.eta, lobe.k)
+    return [f'"float roughness" [ {float(lobe.alpha)!r} ]', '"bool remaproughness" [ false ]',
+            f'"rgb eta" {_rgb(eta)}', f'"rgb k" {_rgb(k)}']
+
+
+def _named(name: str, kind: str, params: list[str]) -> str:
+    body = "".join(f"\n    {p}" for p in params)
+    return f'MakeNamedMaterial {_q(name)}\n    "string type" [ "{kind}" ]{body}\n'
+
+
+def statements(mat: ExportMaterial, name: str | None = None) -> str:
+    """MakeNamedMaterial statements defining ``name`` (default: the material's name)."""
+    name = name or mat.name
+    lobe = mat.lobe
+    if lobe.form == "diffuse":
+        return _named(name, "diffuse", [f'"rgb reflectance" {_rgb(lobe.kd)}'])
+    a = float(lobe.ks[0])
+    if a >= 1.0 - UNIT_KS_TOL and not lobe.has_diffuse:
+        return _named(name, "conductor", _conductor_params(lobe))
+    reflect = np.asarray(lobe.kd) / (1.0 - a) if a < 1.0 else np.zeros(lobe.channels)
+    parts = [_named(f"{name}.diffuse", "diffuse", [f'"rgb reflectance" {_rgb(reflect)}']),
+             _named(f"{name}.specular", "conductor", _conductor_params(lobe)),
+             _named(name, "mix", [f'"string materials" [ {_q(name + ".diffuse")} {_q(name + ".specular")} ]',
+                                  f'"float amount" [ {a!r} ]'])]
+    return "".join(parts)
+
+
+def to_text(mat: ExportMaterial) -> str:
+    head = "".join(f"# {comment_safe(line)}\n" for line in mat.summary_lines())
+    use = f"# use: Include this file, then NamedMaterial {_q(mat.name)}\n"
+    return head + use + statements(mat)
+
+
+def write(mat: ExportMaterial, path: Path) -> list[Path]:
+    return [write_text(path, to_text(mat))]
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading pbrt-v4 text back (tests, and a check of what was written)
+
+
+def tokenize(text: str) -> list[str]:
+    """pbrt-v4 tokens: quoted strings (kept with quotes), brackets, bare words; # comments skipped."""
+    out: list[str] = []
+    i, n = 0, len(text)
+    while i < n:
+        ch = text[i]
+        if ch.isspace():
+            i += 1
+        elif ch == "#":
+            while i < n and text[i] != "\n":
+                i += 1
+        elif ch == '"':
+            j = text.index('"', i + 1)
+            out.append(text[i:j + 1])
+            i = j + 1
+        elif ch in "[]":
+            out.append(ch)
+            i += 1
+        else:
+            j = i
+            while j < n and not text[j].isspace() and text[j] not in '[]"#':
+                j += 1
+            out.append(text[i:j])
+            i = j
+    return out
+
+
+def parse_named_materials(text: str) -> dict[str, dict[str, object]]:
+    """``MakeNamedMaterial`` statements -> {name: {"type": ..., "<param name>": value(s)}}."""
+    toks = tokenize(text)
+    out: dict[str, dict[str, object]] = {}
+    i = 0
+    while i < len(toks):
+        if toks[i] != "MakeNamedMaterial":
+            raise ValueError(f"unexpected token {toks[i]!r}")
+        name, params, i = toks[i + 1].strip('"'), {}, i + 2
+        while i < len(toks) and toks[i].startswith('"'):
+            ptype, pname = toks[i].strip('"').split()
+            values, i = _values(toks, i + 1)
+            params[pname] = [_convert(ptype, v) for v in values]
+        ptypes = params.pop("type")
+        out[name] = {"type": ptypes[0], **params}
+    return out
+
+
+def _values(toks: list[str], i: int) -> tuple[list[str], int]:
+    if toks[i] != "[":
+        return [toks[i]], i + 1
+    j = toks.index("]", i)
+    return toks[i + 1:j], j + 1
+
+
+def _convert(ptype: str, token: str) -> object:
+    if ptype in ("float", "rgb", "integer"):
+        return float(token)
+    if ptype == "bool":
+        return token.strip('"') == "true"
+    return token.strip('"')
