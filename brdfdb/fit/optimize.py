@@ -54,8 +54,8 @@ class OptimizerSpec:
 
     global_alg: str | None = "GN_DIRECT_L"
     local_alg: str = "LN_BOBYQA"
-    global_evals_per_dim: int = 150
-    local_evals_per_dim: int = 150
+    global_evals_per_dim: int = 100
+    local_evals_per_dim: int = 100
     starts: int = 3
 
     @property

@@ -134,7 +134,7 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     state = emcee.State(_initial(mu, cov, post, nw, rng))
     limit = max_steps or DEFAULT_MAX_STEPS
     while True:
-        state = sampler.run_mcmc(state, CHUNK_STEPS, progress=False)
+        state = sampler.run_mcmc(state, min(CHUNK_STEPS, limit - sampler.iteration), progress=False)
         chain = sampler.get_chain()
         burn, tau = _burn_and_tau(chain)
         kept = chain.shape[0] - burn
