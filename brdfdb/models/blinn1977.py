@@ -42,11 +42,23 @@ from typing import ClassVar
 
 import mpmath
 import numpy as np
+from numpy.typing import ArrayLike
 
 from brdfdb.models.base import Geometry, Model, ParamValues
-from brdfdb.models.lambert1760 import KD, above_horizon_mp, channels_mp, diffuse_basis
-from brdfdb.models.phong1975 import KS_ALBEDO, KS_PEAK, N_EXPONENT, lobe_mp, shared_scalar
-from brdfdb.safemath import FloatArray, spow
+from brdfdb.models.lambert1760 import KD, above_horizon_mp, channels_mp
+from brdfdb.models.phong1975 import (
+    KS_ALBEDO,
+    KS_PEAK,
+    N_EXPONENT,
+    LobeGeometry,
+    channel_values,
+    lobe_eval,
+    lobe_geometry,
+    lobe_mp,
+    masked_power,
+    shared_scalar,
+)
+from brdfdb.safemath import FloatArray
 
 
 class _BlinnPhong(Model):
@@ -54,13 +66,25 @@ class _BlinnPhong(Model):
     category = "heuristic"
     normalized: ClassVar[bool]
 
-    def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
+    def prepare(self, wi: ArrayLike, wo: ArrayLike) -> Geometry:
+        return LobeGeometry(wi, wo)
+
+    def _lobe(self, params: ParamValues, geom: LobeGeometry) -> tuple[FloatArray, float]:
+        """The unscaled lobe max(N.H, 0)^n (masked) and the normalisation factor."""
         n = shared_scalar(params, "n")
         scale = (n + 8.0) / (8.0 * np.pi) if self.normalized else 1.0
-        lobe = np.where(geom.mask, spow(geom.cos_h, n), 0.0)
-        if scale != 1.0:
-            lobe *= scale
-        return {"kd": diffuse_basis(geom), "ks": lobe[:, None]}
+        return masked_power(geom.base_h, n, geom), scale
+
+    def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
+        g = lobe_geometry(geom)
+        lobe, scale = self._lobe(params, g)
+        return {"kd": g.diffuse_basis, "ks": (lobe * scale)[:, None]}
+
+    def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
+        """Same values as the base class from :meth:`lobes`, without (N, C) temporaries."""
+        g = lobe_geometry(geom)
+        lobe, scale = self._lobe(params, g)
+        return lobe_eval(channel_values(params, "kd"), channel_values(params, "ks") * scale, lobe, g)
 
     def reference_mp(self, params: ParamValues, wi: Sequence[float], wo: Sequence[float]) -> list:
         """kd/pi + ks [(n+8)/(8 pi)] (N.H)^n from the exact float inputs, in mpmath."""

@@ -53,6 +53,11 @@ class Lambert(Model):
     def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
         return {"kd": diffuse_basis(geom)}
 
+    def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
+        """kd/pi above the horizon: one (N, C) pass."""
+        kd = np.atleast_1d(np.asarray(params["kd"], dtype=np.float64)).reshape(-1)
+        return np.where(geom.mask[:, None], kd / np.pi, 0.0)
+
 
 VARIANTS = (Lambert,)
 

@@ -47,8 +47,8 @@ from numpy.typing import ArrayLike
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.models.base import Geometry, Model, Param, ParamValues
-from brdfdb.models.lambert1760 import KD, above_horizon_mp, channels_mp, diffuse_basis
-from brdfdb.safemath import FloatArray, spow
+from brdfdb.models.lambert1760 import KD, above_horizon_mp, channels_mp
+from brdfdb.safemath import FloatArray
 
 N_EXPONENT = Param(
     name="n", unit="1", lower=0.0, upper=1e6, default=10.0, per_channel=False, log_scale=True,
@@ -114,12 +114,61 @@ def mirror_cosine(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
     return dot
 
 
-class MirrorGeometry(Geometry):
-    """Geometry whose R.V is computed without cancellation error (see :func:`mirror_cosine`)."""
+class LobeGeometry(Geometry):
+    """Geometry with what the Phong-type lobes reuse across calls: R.V without cancellation error
+    (see :func:`mirror_cosine`), the lobe cosines clamped at 0 and masked, and the kd basis."""
 
     @cached_property
     def cos_r(self) -> FloatArray:
         return mirror_cosine(self.wi, self.wo)
+
+    @cached_property
+    def mask_f(self) -> FloatArray:
+        return self.mask.astype(np.float64)
+
+    @cached_property
+    def diffuse_basis(self) -> FloatArray:
+        return (self.mask_f / np.pi)[:, None]
+
+    @cached_property
+    def base_r(self) -> FloatArray:
+        """max(R.V, 0), and 0 below the horizon: x^n is then the masked lobe for every n > 0."""
+        return np.where(self.mask, np.maximum(self.cos_r, 0.0), 0.0)
+
+    @cached_property
+    def base_h(self) -> FloatArray:
+        """max(N.H, 0), and 0 below the horizon."""
+        return np.where(self.mask, np.maximum(self.cos_h, 0.0), 0.0)
+
+
+def lobe_geometry(geom: Geometry) -> LobeGeometry:
+    """geom itself if it is a LobeGeometry, else one built on the same directions."""
+    return geom if isinstance(geom, LobeGeometry) else LobeGeometry(geom.wi, geom.wo)
+
+
+def masked_power(base: FloatArray, n: float, geom: LobeGeometry) -> FloatArray:
+    """base^n with base >= 0 already masked; n = 0 gives the mask (0^0 = 1 only above the horizon)."""
+    if n == 0.0:
+        return geom.mask_f
+    with np.errstate(under="ignore"):  # a sharp lobe underflows to 0 off its peak, as it should
+        return np.power(base, n)
+
+
+def channel_values(params: ParamValues, name: str) -> FloatArray:
+    """A per-channel parameter as a 1-d float array (length 1 broadcasts)."""
+    return np.atleast_1d(np.asarray(params[name], dtype=np.float64)).reshape(-1)
+
+
+def lobe_eval(kd: FloatArray, ks_scaled: FloatArray, lobe: FloatArray, geom: LobeGeometry) -> FloatArray:
+    """kd/pi * mask + ks * lobe, (N, C), built channel by channel (no (N, C) temporaries)."""
+    count = max(kd.size, ks_scaled.size)
+    kd, ks_scaled = np.broadcast_to(kd, (count,)), np.broadcast_to(ks_scaled, (count,))
+    out = np.empty((geom.n, count))
+    for c in range(count):
+        col = out[:, c]
+        np.multiply(lobe, ks_scaled[c], out=col)
+        col += (kd[c] / np.pi) * geom.mask_f
+    return out
 
 
 class _Phong(Model):
@@ -128,15 +177,24 @@ class _Phong(Model):
     normalized: ClassVar[bool]
 
     def prepare(self, wi: ArrayLike, wo: ArrayLike) -> Geometry:
-        return MirrorGeometry(wi, wo)
+        return LobeGeometry(wi, wo)
 
-    def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
+    def _lobe(self, params: ParamValues, geom: LobeGeometry) -> tuple[FloatArray, float]:
+        """The unscaled lobe max(R.V, 0)^n (masked) and the normalisation factor."""
         n = shared_scalar(params, "n")
         scale = (n + 2.0) / (2.0 * np.pi) if self.normalized else 1.0
-        lobe = np.where(geom.mask, spow(geom.cos_r, n), 0.0)
-        if scale != 1.0:
-            lobe *= scale
-        return {"kd": diffuse_basis(geom), "ks": lobe[:, None]}
+        return masked_power(geom.base_r, n, geom), scale
+
+    def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
+        g = lobe_geometry(geom)
+        lobe, scale = self._lobe(params, g)
+        return {"kd": g.diffuse_basis, "ks": (lobe * scale)[:, None]}
+
+    def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
+        """Same values as the base class from :meth:`lobes`, without (N, C) temporaries."""
+        g = lobe_geometry(geom)
+        lobe, scale = self._lobe(params, g)
+        return lobe_eval(channel_values(params, "kd"), channel_values(params, "ks") * scale, lobe, g)
 
     def reference_mp(self, params: ParamValues, wi: Sequence[float], wo: Sequence[float]) -> list:
         """kd/pi + ks [(n+2)/(2 pi)] max(R.V, 0)^n from the exact float inputs, in mpmath."""

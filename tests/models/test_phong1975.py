@@ -100,7 +100,7 @@ def test_lobes_are_single_column_bases() -> None:
     lobes = m.lobes(NORMALIZED, geom)
     assert set(lobes) == {"kd", "ks"} and all(b.shape == (3, 1) for b in lobes.values())
     total = lobes["kd"] * NORMALIZED["kd"] + lobes["ks"] * NORMALIZED["ks"]
-    np.testing.assert_array_equal(total, m.eval(NORMALIZED, wi, wo))
+    np.testing.assert_allclose(total, m.eval(NORMALIZED, wi, wo), rtol=1e-14)
     assert np.all(total[2] == 0.0)  # below the horizon
 
 

@@ -6,16 +6,17 @@ The last group checks that the framework itself catches each kind of bad model.
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, cached_property
 
 import numpy as np
 import pytest
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.geometry import mirror
 from brdfdb.models import all_models, get_model
-from brdfdb.models.base import Geometry
+from brdfdb.models.base import Model
 from brdfdb.models.lambert1760 import Lambert
-from brdfdb.models.phong1975 import PhongClassic
+from brdfdb.models.phong1975 import LobeGeometry, PhongClassic
 from brdfdb.safemath import spow
 from brdfdb.stability import (
     REL_TOL,
@@ -138,9 +139,16 @@ class _NoMask(Lambert):
 
 class _Negative(Lambert):
     variant = "negative"
+    eval_prepared = Model.eval_prepared  # the generic sum over lobes
 
     def lobes(self, params, geom):
         return {"kd": np.where(geom.mask, (geom.cos_i - 0.5) / np.pi, 0.0)[:, None]}
+
+
+class _NaiveMirrorGeometry(LobeGeometry):
+    @cached_property
+    def cos_r(self):
+        return np.einsum("ij,ij->i", mirror(self.wi), self.wo)
 
 
 class _NaiveMirror(PhongClassic):
@@ -149,13 +157,14 @@ class _NaiveMirror(PhongClassic):
     variant = "naive-mirror"
 
     def prepare(self, wi, wo):
-        return Geometry(wi, wo)
+        return _NaiveMirrorGeometry(wi, wo)
 
 
 class _FlooredLobe(PhongClassic):
     """A lobe with a 1e-250 floor: wrong where the true value underflows."""
 
     variant = "floored"
+    eval_prepared = Model.eval_prepared
 
     def lobes(self, params, geom):
         lobes = super().lobes(params, geom)
