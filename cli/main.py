@@ -11,7 +11,7 @@ from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
 
 #: Modules in brdfdb.cli that each define ``register(group)``.
-_COMMAND_MODULES = ("data_cmds", "model_cmds")
+_COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds")
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "show_default": True, "max_content_width": 100}
 

@@ -18,6 +18,7 @@ from brdfdb.fit.synthetic import random_directions, synthetic_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
 
+ONE = Channels(names=("v",))
 SETS = 100
 SAMPLES = 150
 NOISE = 0.02
@@ -44,7 +45,8 @@ def test_intervals_are_calibrated(key: str) -> None:
         m = synthetic_measurement(model, params, wi, wo, NOISE, rng, channels=Channels(names=("v",)))
         r = fit(m, model, FitOptions(seed=s))
         assert r.mcmc is not None and r.mcmc["converged"], r.warnings
-        hits68.append([e.percentiles["16"] <= _truth(params, e.name) <= e.percentiles["84"] for e in r.estimates])
+        hits68.append([e.percentiles["16"] <= _truth(params, e.name) <= e.percentiles["84"]
+                       for e in r.estimates])
         hits95.append([e.percentiles["2.5"] <= _truth(params, e.name) <= e.percentiles["97.5"]
                        for e in r.estimates])
     cover68, cover95 = np.mean(hits68, axis=0), np.mean(hits95, axis=0)
@@ -56,7 +58,7 @@ def _one(seed: int):
     model = get_model("blinn1977:classic")
     rng = np.random.default_rng(5)
     wi, wo = random_directions(120, rng)
-    m = synthetic_measurement(model, CASES["blinn1977:classic"], wi, wo, NOISE, rng, channels=Channels(names=("v",)))
+    m = synthetic_measurement(model, CASES["blinn1977:classic"], wi, wo, NOISE, rng, channels=ONE)
     return fit(m, model, FitOptions(seed=seed))
 
 
@@ -76,7 +78,7 @@ def test_short_chain_is_reported() -> None:
     model = get_model("blinn1977:classic")
     rng = np.random.default_rng(6)
     wi, wo = random_directions(120, rng)
-    m = synthetic_measurement(model, CASES["blinn1977:classic"], wi, wo, NOISE, rng, channels=Channels(names=("v",)))
+    m = synthetic_measurement(model, CASES["blinn1977:classic"], wi, wo, NOISE, rng, channels=ONE)
     r = fit(m, model, FitOptions(seed=1, max_steps=40, walkers=10))
     assert r.mcmc is not None and not r.mcmc["converged"]
     assert any("shorter than 50 tau" in w for w in r.warnings)

@@ -1,0 +1,188 @@
+"""Fits over many store materials in worker processes: resumable, interruptible, fault-isolated.
+
+Each job (one material and one model, or one material and all models under ``select``) runs in
+a worker process that opens the store, fits and saves each fit in its own transaction, so a
+Ctrl-C or a crash loses at most the fits in flight and never half-writes one. A material whose
+fit fails is reported; the others continue. Existing fits (same model, metric and bands) are
+skipped unless ``refit``.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.fit.fitter import FitOptions, fit
+from brdfdb.fit.result import FitResult
+from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, select_model
+
+#: Short model names accepted by ``--models``; any registry key ("name:variant") works too.
+MODEL_ALIASES = {
+    "lambert": "lambert1760:default",
+    "phong": "phong1975:classic",
+    "blinn-phong": "blinn1977:classic",
+    "cook-torrance": "cook_torrance1982:beckmann_schlick",
+}
+DEFAULT_MODELS = "lambert,phong,blinn-phong,cook-torrance"
+
+
+def resolve_models(text: str) -> list[str]:
+    """Registry keys of a comma-separated list of aliases or keys."""
+    from brdfdb.models import get_model
+
+    keys = []
+    for item in (t.strip() for t in text.split(",")):
+        if item:
+            keys.append(get_model(MODEL_ALIASES.get(item, item)).key)
+    if not keys:
+        raise BrdfdbError("--models: no model given")
+    return keys
+
+
+@dataclass(frozen=True)
+class Job:
+    material: str
+    models: tuple[str, ...]
+
+
+@dataclass
+class BatchReport:
+    rows: list[dict[str, Any]] = field(default_factory=list)  # one per saved fit
+    failures: list[tuple[str, str]] = field(default_factory=list)  # (material, message)
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # (material, model)
+    selections: dict[str, dict[str, Any]] = field(default_factory=dict)
+    interrupted: bool = False
+
+
+def summary_row(material: str, record: dict[str, Any], fit_id: int) -> dict[str, Any]:
+    return {"material": material, "model": record["model"], "fit_id": fit_id, "error": record["error"],
+            "errors": record["errors"], "wall_time_s": record["wall_time_s"],
+            "ns_per_sample": record["ns_per_sample"], "n_evals": record["n_evals"],
+            "warnings": len(record["warnings"]), "uncertainty_time_s": record.get("uncertainty_time_s", 0.0)}
+
+
+def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
+            tolerance: float) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
+    """Worker: fit one material with the job's models and save each fit; returns summary rows."""
+    from brdfdb.store import Store
+
+    with Store(store_path) as store:
+        m = store.load(job.material)
+        results = [fit(m, key, options) for key in job.models]
+        selection = None
+        if select:
+            selection = select_model([Candidate(r.model, r.error, len(r.estimates),
+                                                r.n_samples * len(r.channels) - r.n_masked)
+                                      for r in results], tolerance)
+        rows = []
+        for r in results:
+            record = _record(r, options, selection)
+            fit_id = store.save_fit(job.material, record, r.arrays(), replace=True)
+            rows.append(summary_row(job.material, record, fit_id))
+    return rows, selection
+
+
+def _record(r: FitResult, options: FitOptions, selection: dict[str, Any] | None) -> dict[str, Any]:
+    rec = r.to_record()
+    rec["bands_option"] = options.bands
+    if selection is not None:
+        rec["selection"] = dict(selection, selected=selection["chosen"] == r.model)
+    return rec
+
+
+def plan(store_path: str, names: list[str], models: list[str], options: FitOptions, refit: bool,
+         select: bool) -> tuple[list[Job], list[tuple[str, str]]]:
+    """Jobs to run and (material, model) pairs skipped because they are fitted already."""
+    from brdfdb.store import Store
+
+    jobs, skipped = [], []
+    with Store(store_path) as store:
+        known = set(store.names())
+        for name in names:
+            if name not in known:
+                store.load(name)  # raises the store's "not found" error, with suggestions
+            done = set() if refit else {f["model"] for f in store.fits(name) if _same_run(f, options)}
+            todo = [k for k in models if k not in done]
+            skipped += [(name, k) for k in models if k in done]
+            if select and todo:
+                jobs.append(Job(name, tuple(models)))
+            else:
+                jobs += [Job(name, (k,)) for k in todo]
+    return jobs, skipped
+
+
+def _same_run(record: dict[str, Any], options: FitOptions) -> bool:
+    return record.get("metric") == options.metric and record.get("bands_option") == options.bands
+
+
+def run_batch(store_path: str | Path, names: list[str], models: list[str], options: FitOptions,
+              jobs: int = 1, refit: bool = False, select: bool = False,
+              tolerance: float = DEFAULT_TOLERANCE,
+              on_done: Callable[[Job, int], None] | None = None) -> BatchReport:
+    """Run the fits; ``on_done(job, total_jobs)`` is called as each job ends (for a progress bar)."""
+    store_path = str(store_path)
+    todo, skipped = plan(store_path, names, models, options, refit, select)
+    report = BatchReport(skipped=skipped)
+    if jobs < 1:
+        raise BrdfdbError(f"--jobs must be at least 1, got {jobs}")
+    workers = min(jobs, max(len(todo), 1), os.cpu_count() or 1)
+    if workers == 1:
+        _run_serial(store_path, todo, options, select, tolerance, report, on_done)
+        return report
+    pool = ProcessPoolExecutor(max_workers=workers)
+    futures: dict[Future, Job] = {pool.submit(run_job, store_path, j, options, select, tolerance): j
+                                  for j in todo}
+    try:
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                _collect(futures[fut], fut, report)
+                if on_done:
+                    on_done(futures[fut], len(todo))
+    except KeyboardInterrupt:
+        report.interrupted = True
+        pool.shutdown(wait=False, cancel_futures=True)
+        return report
+    pool.shutdown()
+    return report
+
+
+def _run_serial(store_path: str, todo: list[Job], options: FitOptions, select: bool, tolerance: float,
+                report: BatchReport, on_done: Callable[[Job, int], None] | None) -> None:
+    try:
+        for job in todo:
+            try:
+                rows, sel = run_job(store_path, job, options, select, tolerance)
+                report.rows += rows
+                if sel:
+                    report.selections[job.material] = sel
+            except BrdfdbError as exc:
+                report.failures.append((job.material, str(exc)))
+            except Exception as exc:  # a bug in one fit must not stop the batch; it is reported
+                report.failures.append((job.material, f"{type(exc).__name__}: {exc}"))
+            if on_done:
+                on_done(job, len(todo))
+    except KeyboardInterrupt:
+        report.interrupted = True
+
+
+def _collect(job: Job, fut: Future, report: BatchReport) -> None:
+    try:
+        rows, sel = fut.result()
+    except BrdfdbError as exc:
+        report.failures.append((job.material, str(exc)))
+        return
+    except Exception as exc:  # reported, the batch goes on
+        report.failures.append((job.material, f"{type(exc).__name__}: {exc}"))
+        return
+    report.rows += rows
+    if sel:
+        report.selections[job.material] = sel
+
+

@@ -1,0 +1,143 @@
+"""Commands that fit models to stored measurements and show the fits: fit, fits."""
+
+from __future__ import annotations
+
+import click
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from brdfdb.cli.common import console, json_option, print_json, resolve_store_path, safe_text, store_option
+from brdfdb.errors import BrdfdbError
+from brdfdb.fit.batch import DEFAULT_MODELS, BatchReport, resolve_models, run_batch
+from brdfdb.fit.fitter import FitOptions
+from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS
+from brdfdb.fit.select import DEFAULT_TOLERANCE
+
+METRIC_NAMES = tuple(METRICS)
+
+
+def register(group: click.Group) -> None:
+    for command in (fit_cmd, fits_cmd):
+        group.add_command(command)
+
+
+@click.command("fit")
+@click.argument("names", nargs=-1)
+@click.option("--all", "all_", is_flag=True, help="Fit every measurement in the store.")
+@click.option("--models", default=DEFAULT_MODELS,
+              help="Comma-separated aliases (lambert, phong, blinn-phong, cook-torrance) or registry keys.")
+@click.option("--metric", type=click.Choice(METRIC_NAMES), default=DEFAULT_METRIC,
+              help="Error minimised: l2 (Ngan 2005), log (Löw 2012), cbrt (Forés 2012), rel. "
+              "All are recorded.")
+@click.option("--bands", default=None,
+              help="Spectral bands in nm (550, or 450,550,650) or 'all' [default: colour channels]")
+@click.option("--optimizer", default=None, help="GLOBAL+LOCAL nlopt stages, e.g. direct+bobyqa, crs2+lbfgs, "
+              "mlsl+bobyqa, none+bobyqa [default: direct+bobyqa]")
+@click.option("--seed", type=int, default=0, help="Seed of every random choice (fits are deterministic).")
+@click.option("--jobs", type=int, default=1, help="Worker processes.")
+@click.option("--no-uncertainty", is_flag=True, help="Skip the emcee posterior (faster).")
+@click.option("--refit", is_flag=True,
+              help="Fit again where a fit with the same model, metric and bands exists.")
+@click.option("--select", "select_", is_flag=True,
+              help="Mark the simplest model within --tolerance of the best error (BIC recorded).")
+@click.option("--tolerance", type=float, default=DEFAULT_TOLERANCE,
+              help="Relative error tolerance of --select.")
+@store_option
+def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands: str | None,
+            optimizer: str | None, seed: int, jobs: int, no_uncertainty: bool, refit: bool, select_: bool,
+            tolerance: float, store_path: str | None) -> None:
+    """Fit models to stored measurements and save the fits (resumable; Ctrl-C keeps finished fits)."""
+    from brdfdb.store import Store
+
+    path = resolve_store_path(store_path)
+    if all_ and names:
+        raise BrdfdbError("give measurement names or --all, not both")
+    if not all_ and not names:
+        raise BrdfdbError("name the measurements to fit, or pass --all")
+    if not path.exists():
+        raise BrdfdbError(f"{path}: no such store")
+    if all_:
+        with Store(path) as store:
+            names = tuple(store.names())
+    keys = resolve_models(models)
+    options = FitOptions(metric=metric, bands=bands, optimizer=optimizer, seed=seed,
+                         uncertainty=not no_uncertainty)
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console, transient=True) as progress:
+        task = progress.add_task("fitting", total=None)
+
+        def on_done(job, total: int) -> None:
+            progress.update(task, total=total, advance=1, description=f"fitted {safe_text(job.material)}")
+
+        report = run_batch(path, list(names), keys, options, jobs=jobs, refit=refit, select=select_,
+                           tolerance=tolerance, on_done=on_done)
+    _print_report(report)
+    if report.interrupted:
+        raise click.exceptions.Abort()
+    if report.failures:
+        raise BrdfdbError(f"{len(report.failures)} material(s) failed; the other fits are saved")
+
+
+def _print_report(report: BatchReport) -> None:
+    for material, model in report.skipped:
+        console.print(f"{safe_text(material)}: {model} fitted already; skipped (--refit to redo)")
+    for material, message in report.failures:
+        console.print(f"[red]{safe_text(material)}: failed: {safe_text(message)}[/red]")
+    if report.rows:
+        console.print(_table(report.rows))
+    for material, sel in report.selections.items():
+        console.print(f"{safe_text(material)}: selected {sel['chosen']}: {safe_text(sel['reason'])}")
+
+
+def _table(rows: list[dict]) -> Table:
+    """Error against run time, per material and model."""
+    table = Table(title="fits: error under each metric against run time")
+    for col in ("material", "model", *METRIC_NAMES, "fit s", "ns/sample", "MCMC s", "warnings"):
+        table.add_column(col, justify="left" if col in ("material", "model") else "right")
+    for r in sorted(rows, key=lambda r: (r["material"], r["error"])):
+        errs = [_num(r["errors"].get(m)) for m in METRIC_NAMES]
+        mcmc = f"{r.get('uncertainty_time_s') or 0:.2f}"
+        table.add_row(safe_text(r["material"]), r["model"], *errs, f"{r['wall_time_s']:.3f}",
+                      f"{r['ns_per_sample']:.1f}", mcmc, str(r["warnings"]))
+    return table
+
+
+def _num(v: float | None) -> str:
+    return "-" if v is None else f"{v:.5g}"
+
+
+@click.command("fits")
+@click.argument("name")
+@json_option
+@store_option
+def fits_cmd(name: str, as_json: bool, store_path: str | None) -> None:
+    """The fits stored for one measurement."""
+    from brdfdb.store import Store
+
+    path = resolve_store_path(store_path)
+    if not path.exists():
+        raise BrdfdbError(f"{path}: no such store")
+    with Store(path) as store:
+        records = store.fits(name)
+    if as_json:
+        print_json(records)
+        return
+    if not records:
+        console.print(f"{safe_text(name)}: no fits (run brdfdb fit {safe_text(name)})")
+        return
+    table = Table(title=f"fits of {safe_text(name)}")
+    for col in ("id", "model", "metric", "bands", "error", "params", "fit s", "warnings"):
+        table.add_column(col)
+    for r in records:
+        params = ", ".join(f"{k}={_fmt(v)}" for k, v in (r.get("params") or {}).items())
+        bands = ",".join(f"{b:g}" for b in r.get("bands") or []) or "colour"
+        sel = " (selected)" if (r.get("selection") or {}).get("selected") else ""
+        table.add_row(str(r["id"]), r["model"] + sel, r["metric"], bands, _num(r.get("error")), params,
+                      f"{r.get('wall_time_s') or 0:.3f}", safe_text("; ".join(r.get("warnings") or [])))
+    console.print(table)
+
+
+def _fmt(v: float | list | None) -> str:
+    if isinstance(v, list):
+        return "[" + ",".join(_num(x) for x in v) + "]"
+    return _num(v)
