@@ -1,0 +1,78 @@
+"""The renderer-neutral material: lobe evaluation, kind decision, fit choice, conversions, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.export import build
+from brdfdb.export.material import Lobe, choose_fit, decide_kind, lobe_direct, resolve_model
+from tests.export.conftest import record
+
+
+def _dirs(rng: np.random.Generator, n: int) -> np.ndarray:
+    ct, ph = rng.uniform(0.05, 1.0, n), rng.uniform(0, 2 * np.pi, n)
+    st = np.sqrt(1 - ct**2)
+    return np.column_stack([st * np.cos(ph), st * np.sin(ph), ct])
+
+
+def test_lobe_is_the_registered_model(rng: np.random.Generator) -> None:
+    lobe = Lobe(kd=(0.1, 0.2, 0.3), ks=(0.5, 0.6, 0.7), alpha=0.2, distribution="beckmann",
+                fresnel="conductor", eta=(0.2, 0.9, 1.1), k=(3.0, 2.5, 2.0))
+    wi, wo = _dirs(rng, 200), _dirs(rng, 200)
+    ref = resolve_model("walter2007:beckmann_conductor").eval(lobe.model_params(), wi, wo)
+    np.testing.assert_allclose(lobe.eval(wi, wo), ref, rtol=1e-12)
+
+
+def test_height_correlated_masking_is_at_least_separable(rng: np.random.Generator) -> None:
+    lobe = Lobe(kd=(0.0,) * 3, ks=(1.0,) * 3, alpha=0.5, fresnel="none")
+    wi, wo = _dirs(rng, 200), _dirs(rng, 200)
+    hc = Lobe(**{**lobe.__dict__, "masking": "height_correlated"}).eval(wi, wo)
+    assert np.all(hc >= lobe.eval(wi, wo) * (1 - 1e-12))
+
+
+def test_kind_decided_from_the_fit() -> None:
+    metal = Lobe(kd=(0.0,) * 3, ks=(1.0,) * 3, fresnel="conductor", eta=(0.2,) * 3, k=(3.0,) * 3)
+    coat = Lobe(kd=(0.3,) * 3, ks=(1.0,) * 3, fresnel="conductor", eta=(1.5,) * 3, k=(0.01,) * 3)
+    assert decide_kind(metal)[0] == "conductor"
+    assert decide_kind(coat)[0] == "dielectric"
+    assert decide_kind(Lobe(kd=(0.3,) * 3, ks=(0.0,) * 3))[0] == "diffuse"
+    assert decide_kind(Lobe(kd=(0.0,) * 3, ks=(1.0,) * 3, fresnel="schlick", f0=(0.9,) * 3))[0] == "conductor"
+
+
+def test_blinn_phong_direct_map_walter() -> None:
+    lobe, approx = lobe_direct("blinn1977:normalized", {"kd": [0.1] * 3, "ks": [0.2] * 3, "n": 98.0}, 3)
+    assert lobe.distribution == "beckmann" and lobe.alpha == pytest.approx(np.sqrt(2 / 100))
+    assert any("sqrt(2/(n+2))" in a for a in approx)
+
+
+def test_unknown_model_lists_the_fits() -> None:
+    with pytest.raises(BrdfdbError, match="no fit of model 'walter2007:ggx_conductr'.*closest: walter2007"):
+        choose_fit([record("walter2007:ggx_conductor", {})], "x", "walter2007:ggx_conductr")
+    with pytest.raises(BrdfdbError, match="has no fits"):
+        choose_fit([], "x", None)
+
+
+def test_spectral_fit_refused(store) -> None:
+    rec = record("lambert1760:default", {"kd": [0.5] * 3}) | {"bands": [450.0, 550.0, 650.0]}
+    with pytest.raises(BrdfdbError, match="spectral bands"):
+        build(store.load("cayman"), [rec], "mitsuba")
+
+
+def test_exact_target_costs_nothing(store) -> None:
+    mat = build(store.load("vch_golden_yellow_rgb"), store.fits("vch_golden_yellow_rgb"), "mitsuba")
+    assert mat.kind == "conductor" and mat.form == "blend" and mat.approximations == []
+    assert mat.error == pytest.approx(mat.source_error, rel=1e-12)
+
+
+def test_ggx_target_refits_through_the_fitter(store) -> None:
+    mat = build(store.load("cayman"), store.fits("cayman"), "pbrt")
+    assert mat.refit is not None and mat.refit["model"] == "walter2007:ggx_dielectric"
+    assert mat.lobe.distribution == "ggx" and "refitted" in mat.approximations[0]
+    assert np.isfinite(mat.error) and mat.error < 2 * mat.source_error
+
+
+def test_direct_refused_for_ggx_targets(store) -> None:
+    with pytest.raises(BrdfdbError, match="--direct"):
+        build(store.load("acryl_blue"), store.fits("acryl_blue"), "gltf", direct=True)
