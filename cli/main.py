@@ -11,7 +11,7 @@ from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
 
 #: Modules in brdfdb.cli that each define ``register(group)``.
-_COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds")
+_COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds")
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "show_default": True, "max_content_width": 100}
 
@@ -29,7 +29,7 @@ for _name in _COMMAND_MODULES:
 def main(argv: list[str] | None = None) -> int:
     """Run the CLI; a BrdfdbError becomes ``brdfdb: <message>`` and exit status 1."""
     try:
-        cli.main(args=argv, prog_name="brdfdb", standalone_mode=False)
+        status = cli.main(args=argv, prog_name="brdfdb", standalone_mode=False)
     except BrdfdbError as exc:
         click.echo(f"brdfdb: {' '.join(str(exc).split())}", err=True)
         return 1
@@ -43,7 +43,11 @@ def main(argv: list[str] | None = None) -> int:
         return exc.exit_code
     except BrokenPipeError:
         return 1
-    return 0
+    except KeyboardInterrupt:
+        click.echo("brdfdb: interrupted", err=True)
+        return 130
+    # a command that calls ctx.exit(code) returns its code here
+    return status if isinstance(status, int) else 0
 
 
 if __name__ == "__main__":
