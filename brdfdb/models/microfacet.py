@@ -62,6 +62,12 @@ def _alpha(m: float) -> float:
     return max(float(m), ALPHA_MIN)
 
 
+def _scaled(x: ArrayLike, k: float) -> FloatArray:
+    """x * k as a fresh array (0-d included), to be worked on in place."""
+    x = np.asarray(x, dtype=np.float64)
+    return np.multiply(x, k, out=np.empty(x.shape))
+
+
 # ---------------------------------------------------------------------------------------------
 # Distributions (normalised: integral of D cos(theta_h) d omega = 1)
 
@@ -129,18 +135,28 @@ def smith_g1_beckmann_rational(cot: ArrayLike, m: float) -> FloatArray:
     claim; measured 0.31 %); the product G1(i) G1(o) differs by up to 0.63 %. The fit overshoots
     1 slightly below the cut-off (at most 1.0000613, near a = 1.589); Mitsuba shares this.
     """
-    a = np.asarray(cot, dtype=np.float64) * (1.0 / _alpha(m))
-    small = a < RATIONAL_G1_CUTOFF
-    a = np.minimum(a, RATIONAL_G1_CUTOFF)  # keep the unused branch finite (cot = inf)
-    g = a * (3.535 + 2.181 * a)
-    g /= 1.0 + a * (2.276 + 2.577 * a)
-    return np.where(small, g, 1.0)
+    a = _scaled(cot, 1.0 / _alpha(m))
+    large = a >= RATIONAL_G1_CUTOFF
+    np.minimum(a, RATIONAL_G1_CUTOFF, out=a)  # keep the unused branch finite (cot = inf)
+    g = _scaled(a, 2.181)  # Horner, in place: this runs on every direction of every fit evaluation
+    g += 3.535
+    g *= a
+    den = _scaled(a, 2.577)
+    den += 2.276
+    den *= a
+    den += 1.0
+    g /= den
+    np.copyto(g, 1.0, where=large)
+    return g
 
 
 def smith_g1_ggx(tan2: ArrayLike, m: float) -> FloatArray:
     """Exact Smith G1 for GGX, Walter 2007 eq. (34): 2 / (1 + sqrt(1 + m^2 tan^2))."""
-    t = np.asarray(tan2, dtype=np.float64)
-    return 2.0 / (1.0 + np.sqrt(1.0 + _alpha(m) ** 2 * t))
+    g = _scaled(tan2, _alpha(m) ** 2)
+    g += 1.0
+    np.sqrt(g, out=g)
+    g += 1.0
+    return np.divide(2.0, g, out=g)
 
 
 def vgroove_g(cos_h: ArrayLike, cos_i: ArrayLike, cos_o: ArrayLike, cos_d: ArrayLike) -> FloatArray:
@@ -396,28 +412,28 @@ class MicrofacetModel(Model):
     def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
         g = self._geom(geom)
         spec = self.specular(params, g)
-        return {"kd": g.diffuse_basis, "ks": (self.fresnel_pairs(params, g) * spec).T}
+        ks_basis = self.fresnel_pairs(params, g) * spec  # (C, N): channel-major is the fast layout
+        return {"kd": g.diffuse_basis, "ks": ks_basis.T}
 
     def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
-        """Same as the base class, but built channel-major so each step is one long loop."""
+        """Same values as the base class, built channel-major ((C, N), returned transposed) so
+        that every step is one long contiguous loop; about twice as fast as (N, C) broadcasting."""
         g = self._geom(geom)
         spec = self.specular(params, g)
         lut = self.fresnel_lut(g)
         f_ks = fresnel_on(self.fresnel, params, lut.values) * channel_array(params, "ks")[:, None]
         kd = channel_array(params, "kd")
         count = max(f_ks.shape[0], kd.size)
-        f_ks = np.broadcast_to(f_ks, (count, f_ks.shape[1]))
-        kd = np.broadcast_to(kd, (count,))
-        out = np.empty((g.n, count))
-        diffuse = g.diffuse_basis[:, 0]
-        for c in range(count):  # per channel: contiguous (N,) work, strided store
-            col = lut.expand(f_ks[c]) * spec
-            if g.all_valid:
-                col += kd[c] / np.pi
-            else:
-                col += kd[c] * diffuse
-            out[:, c] = col
-        return out
+        out = lut.expand(np.broadcast_to(f_ks, (count, f_ks.shape[1])))
+        if out.base is not None or out is f_ks:  # no gather happened: own a writable copy
+            out = np.array(out)
+        out *= spec
+        kd = np.broadcast_to(kd, (count,))[:, None]
+        if g.all_valid:
+            out += kd / np.pi
+        else:
+            out += kd * g.diffuse_basis[:, 0]
+        return out.T
 
     # --- mpmath reference ------------------------------------------------------------------
 
