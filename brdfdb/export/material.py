@@ -519,6 +519,11 @@ def _source_distribution(model: str) -> str:
     return "ggx" if ":ggx" in model else "beckmann"
 
 
+#: Refits done in this process, by (source sha256, grid, samples, model, options): a scene or a
+#: run of several targets refits a material once.
+_REFITS: dict[tuple, dict[str, Any]] = {}
+
+
 def _refit(m: Measurement, record: dict[str, Any], dist: str, seed: int,
            fres: str | None = None) -> tuple[Lobe, list[str], dict[str, Any]]:
     """A walter2007 lobe of ``dist`` (and Fresnel ``fres``) refitted to the stored samples."""
@@ -530,8 +535,10 @@ def _refit(m: Measurement, record: dict[str, Any], dist: str, seed: int,
     key = f"walter2007:{dist}_{fres}"
     opts = FitOptions(metric=DEFAULT_METRIC, uncertainty=False, seed=seed,
                       max_theta_deg=float(record.get("max_theta_deg") or 80.0))
-    result = fit(m, resolve_model(key), opts)
-    rec = result.to_record()
+    cache_key = (m.source.sha256, m.grid, m.n_samples, key, opts)
+    if cache_key not in _REFITS:
+        _REFITS[cache_key] = fit(m, resolve_model(key), opts).to_record()
+    rec = _REFITS[cache_key]
     lobe, approx = lobe_from_params(key, rec["params"], len(rec["channels"]))  # type: ignore[misc]
     approx.insert(0, f"{key} lobe refitted to the stored samples through the fitter (seed {seed}) in place "
                      f"of the {model} fit, which this target cannot express")

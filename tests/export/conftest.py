@@ -28,7 +28,12 @@ FITS: dict[str, list[dict]] = {
                                     "kappa": [0.0] * 3}}],
     "vch_golden_yellow_rgb": [{"model": "walter2007:beckmann_conductor",
                                "params": {"kd": [0.02, 0.015, 0.02], "ks": [0.74, 0.5, 0.6], "m": 0.1,
-                                          "eta": [0.3, 0.6, 1.2], "kappa": [3.0, 2.5, 2.0]}}],
+                                          "eta": [0.3, 0.6, 1.2], "kappa": [3.0, 2.5, 2.0]}},
+                              {"model": "walter2007:ggx_conductor",
+                               "params": {"kd": [0.02, 0.015, 0.02], "ks": [0.74, 0.5, 0.6], "m": 0.1,
+                                          "eta": [0.3, 0.6, 1.2], "kappa": [3.0, 2.5, 2.0]}},
+                              {"model": "walter2007:ggx_schlick",
+                               "params": {"kd": [0.0] * 3, "ks": [1.0] * 3, "m": 0.1, "F0": [0.9, 0.6, 0.1]}}],
     "cc_ibiza_sunset_rgb": [],
     "colodur_napoli_4f_rgb": [{"model": "lambert1760:default", "params": {"kd": [0.5, 0.4, 0.3]}}],
 }
