@@ -54,6 +54,9 @@ EXTENSIONS = (".astm",)
 #: so range checks allow this much slack in radians before refusing a value.
 ANGLE_TOL_RAD = 1e-5
 
+#: Longest field that the vectorised number parser takes (longer ones are parsed one by one).
+FAST_FIELD_CHARS = 64
+
 #: Metadata key for the number of masked (sample, channel) entries.
 MASKED_COUNT_KEY = "brdfdb.masked_count"
 
@@ -70,7 +73,7 @@ _ANGLE_NAME = re.compile(
 )
 _OUT_SUFFIXES = {"s", "r", "o", "out", "v"}
 _WAVELENGTH_NAME = re.compile(r"^(\d+(?:\.\d*)?)\s*(?:nm)?$", re.IGNORECASE)
-_NUMBER = re.compile(r"^[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|nan|inf|infinity)$", re.IGNORECASE)
+_NUMBER = re.compile(r"^[+-]?(?:(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|nan|inf|infinity)$", re.IGNORECASE)
 _UNIT_KEYS = {"ANGLE_UNIT", "ANGLE_UNITS", "ANGLES", "UNITS", "UNIT"}
 _UNIT_IN_TEXT = re.compile(r"\b(deg|degrees?|rad|radians?)\b", re.IGNORECASE)
 
@@ -109,7 +112,9 @@ def parse_number_rows(rows: list[list[str]], line_numbers: list[int], columns: l
     flat = [f for fields in rows for f in fields]
     if not flat:
         return np.zeros((0, ncol))
-    if not any("_" in f for f in flat):  # numpy (like float()) would accept 1_000
+    # numpy (like float()) would accept 1_000; and numpy makes a fixed-width string array, so
+    # one very long field would cost its length times the number of fields in memory
+    if max(map(len, flat)) <= FAST_FIELD_CHARS and not any("_" in f for f in flat):
         try:
             return np.asarray(flat).astype(np.float64).reshape(len(rows), ncol)
         except ValueError:
@@ -119,7 +124,7 @@ def parse_number_rows(rows: list[list[str]], line_numbers: list[int], columns: l
             if not is_number(f):
                 raise FormatError(source, f"line {line}, column {j + 1} ({columns[j]})",
                                   f"expected a number, found {f.strip()[:40]!r}")
-    raise FormatError(source, None, "unparseable number")  # unreachable: a field failed above
+    return np.array([float(f) for f in flat]).reshape(len(rows), ncol)  # all checked above
 
 
 def unit_word(word: str | None) -> str | None:

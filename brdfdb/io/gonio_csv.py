@@ -57,7 +57,6 @@ FORMAT = "csv"
 EXTENSIONS = (".csv", ".tsv", ".txt")
 
 DELIMITERS = ("\t", ";", ",")
-_COMMENT_KV = re.compile(r"^#\s*([^:]+?)\s*:\s*(.*?)\s*$")
 _UNIT_KEYS = {"units", "unit", "angle_unit", "angle_units", "angles"}
 _VALUES_KEYS = {"values", "value"}
 _BRDF_COS = {"brdfcos", "brdfcostheta", "brdfcosthetao", "brdfcosthetar", "brdfcosthetas", "brdfxcos"}
@@ -108,10 +107,11 @@ def _split(line: str, delim: str) -> list[str]:
 
 
 def _add_comment(p: _Parsed, line: str, n: int) -> None:
-    m = _COMMENT_KV.match(line.strip())
-    if m is None:
+    # str.partition, not a regex: nested quantifiers over a long comment take cubic time
+    key, sep, value = line.strip()[1:].partition(":")
+    key, value = key.strip(), value.strip()
+    if not sep or not key:
         return  # a free-text comment
-    key, value = m.group(1), m.group(2)
     p.meta[key] = f"{p.meta[key]}\n{value}" if key in p.meta else value
     p.meta_lines[key.lower()] = n
 
