@@ -1,0 +1,37 @@
+"""The report command: a static HTML site of materials and their fits."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from brdfdb.cli.common import console, resolve_store_path, safe_text, store_option
+from brdfdb.errors import BrdfdbError
+from brdfdb.store import Store
+
+
+def register(group: click.Group) -> None:
+    group.add_command(report)
+
+
+@click.command()
+@click.argument("names", nargs=-1)
+@click.option("--all", "all_", is_flag=True, help="Report every measurement in the store.")
+@click.option("-o", "--output", "output", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Folder to write the site into (created; report files in it are replaced).")
+@store_option
+def report(names: tuple[str, ...], all_: bool, output: Path, store_path: str | None) -> None:
+    """Write a static HTML report (index + one page per material) that opens from file://."""
+    from brdfdb.reports.site import build_site
+
+    if all_ == bool(names):
+        raise BrdfdbError("give measurement NAMES or --all (not both)")
+    with Store(resolve_store_path(store_path), read_only=True) as store:
+        chosen = store.names() if all_ else list(names)
+        for name in chosen:
+            store.summary(name)  # an unknown name fails before any file is written
+        with console.status("writing report") as status:
+            result = build_site(store, chosen, output,
+                                progress=lambda n: status.update(f"writing report: {safe_text(n)}"))
+    console.print(f"wrote {len(result.pages)} material pages; open {safe_text(result.index.resolve())}")

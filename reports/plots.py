@@ -1,0 +1,303 @@
+"""The report's 2D figures (matplotlib, Agg): coverage, polar cuts, residual maps, cost, corner plots.
+
+Every function writes one PNG and returns nothing; labels carry units (degrees, sr^-1) and each
+model keeps one colour (its index in the page's fit list) across figures.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from brdfdb.geometry import from_half_diff, spherical_to_vector, to_half_diff
+from brdfdb.reports.data import FitView, Material, luminance
+from brdfdb.reports.lobes import MODEL_COLOURS
+from brdfdb.safemath import FloatArray
+
+DPI = 100
+#: Most points drawn in a scatter (coverage); more only blur into each other.
+MAX_SCATTER = 6000
+#: A measured sample belongs to a cut when its azimuth is this close to the cut's plane, degrees.
+CUT_TOL_DEG = 4.0
+#: ... and its incidence this close to the cut's theta_i, degrees.
+INC_TOL_DEG = 1.0
+#: Residual-map pixels farther than this from every sample (radians, half/diff embedding) are blank.
+COVERAGE_RAD = 0.12
+#: Floor, relative to the measured peak, of the ratio in residual maps (avoids log of 0).
+RATIO_FLOOR_REL = 1e-3
+#: Most parameters in a corner plot (the plot grows as the square).
+CORNER_MAX = 6
+#: Samples of a chain drawn in a corner plot.
+CORNER_SAMPLES = 3000
+#: Angular samples of a model curve in a polar cut.
+CURVE_POINTS = 181
+
+plt.rcParams.update({"font.size": 9, "axes.titlesize": 10, "axes.labelsize": 9, "legend.fontsize": 8,
+                     "figure.dpi": DPI, "savefig.dpi": DPI})
+
+
+def colour(k: int) -> str:
+    return MODEL_COLOURS[k % len(MODEL_COLOURS)]
+
+
+def _save(fig, path: Path) -> None:
+    fig.savefig(path, format="png")
+    plt.close(fig)
+
+
+def _thin(n: int, limit: int, seed: int = 0) -> np.ndarray:
+    if n <= limit:
+        return np.arange(n)
+    return np.sort(np.random.default_rng(seed).choice(n, limit, replace=False))
+
+
+def coverage(mat: Material, path: Path) -> None:
+    """Measured directions: theta_o against relative azimuth (polar), coloured by theta_i."""
+    a = np.degrees(mat.measurement.angles)
+    keep = mat.measurement.valid.any(axis=1)
+    idx = _thin(int(keep.sum()), MAX_SCATTER)
+    a = a[keep][idx]
+    dphi = np.mod(a[:, 3] - a[:, 1], 360.0)
+    fig = plt.figure(figsize=(7.2, 3.4))
+    ax = fig.add_subplot(1, 2, 1, projection="polar")
+    sc = ax.scatter(np.radians(dphi), a[:, 2], c=a[:, 0], s=4, cmap="plasma", vmin=0, vmax=90)
+    ax.set_rlim(0, 90)
+    ax.set_rticks([30, 60, 90])
+    ax.set_yticklabels(["30°", "60°", "90°"])
+    ax.set_title("θo (radius) against φo − φi (angle)")
+    fig.colorbar(sc, ax=ax, pad=0.12, shrink=0.85, label="θi (degrees)")
+    ax2 = fig.add_subplot(1, 2, 2)
+    ax2.hist(np.degrees(mat.measurement.angles[:, 0]), bins=np.arange(0, 92, 2), color="#555")
+    ax2.set_xlabel("θi (degrees)")
+    ax2.set_ylabel("samples")
+    ax2.set_title(f"{mat.measurement.n_samples:,} samples, {mat.measurement.n_masked:,} masked values")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def _cut_directions(ti_deg: float, perpendicular: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(signed theta_o degrees, wi, wo) along a cut: + toward the mirror side (or +90° azimuth)."""
+    s = np.linspace(-89.0, 89.0, CURVE_POINTS)
+    phi = np.where(s >= 0, np.pi / 2 if perpendicular else np.pi, -np.pi / 2 if perpendicular else 0.0)
+    wo = spherical_to_vector(np.radians(np.abs(s)), phi)
+    wi = np.broadcast_to(spherical_to_vector(np.radians(ti_deg), 0.0), wo.shape)
+    return s, wi, wo
+
+
+def _cut_samples(mat: Material, ti_deg: float, perpendicular: bool) -> tuple[FloatArray, FloatArray]:
+    """Measured samples on a cut: (signed theta_o degrees, luminance sr^-1)."""
+    m = mat.colour
+    a = np.degrees(m.angles)
+    dphi = np.mod(a[:, 3] - a[:, 1] + 180.0, 360.0) - 180.0  # (-180, 180]
+    near_inc = np.abs(a[:, 0] - ti_deg) <= INC_TOL_DEG
+    valid = m.valid.all(axis=1)
+    if perpendicular:
+        pos, neg = np.abs(dphi - 90) <= CUT_TOL_DEG, np.abs(dphi + 90) <= CUT_TOL_DEG
+    else:
+        pos, neg = np.abs(np.abs(dphi) - 180) <= CUT_TOL_DEG, np.abs(dphi) <= CUT_TOL_DEG
+    on_axis = a[:, 2] <= 1.0  # theta_o ~ 0 lies in every plane
+    sel = near_inc & valid & (pos | neg | on_axis)
+    signed = np.where(pos[sel], a[sel, 2], -a[sel, 2])
+    return signed, luminance(m.values[sel], None, m.channels.rgb_space)
+
+
+def polar_cuts(mat: Material, path: Path, log: bool) -> None:
+    """Plane of incidence and perpendicular plane at each incidence: samples and model curves."""
+    inc = mat.incidence_deg
+    fig, axes = plt.subplots(len(inc), 2, figsize=(8.4, 3.0 * len(inc) + 1.0),
+                             subplot_kw={"projection": "polar"}, squeeze=False)
+    for row, ti in enumerate(inc):
+        for col, perp in enumerate((False, True)):
+            _polar_panel(axes[row, col], mat, ti, perp, log)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    rows = len(inc)
+    legend_in = 0.5 + 0.22 * -(-len(labels) // 3)  # inches below the panels for the legend
+    fig.legend(handles, labels, loc="lower center", ncol=3, frameon=False)
+    # fixed margins: tight_layout on polar axes costs seconds per figure
+    fig.subplots_adjust(left=0.06, right=0.96, top=1 - 0.35 / fig.get_figheight(),
+                        bottom=legend_in / fig.get_figheight(), hspace=0.35 + 0.02 * rows, wspace=0.25)
+    _save(fig, path)
+
+
+def _polar_panel(ax, mat: Material, ti: float, perp: bool, log: bool) -> None:
+    s, wi, wo = _cut_directions(ti, perp)
+    meas = luminance(mat.measured(wi, wo), None)
+    xs, ys = _cut_samples(mat, ti, perp)
+    peak = max(float(meas.max()), float(ys.max()) if ys.size else 0.0, 1e-6)
+    if xs.size:
+        ax.plot(np.radians(xs), ys, "o", ms=3, color="black", label="measured samples", zorder=5)
+    ax.plot(np.radians(s), meas, "--", color="#888", lw=1, label="measured (interpolated)")
+    for k, f in enumerate(mat.fits):
+        val = luminance(f.eval(wi, wo), f.bands)
+        ax.plot(np.radians(s), val, color=colour(k), lw=1.4, label=f.title)
+    ax.set_theta_zero_location("N")
+    ax.set_theta_direction(-1)
+    ax.set_thetamin(-90)
+    ax.set_thetamax(90)
+    ax.set_xticks(np.radians([-90, -60, -30, 0, 30, 60, 90]))
+    if log:
+        ax.set_rscale("symlog", linthresh=peak * 1e-3)
+        ax.set_rlim(0, peak * 1.6)
+        ticks = peak * np.array([1e-3, 1e-2, 1e-1, 1.0])
+    else:
+        ax.set_rlim(0, peak * 1.1)
+        ticks = peak * np.array([0.25, 0.5, 0.75, 1.0])
+    ax.set_rticks(ticks)
+    ax.set_yticklabels([f"{t:.2g}" for t in ticks])
+    ax.tick_params(axis="y", labelsize=7)
+    side = "perpendicular plane (φo − φi = ±90°)" if perp else "plane of incidence (+: mirror side)"
+    ax.set_title(f"θi = {ti:g}°, {side}", pad=4)
+    ax.text(np.radians(-135), ax.get_rmax() * 0.18, "f (sr⁻¹)", fontsize=7, ha="center", color="#444")
+    if not perp:
+        ax.annotate("", xy=(np.radians(-ti), ax.get_rmax() * 0.95), xytext=(0, 0),
+                    arrowprops={"arrowstyle": "<-", "color": "#c00", "lw": 1})
+
+
+def _coverage_mask(mat: Material, wi: FloatArray, wo: FloatArray) -> np.ndarray:
+    """True where the half/diff point is near a valid measured sample."""
+    from scipy.spatial import cKDTree
+
+    def embed(a: FloatArray, b: FloatArray) -> FloatArray:
+        th, _, td, pd = to_half_diff(a, b)
+        pd = np.mod(pd, np.pi)
+        pd = np.where(pd > np.pi / 2, np.pi - pd, pd)
+        return np.column_stack([th, td * np.cos(pd), td * np.sin(pd)])
+
+    m = mat.measurement
+    keep = m.valid.any(axis=1)
+    mi, mo = m.directions()
+    pts = embed(mi[keep], mo[keep])
+    idx = _thin(len(pts), 60000)
+    dist, _ = cKDTree(pts[idx]).query(embed(wi, wo), k=1)
+    return (dist <= COVERAGE_RAD) & (wi[:, 2] > 0) & (wo[:, 2] > 0)
+
+
+def residual_maps(mat: Material, path: Path, n: int = 90) -> None:
+    """Measured log10 f and each fit's log2(fit / measured) over theta_h x theta_d at phi_d = 90°."""
+    th = np.radians((np.arange(n) + 0.5) * 90.0 / n)
+    td = np.radians((np.arange(n) + 0.5) * 90.0 / n)
+    TH, TD = np.meshgrid(th, td, indexing="xy")  # rows: theta_d, columns: theta_h
+    wi, wo = from_half_diff(TH.ravel(), 0.0, TD.ravel(), np.pi / 2)
+    mask = _coverage_mask(mat, wi, wo)
+    meas = luminance(mat.measured(wi, wo), None)
+    peak = max(float(meas[mask].max()) if mask.any() else 0.0, 1e-12)
+    panels = 1 + len(mat.fits)
+    cols = min(panels, 3)
+    rows = -(-panels // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols, 3.0 * rows), squeeze=False)
+    ext = (0, 90, 0, 90)
+    img = np.where(mask, np.log10(np.maximum(meas, peak * 1e-4)), np.nan).reshape(n, n)
+    ax = axes[0, 0]
+    im = ax.imshow(img, origin="lower", extent=ext, cmap="viridis", aspect="equal")
+    fig.colorbar(im, ax=ax, shrink=0.85, label="log10 f (f in sr⁻¹)")
+    ax.set_title("measured")
+    for k, f in enumerate(mat.fits):
+        ax = axes[(k + 1) // cols, (k + 1) % cols]
+        ref = meas if f.bands is None else luminance(mat.measured(wi, wo, f.bands), f.bands)
+        val = luminance(f.eval(wi, wo), f.bands)
+        floor = peak * RATIO_FLOOR_REL
+        ratio = np.log2((val + floor) / (ref + floor))
+        im = ax.imshow(np.where(mask, ratio, np.nan).reshape(n, n), origin="lower", extent=ext,
+                       cmap="RdBu_r", vmin=-2, vmax=2, aspect="equal")
+        fig.colorbar(im, ax=ax, shrink=0.85, label="log2(fit / measured)")
+        ax.set_title(f.title, color=colour(k))
+    for k in range(panels, rows * cols):
+        axes[k // cols, k % cols].axis("off")
+    for ax in axes.ravel()[:panels]:
+        ax.set_xlabel("θh (degrees)")
+        ax.set_ylabel("θd (degrees)")
+        ax.set_facecolor("#eeeeee")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def convergence(fits: list[FitView], path: Path) -> None:
+    """Best error so far against elapsed wall time, one step line per fit."""
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    metrics = set()
+    for k, f in enumerate(fits):
+        tr = f.trace
+        if tr is None or len(tr) == 0:
+            continue
+        t = np.maximum(tr[:, 0], 1e-4)
+        ax.step(t, tr[:, 2], where="post", color=colour(k), lw=1.5, label=f.title)
+        metrics.add(f.record.get("metric", "?"))
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("elapsed wall time (s)")
+    ax.set_ylabel(f"best error so far ({', '.join(sorted(metrics)) or 'fit metric'})")
+    ax.grid(True, which="both", alpha=0.3)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper right")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def error_vs_cost(fits: list[FitView], path: Path, metric: str) -> None:
+    """Final error against fit time and against evaluation cost (ns per sample), log axes."""
+    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.4), sharey=True)
+    for k, f in enumerate(fits):
+        err = (f.record.get("errors") or {}).get(metric, f.record.get("error"))
+        if err is None or err <= 0:
+            continue
+        for ax, key in zip(axes, ("wall_time_s", "ns_per_sample"), strict=True):
+            x = f.record.get(key)
+            if x:
+                ax.scatter([x], [err], s=46, color=colour(k), label=f.title, edgecolor="black", lw=0.5)
+    axes[0].set_xlabel("fit wall time (s)")
+    axes[1].set_xlabel("evaluation cost (ns per sample)")
+    axes[0].set_ylabel(f"final error ({metric})")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    _save(fig, path)
+
+
+def corner(fit: FitView, path: Path) -> bool:
+    """Corner plot of a fit's chain (marginals and pair scatter); False when there is no chain."""
+    chain = fit.chain
+    labels = [e.get("label", "?") for e in fit.record.get("estimates") or []]
+    if chain is None or chain.size == 0 or not labels:
+        return False
+    flat = np.asarray(chain, dtype=np.float64).reshape(-1, chain.shape[-1])[:, : len(labels)]
+    flat = flat[np.all(np.isfinite(flat), axis=1)]
+    if len(flat) < 2:
+        return False
+    flat = flat[_thin(len(flat), CORNER_SAMPLES)]
+    p = min(len(labels), CORNER_MAX)
+    fig, axes = plt.subplots(p, p, figsize=(1.7 * p + 0.6, 1.7 * p + 0.4), squeeze=False)
+    for i in range(p):
+        for j in range(p):
+            ax = axes[i, j]
+            if j > i:
+                ax.axis("off")
+                continue
+            if i == j:
+                ax.hist(flat[:, i], bins=30, color="#4c72b0", histtype="stepfilled", alpha=0.8)
+                ax.set_yticks([])
+            else:
+                ax.plot(flat[:, j], flat[:, i], ".", ms=1, color="#4c72b0", alpha=0.3)
+            ax.tick_params(labelsize=6)
+            if i == p - 1:
+                ax.set_xlabel(labels[j], fontsize=8)
+            else:
+                ax.set_xticklabels([])
+            if j == 0 and i > 0:
+                ax.set_ylabel(labels[i], fontsize=8)
+            elif j > 0:
+                ax.set_yticklabels([])
+    fig.suptitle(f"{fit.title}: posterior samples (search coordinates)", fontsize=9)
+    fig.tight_layout()
+    _save(fig, path)
+    return True

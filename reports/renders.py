@@ -1,0 +1,107 @@
+"""Lit spheres: the measurement and each fit under one directional light and a fixed camera.
+
+An orthographic camera looks down -z at a unit sphere; a directional light of irradiance pi
+(so that a white Lambertian surface facing it has radiance 1) comes from LIGHT_DIR. At each
+pixel the light and view directions are expressed in the local frame of the sphere's normal
+and the BRDF gives the radiance L = f(wi, wo) E cos(theta_i). Images are linear sRGB: written
+as OpenEXR (float32, the numbers themselves) and shown tone-mapped as PNG with one exposure
+per material, so measurement, fits and differences are comparable on the page.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from brdfdb.geometry import normalize
+from brdfdb.safemath import FloatArray
+
+#: Pixels across a render.
+SIZE = 160
+#: Direction toward the light (world frame, camera along +z), upper left and in front.
+LIGHT_DIR = normalize(np.array([-0.55, 0.55, 0.63]))
+#: Irradiance of the light, normal to it (W m^-2 per unit radiance scale).
+IRRADIANCE = np.pi
+#: Exposure maps the measured render's 99th-percentile luminance to 1; the tone curve (Reinhard
+#: 2002, extended) reaches white at this multiple of it, so highlights compress instead of clipping.
+WHITE = 4.0
+#: Grey of the PNG background (sRGB 8-bit).
+BACKGROUND = 40
+
+
+def sphere_geometry(size: int = SIZE) -> tuple[np.ndarray, FloatArray, FloatArray]:
+    """Mask (size, size) of sphere pixels and local (wi, wo) (M, 3) at them."""
+    c = (np.arange(size) + 0.5) / size * 2 - 1
+    x, y = np.meshgrid(c, -c)
+    r2 = x * x + y * y
+    mask = r2 < 1.0
+    n = np.stack([x[mask], y[mask], np.sqrt(1 - r2[mask])], axis=-1)
+    # tangent frame: t perpendicular to n in the plane of n and the world y axis (never parallel
+    # on the visible hemisphere except at its rim, where cos theta_o = 0 anyway)
+    t = normalize(np.cross(np.array([0.0, 1.0, 0.0]), n))
+    b = np.cross(n, t)
+    view = np.array([0.0, 0.0, 1.0])
+
+    def local(w: FloatArray) -> FloatArray:
+        return normalize(np.stack([t @ w, b @ w, n @ w], axis=-1))
+
+    return mask, local(LIGHT_DIR), local(view)
+
+
+def render(brdf: Callable[[FloatArray, FloatArray], FloatArray], size: int = SIZE) -> FloatArray:
+    """Linear RGB radiance (size, size, 3) float32; ``brdf(wi, wo)`` returns (M, 3) sr^-1."""
+    mask, wi, wo = sphere_geometry(size)
+    f = np.asarray(brdf(wi, wo), dtype=np.float64)
+    radiance = f * (IRRADIANCE * np.clip(wi[:, 2], 0, None))[:, None]
+    img = np.zeros((size, size, 3), dtype=np.float32)
+    img[mask] = radiance
+    return img
+
+
+def exposure_for(reference: FloatArray) -> float:
+    """Scale that brings the reference's bright pixels near the top of the tone curve."""
+    y = reference @ np.array([0.2126, 0.7152, 0.0722])
+    lit = y[y > 0]
+    p99 = float(np.percentile(lit, 99)) if lit.size else 1.0
+    return 1.0 / p99 if p99 > 0 else 1.0
+
+
+def tone_map(img: FloatArray, exposure: float) -> np.ndarray:
+    """uint8 sRGB: exposure, Reinhard's extended curve (white WHITE), sRGB encoding; background grey."""
+    c = np.clip(np.asarray(img, np.float64) * exposure, 0, None)
+    mapped = np.clip(c * (1 + c / WHITE**2) / (1 + c), 0, 1)
+    srgb = np.where(mapped <= 0.0031308, 12.92 * mapped, 1.055 * np.power(mapped, 1 / 2.4) - 0.055)
+    out = (np.clip(srgb, 0, 1) * 255 + 0.5).astype(np.uint8)
+    empty = ~np.any(np.asarray(img) != 0, axis=-1)
+    out[empty] = BACKGROUND
+    return out
+
+
+def difference(a: FloatArray, b: FloatArray) -> FloatArray:
+    """|a - b| per channel, linear."""
+    return np.abs(np.asarray(a, np.float32) - np.asarray(b, np.float32))
+
+
+def write_exr(path: Path, img: FloatArray) -> None:
+    """Linear float32 RGB OpenEXR (ZIP compression)."""
+    import OpenEXR
+
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    rgb = np.ascontiguousarray(img, dtype=np.float32)
+    with OpenEXR.File(header, {"RGB": rgb}) as f:
+        f.write(str(path))
+
+
+def read_exr(path: Path) -> FloatArray:
+    import OpenEXR
+
+    with OpenEXR.File(str(path)) as f:
+        return np.asarray(f.channels()["RGB"].pixels, dtype=np.float32)
+
+
+def write_png(path: Path, rgb8: np.ndarray) -> None:
+    from matplotlib import image
+
+    image.imsave(str(path), rgb8)

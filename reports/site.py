@@ -1,0 +1,240 @@
+"""Build the static report site: an index of materials and one page per material.
+
+Layout of the output folder::
+
+    index.html
+    assets/        report.css, report.js, vtk-viewer.js (the 3D runtime, once per site)
+    materials/<m>.html
+    materials/<m>/ figures (PNG), renders (PNG shown, linear OpenEXR linked)
+
+Every page opens from ``file://`` with no network: figures are files beside the page, the 3D
+scene is embedded in its page, and the scripts are the site's own. File names come from
+:func:`brdfdb.sanitize.safe_filename`, so no material name can write outside the folder.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from jinja2 import Environment, PackageLoader
+
+from brdfdb import __version__
+from brdfdb.errors import BrdfdbError
+from brdfdb.reports import lobes, plots, renders
+from brdfdb.reports.data import RANK_METRIC, Material, load_material, to_display_rgb
+from brdfdb.reports.words import explain, param_rows
+from brdfdb.sanitize import safe_filename, safe_join
+from brdfdb.store import Store
+
+#: Static files copied from the templates folder into assets/.
+_ASSETS = ("report.css", "report.js")
+#: Metrics shown as table columns, in this order, when present.
+METRIC_ORDER = ("l2", "log", "cbrt", "rel")
+
+
+@dataclass
+class SiteResult:
+    index: Path
+    pages: list[Path]
+
+
+def environment() -> Environment:
+    """Jinja2 with autoescaping on for every template (names and metadata come from files)."""
+    env = Environment(loader=PackageLoader("brdfdb.reports", "templates"), autoescape=True,
+                      trim_blocks=True, lstrip_blocks=True)
+    env.filters["num"] = _num
+    return env
+
+
+def _num(value: Any, digits: int = 4) -> str:
+    """Numbers for tables: 4 significant digits, blanks for missing values."""
+    if value is None:
+        return "—"
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return str(value)
+    if not np.isfinite(v):
+        return "—"
+    return f"{v:.{digits}g}"
+
+
+def build_site(store: Store, names: list[str], out: Path,
+               progress: Callable[[str], None] | None = None) -> SiteResult:
+    """Write the report for ``names`` into ``out`` (created; existing report files replaced)."""
+    if not names:
+        raise BrdfdbError(f"{store.path}: no measurements to report")
+    out.mkdir(parents=True, exist_ok=True)
+    env = environment()
+    _write_assets(out / "assets")
+    (out / "materials").mkdir(exist_ok=True)
+    taken: set[str] = set()
+    rows, pages = [], []
+    for name in names:
+        if progress:
+            progress(name)
+        mat = load_material(store, name)
+        mat.page = safe_filename(name, taken, ".html")
+        page = build_material(env, mat, out)
+        pages.append(page)
+        rows.append(_index_row(mat))
+    index = safe_join(out, "index.html")
+    index.write_text(env.get_template("index.html").render(rows=rows, version=__version__,
+                                                            rank_metric=RANK_METRIC), encoding="utf-8")
+    return SiteResult(index=index, pages=pages)
+
+
+def _write_assets(folder: Path) -> None:
+    folder.mkdir(parents=True, exist_ok=True)
+    templates = resources.files("brdfdb.reports") / "templates"
+    for name in _ASSETS:
+        (folder / name).write_text((templates / name).read_text(encoding="utf-8"), encoding="utf-8")
+    lobes.write_runtime(folder)
+
+
+def _index_row(mat: Material) -> dict[str, Any]:
+    best = mat.best
+    kept, why = mat.kept
+    s = mat.summary
+    return {"name": mat.name, "page": f"materials/{mat.page}",
+            "thumb": f"materials/{Path(mat.page).stem}/render-measured.png",
+            "format": s["format"], "channels": _channels_text(s), "samples": s["n_samples"],
+            "best": best.title if best else "", "best_error": best.error if best else None,
+            "kept": kept.title if kept else "", "kept_why": why,
+            "kept_error": kept.error if kept else None,
+            "fit_time": sum(float(f.record.get("wall_time_s") or 0) for f in mat.fits) or None,
+            "n_fits": len(mat.fits)}
+
+
+def _channels_text(s: dict[str, Any]) -> str:
+    if s["channel_kind"] == "spectral":
+        wl = json.loads(s["wavelengths_nm"])
+        return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm"
+    if s["channel_kind"] == "rgb":
+        return f"RGB ({s['rgb_space']}, linear)"
+    return str(s["channel_names"])
+
+
+def build_material(env: Environment, mat: Material, out: Path) -> Path:
+    """Figures, renders and the page of one material; returns the page's path."""
+    stem = Path(mat.page).stem
+    folder = safe_join(out / "materials", stem)
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    rel = f"{stem}/"
+    context = _page_context(mat, folder, rel)
+    page = safe_join(out / "materials", mat.page)
+    page.write_text(env.get_template("material.html").render(**context), encoding="utf-8")
+    return page
+
+
+def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
+    fits = mat.fits
+    models = [{"id": str(f.id), "title": f.title, "key": f.key, "colour": plots.colour(k)}
+              for k, f in enumerate(fits)]
+    lobe_set = lobes.compute_lobes(mat)
+    scene, manifest = lobes.build_scene(mat, lobe_set)
+    shown = [str(f.id) for f in _static_fits(mat)]
+    lobes.render_png(mat, lobe_set, folder / "lobes.png", shown)
+    plots.coverage(mat, folder / "coverage.png")
+    plots.polar_cuts(mat, folder / "polar-log.png", log=True)
+    plots.polar_cuts(mat, folder / "polar-lin.png", log=False)
+    plots.residual_maps(mat, folder / "residual.png")
+    has_fits = bool(fits)
+    if has_fits:
+        plots.convergence(fits, folder / "convergence.png")
+        plots.error_vs_cost(fits, folder / "cost.png", RANK_METRIC)
+    best, (kept, why) = mat.best, mat.kept
+    return {
+        "mat": mat, "s": mat.summary, "channels": _channels_text(mat.summary), "rel": rel,
+        "metadata": list(mat.metadata.items()), "models": models, "has_fits": has_fits,
+        "scene_b64": lobes.scene_base64(scene),
+        "lobe_info": {"manifest": manifest, "incidence": lobe_set.incidence_deg, "peaks": lobe_set.peaks,
+                      "residual": lobe_set.residual_range, "models": models,
+                      "default_models": ["measured", *shown], "decades": lobes.VALUE_DECADES,
+                      "gradients": lobes.gradients()},
+        "static_models": [m for m in models if m["id"] in shown],
+        "metrics": _metric_columns(fits),
+        "fit_rows": [_fit_row(f, k, best, kept) for k, f in enumerate(fits)],
+        "uncertainty": [_uncertainty(f, k, folder, rel) for k, f in enumerate(fits)],
+        "renders": _renders(mat, folder, rel), "kept": kept, "kept_why": why, "best": best,
+        "rank_metric": RANK_METRIC, "version": __version__,
+    }
+
+
+def _static_fits(mat: Material) -> list:
+    """Fits drawn by default (3D and PNG): the best and the kept one."""
+    out = []
+    for f in (mat.best, mat.kept[0]):
+        if f is not None and f not in out:
+            out.append(f)
+    return out
+
+
+def _metric_columns(fits: list) -> list[str]:
+    seen = {m for f in fits for m in (f.record.get("errors") or {})}
+    return [m for m in METRIC_ORDER if m in seen] + sorted(seen - set(METRIC_ORDER))
+
+
+def _fit_row(f, k: int, best, kept) -> dict[str, Any]:
+    r = f.record
+    return {"id": f.id, "title": f.title, "key": f.key, "colour": plots.colour(k), "metric": r.get("metric"),
+            "errors": r.get("errors") or {}, "wall_time_s": r.get("wall_time_s"),
+            "ns_per_sample": r.get("ns_per_sample"), "n_evals": r.get("n_evals"),
+            "optimizer": r.get("optimizer"), "seed": r.get("seed"), "n_params": f.n_params,
+            "is_best": best is not None and f.id == best.id, "is_kept": kept is not None and f.id == kept.id,
+            "warnings": [(w, explain(w)) for w in r.get("warnings") or []],
+            "export_json": _export_json(f)}
+
+
+def _export_json(f) -> str:
+    r = f.record
+    snippet = {"model": r.get("model"), "metric": r.get("metric"), "error": r.get("error"),
+               "params": r.get("params"),
+               "units": {p.name: p.unit for p in f.model.params}, "channels": r.get("channels"),
+               "bands_nm": r.get("bands")}
+    return json.dumps(snippet, indent=2)
+
+
+def _uncertainty(f, k: int, folder: Path, rel: str) -> dict[str, Any]:
+    log_params = {p.name for p in f.model.params if p.log_scale}
+    corner = plots.corner(f, folder / f"corner-{f.id}.png")
+    mc = f.record.get("mcmc") or {}
+    return {"id": f.id, "title": f.title, "colour": plots.colour(k), "rows": param_rows(f.record, log_params),
+            "corner": f"{rel}corner-{f.id}.png" if corner else None, "mcmc": mc,
+            "warnings": [(w, explain(w)) for w in f.record.get("warnings") or []]}
+
+
+def _renders(mat: Material, folder: Path, rel: str) -> list[dict[str, Any]]:
+    """Lit spheres of the measurement and each fit, with differences; PNG shown, EXR linked."""
+    all_bands = mat.measurement.channels.wavelengths_nm
+    measured = renders.render(lambda wi, wo: mat.measured(wi, wo))
+    exposure = renders.exposure_for(measured.reshape(-1, 3))
+    out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured, exposure, None)]
+    for f in mat.fits:
+        img = renders.render(lambda wi, wo, f=f: to_display_rgb(f.eval(wi, wo), f.bands, all_bands))
+        ref = measured if f.bands is None else renders.render(
+            lambda wi, wo, f=f: to_display_rgb(mat.measured(wi, wo, f.bands), f.bands, all_bands))
+        item = _write_render(folder, rel, str(f.id), f.title, img, exposure, renders.difference(img, ref))
+        out.append(item)
+    return out
+
+
+def _write_render(folder: Path, rel: str, tag: str, title: str, img, exposure: float, diff) -> dict[str, Any]:
+    renders.write_exr(folder / f"render-{tag}.exr", img)
+    renders.write_png(folder / f"render-{tag}.png", renders.tone_map(img, exposure))
+    item = {"title": title, "png": f"{rel}render-{tag}.png", "exr": f"{rel}render-{tag}.exr",
+            "diff_png": None, "diff_exr": None}
+    if diff is not None:
+        renders.write_exr(folder / f"diff-{tag}.exr", diff)
+        renders.write_png(folder / f"diff-{tag}.png", renders.tone_map(diff, exposure))
+        item.update(diff_png=f"{rel}diff-{tag}.png", diff_exr=f"{rel}diff-{tag}.exr")
+    return item
