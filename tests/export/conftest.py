@@ -29,9 +29,10 @@ FITS: dict[str, list[dict]] = {
     "vch_golden_yellow_rgb": [{"model": "walter2007:beckmann_conductor",
                                "params": {"kd": [0.02, 0.015, 0.02], "ks": [0.74, 0.5, 0.6], "m": 0.1,
                                           "eta": [0.3, 0.6, 1.2], "kappa": [3.0, 2.5, 2.0]}},
-                              {"model": "walter2007:ggx_conductor",
-                               "params": {"kd": [0.02, 0.015, 0.02], "ks": [0.74, 0.5, 0.6], "m": 0.1,
-                                          "eta": [0.3, 0.6, 1.2], "kappa": [3.0, 2.5, 2.0]}},
+                              {"model": "walter2007:ggx_conductor", "error": 0.1275,  # a real fit's result
+                               "params": {"kd": [0.0207, 0.0150, 0.0228], "ks": [0.742, 0.495, 0.612],
+                                          "m": 0.108, "eta": [9.35, 7.77, 0.912],
+                                          "kappa": [0.0005, 0.0005, 0.16]}},
                               {"model": "walter2007:ggx_schlick",
                                "params": {"kd": [0.0] * 3, "ks": [1.0] * 3, "m": 0.1, "F0": [0.9, 0.6, 0.1]}}],
     "cc_ibiza_sunset_rgb": [],
@@ -39,8 +40,8 @@ FITS: dict[str, list[dict]] = {
 }
 
 
-def record(model: str, params: dict) -> dict:
-    return {"model": model, "metric": "l2", "error": 0.1, "errors": {"l2": 0.1}, "params": params,
+def record(model: str, params: dict, error: float = 0.5) -> dict:
+    return {"model": model, "metric": "l2", "error": error, "errors": {"l2": error}, "params": params,
             "channels": RGB, "bands": None, "max_theta_deg": 80.0, "warnings": []}
 
 
@@ -57,7 +58,8 @@ def store_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
                 store.ingest(bio.read_measurement(f))
         for name, fits in FITS.items():
             for fit in fits:
-                store.save_fit(name, record(fit["model"], fit["params"]), {"trace": np.zeros((1, 3))})
+                rec = record(fit["model"], fit["params"], fit.get("error", 0.5))
+                store.save_fit(name, rec, {"trace": np.zeros((1, 3))})
     return path
 
 

@@ -61,7 +61,8 @@ def test_spectral_fit_refused(store) -> None:
 
 
 def test_exact_target_costs_nothing(store) -> None:
-    mat = build(store.load("vch_golden_yellow_rgb"), store.fits("vch_golden_yellow_rgb"), "mitsuba")
+    mat = build(store.load("vch_golden_yellow_rgb"), store.fits("vch_golden_yellow_rgb"), "mitsuba",
+                model="walter2007:beckmann_conductor")
     assert mat.kind == "conductor" and mat.form == "blend" and mat.approximations == []
     assert mat.error == pytest.approx(mat.source_error, rel=1e-12)
 

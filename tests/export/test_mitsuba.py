@@ -14,7 +14,7 @@ mi = pytest.importorskip("mitsuba")
 
 #: (material, model or None) covering diffuse, Beckmann conductor blend, GGX dielectric blend,
 #: Beckmann dielectric blend and a Blinn-Phong direct map (F = 1).
-CASES = [("paper_white_rgb", "lambert1760"), ("vch_golden_yellow_rgb", None), ("garnet_red", None),
+CASES = [("paper_white_rgb", "lambert1760"), ("vch_golden_yellow_rgb", "walter2007:beckmann_conductor"), ("garnet_red", None),
          ("cayman", None), ("acryl_blue", "direct")]
 
 
@@ -59,7 +59,8 @@ def test_load_file_and_eval_agree(store, tmp_path: Path, name: str, model: str |
 
 
 def test_form_and_comments_are_written(store, tmp_path: Path) -> None:
-    mat, (path,) = export_material(store, "vch_golden_yellow_rgb", "mitsuba", tmp_path / "v.xml")
+    mat, (path,) = export_material(store, "vch_golden_yellow_rgb", "mitsuba", tmp_path / "v.xml",
+                                   model="walter2007:beckmann_conductor")
     text = path.read_text()
     assert 'type="blendbsdf"' in text and text.count('type="roughconductor"') == 1
     assert "error under l2" in text and "source vch_golden_yellow_rgb.bsdf" in text

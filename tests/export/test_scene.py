@@ -1,0 +1,124 @@
+"""Scenes get exactly the materials they reference, each as simple as the tolerance allows."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.export.scene import fill_scene, parse_tolerance
+from brdfdb.store import Store
+
+mi = pytest.importorskip("mitsuba")
+
+SCENE = """<scene version="3.0.0">
+  <!-- two spheres, two database materials out of the store's seven -->
+  <bsdf type="diffuse" id="brdfdb:paper_white_rgb"/>
+  <integrator type="path"><integer name="max_depth" value="3"/></integrator>
+  <sensor type="perspective">
+    <float name="fov" value="40"/>
+    <transform name="to_world"><lookat origin="0, 0, 6" target="0, 0, 0" up="0, 1, 0"/></transform>
+    <sampler type="independent"><integer name="sample_count" value="4"/></sampler>
+    <film type="hdrfilm"><integer name="width" value="32"/><integer name="height" value="32"/></film>
+  </sensor>
+  <emitter type="constant"/>
+  <shape type="sphere">
+    <point name="center" value="-1.1, 0, 0"/>
+    <ref id="brdfdb:paper_white_rgb"/>
+  </shape>
+  <shape type="sphere">
+    <point name="center" value="1.1, 0, 0"/>
+    <ref id="brdfdb:vch_golden_yellow_rgb"/>
+  </shape>
+</scene>
+"""
+
+
+@pytest.fixture
+def scene(tmp_path: Path) -> Path:
+    path = tmp_path / "in" / "scene.xml"
+    path.parent.mkdir()
+    path.write_text(SCENE)
+    return path
+
+
+def test_mitsuba_scene_two_of_seven(store, scene: Path, tmp_path: Path) -> None:
+    assert len(store.names()) == 7
+    before = scene.read_bytes()
+    result = fill_scene(store, scene, tmp_path / "out", tolerance=0.05)
+    assert scene.read_bytes() == before  # the input is never modified
+    assert set(result.materials) == {"paper_white_rgb", "vch_golden_yellow_rgb"}
+    assert result.materials["paper_white_rgb"].form == "diffuse"  # matte: a plain diffuse
+    assert result.materials["vch_golden_yellow_rgb"].form != "diffuse"
+    text = result.scene.read_text()
+    assert text.count("<bsdf ") - text.count("<bsdf type=\"diffuse\">") - text.count("<bsdf type=\"roughconductor\">") == 2
+    assert 'id="brdfdb:paper_white_rgb"' in text and 'id="brdfdb:vch_golden_yellow_rgb"' in text
+    assert "cayman" not in text
+    loaded = mi.load_file(str(result.scene))
+    img = np.array(mi.render(loaded))
+    assert img.shape == (32, 32, 3) and np.all(np.isfinite(img)) and img.max() > 0
+    records = sorted(p.name for p in result.records)
+    assert records == ["paper_white_rgb.json", "vch_golden_yellow_rgb.json"]
+    rec = json.loads(result.records[0].read_text())
+    assert rec["error"] is not None and rec["provenance"]["name"] in result.materials
+
+
+def test_zero_tolerance_keeps_the_best(store, scene: Path, tmp_path: Path) -> None:
+    result = fill_scene(store, scene, tmp_path / "out", tolerance=0.0)
+    for mat in result.materials.values():
+        assert mat.notes[-1].startswith("simplest of")
+
+
+def test_unknown_reference_lists_closest(store, scene: Path, tmp_path: Path) -> None:
+    scene.write_text(SCENE.replace("brdfdb:vch_golden_yellow_rgb", "brdfdb:vch_golden_yelow"))
+    with pytest.raises(BrdfdbError, match=r"brdfdb:vch_golden_yelow is not in the store; closest: vch_golden"):
+        fill_scene(store, scene, tmp_path / "out")
+    assert not (tmp_path / "out" / "scene.xml").exists()
+
+
+def test_reference_by_sha256(store, scene: Path, tmp_path: Path) -> None:
+    sha = store.summary("paper_white_rgb")["sha256"][:12]
+    scene.write_text(SCENE.replace("brdfdb:paper_white_rgb", f"brdfdb:{sha}"))
+    result = fill_scene(store, scene, tmp_path / "out")
+    assert result.materials[sha].name == "paper_white_rgb"
+
+
+def test_hostile_name_stays_inside(store_path: Path, tmp_path: Path) -> None:
+    path = tmp_path / "hostile.sqlite"
+    with Store(store_path, read_only=True) as src, Store(path) as dst:
+        m = src.load("colodur_napoli_4f_rgb")
+        dst.ingest(replace(m, name="../../x"))
+    scene = tmp_path / "s.xml"
+    scene.write_text('<scene version="3.0.0"><shape type="sphere"><ref id="brdfdb:../../x"/></shape></scene>')
+    out = tmp_path / "deep" / "out"
+    with Store(path, read_only=True) as store:
+        result = fill_scene(store, scene, out)
+    for p in [result.scene, *result.records]:
+        assert out.resolve() in p.resolve().parents
+    assert not (tmp_path / "x.json").exists() and not (tmp_path / "deep" / "x.json").exists()
+
+
+def test_gltf_scene(store, tmp_path: Path) -> None:
+    pygltflib = pytest.importorskip("pygltflib")
+    doc = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0"), materials=[
+        pygltflib.Material(name="brdfdb:garnet_red"), pygltflib.Material(name="plain"),
+        pygltflib.Material(name="other", extras={"brdfdb": "paper_white_rgb"})])
+    src = tmp_path / "s.gltf"
+    src.write_text(doc.gltf_to_json())
+    result = fill_scene(store, src, tmp_path / "out")
+    back = pygltflib.GLTF2().load(str(result.scene))
+    assert [m.name for m in back.materials] == ["brdfdb:garnet_red", "plain", "other"]
+    assert back.materials[1].extras in ({}, None)  # untouched
+    assert back.materials[0].extras["brdfdb"]["material"] == "garnet_red"
+    assert back.materials[2].pbrMetallicRoughness.metallicFactor == 0.0
+    assert set(result.materials) == {"garnet_red", "paper_white_rgb"}
+
+
+def test_tolerance_parsing() -> None:
+    assert parse_tolerance("5%") == pytest.approx(0.05) and parse_tolerance("0.1") == 0.1
+    with pytest.raises(BrdfdbError, match="tolerance"):
+        parse_tolerance("five")
