@@ -6,6 +6,7 @@ import json
 import shutil
 import sqlite3
 
+import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
@@ -100,8 +101,6 @@ def test_help_shows_defaults(capsys):
 
 def test_convert_to_own_format_is_the_original_file(tmp_path, capsys):
     """A foreign MERL file (raw doubles the scale factors cannot reproduce) comes back byte for byte."""
-    import numpy as np
-
     from brdfdb.grids import MERL_SIZE
 
     gen = np.random.default_rng(7)
@@ -116,9 +115,6 @@ def test_convert_to_own_format_is_the_original_file(tmp_path, capsys):
     code, _, err = run(capsys, "convert", "foreign", "--to", "merl", "-o", str(out), "--store", store)
     assert code == 0, err
     assert out.read_bytes() == original
-    code, _, err = run(capsys, "convert", "foreign", "--to", "csv", "-o", str(tmp_path / "f.csv"),
-                       "--store", store)
-    assert code == 0, err
 
 
 def test_convert_spectral_astm_to_merl(tmp_path, capsys, astm_files):
@@ -129,3 +125,13 @@ def test_convert_spectral_astm_to_merl(tmp_path, capsys, astm_files):
     assert code == 0, err
     assert "spectral converted" in text and "resampled" in text
     assert run(capsys, "ingest", "--store", store, "--name", "cayman_merl", str(out))[0] == 0
+    csv = tmp_path / "cayman.csv"
+    assert run(capsys, "convert", "cayman", "--to", "csv", "-o", str(csv), "--store", store)[0] == 0
+    assert run(capsys, "ingest", "--store", store, "--name", "cayman_csv", str(csv))[0] == 0
+    from brdfdb.store import Store
+
+    with Store(store) as s:
+        a, b = s.load("cayman"), s.load("cayman_csv")
+    assert b.channels == a.channels and b.n_samples == a.n_samples
+    np.testing.assert_allclose(b.angles, a.angles, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(b.values, a.values)
