@@ -118,14 +118,50 @@ def gaussian_d(tan2_h: ArrayLike, m: float) -> FloatArray:
 # Masking-shadowing
 
 
+#: Beyond a = 6, erf(a) and exp(-a^2)/(a sqrt(pi)) are within 2.2e-17 of 1 and 0: the exact
+#: Smith-Beckmann G1 rounds to exactly 1 in float64 there.
+EXACT_G1_ONE = 6.0
+
+
+def _below_cutoff(a: FloatArray, cutoff: float, formula: Callable[[FloatArray], FloatArray]) -> FloatArray:
+    """formula(a) where a < cutoff, 1 elsewhere; when few directions are below the cut-off
+    (smooth surfaces) only those are computed."""
+    below = a < cutoff
+    count = int(np.count_nonzero(below))
+    if 4 * count > a.size:
+        out = np.asarray(formula(np.minimum(a, cutoff)))  # clamp keeps the unused branch finite (a = inf)
+        np.copyto(out, 1.0, where=~below)
+        return out
+    out = np.ones(a.shape)
+    if count:
+        idx = np.flatnonzero(below)
+        out.flat[idx] = formula(a.flat[idx])
+    return out
+
+
+def _exact_g1(a: FloatArray) -> FloatArray:
+    with np.errstate(under="ignore"):
+        return 2.0 / (1.0 + special.erf(a) + np.exp(-a * a) / (_SQRT_PI * a))
+
+
+def _rational_g1(a: FloatArray) -> FloatArray:
+    g = a * 2.181  # Horner, in place: this runs on every direction of every fit evaluation
+    g += 3.535
+    g *= a
+    den = a * 2.577
+    den += 2.276
+    den *= a
+    den += 1.0
+    g /= den
+    return g
+
+
 def smith_g1_beckmann(cot: ArrayLike, m: float) -> FloatArray:
     """Exact Smith G1 for Beckmann, Walter 2007 eq. (25): 2 / (1 + erf(a) + exp(-a^2)/(a sqrt(pi))).
 
     Takes cot(theta) of the direction (inf at the normal); a = cot / m is Walter's a.
     """
-    a = np.asarray(cot, dtype=np.float64) * (1.0 / _alpha(m))
-    with np.errstate(under="ignore"):
-        return 2.0 / (1.0 + special.erf(a) + np.exp(-a * a) / (_SQRT_PI * a))
+    return _below_cutoff(_scaled(cot, 1.0 / _alpha(m)), EXACT_G1_ONE, _exact_g1)
 
 
 def smith_g1_beckmann_rational(cot: ArrayLike, m: float) -> FloatArray:
@@ -135,19 +171,7 @@ def smith_g1_beckmann_rational(cot: ArrayLike, m: float) -> FloatArray:
     claim; measured 0.31 %); the product G1(i) G1(o) differs by up to 0.63 %. The fit overshoots
     1 slightly below the cut-off (at most 1.0000613, near a = 1.589); Mitsuba shares this.
     """
-    a = _scaled(cot, 1.0 / _alpha(m))
-    large = a >= RATIONAL_G1_CUTOFF
-    np.minimum(a, RATIONAL_G1_CUTOFF, out=a)  # keep the unused branch finite (cot = inf)
-    g = _scaled(a, 2.181)  # Horner, in place: this runs on every direction of every fit evaluation
-    g += 3.535
-    g *= a
-    den = _scaled(a, 2.577)
-    den += 2.276
-    den *= a
-    den += 1.0
-    g /= den
-    np.copyto(g, 1.0, where=large)
-    return g
+    return _below_cutoff(_scaled(cot, 1.0 / _alpha(m)), RATIONAL_G1_CUTOFF, _rational_g1)
 
 
 def smith_g1_ggx(tan2: ArrayLike, m: float) -> FloatArray:

@@ -12,7 +12,7 @@ import itertools
 import mpmath
 import numpy as np
 import pytest
-from scipy import integrate
+from scipy import integrate, special
 
 from brdfdb.geometry import spherical_to_vector
 from brdfdb.models.microfacet import (
@@ -201,3 +201,18 @@ def test_unique_lut_round_trip(rng) -> None:
     np.testing.assert_array_equal(lut.expand(np.stack([lut.values, 2 * lut.values]))[1], 2 * x)
     distinct = rng.random(1000)
     assert UniqueLut.of(distinct).inverse is None  # no repeats: no gather
+
+
+def test_exact_g1_cutoff_is_exact() -> None:
+    """Above a = 6 the closed form itself rounds to 1, so skipping it there changes nothing; the
+    subset path (few directions below the cut-off) and the full path agree bit for bit."""
+    a = np.linspace(6.0, 40.0, 1000)
+    with np.errstate(under="ignore"):
+        direct = 2.0 / (1.0 + special.erf(a) + np.exp(-a * a) / (np.sqrt(np.pi) * a))
+    assert np.all(direct == 1.0)
+    cot = np.concatenate([np.geomspace(1e-3, 2.0, 50), np.full(1000, 50.0)])
+    for g1 in (smith_g1_beckmann, smith_g1_beckmann_rational):
+        few = g1(cot, 0.3)  # 50 of 1050 below the cut-off: subset path
+        many = g1(cot[:50], 0.3)  # all below: full path
+        np.testing.assert_array_equal(few[:50], many)
+        assert np.all(few[50:] == 1.0)
