@@ -68,8 +68,8 @@ def fit(measurement: Measurement | FitData, model: Model | str,
         x = problem.best_x.copy()
         stages.append(f"LN_BOBYQA all parameters under {metric.name}")
     entry_evals += problem.n_evals * data.y.size
-    errors = {name: problem.exact_error(x, m) for name, m in METRICS.items()}
-    cond, cond_warn = conditioning(problem, x)
+    errors = problem.all_errors(x, METRICS)
+    cond, cond_warn = conditioning(_diagnostic_problem(problem, rng), x)
     warnings = data_warnings(problem) + bound_warnings(problem, x) + cond_warn
     if errors[metric.name] >= BAD_ERROR:
         warnings.append("the model is not finite anywhere the search went: no usable fit")
@@ -107,6 +107,14 @@ def _search(problem: Problem, spec: OptimizerSpec, rng: np.random.Generator,
     _, _, polish = search_shape(problem, spec, u0=u, polish_only=True)
     stages = [f"subsample of {sub.data.n} rows: {s}" for s in stages] + [f"all data: {s}" for s in polish]
     return sub.n_evals * sub.data.y.size, sub.n_evals, stages
+
+
+def _diagnostic_problem(problem: Problem, rng: np.random.Generator) -> Problem:
+    """The problem itself, or for large data an importance subsample (the conditioning of the
+    Hessian is a property of the design, which the subsample keeps; the errors stay exact)."""
+    if problem.data.y.size <= SUBSAMPLE_ABOVE or problem.data.n <= SUBSAMPLE_ROWS:
+        return problem
+    return Problem(problem.model, importance_subsample(problem.data, SUBSAMPLE_ROWS, rng), problem.metric)
 
 
 def _model_params(problem: Problem, x: FloatArray) -> dict[str, float | list[float]]:

@@ -116,6 +116,13 @@ class Problem:
         m = metric or self.metric
         return metric_error(m, f, self.data.y, self.data.cos_i, self.data.w_valid, self.scales)
 
+    def all_errors(self, x: FloatArray, metrics: dict[str, Metric]) -> dict[str, float]:
+        """Error under each metric at x, from one evaluation of the model (not counted)."""
+        f = self.values(x)
+        d = self.data
+        return {name: BAD_ERROR if f is None else metric_error(m, f, d.y, d.cos_i, d.w_valid, self.scales)
+                for name, m in metrics.items()}
+
     def residuals(self, x: FloatArray) -> FloatArray | None:
         """sqrt(w v / sum w v) (phi(f) - phi(y)), flattened over valid entries; E^2 = |r|^2."""
         f = self.values(x)

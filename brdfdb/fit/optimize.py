@@ -37,6 +37,9 @@ SUBSAMPLE_ROWS = 20_000
 #: Share of the subsample drawn uniformly (the rest in proportion to each row's data energy),
 #: so that flat regions keep samples and a sharp highlight is not missed.
 SUBSAMPLE_UNIFORM_SHARE = 0.5
+#: Evaluations per searched dimension of the all-data polish after a subsampled search: it starts
+#: at the subsample's optimum, which is close, and each evaluation reads every sample.
+POLISH_EVALS_PER_DIM = 10
 #: Minimum distance (in the unit box of the searched parameters) between two local starts.
 START_SEPARATION = 0.05
 
@@ -210,8 +213,8 @@ def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = 
     frac = 0.01 if polish_only else 0.05
     best_u, best_err = start, np.inf
     for u in starts:
-        u_opt, err = _nlopt_minimize(spec.local_alg, s, u, s.lo, s.hi, spec.local_evals_per_dim * d + 10,
-                                     step=frac * (s.hi - s.lo))
+        budget = POLISH_EVALS_PER_DIM * d + 10 if polish_only else spec.local_evals_per_dim * d + 10
+        u_opt, err = _nlopt_minimize(spec.local_alg, s, u, s.lo, s.hi, budget, step=frac * (s.hi - s.lo))
         if err < best_err:
             best_u, best_err = u_opt, err
     stages.append(f"{spec.local_alg} x{len(starts)}")
