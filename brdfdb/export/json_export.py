@@ -20,7 +20,8 @@ SCHEMA = "brdfdb-export/1"
 UNITS: dict[str, str] = {
     "kd": "1 (diffuse albedo; f_d = kd / pi sr^-1)", "ks": "1 (specular weight)",
     "alpha": "1 (Beckmann RMS slope m, or GGX alpha)", "eta": "1 (real part of the index)",
-    "k": "1 (extinction coefficient)", "ior": "1 (int_ior / ext_ior)", "f0": "1 (reflectance at normal incidence)",
+    "k": "1 (extinction coefficient)", "ior": "1 (int_ior / ext_ior)",
+    "f0": "1 (reflectance at normal incidence)",
     "error": "sr^-1 (RMS of (f - f_measured) cos(theta_i))", "source_error": "sr^-1", "data_rms": "sr^-1",
 }
 

@@ -264,7 +264,8 @@ class PbrParams:
         f0 = np.minimum(normal_incidence(self.ior) * np.asarray(self.specular_color), 1.0)
         fd = fresnel_schlick(c[:, None], f0)
         ok = (wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON)
-        dielectric = (1.0 - self.specular * fd.max(axis=1, keepdims=True)) * base / np.pi + self.specular * fd * s
+        w = self.specular
+        dielectric = (1.0 - w * fd.max(axis=1, keepdims=True)) * base / np.pi + w * fd * s
         metal = fresnel_schlick(c[:, None], base) * s
         f = (1.0 - self.metallic) * dielectric + self.metallic * metal
         return np.where(ok[:, None], f, 0.0)
@@ -286,7 +287,8 @@ def pbr_from_lobe(lobe: Lobe, kind: str) -> tuple[PbrParams, list[str]]:
         notes.append("Fresnel of the fit replaced by Schlick's of the same F0 (glTF's only Fresnel)")
     if kind == "conductor":
         if np.ptp(ks) > 1e-6 or abs(ks.max() - 1.0) > 1e-6:
-            notes.append("metal: base colour = ks F0, so F tends to 1 at grazing angles, the fit's ks F to ks")
+            notes.append("metal: base colour = ks F0, so F tends to 1 at grazing angles, the fit's ks F "
+                         "to ks")
         if lobe.has_diffuse:
             notes.append("metal: the fit's diffuse term kd is dropped (a glTF metal has none)")
         return PbrParams(_rgb(np.clip(ks * f0, 0.0, 1.0)), 1.0, rough), notes
@@ -363,7 +365,8 @@ def lobe_direct(model: str, params: dict[str, Any], channels: int) -> tuple[Lobe
         if dist == "gaussian":
             approx.append("Gaussian D replaced by Beckmann D of the same m")
         lobe = Lobe(kd=kd, ks=_tup(ks * (4.0 if published else 1.0)), alpha=float(params["m"]),
-                    distribution="beckmann", fresnel="schlick" if variant.endswith("schlick") else "conductor")
+                    distribution="beckmann",
+                    fresnel="schlick" if variant.endswith("schlick") else "conductor")
         if lobe.fresnel == "conductor":
             lobe = replace(lobe, eta=_tup(params["eta"], channels), k=_tup(params["kappa"], channels))
         else:
@@ -499,8 +502,9 @@ def source_lobe(m: Measurement, record: dict[str, Any], target: str, direct: boo
     if direct:
         lobe, approx = lobe_direct(model, params, channels)
         if not _expressible(lobe, target):
-            raise BrdfdbError(f"--direct: target {target} needs a GGX lobe{' with Schlick Fresnel' * pbr}; "
-                              "a formula is not a fit; export without --direct (refits the lobe to the samples)")
+            need = "a GGX lobe with Schlick Fresnel" if pbr else "a GGX lobe"
+            raise BrdfdbError(f"--direct: target {target} needs {need}; a formula is not a fit; export "
+                              "without --direct (refits the lobe to the samples)")
         return lobe, approx, None
     dist = "ggx" if "beckmann" not in allowed else _source_distribution(model)
     return _refit(m, record, dist, seed, "schlick" if pbr else None)
@@ -617,7 +621,8 @@ def diffuse_fit(samples: Samples) -> dict[str, Any]:
     c2 = d.w_valid * d.cos_i[:, None] ** 2
     kd = np.pi * np.sum(c2 * d.y, axis=0) / np.maximum(np.sum(c2, axis=0), 1e-300)
     kd = np.clip(kd, 0.0, 1.0)
-    return {"model": "lambert1760:default", "metric": DEFAULT_METRIC, "params": {"kd": [float(v) for v in kd]},
+    return {"model": "lambert1760:default", "metric": DEFAULT_METRIC,
+            "params": {"kd": [float(v) for v in kd]},
             "max_theta_deg": d.max_theta_deg, "note": "solved in closed form by the exporter"}
 
 

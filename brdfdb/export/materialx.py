@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import MaterialX as mx
+import MaterialX as mx  # noqa: N813 (the package's documented alias)
 
 from brdfdb.export.gltf import extras
 from brdfdb.export.gltf import realise as _gltf_realise

@@ -58,7 +58,8 @@ def _rgb(values: tuple[float, ...] | np.ndarray) -> dict[str, Any]:
 
 
 def _conductor(lobe: Lobe, scale: float = 1.0) -> dict[str, Any]:
-    d: dict[str, Any] = {"type": "roughconductor", "distribution": lobe.distribution, "alpha": float(lobe.alpha),
+    d: dict[str, Any] = {"type": "roughconductor", "distribution": lobe.distribution,
+                         "alpha": float(lobe.alpha),
                          "specular_reflectance": _rgb(np.asarray(lobe.ks) * scale)}
     if lobe.fresnel == "none":
         d["material"] = "none"

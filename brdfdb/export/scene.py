@@ -85,8 +85,10 @@ def simplest_material(store: Any, name: str, target: str, tolerance: float, seed
     m = store.load(name)
     samples = Samples(m)
     record = diffuse_fit(samples)
-    lobe, _ = lobe_from_params(record["model"], record["params"], len(record["params"]["kd"]))  # type: ignore[misc]
-    diffuse = finish(m, record, target, lobe, ["closed-form Lambertian (the simplest candidate)"], None, samples)
+    mapped = lobe_from_params(record["model"], record["params"], len(record["params"]["kd"]))
+    assert mapped is not None
+    diffuse = finish(m, record, target, mapped[0], ["closed-form Lambertian (the simplest candidate)"], None,
+                     samples)
     candidates = [diffuse]
     records = store.fits(name)
     if records:
@@ -94,8 +96,8 @@ def simplest_material(store: Any, name: str, target: str, tolerance: float, seed
     best = min(c.error for c in candidates)
     for cand in candidates:
         if cand.error - best <= tolerance * samples.rms:
-            cand.notes.append(f"simplest of {len(candidates)} candidates within tolerance {tolerance:.3g} of the "
-                              f"data RMS (best error {best:.6g})")
+            cand.notes.append(f"simplest of {len(candidates)} candidates within tolerance {tolerance:.3g} "
+                              f"of the data RMS (best error {best:.6g})")
             return cand
     return candidates[-1]  # not reached: the best candidate is always within tolerance
 

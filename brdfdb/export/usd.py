@@ -32,7 +32,8 @@ SCOPE = "/Materials"
 def _specular_workflow(mat: ExportMaterial) -> bool:
     p = mat.pbr
     assert p is not None
-    return p.metallic == 0.0 and (abs(p.specular - 1.0) > 1e-6 or max(abs(c - 1.0) for c in p.specular_color) > 1e-6)
+    coloured = max(abs(c - 1.0) for c in p.specular_color) > 1e-6
+    return p.metallic == 0.0 and (abs(p.specular - 1.0) > 1e-6 or coloured)
 
 
 def define(stage: Usd.Stage, mat: ExportMaterial, name: str | None = None) -> UsdShade.Material:

@@ -48,7 +48,7 @@ def test_blinn_phong_direct_map_walter() -> None:
 
 
 def test_unknown_model_lists_the_fits() -> None:
-    with pytest.raises(BrdfdbError, match="no fit of model 'walter2007:ggx_conductr'.*closest: walter2007"):
+    with pytest.raises(BrdfdbError, match=r"no fit of model 'walter2007:ggx_conductr'.*closest: walter2007"):
         choose_fit([record("walter2007:ggx_conductor", {})], "x", "walter2007:ggx_conductr")
     with pytest.raises(BrdfdbError, match="has no fits"):
         choose_fit([], "x", None)

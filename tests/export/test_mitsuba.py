@@ -14,8 +14,8 @@ mi = pytest.importorskip("mitsuba")
 
 #: (material, model or None) covering diffuse, Beckmann conductor blend, GGX dielectric blend,
 #: Beckmann dielectric blend and a Blinn-Phong direct map (F = 1).
-CASES = [("paper_white_rgb", "lambert1760"), ("vch_golden_yellow_rgb", "walter2007:beckmann_conductor"), ("garnet_red", None),
-         ("cayman", None), ("acryl_blue", "direct")]
+CASES = [("paper_white_rgb", "lambert1760"), ("vch_golden_yellow_rgb", "walter2007:beckmann_conductor"),
+         ("garnet_red", None), ("cayman", None), ("acryl_blue", "direct")]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -59,7 +59,7 @@ def test_load_file_and_eval_agree(store, tmp_path: Path, name: str, model: str |
 
 
 def test_form_and_comments_are_written(store, tmp_path: Path) -> None:
-    mat, (path,) = export_material(store, "vch_golden_yellow_rgb", "mitsuba", tmp_path / "v.xml",
+    _, (path,) = export_material(store, "vch_golden_yellow_rgb", "mitsuba", tmp_path / "v.xml",
                                    model="walter2007:beckmann_conductor")
     text = path.read_text()
     assert 'type="blendbsdf"' in text and text.count('type="roughconductor"') == 1

@@ -17,7 +17,8 @@ def test_pbrt_conductor_mix(store, tmp_path: Path) -> None:
     mat, (path,) = export_material(store, "vch_golden_yellow_rgb", "pbrt", tmp_path / "v.pbrt",
                                    model="walter2007:ggx_conductor")
     mats = parse_named_materials(path.read_text())
-    assert set(mats) == {"vch_golden_yellow_rgb", "vch_golden_yellow_rgb.diffuse", "vch_golden_yellow_rgb.specular"}
+    stem = "vch_golden_yellow_rgb"
+    assert set(mats) == {stem, f"{stem}.diffuse", f"{stem}.specular"}
     spec = mats["vch_golden_yellow_rgb.specular"]
     assert spec["type"] == "conductor" and spec["remaproughness"] == [False]
     assert spec["roughness"] == [pytest.approx(mat.lobe.alpha)]  # alpha written as roughness
@@ -31,7 +32,7 @@ def test_pbrt_conductor_mix(store, tmp_path: Path) -> None:
 
 
 def test_pbrt_diffuse(store, tmp_path: Path) -> None:
-    mat, (path,) = export_material(store, "paper_white_rgb", "pbrt", tmp_path / "p.pbrt", model="lambert1760")
+    _, (path,) = export_material(store, "paper_white_rgb", "pbrt", tmp_path / "p.pbrt", model="lambert1760")
     mats = parse_named_materials(path.read_text())
     assert mats == {"paper_white_rgb": {"type": "diffuse", "reflectance": pytest.approx([0.8, 0.8, 0.78])}}
 
@@ -105,7 +106,7 @@ def test_usd_read_back(store, tmp_path: Path) -> None:
 
 
 def test_json_everything(store, tmp_path: Path) -> None:
-    mat, (path,) = export_material(store, "cayman", "json", tmp_path / "c.json")
+    _, (path,) = export_material(store, "cayman", "json", tmp_path / "c.json")
     data = json.loads(path.read_text())
     assert data["schema"] == "brdfdb-export/1" and data["units"]["alpha"].startswith("1")
     assert data["lobe"]["model"] == "walter2007:beckmann_dielectric" and data["kind"] == "dielectric"
