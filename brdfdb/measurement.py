@@ -126,8 +126,9 @@ class Measurement:
         return angles_to_directions(self.angles)
 
     def theta_range_deg(self) -> tuple[float, float, float, float]:
-        """(min theta_i, max theta_i, min theta_o, max theta_o) in degrees, for listings."""
-        d = np.degrees(self.angles)
+        """(min theta_i, max theta_i, min theta_o, max theta_o) in degrees over valid samples."""
+        rows = self.valid.any(axis=1)
+        d = np.degrees(self.angles[rows] if rows.any() else self.angles)
         return (float(d[:, 0].min()), float(d[:, 0].max()), float(d[:, 2].min()), float(d[:, 2].max()))
 
 

@@ -1,8 +1,8 @@
 """Generate the bundled sample measurements from documented ground-truth parameters.
 
 Each file is rendered from a model of the registry at goniometer-like angles, with
-measurement-like noise (2% multiplicative plus an additive floor of 0.002 sr^-1, so that a few
-dark samples come out negative, as real instruments report them; readers mask those), and the
+measurement-like noise (2% multiplicative plus an additive floor of 0.002 sr^-1; a value that
+comes out negative, as real instruments report them near their noise floor, is masked), and the
 ground truth is written beside the files in ``ground_truth.json``. The random generator is
 seeded, so the files are the same on every machine.
 
@@ -54,14 +54,14 @@ SAMPLES = (
     Sample("blue_plastic.astm", "astm", "blinn1977:normalized",
            {"kd": _smooth_spectrum(460, 40, 0.05, 0.55), "ks": [0.04] * len(WAVELENGTHS), "n": 180.0},
            Channels.spectral(WAVELENGTHS), "Blue plastic (synthetic, spectral, Blinn-Phong)"),
-    Sample("red_lacquer.csv", "csv", "cook_torrance1982",
-           {"kd": [0.35, 0.04, 0.03], "ks": [0.9, 0.9, 0.9], "m": 0.12, "F0": [0.05, 0.05, 0.05],
-            "eta": [1.5, 1.5, 1.5], "kappa": [0.0, 0.0, 0.0]},
-           Channels.rgb(), "Red lacquer (synthetic, Cook-Torrance)"),
-    Sample("brushed_gold.binary", "merl", "walter2007",
-           {"kd": [0.0, 0.0, 0.0], "ks": [1.0, 1.0, 1.0], "alpha": 0.25, "m": 0.25,
-            "eta": [0.18, 0.42, 1.37], "kappa": [3.42, 2.35, 1.77], "F0": [0.95, 0.77, 0.33]},
-           Channels.rgb(), "Rough gold (synthetic, microfacet conductor, MERL grid)"),
+    Sample("red_lacquer.csv", "csv", "cook_torrance1982:beckmann_schlick",
+           {"kd": [0.35, 0.04, 0.03], "ks": [1.0, 1.0, 1.0], "m": 0.12, "F0": [0.04, 0.04, 0.04]},
+           Channels.rgb(), "Red lacquer (synthetic, Cook-Torrance, Beckmann D, Schlick F)"),
+    # gold's complex index at about 650, 550 and 450 nm (Johnson & Christy 1972)
+    Sample("rough_gold.binary", "merl", "walter2007:ggx_conductor",
+           {"kd": [0.0, 0.0, 0.0], "ks": [1.0, 1.0, 1.0], "m": 0.25,
+            "eta": [0.166, 0.43, 1.38], "kappa": [3.15, 2.46, 1.87]},
+           Channels.rgb(), "Rough gold (synthetic, GGX conductor, MERL grid)"),
 )
 
 
@@ -131,6 +131,7 @@ def main(argv: list[str] | None = None) -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     truth_path = args.out / "ground_truth.json"
     truths = json.loads(truth_path.read_text()) if truth_path.exists() else {}
+    truths = {k: v for k, v in truths.items() if any(k == s.file for s in SAMPLES)}
     for index, sample in enumerate(SAMPLES):
         path = args.out / sample.file
         if args.if_missing and path.exists() and sample.file in truths:
