@@ -37,6 +37,7 @@ size before any array is made; arrays are zero-copy ``np.frombuffer`` views.
 
 from __future__ import annotations
 
+import math
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -68,6 +69,12 @@ DTYPES: dict[int, np.dtype] = {
 #: so 129,600 samples for the 8 incidence angles of an isotropic database file.
 NATIVE_THETA_O_STEP_DEG = 1.0
 NATIVE_PHI_O_STEP_DEG = 2.0
+
+#: Most dimensions a field may claim (the format needs 5; numpy allows 64).
+MAX_NDIM = 16
+
+#: Slack on theta_i beyond 90 degrees: the files store pi/2 in float32 (89.9999957 deg).
+THETA_I_TOL_RAD = 1e-5
 
 #: Pairs evaluated per block when resampling, to bound temporary memory (~200 MB).
 EVAL_CHUNK = 262_144
@@ -164,9 +171,15 @@ def _parse_field(cur: _Cursor, data: bytes, source: str) -> TensorField:
     if code not in DTYPES:
         raise FormatError(source, f"byte {at + 4 + name_len}",
                           f"field {name!r} has unknown dtype code {code} (known: 1-11)")
+    if ndim > MAX_NDIM:
+        raise FormatError(source, f"byte {at + 2 + name_len}",
+                          f"field {name!r} claims {ndim} dimensions (at most {MAX_NDIM})")
     shape = cur.take(f"<{ndim}Q", f"the shape of field {name!r}") if ndim else ()
+    if any(s > len(data) for s in shape):  # also keeps a zero-size field's other extents sane
+        raise FormatError(source, f"byte {at}", f"field {name!r} claims shape {shape}, an extent "
+                          f"past the end of the {len(data)}-byte file (truncated or corrupt)")
     # Python ints: the product cannot overflow, so a huge claimed shape is refused, not wrapped.
-    n_items = int(np.prod([int(s) for s in shape], dtype=object)) if shape else 1
+    n_items = math.prod(int(s) for s in shape)
     n_bytes = n_items * DTYPES[code].itemsize
     if offset > len(data) or n_bytes > len(data) - offset:
         raise FormatError(source, f"byte {at}",
@@ -206,7 +219,7 @@ def _slice_weights(phi_values: FloatArray, theta_values: FloatArray, phi: FloatA
 
 def _cell(u: FloatArray, size: int) -> tuple[np.ndarray, FloatArray]:
     """Patch index and fractional position of unit coordinates on a grid of ``size`` nodes."""
-    s = np.clip(u, 0.0, 1.0) * (size - 1)
+    s = np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0) * (size - 1)  # a NaN must not become an index
     i = np.minimum(s.astype(np.intp), size - 2)
     return i, s - i
 
@@ -329,7 +342,7 @@ class RGLMaterial:
         self.fields = tf.fields
         f = self._check_fields(tf, source)
         self.description = bytes(f["description"].array).decode("utf-8", "replace").rstrip("\x00")
-        self.theta_i = f["theta_i"].array.astype(np.float64)
+        self.theta_i = np.clip(f["theta_i"].array.astype(np.float64), 0.0, np.pi / 2)
         self.phi_i = f["phi_i"].array.astype(np.float64)
         self.is_isotropic = self.phi_i.size <= 2  # as in brdf-loader and Mitsuba
         self.jacobian = bool(f["jacobian"].array[0])
@@ -352,7 +365,8 @@ class RGLMaterial:
         f = tf.fields
         for name, (ndim, code) in _REQUIRED.items():
             if name not in f:
-                raise FormatError(source, None, f"field {name!r} is missing (fields: {', '.join(f)})")
+                raise FormatError(source, None,
+                                  f"field {name!r} is missing (fields: {', '.join(map(repr, f))})")
             if len(f[name].shape) != ndim or f[name].dtype_code != code:
                 raise FormatError(source, f"byte {f[name].header_at}",
                                   f"field {name!r} is {f[name].describe()}, expected {ndim}-D "
@@ -377,6 +391,14 @@ class RGLMaterial:
             if not (np.all(np.isfinite(v)) and np.all(np.diff(v) > 0)):
                 raise FormatError(source, f"byte {f[name].offset}",
                                   f"{name} must be finite and strictly increasing")
+        theta = f["theta_i"].array
+        if theta[0] < -THETA_I_TOL_RAD or theta[-1] > np.pi / 2 + THETA_I_TOL_RAD:
+            raise FormatError(source, f"byte {f['theta_i'].offset}",
+                              f"theta_i spans {np.degrees(theta[0]):.6g} to {np.degrees(theta[-1]):.6g} deg; "
+                              "expected 0 to 90 deg")
+        for name in ("ndf", "sigma", "vndf"):  # the warp tables: a NaN would become an index
+            if not np.all(np.isfinite(f[name].array)):
+                raise FormatError(source, f"byte {f[name].offset}", f"field {name!r} holds non-finite values")
         return f
 
     @staticmethod
