@@ -31,6 +31,8 @@ from brdfdb.export.material import ExportMaterial, Lobe, comment_safe, schlick_a
 
 #: Mitsuba scene-description version written in the files.
 XML_VERSION = "3.0.0"
+#: Plugin types written as ``<texture>`` elements.
+TEXTURES = ("srgb",)
 
 
 def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
@@ -44,6 +46,9 @@ def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
 
 
 def _form_note(lobe: Lobe) -> str:
+    if lobe.form == "blend" and max(lobe.kd) + max(lobe.ks) > 1.0:
+        return ("written as Mitsuba 'blendbsdf' of 'diffuse' and 'roughconductor'; max kd + max ks > 1, "
+                "so the scaled reflectances above 1 are unbounded 'srgb' textures (exact in RGB variants)")
     return {
         "diffuse": "written as Mitsuba 'diffuse' (exact)",
         "specular": "written as Mitsuba 'roughconductor' (exact)",
@@ -57,10 +62,19 @@ def _rgb(values: tuple[float, ...] | np.ndarray) -> dict[str, Any]:
     return {"type": "rgb", "value": v * 3 if len(v) == 1 else v}
 
 
+def _reflectance(values: tuple[float, ...] | np.ndarray) -> dict[str, Any]:
+    """An RGB reflectance; above 1 (a blend's scaled kd or ks) as an unbounded ``srgb`` texture,
+    because Mitsuba refuses an ``rgb`` reflectance outside [0, 1]."""
+    rgb = _rgb(values)
+    if max(rgb["value"]) <= 1.0:
+        return rgb
+    return {"type": "srgb", "color": rgb["value"], "unbounded": True}
+
+
 def _conductor(lobe: Lobe, scale: float = 1.0) -> dict[str, Any]:
     d: dict[str, Any] = {"type": "roughconductor", "distribution": lobe.distribution,
                          "alpha": float(lobe.alpha),
-                         "specular_reflectance": _rgb(np.asarray(lobe.ks) * scale)}
+                         "specular_reflectance": _reflectance(np.asarray(lobe.ks) * scale)}
     if lobe.fresnel == "none":
         d["material"] = "none"
     elif lobe.fresnel == "dielectric":
@@ -80,12 +94,12 @@ def bsdf_dict(mat: ExportMaterial | Lobe) -> dict[str, Any]:
     """The ``mi.load_dict`` dictionary of the material's BSDF."""
     lobe = mat.lobe if isinstance(mat, ExportMaterial) else mat
     if lobe.form == "diffuse":
-        return {"type": "diffuse", "reflectance": _rgb(lobe.kd)}
+        return {"type": "diffuse", "reflectance": _reflectance(lobe.kd)}
     if lobe.form == "specular":
         return _conductor(lobe)
     w = blend_weight(lobe)
     return {"type": "blendbsdf", "weight": w,
-            "bsdf_0": {"type": "diffuse", "reflectance": _rgb(np.asarray(lobe.kd) / (1.0 - w))},
+            "bsdf_0": {"type": "diffuse", "reflectance": _reflectance(np.asarray(lobe.kd) / (1.0 - w))},
             "bsdf_1": _conductor(lobe, 1.0 / w)}
 
 
@@ -103,6 +117,12 @@ def dict_to_element(d: dict[str, Any], tag: str = "bsdf", obj_id: str | None = N
             continue
         if isinstance(value, dict) and value.get("type") == "rgb":
             ET.SubElement(el, "rgb", name=key, value=", ".join(_fmt(v) for v in value["value"]))
+        elif isinstance(value, list):
+            ET.SubElement(el, "rgb", name=key, value=", ".join(_fmt(v) for v in value))
+        elif isinstance(value, dict) and value["type"] in TEXTURES:
+            child = dict_to_element(value, "texture")
+            child.set("name", key)
+            el.append(child)
         elif isinstance(value, dict):
             el.append(dict_to_element(value, "bsdf"))  # nested BSDFs: order is what counts
         elif isinstance(value, bool):

@@ -90,3 +90,19 @@ def test_sphere_renders(store, tmp_path: Path) -> None:
     })
     img = np.array(mi.render(scene))
     assert img.shape == (32, 32, 3) and np.all(np.isfinite(img)) and img.max() > 0
+
+
+def test_blend_above_one_is_exact(tmp_path: Path) -> None:
+    """max kd + max ks > 1: the scaled reflectances exceed 1 and go as unbounded srgb textures."""
+    import xml.etree.ElementTree as ET
+
+    from brdfdb.export.material import Lobe
+    from brdfdb.export.mitsuba import dict_to_element
+
+    lobe = Lobe(kd=(0.3, 0.2, 0.1), ks=(0.95, 0.9, 0.8), alpha=0.15, distribution="ggx",
+                fresnel="conductor", eta=(1.5,) * 3, k=(0.0,) * 3)
+    root = dict_to_element(bsdf_dict(lobe))
+    root.set("version", "3.0.0")
+    wi, wo = _pairs(200)
+    for bsdf in (mi.load_dict(bsdf_dict(lobe)), mi.load_string(ET.tostring(root, encoding="unicode"))):
+        np.testing.assert_allclose(_mitsuba_eval(bsdf, wi, wo), lobe.eval(wi, wo), rtol=1e-3, atol=1e-7)
