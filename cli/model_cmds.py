@@ -8,10 +8,10 @@ import click
 import numpy as np
 from rich.table import Table
 
-from brdfdb.cli.common import console, json_option, print_json
+from brdfdb.cli.common import console, json_option, print_json, resolve_store_path, store_option
 from brdfdb.errors import BrdfdbError
 from brdfdb.geometry import spherical_to_vector
-from brdfdb.models import all_models, get_model
+from brdfdb.models import all_models, get_model, listed_models
 from brdfdb.models.base import Model, Param
 from brdfdb.stability import REL_TOL, StabilityReport, check_model, validate_params
 
@@ -40,7 +40,7 @@ def _model_dict(m: Model) -> dict[str, object]:
 @json_option
 def models(as_json: bool) -> None:
     """List every model variant with its parameters (unit, bounds, default, how it is fitted)."""
-    registered = all_models()
+    registered = listed_models()
     if as_json:
         print_json([_model_dict(m) for m in registered])
         return
@@ -48,6 +48,9 @@ def models(as_json: bool) -> None:
         table = Table(title=f"{m.key}: {m.title} ({m.category})", caption=m.reference, title_justify="left")
         for col in ("param", "unit", "bounds", "default", "channels", "search", "guide"):
             table.add_column(col, overflow="fold")
+        if not m.params:
+            table.add_row("-", "", "", "", "", "", "no parameters: evaluates a stored measurement "
+                          "(brdfdb eval empirical --measurement NAME)")
         for p in m.params:
             search = "linear (solved)" if p.linear else ("log scale" if p.log_scale else "linear scale")
             table.add_row(p.name, p.unit, f"[{p.lower:g}, {p.upper:g}]", f"{p.default:g}",
@@ -87,11 +90,13 @@ def _angle(name: str, degrees: float) -> float:
 @click.option("--theta-o", type=float, required=True, help="Viewer polar angle from the normal, degrees.")
 @click.option("--phi-o", type=float, required=True, help="Viewer azimuth, degrees.")
 @click.option("--phi-i", type=float, default=0.0, help="Light azimuth, degrees.")
+@click.option("--measurement", help="Stored measurement to evaluate (the empirical model only).")
+@store_option
 @json_option
 def eval_model(model_key: str, param_texts: tuple[str, ...], theta_i: float, theta_o: float, phi_o: float,
-               phi_i: float, as_json: bool) -> None:
-    """Evaluate MODEL (name or name:variant) at one direction pair; prints f in sr^-1 per channel."""
-    model = get_model(model_key)
+               phi_i: float, measurement: str | None, store_path: str | None, as_json: bool) -> None:
+    """Evaluate MODEL (alias, name or name:variant) at one direction pair; prints f in sr^-1 per channel."""
+    model = _bind(get_model(model_key), measurement, store_path)
     raw: dict[str, list[float]] = {}
     for text in param_texts:
         name, values = parse_param(text)
@@ -117,6 +122,21 @@ def eval_model(model_key: str, param_texts: tuple[str, ...], theta_i: float, the
     for label, v in zip(labels, values, strict=True):
         table.add_row(label, f"{v:.10g}")
     console.print(table)
+
+
+def _bind(model: Model, measurement: str | None, store_path: str | None) -> Model:
+    """The empirical model bound to a stored measurement; parametric models as they are."""
+    if model.category != "empirical":
+        if measurement:
+            raise BrdfdbError(f"--measurement goes with the empirical model, not {model.key}")
+        return model
+    if not measurement:
+        raise BrdfdbError("the empirical model evaluates a stored measurement: give --measurement NAME")
+    from brdfdb.models.empirical import Empirical
+    from brdfdb.store import Store
+
+    with Store(resolve_store_path(store_path)) as store:
+        return Empirical.from_measurement(store.load(measurement), store.source_bytes(measurement))
 
 
 # --- check-stability --------------------------------------------------------------------------

@@ -21,7 +21,7 @@ def test_models_json_lists_every_variant_and_param(capsys) -> None:
     code, out, _ = run(capsys, "models", "--json")
     assert code == 0
     listed = {m["key"]: m for m in json.loads(out)}
-    assert set(listed) == {m.key for m in all_models()}
+    assert set(listed) == {m.key for m in all_models()} | {"empirical:interpolated"}
     n = {p["name"]: p for p in listed["phong1975:normalized"]["params"]}["n"]
     assert n == {"name": "n", "unit": "1", "lower": 0.0, "upper": 1e6, "default": 10.0, "per_channel": False,
                  "log_scale": True, "linear": False, "guide": n["guide"]} and n["guide"]
@@ -101,3 +101,28 @@ def test_check_stability_exits_1_on_a_bad_model(capsys, monkeypatch) -> None:
     code, out, err = run(capsys, "check-stability", "anything", "--no-reference", "--no-gradients")
     assert code == 1 and "FAILED" in out and "non-finite" in out
     assert err == "brdfdb: stability check failed for lambert1760:broken\n"
+
+
+def test_aliases_resolve_to_registry_keys(capsys) -> None:
+    code, out, _ = run(capsys, "eval", "blinn-phong", "-p", "kd=0", "-p", "ks=1", "-p", "n=1",
+                       "--theta-i", "0", "--theta-o", "0", "--phi-o", "0", "--json")
+    assert code == 0 and json.loads(out)["model"] == "blinn1977:classic"
+    assert json.loads(out)["values"] == [1.0]  # (N.H)^1 = 1 at normal incidence
+
+
+def test_eval_empirical_on_a_stored_measurement(capsys, tmp_path, shared_data) -> None:
+    """The measurement's own sample is reproduced: the empirical model at a measured direction pair."""
+    from brdfdb.io import read_measurement
+
+    path = shared_data / "cornell_astm" / "garnet_red.astm"
+    store = str(tmp_path / "s.sqlite")
+    assert run(capsys, "ingest", "--store", store, str(path))[0] == 0
+    m = read_measurement(path)
+    ti, pi_, to, po = (repr(float(a)) for a in np.degrees(m.angles[100]))
+    angles = ["--theta-i", ti, "--phi-i", pi_, "--theta-o", to, "--phi-o", po]
+    code, out, err = run(capsys, "eval", "empirical", "--measurement", "garnet_red", "--store", store,
+                         *angles, "--json")
+    assert code == 0, err
+    np.testing.assert_allclose(json.loads(out)["values"], m.values[100], rtol=1e-9)
+    code, _, err = run(capsys, "eval", "empirical", "--theta-i", "0", "--theta-o", "0", "--phi-o", "0")
+    assert code == 1 and "--measurement" in err
