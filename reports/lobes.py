@@ -140,7 +140,7 @@ def _context_meshes(ti_deg: float):
 
 
 def _camera(plotter) -> None:
-    plotter.camera_position = [(2.6, -3.4, 2.2), (0.0, 0.0, 0.35), (0.0, 0.0, 1.0)]
+    plotter.camera_position = [(3.4, -4.4, 2.9), (0.0, 0.0, 0.3), (0.0, 0.0, 1.0)]
 
 
 def _plotter(**kwargs):
@@ -275,7 +275,7 @@ def render_png(mat: Material, lobes: LobeSet, path: Path, fits: list[str]) -> No
                 plotter.add_mesh(mesh, scalars="rgb", rgb=True, smooth_shading=True)
             else:
                 plotter.add_mesh(mesh, color=colours[lobe.model], style="wireframe", line_width=2)
-        plotter.add_text(f"θi = {ti:g}°", position="upper_edge", font_size=12, color="black")
+        plotter.add_text(f"theta_i = {ti:g} deg", position="upper_edge", font_size=11, color="black")
         _camera(plotter)
     plotter.screenshot(str(path))
     plotter.close()

@@ -144,10 +144,10 @@ def _polar_panel(ax, mat: Material, ti: float, perp: bool, log: bool) -> None:
     if log:
         ax.set_rscale("symlog", linthresh=peak * 1e-3)
         ax.set_rlim(0, peak * 1.6)
-        ticks = peak * np.array([1e-3, 1e-2, 1e-1, 1.0])
+        ticks = peak * np.array([1e-2, 1.0])  # two labels: more overlap on the short radial axis
     else:
         ax.set_rlim(0, peak * 1.1)
-        ticks = peak * np.array([0.25, 0.5, 0.75, 1.0])
+        ticks = peak * np.array([0.5, 1.0])
     ax.set_rticks(ticks)
     ax.set_yticklabels([f"{t:.2g}" for t in ticks])
     ax.tick_params(axis="y", labelsize=7)

@@ -1,0 +1,62 @@
+"""A small store of real measurements with real fits, and the report built from it (once per session)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdfdb.fit import FitOptions, fit
+from brdfdb.io import read_measurement
+from brdfdb.store import Store
+from tests.conftest import SHARED_DATA
+
+#: One spectral scattered measurement and one RGB one on the RGL native grid.
+FILES = ("cornell_astm/garnet_red.astm", "rgl_epfl/paper_white_rgb.bsdf")
+MODELS = ("lambert1760:default", "blinn1977:classic")
+
+
+def _with_posterior(record: dict, arrays: dict, rng: np.random.Generator) -> None:
+    """Give a fit posterior numbers, as the sampler would, so intervals and corner plots show."""
+    est = record["estimates"]
+    chain = np.stack([e["value"] + 0.01 * (1 + abs(e["value"])) * rng.standard_normal((60, 8)) for e in est]
+                     + [rng.standard_normal((60, 8))], axis=-1).astype(np.float32)
+    for k, e in enumerate(est):
+        q = np.percentile(chain[..., k], [2.5, 16, 50, 84, 97.5])
+        e["percentiles"] = {"2.5": q[0], "16": q[1], "50": q[2], "84": q[3], "97.5": q[4]}
+        e["tau"], e["ess"] = 12.0, 40.0
+    est[-1]["percentiles"] = {"2.5": est[-1]["lower"], "16": 1.0, "50": 10.0, "84": 1e5,
+                              "97.5": est[-1]["upper"]}  # the exponent: deliberately unresolved
+    record["mcmc"] = {"walkers": 8, "steps": 60, "acceptance": 0.4, "converged": False}
+    record["warnings"] = [*record["warnings"], "chain shorter than 50 autocorrelation times: not converged"]
+    arrays["chain"] = chain
+
+
+@pytest.fixture(scope="session")
+def report_store(tmp_path_factory) -> Path:
+    if not SHARED_DATA.is_dir():
+        pytest.skip(f"{SHARED_DATA} is not present")
+    path = tmp_path_factory.mktemp("store") / "brdfdb.sqlite"
+    rng = np.random.default_rng(5)
+    with Store(path) as store:
+        for rel in FILES:
+            m = read_measurement(SHARED_DATA / rel, "auto", None)
+            store.ingest(m)
+            for key in MODELS:
+                result = fit(m, key, FitOptions(uncertainty=False, seed=1))
+                record, arrays = result.to_record(), result.arrays()
+                if key.startswith("blinn"):
+                    _with_posterior(record, arrays, rng)
+                store.save_fit(m.name, record, arrays)
+    return path
+
+
+@pytest.fixture(scope="session")
+def built_site(report_store: Path, tmp_path_factory) -> Path:
+    from brdfdb.reports.site import build_site
+
+    out = tmp_path_factory.mktemp("site")
+    with Store(report_store, read_only=True) as store:
+        build_site(store, store.names(), out)
+    return out

@@ -1,0 +1,82 @@
+"""The built site: pages, links, figures, linear renders, one viewer runtime, no network references."""
+
+from __future__ import annotations
+
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+from urllib.parse import unquote, urlparse
+
+import numpy as np
+
+from brdfdb.reports import renders
+
+
+class _Refs(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.refs: list[str] = []
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        for key, value in attrs:
+            if key in ("href", "src") and value:
+                self.refs.append(value)
+
+
+def _refs(page: Path) -> list[str]:
+    parser = _Refs()
+    parser.feed(page.read_text(encoding="utf-8"))
+    return parser.refs
+
+
+def _pages(site: Path) -> list[Path]:
+    return [site / "index.html", *sorted((site / "materials").glob("*.html"))]
+
+
+def test_index_lists_every_material(built_site: Path) -> None:
+    html = (built_site / "index.html").read_text(encoding="utf-8")
+    assert "garnet_red" in html and "paper_white_rgb" in html
+    assert len(list((built_site / "materials").glob("*.html"))) == 2
+
+
+def test_every_link_and_image_resolves_locally(built_site: Path) -> None:
+    for page in _pages(built_site):
+        for ref in _refs(page):
+            url = urlparse(ref)
+            assert url.scheme in ("", "file"), f"{page.name}: network reference {ref}"
+            if not url.path:  # "#anchor"
+                continue
+            target = (page.parent / unquote(url.path)).resolve()
+            assert target.is_file(), f"{page.name}: {ref} does not resolve"
+
+
+def test_viewer_runtime_is_written_once_not_per_page(built_site: Path) -> None:
+    runtime = built_site / "assets" / "vtk-viewer.js"
+    assert runtime.stat().st_size > 500_000
+    for page in _pages(built_site):
+        text = page.read_text(encoding="utf-8")
+        assert "OfflineLocalView=" not in text and "vtkOpenGLRenderWindow" not in text
+    # the runtime's favicon links to a web site are disabled
+    js = runtime.read_text(encoding="utf-8")
+    assert re.search(r'(\w+)=null;\1&&\[16,32,96,160,196\]', js)
+
+
+def test_material_page_has_every_section(built_site: Path) -> None:
+    html = (built_site / "materials" / "garnet_red.html").read_text(encoding="utf-8")
+    for section in ("summary", "coverage", "lobes", "polar", "residual", "cost", "uncertainty", "stability",
+                    "renders", "export"):
+        assert f'id="{section}"' in html
+    assert "sr⁻¹" in html and "θi" in html
+    assert "unresolved" in html  # the exponent of the synthetic posterior is unresolved, said in words
+    assert "not converged" in html  # the recorded warning, next to its fit
+    assert "corner-" in html
+
+
+def test_renders_are_linear_exr_matching_the_png(built_site: Path) -> None:
+    folder = built_site / "materials" / "paper_white_rgb"
+    exr = renders.read_exr(folder / "render-measured.exr")
+    assert exr.shape == (renders.SIZE, renders.SIZE, 3) and exr.dtype == np.float32
+    assert np.all(np.isfinite(exr)) and exr.max() > 0
+    assert (folder / "render-measured.png").stat().st_size > 1000
+    diffs = sorted(folder.glob("diff-*.exr"))
+    assert len(diffs) == 2  # one per fit
