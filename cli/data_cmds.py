@@ -62,7 +62,7 @@ def _report_ingest(progress: Progress, path: Path, outcome, n: int, masked: int,
 def _progress() -> Progress:
     return Progress(TextColumn("{task.description}"), BarColumn(),
                     TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn(),
-                    console=console, transient=True)
+                    console=console, transient=True, disable=not console.is_terminal)
 
 
 def _coverage(s: dict) -> str:
