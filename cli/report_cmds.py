@@ -20,8 +20,11 @@ def register(group: click.Group) -> None:
 @click.option("--all", "all_", is_flag=True, help="Report every measurement in the store.")
 @click.option("-o", "--output", "output", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Folder to write the site into (created; report files in it are replaced).")
+@click.option("--jobs", type=click.IntRange(min=1), default=None,
+              help="Worker processes building pages [default: one per core]")
 @store_option
-def report(names: tuple[str, ...], all_: bool, output: Path, store_path: str | None) -> None:
+def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None,
+           store_path: str | None) -> None:
     """Write a static HTML report (index + one page per material) that opens from file://."""
     from brdfdb.reports.site import build_site
 
@@ -32,6 +35,6 @@ def report(names: tuple[str, ...], all_: bool, output: Path, store_path: str | N
         for name in chosen:
             store.summary(name)  # an unknown name fails before any file is written
         with console.status("writing report") as status:
-            result = build_site(store, chosen, output,
-                                progress=lambda n: status.update(f"writing report: {safe_text(n)}"))
+            result = build_site(store, chosen, output, jobs=jobs,
+                                progress=lambda n: status.update(f"written: {safe_text(n)}"))
     console.print(f"wrote {len(result.pages)} material pages; open {safe_text(result.index.resolve())}")

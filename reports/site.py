@@ -15,6 +15,7 @@ scene is embedded in its page, and the scripts are the site's own. File names co
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -67,28 +68,59 @@ def _num(value: Any, digits: int = 4) -> str:
 
 
 def build_site(store: Store, names: list[str], out: Path,
-               progress: Callable[[str], None] | None = None) -> SiteResult:
-    """Write the report for ``names`` into ``out`` (created; existing report files replaced)."""
+               progress: Callable[[str], None] | None = None, jobs: int | None = None) -> SiteResult:
+    """Write the report for ``names`` into ``out`` (created; existing report files replaced).
+
+    Material pages are independent, so they are built by ``jobs`` worker processes (default:
+    one per core, at most one per material); each worker reads the store itself (WAL readers
+    never block a writer).
+    """
     if not names:
         raise BrdfdbError(f"{store.path}: no measurements to report")
     out.mkdir(parents=True, exist_ok=True)
-    env = environment()
     _write_assets(out / "assets")
     (out / "materials").mkdir(exist_ok=True)
     taken: set[str] = set()
-    rows, pages = [], []
-    for name in names:
-        if progress:
-            progress(name)
-        mat = load_material(store, name)
-        mat.page = safe_filename(name, taken, ".html")
-        page = build_material(env, mat, out)
-        pages.append(page)
-        rows.append(_index_row(mat))
+    pages = [safe_filename(name, taken, ".html") for name in names]
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(names)))
+    tasks = [(str(store.path), name, page, str(out)) for name, page in zip(names, pages, strict=True)]
+    if jobs == 1:
+        rows = []
+        for task in tasks:
+            if progress:
+                progress(task[1])
+            rows.append(_build_one(*task))
+    else:
+        rows = _build_parallel(tasks, jobs, progress)
     index = safe_join(out, "index.html")
-    index.write_text(env.get_template("index.html").render(rows=rows, version=__version__,
-                                                            rank_metric=RANK_METRIC), encoding="utf-8")
-    return SiteResult(index=index, pages=pages)
+    index.write_text(environment().get_template("index.html").render(
+        rows=rows, version=__version__, rank_metric=RANK_METRIC), encoding="utf-8")
+    return SiteResult(index=index, pages=[safe_join(out / "materials", p) for p in pages])
+
+
+def _build_parallel(tasks: list[tuple[str, str, str, str]], jobs: int,
+                    progress: Callable[[str], None] | None) -> list[dict[str, Any]]:
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    # spawn: a forked VTK/OpenGL or matplotlib state is not safe to reuse in a child
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+        futures = [pool.submit(_build_one, *task) for task in tasks]
+        rows = []
+        for task, fut in zip(tasks, futures, strict=True):
+            rows.append(fut.result())
+            if progress:
+                progress(task[1])
+    return rows
+
+
+def _build_one(store_path: str, name: str, page: str, out: str) -> dict[str, Any]:
+    """One material page (in a worker process or in this one); returns its index row."""
+    with Store(store_path, read_only=True) as store:
+        mat = load_material(store, name)
+    mat.page = page
+    build_material(environment(), mat, Path(out))
+    return _index_row(mat)
 
 
 def _write_assets(folder: Path) -> None:
