@@ -24,6 +24,7 @@ demo: $(STAMP)
 	rm -rf $(DEMO_DIR) && mkdir -p $(DEMO_DIR)
 	$(BIN)/brdfdb ingest --store $(DEMO_STORE) samples/*.astm samples/*.csv samples/*.binary
 	$(BIN)/brdfdb ls --store $(DEMO_STORE)
+	$(BIN)/brdfdb report --store $(DEMO_STORE) --all -o $(DEMO_DIR)/report
 
 test: $(STAMP)
 	$(BIN)/ruff check brdfdb cli reports tests bench samples

@@ -119,11 +119,10 @@ class Material:
     @property
     def kept(self) -> tuple[FitView | None, str]:
         """The fit --select kept and why (or the 5% rule when no selection is stored)."""
-        for f in self.fits:
-            sel = f.record.get("selected") or f.record.get("select")
-            if sel:
-                why = sel.get("reason", "") if isinstance(sel, dict) else f.record.get("select_reason", "")
-                return f, why or "kept by brdfdb fit --select"
+        for f in self.fits:  # brdfdb fit --select stores its choice in every record it compared
+            sel = f.record.get("selection") or {}
+            if sel.get("selected"):
+                return f, f"brdfdb fit --select: {sel.get('reason') or 'kept'}"
         best = self.best
         if best is None:
             return None, "no fits"

@@ -267,7 +267,9 @@ def error_vs_cost(fits: list[FitView], path: Path, metric: str) -> None:
 def corner(fit: FitView, path: Path) -> bool:
     """Corner plot of a fit's chain (marginals and pair scatter); False when there is no chain."""
     chain = fit.chain
-    labels = [e.get("label", "?") for e in fit.record.get("estimates") or []]
+    logs = {p.name for p in fit.model.params if p.log_scale}  # the chain holds search coordinates
+    labels = [f"log10 {e.get('label', '?')}" if e.get("name") in logs else e.get("label", "?")
+              for e in fit.record.get("estimates") or []]
     if chain is None or chain.size == 0 or not labels:
         return False
     flat = np.asarray(chain, dtype=np.float64).reshape(-1, chain.shape[-1])[:, : len(labels)]
@@ -297,7 +299,7 @@ def corner(fit: FitView, path: Path) -> bool:
                 ax.set_ylabel(labels[i], fontsize=8)
             elif j > 0:
                 ax.set_yticklabels([])
-    fig.suptitle(f"{fit.title}: posterior samples (search coordinates)", fontsize=9)
+    fig.suptitle(f"{fit.title}: posterior samples", fontsize=9)
     fig.tight_layout()
     _save(fig, path)
     return True
