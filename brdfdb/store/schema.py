@@ -98,14 +98,17 @@ def migrate(conn: sqlite3.Connection) -> int:
     while version < SCHEMA_VERSION:
         conn.execute("BEGIN IMMEDIATE")
         try:
-            for statement in _statements(MIGRATIONS[version]):
-                conn.execute(statement)
-            conn.execute(f"PRAGMA user_version = {version + 1}")
+            # Read again under the write lock: another process may have migrated meanwhile
+            # (two commands opening a new store at once).
+            if conn.execute("PRAGMA user_version").fetchone()[0] == version:
+                for statement in _statements(MIGRATIONS[version]):
+                    conn.execute(statement)
+                conn.execute(f"PRAGMA user_version = {version + 1}")
             conn.execute("COMMIT")
         except BaseException:
             conn.execute("ROLLBACK")
             raise
-        version += 1
+        version = conn.execute("PRAGMA user_version").fetchone()[0]
     return version
 
 

@@ -2,19 +2,24 @@
 
 Every write is one transaction (``BEGIN IMMEDIATE`` ... ``COMMIT``), so a failed ingest or fit
 leaves the store exactly as it was. The journal is WAL, so readers (``brdfdb report``) never
-block a writer; a writer waits for another writer with SQLite's busy timeout.
+block a writer; a writer waits for another writer with SQLite's busy timeout, and an operation
+that still finds the store locked is retried with backoff (:func:`_retry_locked`), so that
+"database is locked" never reaches the user while other brdfdb processes make progress.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import random
 import sqlite3
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -23,8 +28,16 @@ from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.store import arrays
 from brdfdb.store.schema import migrate
 
-#: How long a writer waits for another writer before giving up (ms).
+#: How long one attempt waits for another writer inside SQLite (ms).
 BUSY_TIMEOUT_MS = 60_000
+
+#: Total time an operation keeps retrying on "database is locked" / busy (s), and the backoff
+#: between attempts (doubling, with jitter so that two waiting processes do not retry in step).
+LOCK_WAIT_S = 600.0
+BACKOFF_FIRST_S = 0.01
+BACKOFF_MAX_S = 2.0
+
+_T = TypeVar("_T")
 
 #: Arrays of a measurement kept as BLOBs; weights are optional.
 _SAMPLE_ARRAYS = ("angles", "values", "valid", "weights")
@@ -48,8 +61,13 @@ class Store:
         try:
             self._conn.execute("PRAGMA foreign_keys = ON")
             if not read_only:
-                self._conn.execute("PRAGMA journal_mode = WAL")
-                migrate(self._conn)
+                _retry_locked(lambda: self._conn.execute("PRAGMA journal_mode = WAL"))
+                _retry_locked(lambda: migrate(self._conn))
+        except sqlite3.OperationalError as exc:
+            self._conn.close()
+            if _is_locked(exc) or "readonly" in str(exc) or "full" in str(exc):
+                raise _store_error(self.path, exc) from None
+            raise StoreError(f"{self.path}: not a usable brdfdb store ({exc})") from None
         except sqlite3.DatabaseError as exc:
             self._conn.close()
             raise StoreError(f"{self.path}: not a usable brdfdb store ({exc})") from None
@@ -71,15 +89,15 @@ class Store:
     def transaction(self) -> Iterator[sqlite3.Connection]:
         """One write transaction; rolled back on any exception (KeyboardInterrupt included)."""
         try:
-            self._conn.execute("BEGIN IMMEDIATE")
-        except sqlite3.OperationalError as exc:
+            _retry_locked(lambda: self._conn.execute("BEGIN IMMEDIATE"))
+        except sqlite3.Error as exc:
             raise _store_error(self.path, exc) from None
         try:
             yield self._conn
-            self._conn.execute("COMMIT")
+            _retry_locked(lambda: self._conn.execute("COMMIT"))
         except BaseException as exc:
-            self._conn.execute("ROLLBACK")
-            if isinstance(exc, sqlite3.OperationalError | sqlite3.IntegrityError):
+            _rollback(self._conn)
+            if isinstance(exc, sqlite3.Error):
                 raise _store_error(self.path, exc) from None
             raise
 
@@ -236,6 +254,36 @@ def _connect(path: Path, read_only: bool) -> sqlite3.Connection:
     conn.row_factory = sqlite3.Row
     conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
     return conn
+
+
+def _is_locked(exc: sqlite3.Error) -> bool:
+    text = str(exc)
+    return "locked" in text or "busy" in text
+
+
+def _retry_locked(op: Callable[[], _T]) -> _T:
+    """``op()``, again with backoff while SQLite reports the store locked, up to LOCK_WAIT_S.
+
+    SQLite's busy handler covers most waits, but some lock conflicts return at once (a change
+    of journal mode, WAL recovery by another process); those are retried here.
+    """
+    delay, end = BACKOFF_FIRST_S, time.monotonic() + LOCK_WAIT_S
+    while True:
+        try:
+            return op()
+        except sqlite3.OperationalError as exc:
+            if not _is_locked(exc) or time.monotonic() + delay > end:
+                raise
+        time.sleep(delay * (1.0 + random.random()))
+        delay = min(2.0 * delay, BACKOFF_MAX_S)
+
+
+def _rollback(conn: sqlite3.Connection) -> None:
+    """Roll back what is left of a transaction; a failed COMMIT may have ended it already."""
+    if conn.in_transaction:
+        # if this fails too the connection is unusable; SQLite undoes the transaction on next open
+        with contextlib.suppress(sqlite3.Error):
+            conn.execute("ROLLBACK")
 
 
 def _drop_orphan_sources(conn: sqlite3.Connection) -> None:
