@@ -53,6 +53,13 @@ class FitView:
         return f"{self.model.title}"
 
     @property
+    def short(self) -> str:
+        """A label that fits a legend: the title's head and the variant, e.g. ``Phong classic``."""
+        head = self.model.title.split(" (")[0]
+        variant = self.model.variant
+        return head if variant in ("default", "") else f"{head} {variant.replace('_', ' ')}"
+
+    @property
     def bands(self) -> tuple[float, ...] | None:
         b = self.record.get("bands")
         return None if not b else tuple(float(x) for x in b)

@@ -32,7 +32,7 @@ COVERAGE_RAD = 0.12
 #: Floor, relative to the measured peak, of the ratio in residual maps (avoids log of 0).
 RATIO_FLOOR_REL = 1e-3
 #: Most parameters in a corner plot (the plot grows as the square).
-CORNER_MAX = 6
+CORNER_MAX = 5
 #: Samples of a chain drawn in a corner plot.
 CORNER_SAMPLES = 3000
 #: Angular samples of a model curve in a polar cut.
@@ -70,6 +70,7 @@ def coverage(mat: Material, path: Path) -> None:
     ax.set_rlim(0, 90)
     ax.set_rticks([30, 60, 90])
     ax.set_yticklabels(["30°", "60°", "90°"])
+    ax.set_rlabel_position(112)  # between the angle labels, clear of the points
     ax.set_title("θo (radius) against φo − φi (angle)")
     fig.colorbar(sc, ax=ax, pad=0.12, shrink=0.85, label="θi (degrees)")
     ax2 = fig.add_subplot(1, 2, 2)
@@ -135,7 +136,7 @@ def _polar_panel(ax, mat: Material, ti: float, perp: bool, log: bool) -> None:
     ax.plot(np.radians(s), meas, "--", color="#888", lw=1, label="measured (interpolated)")
     for k, f in enumerate(mat.fits):
         val = luminance(f.eval(wi, wo), f.bands)
-        ax.plot(np.radians(s), val, color=colour(k), lw=1.4, label=f.title)
+        ax.plot(np.radians(s), val, color=colour(k), lw=1.4, label=f.short)
     ax.set_theta_zero_location("N")
     ax.set_theta_direction(-1)
     ax.set_thetamin(-90)
@@ -206,7 +207,7 @@ def residual_maps(mat: Material, path: Path, n: int = 90) -> None:
         im = ax.imshow(np.where(mask, ratio, np.nan).reshape(n, n), origin="lower", extent=ext,
                        cmap="RdBu_r", vmin=-2, vmax=2, aspect="equal")
         fig.colorbar(im, ax=ax, shrink=0.85, label="log2(fit / measured)")
-        ax.set_title(f.title, color=colour(k))
+        ax.set_title(f.short, color=colour(k))
     for k in range(panels, rows * cols):
         axes[k // cols, k % cols].axis("off")
     for ax in axes.ravel()[:panels]:
@@ -219,29 +220,40 @@ def residual_maps(mat: Material, path: Path, n: int = 90) -> None:
 
 def convergence(fits: list[FitView], path: Path) -> None:
     """Best error so far against elapsed wall time, one step line per fit."""
-    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
     metrics = set()
     for k, f in enumerate(fits):
         tr = f.trace
         if tr is None or len(tr) == 0:
             continue
         t = np.maximum(tr[:, 0], 1e-4)
-        ax.step(t, tr[:, 2], where="post", color=colour(k), lw=1.5, label=f.title)
+        ax.step(t, tr[:, 2], where="post", color=colour(k), lw=1.5, label=f.short,
+                marker="o" if len(tr) < 3 else None, ms=4)
         metrics.add(f.record.get("metric", "?"))
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("elapsed wall time (s)")
     ax.set_ylabel(f"best error so far ({', '.join(sorted(metrics)) or 'fit metric'})")
     ax.grid(True, which="both", alpha=0.3)
+    _log_ticks(ax)
     if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="upper right")
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, frameon=False)
     fig.tight_layout()
     _save(fig, path)
 
 
+def _log_ticks(ax) -> None:
+    """Label only the decades of log axes: minor labels overlap."""
+    from matplotlib.ticker import NullFormatter
+
+    for axis in (ax.xaxis, ax.yaxis):
+        if axis.get_scale() == "log":
+            axis.set_minor_formatter(NullFormatter())
+
+
 def error_vs_cost(fits: list[FitView], path: Path, metric: str) -> None:
     """Final error against fit time and against evaluation cost (ns per sample), log axes."""
-    fig, axes = plt.subplots(1, 2, figsize=(8.4, 3.4), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 4.0), sharey=True)
     for k, f in enumerate(fits):
         err = (f.record.get("errors") or {}).get(metric, f.record.get("error"))
         if err is None or err <= 0:
@@ -249,7 +261,7 @@ def error_vs_cost(fits: list[FitView], path: Path, metric: str) -> None:
         for ax, key in zip(axes, ("wall_time_s", "ns_per_sample"), strict=True):
             x = f.record.get(key)
             if x:
-                ax.scatter([x], [err], s=46, color=colour(k), label=f.title, edgecolor="black", lw=0.5)
+                ax.scatter([x], [err], s=46, color=colour(k), label=f.short, edgecolor="black", lw=0.5)
     axes[0].set_xlabel("fit wall time (s)")
     axes[1].set_xlabel("evaluation cost (ns per sample)")
     axes[0].set_ylabel(f"final error ({metric})")
@@ -257,11 +269,23 @@ def error_vs_cost(fits: list[FitView], path: Path, metric: str) -> None:
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
+        _log_ticks(ax)
     handles, labels = axes[0].get_legend_handles_labels()
     if handles:
-        fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 4), frameon=False)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
+        fig.legend(handles, labels, loc="lower center", ncol=2, frameon=False)
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
     _save(fig, path)
+
+
+def _corner_columns(estimates: list[dict]) -> list[int]:
+    """Shared (shape) parameters first, then one channel's colour parameters, at most CORNER_MAX."""
+    if len(estimates) <= CORNER_MAX:
+        return list(range(len(estimates)))
+    channels = [e.get("channel") for e in estimates if e.get("channel") is not None]
+    middle = channels[len(channels) // 2] if channels else None  # G of RGB, a mid band of spectra
+    shared = [i for i, e in enumerate(estimates) if e.get("channel") is None]
+    one = [i for i, e in enumerate(estimates) if e.get("channel") == middle]
+    return sorted((one + shared)[-CORNER_MAX:])
 
 
 def corner(fit: FitView, path: Path) -> bool:
@@ -277,7 +301,9 @@ def corner(fit: FitView, path: Path) -> bool:
     if len(flat) < 2:
         return False
     flat = flat[_thin(len(flat), CORNER_SAMPLES)]
-    p = min(len(labels), CORNER_MAX)
+    cols = _corner_columns(fit.record.get("estimates") or [])
+    flat, labels = flat[:, cols], [labels[c] for c in cols]
+    p = len(cols)
     fig, axes = plt.subplots(p, p, figsize=(1.7 * p + 0.6, 1.7 * p + 0.4), squeeze=False)
     for i in range(p):
         for j in range(p):
@@ -299,7 +325,8 @@ def corner(fit: FitView, path: Path) -> bool:
                 ax.set_ylabel(labels[i], fontsize=8)
             elif j > 0:
                 ax.set_yticklabels([])
-    fig.suptitle(f"{fit.title}: posterior samples", fontsize=9)
+    fig.suptitle(f"{fit.short}: posterior samples" + (" (one channel shown)" if len(cols) < len(
+        fit.record.get("estimates") or []) else ""), fontsize=9)
     fig.tight_layout()
     _save(fig, path)
     return True

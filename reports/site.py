@@ -138,8 +138,8 @@ def _index_row(mat: Material) -> dict[str, Any]:
     return {"name": mat.name, "page": f"materials/{mat.page}",
             "thumb": f"materials/{Path(mat.page).stem}/render-measured.png",
             "format": s["format"], "channels": _channels_text(s), "samples": s["n_samples"],
-            "best": best.title if best else "", "best_error": best.error if best else None,
-            "kept": kept.title if kept else "", "kept_why": why,
+            "best": best.short if best else "", "best_error": best.error if best else None,
+            "kept": kept.short if kept else "", "kept_why": why,
             "kept_error": kept.error if kept else None,
             "fit_time": sum(float(f.record.get("wall_time_s") or 0) for f in mat.fits) or None,
             "n_fits": len(mat.fits)}
@@ -170,7 +170,7 @@ def build_material(env: Environment, mat: Material, out: Path) -> Path:
 
 def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
     fits = mat.fits
-    models = [{"id": str(f.id), "title": f.title, "key": f.key, "colour": plots.colour(k)}
+    models = [{"id": str(f.id), "title": f.title, "short": f.short, "key": f.key, "colour": plots.colour(k)}
               for k, f in enumerate(fits)]
     lobe_set = lobes.compute_lobes(mat)
     scene, manifest = lobes.build_scene(mat, lobe_set)
@@ -218,7 +218,8 @@ def _metric_columns(fits: list) -> list[str]:
 
 def _fit_row(f, k: int, best, kept) -> dict[str, Any]:
     r = f.record
-    return {"id": f.id, "title": f.title, "key": f.key, "colour": plots.colour(k), "metric": r.get("metric"),
+    return {"id": f.id, "title": f.title, "short": f.short, "key": f.key, "colour": plots.colour(k),
+            "metric": r.get("metric"),
             "errors": r.get("errors") or {}, "wall_time_s": r.get("wall_time_s"),
             "ns_per_sample": r.get("ns_per_sample"), "n_evals": r.get("n_evals"),
             "optimizer": r.get("optimizer"), "seed": r.get("seed"), "n_params": f.n_params,
@@ -239,10 +240,24 @@ def _export_json(f) -> str:
 def _uncertainty(f, k: int, folder: Path, rel: str) -> dict[str, Any]:
     log_params = {p.name for p in f.model.params if p.log_scale}
     corner = plots.corner(f, folder / f"corner-{f.id}.png")
-    mc = f.record.get("mcmc") or {}
+    mc = _mcmc_text(f.record.get("mcmc") or {})
     return {"id": f.id, "title": f.title, "colour": plots.colour(k), "rows": param_rows(f.record, log_params),
             "corner": f"{rel}corner-{f.id}.png" if corner else None, "mcmc": mc,
             "warnings": [(w, explain(w)) for w in f.record.get("warnings") or []]}
+
+
+#: MCMC summary fields shown, with their labels.
+_MCMC_FIELDS = (("walkers", "walkers"), ("kept_steps", "kept steps"), ("burn_in", "burn-in"),
+                ("acceptance", "acceptance"), ("tau_max", "max τ (steps)"), ("ess_min", "min ESS"),
+                ("time_s", "time (s)"))
+
+
+def _mcmc_text(mc: dict[str, Any]) -> str:
+    """One line: the chain's size and health, and whether it converged."""
+    parts = [f"{label} {_num(mc[key], 3)}" for key, label in _MCMC_FIELDS if mc.get(key) is not None]
+    if "converged" in mc:
+        parts.append("converged" if mc["converged"] else "NOT converged: intervals are rough")
+    return "; ".join(parts)
 
 
 def _renders(mat: Material, folder: Path, rel: str) -> list[dict[str, Any]]:
