@@ -1,0 +1,115 @@
+"""Helpers of the process-level tests: run the CLI as a subprocess, kill it, inspect a store file."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+KILLPOINT = Path(__file__).with_name("killpoint.py")
+
+#: Upper bound on one CLI run in these tests; reaching it is a hang, and fails the test.
+RUN_TIMEOUT_S = 300
+
+#: Volatile fields of a fit record: they differ between two runs of the same fit.
+VOLATILE = {"wall_time_s", "ns_per_sample", "uncertainty_time_s", "created_at", "versions", "id"}
+
+
+def env() -> dict[str, str]:
+    """The environment of a child: the repository importable (killpoint.py), no colour codes."""
+    e = dict(os.environ, PYTHONPATH=str(REPO), NO_COLOR="1", TERM="dumb")
+    e.pop("BRDFDB_STORE", None)
+    return e
+
+
+def cli_args(args: list[str], kill_at: tuple[str, int] | None = None) -> list[str]:
+    prefix, n = kill_at or ("-", 0)
+    return [sys.executable, str(KILLPOINT), prefix, str(n), "--", *args]
+
+
+def run(args: list[str], kill_at: tuple[str, int] | None = None, **kwargs: object
+        ) -> subprocess.CompletedProcess:
+    """One CLI run (in its own session, so that a kill takes its worker processes too)."""
+    return subprocess.run(cli_args(args, kill_at), capture_output=True, text=True, env=env(),
+                          timeout=RUN_TIMEOUT_S, start_new_session=True, **kwargs)
+
+
+def start(args: list[str], **kwargs: object) -> subprocess.Popen:
+    return subprocess.Popen(cli_args(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env(), start_new_session=True, **kwargs)
+
+
+def kill_when(proc: subprocess.Popen, condition: Callable[[], bool], poll_s: float = 0.005) -> bool:
+    """SIGKILL the process group as soon as ``condition()`` holds; False if it ended first."""
+    deadline = time.monotonic() + RUN_TIMEOUT_S
+    while proc.poll() is None and time.monotonic() < deadline:
+        if condition():
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            return True
+        time.sleep(poll_s)
+    if proc.poll() is None:  # a hang: do not leave it behind
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    return False
+
+
+def query(path: Path, sql: str, args: tuple = ()) -> list[tuple]:
+    """Rows of one query on a store, through a fresh read-only connection."""
+    conn = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, timeout=60)
+    try:
+        return conn.execute(sql, args).fetchall()
+    finally:
+        conn.close()
+
+
+def count(path: Path, table: str) -> int:
+    """Rows of a table (0 while the store does not exist yet or is being created)."""
+    try:
+        return int(query(path, f"SELECT COUNT(*) FROM {table}")[0][0])
+    except sqlite3.Error:
+        return 0
+
+
+def state(path: Path) -> dict[str, list[tuple]]:
+    """Every row of every table: the whole observable content of a store."""
+    tables = [r[0] for r in query(path, "SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")]
+    return {t: sorted(query(path, f"SELECT * FROM {t}"), key=repr) for t in tables}
+
+
+def check_store(path: Path) -> None:
+    """Integrity, foreign keys, and nothing orphaned (no half-written measurement or fit)."""
+    assert query(path, "PRAGMA integrity_check") == [("ok",)]
+    assert query(path, "PRAGMA foreign_key_check") == []
+    orphans = {  # table -> (owner column, owner query)
+        "sample_arrays": ("measurement_id", "SELECT id FROM measurements"),
+        "metadata": ("measurement_id", "SELECT id FROM measurements"),
+        "fit_arrays": ("fit_id", "SELECT id FROM fits"),
+        "sources": ("sha256", "SELECT sha256 FROM measurements"),
+    }
+    for table, (column, owners) in orphans.items():
+        sql = f"SELECT COUNT(*) FROM {table} WHERE {column} NOT IN ({owners})"
+        assert query(path, sql) == [(0,)], f"orphan rows in {table}"
+    # Every measurement is whole: its three sample arrays are there.
+    incomplete = query(path, "SELECT name FROM measurements m WHERE (SELECT COUNT(*) FROM sample_arrays a"
+                       " WHERE a.measurement_id = m.id AND a.name IN ('angles', 'values', 'valid')) < 3")
+    assert incomplete == [], f"measurements without their arrays: {incomplete}"
+
+
+def fit_records(path: Path) -> dict[tuple[str, str], dict]:
+    """(material, model) -> fit record without its volatile fields."""
+    import json
+
+    rows = query(path, "SELECT m.name, f.model, f.record FROM fits f"
+                       " JOIN measurements m ON m.id = f.measurement_id")
+    out = {}
+    for name, model, record in rows:
+        rec = json.loads(record)
+        out[(name, model)] = {k: v for k, v in rec.items() if k not in VOLATILE}
+    return out
