@@ -22,7 +22,7 @@ from brdfdb.safemath import FloatArray
 
 DPI = 100
 #: Most points drawn in a scatter (coverage); more only blur into each other.
-MAX_SCATTER = 6000
+MAX_SCATTER = 3000
 #: A measured sample belongs to a cut when its azimuth is this close to the cut's plane, degrees.
 CUT_TOL_DEG = 4.0
 #: ... and its incidence this close to the cut's theta_i, degrees.
@@ -108,14 +108,18 @@ def _cut_samples(mat: Material, ti_deg: float, perpendicular: bool) -> tuple[Flo
     return signed, luminance(m.values[sel], None, m.channels.rgb_space)
 
 
-def polar_cuts(mat: Material, path: Path, log: bool) -> None:
-    """Plane of incidence and perpendicular plane at each incidence: samples and model curves."""
+def polar_cuts(mat: Material, log_path: Path, linear_path: Path) -> None:
+    """Plane of incidence and perpendicular plane at each incidence: samples and model curves.
+
+    One figure is drawn and saved twice, with a log and a linear radial scale.
+    """
     inc = mat.incidence_deg
     fig, axes = plt.subplots(len(inc), 2, figsize=(8.4, 3.0 * len(inc) + 1.0),
                              subplot_kw={"projection": "polar"}, squeeze=False)
+    peaks = {}
     for row, ti in enumerate(inc):
         for col, perp in enumerate((False, True)):
-            _polar_panel(axes[row, col], mat, ti, perp, log)
+            peaks[row, col] = _polar_panel(axes[row, col], mat, ti, perp)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     rows = len(inc)
     legend_in = 0.5 + 0.22 * -(-len(labels) // 3)  # inches below the panels for the legend
@@ -123,10 +127,15 @@ def polar_cuts(mat: Material, path: Path, log: bool) -> None:
     # fixed margins: tight_layout on polar axes costs seconds per figure
     fig.subplots_adjust(left=0.06, right=0.96, top=1 - 0.35 / fig.get_figheight(),
                         bottom=legend_in / fig.get_figheight(), hspace=0.35 + 0.02 * rows, wspace=0.25)
-    _save(fig, path)
+    for path, log in ((log_path, True), (linear_path, False)):
+        for (row, col), peak in peaks.items():
+            _radial_scale(axes[row, col], peak, log, arrow_ti=None if col else inc[row])
+        fig.savefig(path, format="png")
+    plt.close(fig)
 
 
-def _polar_panel(ax, mat: Material, ti: float, perp: bool, log: bool) -> None:
+def _polar_panel(ax, mat: Material, ti: float, perp: bool) -> float:
+    """Draw one cut; returns the peak value the radial scale is set from."""
     s, wi, wo = _cut_directions(ti, perp)
     meas = luminance(mat.measured(wi, wo), None)
     xs, ys = _cut_samples(mat, ti, perp)
@@ -142,22 +151,32 @@ def _polar_panel(ax, mat: Material, ti: float, perp: bool, log: bool) -> None:
     ax.set_thetamin(-90)
     ax.set_thetamax(90)
     ax.set_xticks(np.radians([-90, -60, -30, 0, 30, 60, 90]))
+    ax.tick_params(axis="y", labelsize=7)
+    side = "perpendicular plane (φo − φi = ±90°)" if perp else "plane of incidence (+: mirror side)"
+    ax.set_title(f"θi = {ti:g}°, {side}", pad=4)
+    ax.text(0.5, 0.44, "radius: f (sr⁻¹)", fontsize=7, ha="center", va="top", color="#444",
+            transform=ax.transAxes)
+    return peak
+
+
+def _radial_scale(ax, peak: float, log: bool, arrow_ti: float | None) -> None:
+    """Log (symlog, three decades) or linear radial axis, two labelled ticks, and the light's arrow."""
     if log:
         ax.set_rscale("symlog", linthresh=peak * 1e-3)
         ax.set_rlim(0, peak * 1.6)
         ticks = peak * np.array([1e-2, 1.0])  # two labels: more overlap on the short radial axis
     else:
+        ax.set_rscale("linear")
         ax.set_rlim(0, peak * 1.1)
         ticks = peak * np.array([0.5, 1.0])
     ax.set_rticks(ticks)
     ax.set_yticklabels([f"{t:.2g}" for t in ticks])
-    ax.tick_params(axis="y", labelsize=7)
-    side = "perpendicular plane (φo − φi = ±90°)" if perp else "plane of incidence (+: mirror side)"
-    ax.set_title(f"θi = {ti:g}°, {side}", pad=4)
-    ax.text(np.radians(-135), ax.get_rmax() * 0.18, "f (sr⁻¹)", fontsize=7, ha="center", color="#444")
-    if not perp:
-        ax.annotate("", xy=(np.radians(-ti), ax.get_rmax() * 0.95), xytext=(0, 0),
-                    arrowprops={"arrowstyle": "<-", "color": "#c00", "lw": 1})
+    for old in getattr(ax, "_light_arrows", []):  # drawn for the previous scale's radius
+        old.remove()
+    ax._light_arrows = []
+    if arrow_ti is not None:
+        ax._light_arrows = [ax.annotate("", xy=(np.radians(-arrow_ti), ax.get_rmax() * 0.95), xytext=(0, 0),
+                                        arrowprops={"arrowstyle": "<-", "color": "#c00", "lw": 1})]
 
 
 def _coverage_mask(mat: Material, wi: FloatArray, wo: FloatArray) -> np.ndarray:

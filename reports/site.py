@@ -177,8 +177,7 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
     shown = [str(f.id) for f in _static_fits(mat)]
     lobes.render_png(mat, lobe_set, folder / "lobes.png", shown)
     plots.coverage(mat, folder / "coverage.png")
-    plots.polar_cuts(mat, folder / "polar-log.png", log=True)
-    plots.polar_cuts(mat, folder / "polar-lin.png", log=False)
+    plots.polar_cuts(mat, folder / "polar-log.png", folder / "polar-lin.png")
     plots.residual_maps(mat, folder / "residual.png")
     has_fits = bool(fits)
     if has_fits:
