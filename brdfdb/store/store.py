@@ -74,6 +74,7 @@ class Store:
         except RuntimeError as exc:
             self._conn.close()
             raise StoreError(f"{self.path}: {exc}") from None
+        self._conn.store_path = self.path  # from now on a damaged file is reported as such
 
     # -- lifetime -----------------------------------------------------------------------------
     def close(self) -> None:
@@ -248,12 +249,57 @@ def _connect(path: Path, read_only: bool) -> sqlite3.Connection:
         raise StoreError(f"{path}: folder {path.parent} does not exist")
     uri = f"{path.resolve().as_uri()}?mode={'ro' if read_only else 'rwc'}"
     try:
-        conn = sqlite3.connect(uri, uri=True, isolation_level=None, timeout=BUSY_TIMEOUT_MS / 1000)
+        conn = sqlite3.connect(uri, uri=True, isolation_level=None, timeout=BUSY_TIMEOUT_MS / 1000,
+                               factory=_Connection)
     except sqlite3.OperationalError as exc:
         raise StoreError(f"{path}: cannot open store: {exc}") from None
     conn.row_factory = sqlite3.Row
     conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
     return conn
+
+
+class _Connection(sqlite3.Connection):
+    """A connection whose cursors report a damaged store file as a one-line StoreError."""
+
+    store_path: Path | None = None  # set once the store is open
+
+    def execute(self, sql: str, parameters: Any = ()) -> sqlite3.Cursor:
+        return self.cursor(_Cursor).execute(sql, parameters)
+
+    def executemany(self, sql: str, parameters: Any) -> sqlite3.Cursor:
+        return self.cursor(_Cursor).executemany(sql, parameters)
+
+
+class _Cursor(sqlite3.Cursor):
+    """SQLite may notice damage at any step of a query, not only when it starts."""
+
+    def execute(self, sql: str, parameters: Any = ()) -> sqlite3.Cursor:
+        return _guard(self, super().execute, sql, parameters)
+
+    def executemany(self, sql: str, parameters: Any) -> sqlite3.Cursor:
+        return _guard(self, super().executemany, sql, parameters)
+
+    def fetchone(self) -> Any:
+        return _guard(self, super().fetchone)
+
+    def fetchall(self) -> list[Any]:
+        return _guard(self, super().fetchall)
+
+    def __next__(self) -> Any:
+        return _guard(self, super().__next__)
+
+
+def _guard(cur: sqlite3.Cursor, op: Callable[..., _T], *args: Any) -> _T:
+    try:
+        return op(*args)
+    except sqlite3.DatabaseError as exc:
+        # Exactly DatabaseError: SQLITE_CORRUPT / SQLITE_NOTADB. Its subclasses (locks, a full
+        # disk, constraints) are handled where they can happen.
+        path = getattr(cur.connection, "store_path", None)
+        if type(exc) is sqlite3.DatabaseError and path is not None:
+            raise StoreError(f"{path}: the store file is damaged ({exc}); restore it from a backup "
+                             "(sqlite3's .recover may save part of it)") from None
+        raise
 
 
 def _is_locked(exc: sqlite3.Error) -> bool:
@@ -303,6 +349,9 @@ def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
         return StoreError(f"{path}: the disk or the store is full; nothing was changed")
     if "locked" in text or "busy" in text:
         return StoreError(f"{path}: the store stayed locked by another brdfdb process; nothing was changed")
+    if "disk I/O error" in text:  # e.g. a file-size limit or quota: SQLite only sees a failed write
+        return StoreError(f"{path}: cannot write the store (disk I/O error: disk full, over quota or "
+                          "failing); nothing was changed")
     return StoreError(f"{path}: store error: {text}; nothing was changed")
 
 
