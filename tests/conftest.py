@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sqlite3
 from pathlib import Path
 
 import numpy as np
@@ -43,3 +44,12 @@ def make_measurement(n: int = 500, channels: Channels | None = None, name: str =
     source = SourceInfo(file_name=f"{name}.csv", format="csv", sha256=sha or f"{seed:064x}")
     return Measurement(name=name, angles=angles, values=values, valid=valid, channels=channels,
                        source=source, metadata={"SAMPLE_NAME": name, "NOTE": "made by a test"})
+
+
+def store_state(path: Path | str) -> list:
+    """Every row of every table: the whole observable state of a store file."""
+    conn = sqlite3.connect(path)
+    tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table' ORDER BY name")]
+    state = [(t, sorted(conn.execute(f"SELECT * FROM {t}").fetchall())) for t in tables]
+    conn.close()
+    return state

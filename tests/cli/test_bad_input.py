@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import sqlite3
 import struct
 
 import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
+from tests.conftest import store_state
 
 MERL_DIMS = struct.pack("<3i", 90, 90, 180)
 
@@ -49,12 +49,6 @@ CASES = {
 }
 
 
-def state(path) -> list:
-    conn = sqlite3.connect(path)
-    tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table' ORDER BY name")]
-    out = [(t, sorted(conn.execute(f"SELECT * FROM {t}").fetchall())) for t in tables]
-    conn.close()
-    return out
 
 
 @pytest.fixture(scope="module")
@@ -72,14 +66,14 @@ def test_bad_file(file_name, store, tmp_path, capsys):
     content, expect = CASES[file_name]
     bad = tmp_path / file_name
     bad.write_bytes(content)
-    before = state(store)
+    before = store_state(store)
     code = main(["ingest", "--store", str(store), str(bad)])
     err = capsys.readouterr().err
     assert code == 1
     assert err.startswith(f"brdfdb: {bad}") and err.count("\n") == 1, err
     assert expect.lower() in err.lower(), err
     assert "Traceback" not in err
-    assert state(store) == before
+    assert store_state(store) == before
 
 
 def test_negative_and_nan_values_are_masked_and_counted(tmp_path, capsys):

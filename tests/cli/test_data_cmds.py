@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 import shutil
-import sqlite3
 
 import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
+from tests.conftest import store_state
 
 
 def run(capsys, *args: str) -> tuple[int, str, str]:
@@ -18,12 +18,6 @@ def run(capsys, *args: str) -> tuple[int, str, str]:
     return code, out.out, out.err
 
 
-def store_state(path) -> list:
-    conn = sqlite3.connect(path)
-    tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table' ORDER BY name")]
-    state = [(t, sorted(conn.execute(f"SELECT * FROM {t}").fetchall())) for t in tables]
-    conn.close()
-    return state
 
 
 @pytest.fixture

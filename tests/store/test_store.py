@@ -11,7 +11,7 @@ from brdfdb.errors import NotFoundError, StoreError
 from brdfdb.measurement import Channels
 from brdfdb.store import Store, arrays
 from brdfdb.store.schema import SCHEMA_VERSION
-from tests.conftest import make_measurement
+from tests.conftest import make_measurement, store_state
 
 
 @pytest.fixture
@@ -20,13 +20,6 @@ def store(tmp_path):
         yield s
 
 
-def dump(path) -> list:
-    """Every row of every table: the whole observable state of a store file."""
-    conn = sqlite3.connect(path)
-    tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table' ORDER BY name")]
-    state = [(t, sorted(conn.execute(f"SELECT * FROM {t}").fetchall())) for t in tables]
-    conn.close()
-    return state
 
 
 def test_new_store_has_schema_version_wal_and_foreign_keys(tmp_path):
@@ -78,7 +71,7 @@ def test_name_clash_is_an_error_unless_replace(store):
 
 def test_failed_ingest_leaves_store_unchanged(store, monkeypatch):
     store.ingest(make_measurement(name="kept", seed=1))
-    before = dump(store.path)
+    before = store_state(store.path)
     calls = {"n": 0}
     real_encode = arrays.encode
 
@@ -91,7 +84,7 @@ def test_failed_ingest_leaves_store_unchanged(store, monkeypatch):
     monkeypatch.setattr(arrays, "encode", failing_encode)
     with pytest.raises(OSError):
         store.ingest(make_measurement(name="broken", seed=2))
-    assert dump(store.path) == before
+    assert store_state(store.path) == before
 
 
 def test_missing_name_suggests_close_ones(store):
@@ -128,12 +121,12 @@ def test_read_only_store_fails_cleanly(tmp_path):
     path = tmp_path / "s.sqlite"
     with Store(path) as s:
         s.ingest(make_measurement(name="a"))
-    before = dump(path)
+    before = store_state(path)
     with Store(path, read_only=True) as ro:
         assert ro.names() == ["a"]
         with pytest.raises(StoreError, match="read-only"):
             ro.ingest(make_measurement(name="b", seed=5))
-    assert dump(path) == before
+    assert store_state(path) == before
 
 
 def test_not_a_store(tmp_path):
