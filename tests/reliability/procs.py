@@ -23,20 +23,22 @@ VOLATILE = {"wall_time_s", "ns_per_sample", "uncertainty_time_s", "created_at", 
 
 def env() -> dict[str, str]:
     """The environment of a child: the repository importable (killpoint.py), no colour codes."""
-    e = dict(os.environ, PYTHONPATH=str(REPO), NO_COLOR="1", TERM="dumb")
+    e = dict(os.environ, PYTHONPATH=str(REPO), NO_COLOR="1", TERM="dumb", KILLPOINT_GROUP="1")
     e.pop("BRDFDB_STORE", None)
     return e
 
 
-def cli_args(args: list[str], kill_at: tuple[str, int] | None = None) -> list[str]:
-    prefix, n = kill_at or ("-", 0)
-    return [sys.executable, str(KILLPOINT), prefix, str(n), "--", *args]
+def cli_args(args: list[str], kill_at: tuple[str, int] | None = None, faults: tuple[str, ...] = ()
+             ) -> list[str]:
+    """The command line of ``brdfdb ARGS`` with faults injected (see killpoint.py)."""
+    injected = [*faults, *(["--kill-at", kill_at[0], str(kill_at[1])] if kill_at else [])]
+    return [sys.executable, str(KILLPOINT), *injected, "--", *args]
 
 
-def run(args: list[str], kill_at: tuple[str, int] | None = None, **kwargs: object
-        ) -> subprocess.CompletedProcess:
+def run(args: list[str], kill_at: tuple[str, int] | None = None, faults: tuple[str, ...] = (),
+        **kwargs: object) -> subprocess.CompletedProcess:
     """One CLI run (in its own session, so that a kill takes its worker processes too)."""
-    return subprocess.run(cli_args(args, kill_at), capture_output=True, text=True, env=env(),
+    return subprocess.run(cli_args(args, kill_at, faults), capture_output=True, text=True, env=env(),
                           timeout=RUN_TIMEOUT_S, start_new_session=True, **kwargs)
 
 
