@@ -22,8 +22,10 @@ def register(group: click.Group) -> None:
               help="Folder to write the site into (created; report files in it are replaced).")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes building pages [default: one per core]")
+@click.option("--exports", is_flag=True,
+              help="Also write every renderer export of each material and link it (slow: GGX refits).")
 @store_option
-def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None,
+def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, exports: bool,
            store_path: str | None) -> None:
     """Write a static HTML report (index + one page per material) that opens from file://."""
     from brdfdb.reports.site import build_site
@@ -35,6 +37,6 @@ def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None,
         for name in chosen:
             store.summary(name)  # an unknown name fails before any file is written
         with console.status("writing report") as status:
-            result = build_site(store, chosen, output, jobs=jobs,
+            result = build_site(store, chosen, output, jobs=jobs, exports=exports,
                                 progress=lambda n: status.update(f"written: {safe_text(n)}"))
     console.print(f"wrote {len(result.pages)} material pages; open {safe_text(result.index.resolve())}")

@@ -36,6 +36,9 @@ from brdfdb.store import Store
 
 #: Static files copied from the templates folder into assets/.
 _ASSETS = ("report.css", "report.js")
+#: Export targets linked from a page (with --exports), and the file suffix of each.
+EXPORT_SUFFIX = {"mitsuba": ".xml", "pbrt": ".pbrt", "gltf": ".gltf", "materialx": ".mtlx", "usd": ".usda",
+                 "json": ".json"}
 #: Metrics shown as table columns, in this order, when present.
 METRIC_ORDER = ("l2", "log", "cbrt", "rel")
 
@@ -68,12 +71,14 @@ def _num(value: Any, digits: int = 4) -> str:
 
 
 def build_site(store: Store, names: list[str], out: Path,
-               progress: Callable[[str], None] | None = None, jobs: int | None = None) -> SiteResult:
+               progress: Callable[[str], None] | None = None, jobs: int | None = None,
+               exports: bool = False) -> SiteResult:
     """Write the report for ``names`` into ``out`` (created; existing report files replaced).
 
     Material pages are independent, so they are built by ``jobs`` worker processes (default:
     one per core, at most one per material); each worker reads the store itself (WAL readers
-    never block a writer).
+    never block a writer). ``exports`` also writes every renderer export of each material
+    (``brdfdb.export``; slow where a target needs a GGX refit) and links them from its page.
     """
     if not names:
         raise BrdfdbError(f"{store.path}: no measurements to report")
@@ -83,7 +88,8 @@ def build_site(store: Store, names: list[str], out: Path,
     taken: set[str] = set()
     pages = [safe_filename(name, taken, ".html") for name in names]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(names)))
-    tasks = [(str(store.path), name, page, str(out)) for name, page in zip(names, pages, strict=True)]
+    tasks = [(str(store.path), name, page, str(out), exports)
+             for name, page in zip(names, pages, strict=True)]
     if jobs == 1:
         rows = []
         for task in tasks:
@@ -98,7 +104,7 @@ def build_site(store: Store, names: list[str], out: Path,
     return SiteResult(index=index, pages=[safe_join(out / "materials", p) for p in pages])
 
 
-def _build_parallel(tasks: list[tuple[str, str, str, str]], jobs: int,
+def _build_parallel(tasks: list[tuple[str, str, str, str, bool]], jobs: int,
                     progress: Callable[[str], None] | None) -> list[dict[str, Any]]:
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
@@ -114,13 +120,35 @@ def _build_parallel(tasks: list[tuple[str, str, str, str]], jobs: int,
     return rows
 
 
-def _build_one(store_path: str, name: str, page: str, out: str) -> dict[str, Any]:
+def _build_one(store_path: str, name: str, page: str, out: str, exports: bool = False) -> dict[str, Any]:
     """One material page (in a worker process or in this one); returns its index row."""
     with Store(store_path, read_only=True) as store:
         mat = load_material(store, name)
-    mat.page = page
-    build_material(environment(), mat, Path(out))
+        mat.page = page
+        links = _write_exports(store, mat, Path(out)) if exports and mat.fits else None
+    build_material(environment(), mat, Path(out), links)
     return _index_row(mat)
+
+
+def _write_exports(store: Store, mat: Material, out: Path) -> list[dict[str, str]]:
+    """Every export target of the material's default fit, under materials/<m>/export/."""
+    from brdfdb.export import export_material
+
+    stem = Path(mat.page).stem
+    folder = safe_join(out / "materials", f"{stem}/export")
+    if folder.exists():
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True)
+    links = []
+    for target, suffix in EXPORT_SUFFIX.items():
+        try:
+            _, paths = export_material(store, mat.name, target, folder / f"{stem}{suffix}")
+        except BrdfdbError as exc:  # a target that cannot express this fit says why on the page
+            links.append({"target": target, "error": str(exc), "files": []})
+            continue
+        files = [f"{stem}/export/{p.relative_to(folder).as_posix()}" for p in paths]
+        links.append({"target": target, "error": "", "files": files})
+    return links
 
 
 def _write_assets(folder: Path) -> None:
@@ -154,15 +182,19 @@ def _channels_text(s: dict[str, Any]) -> str:
     return str(s["channel_names"])
 
 
-def build_material(env: Environment, mat: Material, out: Path) -> Path:
+def build_material(env: Environment, mat: Material, out: Path,
+                   export_links: list[dict[str, str]] | None = None) -> Path:
     """Figures, renders and the page of one material; returns the page's path."""
     stem = Path(mat.page).stem
     folder = safe_join(out / "materials", stem)
-    if folder.exists():
-        shutil.rmtree(folder)
-    folder.mkdir(parents=True)
+    for old in folder.glob("*") if folder.exists() else []:
+        if old.is_file():  # figures of an earlier run; export/ was just written
+            old.unlink()
+    folder.mkdir(parents=True, exist_ok=True)
     rel = f"{stem}/"
     context = _page_context(mat, folder, rel)
+    context["export_links"] = export_links
+    context["export_targets"] = list(EXPORT_SUFFIX)
     page = safe_join(out / "materials", mat.page)
     page.write_text(env.get_template("material.html").render(**context), encoding="utf-8")
     return page

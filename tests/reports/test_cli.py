@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 from brdfdb.cli.main import main
@@ -25,3 +26,14 @@ def test_report_writes_site_and_prints_its_path(report_store: Path, tmp_path: Pa
     assert main(["report", "--store", str(report_store), "garnet_red", "-o", str(out)]) == 0
     assert (out / "index.html").is_file() and (out / "materials" / "garnet_red.html").is_file()
     assert "index.html" in capsys.readouterr().out
+
+
+def test_exports_are_written_and_linked(report_store: Path, tmp_path: Path) -> None:
+    out = tmp_path / "r"
+    assert main(["report", "--store", str(report_store), "garnet_red", "--exports", "--jobs", "1",
+                 "-o", str(out)]) == 0
+    html = (out / "materials" / "garnet_red.html").read_text(encoding="utf-8")
+    links = re.findall(r'href="(garnet_red/export/[^"]+)"', html)
+    assert any(link.endswith(".xml") for link in links) and any(link.endswith(".json") for link in links)
+    for link in links:
+        assert (out / "materials" / link).is_file(), link
