@@ -7,16 +7,20 @@ have unit weight and samples of a regular grid (MERL's) carry their solid-angle 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.metrics import Scales, data_scale
+from brdfdb.fit.metrics import Metric, Scales, data_scale
 from brdfdb.grids import MERL_SIZE, merl_solid_angle_weights
 from brdfdb.measurement import Measurement
 from brdfdb.safemath import FloatArray
 from brdfdb.spectral import to_rgb
+
+if TYPE_CHECKING:
+    from brdfdb.models.base import Geometry, Model
 
 #: Default angle cut (degrees) on both theta_i and theta_o (Ngan et al. 2005).
 DEFAULT_MAX_THETA_DEG = 80.0
@@ -49,6 +53,36 @@ class FitData:
     n_source: int  # samples in the measurement
     n_angle_cut: int  # samples left out by the angle cut
     max_theta_deg: float
+    #: Per data set, shared by every model fitted to it: geometry by class, metric arrays.
+    _cache: dict = field(init=False, default_factory=dict, repr=False, compare=False)
+
+    def geometry(self, model: Model) -> Geometry:
+        """model.prepare(wi, wo), one instance per geometry class for this data set: models with
+        the same geometry class (Phong and Blinn-Phong) share its cached quantities."""
+        geom = model.prepare(self.wi, self.wo)  # cheap: everything in it is computed lazily
+        return self._cache.setdefault(("geometry", type(geom)), geom)
+
+    @property
+    def wv_norm(self) -> FloatArray:
+        """w v / sum w v (N, C), cached."""
+        if "wv_norm" not in self._cache:
+            wv = self.w_valid
+            self._cache["wv_norm"] = wv / max(float(wv.sum()), 1e-300)
+        return self._cache["wv_norm"]
+
+    def phi_y(self, metric: Metric) -> FloatArray:
+        """phi(y) (N, C) of the metric, cached."""
+        key = ("phi", metric.name)
+        if key not in self._cache:
+            self._cache[key] = metric.transform(self.y, self.cos_i, self.scales())
+        return self._cache[key]
+
+    def metric_arrays(self, metric: Metric) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(w v / sum w v, phi(y), omega = w v phi'(y)^2 / sum w v), each (N, C), cached."""
+        key = ("omega", metric.name)
+        if key not in self._cache:
+            self._cache[key] = self.wv_norm * metric.slope(self.y, self.cos_i, self.scales()) ** 2
+        return self.wv_norm, self.phi_y(metric), self._cache[key]
 
     @property
     def cos_i(self) -> FloatArray:
@@ -73,8 +107,11 @@ class FitData:
         return self.w[:, None] * self.valid
 
     def scales(self) -> Scales:
-        wv = self.w_valid
-        return Scales(data_scale(self.y, wv), data_scale(self.y * self.cos_i[:, None], wv))
+        if "scales" not in self._cache:
+            wv = self.w_valid
+            fc = self.y * self.cos_i[:, None]
+            self._cache["scales"] = Scales(data_scale(self.y, wv), data_scale(fc, wv))
+        return self._cache["scales"]
 
     def take(self, rows: np.ndarray, weight_factor: FloatArray | None = None) -> FitData:
         """The subset of rows (e.g. a subsample), weights optionally multiplied."""

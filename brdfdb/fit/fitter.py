@@ -27,6 +27,9 @@ from brdfdb.models import get_model
 from brdfdb.models.base import Model
 from brdfdb.safemath import FloatArray
 
+#: Distinct values of a LinearForm up to which the search runs on all data (a trial then costs
+#: about a millisecond); beyond, the global stage uses the importance subsample.
+GROUPED_EXACT_MAX = 100_000
 #: Evaluations per parameter of the all-parameter polish under a non-quadratic metric.
 POLISH_EVALS_PER_PARAM = 60
 
@@ -43,6 +46,7 @@ class FitOptions:
     seed: int = 0
     uncertainty: bool = True
     subsample: bool = True  # subsample the global stage of large data sets
+    linear_form: bool = True  # use the model's LinearForm (grouped, reparameterised) when it has one
     walkers: int | None = None  # emcee settings, None: defaults of brdfdb.fit.uncertainty
     max_steps: int | None = None
 
@@ -59,7 +63,7 @@ def fit(measurement: Measurement | FitData, model: Model | str,
         measurement, opts.bands, opts.max_theta_deg, opts.weighting)
     nlopt.srand(int(opts.seed))
     rng = np.random.default_rng(opts.seed)
-    problem = Problem(model, data, metric)
+    problem = Problem(model, data, metric, use_form=opts.linear_form)
     problem.t0 = t0
     entry_evals, sub_evals, stages = _search(problem, spec, rng, opts.subsample)
     x = problem.best_x.copy()
@@ -98,10 +102,14 @@ def _search(problem: Problem, spec: OptimizerSpec, rng: np.random.Generator,
     """
     data = problem.data
     large = data.y.size > SUBSAMPLE_ABOVE and data.n > SUBSAMPLE_ROWS
-    if not (subsample and problem.layout.searched and large):
+    # With grouped Gram sums (a LinearForm) a trial reads the U distinct values, not the samples:
+    # when U is small the search runs on all data, exactly, and needs no subsample.
+    few = problem.form is not None and problem.form.q.size <= GROUPED_EXACT_MAX
+    if not (subsample and problem.searched and large) or few:
         _, _, stages = search_shape(problem, spec)
         return 0, 0, stages
-    sub = Problem(problem.model, importance_subsample(data, SUBSAMPLE_ROWS, rng), problem.metric)
+    sub = Problem(problem.model, importance_subsample(data, SUBSAMPLE_ROWS, rng), problem.metric,
+                  use_form=problem.form is not None)
     sub.t0 = problem.t0
     u, _, stages = search_shape(sub, spec)
     _, _, polish = search_shape(problem, spec, u0=u, polish_only=True)

@@ -11,7 +11,9 @@ STYLE.md 5). Priors come from the Param specs: uniform within bounds, log-unifor
 log10) for log-scale parameters, and log-uniform sigma over six decades around the best fit.
 
 For quadratic metrics E^2 = sum_c (yy - 2 a.b + a'Ga) in the linear parameters a, with Gram
-sums that depend on the shape parameters only (:mod:`brdfdb.fit.projection`). With at most
+sums that depend on the shape parameters only (:mod:`brdfdb.fit.projection`; with a model's
+LinearForm the coefficients a may be a reparameterisation, e.g. Cook-Torrance-Schlick's
+(kd, ks F0, ks (1 - F0)), so its Gram sums depend on m alone). With at most
 ``EMULATE_MAX_DIMS`` shape parameters the Gram sums are interpolated by a tensor Chebyshev
 polynomial on a box of ``BOX_SIGMAS`` Laplace standard deviations around the optimum (Trefethen,
 "Approximation Theory and Approximation Practice", 2013, ch. 3-4), checked against exact sums at
@@ -24,7 +26,6 @@ from __future__ import annotations
 import numpy as np
 
 from brdfdb.fit.objective import Problem
-from brdfdb.fit.projection import gram_sums
 from brdfdb.safemath import FloatArray
 
 #: Shape dimensions up to which the Gram sums are emulated.
@@ -54,8 +55,8 @@ class Posterior:
         e_hat = max(problem.exact_error(x_hat), 1e-300)
         self.s_lo = np.log10(e_hat) - SIGMA_PRIOR_DECADES
         self.s_hi = np.log10(e_hat) + SIGMA_PRIOR_DECADES
-        self.searched = np.array(lay.searched, dtype=int)
-        self.lin_idx = [lay.linear_index(n) for n in lay.linear]  # per linear name, (C,) positions
+        self.searched = np.array(problem.searched, dtype=int)  # the entries the Gram sums depend on
+        self.n_coef = len(problem.coef_names)
         self.x_template = x_hat.copy()
         self.emulator: ChebyshevEmulator | None = None
         self.n_exact = 0
@@ -71,21 +72,19 @@ class Posterior:
 
     def gram_exact(self, x: FloatArray) -> FloatArray | None:
         """Flattened Gram sums (G, b, yy) at natural parameters x; None if not finite."""
-        parts = self.problem.bases(x)
-        if parts is None:
+        g = self.problem.gram(x)
+        if g is None:
             return None
-        bases, fixed = parts
-        g = gram_sums(bases, self.problem.data.y - fixed, self.problem.omega)
         return np.concatenate([g.G.ravel(), g.b.ravel(), g.yy.ravel()])
 
     def e2_from_gram(self, q: FloatArray, x: FloatArray) -> FloatArray:
         """E^2 for Gram vectors q (W, M) and natural parameters x (W, P)."""
         c = self.problem.data.n_channels
-        k = len(self.lin_idx)
+        k = self.n_coef
         G = q[:, : c * k * k].reshape(-1, c, k, k)
         b = q[:, c * k * k: c * k * k + c * k].reshape(-1, c, k)
         yy = q[:, c * k * k + c * k:].reshape(-1, c)
-        a = np.stack([x[:, idx] for idx in self.lin_idx], axis=-1) if k else np.zeros((x.shape[0], c, 0))
+        a = self.problem.coefficients(x) if k else np.zeros((x.shape[0], c, 0))
         s = yy - 2.0 * np.einsum("wck,wck->wc", a, b) + np.einsum("wck,wckl,wcl->wc", a, G, a)
         return np.maximum(s, 0.0).sum(axis=1)
 
@@ -155,7 +154,7 @@ class Posterior:
 
     # -- helpers ------------------------------------------------------------------------------
     def _gram_size(self) -> int:
-        c, k = self.problem.data.n_channels, len(self.lin_idx)
+        c, k = self.problem.data.n_channels, self.n_coef
         return c * k * k + c * k + c
 
     def _search_u(self, x: FloatArray) -> FloatArray:

@@ -11,6 +11,13 @@ Two views of the same error (see :mod:`brdfdb.fit.metrics`):
 
 Every call counts as one evaluation, and each improvement of the best error is recorded with
 the elapsed wall time: the trace (K, 3) = (seconds, evaluations, best error).
+
+For a quadratic metric and a model that offers a :class:`~brdfdb.models.base.LinearForm`, the
+Gram sums come from sums grouped once over the distinct values of the form's per-pair quantity
+(:class:`GroupedSums`): a trial of the shape parameters then costs O(U K^2) for U distinct values
+(720 for Blinn-Phong's N.H, about 31,000 for Cook-Torrance's tan^2 theta_h on the MERL grid)
+instead of O(N C K^2), with the same sums. A reparameterising form (Cook-Torrance with Schlick
+Fresnel: (kd, ks F0, ks (1 - F0))) also removes parameters from the search (``searched``).
 """
 
 from __future__ import annotations
@@ -22,9 +29,14 @@ import numpy as np
 from brdfdb.fit.data import FitData
 from brdfdb.fit.layout import Layout
 from brdfdb.fit.metrics import Metric, metric_error
-from brdfdb.fit.projection import gram_sums, quad_cost, solve_bounded
-from brdfdb.models.base import Model
+from brdfdb.fit.projection import GramSums, gram_sums, quad_cost, solve_constrained
+from brdfdb.models.base import LinearForm, Model
 from brdfdb.safemath import FloatArray
+
+#: Shapes below this are taken as 0 in the grouped Gram sums: their products would otherwise be
+#: subnormal numbers, which x86 CPUs multiply about 100 times slower (a sharp lobe's tail
+#: underflows there); the change to any sum is below 1e-100 relative.
+TINY_SHAPE = 1e-100
 
 #: The error reported for a parameter set whose model values are not finite: large and finite,
 #: so that optimisers step away from it instead of stopping on NaN.
@@ -34,18 +46,30 @@ BAD_ERROR = 1e30
 class Problem:
     """Objective of fitting ``model`` to ``data`` under ``metric``."""
 
-    def __init__(self, model: Model, data: FitData, metric: Metric) -> None:
+    def __init__(self, model: Model, data: FitData, metric: Metric, use_form: bool = True) -> None:
         self.model = model
         self.data = data
         self.metric = metric
         self.layout = Layout(model, data.channels)
-        self.geom = model.prepare(data.wi, data.wo)
+        self.geom = data.geometry(model)
         self.scales = data.scales()
-        cos_i = data.cos_i
-        wv = data.w_valid
-        self.wv_norm: FloatArray = wv / max(float(wv.sum()), 1e-300)
-        self.phi_y = metric.transform(data.y, cos_i, self.scales)
-        self.omega: FloatArray = self.wv_norm * metric.slope(data.y, cos_i, self.scales) ** 2
+        self.wv_norm, self.phi_y, self.omega = data.metric_arrays(metric)
+        self.form: LinearForm | None = model.linear_form(self.geom) if use_form and metric.quadratic else None
+        lay = self.layout
+        if self.form is None:
+            self.coef_names, self.coef_lo, self.coef_hi = lay.linear, lay.linear_lo, lay.linear_hi
+            self.coef_rows: tuple[tuple[float, ...], ...] = ()
+            self.coef_limits: tuple[float, ...] = ()
+            replaced = set(lay.linear)
+        else:
+            f = self.form
+            self.coef_names, self.coef_lo, self.coef_hi = list(f.names), f.lower, f.upper
+            self.coef_rows, self.coef_limits = f.rows, f.limits
+            replaced = set(f.replaces)
+            self.grouped = GroupedSums.of(f, data.y, self.omega)
+        #: Entries the shape search moves (the Gram sums depend on these only).
+        self.searched = [i for i, e in enumerate(lay.entries) if e.param.name not in replaced]
+        self.replaced = [p.name for p in model.params if p.name in replaced]
         self.x_template = self.layout.defaults()
         self.n_evals = 0
         self.best = np.inf
@@ -74,28 +98,54 @@ class Problem:
 
     def values(self, x: FloatArray) -> FloatArray | None:
         """Model values f (N, C) at full parameters x; None if not finite."""
+        with np.errstate(over="ignore", invalid="ignore"):  # the model's own (fast) evaluation
+            f = self.model.eval_prepared(self.layout.to_params(x), self.geom)
+        return f if np.all(np.isfinite(f)) else None
+
+    def gram(self, x: FloatArray) -> GramSums | None:
+        """Gram sums of the coefficients at parameters x (only ``searched`` entries matter)."""
+        if self.form is not None:
+            return self.grouped.gram(self.form.shapes(self.layout.to_params(x), self.form.q))
         parts = self.bases(x)
         if parts is None:
             return None
         bases, fixed = parts
-        f = fixed.copy()
-        for name, basis in zip(self.layout.linear, bases, strict=True):
-            f = f + x[self.layout.linear_index(name)] * basis
-        return f
+        return gram_sums(bases, self.data.y - fixed, self.omega)
+
+    def coefficients(self, xs: FloatArray) -> FloatArray:
+        """Linear coefficients (W, C, K) of parameter vectors xs (W, P)."""
+        values = {n: xs[:, self.layout.linear_index(n)] for n in self.replaced}
+        if self.form is not None:
+            return self.form.coefficients(values)
+        k = len(self.coef_names)
+        return np.stack([values[n] for n in self.coef_names], axis=-1) if k else np.zeros((xs.shape[0], 0, 0))
+
+    def set_coefficients(self, x: FloatArray, a: FloatArray) -> None:
+        """Write coefficients a (C, K) into x as model parameters."""
+        values = self.form.to_params(a) if self.form is not None else {
+            n: a[:, k] for k, n in enumerate(self.coef_names)}
+        for name, v in values.items():
+            x[self.layout.linear_index(name)] = v
 
     # -- objectives ---------------------------------------------------------------------------
     def projected(self, x_searched: FloatArray) -> tuple[float, FloatArray]:
         """(error, full x) with the linear parameters solved for given searched ones."""
         x = self.x_template.copy()
-        x[self.layout.searched] = x_searched
+        x[self.searched] = x_searched
+        if self.form is not None:
+            g = self.gram(x)
+            if g is None or not (np.all(np.isfinite(g.G)) and np.all(np.isfinite(g.b))):
+                return self._record(BAD_ERROR, x), x
+            a = solve_constrained(g, self.coef_lo, self.coef_hi, self.coef_rows, self.coef_limits)
+            self.set_coefficients(x, a)
+            return self._record(float(np.sqrt(np.sum(quad_cost(g, a)))), x), x
         parts = self.bases(x)
         if parts is None:
             return self._record(BAD_ERROR, x), x
         bases, fixed = parts
         g = gram_sums(bases, self.data.y - fixed, self.omega)
-        a = solve_bounded(g, self.layout.linear_lo, self.layout.linear_hi)  # (C, K)
-        for k, name in enumerate(self.layout.linear):
-            x[self.layout.linear_index(name)] = a[:, k]
+        a = solve_constrained(g, self.coef_lo, self.coef_hi)  # (C, K)
+        self.set_coefficients(x, a)
         if self.metric.quadratic:
             err = float(np.sqrt(np.sum(quad_cost(g, a))))
         else:
@@ -119,9 +169,16 @@ class Problem:
     def all_errors(self, x: FloatArray, metrics: dict[str, Metric]) -> dict[str, float]:
         """Error under each metric at x, from one evaluation of the model (not counted)."""
         f = self.values(x)
-        d = self.data
-        return {name: BAD_ERROR if f is None else metric_error(m, f, d.y, d.cos_i, d.w_valid, self.scales)
-                for name, m in metrics.items()}
+        if f is None:
+            return dict.fromkeys(metrics, BAD_ERROR)
+        out = {}
+        for name, m in metrics.items():
+            r = m.transform(f, self.data.cos_i, self.scales)
+            r -= self.data.phi_y(m)
+            r *= r
+            e2 = float(np.vdot(self.wv_norm, r))
+            out[name] = float(np.sqrt(e2)) if np.isfinite(e2) else BAD_ERROR
+        return out
 
     def residuals(self, x: FloatArray) -> FloatArray | None:
         """sqrt(w v / sum w v) (phi(f) - phi(y)), flattened over valid entries; E^2 = |r|^2."""
@@ -152,3 +209,62 @@ class Problem:
         return np.array(rows, dtype=np.float64).reshape(-1, 3)
 
 
+
+
+class GroupedSums:
+    """Weighted sums of a LinearForm's parameter-free factors, grouped by distinct value of q.
+
+    H[c, p, u] = sum_{n in u} omega_nc h_k h_l (pair p = (k, l), k <= l), Y[c, k, u] =
+    sum_{n in u} omega_nc h_k y_nc, yy[c] = sum_n omega_nc y_nc^2; then for shapes s_k (U,)
+    G_ckl = sum_u s_k s_l H[c, p(k,l), u] and b_ck = sum_u s_k Y[c, k, u]: exactly the Gram sums
+    of the bases s_k(q_n) h_nk, grouped once per data set instead of summed over N per trial.
+    Channels with the same omega column (the usual case) share one H. Constant shapes (scalars)
+    use the precomputed totals.
+    """
+
+    def __init__(self, H: FloatArray, Y: FloatArray, yy: FloatArray, pairs: list[tuple[int, int]]) -> None:
+        self.H, self.Y, self.yy, self.pairs = H, Y, yy, pairs
+        self.H_total, self.Y_total = H.sum(axis=2), Y.sum(axis=2)
+
+    @classmethod
+    def of(cls, form: LinearForm, y: FloatArray, omega: FloatArray) -> GroupedSums:
+        c = y.shape[1]
+        k = form.h.shape[1]
+        u = form.q.size
+        inv = form.inverse
+        pairs = [(i, j) for i in range(k) for j in range(i, k)]
+        cols = 1 if bool(np.all(omega == omega[:, :1])) else c
+
+        def group(v: FloatArray) -> FloatArray:
+            return v if inv is None else np.bincount(inv, weights=v, minlength=u)
+
+        H = np.empty((cols, len(pairs), u))
+        for ci in range(cols):
+            w = omega[:, ci]
+            for p, (i, j) in enumerate(pairs):
+                H[ci, p] = group(w * form.h[:, i] * form.h[:, j])
+        Y = np.empty((c, k, u))
+        for ci in range(c):
+            wy = omega[:, ci] * y[:, ci]
+            for i in range(k):
+                Y[ci, i] = group(wy * form.h[:, i])
+        yy = np.einsum("nc,nc,nc->c", omega, y, y)
+        return cls(H, Y, yy, pairs)
+
+    def gram(self, shapes: tuple[FloatArray | float, ...]) -> GramSums | None:
+        """Gram sums for the shapes (each (U,) or a constant); None if not finite."""
+        s = [np.asarray(v, dtype=np.float64) for v in shapes]
+        if not all(np.all(np.isfinite(v)) for v in s):
+            return None
+        s = [v if v.ndim == 0 else np.where(np.abs(v) < TINY_SHAPE, 0.0, v) for v in s]
+        c, k = self.Y.shape[0], len(s)
+        G = np.empty((self.H.shape[0], k, k))
+        for p, (i, j) in enumerate(self.pairs):
+            si, sj = s[i], s[j]
+            both_const = si.ndim == 0 and sj.ndim == 0
+            val = si * sj * self.H_total[:, p] if both_const else self.H[:, p] @ (si * sj)
+            G[:, i, j] = G[:, j, i] = val
+        b = np.empty((c, k))
+        for i, si in enumerate(s):
+            b[:, i] = si * self.Y_total[:, i] if si.ndim == 0 else self.Y[:, i] @ si
+        return GramSums(np.broadcast_to(G, (c, k, k)).copy(), b, self.yy.copy())

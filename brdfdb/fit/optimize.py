@@ -164,7 +164,7 @@ class _Searched:
     def __init__(self, problem: Problem) -> None:
         self.problem = problem
         lay = problem.layout
-        self.idx = lay.searched
+        self.idx = problem.searched
         self.log = np.array([lay.entries[i].log for i in self.idx], dtype=bool)
         self.lo, self.hi = lay.search_bounds(self.idx)
         self.visited: list[tuple[float, FloatArray]] = []
@@ -228,8 +228,8 @@ def polish_all(problem: Problem, x0: FloatArray, maxeval: int) -> tuple[FloatArr
     u0 = np.clip(lay.to_search(x0), lo, hi)
     span = hi - lo
     # Shape parameters: 1% of their span; colour parameters: 5% of their value (spans can be 1e6).
-    step = np.array([0.01 * span[i] if i in lay.searched else max(0.05 * abs(u0[i]), 1e-6 * min(span[i], 1.0))
-                     for i in range(lay.size)])
+    step = np.array([0.01 * span[i] if i in problem.searched
+                     else max(0.05 * abs(u0[i]), 1e-6 * min(span[i], 1.0)) for i in range(lay.size)])
     step = np.minimum(step, np.maximum(span, 1e-300))
 
     def func(u: FloatArray) -> float:

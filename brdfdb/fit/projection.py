@@ -106,3 +106,72 @@ def _enumerate(g: GramSums, lo: tuple[float, ...], hi: tuple[float, ...], ridge:
     cost = np.where(ok, cost, np.inf)
     best = np.argmin(cost, axis=0)
     return a[best, np.arange(c)]
+
+
+@lru_cache(maxsize=64)
+def _active_sets(lo: tuple[float, ...], hi: tuple[float, ...], rows: tuple[tuple[float, ...], ...],
+                 limits: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every set of at most K linearly independent constraints (box and extra rows), as KKT blocks.
+
+    Returns A (S, K, K) active rows (zero rows pad), c (S, K) their limits, used (S, K) flags.
+    Constraints are written r.a <= l: lower bounds as -e_k.a <= -lo_k.
+    """
+    k = len(lo)
+    cons: list[tuple[np.ndarray, float]] = []
+    for i in range(k):
+        e = np.eye(k)[i]
+        if np.isfinite(lo[i]):
+            cons.append((-e, -lo[i]))
+        if np.isfinite(hi[i]):
+            cons.append((e, hi[i]))
+    cons += [(np.asarray(r, np.float64), float(lim)) for r, lim in zip(rows, limits, strict=True)]
+    sets_a, sets_c, sets_u = [], [], []
+    for size in range(k + 1):
+        for combo in itertools.combinations(range(len(cons)), size):
+            R = np.array([cons[j][0] for j in combo]).reshape(size, k)
+            if size and np.linalg.matrix_rank(R) < size:
+                continue
+            A, c, used = np.zeros((k, k)), np.zeros(k), np.zeros(k, dtype=bool)
+            A[:size], c[:size], used[:size] = R, [cons[j][1] for j in combo], True
+            sets_a.append(A)
+            sets_c.append(c)
+            sets_u.append(used)
+    return np.array(sets_a), np.array(sets_c), np.array(sets_u)
+
+
+def solve_constrained(g: GramSums, lo: tuple[float, ...], hi: tuple[float, ...],
+                      rows: tuple[tuple[float, ...], ...] = (), limits: tuple[float, ...] = ()) -> FloatArray:
+    """argmin_a S_c(a) subject to lo <= a <= hi and rows @ a <= limits, per channel: (C, K).
+
+    Without extra rows this is :func:`solve_bounded`. With them: the box solution if it meets the
+    rows (it then solves the tighter problem too), else every active set of at most K independent
+    constraints is solved as an equality-constrained QP (KKT system, all in one batched call) and
+    the cheapest feasible candidate kept; for positive definite G the optimum is one of them.
+    """
+    a = solve_bounded(g, lo, hi)
+    if not rows:
+        return a
+    R, lim = np.asarray(rows, np.float64), np.asarray(limits, np.float64)
+    if np.all(a @ R.T <= lim + FEAS_TOL * np.maximum(np.abs(lim), 1.0)):
+        return a
+    c, k = g.b.shape
+    A, cv, used = _active_sets(tuple(lo), tuple(hi), tuple(map(tuple, rows)), tuple(limits))
+    s = A.shape[0]
+    ridge = RIDGE_REL * (np.trace(g.G, axis1=1, axis2=2) / k) + 1e-300
+    Gr = g.G + ridge[:, None, None] * np.eye(k)
+    M = np.zeros((s, c, 2 * k, 2 * k))
+    M[:, :, :k, :k] = Gr[None]
+    M[:, :, :k, k:] = A.transpose(0, 2, 1)[:, None]
+    M[:, :, k:, :k] = A[:, None]
+    M[:, :, k:, k:] = np.where(used, 0.0, 1.0)[:, None, :, None] * np.eye(k)  # unused multipliers = 0
+    rhs = np.concatenate([np.broadcast_to(g.b[None], (s, c, k)), np.broadcast_to(cv[:, None], (s, c, k))],
+                         axis=2)
+    sol = np.linalg.solve(M, rhs[..., None])[..., 0][..., :k]  # (S, C, K)
+    lo_a, hi_a = np.asarray(lo), np.asarray(hi)
+    span = np.where(np.isfinite(hi_a - lo_a), hi_a - lo_a, np.maximum(np.abs(sol), 1.0))
+    ok = np.all((sol >= lo_a - FEAS_TOL * span) & (sol <= hi_a + FEAS_TOL * span), axis=2)
+    ok &= np.all(sol @ R.T <= lim + FEAS_TOL * np.maximum(np.abs(lim), 1.0), axis=2)
+    sol = np.clip(sol, lo_a, hi_a)
+    cost = -2.0 * np.einsum("sck,ck->sc", sol, g.b) + np.einsum("sck,ckl,scl->sc", sol, g.G, sol)
+    best = np.argmin(np.where(ok, cost, np.inf), axis=0)
+    return sol[best, np.arange(c)]

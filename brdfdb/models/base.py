@@ -14,7 +14,7 @@ split so the fitter can reuse work:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from typing import ClassVar
@@ -98,6 +98,47 @@ class Geometry:
         return np.einsum("ij,ij->i", mirror(self.wi), self.wo)
 
 
+@dataclass(frozen=True)
+class LinearForm:
+    """A model written, for one direction set, as f_c = sum_k a_ck s_k(q) h_k (variable projection).
+
+    ``q`` (U,) are the distinct values of the one per-pair quantity the non-linear parameters act
+    on (``inverse`` (N,) maps pairs to them; None: one value per pair), ``shapes(params, q)`` the
+    K factors (each (U,), or a float for a constant one) that depend on the non-linear
+    parameters and ``h`` (N, K) the parameter-free per-pair factors, 0 below the horizon. The
+    fitter then forms every weighted Gram sum over the U distinct values instead of the N pairs
+    (exact: a regrouping of the same sums).
+    The coefficients a may be a *reparameterisation* of the model's parameters (``replaces``):
+    ``to_params`` maps (..., K) coefficients back, ``coefficients`` maps parameter values
+    (dict of (..., C) arrays) to them. Feasible coefficients are ``lower <= a <= upper`` and
+    ``rows @ a <= limits`` (extra linear constraints), the image of the parameters' bounds.
+    """
+
+    names: tuple[str, ...]
+    replaces: tuple[str, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    q: FloatArray
+    inverse: np.ndarray | None
+    h: FloatArray
+    shapes: Callable[[ParamValues, FloatArray], tuple[FloatArray | float, ...]]
+    to_params: Callable[[FloatArray], dict[str, FloatArray]]
+    coefficients: Callable[[Mapping[str, FloatArray]], FloatArray]
+    rows: tuple[tuple[float, ...], ...] = ()
+    limits: tuple[float, ...] = ()
+
+
+def plain_coefficients(names: tuple[str, ...]) -> tuple[Callable, Callable]:
+    """(to_params, coefficients) of a form whose coefficients are the model's own parameters."""
+    def to_params(a: FloatArray) -> dict[str, FloatArray]:
+        return {n: a[..., k] for k, n in enumerate(names)}
+
+    def coefficients(values: Mapping[str, FloatArray]) -> FloatArray:
+        return np.stack([np.asarray(values[n], np.float64) for n in names], axis=-1)
+
+    return to_params, coefficients
+
+
 class Model(ABC):
     """A reflectance model variant. Subclasses set the class attributes and :meth:`lobes`."""
 
@@ -127,6 +168,10 @@ class Model(ABC):
     @abstractmethod
     def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
         """Basis (N, C) or (N, 1) for each linear parameter (key None: coefficient 1)."""
+
+    def linear_form(self, geom: Geometry) -> LinearForm | None:
+        """The model as a :class:`LinearForm` on prepared geometry, or None (fitter uses lobes)."""
+        return None
 
     def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
         """f (N, C) in sr^-1 for prepared geometry; 0 below the horizon."""

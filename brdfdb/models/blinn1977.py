@@ -44,7 +44,7 @@ import mpmath
 import numpy as np
 from numpy.typing import ArrayLike
 
-from brdfdb.models.base import Geometry, Model, ParamValues
+from brdfdb.models.base import Geometry, LinearForm, Model, ParamValues
 from brdfdb.models.lambert1760 import KD, above_horizon_mp, channels_mp
 from brdfdb.models.phong1975 import (
     KS_ALBEDO,
@@ -53,6 +53,7 @@ from brdfdb.models.phong1975 import (
     LobeGeometry,
     channel_values,
     lobe_eval,
+    lobe_form,
     lobe_geometry,
     lobe_mp,
     masked_power,
@@ -79,6 +80,10 @@ class _BlinnPhong(Model):
         g = lobe_geometry(geom)
         lobe, scale = self._lobe(params, g)
         return {"kd": g.diffuse_basis, "ks": (lobe * scale)[:, None]}
+
+    def linear_form(self, geom: Geometry) -> LinearForm:
+        g = lobe_geometry(geom)
+        return lobe_form(g, g.base_h, 8 if self.normalized else None, self.param("ks"))
 
     def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
         """Same values as the base class from :meth:`lobes`, without (N, C) temporaries."""

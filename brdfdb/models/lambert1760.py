@@ -26,7 +26,7 @@ from collections.abc import Sequence
 import mpmath
 import numpy as np
 
-from brdfdb.models.base import Geometry, Model, Param, ParamValues
+from brdfdb.models.base import Geometry, LinearForm, Model, Param, ParamValues, plain_coefficients
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
 KD = Param(
@@ -52,6 +52,14 @@ class Lambert(Model):
 
     def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
         return {"kd": diffuse_basis(geom)}
+
+    def linear_form(self, geom: Geometry) -> LinearForm:
+        """f = kd (mask / pi): one constant shape, all pairs in one group."""
+        to_params, coefficients = plain_coefficients(("kd",))
+        return LinearForm(names=("kd",), replaces=("kd",), lower=(KD.lower,), upper=(KD.upper,),
+                          q=np.zeros(1), inverse=np.zeros(geom.n, dtype=np.intp), h=diffuse_basis(geom),
+                          shapes=lambda params, q: (1.0,), to_params=to_params,
+                          coefficients=coefficients)
 
     def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
         """kd/pi above the horizon: one (N, C) pass."""

@@ -50,7 +50,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.models.base import Geometry, Model, Param, ParamValues
+from brdfdb.models.base import Geometry, LinearForm, Model, Param, ParamValues, plain_coefficients
 from brdfdb.models.lambert1760 import KD, above_horizon_mp, channels_mp
 from brdfdb.safemath import FloatArray
 
@@ -145,6 +145,46 @@ class LobeGeometry(Geometry):
         return np.where(self.mask, np.maximum(self.cos_h, 0.0), 0.0)
 
 
+#: Floor of n log q in the fitter's lobe shapes: e^-240 = 6e-105 counts as 0 there.
+LOG_TINY = -240.0
+
+
+def distinct(x: FloatArray) -> tuple[FloatArray, np.ndarray | None]:
+    """(distinct values, inverse map) of x; (x, None) when few values repeat (no gain)."""
+    uniq, inverse = np.unique(x, return_inverse=True)
+    if 2 * uniq.size > x.size:
+        return x, None
+    return uniq, inverse.reshape(-1).astype(np.intp)
+
+
+def lobe_form(geom: LobeGeometry, base: FloatArray, normalization: int | None, ks: Param) -> LinearForm:
+    """f = kd (mask/pi) + ks [(n + k)/(k pi)] base^n as a LinearForm grouped on base's distinct values."""
+    q, inverse = distinct(base)
+    with np.errstate(divide="ignore"):
+        log_q = np.log(q)
+
+    def shapes(params: ParamValues, q: FloatArray) -> tuple[float, FloatArray]:
+        """q^n as exp(max(n log q, LOG_TINY)) from log q formed once (relative error below
+        LOG_TINY * 2^-52 = 5e-14): no subnormal results, which are ~100x slower; n = 0 gives 1
+        (0^0 = 1, the mask in h leaves the lobe)."""
+        n = shared_scalar(params, "n")
+        scale = (n + normalization) / (normalization * np.pi) if normalization else 1.0
+        if n == 0.0:
+            return 1.0, np.full(q.size, scale)
+        t = np.multiply(log_q, n)
+        np.maximum(t, LOG_TINY, out=t)
+        lobe = np.exp(t, out=t)
+        if scale != 1.0:
+            lobe *= scale
+        return 1.0, lobe
+
+    to_params, coefficients = plain_coefficients(("kd", "ks"))
+    return LinearForm(names=("kd", "ks"), replaces=("kd", "ks"), lower=(KD.lower, ks.lower),
+                      upper=(KD.upper, ks.upper), q=q, inverse=inverse,
+                      h=np.column_stack([geom.diffuse_basis[:, 0], geom.mask_f]), shapes=shapes,
+                      to_params=to_params, coefficients=coefficients)
+
+
 def lobe_geometry(geom: Geometry) -> LobeGeometry:
     """geom itself if it is a LobeGeometry, else one built on the same directions."""
     return geom if isinstance(geom, LobeGeometry) else LobeGeometry(geom.wi, geom.wo)
@@ -193,6 +233,10 @@ class _Phong(Model):
         g = lobe_geometry(geom)
         lobe, scale = self._lobe(params, g)
         return {"kd": g.diffuse_basis, "ks": (lobe * scale)[:, None]}
+
+    def linear_form(self, geom: Geometry) -> LinearForm:
+        g = lobe_geometry(geom)
+        return lobe_form(g, g.base_r, 2 if self.normalized else None, self.param("ks"))
 
     def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
         """Same values as the base class from :meth:`lobes`, without (N, C) temporaries."""

@@ -1,10 +1,17 @@
 """Posterior intervals: calibration on synthetic data with known truth, reproducibility.
 
-Calibration (Cook, Gelman & Rubin 2006 style coverage check): 100 synthetic data sets per
+Calibration (Cook, Gelman & Rubin 2006 style coverage check): 200 synthetic data sets per
 model, 150 samples each, normal noise on f cos(theta_i) as the likelihood assumes
 (:mod:`brdfdb.fit.synthetic`); the 68% interval (16-84th percentile) must contain the truth in
-58-78% of sets and the 95% interval (2.5-97.5th) in 89-99%, for every parameter. Binomial
-spread at 100 sets is about 4.7 and 2.2 percentage points, so these bands are about 2 sigma.
+58-78% of sets and the 95% interval (2.5-97.5th) in 89-99%, for every parameter.
+
+Why 200 sets: at 100 sets the binomial spread is 4.7 and 2.2 percentage points, so the bands
+were about 2 sigma, and with 9 parameters x 2 levels a chance failure somewhere was likely.
+It happened: Blinn-Phong's kd covered 57% in sets 0-99. Run on 400 sets, the same setup gave
+63.5% +- 2.4% (blocks of 100: 57, 71, 56, 70%) and 93.8% +- 1.2% at 95%, with ks and n at
+66.8/94.2% and 68.2/94.2%, and the independence move leaves its target invariant
+(tests/fit/test_linear_form.py): chance, not a miscalibration. At 200 sets the spread is 3.3
+and 1.5 points, so the unchanged bands are 3 sigma at 68% and 2.6 sigma at 95%.
 Seeds are fixed: the outcome is reproducible.
 """
 
@@ -19,7 +26,7 @@ from brdfdb.measurement import Channels
 from brdfdb.models import get_model
 
 ONE = Channels(names=("v",))
-SETS = 100
+SETS = 200
 SAMPLES = 150
 NOISE = 0.02
 CASES = {
