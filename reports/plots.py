@@ -179,7 +179,7 @@ def _radial_scale(ax, peak: float, log: bool, arrow_ti: float | None) -> None:
                                         arrowprops={"arrowstyle": "<-", "color": "#c00", "lw": 1})]
 
 
-def _coverage_mask(mat: Material, wi: FloatArray, wo: FloatArray) -> np.ndarray:
+def coverage_mask(mat: Material, wi: FloatArray, wo: FloatArray) -> np.ndarray:
     """True where the half/diff point is near a valid measured sample."""
     from scipy.spatial import cKDTree
 
@@ -204,7 +204,7 @@ def residual_maps(mat: Material, path: Path, n: int = 90) -> None:
     td = np.radians((np.arange(n) + 0.5) * 90.0 / n)
     TH, TD = np.meshgrid(th, td, indexing="xy")  # rows: theta_d, columns: theta_h
     wi, wo = from_half_diff(TH.ravel(), 0.0, TD.ravel(), np.pi / 2)
-    mask = _coverage_mask(mat, wi, wo)
+    mask = coverage_mask(mat, wi, wo)
     meas = luminance(mat.measured(wi, wo), None)
     peak = max(float(meas[mask].max()) if mask.any() else 0.0, 1e-12)
     panels = 1 + len(mat.fits)

@@ -29,6 +29,8 @@ IRRADIANCE = np.pi
 WHITE = 4.0
 #: Grey of the PNG background (sRGB 8-bit).
 BACKGROUND = 40
+#: Colour of sphere pixels whose directions the measurement does not cover (sRGB 8-bit).
+NO_DATA = (70, 70, 110)
 
 
 def sphere_geometry(size: int = SIZE) -> tuple[np.ndarray, FloatArray, FloatArray]:
@@ -68,15 +70,31 @@ def exposure_for(reference: FloatArray) -> float:
     return 1.0 / p99 if p99 > 0 else 1.0
 
 
-def tone_map(img: FloatArray, exposure: float) -> np.ndarray:
+def covered_pixels(covered: Callable[[FloatArray, FloatArray], np.ndarray], size: int = SIZE) -> np.ndarray:
+    """(size, size) bool: sphere pixels whose (wi, wo) ``covered`` accepts (lit or not)."""
+    mask, wi, wo = sphere_geometry(size)
+    out = np.zeros((size, size), dtype=bool)
+    out[mask] = covered(wi, wo) | (wi[:, 2] <= 0)  # unlit pixels are black whatever the data
+    return out | ~mask
+
+
+def tone_map(img: FloatArray, exposure: float, no_data: np.ndarray | None = None) -> np.ndarray:
     """uint8 sRGB: exposure, Reinhard's extended curve (white WHITE), sRGB encoding; background grey."""
     c = np.clip(np.asarray(img, np.float64) * exposure, 0, None)
     mapped = np.clip(c * (1 + c / WHITE**2) / (1 + c), 0, 1)
     srgb = np.where(mapped <= 0.0031308, 12.92 * mapped, 1.055 * np.power(mapped, 1 / 2.4) - 0.055)
     out = (np.clip(srgb, 0, 1) * 255 + 0.5).astype(np.uint8)
-    empty = ~np.any(np.asarray(img) != 0, axis=-1)
-    out[empty] = BACKGROUND
+    _, sphere = sphere_mask(out.shape[0])
+    out[~sphere] = BACKGROUND
+    if no_data is not None:
+        out[no_data] = NO_DATA
     return out
+
+
+def sphere_mask(size: int) -> tuple[int, np.ndarray]:
+    c = (np.arange(size) + 0.5) / size * 2 - 1
+    x, y = np.meshgrid(c, -c)
+    return size, x * x + y * y < 1.0
 
 
 def difference(a: FloatArray, b: FloatArray) -> FloatArray:

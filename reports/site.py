@@ -294,25 +294,32 @@ def _mcmc_text(mc: dict[str, Any]) -> str:
 def _renders(mat: Material, folder: Path, rel: str) -> list[dict[str, Any]]:
     """Lit spheres of the measurement and each fit, with differences; PNG shown, EXR linked."""
     all_bands = mat.measurement.channels.wavelengths_nm
+    no_data = ~renders.covered_pixels(lambda wi, wo: plots.coverage_mask(mat, wi, wo))
     measured = renders.render(lambda wi, wo: mat.measured(wi, wo))
+    measured[no_data] = 0.0
     exposure = renders.exposure_for(measured.reshape(-1, 3))
-    out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured, exposure, None)]
+    out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured, exposure, None,
+                         no_data)]
     for f in mat.fits:
         img = renders.render(lambda wi, wo, f=f: to_display_rgb(f.eval(wi, wo), f.bands, all_bands))
         ref = measured if f.bands is None else renders.render(
             lambda wi, wo, f=f: to_display_rgb(mat.measured(wi, wo, f.bands), f.bands, all_bands))
-        item = _write_render(folder, rel, str(f.id), f.title, img, exposure, renders.difference(img, ref))
+        diff = renders.difference(img, ref)
+        diff[no_data] = 0.0
+        item = _write_render(folder, rel, str(f.id), f.short, img, exposure, diff, no_data)
         out.append(item)
     return out
 
 
-def _write_render(folder: Path, rel: str, tag: str, title: str, img, exposure: float, diff) -> dict[str, Any]:
+def _write_render(folder: Path, rel: str, tag: str, title: str, img, exposure: float, diff,
+                  no_data) -> dict[str, Any]:
     renders.write_exr(folder / f"render-{tag}.exr", img)
-    renders.write_png(folder / f"render-{tag}.png", renders.tone_map(img, exposure))
+    renders.write_png(folder / f"render-{tag}.png",
+                      renders.tone_map(img, exposure, no_data if tag == "measured" else None))
     item = {"title": title, "png": f"{rel}render-{tag}.png", "exr": f"{rel}render-{tag}.exr",
             "diff_png": None, "diff_exr": None}
     if diff is not None:
         renders.write_exr(folder / f"diff-{tag}.exr", diff)
-        renders.write_png(folder / f"diff-{tag}.png", renders.tone_map(diff, exposure))
+        renders.write_png(folder / f"diff-{tag}.png", renders.tone_map(diff, exposure, no_data))
         item.update(diff_png=f"{rel}diff-{tag}.png", diff_exr=f"{rel}diff-{tag}.exr")
     return item
