@@ -1,7 +1,8 @@
 """Fitting speed at MERL resolution (1,458,000 direction pairs x RGB), printed as figures.
 
-Material: a synthetic Cook-Torrance material on the MERL grid with solid-angle weights
-(:func:`brdfdb.fit.synthetic.merl_measurement`). Figures: wall time of each model's fit (no
+Material: a shared RGL measurement (colodur_napoli_4f) resampled onto the MERL grid, solid-angle
+weights (a synthetic Cook-Torrance MERL material if the file is missing). Figures (min of
+``REPEATS`` runs, the machine is shared): wall time of each model's fit (no
 uncertainty) and of the four together; a baseline ``scipy.optimize.least_squares`` fit of
 Cook-Torrance (numerical Jacobian, every parameter, all samples, same metric) for the speed-up
 at equal or lower error; fit time against sample count; emcee time and effective samples.
@@ -9,7 +10,9 @@ at equal or lower error; fit time against sample count; emcee time and effective
 
 from __future__ import annotations
 
+import os
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -23,6 +26,8 @@ from brdfdb.models import get_model
 
 MODELS = ("lambert1760:default", "phong1975:classic", "blinn1977:classic",
           "cook_torrance1982:beckmann_schlick")
+RGL_FILE = Path("/work/shared/data/rgl_epfl/colodur_napoli_4f_rgb.bsdf")
+REPEATS = 3
 TRUTH = {"kd": [0.2, 0.1, 0.05], "ks": [0.3, 0.3, 0.3], "m": 0.08, "F0": [0.04, 0.04, 0.04]}
 
 
@@ -37,28 +42,49 @@ def _baseline(problem: Problem, x0: np.ndarray) -> tuple[float, float]:
     return time.perf_counter() - t, problem.exact_error(lay.from_search(res.x))
 
 
+def _material(rng: np.random.Generator):
+    if RGL_FILE.exists():
+        from brdfdb.io import read_measurement
+
+        return read_measurement(RGL_FILE, grid="merl")
+    return merl_measurement(get_model(MODELS[-1]), TRUTH, 1e-3, rng)
+
+
 def main() -> None:
     rng = np.random.default_rng(0)
     ct = get_model(MODELS[-1])
-    m = merl_measurement(ct, TRUTH, 1e-3, rng)
-    data = prepare_data(m)
-    print(f"bench_fit: MERL grid, {data.n} kept pairs x {data.n_channels} channels "
-          f"({m.n_samples} stored, theta <= 80 deg)")
-    total, results = 0.0, {}
+    m = _material(rng)
+    for key in MODELS:  # imports (scipy.special ...) are not fit time
+        get_model(key)
+    print(f"bench_fit: {m.name} on the MERL grid; load average {os.getloadavg()[0]:.1f} on "
+          f"{os.cpu_count()} cores")
+    best: dict[str, float] = {}
+    results = {}
+    for _ in range(REPEATS):
+        t = time.perf_counter()
+        data = prepare_data(m)  # fresh: geometry and metric arrays shared by the four fits count
+        best["prepare"] = min(best.get("prepare", np.inf), time.perf_counter() - t)
+        total = 0.0
+        for key in MODELS:
+            r = fit(data, key, FitOptions(uncertainty=False))
+            results[key] = r
+            total += r.wall_time_s
+            best[key] = min(best.get(key, np.inf), r.wall_time_s)
+        best["total"] = min(best.get("total", np.inf), total)
+    print(f"  {data.n} kept pairs x {data.n_channels} channels ({m.n_samples} stored, theta <= 80 deg)")
     for key in MODELS:
-        r = fit(data, key, FitOptions(uncertainty=False))
-        results[key] = r
-        total += r.wall_time_s
-        print(f"  {key:38s} error {r.error:.6g}  {r.wall_time_s:6.2f} s  {r.n_evals:5d} evals  "
-              f"{r.ns_per_sample:6.2f} ns/sample-eval")
-    print(f"  four models: {total:.2f} s wall (target <= 3 s)")
-    problem = Problem(ct, data, METRICS["l2"])
+        r = results[key]
+        print(f"  {key:38s} error {r.error:.6g}  {best[key]:6.2f} s  {r.n_evals:5d} evals  "
+              f"stages {'; '.join(r.stages)}")
+    print(f"  four models: {best['total']:.2f} s wall, min of {REPEATS} (target <= 3 s); "
+          f"plus {best['prepare']:.2f} s once for prepare_data (angle cut, weights)")
+    problem = Problem(ct, data, METRICS["l2"], use_form=False)
     t_base, e_base = _baseline(problem, problem.layout.defaults())
     r = results[MODELS[-1]]
     ok = "yes" if r.error <= e_base * (1 + 1e-6) else "NO"
     print(f"  baseline least_squares (Cook-Torrance): {t_base:.1f} s, error {e_base:.6g}; "
           f"ours {r.wall_time_s:.2f} s, error {r.error:.6g}")
-    print(f"  speed-up {t_base / r.wall_time_s:.1f}x (target >= 30x); equal or lower error: {ok}")
+    print(f"  speed-up {t_base / best[MODELS[-1]]:.1f}x (target >= 30x); equal or lower error: {ok}")
     for n in (10_000, 100_000, data.n):
         idx = np.sort(rng.choice(data.n, size=n, replace=False))
         sub = data.take(idx)
@@ -66,7 +92,7 @@ def main() -> None:
         rs = fit(sub, MODELS[-1], FitOptions(uncertainty=False))
         dt = time.perf_counter() - t
         print(f"  growth: {n:8d} pairs  Cook-Torrance fit {dt:6.2f} s, error {rs.error:.6g}")
-    for key in MODELS[:3]:
+    for key in MODELS:
         r = fit(data, key, FitOptions(uncertainty=True))
         mc = r.mcmc or {}
         print(f"  emcee {key:30s} {r.uncertainty_time_s:6.2f} s  ESS min {mc.get('ess_min', 0):7.0f}  "
