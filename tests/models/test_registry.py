@@ -62,6 +62,14 @@ def test_name_resolves_to_first_variant() -> None:
 
 
 def test_unknown_model_names_the_known_ones() -> None:
-    with pytest.raises(BrdfdbError, match=r"unknown model 'phong'; known models: .*phong1975:classic") as exc:
-        get_model("phong")
+    with pytest.raises(BrdfdbError, match=r"unknown model 'phong2'; known models: .*phong1975:classic") as exc:
+        get_model("phong2")
     assert "\n" not in str(exc.value)
+
+
+def test_aliases_resolve_to_registered_keys() -> None:
+    from brdfdb.models import ALIASES
+
+    for alias, key in ALIASES.items():
+        assert get_model(alias).key == key
+        assert get_model(alias.upper()).key == key  # users type them in any case
