@@ -21,13 +21,7 @@ from brdfdb.fit.fitter import FitOptions, fit
 from brdfdb.fit.result import FitResult
 from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, select_model
 
-#: Short model names accepted by ``--models``; any registry key ("name:variant") works too.
-MODEL_ALIASES = {
-    "lambert": "lambert1760:default",
-    "phong": "phong1975:classic",
-    "blinn-phong": "blinn1977:classic",
-    "cook-torrance": "cook_torrance1982:beckmann_schlick",
-}
+#: The registry's aliases (brdfdb.models.ALIASES) or keys ("name:variant") are accepted.
 DEFAULT_MODELS = "lambert,phong,blinn-phong,cook-torrance"
 
 
@@ -38,7 +32,7 @@ def resolve_models(text: str) -> list[str]:
     keys = []
     for item in (t.strip() for t in text.split(",")):
         if item:
-            keys.append(get_model(MODEL_ALIASES.get(item, item)).key)
+            keys.append(get_model(item).key)
     if not keys:
         raise BrdfdbError("--models: no model given")
     return keys
