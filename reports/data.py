@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from brdfdb.errors import BrdfdbError
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
@@ -203,7 +204,7 @@ def load_material(store: Store, name: str) -> Material:
     for rec in store.fits(name):
         try:
             model = get_model(rec["model"])
-        except Exception:  # a model removed from the registry: nothing to evaluate
+        except BrdfdbError:  # a model removed from the registry: nothing to evaluate
             continue
         arrays = store.fit_arrays(int(rec["id"]))
         fits.append(FitView(id=int(rec["id"]), record=rec, model=model,
