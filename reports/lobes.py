@@ -3,7 +3,8 @@
 A lobe at incidence theta_i is the surface r(wo) * wo over the outgoing hemisphere, with r the
 BRDF f (sr^-1) or f cos(theta_o), scaled so that the measured lobe's peak has radius 1 (the
 page states the peak). The measured lobe (the empirical model) is an opaque surface; each fit is
-a wireframe, coloured by its value (log10 f) or by its residual f_fit - f_measured (sr^-1).
+a wireframe in its own colour or coloured by its value (log10 f). In residual mode the fits are
+surfaces coloured by log2(f_fit / f_measured) and the measurement is a grey wireframe.
 
 The interactive view is one vtk.js scene serialised from the pyvista plotter (trame-vtk's exporter)
 holding every (incidence, radius mode, colouring, model) actor; the page's script shows one
@@ -31,6 +32,10 @@ from brdfdb.safemath import FloatArray
 N_THETA, N_PHI = 20, 48
 #: Decades of value shown by the log10 colouring below the measured peak.
 VALUE_DECADES = 3.0
+#: Residual colouring: log2(fit / measured), both floored at this share of the measured peak (so
+#: that zeros compare), over +-RESIDUAL_LOG2 (a factor 4), as the page's residual map.
+RATIO_FLOOR_REL = 1e-3
+RESIDUAL_LOG2 = 2.0
 #: Radius modes and colourings the page can select.
 RADIUS_MODES = ("f", "fcos")
 #: "model": fits in their own colour (measured by value), "value": all by log10 f, "residual": fits by
@@ -50,7 +55,7 @@ class Lobe:
     radius: str
     points: FloatArray  # (N_THETA * N_PHI, 3)
     value: FloatArray  # f or f cos, luminance, sr^-1
-    residual: FloatArray | None = None  # fit - measured, sr^-1
+    residual: FloatArray | None = None  # log2(fit / measured)
 
 
 @dataclass
@@ -93,12 +98,12 @@ def compute_lobes(mat: Material) -> LobeSet:
             peak = float(ref.max()) if ref.max() > 0 else 1.0
             out.peaks[mode].append(peak)
             out.lobes.append(Lobe("measured", k, mode, wo * (ref / peak)[:, None], ref))
-            worst = 0.0
+            floor = RATIO_FLOOR_REL * peak
             for fid, (val, meas) in fitted.items():
-                v, r = val * w, (val - meas) * w
-                worst = max(worst, float(np.percentile(np.abs(r), 99)))
+                v = val * w
+                r = np.log2((v + floor) / (meas * w + floor))
                 out.lobes.append(Lobe(str(fid), k, mode, wo * (v / peak)[:, None], v, r))
-            out.residual_range[mode].append(worst if worst > 0 else peak * 1e-3)
+            out.residual_range[mode].append(RESIDUAL_LOG2)
     return out
 
 
@@ -184,7 +189,9 @@ def build_scene(mat: Material, lobes: LobeSet) -> tuple[bytes, list[dict]]:
         mesh = _mesh(lobe)
         for colouring in COLOURINGS:
             mesh.point_data["rgb"] = _colour_rgb(lobe, colouring, peak, rr, colours.get(lobe.model, ""))
-            style = {} if lobe.model == "measured" else {"style": "wireframe", "line_width": 2}
+            # the colour carries the message: in residual mode fits are surfaces, the measurement lines
+            wire = (lobe.model == "measured") == (colouring == "residual")
+            style = {"style": "wireframe", "line_width": 2} if wire else {}
             a = plotter.add_mesh(mesh.copy(), scalars="rgb", rgb=True, smooth_shading=True, **style)
             entries.append((a, {"kind": "lobe", "inc": lobe.incidence, "model": lobe.model,
                                 "radius": lobe.radius, "colour": colouring}))

@@ -84,8 +84,8 @@
     if (st.colour === "residual") {
       const r = info.residual[st.radius][st.inc];
       grad = info.gradients.residual;
-      labels = [`−${fmt(r)}`, "0", `+${fmt(r)}`];
-      caption = `fit − measured, ${what} (sr⁻¹); measured lobe grey`;
+      labels = [`−${r} (${2 ** -r}×)`, "0 (equal)", `+${r} (${2 ** r}×)`];
+      caption = `log2(fit / measured) of ${what}; red: fit too bright, blue: too dark; measured grey lines`;
     } else {
       grad = info.gradients.value;
       labels = [fmt(peak * 10 ** -info.decades), fmt(peak * 10 ** (-info.decades / 2)), fmt(peak)];
@@ -131,16 +131,25 @@
   }
   lobes.apply = apply;
 
-  /* "#only-lobes" shows the 3D section alone (for screenshots and small screens); "&toggle=ID"
-     then clicks that model's checkbox once the scene is loaded, as a user would. */
+  /* "#only-lobes" shows the 3D section alone (for screenshots and small screens); once the scene
+     is loaded, "&inc=K", "&radius=f|fcos", "&colour=model|value|residual" pick those settings and
+     "&toggle=ID" clicks that model's check box, as a user would. */
   function hashOptions() {
     const parts = location.hash.replace(/^#/, "").split("&");
-    const opts = { only: parts.includes("only-lobes"), toggle: [] };
-    parts.forEach((p) => { if (p.startsWith("toggle=")) opts.toggle.push(decodeURIComponent(p.slice(7))); });
+    const opts = { only: parts.includes("only-lobes"), toggle: [], set: [] };
+    parts.forEach((p) => {
+      const [key, value] = p.split("=").map(decodeURIComponent);
+      if (key === "toggle") opts.toggle.push(value);
+      else if (["inc", "radius", "colour"].includes(key)) opts.set.push([key, value]);
+    });
     return opts;
   }
 
   function hashToggles() {
+    hashOptions().set.forEach(([key, value]) => {
+      const radio = $$(`#lobe-controls input[name=${key}]`).find((i) => i.value === value);
+      if (radio) radio.click();
+    });
     hashOptions().toggle.forEach((id) => {
       const box = $$("#lobe-controls input[name=model]").find((i) => i.value === id);
       if (box) box.click();
