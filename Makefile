@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 DEMO_DIR := demo
 DEMO_STORE := $(DEMO_DIR)/brdfdb.sqlite
 
-.PHONY: install demo test bench lint samples clean
+.PHONY: install demo test bench lint samples clean fuzz
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -30,6 +30,11 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/ruff check brdfdb cli reports tests bench samples
 	$(BIN)/python -m pytest -q
+
+# The long reader fuzz run (make test runs 2,000 inputs per reader); FUZZ_INPUTS per reader.
+FUZZ_INPUTS ?= 50000
+fuzz: $(STAMP)
+	$(BIN)/python -m tests.reliability.fuzz_long --inputs $(FUZZ_INPUTS)
 
 bench: $(STAMP)
 	$(BIN)/python -m bench
