@@ -204,17 +204,9 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
     fits = mat.fits
     models = [{"id": str(f.id), "title": f.title, "short": f.short, "key": f.key, "colour": plots.colour(k)}
               for k, f in enumerate(fits)]
-    lobe_set = lobes.compute_lobes(mat)
-    scene, manifest = lobes.build_scene(mat, lobe_set)
     shown = [str(f.id) for f in _static_fits(mat)]
-    lobes.render_png(mat, lobe_set, folder / "lobes.png", shown)
-    plots.coverage(mat, folder / "coverage.png")
-    plots.polar_cuts(mat, folder / "polar-log.png", folder / "polar-lin.png")
-    plots.residual_maps(mat, folder / "residual.png")
+    lobe_set, scene, manifest = _write_figures(mat, folder, shown)
     has_fits = bool(fits)
-    if has_fits:
-        plots.convergence(fits, folder / "convergence.png")
-        plots.error_vs_cost(fits, folder / "cost.png", RANK_METRIC)
     best, (kept, why) = mat.best, mat.kept
     return {
         "mat": mat, "s": mat.summary, "channels": _channels_text(mat.summary), "rel": rel,
@@ -231,6 +223,20 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
         "renders": _renders(mat, folder, rel), "kept": kept, "kept_why": why, "best": best,
         "rank_metric": RANK_METRIC, "version": __version__,
     }
+
+
+def _write_figures(mat: Material, folder: Path, shown: list[str]) -> tuple[lobes.LobeSet, bytes, list[dict]]:
+    """Every figure file of a page; returns the lobes and the 3D scene the page embeds."""
+    lobe_set = lobes.compute_lobes(mat)
+    scene, manifest = lobes.build_scene(mat, lobe_set)
+    lobes.render_png(mat, lobe_set, folder / "lobes.png", shown)
+    plots.coverage(mat, folder / "coverage.png")
+    plots.polar_cuts(mat, folder / "polar-log.png", folder / "polar-lin.png")
+    plots.residual_maps(mat, folder / "residual.png")
+    if mat.fits:
+        plots.convergence(mat.fits, folder / "convergence.png")
+        plots.error_vs_cost(mat.fits, folder / "cost.png", RANK_METRIC)
+    return lobe_set, scene, manifest
 
 
 def _static_fits(mat: Material) -> list:
