@@ -150,7 +150,10 @@ def _camera(plotter) -> None:
 
 def _plotter(**kwargs):
     import pyvista as pv
+    from vtkmodules.vtkCommonCore import vtkLogger
 
+    # without a display VTK says "bad X server connection" and renders off-screen anyway
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_ERROR)
     pv.OFF_SCREEN = True
     return pv.Plotter(off_screen=True, **kwargs)
 
