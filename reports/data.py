@@ -51,14 +51,22 @@ class FitView:
 
     @property
     def title(self) -> str:
-        return f"{self.model.title}"
+        return f"{self.model.title}{self._on_bands()}"
 
     @property
     def short(self) -> str:
         """A label that fits a legend: the title's head and the variant, e.g. ``Phong classic``."""
         head = self.model.title.split(" (")[0]
         variant = self.model.variant
-        return head if variant in ("default", "") else f"{head} {variant.replace('_', ' ')}"
+        label = head if variant in ("default", "") else f"{head} {variant.replace('_', ' ')}"
+        return label + self._on_bands()
+
+    def _on_bands(self) -> str:
+        """'' for colour fits; the bands of a --bands fit, which is not comparable with a colour one."""
+        b = self.bands
+        if not b:
+            return ""
+        return f" @{b[0]:g} nm" if len(b) == 1 else f" @{len(b)} bands"
 
     @property
     def bands(self) -> tuple[float, ...] | None:

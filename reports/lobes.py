@@ -42,7 +42,8 @@ RADIUS_MODES = ("f", "fcos")
 #: f_fit - f_measured (measured grey).
 COLOURINGS = ("model", "value", "residual")
 #: Colours of the static PNG's model wireframes (the page uses the same order).
-MODEL_COLOURS = ("#e6550d", "#3182bd", "#31a354", "#756bb1", "#d6616b", "#636363")
+MODEL_COLOURS = ("#e6550d", "#3182bd", "#31a354", "#756bb1", "#d6616b", "#636363", "#8c564b", "#e377c2",
+                 "#bcbd22", "#17becf")
 MEASURED_GREY = (0.78, 0.78, 0.78)
 
 
