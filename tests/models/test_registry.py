@@ -62,7 +62,8 @@ def test_name_resolves_to_first_variant() -> None:
 
 
 def test_unknown_model_names_the_known_ones() -> None:
-    with pytest.raises(BrdfdbError, match=r"unknown model 'phong2'; known models: .*phong1975:classic") as exc:
+    expect = r"unknown model 'phong2'; known models: .*phong1975:classic"
+    with pytest.raises(BrdfdbError, match=expect) as exc:
         get_model("phong2")
     assert "\n" not in str(exc.value)
 
