@@ -210,7 +210,7 @@ def residual_maps(mat: Material, path: Path, n: int = 90) -> None:
     panels = 1 + len(mat.fits)
     cols = min(panels, 3)
     rows = -(-panels // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.3 * cols, 3.0 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.8 * cols, 3.0 * rows), squeeze=False)
     ext = (0, 90, 0, 90)
     img = np.where(mask, np.log10(np.maximum(meas, peak * 1e-4)), np.nan).reshape(n, n)
     ax = axes[0, 0]
@@ -229,9 +229,10 @@ def residual_maps(mat: Material, path: Path, n: int = 90) -> None:
         ax.set_title(f.short, color=colour(k))
     for k in range(panels, rows * cols):
         axes[k // cols, k % cols].axis("off")
-    for ax in axes.ravel()[:panels]:
+    for k, ax in enumerate(axes.ravel()[:panels]):
         ax.set_xlabel("θh (degrees)")
-        ax.set_ylabel("θd (degrees)")
+        if k % cols == 0:  # one y label per row: beside a colour bar it would collide with its label
+            ax.set_ylabel("θd (degrees)")
         ax.set_facecolor("#eeeeee")
     fig.tight_layout()
     _save(fig, path)
