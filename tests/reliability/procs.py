@@ -17,8 +17,9 @@ KILLPOINT = Path(__file__).with_name("killpoint.py")
 #: Upper bound on one CLI run in these tests; reaching it is a hang, and fails the test.
 RUN_TIMEOUT_S = 300
 
-#: Volatile fields of a fit record: they differ between two runs of the same fit.
-VOLATILE = {"wall_time_s", "ns_per_sample", "uncertainty_time_s", "created_at", "versions", "id"}
+#: Volatile fields of a fit record: they differ between two runs of the same fit (and so does
+#: any field ending in ``_s``, a duration in seconds).
+VOLATILE = {"ns_per_sample", "created_at", "versions", "id"}
 
 
 def env() -> dict[str, str]:
@@ -113,5 +114,5 @@ def fit_records(path: Path) -> dict[tuple[str, str], dict]:
     out = {}
     for name, model, record in rows:
         rec = json.loads(record)
-        out[(name, model)] = {k: v for k, v in rec.items() if k not in VOLATILE}
+        out[(name, model)] = {k: v for k, v in rec.items() if k not in VOLATILE and not k.endswith("_s")}
     return out
