@@ -10,6 +10,7 @@ from typing import Any
 
 import click
 from rich.console import Console
+from rich.markup import escape
 
 DEFAULT_STORE = "brdfdb.sqlite"
 STORE_ENV = "BRDFDB_STORE"
@@ -43,7 +44,11 @@ def print_json(obj: Any) -> None:
     click.echo(json.dumps(obj, indent=2, default=str))
 
 
+def printable(text: object) -> str:
+    """Text with control characters (terminal escape sequences) shown as \\xNN, never sent."""
+    return "".join(ch if ch.isprintable() or ch == " " else f"\\x{ord(ch):02x}" for ch in str(text))
+
+
 def safe_text(text: object) -> str:
-    """Text for the terminal: control characters (escape sequences) shown as \\xNN, never sent."""
-    s = str(text)
-    return "".join(ch if ch.isprintable() or ch == " " else f"\\x{ord(ch):02x}" for ch in s)
+    """User data for rich output: :func:`printable`, and rich markup shown literally (``[red]``)."""
+    return escape(printable(text))

@@ -53,10 +53,10 @@ def _report_ingest(progress: Progress, path: Path, outcome, n: int, masked: int,
     name = safe_text(outcome.name)
     if outcome.status == "duplicate":
         progress.console.print(f"{safe_text(path)}: same bytes already stored as "
-                               f"{safe_text(outcome.existing_name)!r}; skipped")
+                               f"'{safe_text(outcome.existing_name)}'; skipped")
         return
     masked_note = f", {masked} masked values" if masked else ""
-    progress.console.print(f"{outcome.status} {name!r}: {n} samples, {channels}{masked_note}")
+    progress.console.print(f"{outcome.status} '{name}': {n} samples, {channels}{masked_note}")
 
 
 def _progress() -> Progress:
@@ -139,7 +139,7 @@ def rm(names: tuple[str, ...], store_path: str | None) -> None:
     with Store(resolve_store_path(store_path)) as store:
         for name in names:
             store.remove(name)
-            console.print(f"removed {safe_text(name)!r}")
+            console.print(f"removed '{safe_text(name)}'")
 
 
 @click.command()

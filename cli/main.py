@@ -8,6 +8,7 @@ import sys
 import click
 
 from brdfdb import __version__
+from brdfdb.cli.common import printable
 from brdfdb.errors import BrdfdbError
 
 #: Modules in brdfdb.cli that each define ``register(group)``.
@@ -31,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         status = cli.main(args=argv, prog_name="brdfdb", standalone_mode=False)
     except BrdfdbError as exc:
-        click.echo(f"brdfdb: {' '.join(str(exc).split())}", err=True)
+        click.echo(f"brdfdb: {printable(' '.join(str(exc).split()))}", err=True)
         return 1
     except click.exceptions.Abort:
         click.echo("brdfdb: aborted", err=True)

@@ -142,14 +142,7 @@ def test_cli_output_in_a_terminal_is_escaped(hostile_store, command):
     _no_payload(out)
 
 
-MARKUP_BUG = ("cli/common.py safe_text does not escape rich markup: a name like '[/]' crashes ls/show/rm "
-              "and '[red]x[/red]' is rendered as markup (fix: rich.markup.escape in safe_text)")
-ECHO_BUG = ("cli/main.py prints BrdfdbError messages with click.echo unescaped: a file or store path "
-            "holding escape sequences reaches the terminal (fix: escape control characters in main)")
-
-
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=MARKUP_BUG)
 @pytest.mark.parametrize("name", MARKUP_NAMES)
 def test_rich_markup_in_names_is_shown_literally(tmp_path, name):
     path = tmp_path / "m.sqlite"
@@ -161,7 +154,6 @@ def test_rich_markup_in_names_is_shown_literally(tmp_path, name):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=ECHO_BUG)
 @pytest.mark.parametrize("payload", ["\x1b[2J", "\x1b]0;pwned\x07"])
 def test_error_messages_in_a_terminal_are_escaped(tmp_path, payload):
     missing = tmp_path / f"{payload}.astm"
