@@ -54,8 +54,10 @@ SAMPLES = (
     Sample("blue_plastic.astm", "astm", "blinn1977:normalized",
            {"kd": _smooth_spectrum(460, 40, 0.05, 0.55), "ks": [0.04] * len(WAVELENGTHS), "n": 180.0},
            Channels.spectral(WAVELENGTHS), "Blue plastic (synthetic, spectral, Blinn-Phong)"),
+    # ks 1/4: the published Cook-Torrance D integrates to pi, so its specular term is 4 times the
+    # energy-normalised (Walter 2007) one; 1/4 makes the lacquer's coat physically plausible
     Sample("red_lacquer.csv", "csv", "cook_torrance1982:beckmann_schlick",
-           {"kd": [0.35, 0.04, 0.03], "ks": [1.0, 1.0, 1.0], "m": 0.12, "F0": [0.04, 0.04, 0.04]},
+           {"kd": [0.35, 0.04, 0.03], "ks": [0.25, 0.25, 0.25], "m": 0.12, "F0": [0.04, 0.04, 0.04]},
            Channels.rgb(), "Red lacquer (synthetic, Cook-Torrance, Beckmann D, Schlick F)"),
     # gold's complex index at about 650, 550 and 450 nm (Johnson & Christy 1972)
     Sample("rough_gold.binary", "merl", "walter2007:ggx_conductor",
