@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import above_horizon, directions_to_angles, normalize, spherical_to_vector
 from brdfdb.grids import merl_directions, merl_solid_angle_weights
-from brdfdb.measurement import Channels, Measurement, SourceInfo, mask_invalid
+from brdfdb.measurement import BRDF_COS_CONVERTED, Channels, Measurement, SourceInfo, mask_invalid
 from brdfdb.safemath import FloatArray, safe_asin, safe_div
 
 FORMAT = "rgl"
@@ -541,7 +541,8 @@ def read(data: bytes, source: str, grid: str = "native", **options: object) -> M
         valid=valid,
         channels=Channels.rgb(),
         source=SourceInfo(file_name=Path(source).name, format=FORMAT, angle_unit="radians",
-                          angle_unit_stated=True),
+                          angle_unit_stated=True,
+                          value_semantics=BRDF_COS_CONVERTED),  # the file holds f cos(theta_o)
         metadata=metadata,
         description=material.description,
         grid=grid,

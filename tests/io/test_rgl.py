@@ -301,3 +301,11 @@ def test_duplicate_field(good_file: bytes) -> None:
 def test_read_error_names_the_file(good_file: bytes) -> None:
     with pytest.raises(FormatError, match=r"^/some/dir/x\.bsdf: byte 0: not an RGL tensor file"):
         rgl.read(b"not a tensor file at all", "/some/dir/x.bsdf")
+
+
+def test_values_are_recorded_as_converted_from_brdf_cos(shared_data):
+    """The tensor holds f cos(theta_o) (powitacq_rgb); the stored values are f, and the record says so."""
+    from brdfdb.measurement import BRDF_COS_CONVERTED
+
+    m = rgl.read((shared_data / "rgl_epfl" / "paper_white_rgb.bsdf").read_bytes(), "paper_white_rgb.bsdf")
+    assert m.source.value_semantics == BRDF_COS_CONVERTED
