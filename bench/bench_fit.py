@@ -6,6 +6,10 @@ weights (a synthetic Cook-Torrance MERL material if the file is missing). Figure
 uncertainty) and of the four together; a baseline ``scipy.optimize.least_squares`` fit of
 Cook-Torrance (numerical Jacobian, every parameter, all samples, same metric) for the speed-up
 at equal or lower error; fit time against sample count; emcee time and effective samples.
+
+The fitter runs its BLAS single-threaded (:mod:`brdfdb.fit.threads`). The baseline runs as a
+typical user would run it, with numpy's default BLAS threads; it is also timed single-threaded,
+so that the ratio does not rest on OpenBLAS's thread contention on this shared machine.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from brdfdb.fit.data import prepare_data
 from brdfdb.fit.metrics import METRICS
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.synthetic import merl_measurement
+from brdfdb.fit.threads import blas_threads, single_threaded_blas
 from brdfdb.models import get_model
 
 MODELS = ("lambert1760:default", "phong1975:classic", "blinn1977:classic",
@@ -57,7 +62,7 @@ def main() -> None:
     for key in MODELS:  # imports (scipy.special ...) are not fit time
         get_model(key)
     print(f"bench_fit: {m.name} on the MERL grid; load average {os.getloadavg()[0]:.1f} on "
-          f"{os.cpu_count()} cores")
+          f"{os.cpu_count()} cores; OpenBLAS threads {blas_threads()} (the fitter uses 1)")
     best: dict[str, float] = {}
     results = {}
     for _ in range(REPEATS):
@@ -75,23 +80,25 @@ def main() -> None:
     for key in MODELS:
         r = results[key]
         print(f"  {key:38s} error {r.error:.6g}  {best[key]:6.2f} s  {r.n_evals:5d} evals  "
-              f"stages {'; '.join(r.stages)}")
+              f"eval {r.ns_per_sample:5.0f} ns/pair  stages {'; '.join(r.stages)}")
     print(f"  four models: {best['total']:.2f} s wall, min of {REPEATS} (target <= 3 s); "
           f"plus {best['prepare']:.2f} s once for prepare_data (angle cut, weights)")
     problem = Problem(ct, data, METRICS["l2"], use_form=False)
     t_base, e_base = _baseline(problem, problem.layout.defaults())
+    with single_threaded_blas():
+        t_base1, e_base1 = _baseline(problem, problem.layout.defaults())
     r = results[MODELS[-1]]
-    ok = "yes" if r.error <= e_base * (1 + 1e-6) else "NO"
-    print(f"  baseline least_squares (Cook-Torrance): {t_base:.1f} s, error {e_base:.6g}; "
-          f"ours {r.wall_time_s:.2f} s, error {r.error:.6g}")
-    print(f"  speed-up {t_base / best[MODELS[-1]]:.1f}x (target >= 30x); equal or lower error: {ok}")
+    ok = "yes" if r.error <= min(e_base, e_base1) * (1 + 1e-6) else "NO"
+    print(f"  baseline least_squares (Cook-Torrance): {t_base:.1f} s (default BLAS threads), "
+          f"{t_base1:.1f} s (1 thread); errors {e_base:.6g}, {e_base1:.6g}; ours {best[MODELS[-1]]:.2f} s, "
+          f"error {r.error:.6g}")
+    print(f"  speed-up {t_base / best[MODELS[-1]]:.1f}x (default threads), {t_base1 / best[MODELS[-1]]:.1f}x "
+          f"(1 thread) (target >= 30x); equal or lower error: {ok}")
     for n in (10_000, 100_000, data.n):
         idx = np.sort(rng.choice(data.n, size=n, replace=False))
         sub = data.take(idx)
-        t = time.perf_counter()
         rs = fit(sub, MODELS[-1], FitOptions(uncertainty=False))
-        dt = time.perf_counter() - t
-        print(f"  growth: {n:8d} pairs  Cook-Torrance fit {dt:6.2f} s, error {rs.error:.6g}")
+        print(f"  growth: {n:8d} pairs  Cook-Torrance fit {rs.wall_time_s:6.2f} s, error {rs.error:.6g}")
     for key in MODELS:
         r = fit(data, key, FitOptions(uncertainty=True))
         mc = r.mcmc or {}

@@ -9,7 +9,9 @@ skipped unless ``refit``.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -41,7 +43,8 @@ def resolve_models(text: str) -> list[str]:
 @dataclass(frozen=True)
 class Job:
     material: str
-    models: tuple[str, ...]
+    models: tuple[str, ...]  # to fit
+    reuse: tuple[str, ...] = ()  # fitted already (same run): taken from the store for --select
 
 
 @dataclass
@@ -62,31 +65,65 @@ def summary_row(material: str, record: dict[str, Any], fit_id: int) -> dict[str,
 
 def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
             tolerance: float) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
-    """Worker: fit one material with the job's models and save each fit; returns summary rows."""
+    """Worker: fit one material with the job's models, saving each fit as soon as it is done (an
+    interrupt loses only the fit in flight); returns the summary rows and the selection.
+
+    The data is prepared once for all the job's models (angle cut, weights, colour conversion,
+    and the geometry the models share). Under ``select`` the choice is made over the new fits and
+    the material's earlier fits of the same run (``job.reuse``), and written into every record.
+    """
+    from brdfdb.fit.data import prepare_data
     from brdfdb.store import Store
 
     with Store(store_path) as store:
         m = store.load(job.material)
-        results = [fit(m, key, options) for key in job.models]
-        selection = None
-        if select:
-            selection = select_model([Candidate(r.model, r.error, len(r.estimates),
-                                                r.n_samples * len(r.channels) - r.n_masked)
-                                      for r in results], tolerance)
+        t = time.perf_counter()
+        data = prepare_data(m, options.bands, options.max_theta_deg, options.weighting)
+        prepare_s = time.perf_counter() - t
+        saved: list[tuple[dict[str, Any], int, dict[str, Any] | None]] = []  # record, id, arrays
         rows = []
-        for r in results:
-            record = _record(r, options, selection)
-            fit_id = store.save_fit(job.material, record, r.arrays(), replace=True)
+        for key in job.models:
+            r = fit(data, key, options)
+            r.prepare_s = prepare_s
+            record, arrays = _record(r, options), r.arrays()
+            fit_id = store.save_fit(job.material, record, arrays, replace=True)
+            saved.append((record, fit_id, arrays))
             rows.append(summary_row(job.material, record, fit_id))
+        if not select:
+            return rows, None
+        earlier = [f for f in store.fits(job.material) if f["model"] in job.reuse and _same_run(f, options)]
+        saved += [(f, int(f["id"]), None) for f in earlier]
+        selection = select_model([Candidate(rec["model"], rec["error"], len(rec["estimates"]),
+                                            rec["n_samples"] * len(rec["channels"]) - rec["n_masked"])
+                                  for rec, _, _ in saved], tolerance)
+        rows = []
+        for rec, fit_id, arrays in saved:
+            rec = {k: v for k, v in rec.items() if k != "id"}
+            rec["selection"] = dict(selection, selected=selection["chosen"] == rec["model"])
+            fit_id = store.save_fit(job.material, rec, store.fit_arrays(fit_id) if arrays is None else arrays,
+                                    replace=True)
+            rows.append(summary_row(job.material, rec, fit_id))
     return rows, selection
 
 
-def _record(r: FitResult, options: FitOptions, selection: dict[str, Any] | None) -> dict[str, Any]:
+def _record(r: FitResult, options: FitOptions) -> dict[str, Any]:
     rec = r.to_record()
     rec["bands_option"] = options.bands
-    if selection is not None:
-        rec["selection"] = dict(selection, selected=selection["chosen"] == r.model)
     return rec
+
+
+def _worker_init() -> None:
+    """Worker initialiser: Ctrl-C is the parent's to handle (it stops the workers), and the
+    imports every fit needs are done here, so that no fit's timing carries them."""
+    import importlib
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    # emcee (via uncertainty) and colour-science (spectral-to-RGB) take seconds to import
+    for name in ("brdfdb.fit.uncertainty", "brdfdb.models", "brdfdb.store", "colour"):
+        with contextlib.suppress(ImportError):
+            importlib.import_module(name)
 
 
 def plan(store_path: str, names: list[str], models: list[str], options: FitOptions, refit: bool,
@@ -104,7 +141,7 @@ def plan(store_path: str, names: list[str], models: list[str], options: FitOptio
             todo = [k for k in models if k not in done]
             skipped += [(name, k) for k in models if k in done]
             if select and todo:
-                jobs.append(Job(name, tuple(models)))
+                jobs.append(Job(name, tuple(todo), tuple(k for k in models if k in done)))
             else:
                 jobs += [Job(name, (k,)) for k in todo]
     return jobs, skipped
@@ -128,7 +165,7 @@ def run_batch(store_path: str | Path, names: list[str], models: list[str], optio
     if workers == 1:
         _run_serial(store_path, todo, options, select, tolerance, report, on_done)
         return report
-    pool = ProcessPoolExecutor(max_workers=workers)
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
     futures: dict[Future, Job] = {pool.submit(run_job, store_path, j, options, select, tolerance): j
                                   for j in todo}
     try:
@@ -141,10 +178,23 @@ def run_batch(store_path: str | Path, names: list[str], models: list[str], optio
                     on_done(futures[fut], len(todo))
     except KeyboardInterrupt:
         report.interrupted = True
-        pool.shutdown(wait=False, cancel_futures=True)
+        _stop_workers(pool)
         return report
     pool.shutdown()
     return report
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Cancel queued jobs and end the workers now: a fit in flight is lost whole (each fit is
+    saved in one transaction, so nothing half-written stays), every saved fit is kept."""
+    processes = list(getattr(pool, "_processes", {}).values())  # no public API for this
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(timeout=5)
 
 
 def _run_serial(store_path: str, todo: list[Job], options: FitOptions, select: bool, tolerance: float,

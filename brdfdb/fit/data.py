@@ -7,8 +7,9 @@ have unit weight and samples of a regular grid (MERL's) carry their solid-angle 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -61,6 +62,12 @@ class FitData:
         the same geometry class (Phong and Blinn-Phong) share its cached quantities."""
         geom = model.prepare(self.wi, self.wo)  # cheap: everything in it is computed lazily
         return self._cache.setdefault(("geometry", type(geom)), geom)
+
+    def cached(self, key: str, make: Callable[[], Any]) -> Any:
+        """make(), computed once per data set (quantities that do not depend on the model)."""
+        if key not in self._cache:
+            self._cache[key] = make()
+        return self._cache[key]
 
     @property
     def wv_norm(self) -> FloatArray:

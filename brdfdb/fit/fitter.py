@@ -10,7 +10,7 @@ import numpy as np
 
 from brdfdb.fit.data import DEFAULT_MAX_THETA_DEG, FitData, prepare_data
 from brdfdb.fit.diagnostics import bound_warnings, conditioning, data_warnings
-from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, get_metric
+from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, Metric, get_metric
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.optimize import (
     SUBSAMPLE_ABOVE,
@@ -22,6 +22,7 @@ from brdfdb.fit.optimize import (
     search_shape,
 )
 from brdfdb.fit.result import FitResult, ParamEstimate
+from brdfdb.fit.threads import single_threaded_blas
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
@@ -32,6 +33,9 @@ from brdfdb.safemath import FloatArray
 GROUPED_EXACT_MAX = 100_000
 #: Evaluations per parameter of the all-parameter polish under a non-quadratic metric.
 POLISH_EVALS_PER_PARAM = 60
+#: Pairs and repeats of the model-evaluation timing behind ``ns_per_sample``.
+EVAL_TIMING_ROWS = 20_000
+EVAL_TIMING_REPEATS = 3
 
 
 @dataclass(frozen=True)
@@ -53,25 +57,37 @@ class FitOptions:
 
 def fit(measurement: Measurement | FitData, model: Model | str,
         options: FitOptions | None = None) -> FitResult:
-    """Fit ``model`` to a measurement (or prepared FitData) and return the result."""
+    """Fit ``model`` to a measurement (or prepared FitData) and return the result.
+
+    ``wall_time_s`` times the fit itself: search, polish, errors and checks, from prepared data
+    (preparing a Measurement, e.g. its spectral-to-RGB conversion, is timed as ``prepare_s``).
+    """
     opts = options or FitOptions()
     model = get_model(model) if isinstance(model, str) else model
     metric = get_metric(opts.metric)
     spec = parse_optimizer(opts.optimizer)
-    t0 = time.perf_counter()
+    t_prep = time.perf_counter()
     data = measurement if isinstance(measurement, FitData) else prepare_data(
         measurement, opts.bands, opts.max_theta_deg, opts.weighting)
+    prepare_s = time.perf_counter() - t_prep
+    with single_threaded_blas():
+        result = _fit(data, model, metric, spec, opts)
+    result.prepare_s = prepare_s
+    return result
+
+
+def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts: FitOptions) -> FitResult:
+    t0 = time.perf_counter()
     nlopt.srand(int(opts.seed))
     rng = np.random.default_rng(opts.seed)
     problem = Problem(model, data, metric, use_form=opts.linear_form)
     problem.t0 = t0
-    entry_evals, sub_evals, stages = _search(problem, spec, rng, opts.subsample)
+    sub_evals, stages = _search(problem, spec, rng, opts.subsample)
     x = problem.best_x.copy()
     if not metric.quadratic and problem.layout.size:
         polish_all(problem, x, POLISH_EVALS_PER_PARAM * problem.layout.size)
         x = problem.best_x.copy()
         stages.append(f"LN_BOBYQA all parameters under {metric.name}")
-    entry_evals += problem.n_evals * data.y.size
     errors = problem.all_errors(x, METRICS)
     cond, cond_warn = conditioning(_diagnostic_problem(problem, rng), x)
     warnings = data_warnings(problem) + bound_warnings(problem, x) + cond_warn
@@ -85,7 +101,7 @@ def fit(measurement: Measurement | FitData, model: Model | str,
         n_evals=problem.n_evals + sub_evals, n_samples=data.n, n_masked=data.n_masked,
         n_angle_cut=data.n_angle_cut, weighting=data.weighting, max_theta_deg=data.max_theta_deg,
         stages=stages, hessian_condition=cond, warnings=warnings, trace=problem.trace_array(),
-        entry_evals=entry_evals,
+        ns_per_sample=eval_ns_per_sample(model, problem.layout.to_params(x), data),
     )
     if opts.uncertainty and problem.layout.size:
         from brdfdb.fit.uncertainty import sample_posterior
@@ -94,12 +110,29 @@ def fit(measurement: Measurement | FitData, model: Model | str,
     return result
 
 
-def _search(problem: Problem, spec: OptimizerSpec, rng: np.random.Generator,
-            subsample: bool) -> tuple[int, int, list[str]]:
-    """Shape search, on a subsample first for large data.
+def eval_ns_per_sample(model: Model, params: dict, data: FitData) -> float:
+    """The model's evaluation cost in ns per direction pair (all fitted channels), from directions.
 
-    Returns (entries read by subsample evaluations, subsample evaluations, stages).
+    ``model.eval`` on the first ``EVAL_TIMING_ROWS`` kept pairs (geometry included, as a renderer
+    would pay it), min of ``EVAL_TIMING_REPEATS`` runs: the cost of the model, not of the fitter
+    (whose trials read grouped sums, not samples) nor of process warm-up (the first call is
+    discarded).
     """
+    k = min(data.n, EVAL_TIMING_ROWS)
+    wi, wo = data.wi[:k], data.wo[:k]
+    best = np.inf
+    with np.errstate(all="ignore"):
+        for i in range(EVAL_TIMING_REPEATS + 1):
+            t = time.perf_counter()
+            model.eval(params, wi, wo)
+            if i:  # the first run pays one-time costs (imports, caches)
+                best = min(best, time.perf_counter() - t)
+    return 1e9 * best / max(k, 1)
+
+
+def _search(problem: Problem, spec: OptimizerSpec, rng: np.random.Generator,
+            subsample: bool) -> tuple[int, list[str]]:
+    """Shape search, on a subsample first for large data; returns (subsample evaluations, stages)."""
     data = problem.data
     large = data.y.size > SUBSAMPLE_ABOVE and data.n > SUBSAMPLE_ROWS
     # With grouped Gram sums (a LinearForm) a trial reads the U distinct values, not the samples:
@@ -107,14 +140,14 @@ def _search(problem: Problem, spec: OptimizerSpec, rng: np.random.Generator,
     few = problem.form is not None and problem.form.q.size <= GROUPED_EXACT_MAX
     if not (subsample and problem.searched and large) or few:
         _, _, stages = search_shape(problem, spec)
-        return 0, 0, stages
+        return 0, stages
     sub = Problem(problem.model, importance_subsample(data, SUBSAMPLE_ROWS, rng), problem.metric,
                   use_form=problem.form is not None)
     sub.t0 = problem.t0
     u, _, stages = search_shape(sub, spec)
     _, _, polish = search_shape(problem, spec, u0=u, polish_only=True)
     stages = [f"subsample of {sub.data.n} rows: {s}" for s in stages] + [f"all data: {s}" for s in polish]
-    return sub.n_evals * sub.data.y.size, sub.n_evals, stages
+    return sub.n_evals, stages
 
 
 def _diagnostic_problem(problem: Problem, rng: np.random.Generator) -> Problem:
@@ -122,7 +155,9 @@ def _diagnostic_problem(problem: Problem, rng: np.random.Generator) -> Problem:
     Hessian is a property of the design, which the subsample keeps; the errors stay exact)."""
     if problem.data.y.size <= SUBSAMPLE_ABOVE or problem.data.n <= SUBSAMPLE_ROWS:
         return problem
-    return Problem(problem.model, importance_subsample(problem.data, SUBSAMPLE_ROWS, rng), problem.metric)
+    # Per-sample residuals only: no grouped sums (their sort) for the subsample.
+    return Problem(problem.model, importance_subsample(problem.data, SUBSAMPLE_ROWS, rng), problem.metric,
+                   use_form=False)
 
 
 def _model_params(problem: Problem, x: FloatArray) -> dict[str, float | list[float]]:

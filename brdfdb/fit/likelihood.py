@@ -60,6 +60,7 @@ class Posterior:
         self.x_template = x_hat.copy()
         self.emulator: ChebyshevEmulator | None = None
         self.n_exact = 0
+        self.interrupted = False
 
     @property
     def ndim(self) -> int:
@@ -111,7 +112,20 @@ class Posterior:
         return np.where(np.all(np.isfinite(q), axis=1), out, np.inf)
 
     def __call__(self, theta: FloatArray) -> FloatArray:
-        """log posterior (W,) up to a constant; -inf outside the prior support, never NaN."""
+        """log posterior (W,) up to a constant; -inf outside the prior support, never NaN.
+
+        A Ctrl-C inside is held back (``interrupted``; the caller re-raises it after the chunk of
+        steps): emcee would otherwise print a traceback of our function to the terminal.
+        """
+        if self.interrupted:
+            return np.full(np.atleast_2d(theta).shape[0], -np.inf)
+        try:
+            return self._log_prob(theta)
+        except KeyboardInterrupt:
+            self.interrupted = True
+            return np.full(np.atleast_2d(theta).shape[0], -np.inf)
+
+    def _log_prob(self, theta: FloatArray) -> FloatArray:
         theta = np.atleast_2d(theta)
         u, s = theta[:, :-1], theta[:, -1]
         ok = np.all((u >= self.lo) & (u <= self.hi), axis=1) & (s >= self.s_lo) & (s <= self.s_hi)

@@ -61,16 +61,25 @@ class Metric:
     reference: str
     quadratic: bool
 
-    def transform(self, f: FloatArray, cos_i: FloatArray, scales: Scales) -> FloatArray:
-        """phi(f) for values (N, C); ``scales`` are the data's weighted RMS values."""
-        fc = f * cos_i[:, None]
+    def transform(self, f: FloatArray, cos_i: FloatArray, scales: Scales,
+                  fc: FloatArray | None = None) -> FloatArray:
+        """phi(f) for values (N, C); ``scales`` are the data's weighted RMS values.
+
+        ``fc`` = f cos(theta_i) when the caller has it (several metrics of one f); the result is
+        then a new array, never ``fc`` itself.
+        """
+        if self.name == "rel":
+            return f / scales.rms_f
+        if fc is None:
+            fc = f * cos_i[:, None]
+        elif self.name == "l2":
+            return fc.copy()
         if self.name == "l2":
             return fc
         if self.name == "log":
-            return np.log1p(np.maximum(fc, 0.0))
-        if self.name == "cbrt":
-            return np.cbrt(fc)
-        return f / scales.rms_f
+            out = np.maximum(fc, 0.0)
+            return np.log1p(out, out=out)
+        return np.cbrt(fc)
 
     def slope(self, f: FloatArray, cos_i: FloatArray, scales: Scales) -> FloatArray:
         """phi'(f) at the data: the weights under which the linear projection approximates E."""

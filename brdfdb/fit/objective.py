@@ -97,9 +97,33 @@ class Problem:
         return bases, fixed
 
     def values(self, x: FloatArray) -> FloatArray | None:
-        """Model values f (N, C) at full parameters x; None if not finite."""
+        """Model values f (N, C) at full parameters x; None if not finite.
+
+        With a LinearForm, f_c = sum_k a_ck s_k(q) h_k from the form (the same values,
+        ``tests/fit/test_linear_form.py``), which needs no per-pair work beyond K gathers (the
+        model's own evaluation may sort its Fresnel arguments first); else the model's eval.
+        """
+        if self.form is not None:
+            return self._form_values(x)
         with np.errstate(over="ignore", invalid="ignore"):  # the model's own (fast) evaluation
             f = self.model.eval_prepared(self.layout.to_params(x), self.geom)
+        return f if np.all(np.isfinite(f)) else None
+
+    def _form_values(self, x: FloatArray) -> FloatArray | None:
+        form = self.form
+        assert form is not None
+        a = self.coefficients(x[None])[0]  # (C, K)
+        shapes = form.shapes(self.layout.to_params(x), form.q)
+        n = self.data.n
+        cols = np.empty((n, len(shapes)))
+        for k, s in enumerate(shapes):
+            s = np.asarray(s, dtype=np.float64)
+            if s.ndim == 0:
+                np.multiply(form.h[:, k], s, out=cols[:, k])
+            else:
+                s = np.where(np.abs(s) < TINY_SHAPE, 0.0, s)  # as in the grouped sums
+                np.multiply(form.h[:, k], s if form.inverse is None else s[form.inverse], out=cols[:, k])
+        f = cols @ a.T
         return f if np.all(np.isfinite(f)) else None
 
     def gram(self, x: FloatArray) -> GramSums | None:
@@ -167,15 +191,20 @@ class Problem:
         return metric_error(m, f, self.data.y, self.data.cos_i, self.data.w_valid, self.scales)
 
     def all_errors(self, x: FloatArray, metrics: dict[str, Metric]) -> dict[str, float]:
-        """Error under each metric at x, from one evaluation of the model (not counted)."""
+        """Error under each metric at x, from one evaluation of the model (not counted).
+
+        f and f cos(theta_i) are formed once and every residual is squared in place: this runs
+        on every sample once per fit, for each of the four metrics.
+        """
         f = self.values(x)
         if f is None:
             return dict.fromkeys(metrics, BAD_ERROR)
+        fc = f * self.data.cos_i[:, None]
         out = {}
         for name, m in metrics.items():
-            r = m.transform(f, self.data.cos_i, self.scales)
+            r = m.transform(f, self.data.cos_i, self.scales, fc=fc)
             r -= self.data.phi_y(m)
-            r *= r
+            np.multiply(r, r, out=r)
             e2 = float(np.vdot(self.wv_norm, r))
             out[name] = float(np.sqrt(e2)) if np.isfinite(e2) else BAD_ERROR
         return out

@@ -94,16 +94,24 @@ def importance_subsample(data: FitData, rows: int, rng: np.random.Generator) -> 
 
     Rows are drawn with replacement with probability p_n (a mix of uniform and data energy
     w_n sum_c v (y cos theta_i)^2); a row drawn k times gets weight w_n k / (rows p_n)
-    (the Hansen-Hurwitz estimator).
+    (the Hansen-Hurwitz estimator). p and its cumulative sum depend on the data only and are
+    cached on it; the draw is the one ``rng.choice(n, rows, p=p)`` makes (same random stream).
     """
-    energy = data.w * np.sum(data.valid * (data.y * data.cos_i[:, None]) ** 2, axis=1)
+    p, cdf = data.cached("subsample_p", lambda: _sampling_p(data))
+    drawn = cdf.searchsorted(rng.random(rows), side="right")
+    idx, counts = np.unique(drawn, return_counts=True)
+    return data.take(idx, counts / (rows * p[idx]))
+
+
+def _sampling_p(data: FitData) -> tuple[FloatArray, FloatArray]:
+    energy = data.w * np.einsum("nc,nc->n", data.valid, (data.y * data.cos_i[:, None]) ** 2)
     p = np.full(data.n, SUBSAMPLE_UNIFORM_SHARE / data.n)
     if energy.sum() > 0:
         p += (1.0 - SUBSAMPLE_UNIFORM_SHARE) * energy / energy.sum()
     p /= p.sum()
-    drawn = rng.choice(data.n, size=rows, replace=True, p=p)
-    idx, counts = np.unique(drawn, return_counts=True)
-    return data.take(idx, counts / (rows * p[idx]))
+    cdf = p.cumsum()
+    cdf /= cdf[-1]
+    return p, cdf
 
 
 def _unit(u: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:

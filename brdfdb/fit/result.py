@@ -64,13 +64,10 @@ class FitResult:
     mcmc: dict[str, Any] | None = None  # summary: walkers, steps, acceptance, tau, ess, converged
     chain: np.ndarray | None = None  # (steps, walkers, P + 1) float32, after burn-in
     uncertainty_time_s: float = 0.0
-    entry_evals: int = 0  # sum over evaluations of the (sample, channel) entries each one read
-
-    @property
-    def ns_per_sample(self) -> float:
-        """Fit wall time per (sample, channel) entry per objective evaluation, in ns."""
-        denom = self.entry_evals or max(self.n_evals, 1) * max(self.n_samples * len(self.channels), 1)
-        return 1e9 * self.wall_time_s / denom
+    #: The model's evaluation cost in ns per direction pair, all fitted channels
+    #: (:func:`brdfdb.fit.fitter.eval_ns_per_sample`).
+    ns_per_sample: float = float("nan")
+    prepare_s: float = 0.0  # preparing the data (angle cut, weights, colour conversion), not fit time
 
     def to_record(self) -> dict[str, Any]:
         """JSON-ready record: every float finite (non-finite ones become None)."""
@@ -80,7 +77,8 @@ class FitResult:
             "bands": None if self.bands is None else list(self.bands),
             "params": self.params, "estimates": [e.to_dict() for e in self.estimates],
             "error": self.error, "errors": self.errors, "wall_time_s": self.wall_time_s,
-            "ns_per_sample": self.ns_per_sample, "n_evals": self.n_evals, "n_samples": self.n_samples,
+            "ns_per_sample": self.ns_per_sample, "prepare_s": self.prepare_s, "n_evals": self.n_evals,
+            "n_samples": self.n_samples,
             "n_masked": self.n_masked, "n_angle_cut": self.n_angle_cut, "weighting": self.weighting,
             "max_theta_deg": self.max_theta_deg, "stages": self.stages,
             "hessian_condition": self.hessian_condition, "warnings": list(self.warnings),

@@ -37,6 +37,8 @@ TAU_MULTIPLE = 50.0
 MIN_ESS = 1000.0
 #: Steps per chunk between convergence checks; burn-in is BURN_TAUS tau (at least BURN_MIN).
 CHUNK_STEPS = 100
+#: Steps of the first (adaptation) chain, discarded: the proposal is re-fitted to it.
+ADAPT_STEPS = 100
 BURN_TAUS = 5.0
 BURN_MIN = 20
 DEFAULT_MAX_STEPS = 5000
@@ -110,16 +112,87 @@ def _initial(mu: FloatArray, cov: FloatArray, post: Posterior, walkers: int,
     return p0
 
 
+def integrated_time(chain: FloatArray, c: float = 5.0) -> tuple[FloatArray, np.ndarray]:
+    """Integrated autocorrelation time per dimension of a (steps, walkers, D) chain, and which
+    dimensions have a walker that never moved.
+
+    The estimator of ``emcee.autocorr.integrated_time`` (the walker-averaged normalised
+    autocorrelation, summed up to Sokal's automatic window M >= c tau; Goodman & Weare 2010,
+    Foreman-Mackey et al. 2013), computed with one FFT over every walker and dimension instead of
+    one per pair. A walker whose coordinate is constant over the chain has no autocorrelation
+    (emcee divides 0 by 0 there); such a dimension gets tau = the chain length (not converged)
+    and is flagged, so the caller can say so in the fit's warnings.
+    """
+    n = chain.shape[0]
+    x = chain - chain.mean(axis=0)
+    nfft = 1 << int(2 * n - 1).bit_length()
+    spec = np.fft.rfft(x, n=nfft, axis=0)
+    acf = np.fft.irfft(spec.real**2 + spec.imag**2, n=nfft, axis=0)[:n]  # (n, W, D)
+    var = acf[0]
+    moved = var > 1e-300 * np.maximum(np.abs(chain).max(axis=0) ** 2, 1e-300)
+    stuck = ~np.all(moved, axis=0)  # (D,)
+    f = np.mean(acf / np.where(moved, var, 1.0), axis=1)  # (n, D)
+    taus = 2.0 * np.cumsum(f, axis=0) - 1.0
+    tau = np.empty(chain.shape[2])
+    lags = np.arange(n)
+    for d in range(chain.shape[2]):
+        inside = lags < c * taus[:, d]
+        window = int(np.argmin(inside)) if np.any(inside) and not np.all(inside) else n - 1
+        tau[d] = taus[window, d]
+    ok = np.isfinite(tau) & (tau > 0) & ~stuck
+    return np.where(ok, tau, float(n)), stuck
+
+
 def _tau(chain: FloatArray) -> FloatArray:
     """Integrated autocorrelation time per dimension (steps), never raising (we judge length)."""
-    tau = emcee.autocorr.integrated_time(chain, c=5, tol=0, quiet=True)
-    return np.where(np.isfinite(tau) & (tau > 0), tau, float(chain.shape[0]))
+    return integrated_time(chain)[0]
+
+
+def _adapted(mu: FloatArray, cov: FloatArray, chain: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Mean and covariance of the proposal from a first chain (its second half, all walkers).
+
+    Where the Laplace picture is wrong (a parameter against its bound, a curved or funnel-shaped
+    posterior) its covariance makes the independence proposal miss and the chain crawl; the
+    sample covariance of a first chain fixes that (adaptive independence sampler, e.g. Holden,
+    Hauge & Holden, Ann. Appl. Probab. 19(1), 2009). The kernel is fixed after adaptation and the
+    first chain is discarded as burn-in, so the kept chain is an ordinary MH chain. Coordinates
+    that did not move keep their Laplace variance.
+    """
+    flat = chain[chain.shape[0] // 2:].reshape(-1, chain.shape[-1])
+    if flat.shape[0] < 4 * flat.shape[1]:
+        return mu, cov
+    mu_a = flat.mean(axis=0)
+    cov_a = np.cov(flat, rowvar=False).reshape(mu.size, mu.size)
+    d = np.diag(cov_a).copy()
+    dead = ~(d > 1e-12 * np.maximum(np.diag(cov), 1e-300))
+    if np.any(dead):
+        cov_a[dead, :] = 0.0
+        cov_a[:, dead] = 0.0
+        cov_a[dead, dead] = np.diag(cov)[dead]
+        mu_a[dead] = mu[dead]
+    lam, V = np.linalg.eigh(cov_a)
+    lam = np.maximum(lam, max(float(lam.max()), 1e-300) * 1e-12)
+    return mu_a, (V * lam) @ V.T
+
+
+def _sampler(post: Posterior, nw: int, mu: FloatArray, cov: FloatArray,
+             rng: np.random.Generator) -> emcee.EnsembleSampler:
+    sampler = emcee.EnsembleSampler(nw, post.ndim, post, vectorize=True, moves=[
+        (independence_move(mu, cov), 1.0 - STRETCH_SHARE), (emcee.moves.StretchMove(), STRETCH_SHARE)])
+    sampler.random_state = np.random.RandomState(int(rng.integers(2**31))).get_state()
+    return sampler
 
 
 def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np.random.Generator,
                      walkers: int | None = None, max_steps: int | None = None,
                      max_time_s: float = DEFAULT_MAX_TIME_S) -> None:
-    """Run emcee around the optimum x and fill the result's intervals, summary and warnings."""
+    """Run emcee around the optimum x and fill the result's intervals, summary and warnings.
+
+    Two stages: ``ADAPT_STEPS`` steps with the Laplace proposal, then (proposal re-centred and
+    re-scaled on that chain, :func:`_adapted`) the kept chain, grown in chunks of
+    ``CHUNK_STEPS`` until it is ``TAU_MULTIPLE`` tau long with ``MIN_ESS`` effective samples per
+    parameter, or ``max_steps`` / ``max_time_s`` is reached.
+    """
     t0 = time.perf_counter()
     post = Posterior(problem, x)
     mu = np.append(np.clip(problem.layout.to_search(x), post.lo, post.hi),
@@ -128,25 +201,40 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     how = post.build_emulator(mu[:-1], np.sqrt(np.diag(cov))[:-1], rng, 10.0 ** mu[-1])
     nw = walkers or max(16, 4 * post.ndim)
     nw += nw % 2
-    sampler = emcee.EnsembleSampler(nw, post.ndim, post, vectorize=True, moves=[
-        (independence_move(mu, cov), 1.0 - STRETCH_SHARE), (emcee.moves.StretchMove(), STRETCH_SHARE)])
-    sampler.random_state = np.random.RandomState(int(rng.integers(2**31))).get_state()
-    state = emcee.State(_initial(mu, cov, post, nw, rng))
     limit = max_steps or DEFAULT_MAX_STEPS
+    state = emcee.State(_initial(mu, cov, post, nw, rng))
+    adapt = min(ADAPT_STEPS, limit // 4)
+    done_steps = 0
+    if adapt >= BURN_MIN:
+        first = _sampler(post, nw, mu, cov, rng)
+        state = first.run_mcmc(state, adapt, progress=False)
+        _raise_if_interrupted(post)
+        mu, cov = _adapted(mu, cov, first.get_chain())
+        done_steps = adapt
+    sampler = _sampler(post, nw, mu, cov, rng)
     while True:
-        state = sampler.run_mcmc(state, min(CHUNK_STEPS, limit - sampler.iteration), progress=False)
+        state = sampler.run_mcmc(state, min(CHUNK_STEPS, limit - done_steps - sampler.iteration),
+                                 progress=False)
+        _raise_if_interrupted(post)
         chain = sampler.get_chain()
         burn, tau = _burn_and_tau(chain)
         kept = chain.shape[0] - burn
         done = kept >= TAU_MULTIPLE * tau.max() and nw * kept / tau.max() >= MIN_ESS
-        if done or chain.shape[0] >= limit or time.perf_counter() - t0 > max_time_s:
+        if (done or done_steps + chain.shape[0] >= limit
+                or time.perf_counter() - t0 > max_time_s):
             break
-    _summarise(problem, result, post, sampler, burn, tau, how, time.perf_counter() - t0)
+    _summarise(problem, result, post, sampler, burn, tau, how, time.perf_counter() - t0, done_steps)
+
+
+def _raise_if_interrupted(post: Posterior) -> None:
+    if post.interrupted:
+        raise KeyboardInterrupt
 
 
 def _burn_and_tau(chain: FloatArray) -> tuple[int, FloatArray]:
-    """Burn-in BURN_TAUS tau (iterated twice from a first guess) and tau of the rest."""
-    burn = max(BURN_MIN, chain.shape[0] // 5)
+    """Burn-in BURN_TAUS tau (iterated twice from a first guess, at most half the chain) and tau
+    of the rest."""
+    burn = min(max(BURN_MIN, chain.shape[0] // 5), chain.shape[0] // 2)
     tau = _tau(chain[burn:])
     for _ in range(2):
         burn = int(min(max(BURN_MIN, BURN_TAUS * tau.max()), chain.shape[0] // 2))
@@ -155,9 +243,10 @@ def _burn_and_tau(chain: FloatArray) -> tuple[int, FloatArray]:
 
 
 def _summarise(problem: Problem, result: FitResult, post: Posterior, sampler: emcee.EnsembleSampler,
-               burn: int, tau: FloatArray, how: str, seconds: float) -> None:
+               burn: int, tau: FloatArray, how: str, seconds: float, adapt_steps: int) -> None:
     chain = sampler.get_chain(discard=burn)  # (steps, walkers, P+1) sampler coordinates
     steps, nw, _ = chain.shape
+    _, stuck = integrated_time(chain)
     flat = chain.reshape(-1, chain.shape[-1])
     natural = np.column_stack([post.natural(flat), 10.0 ** flat[:, -1]])
     pct = np.percentile(natural, PERCENTILES, axis=0)  # (5, P+1)
@@ -166,9 +255,10 @@ def _summarise(problem: Problem, result: FitResult, post: Posterior, sampler: em
         est.percentiles = {f"{q:g}": float(pct[k, i]) for k, q in enumerate(PERCENTILES)}
         est.tau, est.ess = float(tau[i]), float(ess[i])
     acceptance = float(np.mean(sampler.acceptance_fraction))
-    converged = steps >= TAU_MULTIPLE * tau.max()
+    converged = steps >= TAU_MULTIPLE * tau.max() and not stuck.any()
     result.mcmc = {
-        "walkers": nw, "steps": int(sampler.iteration), "burn_in": burn, "kept_steps": steps,
+        "walkers": nw, "steps": int(adapt_steps + sampler.iteration), "adapt_steps": adapt_steps,
+        "burn_in": adapt_steps + burn, "kept_steps": steps,
         "acceptance": acceptance, "tau_max": float(tau.max()), "ess_min": float(ess.min()),
         "converged": bool(converged), "likelihood": how, "exact_evaluations": post.n_exact,
         "noise_sigma": {f"{q:g}": float(pct[k, -1]) for k, q in enumerate(PERCENTILES)},
@@ -177,6 +267,12 @@ def _summarise(problem: Problem, result: FitResult, post: Posterior, sampler: em
     }
     result.chain = natural.reshape(steps, nw, -1).astype(np.float32)
     result.uncertainty_time_s = seconds
+    labels = [*problem.layout.labels, "sigma"]
+    frozen = [labels[i] for i in np.flatnonzero(stuck)]
+    if frozen:
+        still = int(np.sum(np.all(np.ptp(chain, axis=0) == 0.0, axis=1)))
+        result.warnings.append(f"MCMC: {', '.join(frozen)} did not move in some walkers' kept chain "
+                               f"({still} of {nw} walkers never moved at all): intervals not sampled")
     if not converged:
         result.warnings.append(f"MCMC chain of {steps} steps is shorter than {TAU_MULTIPLE:g} tau "
                                f"(tau = {tau.max():.3g} steps): intervals are approximate")

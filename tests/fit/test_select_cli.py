@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -40,7 +41,9 @@ def store_path(tmp_path):
         for name, ks in (("shiny", 5.0), ("dull", 0.0)):
             m = synthetic_measurement(model, {"kd": [0.3], "ks": [ks], "n": 200.0}, wi, wo, 0.01, rng,
                                       name=name, channels=Channels(names=("v",)))
-            store.ingest(m)
+            # distinct identities (the store keys measurements by the sha256 of their source)
+            m = replace(m, source=replace(m.source, sha256=f"synthetic-{name}"))
+            assert store.ingest(m).status == "added"
     return path
 
 
@@ -49,7 +52,7 @@ def test_fit_all_then_resume_then_fits_json(store_path, capsys) -> None:
             "--store", str(store_path)]
     assert main(args) == 0
     out = capsys.readouterr().out
-    assert "shiny" in out and "selected" in out
+    assert "shiny: selected" in out and "dull: selected lambert1760:default" in out
     assert main(args) == 0  # resumable: everything is fitted already
     assert "fitted already" in capsys.readouterr().out
     assert main(["fits", "shiny", "--json", "--store", str(store_path)]) == 0
