@@ -39,6 +39,8 @@ MIN_ESS = 1000.0
 CHUNK_STEPS = 100
 #: Steps of the first (adaptation) chain, discarded: the proposal is re-fitted to it.
 ADAPT_STEPS = 100
+#: Walkers whose autocorrelation estimates tau (evenly spaced; all when fewer).
+TAU_WALKERS = 64
 BURN_TAUS = 5.0
 BURN_MIN = 20
 DEFAULT_MAX_STEPS = 5000
@@ -143,11 +145,6 @@ def integrated_time(chain: FloatArray, c: float = 5.0) -> tuple[FloatArray, np.n
     return np.where(ok, tau, float(n)), stuck
 
 
-def _tau(chain: FloatArray) -> FloatArray:
-    """Integrated autocorrelation time per dimension (steps), never raising (we judge length)."""
-    return integrated_time(chain)[0]
-
-
 def _adapted(mu: FloatArray, cov: FloatArray, chain: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Mean and covariance of the proposal from a first chain (its second half, all walkers).
 
@@ -212,18 +209,28 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
         mu, cov = _adapted(mu, cov, first.get_chain())
         done_steps = adapt
     sampler = _sampler(post, nw, mu, cov, rng)
+    tau: FloatArray | None = None
+    burn = BURN_MIN
     while True:
         state = sampler.run_mcmc(state, min(CHUNK_STEPS, limit - done_steps - sampler.iteration),
                                  progress=False)
         _raise_if_interrupted(post)
+        n = sampler.iteration
+        over = done_steps + n >= limit or time.perf_counter() - t0 > max_time_s
+        # No estimate of tau until the chain could be long enough by the last one (each costs
+        # FFTs of walkers x dimensions x steps).
+        if tau is not None and not over and n - burn < TAU_MULTIPLE * tau.max():
+            continue
         chain = sampler.get_chain()
-        burn, tau = _burn_and_tau(chain)
-        kept = chain.shape[0] - burn
-        done = kept >= TAU_MULTIPLE * tau.max() and nw * kept / tau.max() >= MIN_ESS
-        if (done or done_steps + chain.shape[0] >= limit
-                or time.perf_counter() - t0 > max_time_s):
+        burn, tau, stuck = _burn_and_tau(chain, tau)
+        if over or _long_enough(chain, burn, tau, nw):
             break
-    _summarise(problem, result, post, sampler, burn, tau, how, time.perf_counter() - t0, done_steps)
+    _summarise(problem, result, post, sampler, burn, tau, stuck, how, time.perf_counter() - t0, done_steps)
+
+
+def _long_enough(chain: FloatArray, burn: int, tau: FloatArray, nw: int) -> bool:
+    kept = chain.shape[0] - burn
+    return bool(kept >= TAU_MULTIPLE * tau.max() and nw * kept / tau.max() >= MIN_ESS)
 
 
 def _raise_if_interrupted(post: Posterior) -> None:
@@ -231,22 +238,31 @@ def _raise_if_interrupted(post: Posterior) -> None:
         raise KeyboardInterrupt
 
 
-def _burn_and_tau(chain: FloatArray) -> tuple[int, FloatArray]:
-    """Burn-in BURN_TAUS tau (iterated twice from a first guess, at most half the chain) and tau
-    of the rest."""
-    burn = min(max(BURN_MIN, chain.shape[0] // 5), chain.shape[0] // 2)
-    tau = _tau(chain[burn:])
-    for _ in range(2):
-        burn = int(min(max(BURN_MIN, BURN_TAUS * tau.max()), chain.shape[0] // 2))
-        tau = _tau(chain[burn:])
-    return burn, tau
+def _burn_and_tau(chain: FloatArray, tau_prev: FloatArray | None) -> tuple[int, FloatArray, np.ndarray]:
+    """Burn-in BURN_TAUS tau (at most half the chain), and tau and the frozen flags of the rest.
+
+    tau comes from the previous check (first check: from a first estimate on the last 4/5). It is
+    estimated from ``TAU_WALKERS`` evenly spaced walkers (all when fewer): the walker average of
+    the autocorrelation only loses variance with fewer walkers, and the FFTs cost walkers x
+    dimensions x steps (hundreds of walkers in a 31-band fit). Frozen flags use every walker.
+    """
+    sub = chain
+    if chain.shape[1] > TAU_WALKERS:
+        sub = chain[:, np.linspace(0, chain.shape[1] - 1, TAU_WALKERS).astype(int)]
+    half = chain.shape[0] // 2
+    if tau_prev is None:
+        tau_prev = integrated_time(sub[min(max(BURN_MIN, chain.shape[0] // 5), half):])[0]
+    burn = int(min(max(BURN_MIN, BURN_TAUS * tau_prev.max()), half))
+    tau, stuck = integrated_time(sub[burn:])
+    frozen = np.any(np.ptp(chain[burn:], axis=0) == 0.0, axis=0)
+    return burn, np.where(frozen, float(chain.shape[0] - burn), tau), stuck | frozen
 
 
 def _summarise(problem: Problem, result: FitResult, post: Posterior, sampler: emcee.EnsembleSampler,
-               burn: int, tau: FloatArray, how: str, seconds: float, adapt_steps: int) -> None:
+               burn: int, tau: FloatArray, stuck: np.ndarray, how: str, seconds: float,
+               adapt_steps: int) -> None:
     chain = sampler.get_chain(discard=burn)  # (steps, walkers, P+1) sampler coordinates
     steps, nw, _ = chain.shape
-    _, stuck = integrated_time(chain)
     flat = chain.reshape(-1, chain.shape[-1])
     natural = np.column_stack([post.natural(flat), 10.0 ** flat[:, -1]])
     pct = np.percentile(natural, PERCENTILES, axis=0)  # (5, P+1)
