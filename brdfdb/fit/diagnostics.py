@@ -87,9 +87,13 @@ def conditioning(problem: Problem, x: FloatArray) -> tuple[float, list[str]]:
 
 
 def data_warnings(problem: Problem) -> list[str]:
-    """Masked entries and empty channels."""
+    """Masked entries, empty channels, and fewer data values than parameters."""
     d = problem.data
     out = []
+    n_values, n_params = int(np.count_nonzero(d.w_valid > 0)), problem.layout.size
+    if n_values < n_params:
+        out.append(f"only {n_values} valid data values for {n_params} parameters: the parameters are "
+                   "not determined by the data")
     if d.n_masked:
         out.append(f"{d.n_masked} masked (sample, channel) entries left out of the fit")
     for c, name in enumerate(d.channels):

@@ -106,7 +106,15 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
     if opts.uncertainty and problem.layout.size:
         from brdfdb.fit.uncertainty import sample_posterior
 
-        sample_posterior(problem, result, x, rng, walkers=opts.walkers, max_steps=opts.max_steps)
+        try:
+            sample_posterior(problem, result, x, rng, walkers=opts.walkers, max_steps=opts.max_steps)
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            # e.g. a degenerate posterior (all-zero data): emcee refuses linearly dependent
+            # walkers. The optimum stands; the record says the intervals are missing and why.
+            result.mcmc, result.chain = None, None
+            for est in result.estimates:
+                est.percentiles = est.tau = est.ess = None
+            result.warnings.append(f"MCMC not run, no intervals: {' '.join(str(exc).split())}")
     return result
 
 

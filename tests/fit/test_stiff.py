@@ -85,3 +85,27 @@ def test_near_lambertian_data_says_the_lobe_is_not_determined() -> None:
     assert r.params["kd"][0] == pytest.approx(0.5, abs=0.02)
     # The lobe is not determined: the fit says so (a bound, conditioning or the chain's length).
     assert r.warnings
+
+
+def test_fewer_values_than_parameters_is_warned() -> None:
+    model = get_model("cook_torrance1982:beckmann_schlick")
+    rng = np.random.default_rng(8)
+    wi, wo = random_directions(2, rng)
+    m = synthetic_measurement(model, {"kd": [0.3], "ks": [0.5], "m": 0.2, "F0": [0.05]}, wi, wo, 0.0, rng,
+                              channels=Channels(names=("v",)))
+    r = fit(m, model, FitOptions(uncertainty=False))
+    assert any("only 2 valid data values for 4 parameters" in w for w in r.warnings), r.warnings
+
+
+def test_all_zero_data_keeps_the_fit_when_the_sampler_cannot_run() -> None:
+    model = get_model("phong1975:classic")
+    rng = np.random.default_rng(9)
+    wi, wo = random_directions(300, rng)
+    m = synthetic_measurement(model, {"kd": [0.0], "ks": [0.0], "n": 10.0}, wi, wo, 0.0, rng,
+                              channels=Channels(names=("v",)))
+    with np.errstate(all="ignore"):
+        r = fit(m, model, FitOptions(seed=0))
+    assert r.error == 0.0 and np.all(np.isfinite(r.to_record()["errors"]["l2"]))
+    # emcee refuses the degenerate posterior (linearly dependent walkers): the fit is kept and says so
+    assert r.mcmc is None and any(w.startswith("MCMC not run") for w in r.warnings), r.warnings
+    assert all(e.percentiles is None for e in r.estimates)
