@@ -105,8 +105,6 @@ def test_fit_warns_or_refuses_clearly(hostile_store, name, capsys):
             assert rec["warnings"], f"{rec['model']}: no warning for all-zero data"
 
 
-@pytest.mark.xfail(strict=True, reason="brdfdb/fit: a fit to fewer data values than parameters "
-                   "(one sample, 3 values, Cook-Torrance's 10 parameters) carries no warning saying so")
 def test_fit_to_fewer_values_than_parameters_says_so(hostile_store, capsys):
     status, _, err = _fit(hostile_store, "one_sample", capsys, "--no-uncertainty")
     assert status == 0, err
@@ -118,8 +116,6 @@ def test_fit_to_fewer_values_than_parameters_says_so(hostile_store, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="brdfdb/fit/uncertainty: emcee raises ValueError ('Initial state "
-                   "has a large condition number') on all-zero data and the whole Phong fit is lost")
 def test_uncertainty_on_all_zero_data_keeps_the_fit(hostile_store, capsys):
     with np.errstate(all="ignore"):
         status = main(["fit", "all_zero", "--store", str(hostile_store), "--models", "phong", "--refit"])
