@@ -38,69 +38,26 @@ n         1       [0, 1e6]   10       shared, log scale: 1-10 broad sheen, 100-1
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import ClassVar
 
 import mpmath
-import numpy as np
-from numpy.typing import ArrayLike
 
-from brdfdb.models.base import Geometry, LinearForm, Model, ParamValues
-from brdfdb.models.lambert1760 import KD, above_horizon_mp, channels_mp
-from brdfdb.models.phong1975 import (
-    KS_ALBEDO,
-    KS_PEAK,
-    N_EXPONENT,
-    LobeGeometry,
-    channel_values,
-    lobe_eval,
-    lobe_form,
-    lobe_geometry,
-    lobe_mp,
-    masked_power,
-    shared_scalar,
-)
+from brdfdb.models.lambert1760 import KD
+from brdfdb.models.phong1975 import KS_ALBEDO, KS_PEAK, N_EXPONENT, CosinePowerLobe, LobeGeometry
 from brdfdb.safemath import FloatArray
 
 
-class _BlinnPhong(Model):
+class _BlinnPhong(CosinePowerLobe):
     name = "blinn1977"
-    category = "heuristic"
-    normalized: ClassVar[bool]
+    norm_k = 8
 
-    def prepare(self, wi: ArrayLike, wo: ArrayLike) -> Geometry:
-        return LobeGeometry(wi, wo)
+    def lobe_cosine(self, geom: LobeGeometry) -> FloatArray:
+        return geom.base_h
 
-    def _lobe(self, params: ParamValues, geom: LobeGeometry) -> tuple[FloatArray, float]:
-        """The unscaled lobe max(N.H, 0)^n (masked) and the normalisation factor."""
-        n = shared_scalar(params, "n")
-        scale = (n + 8.0) / (8.0 * np.pi) if self.normalized else 1.0
-        return masked_power(geom.base_h, n, geom), scale
-
-    def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
-        g = lobe_geometry(geom)
-        lobe, scale = self._lobe(params, g)
-        return {"kd": g.diffuse_basis, "ks": (lobe * scale)[:, None]}
-
-    def linear_form(self, geom: Geometry) -> LinearForm:
-        g = lobe_geometry(geom)
-        return lobe_form(g, g.base_h, 8 if self.normalized else None, self.param("ks"))
-
-    def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
-        """Same values as the base class from :meth:`lobes`, without (N, C) temporaries."""
-        g = lobe_geometry(geom)
-        lobe, scale = self._lobe(params, g)
-        return lobe_eval(channel_values(params, "kd"), channel_values(params, "ks") * scale, lobe, g)
-
-    def reference_mp(self, params: ParamValues, wi: Sequence[float], wo: Sequence[float]) -> list:
-        """kd/pi + ks [(n+8)/(8 pi)] (N.H)^n from the exact float inputs, in mpmath."""
-        count, ch = channels_mp(params, ["kd", "ks"])
-        if not above_horizon_mp(wi, wo):
-            return [mpmath.mpf(0)] * count
+    def lobe_cosine_mp(self, wi: Sequence[float], wo: Sequence[float]) -> mpmath.mpf:
+        """N.H with H = (wi + wo) / |wi + wo|; 0 for a zero half vector."""
         h = [mpmath.mpf(float(a)) + mpmath.mpf(float(b)) for a, b in zip(wi, wo, strict=True)]
         norm = mpmath.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2)
-        cos_h = h[2] / norm if norm > 0 else mpmath.mpf(0)
-        return [kd / mpmath.pi + ks * lobe_mp(cos_h, params, self.normalized, 8)
-                for kd, ks in zip(ch["kd"], ch["ks"], strict=True)]
+        return h[2] / norm if norm > 0 else mpmath.mpf(0)
 
 
 class BlinnPhongClassic(_BlinnPhong):

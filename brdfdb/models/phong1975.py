@@ -215,19 +215,30 @@ def lobe_eval(kd: FloatArray, ks_scaled: FloatArray, lobe: FloatArray, geom: Lob
     return out
 
 
-class _Phong(Model):
-    name = "phong1975"
+class CosinePowerLobe(Model):
+    """kd/pi + ks [(n+k)/(k pi)] max(c, 0)^n for a per-pair cosine c: the shared form of Phong
+    (c = R.V, k = 2) and Blinn-Phong (c = N.H, k = 8). Subclasses name the cosine and k."""
+
     category = "heuristic"
     normalized: ClassVar[bool]
+    norm_k: ClassVar[int]  # the normalisation (n + k) / (k pi)
+
+    def lobe_cosine(self, geom: LobeGeometry) -> FloatArray:
+        """The cosine raised to n, 0 where masked."""
+        raise NotImplementedError
+
+    def lobe_cosine_mp(self, wi: Sequence[float], wo: Sequence[float]) -> mpmath.mpf:
+        """The same cosine from the exact float inputs, in mpmath."""
+        raise NotImplementedError
 
     def prepare(self, wi: ArrayLike, wo: ArrayLike) -> Geometry:
         return LobeGeometry(wi, wo)
 
     def _lobe(self, params: ParamValues, geom: LobeGeometry) -> tuple[FloatArray, float]:
-        """The unscaled lobe max(R.V, 0)^n (masked) and the normalisation factor."""
+        """The unscaled lobe max(c, 0)^n (masked) and the normalisation factor."""
         n = shared_scalar(params, "n")
-        scale = (n + 2.0) / (2.0 * np.pi) if self.normalized else 1.0
-        return masked_power(geom.base_r, n, geom), scale
+        scale = (n + self.norm_k) / (self.norm_k * np.pi) if self.normalized else 1.0
+        return masked_power(self.lobe_cosine(geom), n, geom), scale
 
     def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
         g = lobe_geometry(geom)
@@ -236,7 +247,7 @@ class _Phong(Model):
 
     def linear_form(self, geom: Geometry) -> LinearForm:
         g = lobe_geometry(geom)
-        return lobe_form(g, g.base_r, 2 if self.normalized else None, self.param("ks"))
+        return lobe_form(g, self.lobe_cosine(g), self.norm_k if self.normalized else None, self.param("ks"))
 
     def eval_prepared(self, params: ParamValues, geom: Geometry) -> FloatArray:
         """Same values as the base class from :meth:`lobes`, without (N, C) temporaries."""
@@ -245,15 +256,27 @@ class _Phong(Model):
         return lobe_eval(channel_values(params, "kd"), channel_values(params, "ks") * scale, lobe, g)
 
     def reference_mp(self, params: ParamValues, wi: Sequence[float], wo: Sequence[float]) -> list:
-        """kd/pi + ks [(n+2)/(2 pi)] max(R.V, 0)^n from the exact float inputs, in mpmath."""
+        """kd/pi + ks [(n+k)/(k pi)] max(c, 0)^n from the exact float inputs, in mpmath."""
         count, ch = channels_mp(params, ["kd", "ks"])
         if not above_horizon_mp(wi, wo):
             return [mpmath.mpf(0)] * count
+        cosine = self.lobe_cosine_mp(wi, wo)
+        return [kd / mpmath.pi + ks * lobe_mp(cosine, params, self.normalized, self.norm_k)
+                for kd, ks in zip(ch["kd"], ch["ks"], strict=True)]
+
+
+class _Phong(CosinePowerLobe):
+    name = "phong1975"
+    norm_k = 2
+
+    def lobe_cosine(self, geom: LobeGeometry) -> FloatArray:
+        return geom.base_r
+
+    def lobe_cosine_mp(self, wi: Sequence[float], wo: Sequence[float]) -> mpmath.mpf:
+        """R.V with R = (-x, -y, z) of wi."""
         x = [mpmath.mpf(float(v)) for v in wi]
         y = [mpmath.mpf(float(v)) for v in wo]
-        return [kd / mpmath.pi + ks * lobe_mp(-x[0] * y[0] - x[1] * y[1] + x[2] * y[2], params,
-                                              self.normalized, 2)
-                for kd, ks in zip(ch["kd"], ch["ks"], strict=True)]
+        return -x[0] * y[0] - x[1] * y[1] + x[2] * y[2]
 
 
 def lobe_mp(cosine: mpmath.mpf, params: ParamValues, normalized: bool, k: int) -> mpmath.mpf:
