@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdb.errors import BrdfdbError, FormatError
-from brdfdb.geometry import directions_to_angles
+from brdfdb.geometry import above_horizon, directions_to_angles
 from brdfdb.grids import MERL_SHAPE, MERL_SIZE, merl_directions, merl_index, merl_solid_angle_weights
 from brdfdb.io.astm import MASKED_COUNT_KEY, check_options, masked_values
 from brdfdb.measurement import Channels, Measurement, SourceInfo
@@ -52,6 +52,16 @@ def _grid_angles() -> FloatArray:
 @lru_cache(maxsize=1)
 def _grid_weights() -> FloatArray:
     return merl_solid_angle_weights()
+
+
+@lru_cache(maxsize=1)
+def _grid_above_horizon() -> np.ndarray:
+    """Bins whose centre has both directions above the surface (the shared horizon mask).
+
+    Half/difference bins with theta_h + theta_d beyond 90 degrees put a direction below the
+    horizon: no BRDF is defined there, so those bins are invalid whatever the file holds.
+    """
+    return above_horizon(*merl_directions())
 
 
 def sniff(head: bytes) -> bool:
@@ -89,10 +99,15 @@ def read(data: bytes, source: str, **options: object) -> Measurement:
     raw = np.frombuffer(data, dtype="<f8", count=3 * MERL_SIZE, offset=HEADER_BYTES)
     scaled = raw.reshape(3, MERL_SIZE).T * SCALES  # negatives stay negative -> masked
     values, valid, n_masked = masked_values(scaled)
+    below = ~_grid_above_horizon()
+    valid[below] = False
+    values[below] = 0.0
+    n_masked = int(valid.size - np.count_nonzero(valid))
     return Measurement(
         name=Path(source).stem, angles=_grid_angles().copy(), values=values, valid=valid,
         channels=Channels.rgb(), source=SourceInfo(file_name=Path(source).name, format=FORMAT),
-        metadata={MASKED_COUNT_KEY: str(n_masked), "merl.dims": "90 90 180"},
+        metadata={MASKED_COUNT_KEY: str(n_masked), "merl.dims": "90 90 180",
+                  "merl.bins_below_horizon": str(int(below.sum()))},
         grid="merl", weights=_grid_weights().copy(),
     )
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from brdfdb.errors import BrdfdbError, FormatError
-from brdfdb.geometry import directions_to_angles
+from brdfdb.geometry import above_horizon, directions_to_angles
 from brdfdb.grids import MERL_SIZE, merl_directions, merl_index, merl_solid_angle_weights
 from brdfdb.io import merl
 from brdfdb.measurement import Channels, Measurement, SourceInfo
@@ -45,9 +45,11 @@ def test_read_values_masks_and_grid(raw_file, read_raw):
     assert m.name == "gen" and m.grid == "merl" and m.channels == Channels.rgb()
     assert m.n_samples == MERL_SIZE
     expect = raw.T * np.array([1.0 / 1500.0, 1.15 / 1500.0, 1.66 / 1500.0])  # BRDFRead.cpp
-    np.testing.assert_array_equal(m.valid, raw.T >= 0)
-    np.testing.assert_array_equal(m.values, np.where(raw.T >= 0, expect, 0.0))
-    assert m.metadata["brdfdb.masked_count"] == str(int((raw < 0).sum()))
+    ok = (raw.T >= 0) & above_horizon(*merl_directions())[:, None]  # bins below the horizon: no BRDF
+    np.testing.assert_array_equal(m.valid, ok)
+    np.testing.assert_array_equal(m.values, np.where(ok, expect, 0.0))
+    assert m.metadata["brdfdb.masked_count"] == str(int((~ok).sum()))
+    assert 0 < int(m.metadata["merl.bins_below_horizon"]) < MERL_SIZE
     np.testing.assert_array_equal(m.angles, directions_to_angles(*merl_directions()))
     np.testing.assert_array_equal(m.weights, merl_solid_angle_weights())
     # the angles of sample k are the centre of bin k
@@ -71,7 +73,7 @@ def test_foreign_raw_entries_within_one_ulp(raw_file, read_raw):
     invalid ones."""
     raw, _ = raw_file
     back = np.frombuffer(merl.write(read_raw), dtype="<f8", offset=12).reshape(3, MERL_SIZE)
-    ok = raw >= 0
+    ok = (raw >= 0) & above_horizon(*merl_directions())
     ulps = np.abs(back[ok] - raw[ok]) / np.spacing(raw[ok])
     assert ulps.max() <= 1
     np.testing.assert_array_equal(back[~ok], -1.0)
@@ -85,8 +87,9 @@ def test_values_from_scratch_round_trip_to_one_ulp(rng):
     m = Measurement("s", merl._grid_angles(), values, valid, Channels.rgb(),
                     SourceInfo("s.binary", "merl"), grid="merl")
     m2 = merl.read(merl.write(m), "s.binary")
-    np.testing.assert_array_equal(m2.valid, valid)
-    np.testing.assert_allclose(m2.values, values, rtol=2.0**-52, atol=0)
+    above = above_horizon(*merl_directions())[:, None]
+    np.testing.assert_array_equal(m2.valid, valid & above)
+    np.testing.assert_allclose(m2.values, np.where(above, values, 0.0), rtol=2.0**-52, atol=0)
 
 
 def test_sniff():
