@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -548,3 +549,58 @@ def read(data: bytes, source: str, grid: str = "native", **options: object) -> M
         grid=grid,
         weights=weights,
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Writing (used to generate sample files from known BRDFs)
+# ---------------------------------------------------------------------------------------------
+
+#: Nodes per axis of the rgb table written by :func:`tabulate` (the database files use 32).
+TABULATE_NODES = 32
+
+
+def write_tensor_file(fields: dict[str, np.ndarray]) -> bytes:
+    """A tensor_file v1.0 holding ``fields`` in order (little-endian, dtype codes of DTYPES)."""
+    code_of = {v: k for k, v in DTYPES.items()}
+    arrays = {n: np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<")) for n, a in fields.items()}
+    offset = len(MAGIC) + 2 + 4 + sum(2 + len(n) + 2 + 1 + 8 + 8 * a.ndim for n, a in arrays.items())
+    header, blobs = [], []
+    for name, arr in arrays.items():
+        header.append(struct.pack("<H", len(name)) + name.encode()
+                      + struct.pack("<HBQ", arr.ndim, code_of[arr.dtype], offset)
+                      + struct.pack(f"<{arr.ndim}Q", *arr.shape))
+        blobs.append(arr.tobytes())
+        offset += len(blobs[-1])
+    head = MAGIC + bytes(SUPPORTED_VERSION) + struct.pack("<I", len(arrays))
+    return head + b"".join(header) + b"".join(blobs)
+
+
+def tabulate(brdf: Callable[[FloatArray, FloatArray], ArrayLike], theta_i_deg: ArrayLike, description: str,
+             nodes: int = TABULATE_NODES) -> bytes:
+    """An isotropic RGB ``.bsdf`` file tabulating ``brdf(wi, wo) -> (N, 3)`` in sr^-1.
+
+    The VNDF table is uniform, which makes the Dupuy & Jakob (2018) warp the identity, and the
+    Jacobian flag is off: rgb node (k, j) then holds f cos(theta_o) at the half vector with unit
+    coordinates u_theta = j / (nodes - 1) (theta_m = u^2 pi / 2) and u_phi = k / (nodes - 1)
+    (phi_m - phi_i = 2 pi u - pi), which is exactly what :meth:`RGLMaterial.eval` and
+    Mitsuba's ``measured`` plugin interpolate. Such a file evaluates like a measured one but is
+    a poor importance sampler (the VNDF is not the material's).
+    """
+    theta_i = np.radians(np.asarray(theta_i_deg, dtype=np.float64)).astype(np.float32)
+    u = np.linspace(0.0, 1.0, nodes)
+    u_theta, u_phi = np.meshgrid(u, u, indexing="xy")  # rows: u_phi (H), columns: u_theta (W)
+    wm = spherical_to_vector(u_theta ** 2 * (np.pi / 2), 2 * np.pi * u_phi - np.pi).reshape(-1, 3)
+    rgb = np.zeros((1, theta_i.size, 3, nodes, nodes), dtype=np.float32)
+    for t, theta in enumerate(theta_i.astype(np.float64)):
+        wi = np.broadcast_to(spherical_to_vector(theta, 0.0), wm.shape)
+        wo = 2.0 * np.sum(wi * wm, axis=1, keepdims=True) * wm - wi
+        f_cos = np.asarray(brdf(wi, wo), dtype=np.float64) * np.maximum(wo[:, 2:3], 0.0)
+        rgb[0, t] = np.where(above_horizon(wi, wo)[:, None], f_cos, 0.0).T.reshape(3, nodes, nodes)
+    luminance = np.tensordot(np.array([0.2126, 0.7152, 0.0722], np.float32), rgb, axes=([0], [2]))
+    ones2 = np.ones((2, 2), dtype=np.float32)
+    return write_tensor_file({
+        "description": np.frombuffer(description.encode(), dtype=np.uint8),
+        "theta_i": theta_i, "phi_i": np.zeros(1, np.float32),
+        "ndf": ones2, "sigma": ones2, "vndf": np.ones((1, theta_i.size, 2, 2), np.float32),
+        "luminance": luminance.astype(np.float32), "rgb": rgb, "jacobian": np.zeros(1, np.uint8),
+    })

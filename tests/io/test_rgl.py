@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from brdfdb.errors import BrdfdbError, FormatError
+from brdfdb.geometry import spherical_to_vector
 from brdfdb.grids import MERL_SIZE
 from brdfdb.io import rgl
 
@@ -309,3 +310,25 @@ def test_values_are_recorded_as_converted_from_brdf_cos(shared_data):
 
     m = rgl.read((shared_data / "rgl_epfl" / "paper_white_rgb.bsdf").read_bytes(), "paper_white_rgb.bsdf")
     assert m.source.value_semantics == BRDF_COS_CONVERTED
+
+
+def test_tabulated_file_is_read_alike_by_mitsuba_and_us(tmp_path: Path, rng: np.random.Generator) -> None:
+    """A file written by ``tabulate`` is a valid RGL file: Mitsuba's ``measured`` plugin (independent
+    reader) and ours agree on it, and both reproduce the tabulated BRDF up to table interpolation."""
+    from brdfdb.models import get_model
+
+    model = get_model("blinn1977:normalized")
+    params = {"kd": [0.3, 0.2, 0.1], "ks": [0.2, 0.2, 0.2], "n": 20.0}
+    data = rgl.tabulate(lambda wi, wo: model.eval(params, wi, wo), [0, 20, 40, 60, 80], "tabulated")
+    path = tmp_path / "tab.bsdf"
+    path.write_bytes(data)
+    wi = np.tile(spherical_to_vector(np.radians(np.float32(40.0)), 0.0), (200, 1))
+    wo = _hemisphere(rng, 200)
+    ours = rgl.RGLMaterial.from_bytes(data, path.name).eval(wi, wo)
+    worst, _ = _worst_relative(ours, _mitsuba_brdf(path, wi, wo))
+    assert worst < 1e-4
+    # bilinear on a 32 x 32 half-vector table of f cos(theta_o): dividing the cosine back out
+    # magnifies the interpolation error toward the horizon, so compare up to 75 degrees
+    inner = wo[:, 2] > np.cos(np.radians(75.0))
+    np.testing.assert_allclose(ours[inner], model.eval(params, wi, wo)[inner], rtol=0.05)
+    assert rgl.read(data, "tab.bsdf").description == "tabulated"
