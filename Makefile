@@ -22,7 +22,7 @@ samples: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/python samples/generate.py --if-missing
 	rm -rf $(DEMO_DIR) && mkdir -p $(DEMO_DIR)
-	$(BIN)/brdfdb ingest --store $(DEMO_STORE) samples/*.astm samples/*.csv samples/*.binary
+	$(BIN)/brdfdb ingest --store $(DEMO_STORE) samples/*.astm samples/*.csv samples/*.binary samples/*.bsdf
 	$(BIN)/brdfdb fit --store $(DEMO_STORE) --all --jobs 2 --select
 	$(BIN)/brdfdb ls --store $(DEMO_STORE)
 	$(BIN)/brdfdb report --store $(DEMO_STORE) --all -o $(DEMO_DIR)/report

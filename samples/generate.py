@@ -64,7 +64,13 @@ SAMPLES = (
            {"kd": [0.0, 0.0, 0.0], "ks": [1.0, 1.0, 1.0], "m": 0.25,
             "eta": [0.166, 0.43, 1.38], "kappa": [3.15, 2.46, 1.87]},
            Channels.rgb(), "Rough gold (synthetic, GGX conductor, MERL grid)"),
+    Sample("satin_paint.bsdf", "rgl", "walter2007:beckmann_schlick",
+           {"kd": [0.30, 0.45, 0.20], "ks": [1.0, 1.0, 1.0], "m": 0.3, "F0": [0.04, 0.04, 0.04]},
+           Channels.rgb(), "Green satin paint (synthetic, Beckmann microfacet, RGL tensor file)"),
 )
+
+#: Incidence angles of the RGL sample, like the database's (which are denser near grazing).
+RGL_THETA_I_DEG = (0.0, 20.0, 35.0, 50.0, 62.0, 72.0, 80.0, 86.0)
 
 
 def goniometer_angles() -> np.ndarray:
@@ -84,6 +90,24 @@ def model_params(model_key: str, given: dict) -> dict:
     params = {p.name: p.default for p in model.params}
     params.update({k: v for k, v in given.items() if k in params})
     return params
+
+
+def render_rgl(sample: Sample, rng: np.random.Generator) -> tuple[bytes, dict]:
+    """An RGL tensor file tabulating the model with noise; what the reader reads back is the sample."""
+    from brdfdb.io import rgl
+
+    model = get_model(sample.model)
+    params = model_params(sample.model, sample.params)
+
+    def noisy(wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
+        clean = model.eval(params, wi, wo)
+        return np.maximum(clean * (1 + REL_NOISE * rng.standard_normal(clean.shape)), 0.0)
+
+    data = rgl.tabulate(noisy, RGL_THETA_I_DEG, sample.description)
+    truth = {"model": model.key, "params": params, "noise": {"relative": REL_NOISE},
+             "description": sample.description, "format": sample.fmt,
+             "samples": rgl.read(data, sample.file).n_samples, "channels": sample.channels.describe()}
+    return data, truth
 
 
 def render(sample: Sample, rng: np.random.Generator) -> tuple[Measurement, dict]:
@@ -139,13 +163,16 @@ def main(argv: list[str] | None = None) -> None:
         if args.if_missing and path.exists() and sample.file in truths:
             continue
         rng = np.random.default_rng([SEED, index])
-        m, truth = render(sample, rng)
-        data = write(sample, m)
+        if sample.fmt == "rgl":
+            data, truth = render_rgl(sample, rng)
+        else:
+            m, truth = render(sample, rng)
+            data = write(sample, m)
         path.write_bytes(data)
         truth["sha256"] = hashlib.sha256(data).hexdigest()
         truths[sample.file] = truth
         print(f"wrote {path.relative_to(Path.cwd()) if path.is_relative_to(Path.cwd()) else path} "
-              f"({m.n_samples:,} samples, {sample.channels.describe()}, ground truth {truth['model']})")
+              f"({truth['samples']:,} samples, {sample.channels.describe()}, ground truth {truth['model']})")
     truth_path.write_text(json.dumps(truths, indent=2, default=float) + "\n")
 
 
