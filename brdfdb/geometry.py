@@ -12,6 +12,11 @@ from numpy.typing import ArrayLike
 
 from brdfdb.safemath import COS_EPSILON, FloatArray, safe_acos, safe_sqrt
 
+#: Relative cancellation (sum |terms| / |dot|) beyond which R.V is recomputed in double-double:
+#: 16 means more than 4 bits lost to cancellation in the naive dot product.
+_CANCELLATION_LIMIT = 16.0
+_SPLITTER = 134217729.0  # 2^27 + 1, Dekker/Veltkamp splitting of a float64
+
 
 def spherical_to_vector(theta: ArrayLike, phi: ArrayLike) -> FloatArray:
     """Unit vectors (..., 3) from polar angle theta (from +z) and azimuth phi."""
@@ -111,3 +116,40 @@ def sin_theta(w: ArrayLike) -> FloatArray:
     """sin(theta) of unit vectors, never NaN (pbrt-v4 clamps Sin2Theta at 0)."""
     w = np.asarray(w, dtype=np.float64)
     return safe_sqrt(1.0 - w[..., 2] ** 2)
+
+
+def _two_product(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """a*b = p + e exactly (Dekker 1971), without FMA."""
+    p = a * b
+    ca, cb = _SPLITTER * a, _SPLITTER * b
+    ah, bh = ca - (ca - a), cb - (cb - b)
+    al, bl = a - ah, b - bh
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+def _compensated_dot(x: FloatArray, y: FloatArray) -> FloatArray:
+    """Row-wise dot of (K, 3) arrays as if in twice the precision (Ogita, Rump & Oishi 2005, Dot2)."""
+    p, s = _two_product(x[:, 0], y[:, 0])
+    for k in (1, 2):
+        h, r = _two_product(x[:, k], y[:, k])
+        t = p + h
+        z = t - p
+        s = s + ((p - (t - z)) + (h - z)) + r
+        p = t
+    return p + s
+
+
+def mirror_cosine(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
+    """R.V for R the mirror of wi, accurate to about 1 ulp even where the terms cancel.
+
+    Near R.V = 0 (e.g. theta_i = 30 deg, theta_o = 60 deg in one plane) the naive dot loses all
+    its digits, which (R.V)^n with small n and kd = 0 exposes directly.
+    """
+    r = np.asarray(wi, dtype=np.float64) * np.array([-1.0, -1.0, 1.0])
+    wo = np.asarray(wo, dtype=np.float64)
+    terms = r * wo
+    dot = terms.sum(axis=1)
+    bad = np.abs(terms).sum(axis=1) > _CANCELLATION_LIMIT * np.abs(dot)
+    if np.any(bad):
+        dot[bad] = _compensated_dot(r[bad], wo[bad])
+    return dot

@@ -54,3 +54,20 @@ def test_horizon_mask():
     up, flat, down = [0, 0, 1.0], [1.0, 0, 0], [0, 0.6, -0.8]
     mask = above_horizon(np.array([up, up, flat, down]), np.array([up, flat, up, up]))
     assert mask.tolist() == [True, False, False, False]
+
+
+def test_mirror_cosine_keeps_its_digits_where_the_terms_cancel(rng):
+    """R.V against 50-digit mpmath on the exact float inputs, near R.V = 0 (light 30 deg, view 60 deg)."""
+    import mpmath
+
+    from brdfdb.geometry import mirror_cosine, spherical_to_vector
+
+    theta_o = np.radians(60.0) + rng.uniform(-1e-9, 1e-9, 200)
+    wi = np.tile(spherical_to_vector(np.radians(30.0), np.pi), (200, 1))
+    wo = spherical_to_vector(theta_o, np.zeros(200))
+    got = mirror_cosine(wi, wo)
+    mpmath.mp.dps = 50
+    for k in range(200):
+        x, y = (list(map(mpmath.mpf, map(float, v))) for v in (wi[k], wo[k]))
+        ref = -x[0] * y[0] - x[1] * y[1] + x[2] * y[2]
+        assert abs(got[k] - ref) <= 2 * abs(ref) * 2.0**-52

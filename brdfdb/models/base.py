@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.geometry import above_horizon, mirror, normalize
+from brdfdb.geometry import above_horizon, mirror_cosine, normalize
 from brdfdb.safemath import FloatArray
 
 ParamValues = Mapping[str, "float | ArrayLike"]
@@ -94,8 +94,8 @@ class Geometry:
 
     @cached_property
     def cos_r(self) -> FloatArray:
-        """R.V with R the mirror direction of wi (Phong 1975)."""
-        return np.einsum("ij,ij->i", mirror(self.wi), self.wo)
+        """R.V with R the mirror direction of wi (Phong 1975), without cancellation error."""
+        return mirror_cosine(self.wi, self.wo)
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,7 @@ a BRDF and is left out. Phong's W(i) (constant in practice) becomes the constant
 
 At n = 0 the lobe is 1 over the whole upper hemisphere (0^0 = 1, as in ``spow``), also where
 R.V <= 0; for any n > 0 it is 0 there. R.V is computed without cancellation error
-(:func:`mirror_cosine`), so the lobe keeps full relative accuracy even where R.V is near 0.
+(:func:`brdfdb.geometry.mirror_cosine`), so the lobe keeps full relative accuracy even where R.V is near 0.
 
 Parameters
 ----------
@@ -67,10 +67,6 @@ KS_ALBEDO = Param(
     linear=True, guide="specular albedo at normal incidence; kd + ks <= 1 conserves energy",
 )
 
-#: Relative cancellation (sum |terms| / |dot|) beyond which R.V is recomputed in double-double:
-#: 16 means more than 4 bits lost to cancellation in the naive dot product.
-_CANCELLATION_LIMIT = 16.0
-_SPLITTER = 134217729.0  # 2^27 + 1, Dekker/Veltkamp splitting of a float64
 
 
 def shared_scalar(params: ParamValues, name: str) -> float:
@@ -81,50 +77,9 @@ def shared_scalar(params: ParamValues, name: str) -> float:
     return float(value.reshape(-1)[0])
 
 
-def _two_product(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """a*b = p + e exactly (Dekker 1971), without FMA."""
-    p = a * b
-    ca, cb = _SPLITTER * a, _SPLITTER * b
-    ah, bh = ca - (ca - a), cb - (cb - b)
-    al, bl = a - ah, b - bh
-    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
-
-
-def _compensated_dot(x: FloatArray, y: FloatArray) -> FloatArray:
-    """Row-wise dot of (K, 3) arrays as if in twice the precision (Ogita, Rump & Oishi 2005, Dot2)."""
-    p, s = _two_product(x[:, 0], y[:, 0])
-    for k in (1, 2):
-        h, r = _two_product(x[:, k], y[:, k])
-        t = p + h
-        z = t - p
-        s = s + ((p - (t - z)) + (h - z)) + r
-        p = t
-    return p + s
-
-
-def mirror_cosine(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
-    """R.V for R the mirror of wi, accurate to about 1 ulp even where the terms cancel.
-
-    Near R.V = 0 (e.g. theta_i = 30 deg, theta_o = 60 deg in one plane) the naive dot loses all
-    its digits, which (R.V)^n with small n and kd = 0 exposes directly.
-    """
-    r = np.asarray(wi, dtype=np.float64) * np.array([-1.0, -1.0, 1.0])
-    wo = np.asarray(wo, dtype=np.float64)
-    terms = r * wo
-    dot = terms.sum(axis=1)
-    bad = np.abs(terms).sum(axis=1) > _CANCELLATION_LIMIT * np.abs(dot)
-    if np.any(bad):
-        dot[bad] = _compensated_dot(r[bad], wo[bad])
-    return dot
-
-
 class LobeGeometry(Geometry):
-    """Geometry with what the Phong-type lobes reuse across calls: R.V without cancellation error
-    (see :func:`mirror_cosine`), the lobe cosines clamped at 0 and masked, and the kd basis."""
-
-    @cached_property
-    def cos_r(self) -> FloatArray:
-        return mirror_cosine(self.wi, self.wo)
+    """Geometry with what the Phong-type lobes reuse across calls: the lobe cosines clamped at 0
+    and masked, and the kd basis (R.V itself is the shared, cancellation-free ``Geometry.cos_r``)."""
 
     @cached_property
     def mask_f(self) -> FloatArray:
