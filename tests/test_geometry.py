@@ -63,7 +63,7 @@ def test_mirror_cosine_keeps_its_digits_where_the_terms_cancel(rng):
     from brdfdb.geometry import mirror_cosine, spherical_to_vector
 
     theta_o = np.radians(60.0) + rng.uniform(-1e-9, 1e-9, 200)
-    wi = np.tile(spherical_to_vector(np.radians(30.0), np.pi), (200, 1))
+    wi = np.tile(spherical_to_vector(np.radians(30.0), 0.0), (200, 1))  # R at 30 deg on the far side
     wo = spherical_to_vector(theta_o, np.zeros(200))
     got = mirror_cosine(wi, wo)
     mpmath.mp.dps = 50
