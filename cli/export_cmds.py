@@ -6,9 +6,10 @@ from pathlib import Path
 
 import click
 
-from brdfdb.cli.common import console, resolve_store_path, safe_text, store_option
+from brdfdb.cli.common import console, printable, resolve_store_path, safe_text, store_option
 from brdfdb.errors import BrdfdbError
 from brdfdb.export import TARGETS, export_material
+from brdfdb.export.material import GATE_FACTOR
 from brdfdb.export.scene import DEFAULT_TOLERANCE, fill_scene, parse_tolerance
 from brdfdb.store import Store
 
@@ -30,23 +31,32 @@ def register(group: click.Group) -> None:
 @click.option("--tolerance", default=f"{DEFAULT_TOLERANCE:.0%}",
               help="--scene: extra error allowed for a simpler material, as a share of the data's RMS.")
 @click.option("--seed", type=int, default=0, help="Seed of any refit.")
+@click.option("--force", is_flag=True,
+              help=f"Write a material that fails the export gate (error above {GATE_FACTOR:g} x the source "
+                   "fit's, or no better than black), with a warning.")
 @store_option
 def export(name: str | None, target: str | None, output: Path, model: str | None, direct: bool,
-           scene: Path | None, tolerance: str, seed: int, store_path: str | None) -> None:
+           scene: Path | None, tolerance: str, seed: int, force: bool, store_path: str | None) -> None:
     """Export NAME's fit to a renderer (--to), or fill a scene's materials (--scene)."""
     with Store(resolve_store_path(store_path), read_only=True) as store:
         if scene is not None:
             if name or target or model or direct:
                 raise BrdfdbError("--scene takes no NAME, --to, --model or --direct (the scene decides)")
-            result = fill_scene(store, scene, output, parse_tolerance(tolerance), seed)
+            result = fill_scene(store, scene, output, parse_tolerance(tolerance), seed, force=force)
             for ref, mat in result.materials.items():
-                console.print(f"{safe_text(ref)}: {mat.form} ({mat.kind}) from {mat.source_model}, "
-                              f"error {mat.error:.4g} (data RMS {mat.data_rms:.4g})")
+                console.print(f"{safe_text(ref)}: {mat.form} ({mat.kind}), {safe_text(result.choices[ref])}; "
+                              f"error {mat.error:.4g} (source fit {mat.source_error:.4g}, data RMS "
+                              f"{mat.data_rms:.4g})")
             console.print(f"wrote {safe_text(result.scene)} and {len(result.records)} material records")
+            for problem in result.problems:
+                click.echo(f"brdfdb: warning: {printable(problem)}", err=True)
             return
         if not name or not target:
             raise BrdfdbError("give NAME and --to TARGET (or --scene SCENE)")
-        mat, paths = export_material(store, name, target, output, model=model, direct=direct, seed=seed)
+        mat, paths = export_material(store, name, target, output, model=model, direct=direct, seed=seed,
+                                     force=force)
         for line in mat.summary_lines():
             console.print(safe_text(line))
         console.print(f"wrote {', '.join(safe_text(p) for p in paths)}")
+        for warning in mat.warnings:
+            click.echo(f"brdfdb: warning: {printable(warning)}", err=True)

@@ -16,17 +16,71 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pygltflib
 
-from brdfdb.export.material import ExportMaterial, Lobe, PbrParams
+from brdfdb.export.material import ExportMaterial, Lobe, PbrParams, pbr_from_lobe
+from brdfdb.export.refine import Space
 
 #: Values closer than this to an extension's default leave the extension out.
 DEFAULT_TOL = 1e-6
 GENERATOR = "brdfdb export"
 
 
+#: What the stated error evaluates.
+REFERENCE = "the glTF 2.0 reference BRDF (Appendix B, KHR_materials_ior/specular)"
+#: Searched ranges: roughness 0.01 (alpha = 1e-4, the model floor) to 1; ior 1 to 3 (F0 up to 0.25).
+ROUGHNESS_MIN = 0.01
+IOR_BOUNDS = (1.0, 3.0)
+
+
 def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
-    return replace(lobe, masking="separable"), [], ["written as a glTF 2.0 metallic-roughness material"]
+    return replace(lobe, masking="separable"), [], []
+
+
+def own(lobe: Lobe) -> list[tuple[PbrParams, list[str]]]:
+    """Both metallic-roughness readings of the lobe (metal and dielectric); the better one is kept."""
+    if lobe.form == "diffuse":
+        return [pbr_from_lobe(lobe, "dielectric")]
+    return [pbr_from_lobe(lobe, "dielectric"), pbr_from_lobe(lobe, "conductor")]
+
+
+def space(p: PbrParams) -> Space:
+    """glTF's own parameters: base colour, roughness; a dielectric's ior, specular weight and colour
+    too (a diffuse one, specular weight 0, only its base colour)."""
+    base = np.asarray(p.base_color)
+    if p.metallic == 1.0:
+        def make_metal(x: np.ndarray) -> PbrParams:
+            return replace(p, base_color=_rgb3(x[:3]), roughness=float(x[3]))
+
+        return Space(np.r_[base, p.roughness], np.r_[np.zeros(3), ROUGHNESS_MIN], np.ones(4), make_metal)
+    if p.specular <= 0.0:
+        return Space(base.copy(), np.zeros(3), np.ones(3), lambda x: replace(p, base_color=_rgb3(x)))
+
+    def make(x: np.ndarray) -> PbrParams:
+        return replace(p, base_color=_rgb3(x[:3]), roughness=float(x[3]), ior=float(x[4]),
+                       specular=float(x[5]), specular_color=_rgb3(x[6:9]))
+
+    x0 = np.r_[base, p.roughness, p.ior, p.specular, p.specular_color]
+    lo = np.r_[np.zeros(3), ROUGHNESS_MIN, IOR_BOUNDS[0], 0.0, np.zeros(3)]
+    hi = np.r_[np.ones(3), 1.0, IOR_BOUNDS[1], 1.0, np.ones(3)]
+    return Space(x0, lo, hi, make)
+
+
+def _rgb3(x: np.ndarray) -> tuple[float, float, float]:
+    return (float(x[0]), float(x[1]), float(x[2]))
+
+
+def kind(p: PbrParams) -> tuple[str, str]:
+    if p.metallic == 1.0:
+        return "conductor", "glTF metallic 1 fits the measurement better than metallic 0"
+    if p.specular <= 0.0:
+        return "diffuse", "no specular lobe (specularFactor 0)"
+    return "dielectric", "glTF metallic 0 fits the measurement at least as well as metallic 1"
+
+
+def form_note(p: PbrParams) -> str:
+    return "written as a glTF 2.0 metallic-roughness material"
 
 
 def extras(mat: ExportMaterial) -> dict[str, Any]:

@@ -26,8 +26,22 @@ UNITS: dict[str, str] = {
 }
 
 
+#: What the stated error evaluates: the lobe as written.
+REFERENCE = "the renderer-neutral lobe as written (brdfdb's walter2007 / lambert1760 models)"
+space = None  # the lobe is written as it is: nothing to fit
+
+
 def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
-    return replace(lobe, masking="separable"), [], ["written as the renderer-neutral lobe (exact)"]
+    return replace(lobe, masking="separable"), [], []
+
+
+def own(lobe: Lobe) -> list[tuple[Lobe, list[str]]]:
+    return [(lobe, [])]
+
+
+def form_note(lobe: Lobe) -> str:
+    return ("written as the renderer-neutral lobe (walter2007/lambert1760 parameters); its error is "
+            "evaluated from exactly these parameters")
 
 
 def to_json(mat: ExportMaterial) -> dict[str, Any]:

@@ -55,6 +55,12 @@ DIELECTRIC_KAPPA_MAX = 0.1
 #: A Schlick F0 at or below this (mean over channels) is a dielectric's: dielectrics have F0
 #: 0.02-0.08, metals 0.5-1 (Real-Time Rendering, 4th ed., Table 9.2).
 DIELECTRIC_F0_MAX = 0.15
+#: The export gate: an exported material whose error exceeds the source fit's by more than this
+#: factor is refused (unless --force), as is one no better than black (error >= the data RMS) ...
+GATE_FACTOR = 1.5
+#: ... except when the excess is below this share of the data RMS (a difference at noise level,
+#: e.g. against a near-perfect fit of noise-free data).
+GATE_FLOOR = 0.02
 #: Weights below this are no lobe at all (a fit at its lower bound of 0 returns about 1e-12).
 NEGLIGIBLE = 1e-6
 
@@ -152,7 +158,16 @@ class Lobe:
         """f (N, C) in sr^-1, 0 below the horizon: the registered model, pbrt-v4's masking applied."""
         wi = np.asarray(wi, dtype=np.float64).reshape(-1, 3)
         wo = np.asarray(wo, dtype=np.float64).reshape(-1, 3)
-        f = resolve_model(self.model_key()).eval(self.model_params(), wi, wo)
+        model = resolve_model(self.model_key())
+        return self._finish(model.eval(self.model_params(), wi, wo), wi, wo)
+
+    def eval_data(self, d: FitData) -> FloatArray:
+        """:meth:`eval` at a data set's samples, through its cached geometry (searches call this)."""
+        model = resolve_model(self.model_key())
+        return self._finish(model.eval_prepared(self.model_params(), d.geometry(model)),
+                            d.wi, d.wo)
+
+    def _finish(self, f: FloatArray, wi: FloatArray, wo: FloatArray) -> FloatArray:
         f = np.broadcast_to(f, (wi.shape[0], self.channels)).copy()
         if self.masking == "height_correlated" and self.has_specular:
             diffuse = np.asarray(self.kd) / np.pi
@@ -193,8 +208,11 @@ class ExportMaterial:
     error: float = float("nan")  # exported material vs measurement, under ``metric``
     source_error: float = float("nan")  # the source fit vs the same samples, same metric
     data_rms: float = float("nan")  # weighted RMS of f cos(theta_i) of the data: scale of ``error``
-    pbr: PbrParams | None = None  # metallic-roughness parameters (glTF, MaterialX, USD)
+    pbr: PbrParams | None = None  # metallic-roughness parameters (glTF, MaterialX)
     notes: list[str] = field(default_factory=list)  # target-specific statements (form written)
+    own: Any = None  # what the target evaluates: a Lobe, PbrParams or usd.PreviewSurface
+    reference: str = ""  # the BRDF the error was evaluated with
+    warnings: list[str] = field(default_factory=list)  # export-gate problems written anyway (--force)
 
     @property
     def form(self) -> str:
@@ -218,10 +236,12 @@ class ExportMaterial:
         """Everything, JSON-ready (the JSON target and the other targets' metadata)."""
         from dataclasses import asdict
 
-        out = {k: v for k, v in asdict(self).items() if k not in ("lobe", "pbr")}
+        out = {k: v for k, v in asdict(self).items() if k not in ("lobe", "pbr", "own")}
         out["lobe"] = asdict(self.lobe) | {"form": self.form, "model": self.lobe.model_key(),
                                            "model_params": self.lobe.model_params()}
         out["pbr"] = None if self.pbr is None else asdict(self.pbr)
+        out["own"] = None if self.own is None or isinstance(self.own, Lobe) else \
+            {"type": type(self.own).__name__, **asdict(self.own)}
         return out
 
 
@@ -428,6 +448,25 @@ class Samples:
         """Error of any evaluator ``(wi, wo) -> (N, C)``."""
         return self.error(evaluate(self.data.wi, self.data.wo))
 
+    def subset(self, rows: np.ndarray) -> Samples:
+        """The same metric and scales on a subset of the samples (for a search)."""
+        out = Samples.__new__(Samples)
+        out.data, out.metric, out.scales = self.data.take(rows), self.metric, self.scales
+        return out
+
+    def residuals_of(self, obj: Any) -> FloatArray:
+        """Residuals r whose sum of squares is the squared error of ``obj`` (for least squares)."""
+        d = self.data
+        f = obj.eval_data(d) if hasattr(obj, "eval_data") else obj.eval(d.wi, d.wo)
+        r = self.metric.transform(f, d.cos_i, self.scales) - self.metric.transform(d.y, d.cos_i, self.scales)
+        wv = d.w_valid
+        out = np.sqrt(wv / max(float(np.sum(wv)), 1e-300)) * r
+        return np.where(np.isfinite(out), out, 1e3).reshape(-1)
+
+    def error_of_obj(self, obj: Any) -> float:
+        """Error of a material object with ``eval(wi, wo)``."""
+        return self.error_of(obj.eval)
+
     def source_error(self, model: str, params: dict[str, Any]) -> float:
         """Error of the stored fit itself, through the model registry."""
         return self.error(resolve_model(model).eval(params, self.data.wi, self.data.wo))
@@ -454,11 +493,13 @@ def resolve_model(key: str) -> Model:
 
 
 def choose_fit(records: list[dict[str, Any]], name: str, model: str | None) -> dict[str, Any]:
-    """The fit to export: of ``model`` (key or model name), else the lowest default-metric error."""
+    """The fit to export: of ``model`` (an alias, key or model name, as ``fit --models`` takes),
+    else the lowest default-metric error among the fits an RGB target can take (colour fits), so
+    that errors are only compared between fits on the same channels."""
     if not records:
-        raise BrdfdbError(f"{name!r} has no fits; run 'brdfdb fit {name} --model MODEL' first")
+        raise BrdfdbError(f"{name!r} has no fits; run 'brdfdb fit {name} --models MODEL' first")
     if model is not None:
-        hits = [r for r in records if model in (r["model"], r["model"].partition(":")[0])]
+        hits = _fits_of(records, model)
         if not hits:
             import difflib
 
@@ -467,7 +508,34 @@ def choose_fit(records: list[dict[str, Any]], name: str, model: str | None) -> d
             hint = f" (closest: {', '.join(close)})" if close else ""
             raise BrdfdbError(f"{name!r} has no fit of model {model!r}{hint}; its fits: {', '.join(have)}")
         records = hits
-    return min(records, key=_default_error)
+    usable = [r for r in records if _exportable(r)]
+    if not usable:
+        fit_channels(records[0], name)  # raises the reason (spectral bands or channel count)
+    return min(usable, key=_default_error)
+
+
+def _fits_of(records: list[dict[str, Any]], model: str) -> list[dict[str, Any]]:
+    """Records of a model given as a module name (every variant) or anything the registry's
+    resolver takes (:func:`brdfdb.fit.batch.resolve_models`: aliases and keys)."""
+    from brdfdb.fit.batch import resolve_models
+
+    by_name = [r for r in records if model.strip() == r["model"].partition(":")[0]]
+    if by_name:
+        return by_name
+    try:
+        keys = set(resolve_models(model))
+    except BrdfdbError:
+        keys = {model.strip()}
+    return [r for r in records if r["model"] in keys]
+
+
+def _exportable(record: dict[str, Any]) -> bool:
+    """A colour fit (no spectral bands) with 1 or 3 channels: what RGB renderers take."""
+    try:
+        fit_channels(record, "")
+    except BrdfdbError:
+        return False
+    return True
 
 
 def _default_error(record: dict[str, Any]) -> float:
@@ -572,31 +640,82 @@ def build(m: Measurement, records: list[dict[str, Any]], target: str, model: str
         raise BrdfdbError(f"unknown export target {target!r}; known: {', '.join(TARGET_DISTRIBUTIONS)}")
     record = choose_fit(records, m.name, model)
     lobe, approx, refit = source_lobe(m, record, target, direct, seed)
-    return finish(m, record, target, lobe, approx, refit, samples)
+    return finish(m, record, target, lobe, approx, refit, samples, fit_own=not direct)
 
 
 def finish(m: Measurement, record: dict[str, Any], target: str, lobe: Lobe, approx: list[str],
-           refit: dict[str, Any] | None, samples: Samples | None = None) -> ExportMaterial:
-    """Realise a lobe for a target, decide its kind, and measure its error."""
+           refit: dict[str, Any] | None, samples: Samples | None = None,
+           fit_own: bool = True) -> ExportMaterial:
+    """Realise a lobe for a target, fit the target's own parameters where the mapping is not
+    exact (``fit_own``; :mod:`brdfdb.export.refine`), decide its kind, and measure its error with
+    the target's own BRDF."""
     from brdfdb.export import target_module
 
-    realised, more, notes = target_module(target).realise(lobe)
-    kind, decision = decide_kind(realised)
+    module = target_module(target)
+    realised, more, _ = module.realise(lobe)
     samples = samples or Samples(m, max_theta_deg=record.get("max_theta_deg"))
+    approximations = [*approx, *more]
+    scored = [(samples.error_of(obj.eval), obj, notes) for obj, notes in module.own(realised)]
+    error, obj, own_notes = min(scored, key=lambda t: t[0])
+    approximations += own_notes
+    if fit_own and module.space is not None and (approximations or own_notes):
+        obj, error, note = _fit_own(module, target, [o for _, o, _ in scored], lobe, samples, obj, error)
+        if note:
+            approximations.append(note)
+    kind, decision = module.kind(obj) if hasattr(module, "kind") else decide_kind(obj)
     mat = ExportMaterial(
-        name=m.name, target=target, lobe=realised, kind=kind, decision=decision,
-        source_model=record["model"], fit=_fit_summary(record), provenance=provenance(m),
-        approximations=[*approx, *more], refit=refit, notes=notes, data_rms=samples.rms)
-    evaluate: Any = realised.eval
-    if target in PBR_TARGETS:
-        mat.pbr, pbr_notes = pbr_from_lobe(realised, kind)
-        mat.approximations += pbr_notes
-        mat.notes.append("error evaluated with the glTF 2.0 reference BRDF (Appendix B) of these parameters")
-        evaluate = mat.pbr.eval
-    mat.error = samples.error_of(evaluate)
+        name=m.name, target=target, lobe=obj if isinstance(obj, Lobe) else realised, kind=kind,
+        decision=decision, source_model=record["model"], fit=_fit_summary(record), provenance=provenance(m),
+        approximations=approximations, refit=refit, notes=[module.form_note(obj)], data_rms=samples.rms,
+        own=obj, reference=module.REFERENCE)
+    if isinstance(obj, PbrParams):
+        mat.pbr = obj
+    mat.notes.append(f"error evaluated with {module.REFERENCE}")
+    mat.error = error
     mat.source_error = samples.source_error(record["model"], record["params"]) \
         if record["model"] != "simplified" else mat.error
     return mat
+
+
+def _fit_own(module: Any, target: str, starts: list[Any], source: Lobe, samples: Samples,
+             obj: Any, error: float) -> tuple[Any, float, str]:
+    """The target's parameters fitted to the samples from every start (and, for a lobe, from the
+    conductor nearest the source lobe); kept only if better than the mapping."""
+    from brdfdb.export.refine import conductor_like, fit_space, subsample
+
+    d = samples.data
+    rows = subsample(d.wi.shape[0])
+    sub = samples.subset(rows)
+    best, best_e = obj, error
+    extra: list[Any] = []
+    if isinstance(obj, Lobe) and source.form != "diffuse" and source.fresnel != "conductor":
+        like = conductor_like(replace(source, masking=obj.masking), d.wi[rows], d.wo[rows], d.w[rows],
+                              d.cos_i[rows])
+        extra = [module.space(replace(obj, ks=like.ks, fresnel="conductor", eta=like.eta, k=like.k, f0=()))]
+    for start in starts:
+        space = module.space(start)
+        more = [sp.x0 for sp in extra if sp.x0.size == space.x0.size]
+        cand, _ = fit_space(space, sub.error_of_obj, sub.residuals_of, more)
+        e = samples.error_of(cand.eval)
+        if e < best_e:
+            best, best_e = cand, e
+    if best is obj:
+        return obj, error, ""
+    return best, best_e, (f"{target} parameters fitted to the measurement through {module.REFERENCE}: "
+                          f"error {error:.4g} as mapped from the lobe, {best_e:.4g} fitted")
+
+
+def gate_problem(mat: ExportMaterial) -> str | None:
+    """Why an exported material is not trustworthy, in words, or None (the export gate)."""
+    e, src, rms = mat.error, mat.source_error, mat.data_rms
+    if not np.isfinite(e) or e >= rms:
+        fit = "the fit itself is no better" if src >= rms else f"the source fit's error is {src:.4g}"
+        return f"error {e:.4g} is no better than black (the data's RMS is {rms:.4g}; {fit})"
+    if e > GATE_FACTOR * src and e - src > GATE_FLOOR * rms:
+        ratio = f"{e / src:.3g} times" if src > 0 else "far above"
+        return (f"error {e:.4g} is {ratio} the source fit's {src:.4g} (the gate allows {GATE_FACTOR:g} "
+                f"times, or {GATE_FLOOR:.0%} of the data's RMS {rms:.4g} more)")
+    return None
 
 
 def _fit_summary(record: dict[str, Any]) -> dict[str, Any]:
@@ -645,3 +764,58 @@ def comment_safe(text: str) -> str:
     while "--" in clean:
         clean = clean.replace("--", "- -")
     return clean
+
+
+# ---------------------------------------------------------------------------------------------
+# A lobe's parameters as a search space (Mitsuba and pbrt-v4 fit their own parameters)
+
+#: Bounds of the searched conductor index and extinction (the walter2007 model's bounds).
+ETA_BOUNDS = (0.01, 10.0)
+K_MAX = 20.0
+
+
+def as_conductor(lobe: Lobe) -> Lobe:
+    """The same lobe with a conductor Fresnel: a dielectric's ior as eta with k = 0, F = 1 as the
+    near-perfect reflector eta = 1, k = K_MAX (F0 = 0.99), Schlick through its F0."""
+    if lobe.fresnel == "conductor" or lobe.form == "diffuse":
+        return lobe
+    n = lobe.channels
+    if lobe.fresnel == "dielectric":
+        return replace(lobe, fresnel="conductor", eta=(lobe.ior,) * n, k=(0.0,) * n)
+    if lobe.fresnel == "none":
+        return replace(lobe, fresnel="conductor", eta=(1.0,) * n, k=(K_MAX,) * n)
+    return schlick_as_conductor(lobe)[0]
+
+
+def lobe_space(lobe: Lobe, grey_ks: bool) -> Any:
+    """The lobe's own parameters: kd (or, with ``grey_ks``, the diffuse reflectance of a mix and
+    its grey amount), ks, log alpha, log eta, k; a diffuse lobe varies kd only."""
+    from brdfdb.export.refine import Space
+
+    lobe = as_conductor(lobe)
+    c = lobe.channels
+    kd, ks = np.asarray(lobe.kd), np.asarray(lobe.ks)
+    if lobe.form == "diffuse":
+        return Space(kd.copy(), np.zeros(c), np.ones(c), lambda x: replace(lobe, kd=_tup(x)))
+    if grey_ks:
+        a = float(min(ks.mean(), 1.0))
+        head = np.r_[np.clip(kd / max(1.0 - a, 1e-12), 0, 1), a]
+        head_lo, head_hi = np.zeros(c + 1), np.ones(c + 1)
+    else:
+        head, head_lo, head_hi = np.r_[kd, ks], np.zeros(2 * c), np.ones(2 * c)
+    nh = head.size
+    x0 = np.r_[head, np.log(max(lobe.alpha, ALPHA_MIN)), np.log(np.clip(lobe.eta, *ETA_BOUNDS)),
+               np.clip(lobe.k, 0.0, K_MAX)]
+    lo = np.r_[head_lo, np.log(ALPHA_MIN), np.full(c, np.log(ETA_BOUNDS[0])), np.zeros(c)]
+    hi = np.r_[head_hi, 0.0, np.full(c, np.log(ETA_BOUNDS[1])), np.full(c, K_MAX)]
+
+    def make(x: FloatArray) -> Lobe:
+        if grey_ks:
+            a = float(x[c])
+            kd_, ks_ = (1.0 - a) * x[:c], np.full(c, a)
+        else:
+            kd_, ks_ = x[:c], x[c:2 * c]
+        return replace(lobe, kd=_tup(kd_), ks=_tup(ks_), alpha=float(np.exp(x[nh])),
+                       eta=_tup(np.exp(x[nh + 1:nh + 1 + c])), k=_tup(x[nh + 1 + c:]))
+
+    return Space(x0, lo, hi, make)

@@ -6,9 +6,12 @@ Surface 1.x (``ND_open_pbr_surface_surfaceshader``): ``specular_roughness`` r gi
 ``specular``/``specular_weight`` and ``specular_color``; metals ``metalness`` /
 ``base_metalness`` 1 with ``base_color`` the reflectance at normal incidence (both shading
 models use an F82-style edge tint for metals; white edge tint here). The parameters come from
-the same glTF-style metallic-roughness set (:class:`~brdfdb.export.material.PbrParams`), so
-the stated error is that of the glTF 2.0 reference BRDF, which these models approximate.
-One document holds both materials, ``<name>_standard_surface`` and ``<name>_open_pbr``.
+the glTF metallic-roughness set (:class:`~brdfdb.export.material.PbrParams`) fitted to the
+measurement through the glTF 2.0 reference BRDF. Standard Surface and OpenPBR layer their
+dielectric specular over the diffuse base with energy compensation, which is not evaluated
+here (MaterialX ships shader generators, not a CPU evaluation), so the stated error is that of
+the glTF BRDF of the same parameters, and each file says so. One document holds both
+materials, ``<name>_standard_surface`` and ``<name>_open_pbr``.
 """
 
 from __future__ import annotations
@@ -18,11 +21,19 @@ from pathlib import Path
 
 import MaterialX as mx  # noqa: N813 (the package's documented alias)
 
+from brdfdb.export import gltf
 from brdfdb.export.gltf import extras
-from brdfdb.export.gltf import realise as _gltf_realise
-from brdfdb.export.material import ExportMaterial, Lobe, comment_safe, write_text
+from brdfdb.export.material import ExportMaterial, Lobe, PbrParams, comment_safe, write_text
 
-realise = _gltf_realise
+realise, own, space, kind = gltf.realise, gltf.own, gltf.space, gltf.kind
+#: What the stated error evaluates (see the module notes: not Standard Surface's own layering).
+REFERENCE = "the glTF 2.0 reference BRDF of the same parameters (Standard Surface/OpenPBR not evaluated)"
+
+
+def form_note(p: PbrParams) -> str:
+    return ("written as MaterialX standard_surface and open_pbr_surface from glTF-style metallic-roughness "
+            "parameters; the stated error is the glTF 2.0 BRDF's of these parameters, which these layered "
+            "shading models approximate (their energy-compensated layering is not evaluated)")
 
 
 def _color(v: tuple[float, float, float]) -> mx.Color3:

@@ -27,7 +27,15 @@ from typing import Any
 
 import numpy as np
 
-from brdfdb.export.material import ExportMaterial, Lobe, comment_safe, schlick_as_conductor, write_text
+from brdfdb.export.material import (
+    ExportMaterial,
+    Lobe,
+    comment_safe,
+    lobe_space,
+    schlick_as_conductor,
+    write_text,
+)
+from brdfdb.export.refine import Space
 
 #: Mitsuba scene-description version written in the files.
 XML_VERSION = "3.0.0"
@@ -43,6 +51,26 @@ def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
         approx.append(note)
     lobe = replace(lobe, masking="separable")
     return lobe, approx, [_form_note(lobe)]
+
+
+#: What the stated error evaluates (this module's own re-implementation, checked against
+#: Mitsuba's ``bsdf.eval`` in tests/export/test_mitsuba.py).
+REFERENCE = "Mitsuba 3's diffuse/roughconductor/blendbsdf (separable Smith masking)"
+
+
+def own(lobe: Lobe) -> list[tuple[Lobe, list[str]]]:
+    """Mitsuba evaluates the realised lobe itself."""
+    return [(lobe, [])]
+
+
+def space(lobe: Lobe) -> Space:
+    """kd, ks (per channel), alpha and a conductor's eta, k: what ``blendbsdf`` of ``diffuse`` and
+    ``roughconductor`` takes."""
+    return lobe_space(lobe, grey_ks=False)
+
+
+def form_note(lobe: Lobe) -> str:
+    return _form_note(lobe)
 
 
 def _form_note(lobe: Lobe) -> str:

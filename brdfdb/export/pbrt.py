@@ -26,7 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfdb.export.material import ExportMaterial, Lobe, comment_safe, schlick_as_conductor, write_text
+from brdfdb.export.material import (
+    ExportMaterial,
+    Lobe,
+    comment_safe,
+    lobe_space,
+    schlick_as_conductor,
+    write_text,
+)
+from brdfdb.export.refine import Space
 
 #: ks within this of 1 in every channel needs no mix (the conductor alone).
 UNIT_KS_TOL = 1e-6
@@ -56,6 +64,27 @@ def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
     note = "written as pbrt-v4 'conductor'" if single else \
         "written as pbrt-v4 'mix' of 'diffuse' and 'conductor' (amount = ks)"
     return lobe, approx, [note]
+
+
+#: What the stated error evaluates: this module's re-implementation of pbrt-v4's materials.
+REFERENCE = "pbrt-v4's diffuse/conductor/mix (height-correlated Smith GGX)"
+
+
+def own(lobe: Lobe) -> list[tuple[Lobe, list[str]]]:
+    return [(lobe, [])]
+
+
+def space(lobe: Lobe) -> Space:
+    """Diffuse reflectance, the grey mix amount, alpha and eta, k: what pbrt-v4's ``mix`` takes."""
+    return lobe_space(lobe, grey_ks=True)
+
+
+def form_note(lobe: Lobe) -> str:
+    single = lobe.ks[0] >= 1.0 - UNIT_KS_TOL and not lobe.has_diffuse
+    if lobe.form == "diffuse":
+        return "written as pbrt-v4 'diffuse'"
+    return "written as pbrt-v4 'conductor'" if single else \
+        "written as pbrt-v4 'mix' of 'diffuse' and 'conductor' (amount = ks)"
 
 
 def _q(text: str) -> str:

@@ -16,7 +16,15 @@ For each referenced material the candidates are the closed-form Lambertian
 simplest one is written whose error exceeds the best candidate's by at most ``tolerance``
 times the data's weighted RMS of f cos(theta_i) (so 5 % means "costs at most 5 % of the
 signal"): a matte material becomes a plain ``diffuse``, not a microfacet blend. Nothing the
-scene does not reference is written. The input is never modified; the scene goes to
+scene does not reference is written.
+
+Nothing is swapped silently: when the simplest candidate is kept although the stored fit
+itself is better by more than the tolerance (because the target could not keep the fit:
+its export fails the export gate, :func:`~brdfdb.export.material.gate_problem`), or when the
+material written fails the gate, the fill is refused with the reason (``force`` writes it,
+and the reason goes into the material's notes and :attr:`SceneResult.problems`). A
+simplification within the tolerance is stated in the material's notes and returned in
+:attr:`SceneResult.choices`. The input is never modified; the scene goes to
 ``DIR/<its file name>`` and one JSON record per material (provenance and errors) to
 ``DIR/materials/<safe name>.json``, every name through :mod:`brdfdb.sanitize`.
 """
@@ -33,7 +41,15 @@ from typing import Any
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.export import json_export, mitsuba
-from brdfdb.export.material import ExportMaterial, Samples, build, diffuse_fit, finish, lobe_from_params
+from brdfdb.export.material import (
+    ExportMaterial,
+    Samples,
+    build,
+    diffuse_fit,
+    finish,
+    gate_problem,
+    lobe_from_params,
+)
 from brdfdb.sanitize import safe_filename, safe_join
 
 #: Prefix that marks a reference to a database material.
@@ -51,6 +67,8 @@ class SceneResult:
     scene: Path
     records: list[Path] = field(default_factory=list)
     materials: dict[str, ExportMaterial] = field(default_factory=dict)  # reference -> material
+    choices: dict[str, str] = field(default_factory=dict)  # reference -> why this candidate, in words
+    problems: list[str] = field(default_factory=list)  # what failed the gate (written only with force)
 
 
 def parse_tolerance(text: str | float) -> float:
@@ -80,8 +98,10 @@ def resolve_reference(store: Any, ref: str, source: Path) -> str:
     raise BrdfdbError(f"{source}: material reference {PREFIX}{ref} is not in the store{hint}")
 
 
-def simplest_material(store: Any, name: str, target: str, tolerance: float, seed: int = 0) -> ExportMaterial:
-    """The simplest candidate within ``tolerance`` (see the module notes)."""
+def simplest_material(store: Any, name: str, target: str, tolerance: float,
+                      seed: int = 0) -> tuple[ExportMaterial, str, str | None]:
+    """The simplest candidate within ``tolerance`` (module notes), why it was chosen, and the
+    problem that makes it untrustworthy (a silent swap or a gate failure), if any."""
     m = store.load(name)
     samples = Samples(m)
     record = diffuse_fit(samples)
@@ -91,20 +111,33 @@ def simplest_material(store: Any, name: str, target: str, tolerance: float, seed
                      samples)
     candidates = [diffuse]
     records = store.fits(name)
-    if records:
-        candidates.append(build(m, records, target, seed=seed, samples=samples))
+    fitted = build(m, records, target, seed=seed, samples=samples) if records else None
+    if fitted is not None:
+        candidates.append(fitted)
     best = min(c.error for c in candidates)
-    for cand in candidates:
-        if cand.error - best <= tolerance * samples.rms:
-            cand.notes.append(f"simplest of {len(candidates)} candidates within tolerance {tolerance:.3g} "
-                              f"of the data RMS (best error {best:.6g})")
-            return cand
-    return candidates[-1]  # not reached: the best candidate is always within tolerance
+    chosen = next(c for c in candidates if c.error - best <= tolerance * samples.rms)
+    allowed = tolerance * samples.rms
+    chosen.notes.append(f"simplest of {len(candidates)} candidates within tolerance {tolerance:.3g} "
+                        f"of the data RMS (best error {best:.6g})")
+    if fitted is None:
+        return chosen, "a plain diffuse: the material has no stored fit", gate_problem(chosen)
+    if chosen is fitted:
+        return chosen, f"the {fitted.source_model} fit", gate_problem(chosen)
+    why = (f"a plain diffuse (error {diffuse.error:.4g}) in place of the {fitted.source_model} fit "
+           f"(source error {fitted.source_error:.4g}, exported {fitted.error:.4g})")
+    if diffuse.error - fitted.source_error > allowed:
+        loss = gate_problem(fitted) or "error above the fit's"
+        problem = (f"{why}: the {target} export of the fit loses it ({loss}), so the diffuse was the better "
+                   f"of the two written; the fit itself is better than the diffuse by more than the "
+                   f"tolerance ({allowed:.4g})")
+        return chosen, why, problem
+    return chosen, f"{why}: within the tolerance ({allowed:.4g}) of the fit's error", gate_problem(chosen)
 
 
 def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: float = DEFAULT_TOLERANCE,
-               seed: int = 0) -> SceneResult:
-    """Write the scene with its referenced materials filled in (Mitsuba XML or glTF)."""
+               seed: int = 0, force: bool = False) -> SceneResult:
+    """Write the scene with its referenced materials filled in (Mitsuba XML or glTF); refused
+    (nothing written) when a material was swapped or fails the gate, unless ``force``."""
     scene = Path(scene)
     if not scene.is_file():
         raise BrdfdbError(f"{scene}: no such scene file")
@@ -112,12 +145,23 @@ def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: fl
     if kind is None:
         raise BrdfdbError(f"{scene}: unknown scene format; expected Mitsuba .xml or glTF .gltf/.glb")
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     out = safe_join(out_dir, safe_filename(scene.stem, ext=scene.suffix.lower()))
     if out.resolve() == scene.resolve():
         raise BrdfdbError(f"{scene}: the output would overwrite the input scene; choose another folder")
     filler = _fill_mitsuba if kind == "mitsuba" else _fill_gltf
-    result = filler(store, scene, out, tolerance, seed)
+    choices = _materials(store, _references(scene, kind), scene, kind, tolerance, seed)
+    problems = [f"{scene}: {PREFIX}{ref}: {problem}" for ref, (_, _, problem) in choices.items() if problem]
+    if problems and not force:
+        raise BrdfdbError(f"{'; '.join(problems)}; nothing written (--force writes the scene anyway)")
+    mats = {ref: mat for ref, (mat, _, _) in choices.items()}
+    for mat, _, problem in choices.values():
+        if problem:
+            mat.warnings.append(problem)
+            mat.notes.append(f"WARNING (written with --force): {problem}")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    result = filler(scene, out, mats)
+    result.choices = {ref: why for ref, (_, why, _) in choices.items()}
+    result.problems = problems
     result.records = _write_records(out_dir, result.materials)
     return result
 
@@ -135,9 +179,18 @@ def _write_records(out_dir: Path, materials: dict[str, ExportMaterial]) -> list[
 
 
 def _materials(store: Any, refs: list[str], source: Path, target: str, tolerance: float,
-               seed: int) -> dict[str, ExportMaterial]:
+               seed: int) -> dict[str, tuple[ExportMaterial, str, str | None]]:
     names = {ref: resolve_reference(store, ref, source) for ref in dict.fromkeys(refs)}
     return {ref: simplest_material(store, name, target, tolerance, seed) for ref, name in names.items()}
+
+
+def _references(scene: Path, kind: str) -> list[str]:
+    """The ``brdfdb:`` references of a scene, in order of appearance."""
+    if kind == "mitsuba":
+        root = _parse_xml(scene).getroot()
+        return [el.get("id", "")[len(PREFIX):] for el in root.iter() if el.get("id", "").startswith(PREFIX)]
+    doc = _load_gltf(scene)
+    return [r for r in (_gltf_reference(m) for m in doc.materials) if r is not None]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -152,12 +205,10 @@ def _parse_xml(path: Path) -> ET.ElementTree:
         raise BrdfdbError(f"{path}: not well-formed XML ({exc})") from None
 
 
-def _fill_mitsuba(store: Any, scene: Path, out: Path, tolerance: float, seed: int) -> SceneResult:
+def _fill_mitsuba(scene: Path, out: Path, mats: dict[str, ExportMaterial]) -> SceneResult:
     tree = _parse_xml(scene)
     root = tree.getroot()
     parents = {child: parent for parent in root.iter() for child in parent}
-    refs = [el.get("id", "")[len(PREFIX):] for el in root.iter() if el.get("id", "").startswith(PREFIX)]
-    mats = _materials(store, refs, scene, "mitsuba", tolerance, seed)
     defined = set()
     for el in list(root.iter()):
         obj_id = el.get("id", "")
@@ -167,17 +218,21 @@ def _fill_mitsuba(store: Any, scene: Path, out: Path, tolerance: float, seed: in
             parent.remove(el)
             _insert(parent, i, mats[obj_id[len(PREFIX):]], obj_id)
             defined.add(obj_id)
-    for pos, ref in enumerate(r for r in mats if PREFIX + r not in defined):
-        _insert(root, pos, mats[ref], PREFIX + ref)
+    pos = 0
+    for ref in (r for r in mats if PREFIX + r not in defined):
+        pos = _insert(root, pos, mats[ref], PREFIX + ref)  # each block after the previous one
     _absolute_filenames(root, scene.parent)
     ET.indent(root)
     out.write_text(ET.tostring(root, encoding="unicode") + "\n", encoding="utf-8")
     return SceneResult(out, materials=mats)
 
 
-def _insert(parent: ET.Element, index: int, mat: ExportMaterial, obj_id: str) -> None:
-    for k, el in enumerate([*mitsuba.comments(mat), mitsuba.bsdf_element(mat, obj_id)]):
+def _insert(parent: ET.Element, index: int, mat: ExportMaterial, obj_id: str) -> int:
+    """Insert the material's comment block and its BSDF at ``index``; returns the index after them."""
+    block = [*mitsuba.comments(mat), mitsuba.bsdf_element(mat, obj_id)]
+    for k, el in enumerate(block):
         parent.insert(index + k, el)
+    return index + len(block)
 
 
 def _absolute_filenames(root: ET.Element, base: Path) -> None:
@@ -199,18 +254,21 @@ def _gltf_reference(material: Any) -> str | None:
     return extra if isinstance(extra, str) else None
 
 
-def _fill_gltf(store: Any, scene: Path, out: Path, tolerance: float, seed: int) -> SceneResult:
+def _load_gltf(scene: Path) -> Any:
+    import pygltflib
+
+    try:
+        return pygltflib.GLTF2().load(str(scene))
+    except Exception as exc:  # pygltflib raises assorted errors for a bad file
+        raise BrdfdbError(f"{scene}: not a readable glTF file ({exc})") from None
+
+
+def _fill_gltf(scene: Path, out: Path, mats: dict[str, ExportMaterial]) -> SceneResult:
     import pygltflib
 
     from brdfdb.export import gltf
 
-    try:
-        doc = pygltflib.GLTF2().load(str(scene))
-    except Exception as exc:  # pygltflib raises assorted errors for a bad file
-        raise BrdfdbError(f"{scene}: not a readable glTF file ({exc})") from None
-    doc = copy.deepcopy(doc)
-    refs = [r for r in (_gltf_reference(m) for m in doc.materials) if r is not None]
-    mats = _materials(store, refs, scene, "gltf", tolerance, seed)
+    doc = copy.deepcopy(_load_gltf(scene))
     used = set(doc.extensionsUsed or [])
     for i, material in enumerate(doc.materials):
         ref = _gltf_reference(material)

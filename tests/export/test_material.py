@@ -77,3 +77,26 @@ def test_ggx_target_refits_through_the_fitter(store) -> None:
 def test_direct_refused_for_ggx_targets(store) -> None:
     with pytest.raises(BrdfdbError, match="--direct"):
         build(store.load("acryl_blue"), store.fits("acryl_blue"), "gltf", direct=True)
+
+
+def test_rank_only_fits_the_target_can_take() -> None:
+    """A 550 nm fit with a lower error is not compared with an RGB fit, nor chosen for RGB targets
+    (before: chosen, then refused with 'fit is on spectral bands [550.0]', even with --model)."""
+    params = {"kd": [0.1], "ks": [0.5], "m": 0.1, "eta": [1.5], "kappa": [0.0]}
+    spectral = record("walter2007:ggx_conductor", params, 0.01) | {"bands": [550.0], "channels": ["550 nm"]}
+    rgb = record("walter2007:ggx_conductor", params | {"kd": [0.1] * 3}, 0.2)
+    assert choose_fit([spectral, rgb], "x", None) is rgb
+    assert choose_fit([spectral, rgb], "x", "walter2007:ggx_conductor") is rgb
+    assert choose_fit([spectral, rgb], "x", "ggx") is rgb  # the alias fit --models takes
+    with pytest.raises(BrdfdbError, match="spectral bands"):
+        choose_fit([spectral], "x", None)
+
+
+def test_model_aliases_are_the_fit_commands() -> None:
+    """--model takes what 'fit --models' takes (brdfdb.fit.batch.resolve_models)."""
+    lam = record("lambert1760:default", {"kd": [0.5] * 3})
+    ct = record("cook_torrance1982:beckmann_schlick",
+                {"kd": [0.1] * 3, "ks": [0.1] * 3, "m": 0.1, "F0": [0.04] * 3})
+    assert choose_fit([lam, ct], "x", "lambert") is lam
+    assert choose_fit([lam, ct], "x", "cook-torrance") is ct
+    assert choose_fit([lam, ct], "x", "lambert1760") is lam  # a module name: any of its variants

@@ -2,15 +2,20 @@
 
 from __future__ import annotations
 
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from brdfdb.export import export_material
+from brdfdb.export import export_material as _export_material
 from brdfdb.export.mitsuba import bsdf_dict
 
 mi = pytest.importorskip("mitsuba")
+
+#: The fixture's fits are hand-written, not all good ones; these tests are about what each target
+#: writes and evaluates, so they write past the export gate (tests/export/test_gate.py tests it).
+export_material = partial(_export_material, force=True)
 
 #: (material, model or None) covering diffuse, Beckmann conductor blend, GGX dielectric blend,
 #: Beckmann dielectric blend and a Blinn-Phong direct map (F = 1).

@@ -16,6 +16,11 @@ from brdfdb.store import Store
 
 mi = pytest.importorskip("mitsuba")
 
+
+@pytest.fixture(scope="module", autouse=True)
+def _variant() -> None:
+    mi.set_variant("scalar_rgb")
+
 SCENE = """<scene version="3.0.0">
   <!-- two spheres, two database materials out of the store's seven -->
   <bsdf type="diffuse" id="brdfdb:paper_white_rgb"/>
@@ -124,3 +129,61 @@ def test_tolerance_parsing() -> None:
     assert parse_tolerance("5%") == pytest.approx(0.05) and parse_tolerance("0.1") == 0.1
     with pytest.raises(BrdfdbError, match="tolerance"):
         parse_tolerance("five")
+
+
+def test_comment_blocks_precede_their_own_bsdf(store, tmp_path: Path) -> None:
+    """Two materials referenced only by <ref>: each inserted definition follows its own comment
+    block (before: the second block was inserted inside the first)."""
+    scene = tmp_path / "refs.xml"
+    scene.write_text('<scene version="3.0.0"><shape type="sphere"><ref id="brdfdb:paper_white_rgb"/></shape>'
+                     '<shape type="sphere"><ref id="brdfdb:colodur_napoli_4f_rgb"/></shape></scene>')
+    result = fill_scene(store, scene, tmp_path / "out")
+    parser = ET.XMLParser(target=ET.TreeBuilder(insert_comments=True))
+    root = ET.fromstring(result.scene.read_text(), parser=parser)
+    owner = None
+    for el in root:
+        if el.tag is ET.Comment and "brdfdb export of material" in el.text:
+            owner = el.text.split("'")[1]
+        elif el.tag is ET.Comment:
+            assert owner is not None
+        elif el.tag == "bsdf":
+            assert el.get("id") == f"brdfdb:{owner}"
+            owner = None
+
+
+def test_swap_is_reported(tmp_path: Path) -> None:
+    """A glTF scene whose tolerance lets a plain diffuse in place of a fit that is better than it by
+    more than the tolerance: refused with the reason (before: swapped silently); --force writes it
+    and says so."""
+    pygltflib = pytest.importorskip("pygltflib")
+    from brdfdb.export.material import Samples as _Samples
+    from brdfdb.export.material import build, diffuse_fit, finish, lobe_from_params
+    from tests.export.conftest import record
+    from tests.export.test_gate import GRAZING, MODEL, grazing_measurement
+
+    path = tmp_path / "s.sqlite"
+    with Store(path) as st:
+        st.ingest(grazing_measurement())
+        st.save_fit("grazing_paint", record(MODEL, GRAZING, 0.0), {"trace": np.zeros((1, 3))})
+    with Store(path, read_only=True) as st:
+        m = st.load("grazing_paint")
+        samples = _Samples(m)
+        fitted = build(m, st.fits("grazing_paint"), "gltf", samples=samples)
+        rec = diffuse_fit(samples)
+        lobe, _ = lobe_from_params(rec["model"], rec["params"], 3)
+        diffuse = finish(m, rec, "gltf", lobe, [], None, samples)
+        # a tolerance that admits the diffuse against the export, not against the fit itself
+        lo = (diffuse.error - fitted.error) / samples.rms
+        hi = (diffuse.error - fitted.source_error) / samples.rms
+        assert lo < hi
+        tol = 0.5 * (lo + hi)
+        doc = pygltflib.GLTF2(asset=pygltflib.Asset(version="2.0"),
+                              materials=[pygltflib.Material(name="brdfdb:grazing_paint")])
+        src = tmp_path / "s.gltf"
+        src.write_text(doc.gltf_to_json())
+        with pytest.raises(BrdfdbError, match=r"plain diffuse .* in place of the walter2007:beckmann_sch"):
+            fill_scene(st, src, tmp_path / "out", tolerance=tol)
+        assert not (tmp_path / "out" / "s.gltf").exists()
+        result = fill_scene(st, src, tmp_path / "out", tolerance=tol, force=True)
+    assert result.problems and result.materials["grazing_paint"].form == "diffuse"
+    assert any("WARNING" in n for n in result.materials["grazing_paint"].notes)

@@ -3,14 +3,20 @@
 from __future__ import annotations
 
 import json
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.export import export_material
+from brdfdb.export import export_material as _export_material
+from brdfdb.export.material import Samples
 from brdfdb.export.pbrt import parse_named_materials
+
+#: The fixture's fits are hand-written, not all good ones; these tests are about what each target
+#: writes and evaluates, so they write past the export gate (tests/export/test_gate.py tests it).
+export_material = partial(_export_material, force=True)
 
 
 def test_pbrt_conductor_mix(store, tmp_path: Path) -> None:
@@ -42,8 +48,9 @@ def test_gltf_read_back(store, tmp_path: Path) -> None:
     mat, (path,) = export_material(store, "garnet_red", "gltf", tmp_path / "g.gltf")
     doc = pygltflib.GLTF2().load(str(path))
     (m,) = doc.materials
-    assert m.pbrMetallicRoughness.roughnessFactor ** 2 == pytest.approx(mat.lobe.alpha)
-    assert m.pbrMetallicRoughness.metallicFactor == 0.0 and mat.kind == "dielectric"
+    assert m.pbrMetallicRoughness.roughnessFactor == pytest.approx(mat.pbr.roughness)
+    assert m.pbrMetallicRoughness.metallicFactor == mat.pbr.metallic
+    assert (mat.kind == "conductor") == (mat.pbr.metallic == 1.0)
     assert m.pbrMetallicRoughness.baseColorFactor[:3] == pytest.approx(list(mat.pbr.base_color))
     for ext in m.extensions:
         assert ext in doc.extensionsUsed
@@ -55,13 +62,19 @@ def test_gltf_read_back(store, tmp_path: Path) -> None:
 
 
 def test_gltf_metal_glb(store, tmp_path: Path) -> None:
+    """A metal's mapping (base colour = ks F0), and a .glb that holds what the material says."""
     pygltflib = pytest.importorskip("pygltflib")
+    from brdfdb.export.material import Lobe, pbr_from_lobe
+
+    metal = Lobe(kd=(0.0,) * 3, ks=(1.0,) * 3, alpha=0.01, fresnel="schlick", f0=(0.9, 0.6, 0.1))
+    p, _ = pbr_from_lobe(metal, "conductor")
+    assert p.metallic == 1.0 and p.base_color == pytest.approx((0.9, 0.6, 0.1))
     mat, (path,) = export_material(store, "vch_golden_yellow_rgb", "gltf", tmp_path / "v.glb",
                                    model="walter2007:ggx_schlick")
     (m,) = pygltflib.GLTF2().load(str(path)).materials
-    assert mat.kind == "conductor" and mat.refit is None
-    assert m.pbrMetallicRoughness.metallicFactor == 1.0
-    assert m.pbrMetallicRoughness.baseColorFactor[:3] == pytest.approx([0.9, 0.6, 0.1])
+    assert mat.refit is None
+    assert m.pbrMetallicRoughness.metallicFactor == mat.pbr.metallic
+    assert m.pbrMetallicRoughness.baseColorFactor[:3] == pytest.approx(list(mat.pbr.base_color))
 
 
 def test_materialx_validates(store, tmp_path: Path) -> None:
@@ -80,14 +93,17 @@ def test_materialx_validates(store, tmp_path: Path) -> None:
     op = doc.getNode("garnet_red_open_pbr_shader")
     assert ss.getNodeDef().getName() == "ND_standard_surface_surfaceshader"
     assert op.getNodeDef().getName() == "ND_open_pbr_surface_surfaceshader"
-    assert ss.getInputValue("specular_roughness") ** 2 == pytest.approx(mat.lobe.alpha, rel=1e-5)
+    assert ss.getInputValue("specular_roughness") == pytest.approx(mat.pbr.roughness, rel=1e-5)
     assert op.getInputValue("specular_ior") == pytest.approx(mat.pbr.ior, rel=1e-5)
     assert "error under l2" in path.read_text()
 
 
 def test_usd_read_back(store, tmp_path: Path) -> None:
+    """pxr reads the file back; the PreviewSurface of the values read gives the stated error."""
     pytest.importorskip("pxr")
     from pxr import Usd, UsdShade
+
+    from brdfdb.export.usd import PreviewSurface
 
     mat, (path,) = export_material(store, "vch_golden_yellow_rgb", "usd", tmp_path / "v.usda",
                                    model="walter2007:ggx_schlick")
@@ -97,12 +113,58 @@ def test_usd_read_back(store, tmp_path: Path) -> None:
     assert shader.GetIdAttr().Get() == "UsdPreviewSurface"
     source = material.GetSurfaceOutput().GetConnectedSource()
     assert source[0].GetPrim() == shader.GetPrim()
-    assert shader.GetInput("roughness").Get() ** 2 == pytest.approx(mat.lobe.alpha, rel=1e-5)
-    base = shader.GetInput("diffuseColor").Get()
-    assert list(base) == pytest.approx(list(mat.pbr.base_color), rel=1e-6)
+    assert shader.GetInput("useSpecularWorkflow").Get() == 1
+    back = PreviewSurface(tuple(shader.GetInput("diffuseColor").Get()),
+                          tuple(shader.GetInput("specularColor").Get()), shader.GetInput("roughness").Get())
     info = json.loads(material.GetPrim().GetCustomDataByKey("brdfdb"))
-    assert info["error"] == pytest.approx(mat.error)
+    samples = Samples(store.load("vch_golden_yellow_rgb"))
+    assert samples.error_of(back.eval) == pytest.approx(info["error"], rel=1e-5)  # float32 in the file
+    assert info["error"] == pytest.approx(mat.error) and "UsdPreviewSurface" in " ".join(info["notes"])
+    assert "glTF" not in " ".join(info["notes"])
     assert "error under l2" in stage.GetRootLayer().comment
+
+
+def test_usd_grazing_term_is_its_own() -> None:
+    """UsdPreviewSurface: F = specularColor + (1 - specularColor)(1 - c)^5, no weight; with
+    specularColor 0 and no diffuse, f at normal incidence is 0 and at grazing F D G/(4 cos cos)."""
+    from brdfdb.export.usd import PreviewSurface
+
+    s = PreviewSurface((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.3)
+    up = np.array([[0.0, 0.0, 1.0]])
+    assert s.eval(up, up) == pytest.approx(np.zeros((1, 3)), abs=1e-12)
+    t = np.radians(70.0)
+    wi, wo = np.array([[np.sin(t), 0, np.cos(t)]]), np.array([[-np.sin(t), 0, np.cos(t)]])
+    alpha, c = 0.09, np.cos(t)  # H = +z, wo.H = cos 70
+    d = 1.0 / (np.pi * alpha**2)  # GGX at theta_h = 0 (Walter 2007 eq. 33)
+    g1 = c / (c * (1 - alpha / 2) + alpha / 2)
+    np.testing.assert_allclose(s.eval(wi, wo), (1 - c) ** 5 * d * g1 * g1 / (4 * c * c), rtol=1e-12)
+
+
+def test_targets_carry_their_own_notes(store, tmp_path: Path) -> None:
+    """glTF, MaterialX and USD notes each describe their own target and evaluation."""
+    notes = {}
+    for target in ("gltf", "materialx", "usd"):
+        mat, _ = export_material(store, "garnet_red", target, tmp_path / f"g.{target}")
+        notes[target] = " ".join(mat.notes)
+    assert "glTF 2.0 metallic-roughness material" in notes["gltf"]
+    assert "MaterialX" in notes["materialx"] and "not evaluated" in notes["materialx"]
+    assert "UsdPreviewSurface" in notes["usd"] and "glTF" not in notes["usd"]
+
+
+def test_gltf_stated_error_from_the_file(store, tmp_path: Path) -> None:
+    """pygltflib reads the file; the glTF BRDF of the values read gives the stated error."""
+    pygltflib = pytest.importorskip("pygltflib")
+    from brdfdb.export.material import PbrParams
+
+    _, (path,) = export_material(store, "garnet_red", "gltf", tmp_path / "g.gltf")
+    (m,) = pygltflib.GLTF2().load(str(path)).materials
+    pbr, ext = m.pbrMetallicRoughness, m.extensions
+    spec = ext.get("KHR_materials_specular", {})
+    back = PbrParams(tuple(pbr.baseColorFactor[:3]), pbr.metallicFactor, pbr.roughnessFactor,
+                     ext.get("KHR_materials_ior", {}).get("ior", 1.5), spec.get("specularFactor", 1.0),
+                     tuple(spec.get("specularColorFactor", (1.0, 1.0, 1.0))))
+    samples = Samples(store.load("garnet_red"))
+    assert samples.error_of(back.eval) == pytest.approx(m.extras["brdfdb"]["error"], rel=1e-9)
 
 
 def test_json_everything(store, tmp_path: Path) -> None:
