@@ -506,12 +506,24 @@ def choose_fit(records: list[dict[str, Any]], name: str, model: str | None) -> d
             have = sorted({r["model"] for r in records})
             close = difflib.get_close_matches(model, have, n=3, cutoff=0.3)
             hint = f" (closest: {', '.join(close)})" if close else ""
-            raise BrdfdbError(f"{name!r} has no fit of model {model!r}{hint}; its fits: {', '.join(have)}")
+            raise BrdfdbError(f"{name!r} has no fit of model {model!r}{_resolved(model)}{hint}; "
+                              f"its fits: {', '.join(have)}")
         records = hits
     usable = [r for r in records if _exportable(r)]
     if not usable:
         fit_channels(records[0], name)  # raises the reason (spectral bands or channel count)
     return min(usable, key=_default_error)
+
+
+def _resolved(model: str) -> str:
+    """`` (key)`` when the registry resolves an alias to another key, else empty."""
+    from brdfdb.fit.batch import resolve_models
+
+    try:
+        keys = resolve_models(model)
+    except BrdfdbError:
+        return ""
+    return f" ({', '.join(keys)})" if keys != [model.strip()] else ""
 
 
 def _fits_of(records: list[dict[str, Any]], model: str) -> list[dict[str, Any]]:
@@ -654,14 +666,14 @@ def finish(m: Measurement, record: dict[str, Any], target: str, lobe: Lobe, appr
     module = target_module(target)
     realised, more, _ = module.realise(lobe)
     samples = samples or Samples(m, max_theta_deg=record.get("max_theta_deg"))
-    approximations = [*approx, *more]
     scored = [(samples.error_of(obj.eval), obj, notes) for obj, notes in module.own(realised)]
     error, obj, own_notes = min(scored, key=lambda t: t[0])
-    approximations += own_notes
-    if fit_own and module.space is not None and (approximations or own_notes):
+    mapping = [*more, *own_notes]  # how the lobe was mapped onto the target's parameters
+    approximations = [*approx, *mapping]
+    if fit_own and module.space is not None and approximations:
         obj, error, note = _fit_own(module, target, [o for _, o, _ in scored], lobe, samples, obj, error)
-        if note:
-            approximations.append(note)
+        if note:  # the fitted parameters replace the mapped ones: the mapping's notes no longer apply
+            approximations = [*approx, note]
     kind, decision = module.kind(obj) if hasattr(module, "kind") else decide_kind(obj)
     mat = ExportMaterial(
         name=m.name, target=target, lobe=obj if isinstance(obj, Lobe) else realised, kind=kind,

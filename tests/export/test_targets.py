@@ -11,7 +11,7 @@ import pytest
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.export import export_material as _export_material
-from brdfdb.export.material import Samples
+from brdfdb.export.material import Lobe, Samples
 from brdfdb.export.pbrt import parse_named_materials
 
 #: The fixture's fits are hand-written, not all good ones; these tests are about what each target
@@ -180,3 +180,16 @@ def test_json_everything(store, tmp_path: Path) -> None:
 def test_missing_folder_is_one_line(store, tmp_path: Path) -> None:
     with pytest.raises(BrdfdbError, match="does not exist"):
         export_material(store, "cayman", "json", tmp_path / "nope" / "c.json")
+
+
+def test_json_notes_do_not_contradict(store, tmp_path: Path) -> None:
+    """A refitted lobe is not called exact (before: 'refitted ... in place of the fit' next to
+    'renderer-neutral lobe (exact)')."""
+    _, (path,) = export_material(store, "acryl_blue", "json", tmp_path / "a.json")
+    data = json.loads(path.read_text())
+    assert any("refitted" in a for a in data["approximations"])
+    assert not any("(exact)" in n for n in data["notes"])
+    fields = {k: tuple(v) if isinstance(v, list) else v for k, v in data["lobe"].items()
+              if k not in ("form", "model", "model_params")}
+    samples = Samples(store.load("acryl_blue"))
+    assert data["error"] == pytest.approx(samples.error_of(Lobe(**fields).eval), rel=1e-9)
