@@ -108,3 +108,23 @@ def test_gate_applies_to_every_target(grazing_store: Path, tmp_path: Path) -> No
                 continue
             assert mat.error <= GATE_FACTOR * mat.source_error or mat.error - mat.source_error <= \
                 0.02 * mat.data_rms, (target, mat.error)
+
+
+def test_gltf_fits_its_own_parameters(tmp_path: Path) -> None:
+    """Per-channel ks (0.2, 0.5, 0.9) over a diffuse base: the glTF mapping puts max ks into
+    specularFactor (before: the file's error was the mapping's); glTF's own parameters fitted
+    through its reference BRDF do better, and never worse."""
+    lobe = {"kd": [0.3, 0.2, 0.1], "ks": [0.2, 0.5, 0.9], "m": 0.15, "F0": [0.04] * 3}
+    model = "walter2007:ggx_schlick"
+    m = grazing_measurement("coloured_coat")
+    wi, wo = m.directions()
+    m.values = resolve_model(model).eval(lobe, wi, wo)
+    path = tmp_path / "c.sqlite"
+    with Store(path) as store:
+        store.ingest(m)
+        store.save_fit("coloured_coat", record(model, lobe, 0.0), {"trace": np.zeros((1, 3))})
+    with Store(path, read_only=True) as store:
+        mat, _ = export_material(store, "coloured_coat", "gltf", tmp_path / "c.gltf", force=True)
+    (note,) = [a for a in mat.approximations if "fitted to the measurement" in a]
+    mapped = float(note.split("error ")[1].split(" as mapped")[0])
+    assert mat.error < 0.8 * mapped, note

@@ -96,6 +96,13 @@ def test_materialx_validates(store, tmp_path: Path) -> None:
     assert ss.getInputValue("specular_roughness") == pytest.approx(mat.pbr.roughness, rel=1e-5)
     assert op.getInputValue("specular_ior") == pytest.approx(mat.pbr.ior, rel=1e-5)
     assert "error under l2" in path.read_text()
+    from brdfdb.export.material import PbrParams
+
+    back = PbrParams(tuple(ss.getInputValue("base_color").asTuple()), ss.getInputValue("metalness"),
+                     ss.getInputValue("specular_roughness"), ss.getInputValue("specular_IOR"),
+                     ss.getInputValue("specular"), tuple(ss.getInputValue("specular_color").asTuple()))
+    stated = json.loads(doc.getMaterialNodes()[0].getAttribute("brdfdb"))["error"]
+    assert Samples(store.load("garnet_red")).error_of(back.eval) == pytest.approx(stated, rel=1e-5)
 
 
 def test_usd_read_back(store, tmp_path: Path) -> None:
