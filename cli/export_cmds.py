@@ -23,7 +23,8 @@ def register(group: click.Group) -> None:
 @click.option("--to", "target", type=click.Choice(list(TARGETS)), help="Target renderer or format.")
 @click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
               help="Output file (one material) or folder (--scene).")
-@click.option("--model", help="Fit to export (model key or name) [default: the lowest-error fit]")
+@click.option("--model", help="Fit to export: what 'fit --models' takes (lambert, cook-torrance, a key or "
+                             "a model name) [default: the lowest-error colour fit]")
 @click.option("--direct", is_flag=True,
               help="Map by formula (e.g. Blinn-Phong n -> Beckmann alpha) instead of refitting.")
 @click.option("--scene", type=click.Path(dir_okay=False, path_type=Path),

@@ -22,6 +22,7 @@ from brdfdb.export.material import (
     PbrParams,
     Samples,
     build,
+    choose_fit,
     diffuse_fit,
     finish,
     gate_problem,
@@ -71,7 +72,7 @@ def export_material(store, name: str, target: str, path: str | Path, model: str 
     """
     module = target_module(target)
     m, records = store.load(name), store.fits(name)
-    samples = Samples(m)
+    samples = Samples(m, max_theta_deg=choose_fit(records, name, model).get("max_theta_deg"))  # the fit's cut
     mat = build(m, records, target, model=model, direct=direct, seed=seed, samples=samples)
     problem = gate_problem(mat)
     if problem is not None:
