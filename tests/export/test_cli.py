@@ -39,3 +39,29 @@ def test_mistakes_are_one_line(store_path: Path, tmp_path: Path, argv: list[str]
     assert main([*argv, "--store", str(store_path)]) == 1
     err = capsys.readouterr().err.strip()
     assert err.startswith("brdfdb: ") and "\n" not in err
+
+
+def test_spectral_fit_is_not_ranked_against_rgb(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """A --bands 550 fit with a lower stored error and an RGB fit of the same model: export picks the
+    RGB one (before: picked the 550 nm one, then refused it, even with --model)."""
+    import json
+
+    import numpy as np
+
+    from brdfdb.store import Store
+    from tests.export.conftest import record
+    from tests.export.test_gate import GRAZING, MODEL, grazing_measurement
+
+    path = tmp_path / "s.sqlite"
+    with Store(path) as st:
+        st.ingest(grazing_measurement())
+        grey = {k: v[:1] if isinstance(v, list) else v for k, v in GRAZING.items()}
+        spectral = record(MODEL, grey, 1e-6) | {"bands": [550.0], "channels": ["550 nm"]}
+        st.save_fit("grazing_paint", spectral, {"trace": np.zeros((1, 3))})
+        st.save_fit("grazing_paint", record(MODEL, GRAZING, 0.5), {"trace": np.zeros((1, 3))})
+    for extra in ([], ["--model", MODEL]):
+        out = tmp_path / "g.json"
+        argv = ["export", "grazing_paint", "--to", "json", "-o", str(out), "--store", str(path), *extra]
+        assert main(argv) == 0
+        assert json.loads(out.read_text())["fit"]["channels"] == ["R", "G", "B"]
+    assert "spectral" not in capsys.readouterr().err
