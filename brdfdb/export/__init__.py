@@ -111,7 +111,7 @@ def better_options(m, records: list[dict], target: str, mat: ExportMaterial, mod
                      lambda rec=rec: build(m, [rec], target, seed=seed, samples=samples))
     diffuse = diffuse_fit(samples)
     lobe, _ = lobe_from_params(diffuse["model"], diffuse["params"], len(diffuse["params"]["kd"]))
-    consider("a Lambertian fit ('brdfdb fit NAME --models lambert', then --model lambert)",
+    consider(f"a Lambertian ('brdfdb fit {m.name} --models lambert', then --model lambert)",
              lambda: finish(m, diffuse, target, lobe, [], None, samples))
     for other in ALTERNATIVE_TARGETS if not found else ():  # other targets only when this one has none
         if other != target:
