@@ -128,3 +128,23 @@ def test_gltf_fits_its_own_parameters(tmp_path: Path) -> None:
     (note,) = [a for a in mat.approximations if "fitted to the measurement" in a]
     mapped = float(note.split("error ")[1].split(" as mapped")[0])
     assert mat.error < 0.8 * mapped, note
+
+
+def test_pbrt_file_gives_its_stated_error(grazing_store: Path, tmp_path: Path) -> None:
+    """The pbrt-v4 statements parsed back (mix amount, diffuse reflectance, conductor) and evaluated
+    with pbrt-v4's height-correlated masking give the error the file states."""
+    from brdfdb.export.material import Lobe
+    from brdfdb.export.pbrt import parse_named_materials
+
+    with Store(grazing_store, read_only=True) as store:
+        # GGX cannot be the Beckmann lobe exactly: 3 % of the RMS above a perfect fit fails the gate
+        mat, (path,) = export_material(store, "grazing_paint", "pbrt", tmp_path / "g.pbrt", model=MODEL,
+                                       force=True)
+        samples = Samples(store.load("grazing_paint"))
+    mats = parse_named_materials(path.read_text())
+    spec, a = mats["grazing_paint.specular"], mats["grazing_paint"]["amount"][0]
+    kd = (1 - a) * np.asarray(mats["grazing_paint.diffuse"]["reflectance"])
+    back = Lobe(kd=tuple(kd), ks=(a,) * 3, alpha=spec["roughness"][0], distribution="ggx",
+                fresnel="conductor", eta=tuple(spec["eta"]), k=tuple(spec["k"]), masking="height_correlated")
+    assert samples.error_of(back.eval) == pytest.approx(mat.error, rel=1e-9)
+    assert f"exported {mat.error:.6g}" in path.read_text()
