@@ -83,6 +83,14 @@ class Layout:
             out[p.name] = np.array(x[idx], dtype=np.float64) if p.per_channel else float(x[idx[0]])
         return out
 
+    def channel_pairs(self, first: str, second: str) -> list[tuple[int, int]]:
+        """Vector positions (of ``first``, of ``second``) per channel, for two per-channel parameters
+        that act together (a conductor's eta and kappa); empty if the model lacks either."""
+        a, b = self.linear_index(first), self.linear_index(second)
+        if not (a and b) or len(a) != len(b):
+            return []
+        return list(zip(a, b, strict=True))
+
     def linear_index(self, name: str) -> list[int]:
         """Vector positions of a per-channel linear parameter, in channel order."""
         return [i for i, e in enumerate(self.entries) if e.param.name == name]

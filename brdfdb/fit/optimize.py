@@ -27,6 +27,7 @@ import numpy as np
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.data import FitData
+from brdfdb.fit.fresnel_scan import refine_conductor
 from brdfdb.fit.objective import Problem
 from brdfdb.safemath import FloatArray
 
@@ -226,6 +227,12 @@ def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = 
         if err < best_err:
             best_u, best_err = u_opt, err
     stages.append(f"{spec.local_alg} x{len(starts)}")
+    # Conductors: per-channel Fresnel scan and polish (fresnel_scan.py); a polish-only run starts
+    # from a point that has had it (on the subsample).
+    refined = None if polish_only else refine_conductor(problem, problem.projected(s.natural(best_u))[1])
+    if refined is not None and refined[1] <= best_err:
+        best_u, best_err = s.search_coords(refined[0]), refined[1]
+        stages.append("conductor Fresnel scan + per-channel polish")
     return best_u, best_err, stages
 
 

@@ -32,7 +32,7 @@ import mpmath
 import numpy as np
 from numpy.typing import ArrayLike
 
-from brdfdb.safemath import FloatArray, clamp01, safe_div
+from brdfdb.safemath import FloatArray, clamp01, safe_acos, safe_asin, safe_div
 
 
 def fresnel_conductor(cos_theta: ArrayLike, eta: ArrayLike, kappa: ArrayLike) -> FloatArray:
@@ -94,6 +94,68 @@ def normal_incidence(eta: ArrayLike, kappa: ArrayLike = 0.0) -> FloatArray:
     eta = np.asarray(eta, dtype=np.float64)
     kappa = np.asarray(kappa, dtype=np.float64)
     return ((eta - 1.0) ** 2 + kappa**2) / ((eta + 1.0) ** 2 + kappa**2)
+
+
+# ---------------------------------------------------------------------------------------------
+# The Fresnel curve's own coordinates for a complex index
+
+
+def index_circle(f0: ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """Centre and radius of the curve of equal normal-incidence reflectance in the (eta, kappa) plane.
+
+    ((eta - 1)^2 + kappa^2) = F0 ((eta + 1)^2 + kappa^2) rearranges to the circle
+    (eta - c)^2 + kappa^2 = rho^2 with c = (1 + F0) / (1 - F0), rho = 2 sqrt(F0) / (1 - F0)
+    (an Apollonius circle of the points eta = +-1): every index with the same F0 lies on it,
+    from the dielectric eta = (1 - sqrt F0) / (1 + sqrt F0) (angle pi) over the metals to the
+    dielectric eta = (1 + sqrt F0) / (1 - sqrt F0) (angle 0). F0 < 1.
+    """
+    f0 = np.asarray(f0, dtype=np.float64)
+    return (1.0 + f0) / (1.0 - f0), 2.0 * np.sqrt(np.maximum(f0, 0.0)) / (1.0 - f0)
+
+
+def _arc_range(f0: FloatArray, eta_lo: float, eta_hi: float,
+               kappa_hi: float) -> tuple[FloatArray, FloatArray]:
+    """Angles (phi_lo, phi_hi) of the one arc of F0's circle inside the box (kappa >= 0).
+
+    eta = c + rho cos(phi) falls with phi, so eta <= eta_hi gives phi_lo and eta >= eta_lo gives
+    phi_hi; kappa = rho sin(phi) <= kappa_hi cuts out the middle of a large circle, whose part
+    with cos(phi) > 0 already has eta > c > eta_hi, so the arc is always one interval.
+    """
+    c, rho = index_circle(f0)
+    rho = np.maximum(rho, 1e-300)
+    phi_hi = safe_acos((eta_lo - c) / rho)
+    phi_lo = safe_acos((eta_hi - c) / rho)
+    cut = np.pi - safe_asin(kappa_hi / rho)  # = pi/2 where rho <= kappa_hi (no cut)
+    return np.maximum(phi_lo, np.where(rho > kappa_hi, cut, 0.0)), phi_hi
+
+
+def index_from_arc(f0: ArrayLike, t: ArrayLike, eta_lo: float, eta_hi: float,
+                   kappa_hi: float) -> tuple[FloatArray, FloatArray]:
+    """(eta, kappa) at normal-incidence reflectance F0 and position t in [0, 1] along its arc.
+
+    t = 0 is the arc's end nearest kappa = 0 with eta < 1, t = 1 its other end (large eta or
+    kappa = kappa_hi); the arcs of F0 in [0, F0(eta_lo, kappa_hi)] cover the box
+    [eta_lo, eta_hi] x [0, kappa_hi] once. Results are clipped into the box against rounding.
+    """
+    f0 = np.clip(np.asarray(f0, dtype=np.float64), 0.0, float(normal_incidence(eta_lo, kappa_hi)))
+    phi_lo, phi_hi = _arc_range(f0, eta_lo, eta_hi, kappa_hi)
+    phi = phi_hi + (phi_lo - phi_hi) * np.clip(t, 0.0, 1.0)
+    c, rho = index_circle(f0)
+    return np.clip(c + rho * np.cos(phi), eta_lo, eta_hi), np.clip(rho * np.sin(phi), 0.0, kappa_hi)
+
+
+def arc_from_index(eta: ArrayLike, kappa: ArrayLike, eta_lo: float, eta_hi: float,
+                   kappa_hi: float) -> tuple[FloatArray, FloatArray]:
+    """Inverse of :func:`index_from_arc`: (F0, t) of an index inside the box."""
+    eta = np.asarray(eta, dtype=np.float64)
+    kappa = np.asarray(kappa, dtype=np.float64)
+    f0 = normal_incidence(eta, kappa)
+    c, _ = index_circle(f0)
+    phi = np.arctan2(kappa, eta - c)
+    phi_lo, phi_hi = _arc_range(f0, eta_lo, eta_hi, kappa_hi)
+    span = phi_lo - phi_hi
+    t = np.where(np.abs(span) > 0.0, (phi - phi_hi) / np.where(span == 0.0, 1.0, span), 0.0)
+    return f0, np.clip(t, 0.0, 1.0)
 
 
 # ---------------------------------------------------------------------------------------------
