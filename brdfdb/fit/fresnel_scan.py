@@ -1,4 +1,4 @@
-"""Conductor Fresnel fits: scan each channel's (eta, kappa), polish per channel, alternate with m.
+"""Conductor Fresnel fits: scan each channel's Fresnel curve, polish per channel, then jointly.
 
 Why. A microfacet conductor is f_c = kd_c / pi + ks_c F(cos theta_d; eta_c, kappa_c) S(m), so
 with ks projected out the data sees the *shape* of the Fresnel curve, and for a metal that shape
@@ -6,24 +6,26 @@ depends on eta and kappa almost only through F0 to first order in 1/|n| (1 - F ~
 (1 - F0)(c + 1/c) / 2, the good-conductor limit of Born & Wolf Sec. 14.2); the second
 parameter enters at order 1/|n|^2. On noise-free Mitsuba ``roughconductor`` data the objective
 in (eta, kappa) is a plateau (a flat F with ks < 1, toward kappa = 20) with a narrow well at
-the truth, and a joint search of m and 2 C Fresnel parameters missed it in 5 of 7 sets.
+the truth, and the joint search of m and 2 C Fresnel parameters missed it in all 9 sets of
+``tests/fit/test_conductor_recovery.py`` (errors 14-130,000 times the error at the truth).
 
-What. Given m (and every other shape parameter), the channels separate: each channel's error is a
-function of its own (eta, kappa) with (kd, ks) solved in closed form, and its weighted sums can be
-grouped once over the distinct cos(theta_d) values (F depends on nothing else), so one trial
-costs O(U) for U distinct values instead of O(N). Then
+What. Given m (and any other shape parameter), the channels separate: each channel's error is a
+function of its own (eta, kappa), with (kd, ks) solved in closed form, and its weighted sums can
+be grouped once over the distinct cos(theta_d) values (F depends on nothing else), so a trial
+costs O(U) for U distinct values instead of O(N C). From the searched optimum:
 
-1. scan a grid in the Fresnel curve's own coordinates (F0, and the position t along the arc of
-   indices with that F0 inside the bounds, :func:`brdfdb.models.fresnel.index_from_arc`), all
+1. scan a grid in the Fresnel curve's own coordinates, F0 and the position t along the arc of
+   indices with that F0 inside the bounds (:func:`brdfdb.models.fresnel.index_from_arc`), all
    candidates and channels at once, on at most ``SCAN_BINS`` grouped values;
-2. polish each channel's best distinct candidates with BOBYQA on the exact grouped sums;
-3. polish the other shape parameters (m) with the Fresnel parameters held, in the layout's
-   search coordinates; repeat 2-3 until the error stops falling (block coordinate descent).
+2. polish each channel with BOBYQA in (F0, t) on its exact grouped error, from the searched
+   point and the best distinct scan points;
+3. polish every searched parameter jointly by bounded least squares on the residuals, Fresnel in
+   (F0, t), (kd, ks) projected at each trial; keep the result only if it beats the searched one.
 
 For microfacet models whose only linear parameters are kd and ks, with per-channel eta and kappa.
 Under a quadratic metric the grouped sums are the projected objective exactly; under ``log`` or
 ``cbrt`` they are its Gauss-Newton-weighted proxy (the weights the projection uses), which is
-enough to find the basin: steps 3 and 4 and every comparison use the problem's own error.
+enough to find the basin: step 3 and the final comparison use the problem's own error.
 """
 
 from __future__ import annotations
