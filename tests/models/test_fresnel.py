@@ -13,11 +13,13 @@ import numpy as np
 import pytest
 
 from brdfdb.models.fresnel import (
+    arc_from_index,
     fresnel_conductor,
     fresnel_conductor_mp,
     fresnel_dielectric,
     fresnel_schlick,
     fresnel_schlick_1mc,
+    index_from_arc,
     normal_incidence,
 )
 
@@ -116,3 +118,46 @@ def test_no_warnings_on_edge_values() -> None:
             assert np.all(np.isfinite(f)) and np.all((f >= 0) & (f <= 1))
         fresnel_schlick(edge, 0.5)
         fresnel_dielectric(edge, 1.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# The Fresnel curve's own coordinates: (F0, position along the arc of equal F0 in the box)
+
+BOX = (0.01, 10.0, 20.0)  # eta_lo, eta_hi, kappa_hi: the conductor parameters' declared bounds
+
+
+def test_arc_has_the_f0_it_is_named_by() -> None:
+    """Every index on the arc of F0 reflects F0 at normal incidence (the circle's definition)."""
+    f0, t = np.meshgrid(np.linspace(0.0, 0.995, 60), np.linspace(0.0, 1.0, 41), indexing="ij")
+    eta, kappa = index_from_arc(f0, t, *BOX)
+    inside = (eta > BOX[0]) & (eta < BOX[1]) & (kappa < BOX[2])  # not clipped against rounding
+    np.testing.assert_allclose(normal_incidence(eta, kappa)[inside], f0[inside], rtol=1e-9, atol=1e-12)
+
+
+def test_arc_stays_in_the_box_and_is_finite() -> None:
+    """Any input, out of range included, gives an index inside the bounds (the fit relies on it)."""
+    f0, t = np.meshgrid(np.linspace(-0.5, 1.5, 81), np.linspace(-1.0, 2.0, 61), indexing="ij")
+    eta, kappa = index_from_arc(f0, t, *BOX)
+    assert np.all(np.isfinite(eta)) and np.all(np.isfinite(kappa))
+    assert np.all((eta >= BOX[0]) & (eta <= BOX[1]) & (kappa >= 0.0) & (kappa <= BOX[2]))
+
+
+@pytest.mark.parametrize(("eta", "kappa"), [(0.2, 3.0), (0.43, 2.455), (0.143, 3.983), (1.5, 0.0),
+                                            (2.5, 5.0), (10.0, 20.0), (0.01, 20.0), (10.0, 0.0),
+                                            (1.0, 1e-3), (5.0, 19.0), (0.05, 0.5)])
+def test_arc_round_trip(eta: float, kappa: float) -> None:
+    """arc_from_index then index_from_arc gives the index back (the map is one-to-one on the box)."""
+    f0, t = arc_from_index(eta, kappa, *BOX)
+    assert 0.0 <= t <= 1.0
+    back = index_from_arc(f0, t, *BOX)
+    np.testing.assert_allclose(back, (eta, kappa), rtol=1e-7, atol=1e-9)
+
+
+def test_arc_ends_lie_on_the_box() -> None:
+    """t = 0 ends at eta_lo or kappa = 0 (eta < 1); t = 1 at eta_hi, kappa_hi or kappa = 0 (eta > 1)."""
+    f0 = np.linspace(0.01, 0.99, 50)
+    e0, k0 = index_from_arc(f0, 0.0, *BOX)
+    e1, k1 = index_from_arc(f0, 1.0, *BOX)
+    assert np.all(np.isclose(e0, BOX[0]) | (np.isclose(k0, 0.0, atol=1e-6) & (e0 < 1.0)))
+    on_far_side = np.isclose(e1, BOX[1]) | np.isclose(k1, BOX[2])
+    assert np.all(on_far_side | (np.isclose(k1, 0.0, atol=1e-6) & (e1 > 1.0)))
