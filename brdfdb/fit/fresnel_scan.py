@@ -267,11 +267,15 @@ def _bobyqa(func, u0: FloatArray, lo: FloatArray, hi: FloatArray, maxeval: int,
 
 
 def applies(problem: Problem) -> bool:
-    """A microfacet conductor (per-channel eta and kappa) whose linear parameters are kd and ks."""
-    m = problem.model
-    return (isinstance(m, MicrofacetModel) and m.fresnel == "conductor" and problem.form is None
-            and sorted(problem.coef_names) == ["kd", "ks"]
-            and bool(problem.layout.channel_pairs("eta", "kappa")))
+    """A microfacet conductor (per-channel eta and kappa) whose linear parameters are kd and ks,
+    with kappa bounded below by 0 and eta by a positive number (the arc map's box)."""
+    m, lay = problem.model, problem.layout
+    pairs = lay.channel_pairs("eta", "kappa")
+    if not (isinstance(m, MicrofacetModel) and m.fresnel == "conductor" and problem.form is None
+            and sorted(problem.coef_names) == ["kd", "ks"] and pairs):
+        return False
+    (i_eta, i_kappa) = pairs[0]
+    return lay.entries[i_kappa].bounds[0] == 0.0 and lay.entries[i_eta].bounds[0] > 0.0
 
 
 def refine_conductor(problem: Problem, x: FloatArray) -> tuple[FloatArray, float] | None:

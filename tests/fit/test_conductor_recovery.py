@@ -112,10 +112,10 @@ def bands_of(m: Measurement) -> str | None:
     return "all" if m.channels.wavelengths_nm is not None else None
 
 
-def error_at(m: Measurement, model_key: str, params: dict) -> float:
+def error_at(m: Measurement, model_key: str, params: dict, metric: str = "l2") -> float:
     """The fit's own metric at the given parameters (same data preparation as the fit)."""
     model = get_model(model_key)
-    problem = Problem(model, prepare_data(m, bands_of(m)), get_metric("l2"))
+    problem = Problem(model, prepare_data(m, bands_of(m)), get_metric(metric))
     x = np.array([params[e.param.name] if e.channel is None else params[e.param.name][e.channel]
                   for e in problem.layout.entries], dtype=np.float64)
     return problem.exact_error(x)
@@ -153,6 +153,17 @@ def test_conductor_fit_recovers_eta_kappa(dist: str, alpha: float, index: tuple[
     fitted = np.asarray(result.params["ks"])[:, None] * fresnel_conductor(cos_d, eta[:, None], kappa[:, None])
     true = fresnel_conductor(cos_d, truth["eta"][:, None], truth["kappa"][:, None])
     assert np.max(np.abs(fitted - true)) <= CURVE_ATOL
+
+
+@pytest.mark.parametrize("metric", ["log", "cbrt", "rel"])
+def test_conductor_fit_recovers_eta_kappa_under_other_metrics(metric: str) -> None:
+    """The scan uses the projection's (Gauss-Newton-weighted) sums; the result is the same truth."""
+    m, truth = measurement("ggx", 0.3, GOLD_JC)
+    key = "walter2007:ggx_conductor"
+    result = fit(m, key, FitOptions(bands=bands_of(m), metric=metric, uncertainty=False, seed=0))
+    assert result.error <= ERROR_FACTOR * error_at(m, key, truth, metric)
+    np.testing.assert_allclose(result.params["eta"], truth["eta"], rtol=PARAM_RTOL, atol=PARAM_ATOL)
+    np.testing.assert_allclose(result.params["kappa"], truth["kappa"], rtol=PARAM_RTOL, atol=PARAM_ATOL)
 
 
 def test_conductor_fit_of_a_diffuse_surface_stays_finite_and_in_bounds() -> None:
