@@ -30,6 +30,8 @@ enough to find the basin: step 3 and the final comparison use the problem's own 
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import nlopt
@@ -236,8 +238,8 @@ def _embed(u_full: FloatArray, idx: list[int], u: FloatArray) -> FloatArray:
     return out
 
 
-def _bobyqa(func, u0: FloatArray, lo: FloatArray, hi: FloatArray, maxeval: int,
-            step: FloatArray | None = None) -> tuple[FloatArray, float]:
+def _bobyqa(func: Callable[[FloatArray, FloatArray], float], u0: FloatArray, lo: FloatArray,
+            hi: FloatArray, maxeval: int, step: FloatArray | None = None) -> tuple[FloatArray, float]:
     """nlopt LN_BOBYQA (Powell 2009) in a box; the best point seen, also when nlopt gives up."""
     opt = nlopt.opt(nlopt.LN_BOBYQA, u0.size)
     opt.set_lower_bounds(lo)
@@ -256,13 +258,9 @@ def _bobyqa(func, u0: FloatArray, lo: FloatArray, hi: FloatArray, maxeval: int,
         return val
 
     opt.set_min_objective(wrapped)
-    try:
+    # nlopt's own runtime_error is not a subclass of Python's RuntimeError: name both.
+    with contextlib.suppress(nlopt.RoundoffLimited, nlopt.runtime_error, RuntimeError, ValueError):
         opt.optimize(best[0].copy())
-    except (nlopt.RoundoffLimited, RuntimeError, ValueError):
-        pass
-    except Exception as exc:  # nlopt's own runtime_error is not a RuntimeError subclass
-        if type(exc).__module__ != "nlopt":
-            raise
     return best[0], float(best[1])
 
 
@@ -294,5 +292,10 @@ def refine_conductor(problem: Problem, x: FloatArray) -> tuple[FloatArray, float
     for c, ((i_eta, i_kappa), starts) in enumerate(zip(cond.pairs, cond.scan(sums), strict=True)):
         here = cond.arc(x[i_eta], x[i_kappa])
         trial[i_eta], trial[i_kappa] = cond.polish_channel(sums, c, [here, *starts])
-    trial, trial_err = cond.polish_joint(trial)
-    return (trial, trial_err) if trial_err < err else (x, err)
+    per_channel_err, per_channel = problem.projected(trial[problem.searched])
+    joint, joint_err = cond.polish_joint(per_channel)
+    best_x, best_err = x, err  # each step is kept only if it lowers the error
+    for cand, cand_err in ((per_channel, per_channel_err), (joint, joint_err)):
+        if cand_err < best_err:
+            best_x, best_err = cand, cand_err
+    return best_x, best_err
