@@ -232,7 +232,7 @@ def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = 
     refined = None if polish_only else refine_conductor(problem, problem.projected(s.natural(best_u))[1])
     if refined is not None and refined[1] <= best_err:
         best_u, best_err = s.search_coords(refined[0]), refined[1]
-        stages.append("conductor Fresnel scan + per-channel polish")
+        stages.append("conductor Fresnel scan, per-channel and joint polish")
     return best_u, best_err, stages
 
 
