@@ -18,7 +18,9 @@ Tolerances. Mitsuba works in float32, so even the true parameters leave an error
 within ``PARAM_RTOL`` relative (plus ``PARAM_ATOL`` for values near 0, e.g. kappa = 0), and the
 fitted Fresnel curve within ``CURVE_ATOL`` of the true one over theta_d in [0, 80] deg. On
 noise-free data the curve determines both; on noisy data the second Fresnel direction (beyond F0)
-is weakly determined (a second-order effect in 1/|n|), and the curve is what to compare.
+is weakly determined (a second-order effect in 1/|n|), and the curve is what to compare: with
+2% noise eta came back within 8% and kappa within 1%, the curve within 0.005, and the noisy-data
+test checks the curve (``NOISY_CURVE_ATOL``) and that the error is no worse than the truth's.
 """
 
 from __future__ import annotations
@@ -153,6 +155,31 @@ def test_conductor_fit_recovers_eta_kappa(dist: str, alpha: float, index: tuple[
     fitted = np.asarray(result.params["ks"])[:, None] * fresnel_conductor(cos_d, eta[:, None], kappa[:, None])
     true = fresnel_conductor(cos_d, truth["eta"][:, None], truth["kappa"][:, None])
     assert np.max(np.abs(fitted - true)) <= CURVE_ATOL
+
+
+#: With noise the fit must do at least as well as the true parameters (slack for convergence), and
+#: the Fresnel curve (not eta and kappa: the second direction is weakly determined) must be close.
+NOISY_ERROR_FACTOR = 1.001
+NOISY_CURVE_ATOL = 0.01
+
+
+@pytest.mark.parametrize(("dist", "alpha", "index"), [("ggx", 0.3, GOLD_JC), ("ggx", 0.2, COPPER_JC)])
+def test_conductor_fit_on_noisy_data_finds_the_fresnel_curve(dist: str, alpha: float,
+                                                              index: tuple[float, float]) -> None:
+    """2% multiplicative noise (seeded). Before the scan: eta, kappa on (0.01, 20), curve 0.08-0.11
+    off and an error above the truth's; after: curve within 0.005, error at or below the truth's."""
+    m, truth = measurement(dist, alpha, index)
+    rng = np.random.default_rng(3)
+    noisy = m.values * (1 + 0.02 * rng.standard_normal(m.values.shape))
+    m = Measurement(name=m.name, angles=m.angles, values=noisy, valid=m.valid, channels=m.channels,
+                    source=m.source, grid=m.grid, weights=None)
+    key = f"walter2007:{dist}_conductor"
+    result = fit(m, key, FitOptions(bands=bands_of(m), uncertainty=False, seed=0))
+    assert result.error <= NOISY_ERROR_FACTOR * error_at(m, key, truth)
+    cos_d = np.cos(np.radians(np.linspace(0.0, 80.0, 81)))
+    p = result.params
+    fitted = p["ks"][0] * fresnel_conductor(cos_d, p["eta"][0], p["kappa"][0])
+    assert np.max(np.abs(fitted - fresnel_conductor(cos_d, *index))) <= NOISY_CURVE_ATOL
 
 
 @pytest.mark.parametrize("metric", ["log", "cbrt", "rel"])
