@@ -40,7 +40,7 @@ from scipy.optimize import least_squares
 
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.projection import GramSums, quad_cost, solve_bounded
-from brdfdb.models.fresnel import arc_from_index, fresnel_conductor, index_from_arc, normal_incidence
+from brdfdb.models.fresnel import arc_f0_max, arc_from_index, fresnel_conductor, index_from_arc
 from brdfdb.models.microfacet import MicrofacetModel
 from brdfdb.safemath import FloatArray
 
@@ -174,7 +174,7 @@ class _Conductor:
 
     def polish_channel(self, sums: _Sums, c: int, starts: list[tuple[float, float]]) -> tuple[float, float]:
         """BOBYQA in (F0, t) on channel c's exact grouped error from each start; the best (eta, kappa)."""
-        lo, hi = np.array([0.0, 0.0]), np.array([float(normal_incidence(self.eta_lo, self.kappa_hi)), 1.0])
+        lo, hi = np.array([0.0, 0.0]), np.array([arc_f0_max(self.eta_lo, self.eta_hi, self.kappa_hi), 1.0])
 
         def func(v: FloatArray, grad: FloatArray) -> float:
             eta, kappa = self.index(np.array([v[0]]), np.array([v[1]]))
@@ -213,7 +213,7 @@ class _Conductor:
         error, a square root, is a cone at a zero residual)."""
         p = self.problem
         lo_s, hi_s = p.layout.search_bounds(self.shape_idx)
-        f0_hi = float(normal_incidence(self.eta_lo, self.kappa_hi))
+        f0_hi = arc_f0_max(self.eta_lo, self.eta_hi, self.kappa_hi)
         lo = np.concatenate([lo_s, np.zeros(2 * len(self.pairs))])
         hi = np.concatenate([hi_s, np.tile([f0_hi, 1.0], len(self.pairs))])
         u0 = np.clip(self.joint_coords(x), lo, hi)
@@ -266,14 +266,14 @@ def _bobyqa(func: Callable[[FloatArray, FloatArray], float], u0: FloatArray, lo:
 
 def applies(problem: Problem) -> bool:
     """A microfacet conductor (per-channel eta and kappa) whose linear parameters are kd and ks,
-    with kappa bounded below by 0 and eta by a positive number (the arc map's box)."""
+    with bounds the arc coordinates can map onto (kappa from 0, 0 < eta_lo < eta_hi <= kappa_hi)."""
     m, lay = problem.model, problem.layout
     pairs = lay.channel_pairs("eta", "kappa")
     if not (isinstance(m, MicrofacetModel) and m.fresnel == "conductor" and problem.form is None
             and sorted(problem.coef_names) == ["kd", "ks"] and pairs):
         return False
-    (i_eta, i_kappa) = pairs[0]
-    return lay.entries[i_kappa].bounds[0] == 0.0 and lay.entries[i_eta].bounds[0] > 0.0
+    (eta_lo, eta_hi), (kappa_lo, kappa_hi) = (lay.entries[i].bounds for i in pairs[0])
+    return kappa_lo == 0.0 and 0.0 < eta_lo < eta_hi <= kappa_hi
 
 
 def refine_conductor(problem: Problem, x: FloatArray) -> tuple[FloatArray, float] | None:

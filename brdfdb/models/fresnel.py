@@ -118,15 +118,25 @@ def _arc_range(f0: FloatArray, eta_lo: float, eta_hi: float,
     """Angles (phi_lo, phi_hi) of the one arc of F0's circle inside the box (kappa >= 0).
 
     eta = c + rho cos(phi) falls with phi, so eta <= eta_hi gives phi_lo and eta >= eta_lo gives
-    phi_hi; kappa = rho sin(phi) <= kappa_hi cuts out the middle of a large circle, whose part
-    with cos(phi) > 0 already has eta > c > eta_hi, so the arc is always one interval.
+    phi_hi; kappa = rho sin(phi) <= kappa_hi cuts out the middle of a circle with rho > kappa_hi,
+    whose part with cos(phi) > 0 has eta > c > rho > kappa_hi >= eta_hi (c^2 - rho^2 = 1): outside
+    the box. So with kappa_hi >= eta_hi the arc is always one interval (checked by the callers).
     """
+    if not (0.0 < eta_lo < eta_hi <= kappa_hi):
+        raise ValueError(f"arc coordinates need 0 < eta_lo < eta_hi <= kappa_hi, got "
+                         f"{eta_lo}, {eta_hi}, {kappa_hi}")
     c, rho = index_circle(f0)
     rho = np.maximum(rho, 1e-300)
     phi_hi = safe_acos((eta_lo - c) / rho)
     phi_lo = safe_acos((eta_hi - c) / rho)
-    cut = np.pi - safe_asin(kappa_hi / rho)  # = pi/2 where rho <= kappa_hi (no cut)
+    cut = np.pi - safe_asin(kappa_hi / rho)  # used only where rho > kappa_hi
     return np.maximum(phi_lo, np.where(rho > kappa_hi, cut, 0.0)), phi_hi
+
+
+def arc_f0_max(eta_lo: float, eta_hi: float, kappa_hi: float) -> float:
+    """The largest F0 in the box: F0 grows with kappa (d F0 / d kappa^2 = 4 eta / den^2 > 0) and,
+    at fixed kappa, has one minimum in eta, so it peaks at kappa_hi and an end of the eta range."""
+    return float(max(normal_incidence(eta_lo, kappa_hi), normal_incidence(eta_hi, kappa_hi)))
 
 
 def index_from_arc(f0: ArrayLike, t: ArrayLike, eta_lo: float, eta_hi: float,
@@ -134,10 +144,10 @@ def index_from_arc(f0: ArrayLike, t: ArrayLike, eta_lo: float, eta_hi: float,
     """(eta, kappa) at normal-incidence reflectance F0 and position t in [0, 1] along its arc.
 
     t = 0 is the arc's end nearest kappa = 0 with eta < 1, t = 1 its other end (large eta or
-    kappa = kappa_hi); the arcs of F0 in [0, F0(eta_lo, kappa_hi)] cover the box
+    kappa = kappa_hi); the arcs of F0 in [0, :func:`arc_f0_max`] cover the box
     [eta_lo, eta_hi] x [0, kappa_hi] once. Results are clipped into the box against rounding.
     """
-    f0 = np.clip(np.asarray(f0, dtype=np.float64), 0.0, float(normal_incidence(eta_lo, kappa_hi)))
+    f0 = np.clip(np.asarray(f0, dtype=np.float64), 0.0, arc_f0_max(eta_lo, eta_hi, kappa_hi))
     phi_lo, phi_hi = _arc_range(f0, eta_lo, eta_hi, kappa_hi)
     phi = phi_hi + (phi_lo - phi_hi) * np.clip(t, 0.0, 1.0)
     c, rho = index_circle(f0)

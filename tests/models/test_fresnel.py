@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from brdfdb.models.fresnel import (
+    arc_f0_max,
     arc_from_index,
     fresnel_conductor,
     fresnel_conductor_mp,
@@ -161,3 +162,21 @@ def test_arc_ends_lie_on_the_box() -> None:
     assert np.all(np.isclose(e0, BOX[0]) | (np.isclose(k0, 0.0, atol=1e-6) & (e0 < 1.0)))
     on_far_side = np.isclose(e1, BOX[1]) | np.isclose(k1, BOX[2])
     assert np.all(on_far_side | (np.isclose(k1, 0.0, atol=1e-6) & (e1 > 1.0)))
+
+
+@pytest.mark.parametrize("box", [BOX, (0.2, 5.0, 8.0), (1.0, 3.0, 3.0)])
+def test_arc_f0_max_and_round_trip_in_other_boxes(box: tuple[float, float, float]) -> None:
+    """The largest F0 against a dense grid of the box, and the round trip on that grid."""
+    eta, kappa = np.meshgrid(np.linspace(box[0], box[1], 801), np.linspace(0.0, box[2], 401))
+    assert arc_f0_max(*box) == pytest.approx(float(normal_incidence(eta, kappa).max()), rel=1e-12)
+    f0, t = arc_from_index(eta[::20, ::20], kappa[::20, ::20], *box)
+    np.testing.assert_allclose(index_from_arc(f0, t, *box), (eta[::20, ::20], kappa[::20, ::20]),
+                               rtol=1e-6, atol=1e-6)
+
+
+def test_arc_refuses_a_box_it_cannot_cover() -> None:
+    """eta_hi > kappa_hi: an arc of large F0 could leave the box in two pieces; refused, not wrong."""
+    with pytest.raises(ValueError, match="eta_hi <= kappa_hi"):
+        index_from_arc(0.9, 0.5, 0.5, 100.0, 5.0)
+    with pytest.raises(ValueError, match="eta_hi <= kappa_hi"):
+        arc_from_index(50.0, 1.0, 0.5, 100.0, 5.0)
