@@ -21,7 +21,7 @@ from typing import Any
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.fitter import FitOptions, fit
 from brdfdb.fit.result import FitResult
-from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, select_model
+from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, annotate, select_model
 
 #: The registry's aliases (brdfdb.models.ALIASES) or keys ("name:variant") are accepted.
 DEFAULT_MODELS = "lambert,phong,blinn-phong,cook-torrance"
@@ -93,13 +93,10 @@ def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
             return rows, None
         earlier = [f for f in store.fits(job.material) if f["model"] in job.reuse and _same_run(f, options)]
         saved += [(f, int(f["id"]), None) for f in earlier]
-        selection = select_model([Candidate(rec["model"], rec["error"], len(rec["estimates"]),
-                                            rec["n_samples"] * len(rec["channels"]) - rec["n_masked"])
-                                  for rec, _, _ in saved], tolerance)
+        selection = select_model([Candidate.from_record(rec) for rec, _, _ in saved], tolerance)
         rows = []
         for rec, fit_id, arrays in saved:
-            rec = {k: v for k, v in rec.items() if k != "id"}
-            rec["selection"] = dict(selection, selected=selection["chosen"] == rec["model"])
+            rec = annotate(rec, selection)
             fit_id = store.save_fit(job.material, rec, store.fit_arrays(fit_id) if arrays is None else arrays,
                                     replace=True)
             rows.append(summary_row(job.material, rec, fit_id))

@@ -1,4 +1,8 @@
-"""Checks that say when a fit cannot be trusted (STYLE.md 6): bounds, mask, conditioning.
+"""Checks that say when a fit cannot be trusted (STYLE.md 6): bounds, mask, conditioning, a
+specular lobe the sampling cannot see, and parameters the data does not determine.
+
+Each check returns :class:`~brdfdb.fit.warnings.FitWarning` values (codes and plain-words
+explanations in :mod:`brdfdb.fit.warnings`); :func:`fit_checks` runs them all for the fitter.
 
 The conditioning check uses the Gauss-Newton Hessian J'J of the metric's residuals with respect
 to the search coordinates, its columns scaled to unit norm (Jacobi equilibration), so that its
@@ -10,7 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from brdfdb.fit.objective import Problem
+from brdfdb.fit import warnings as W  # noqa: N812 (short: the module of warning builders)
+from brdfdb.fit.data import FitData
+from brdfdb.fit.objective import BAD_ERROR, Problem
+from brdfdb.fit.warnings import FitWarning
 from brdfdb.safemath import FloatArray
 
 #: Condition number of the equilibrated Hessian above which the optimum is called
@@ -22,7 +29,7 @@ AT_BOUND_REL = 1e-6
 JACOBIAN_STEP_REL = 1e-6
 
 
-def bound_warnings(problem: Problem, x: FloatArray) -> list[str]:
+def bound_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
     """One warning per parameter sitting on a bound (the optimum may lie beyond it)."""
     lay = problem.layout
     u = lay.to_search(x)
@@ -35,9 +42,9 @@ def bound_warnings(problem: Problem, x: FloatArray) -> list[str]:
         tol = AT_BOUND_REL * scale
         lo_nat, hi_nat = e.bounds
         if u[i] - lo <= tol:
-            out.append(f"{e.label} at its lower bound {lo_nat:g}")
+            out.append(W.at_bound(e.label, "lower", lo_nat))
         elif hi - u[i] <= tol:
-            out.append(f"{e.label} at its upper bound {hi_nat:g}")
+            out.append(W.at_bound(e.label, "upper", hi_nat))
     return out
 
 
@@ -64,7 +71,7 @@ def jacobian(problem: Problem, x: FloatArray) -> FloatArray | None:
     return np.stack(cols, axis=1) if cols else np.zeros((r0.size, 0))
 
 
-def conditioning(problem: Problem, x: FloatArray) -> tuple[float, list[str]]:
+def conditioning(problem: Problem, x: FloatArray) -> tuple[float, list[FitWarning]]:
     """(condition number of the equilibrated J'J, warnings) at x; inf if a parameter does nothing."""
     J = jacobian(problem, x)
     if J is None or J.shape[1] == 0:
@@ -73,7 +80,7 @@ def conditioning(problem: Problem, x: FloatArray) -> tuple[float, list[str]]:
     norms = np.linalg.norm(J, axis=0)
     dead = [labels[i] for i in np.flatnonzero(norms <= 1e-300)]
     if dead:
-        return float("inf"), [f"{', '.join(dead)} do(es) not change the fit: not determined by the data"]
+        return float("inf"), [W.no_effect(dead)]
     Jn = J / norms
     H = Jn.T @ Jn
     sv = np.linalg.svd(H, compute_uv=False)
@@ -82,21 +89,294 @@ def conditioning(problem: Problem, x: FloatArray) -> tuple[float, list[str]]:
         return cond, []
     corr = np.abs(H - np.eye(H.shape[0]))
     i, j = np.unravel_index(np.argmax(corr), corr.shape)
-    return cond, [f"ill-conditioned optimum (Hessian condition number {cond:.2g}): "
-                  f"{labels[i]} and {labels[j]} trade off"]
+    return cond, [W.ill_conditioned(cond, labels[i], labels[j])]
 
 
-def data_warnings(problem: Problem) -> list[str]:
+def data_warnings(problem: Problem) -> list[FitWarning]:
     """Masked entries, empty channels, and fewer data values than parameters."""
     d = problem.data
     out = []
     n_values, n_params = int(np.count_nonzero(d.w_valid > 0)), problem.layout.size
     if n_values < n_params:
-        out.append(f"only {n_values} valid data values for {n_params} parameters: the parameters are "
-                   "not determined by the data")
+        out.append(W.too_few_values(n_values, n_params))
     if d.n_masked:
-        out.append(f"{d.n_masked} masked (sample, channel) entries left out of the fit")
+        out.append(W.masked(int(d.n_masked)))
     for c, name in enumerate(d.channels):
         if not d.valid[:, c].any():
-            out.append(f"channel {name} has no valid samples: its colour parameters are not determined")
+            out.append(W.empty_channel(name))
     return out
+
+
+# -- the specular lobe against the sampling -------------------------------------------------------
+#
+# Width: the lobe's half-width at half maximum (HWHM) as the angle between the outgoing direction
+# and its peak, along the plane of incidence (in and out of the mirror direction), found
+# numerically on the fitted model's own specular term (ks times its basis, so Fresnel and
+# masking are included). Analytically, Phong's is arccos(2^(-1/n)) ~ sqrt(2 ln 2 / n) and
+# Blinn-Phong's and Beckmann's twice their half-vector widths, arccos(2^(-1/n)) and
+# m sqrt(ln 2) (tests/fit/test_degenerate.py checks the numerical widths against these).
+#
+# Spacing: the measurement's angular sample spacing near the specular direction. For data that
+# repeats incidence directions (goniometers, RGL's native grid), per incidence: the median, over
+# the LOBE_NEAREST outgoing samples nearest the mirror direction, of the angle to their nearest
+# neighbouring outgoing sample; then the median over incidences. For data without repeated
+# incidences (the MERL grid, scattered samples) the lobe is seen through its half-vector angle
+# theta_h, pooled over all samples: twice the median gap between the LOBE_NEAREST + 1 smallest
+# distinct theta_h (an outgoing direction moves by about twice its half vector).
+
+#: Incidence directions closer than this (per component of the unit vector) are one incidence.
+INCIDENCE_TOL = 1e-5
+_KEY_OFFSET = 1 << 20  # makes the rounded components (|k| <= 1e5) non-negative
+#: Outgoing samples an incidence needs to count as a goniometric scan.
+MIN_SCAN = 8
+#: Samples nearest the mirror direction whose neighbour distances give the spacing there.
+LOBE_NEAREST = 6
+#: Share of the samples that must lie in such scans for the per-incidence spacing to apply.
+SCANNED_SHARE = 0.5
+#: Incidences whose spacing is measured at most (evenly spread over the sorted incidences).
+MAX_SCANS = 64
+#: Smallest theta_h values among which the distinct ones are looked for (pooled spacing).
+SMALLEST_THETA_H = 4096
+#: The lobe is narrower than the sampling when its full width at half maximum (2 HWHM) is below
+#: the spacing: it fits between two neighbouring samples.
+NARROW_FWHM_PER_SPACING = 1.0
+#: Incidence angles (degrees, clipped to the data's range) at which the lobe width is measured.
+WIDTH_THETA_DEG = np.arange(0.0, 86.0, 5.0)
+#: Offsets from the mirror direction (radians) scanned for the lobe's peak and half maximum.
+_OFFSETS = np.geomspace(1e-6, 1.5, 400)
+
+
+def specular_shape(problem: Problem, x: FloatArray) -> tuple[str, float] | None:
+    """("n = ..." style name, value) of the model's shared shape parameter; None if it has no lobe."""
+    model = problem.model
+    if not any(p.name == "ks" for p in model.params):
+        return None
+    shared = [p for p in model.params if not p.per_channel and not p.linear]
+    if not shared:
+        return None
+    params = problem.layout.to_params(x)
+    return shared[0].name, float(np.asarray(params[shared[0].name]).reshape(-1)[0])
+
+
+def _specular(problem: Problem, params: dict, wi: FloatArray, wo: FloatArray) -> FloatArray:
+    """The fitted specular term summed over channels (N,): ks times its basis, 0 below the horizon."""
+    model = problem.model
+    geom = model.prepare(wi, wo)
+    with np.errstate(all="ignore"):
+        basis = np.asarray(model.lobes(params, geom)["ks"], dtype=np.float64)
+    ks = np.atleast_1d(np.asarray(params["ks"], dtype=np.float64))
+    spec = np.sum(np.where(np.isfinite(basis), basis, 0.0) * ks, axis=1)
+    return np.where(geom.mask, spec, 0.0)
+
+
+def lobe_hwhm(problem: Problem, params: dict, theta_i: float) -> float:
+    """HWHM (radians) of the fitted specular lobe at incidence theta_i, along the plane of
+    incidence; nan when the lobe is zero there (nothing to measure)."""
+    t = np.concatenate([-_OFFSETS[::-1], [0.0], _OFFSETS])
+    theta_o = theta_i + t  # signed polar angle of wo in the plane of incidence, mirror side > 0
+    t = t[np.abs(theta_o) < np.radians(89.9)]
+    theta_o = theta_i + t
+    wo = np.column_stack([-np.sin(theta_o), np.zeros_like(theta_o), np.cos(theta_o)])
+    wi = np.tile([np.sin(theta_i), 0.0, np.cos(theta_i)], (t.size, 1))
+    spec = _specular(problem, params, wi, wo)
+    k = int(np.argmax(spec))
+    if not spec[k] > 0:
+        return float("nan")
+    half = 0.5 * spec[k]
+    above = spec >= half
+    lo = k
+    while lo > 0 and above[lo - 1]:
+        lo -= 1
+    hi = k
+    while hi < t.size - 1 and above[hi + 1]:
+        hi += 1
+    return 0.5 * (_crossing(t, spec, hi, hi + 1, half) - _crossing(t, spec, lo, lo - 1, half))
+
+
+def _crossing(t: FloatArray, f: FloatArray, inside: int, outside: int, level: float) -> float:
+    """Where f falls through level between t[inside] and t[outside], linearly (t[inside] at an end)."""
+    if outside < 0 or outside >= t.size:
+        return float(t[inside])
+    a, b = f[inside], f[outside]
+    s = (a - level) / (a - b) if a > b else 0.0
+    return float(t[inside] + s * (t[outside] - t[inside]))
+
+
+def _angle(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Angle between unit vectors (rows), accurate near 0 (atan2 of |a x b| and a.b)."""
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
+def specular_spacing(wi: FloatArray, wo: FloatArray) -> float:
+    """The measurement's angular sample spacing (radians) near the specular direction (see above)."""
+    # wi is a unit vector above the horizon: its x and y (rounded) identify it; packed in one int64
+    kx, ky = (np.round(wi[:, j] / INCIDENCE_TOL).astype(np.int64) + _KEY_OFFSET for j in (0, 1))
+    key = (kx << 24) | ky
+    order = np.argsort(key, kind="stable")
+    k = key[order]
+    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    sizes = np.diff(np.r_[starts, order.size])
+    scans = np.flatnonzero(sizes >= MIN_SCAN)
+    if sizes[scans].sum() >= SCANNED_SHARE * order.size:
+        if scans.size > MAX_SCANS:  # evenly spread incidences stand for all
+            scans = scans[np.linspace(0, scans.size - 1, MAX_SCANS).astype(np.intp)]
+        per_scan = [_scan_spacing(wi[order[starts[g]]], wo[order[starts[g]:starts[g] + sizes[g]]])
+                    for g in scans]
+        return float(np.median(per_scan))
+    h = wi + wo
+    cos_h = h[:, 2] / np.maximum(np.linalg.norm(h, axis=1), 1e-300)
+    theta_h = np.arccos(np.clip(cos_h, -1.0, 1.0))
+    few = np.partition(theta_h, min(SMALLEST_THETA_H, theta_h.size - 1))[:SMALLEST_THETA_H + 1]
+    distinct = np.unique(np.round(few, 12))[:LOBE_NEAREST + 1]
+    if distinct.size < 2:
+        return float("nan")
+    return 2.0 * float(np.median(np.diff(distinct)))
+
+
+def _scan_spacing(wi: FloatArray, out: FloatArray) -> float:
+    """Median angle from the LOBE_NEAREST outgoing directions nearest wi's mirror to their nearest
+    other outgoing direction, for one incidence ``wi`` (3,) and its outgoing directions (M, 3)."""
+    mirror = np.array([-wi[0], -wi[1], wi[2]])
+    near = out[np.argsort(_angle(out, mirror[None]))[:LOBE_NEAREST]]
+    gaps = _angle(near[:, None, :], out[None, :, :])
+    gaps[gaps <= 1e-9] = np.inf  # the sample itself (and exact duplicates)
+    return float(np.median(gaps.min(axis=1)))
+
+
+def _sampling(d: FitData) -> tuple[np.ndarray, FloatArray, FloatArray, float]:
+    """What the lobe checks need of a data set, whatever the model (cached per data set): which
+    samples count (a valid channel, above the horizon), their theta_i and angle to the mirror
+    direction, and the sample spacing near the specular direction."""
+    keep = d.valid.any(axis=1) & (d.wi[:, 2] > 0) & (d.wo[:, 2] > 0)
+    wi, wo = d.wi[keep], d.wo[keep]
+    theta_i = np.arccos(np.clip(wi[:, 2], -1.0, 1.0))
+    # arccos is exact enough here: its error near 0 is about 1.5e-8 rad, far below any width tested
+    offset = np.arccos(np.clip(np.sum(wo * (wi * np.array([-1.0, -1.0, 1.0])), axis=1), -1.0, 1.0))
+    return keep, theta_i, offset, specular_spacing(wi, wo) if keep.any() else float("nan")
+
+
+def lobe_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
+    """A specular lobe narrower than the sample spacing near the mirror direction, or lit by no
+    sample (none lies within the lobe's HWHM of the mirror direction)."""
+    shape = specular_shape(problem, x)
+    if shape is None:
+        return []
+    params = problem.layout.to_params(x)
+    if not np.any(np.atleast_1d(params["ks"]) > 0):
+        return []  # the lobe is switched off: its bound warning says so
+    d = problem.data
+    keep, theta_i, offset, spacing = d.cached("specular_sampling", lambda: _sampling(d))
+    if not keep.any():
+        return []
+    grid = np.radians(WIDTH_THETA_DEG)
+    grid = np.unique(np.clip(grid, theta_i.min(), theta_i.max()))
+    widths = np.array([lobe_hwhm(problem, params, t) for t in grid])
+    ok = np.isfinite(widths)
+    if not ok.any():
+        return []
+    hwhm = np.interp(theta_i, grid[ok], widths[ok])
+    lit = int(np.count_nonzero(offset <= hwhm))
+    typical = float(np.median(widths[ok]))
+    out = []
+    if np.isfinite(spacing) and 2.0 * typical < NARROW_FWHM_PER_SPACING * spacing:
+        out.append(W.lobe_narrow(shape[0], shape[1], float(np.degrees(typical)), float(np.degrees(spacing)),
+                                 lit, int(keep.sum())))
+    if lit == 0:
+        k = int(np.argmin(offset - hwhm))
+        reason = (f"the sample nearest the mirror direction, relative to the lobe's half-width, is "
+                  f"{np.degrees(offset[k]):.3g} deg from it, the half-width there "
+                  f"{np.degrees(hwhm[k]):.3g} deg")
+        out.append(W.lobe_unlit(shape[0], shape[1], reason))
+    return out
+
+
+# -- parameters the data does not determine -------------------------------------------------------
+#
+# A profile of each non-linear parameter: it is moved over PROFILE_POINTS values spanning its
+# whole allowed range (in its search coordinate: decades for log-scale ones), the linear
+# parameters re-solved at each value and the other non-linear ones held at the optimum. Holding
+# them can only make the error rise faster than a full profile would, so the test errs towards
+# silence. The parameter is undetermined when the contiguous stretch around the fitted value
+# where the error stays within PROFILE_REL of the optimum covers at least PROFILE_SHARE of the
+# range. A per-channel parameter (F0[R]) is judged on its own channel's error: the projection is
+# separable by channel, so all channels are moved at once and each read on its own.
+
+#: Relative rise of the error that counts as "changes the error" ("a few per cent").
+PROFILE_REL = 0.03
+#: Share of the allowed range (search coordinate) over which a rise below PROFILE_REL means
+#: "not determined".
+PROFILE_SHARE = 0.5
+PROFILE_POINTS = 13
+
+
+def _channel_errors(problem: Problem, x: FloatArray) -> FloatArray | None:
+    """Each channel's share of the squared error, sqrt'ed (C,): E^2 = sum of their squares."""
+    f = problem.values(x)
+    if f is None:
+        return None
+    r = problem.metric.transform(f, problem.data.cos_i, problem.scales) - problem.phi_y
+    return np.sqrt(np.sum(problem.wv_norm * r * r, axis=0))
+
+
+def profile_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
+    """One ``undetermined`` warning per non-linear parameter entry the data does not determine."""
+    # A problem of its own: its trials must not touch the fit's best point, trace or counts.
+    prob = Problem(problem.model, problem.data, problem.metric, use_form=False)
+    lay = prob.layout
+    base = _channel_errors(prob, x)
+    if base is None or not prob.searched:
+        return []
+    out = []
+    for name in dict.fromkeys(lay.entries[i].param.name for i in prob.searched):
+        idx = [i for i in prob.searched if lay.entries[i].param.name == name]
+        lo, hi = lay.entries[idx[0]].search_bounds
+        if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
+            continue
+        grid = np.linspace(lo, hi, PROFILE_POINTS)
+        errs = np.empty((grid.size, base.size))
+        for k, v in enumerate(grid):
+            trial = x.copy()
+            trial[idx] = lay.from_search(np.full(lay.size, v))[idx]
+            _, full = prob.projected(trial[prob.searched])
+            e = _channel_errors(prob, full)
+            errs[k] = np.inf if e is None else e
+        for i in idx:
+            c = lay.entries[i].channel
+            e0 = float(np.sqrt(np.sum(base**2))) if c is None else float(base[c])
+            curve = np.sqrt(np.sum(errs**2, axis=1)) if c is None else errs[:, c]
+            w = _flat_stretch(grid, curve, float(lay.to_search(x)[i]), e0)
+            if w is not None and (w[1] - w[0]) >= PROFILE_SHARE * (hi - lo):
+                e = lay.entries[i]
+                lo_n, hi_n = (10.0 ** w[0], 10.0 ** w[1]) if e.log else w
+                change = float(np.max(curve[(grid >= w[0]) & (grid <= w[1])]) / max(e0, 1e-300) - 1.0)
+                out.append(W.undetermined(e.label, float(x[i]), lo_n, hi_n, (w[1] - w[0]) / (hi - lo),
+                                          PROFILE_REL, max(change, 0.0)))
+    return out
+
+
+def _flat_stretch(grid: FloatArray, curve: FloatArray, u0: float, e0: float) -> tuple[float, float] | None:
+    """The stretch of grid values around u0 where curve <= e0 (1 + PROFILE_REL); None if e0 is 0."""
+    if not e0 > 0:
+        return None  # an exact fit: every parameter change shows
+    flat = curve <= e0 * (1.0 + PROFILE_REL)
+    k = int(np.argmin(np.abs(grid - u0)))
+    if not flat[k]:
+        return (u0, u0)
+    lo = hi = k
+    while lo > 0 and flat[lo - 1]:
+        lo -= 1
+    while hi < grid.size - 1 and flat[hi + 1]:
+        hi += 1
+    return float(min(grid[lo], u0)), float(max(grid[hi], u0))
+
+
+def fit_checks(problem: Problem, diagnostic: Problem, x: FloatArray,
+               error: float) -> tuple[float, list[FitWarning]]:
+    """(condition number, every warning) of a fit at x: data, bounds, conditioning (on the
+    ``diagnostic`` problem, a subsample for large data), the lobe against the sampling (all
+    data), the profiles (diagnostic problem), and a model not finite anywhere."""
+    cond, cond_warn = conditioning(diagnostic, x)
+    warnings = data_warnings(problem) + bound_warnings(problem, x) + cond_warn
+    if error >= BAD_ERROR:
+        return cond, [*warnings, W.not_finite()]
+    return cond, warnings + lobe_warnings(problem, x) + profile_warnings(diagnostic, x)

@@ -9,9 +9,9 @@ import nlopt
 import numpy as np
 
 from brdfdb.fit.data import DEFAULT_MAX_THETA_DEG, FitData, prepare_data
-from brdfdb.fit.diagnostics import bound_warnings, conditioning, data_warnings
+from brdfdb.fit.diagnostics import fit_checks
 from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, Metric, get_metric
-from brdfdb.fit.objective import BAD_ERROR, Problem
+from brdfdb.fit.objective import Problem
 from brdfdb.fit.optimize import (
     SUBSAMPLE_ABOVE,
     SUBSAMPLE_ROWS,
@@ -23,6 +23,7 @@ from brdfdb.fit.optimize import (
 )
 from brdfdb.fit.result import FitResult, ParamEstimate
 from brdfdb.fit.threads import single_threaded_blas
+from brdfdb.fit.warnings import mcmc_failed
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
@@ -89,10 +90,7 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
         x = problem.best_x.copy()
         stages.append(f"LN_BOBYQA all parameters under {metric.name}")
     errors = problem.all_errors(x, METRICS)
-    cond, cond_warn = conditioning(_diagnostic_problem(problem, rng), x)
-    warnings = data_warnings(problem) + bound_warnings(problem, x) + cond_warn
-    if errors[metric.name] >= BAD_ERROR:
-        warnings.append("the model is not finite anywhere the search went: no usable fit")
+    cond, warnings = fit_checks(problem, _diagnostic_problem(problem, rng), x, errors[metric.name])
     wall = time.perf_counter() - t0
     result = FitResult(
         material=data.name, model=model.key, metric=metric.name, optimizer=spec.label, seed=int(opts.seed),
@@ -114,7 +112,7 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
             result.mcmc, result.chain = None, None
             for est in result.estimates:
                 est.percentiles = est.tau = est.ess = None
-            result.warnings.append(f"MCMC not run, no intervals: {' '.join(str(exc).split())}")
+            result.warnings.append(mcmc_failed(str(exc)))
     return result
 
 

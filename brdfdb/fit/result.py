@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from brdfdb.fit.warnings import FitWarning, as_warning
 from brdfdb.safemath import FloatArray
 
 #: Percentiles reported for every parameter (1 and 2 sigma of a normal distribution).
@@ -59,7 +60,7 @@ class FitResult:
     max_theta_deg: float
     stages: list[str]
     hessian_condition: float
-    warnings: list[str] = field(default_factory=list)
+    warnings: list[FitWarning] = field(default_factory=list)  # stored as dicts (FitWarning.to_dict)
     trace: FloatArray = field(default_factory=lambda: np.zeros((0, 3)))
     mcmc: dict[str, Any] | None = None  # summary: walkers, steps, acceptance, tau, ess, converged
     chain: np.ndarray | None = None  # (steps, walkers, P + 1) float32, after burn-in
@@ -81,7 +82,8 @@ class FitResult:
             "n_samples": self.n_samples,
             "n_masked": self.n_masked, "n_angle_cut": self.n_angle_cut, "weighting": self.weighting,
             "max_theta_deg": self.max_theta_deg, "stages": self.stages,
-            "hessian_condition": self.hessian_condition, "warnings": list(self.warnings),
+            "hessian_condition": self.hessian_condition,
+            "warnings": [as_warning(w).to_dict() for w in self.warnings],
             "mcmc": self.mcmc, "uncertainty_time_s": self.uncertainty_time_s, "versions": versions(),
         }
         return _finite(rec)

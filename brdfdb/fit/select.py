@@ -9,6 +9,13 @@ under the fitter's normal likelihood with the noise scale profiled out is
 
 n the valid (sample, channel) entries and k the parameters (the noise scale counted). It is
 recorded for every candidate, together with whether it agrees with the tolerance rule.
+
+Degenerate fits (a warning whose kind is ``degenerate``: a lobe narrower than the sampling or lit
+by no sample, or an error identical to another model's) are passed over while a non-degenerate
+fit is within the tolerance; when every fit within it is degenerate the choice is made anyway and
+the reason says so. Two models whose errors agree within ``IDENTICAL_REL`` relative are flagged
+here (``identical-errors``): both most likely collapsed to the same degenerate solution (Phong and
+Blinn-Phong needles on the Cornell files agree to 5 digits), which only the comparison shows.
 """
 
 from __future__ import annotations
@@ -19,8 +26,15 @@ from typing import Any
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.fit.warnings import KINDS, FitWarning, identical_errors, load_warnings
 
 DEFAULT_TOLERANCE = 0.05
+#: Relative error difference under which two models' fits count as identical: far below what
+#: two different model shapes give on real data (Phong and Blinn-Phong differ by 1e-3 to 1e-2
+#: where they fit), far above the optimisers' tolerance.
+IDENTICAL_REL = 1e-4
+#: Warnings recomputed at every selection (never carried over from an earlier one).
+SELECTION_CODES = ("identical-errors",)
 
 
 @dataclass(frozen=True)
@@ -31,6 +45,17 @@ class Candidate:
     error: float
     n_params: int
     n_entries: int
+    codes: tuple[str, ...] = ()  # the fit's warning codes
+
+    @classmethod
+    def from_record(cls, rec: dict[str, Any]) -> Candidate:
+        codes = tuple(w.code for w in load_warnings(rec.get("warnings")) if w.code not in SELECTION_CODES)
+        return cls(rec["model"], rec["error"], len(rec["estimates"]),
+                   rec["n_samples"] * len(rec["channels"]) - rec["n_masked"], codes)
+
+    def degenerate(self, extra: tuple[str, ...] = ()) -> tuple[str, ...]:
+        """The codes of this fit (and ``extra`` ones) that mark it degenerate."""
+        return tuple(dict.fromkeys(c for c in (*self.codes, *extra) if c in KINDS and KINDS[c].degenerate))
 
     @property
     def bic(self) -> float:
@@ -39,20 +64,62 @@ class Candidate:
         return float(n * np.log(max(self.error, 1e-300) ** 2) + k * np.log(n))
 
 
+def identical_error_warnings(cands: list[Candidate]) -> dict[str, list[FitWarning]]:
+    """identical-errors warnings per model: pairs of models whose errors agree within IDENTICAL_REL."""
+    out: dict[str, list[FitWarning]] = {c.model: [] for c in cands}
+    for a in cands:
+        for b in cands:
+            if a.model == b.model:
+                continue
+            scale = max(abs(a.error), abs(b.error), 1e-300)
+            if abs(a.error - b.error) <= IDENTICAL_REL * scale:
+                out[a.model].append(identical_errors(b.model, a.error, b.error, IDENTICAL_REL))
+    return out
+
+
 def select_model(cands: list[Candidate], tolerance: float = DEFAULT_TOLERANCE) -> dict[str, Any]:
-    """{"chosen", "reason", "best", "tolerance", "bic": {model: value}, "bic_choice"}."""
+    """{"chosen", "reason", "best", "tolerance", "bic": {model: value}, "bic_choice",
+    "degenerate": {model: [codes]}, "warnings": {model: [warning dicts]}}."""
     if not cands:
         raise BrdfdbError("model selection needs at least one fit")
     if tolerance < 0:
         raise BrdfdbError(f"--tolerance must be >= 0, got {tolerance:g}")
+    same = identical_error_warnings(cands)
+    flags = {c.model: c.degenerate(tuple(w.code for w in same[c.model])) for c in cands}
     best = min(cands, key=lambda c: c.error)
     within = [c for c in cands if c.error <= best.error * (1.0 + tolerance)]
-    chosen = min(within, key=lambda c: (c.n_params, c.bic))
+    sound = [c for c in within if not flags[c.model]]
+    chosen = min(sound or within, key=lambda c: (c.n_params, c.bic))
     by_bic = min(cands, key=lambda c: c.bic)
-    reason = (f"{chosen.model} has the fewest parameters ({chosen.n_params}) among the {len(within)} "
-              "model(s) "
+    pool = sound or within
+    reason = (f"{chosen.model} has the fewest parameters ({chosen.n_params}) among the {len(pool)} "
+              f"{'non-degenerate ' if sound and len(sound) < len(within) else ''}model(s) "
               f"within {100 * tolerance:g}% of the best error ({best.model}: {best.error:.5g}); "
               f"its error is {chosen.error:.5g}. BIC prefers {by_bic.model}"
-              + (" too." if by_bic.model == chosen.model else "."))
+              + (" too." if by_bic.model == chosen.model else ".") + _degenerate_note(chosen, within, flags))
     return {"chosen": chosen.model, "reason": reason, "best": best.model, "tolerance": tolerance,
-            "bic": {c.model: c.bic for c in cands}, "bic_choice": by_bic.model}
+            "bic": {c.model: c.bic for c in cands}, "bic_choice": by_bic.model,
+            "degenerate": {m: list(v) for m, v in flags.items() if v},
+            "warnings": {m: [w.to_dict() for w in ws] for m, ws in same.items() if ws}}
+
+
+def _degenerate_note(chosen: Candidate, within: list[Candidate], flags: dict[str, tuple[str, ...]]) -> str:
+    if flags[chosen.model]:
+        return (f" WARNING: {chosen.model} is flagged degenerate ({', '.join(flags[chosen.model])}), as is "
+                "every model within the tolerance: its error may be usable, its shape parameters are not "
+                "(see its warnings).")
+    passed = [c.model for c in within if flags[c.model]]
+    if passed:
+        listed = "; ".join(f"{m} ({', '.join(flags[m])})" for m in passed)
+        return f" Passed over as degenerate: {listed}."
+    return ""
+
+
+def annotate(record: dict[str, Any], selection: dict[str, Any]) -> dict[str, Any]:
+    """The record with the selection written in (``selection``, ``selected``) and its selection-time
+    warnings (identical errors) replacing any from an earlier selection."""
+    rec = {k: v for k, v in record.items() if k != "id"}
+    kept = [w.to_dict() for w in load_warnings(rec.get("warnings")) if w.code not in SELECTION_CODES]
+    rec["warnings"] = kept + list((selection.get("warnings") or {}).get(rec["model"], []))
+    rec["selection"] = dict(selection, selected=selection["chosen"] == rec["model"])
+    return rec

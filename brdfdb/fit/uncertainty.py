@@ -25,6 +25,7 @@ import time
 import emcee
 import numpy as np
 
+from brdfdb.fit import warnings as W  # noqa: N812
 from brdfdb.fit.diagnostics import jacobian
 from brdfdb.fit.likelihood import Posterior
 from brdfdb.fit.objective import Problem
@@ -287,11 +288,8 @@ def _summarise(problem: Problem, result: FitResult, post: Posterior, sampler: em
     frozen = [labels[i] for i in np.flatnonzero(stuck)]
     if frozen:
         still = int(np.sum(np.all(np.ptp(chain, axis=0) == 0.0, axis=1)))
-        result.warnings.append(f"MCMC: {', '.join(frozen)} did not move in some walkers' kept chain "
-                               f"({still} of {nw} walkers never moved at all): intervals not sampled")
+        result.warnings.append(W.mcmc_frozen(frozen, still, nw))
     if not converged:
-        result.warnings.append(f"MCMC chain of {steps} steps is shorter than {TAU_MULTIPLE:g} tau "
-                               f"(tau = {tau.max():.3g} steps): intervals are approximate")
+        result.warnings.append(W.mcmc_short(steps, TAU_MULTIPLE, float(tau.max())))
     if acceptance < LOW_ACCEPTANCE:
-        result.warnings.append(f"MCMC acceptance fraction {acceptance:.2f} is low: the posterior is "
-                               "far from normal or badly scaled")
+        result.warnings.append(W.mcmc_low_acceptance(acceptance))

@@ -1,0 +1,285 @@
+"""Typed fit warnings: a stable code, its parameters, its text, and plain words beside each code.
+
+A :class:`FitWarning` is what a check writes into a fit record (as a dict, :meth:`to_dict`).
+Every code is declared once here, in :data:`KINDS`, with
+
+* ``explain``: what the warning means for trusting the fit, in plain words (a template filled
+  from the warning's parameters, e.g. ``{label}``), and
+* ``advice``: what the user can do about it, naming only options the CLI has.
+
+The functions below the registry build each warning, its text and parameters together, so a
+producer (diagnostics, the MCMC summary, model selection) writes one call. Records written
+before codes existed hold plain strings; :meth:`FitWarning.from_dict` reads those as code
+``legacy`` with the string as text (their explanation says only that).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+#: Code of a warning read from a record written before warnings had codes (a plain string).
+LEGACY = "legacy"
+
+
+@dataclass(frozen=True)
+class WarningKind:
+    """What one warning code means and what to do about it."""
+
+    code: str
+    explain: str  # template over the warning's params
+    advice: str  # template over the warning's params; "" when there is nothing to do
+    degenerate: bool = False  # the fitted shape itself is not to be trusted (selection avoids it)
+
+
+_K = WarningKind
+#: Every warning code a fit can carry. Explanations and advice only name CLI options that exist
+#: (``brdfdb fit --help``).
+KINDS: dict[str, WarningKind] = {k.code: k for k in (
+    _K("at-bound",
+       "The best value of {label} sits on the edge of its allowed range: the true optimum may lie "
+       "beyond it, or this term is not needed by the data (a colour coefficient at 0 means that "
+       "part of the model is unused).",
+       "Read {label} as 'at least' or 'at most' this value, not as a measurement of it; if the model "
+       "needs it beyond the edge, compare another model (brdfdb fit NAME --models ...)."),
+    _K("ill-conditioned",
+       "Some parameters trade off against each other ({a} and {b}): many combinations fit almost "
+       "equally well, so their individual values are not determined even if the curve is.",
+       "Use the fitted curve, not the individual values of {a} and {b}."),
+    _K("no-effect",
+       "Changing {labels} does not change the fitted values at all: the value means nothing here.",
+       "Ignore the value of {labels}; a simpler model without it fits the same."),
+    _K("too-few-values",
+       "There are fewer valid data values ({n_values}) than parameters ({n_params}): the "
+       "parameters cannot all be determined.",
+       "Fit a model with fewer parameters (brdfdb fit NAME --models lambert) or fewer channels "
+       "(--bands 550)."),
+    _K("masked",
+       "Some (sample, channel) entries were invalid (negative, NaN or flagged by the file) and "
+       "never entered the fit.",
+       ""),
+    _K("empty-channel",
+       "Channel {channel} has no valid samples at all: its colour parameters are arbitrary "
+       "(they stay at their defaults) and say nothing about the material.",
+       "Ignore channel {channel}'s parameters, or fit only the channels with data (--bands)."),
+    _K("not-finite",
+       "The model produced no usable values anywhere the search went: the fit is not usable.",
+       "Ignore this fit."),
+    _K("lobe-narrower-than-spacing",
+       "The fitted highlight is narrower than the gaps between the measured directions near the "
+       "mirror direction (half-width {hwhm_deg:.3g} deg, sample spacing {spacing_deg:.3g} deg): its "
+       "{shape} is set by the few samples that happen to fall inside it ({n_lit} of {n_samples}), "
+       "not by the highlight's shape, and any narrower lobe would fit about as well.",
+       "Do not use {shape} as the material's glossiness; compare the models with a Fresnel term "
+       "(brdfdb fits NAME), and prefer data measured with finer steps near the mirror direction.",
+       degenerate=True),
+    _K("lobe-unlit",
+       "No measured sample lies within the fitted highlight's width of its peak ({reason}): the "
+       "highlight's size and shape are not seen by the data at all.",
+       "Ignore the specular parameters of this fit; use a model the data can see "
+       "(brdfdb fits NAME lists the others).",
+       degenerate=True),
+    _K("identical-errors",
+       "This fit and {other} have the same error to {rel:.1g} relative ({error:.6g} and "
+       "{other_error:.6g}): both most likely collapsed to the same degenerate solution (for example "
+       "a needle lobe on a few samples), which neither model's parameters describe.",
+       "Do not choose between these two by their error; check their other warnings and compare "
+       "with a third model (brdfdb fit NAME --models cook-torrance).",
+       degenerate=True),
+    _K("undetermined",
+       "The data does not determine {label}: moving it from {lo:.3g} to {hi:.3g} ({share:.0%} of "
+       "its allowed range, the other shape parameters held) changes the error by less than "
+       "{rel:.0%}. Its fitted value {value:.3g} is one of many that fit equally well.",
+       "Do not read {label} as a property of the material; fix it by physics (e.g. F0 of about "
+       "0.04 for a dielectric coat) or use a model without it."),
+    _K("mcmc-frozen",
+       "The uncertainty sampler's walkers did not move along {labels}: there are no intervals for "
+       "these parameters.",
+       "Read the best-fit values only; the posterior of {labels} is degenerate (often a parameter "
+       "against a bound or with no effect; see the other warnings)."),
+    _K("mcmc-short",
+       "The uncertainty sampler's chain ({steps} steps) is shorter than {multiple:g} "
+       "autocorrelation times (tau = {tau:.3g} steps): the intervals are approximate.",
+       "Treat the intervals as rough. The chain stops at 5,000 steps or 10 s and the CLI has no "
+       "option to lengthen it; fewer parameters converge faster (--bands 550, or a simpler model "
+       "in --models)."),
+    _K("mcmc-low-acceptance",
+       "The uncertainty sampler accepted only {acceptance:.0%} of its moves: the posterior is far "
+       "from normal or badly scaled, and the intervals are rough.",
+       "Treat the intervals as rough; look for parameters at a bound or undetermined."),
+    _K("mcmc-failed",
+       "The uncertainty sampler could not run ({message}): the fit has no intervals.",
+       "Use the best-fit values only; the fit itself stands."),
+    _K(LEGACY,
+       "A warning recorded by an older brdfdb, before warnings had codes: read its text.",
+       "Refit (brdfdb fit NAME --refit) to get the current checks and their explanations."),
+)}
+
+
+@dataclass(frozen=True)
+class FitWarning:
+    """One warning in a fit record: a stable code, its parameters and its text."""
+
+    code: str
+    params: Mapping[str, Any] = field(default_factory=dict, hash=False)
+    text: str = ""
+
+    @property
+    def kind(self) -> WarningKind:
+        return KINDS.get(self.code, KINDS[LEGACY])
+
+    @property
+    def explanation(self) -> str:
+        return _fill(self.kind.explain, self.params)
+
+    @property
+    def advice(self) -> str:
+        return _fill(self.kind.advice, self.params)
+
+    @property
+    def degenerate(self) -> bool:
+        return self.kind.degenerate
+
+    def names(self, label: str) -> bool:
+        """Whether this warning concerns parameter ``label`` (e.g. "n" or "F0[R]")."""
+        p = self.params
+        return label in (p.get("label"), p.get("a"), p.get("b")) or label in (p.get("labels") or ())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"code": self.code, "params": dict(self.params), "text": self.text}
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any] | str) -> FitWarning:
+        """From a record's entry: a dict of this form, or a plain string (an older record)."""
+        if isinstance(d, str):
+            return cls(LEGACY, {}, d)
+        return cls(str(d.get("code", LEGACY)), dict(d.get("params") or {}), str(d.get("text", "")))
+
+    def __str__(self) -> str:
+        return self.text
+
+
+def as_warning(w: FitWarning | Mapping[str, Any] | str) -> FitWarning:
+    return w if isinstance(w, FitWarning) else FitWarning.from_dict(w)
+
+
+def load_warnings(entries: Iterable[Any] | None) -> list[FitWarning]:
+    """A record's ``warnings`` list (dicts, or strings in older records) as FitWarnings."""
+    return [as_warning(w) for w in entries or []]
+
+
+def merge(existing: Iterable[Any], new: Iterable[Any]) -> list[dict[str, Any]]:
+    """Record warnings plus new ones, as dicts, without repeating a (code, text) pair."""
+    out, seen = [], set()
+    for w in (*load_warnings(existing), *load_warnings(new)):
+        if (w.code, w.text) not in seen:
+            seen.add((w.code, w.text))
+            out.append(w.to_dict())
+    return out
+
+
+class _Blank(dict):
+    def __missing__(self, key: str) -> str:
+        return "?"
+
+
+def _fill(template: str, params: Mapping[str, Any]) -> str:
+    """The template with the warning's parameters; a missing or ill-typed one reads "?"."""
+    values = _Blank({k: ", ".join(map(str, v)) if isinstance(v, list | tuple) else v
+                     for k, v in params.items()})
+    try:
+        return template.format_map(values)
+    except (ValueError, TypeError):  # e.g. a number format applied to "?"
+        return template.format_map(_Blank({k: str(v) for k, v in values.items()}))
+
+
+# -- builders: the text and the parameters of each warning, in one place ------------------------
+
+def at_bound(label: str, side: str, bound: float) -> FitWarning:
+    return FitWarning("at-bound", {"label": label, "side": side, "bound": bound},
+                      f"{label} at its {side} bound {bound:g}")
+
+
+def ill_conditioned(cond: float, a: str, b: str) -> FitWarning:
+    return FitWarning("ill-conditioned", {"cond": cond, "a": a, "b": b},
+                      f"ill-conditioned optimum (Hessian condition number {cond:.2g}): {a} and {b} trade off")
+
+
+def no_effect(labels: list[str]) -> FitWarning:
+    return FitWarning("no-effect", {"labels": labels},
+                      f"{', '.join(labels)} do(es) not change the fit: not determined by the data")
+
+
+def too_few_values(n_values: int, n_params: int) -> FitWarning:
+    return FitWarning("too-few-values", {"n_values": n_values, "n_params": n_params},
+                      f"only {n_values} valid data values for {n_params} parameters: the parameters are "
+                      "not determined by the data")
+
+
+def masked(n_masked: int) -> FitWarning:
+    return FitWarning("masked", {"n_masked": n_masked},
+                      f"{n_masked} masked (sample, channel) entries left out of the fit")
+
+
+def empty_channel(channel: str) -> FitWarning:
+    return FitWarning("empty-channel", {"channel": channel},
+                      f"channel {channel} has no valid samples: its colour parameters are not determined")
+
+
+def not_finite() -> FitWarning:
+    return FitWarning("not-finite", {}, "the model is not finite anywhere the search went: no usable fit")
+
+
+def lobe_narrow(shape: str, value: float, hwhm_deg: float, spacing_deg: float, n_lit: int,
+                n_samples: int) -> FitWarning:
+    return FitWarning("lobe-narrower-than-spacing",
+                      {"shape": shape, "value": value, "hwhm_deg": hwhm_deg, "spacing_deg": spacing_deg,
+                       "n_lit": n_lit, "n_samples": n_samples},
+                      f"specular lobe ({shape} = {value:.4g}) is narrower than the sample spacing: "
+                      f"half-width {hwhm_deg:.3g} deg against {spacing_deg:.3g} deg between samples near "
+                      f"the mirror direction; {n_lit} of {n_samples} samples lie inside it")
+
+
+def lobe_unlit(shape: str, value: float, reason: str) -> FitWarning:
+    return FitWarning("lobe-unlit", {"shape": shape, "value": value, "reason": reason},
+                      f"specular lobe ({shape} = {value:.4g}) lit by no sample: {reason}")
+
+
+def identical_errors(other: str, error: float, other_error: float, rel: float) -> FitWarning:
+    return FitWarning("identical-errors",
+                      {"other": other, "error": error, "other_error": other_error, "rel": rel},
+                      f"error {error:.6g} identical to {other}'s ({other_error:.6g}) within {rel:.1g} "
+                      "relative: both fits likely degenerate")
+
+
+def undetermined(label: str, value: float, lo: float, hi: float, share: float, rel: float,
+                 change: float) -> FitWarning:
+    return FitWarning("undetermined",
+                      {"label": label, "value": value, "lo": lo, "hi": hi, "share": share, "rel": rel,
+                       "change": change},
+                      f"{label} = {value:.4g} is not determined by the data: from {lo:.3g} to {hi:.3g} "
+                      f"({share:.0%} of its range) the error changes by at most {100 * change:.2g}%")
+
+
+def mcmc_frozen(labels: list[str], still: int, walkers: int) -> FitWarning:
+    return FitWarning("mcmc-frozen", {"labels": labels, "still": still, "walkers": walkers},
+                      f"MCMC: {', '.join(labels)} did not move in some walkers' kept chain "
+                      f"({still} of {walkers} walkers never moved at all): intervals not sampled")
+
+
+def mcmc_short(steps: int, multiple: float, tau: float) -> FitWarning:
+    return FitWarning("mcmc-short", {"steps": steps, "multiple": multiple, "tau": tau},
+                      f"MCMC chain of {steps} steps is shorter than {multiple:g} tau "
+                      f"(tau = {tau:.3g} steps): intervals are approximate")
+
+
+def mcmc_low_acceptance(acceptance: float) -> FitWarning:
+    return FitWarning("mcmc-low-acceptance", {"acceptance": acceptance},
+                      f"MCMC acceptance fraction {acceptance:.2f} is low: the posterior is "
+                      "far from normal or badly scaled")
+
+
+def mcmc_failed(message: str) -> FitWarning:
+    message = " ".join(message.split())
+    return FitWarning("mcmc-failed", {"message": message}, f"MCMC not run, no intervals: {message}")
