@@ -12,6 +12,7 @@ from brdfdb.fit.batch import DEFAULT_MODELS, BatchReport, resolve_models, run_ba
 from brdfdb.fit.fitter import FitOptions
 from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS
 from brdfdb.fit.select import DEFAULT_TOLERANCE
+from brdfdb.fit.warnings import load_warnings
 
 METRIC_NAMES = tuple(METRICS)
 
@@ -85,6 +86,8 @@ def _print_report(report: BatchReport) -> None:
         console.print(f"[red]{safe_text(material)}: failed: {safe_text(message)}[/red]")
     if report.rows:
         console.print(_table(report.rows))
+        for line in warning_lines(report.rows):
+            console.print(line, highlight=False)
     for material, sel in report.selections.items():
         console.print(f"{safe_text(material)}: selected {sel['chosen']}: {safe_text(sel['reason'])}")
 
@@ -100,6 +103,19 @@ def _table(rows: list[dict]) -> Table:
         table.add_row(safe_text(r["material"]), r["model"], *errs, f"{r['wall_time_s']:.3f}",
                       f"{r['ns_per_sample']:.1f}", mcmc, str(r["warnings"]))
     return table
+
+
+def warning_lines(rows: list[dict]) -> list[str]:
+    """One line per warning of each fit, code first; degenerate ones (the fitted shape is not to be
+    trusted) also say what to do."""
+    out = []
+    for r in sorted(rows, key=lambda r: (r["material"], r["error"])):
+        for w in load_warnings(r.get("warning_list")):
+            tail = f" — {w.advice}" if w.degenerate and w.advice else ""
+            out.append(safe_text(f"{r['material']} {r['model']}: [{w.code}] {w.text}{tail}"))
+    if out:
+        out.append("(brdfdb fits NAME lists them again; the report explains each in plain words)")
+    return out
 
 
 def _num(v: float | None) -> str:
@@ -133,7 +149,8 @@ def fits_cmd(name: str, as_json: bool, store_path: str | None) -> None:
         bands = ",".join(f"{b:g}" for b in r.get("bands") or []) or "colour"
         sel = " (selected)" if (r.get("selection") or {}).get("selected") else ""
         table.add_row(str(r["id"]), r["model"] + sel, r["metric"], bands, _num(r.get("error")), params,
-                      f"{r.get('wall_time_s') or 0:.3f}", safe_text("; ".join(r.get("warnings") or [])))
+                      f"{r.get('wall_time_s') or 0:.3f}",
+                      safe_text("; ".join(f"[{w.code}] {w.text}" for w in load_warnings(r.get("warnings")))))
     console.print(table)
 
 

@@ -1,47 +1,41 @@
 """Plain words for what a fit recorded: warnings explained, parameter intervals judged.
 
-The fitter's warnings are short technical sentences ("kd[R] at its lower bound 0"); a report
-reader also needs what they mean for trusting the fit. Parameter intervals are called
-*unresolved* when the data does not narrow them much beyond the parameter's allowed range.
+A fit's warnings are typed (:class:`brdfdb.fit.warnings.FitWarning`: code, parameters, text);
+their plain-words explanation and advice are looked up by code in the registry beside the code
+that raises them (:data:`brdfdb.fit.warnings.KINDS`), never guessed from the text. Warnings of
+records written before codes existed are read by :func:`brdfdb.fit.warnings.from_legacy`.
+Parameter intervals are called *unresolved* when the data does not narrow them much beyond the
+parameter's allowed range, and never *resolved* when a warning says the data does not
+determine the parameter or that the fit is degenerate.
 """
 
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 from typing import Any
+
+from brdfdb.fit.warnings import FitWarning, as_warning, load_warnings
 
 #: A 95% interval wider than this share of the allowed range (in the search coordinate: decades
 #: for log-scale parameters) is "unresolved": the data hardly constrains the parameter.
 UNRESOLVED_SHARE = 0.5
 #: Chain length, in autocorrelation times, below which estimates are not converged (emcee's advice).
 MIN_TAU_MULTIPLE = 50
-
-_EXPLAIN: tuple[tuple[re.Pattern[str], str], ...] = (
-    (re.compile(r"at its (lower|upper) bound"),
-     "The best value sits on the edge of the allowed range, so the true optimum may lie beyond it, "
-     "or this term is not needed by the data (a colour coefficient at 0 means the lobe is unused)."),
-    (re.compile(r"ill-conditioned|condition number", re.I),
-     "Some parameters trade off against each other: many combinations fit almost equally well, "
-     "so individual values are not determined even if the curve is."),
-    (re.compile(r"not determined|do\(es\) not change", re.I),
-     "Changing this parameter does not change the fit at all: its value means nothing here."),
-    (re.compile(r"mask", re.I),
-     "Some samples were invalid (negative, NaN or flagged) and never entered the fit."),
-    (re.compile(r"autocorrelation|not converged|chain", re.I),
-     "The MCMC chain is too short to trust its intervals; rerun with more steps."),
-    (re.compile(r"not finite", re.I),
-     "The model produced no usable values anywhere the search went: ignore this fit."),
-)
+#: Warning codes that say the data does not determine the parameter they name.
+UNDETERMINED_CODES = ("undetermined", "no-effect", "ill-conditioned", "mcmc-frozen")
 
 
-def explain(warning: str) -> str:
-    """A plain-language reading of a fitter warning ('' when none applies)."""
-    for pattern, text in _EXPLAIN:
-        if pattern.search(warning):
-            return text
-    return ""
+def explain(warning: FitWarning | dict[str, Any] | str) -> str:
+    """A plain-language reading of a fit warning and what to do about it, by its code."""
+    w = as_warning(warning)
+    advice = w.advice
+    return w.explanation + (f" What to do: {advice}" if advice else "")
+
+
+def warning_text(warning: FitWarning | dict[str, Any] | str) -> str:
+    """The warning's own sentence (records hold dicts; older ones strings)."""
+    return as_warning(warning).text
 
 
 @dataclass
@@ -70,6 +64,7 @@ def _span(lo: float, hi: float, log: bool) -> float:
 
 def param_rows(record: dict[str, Any], log_params: set[str]) -> list[ParamRow]:
     """Table rows for a fit's estimates, with a note saying what the interval means."""
+    warnings = load_warnings(record.get("warnings"))
     rows = []
     for e in record.get("estimates") or []:
         pct = e.get("percentiles") or {}
@@ -81,8 +76,21 @@ def param_rows(record: dict[str, Any], log_params: set[str]) -> list[ParamRow]:
         rows.append(ParamRow(label=e.get("label", "?"), unit=e.get("unit", ""),
                              value=float(e.get("value", 0.0)), median=get("50"), lo68=get("16"),
                              hi68=get("84"), lo95=lo95, hi95=hi95, tau=e.get("tau"), ess=e.get("ess"),
-                             note=_note(e, lo95, hi95, e.get("name") in log_params)))
+                             note=_flagged(e.get("label", "?"), warnings)
+                             or _note(e, lo95, hi95, e.get("name") in log_params)))
     return rows
+
+
+def _flagged(label: str, warnings: list[FitWarning]) -> str:
+    """The note a warning imposes on parameter ``label`` ('' when none does)."""
+    for w in warnings:
+        if w.code in UNDETERMINED_CODES and w.names(label):
+            return f"not determined by the data ({w.code}): see the warnings below"
+    for w in warnings:
+        lobe = "shape" in w.params  # a lobe warning: its shape and its weights
+        if w.degenerate and (not lobe or w.names(label) or label.startswith("ks")):
+            return f"degenerate fit ({w.code}): the value describes a collapsed solution, see the warnings"
+    return ""
 
 
 def _note(e: dict[str, Any], lo95: float | None, hi95: float | None, log: bool) -> str:

@@ -60,7 +60,8 @@ def summary_row(material: str, record: dict[str, Any], fit_id: int) -> dict[str,
     return {"material": material, "model": record["model"], "fit_id": fit_id, "error": record["error"],
             "errors": record["errors"], "wall_time_s": record["wall_time_s"],
             "ns_per_sample": record["ns_per_sample"], "n_evals": record["n_evals"],
-            "warnings": len(record["warnings"]), "uncertainty_time_s": record.get("uncertainty_time_s", 0.0)}
+            "warnings": len(record["warnings"]), "warning_list": list(record["warnings"]),
+            "uncertainty_time_s": record.get("uncertainty_time_s", 0.0)}
 
 
 def run_job(store_path: str, job: Job, options: FitOptions, select: bool,

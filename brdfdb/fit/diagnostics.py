@@ -17,6 +17,7 @@ import numpy as np
 from brdfdb.fit import warnings as W  # noqa: N812 (short: the module of warning builders)
 from brdfdb.fit.data import FitData
 from brdfdb.fit.objective import BAD_ERROR, Problem
+from brdfdb.fit.projection import quad_cost, solve_constrained
 from brdfdb.fit.warnings import FitWarning
 from brdfdb.safemath import FloatArray
 
@@ -294,12 +295,14 @@ def lobe_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
 #
 # A profile of each non-linear parameter: it is moved over PROFILE_POINTS values spanning its
 # whole allowed range (in its search coordinate: decades for log-scale ones), the linear
-# parameters re-solved at each value and the other non-linear ones held at the optimum. Holding
-# them can only make the error rise faster than a full profile would, so the test errs towards
-# silence. The parameter is undetermined when the contiguous stretch around the fitted value
-# where the error stays within PROFILE_REL of the optimum covers at least PROFILE_SHARE of the
-# range. A per-channel parameter (F0[R]) is judged on its own channel's error: the projection is
-# separable by channel, so all channels are moved at once and each read on its own.
+# parameters solved again at each value and the other non-linear ones held at the optimum.
+# Holding them can only make the error rise faster than a full profile would, so the test errs
+# towards silence (on the RGL vinyls, letting m follow each F0 value changed the profile by less
+# than 0.01 relative: the two are nearly independent there). The parameter is undetermined when
+# the stretch around its fitted value where the error stays within PROFILE_REL of the optimum
+# covers at least PROFILE_SHARE of the range. A per-channel parameter (F0[R]) is judged on its
+# own channel's error: the linear solve is separable by channel, so all channels are moved at
+# once and each is read on its own.
 
 #: Relative rise of the error that counts as "changes the error" ("a few per cent").
 PROFILE_REL = 0.03
@@ -310,7 +313,7 @@ PROFILE_POINTS = 13
 
 
 def _channel_errors(problem: Problem, x: FloatArray) -> FloatArray | None:
-    """Each channel's share of the squared error, sqrt'ed (C,): E^2 = sum of their squares."""
+    """Each channel's part of the error at x as given (C,): E^2 is the sum of their squares."""
     f = problem.values(x)
     if f is None:
         return None
@@ -318,13 +321,36 @@ def _channel_errors(problem: Problem, x: FloatArray) -> FloatArray | None:
     return np.sqrt(np.sum(problem.wv_norm * r * r, axis=0))
 
 
+def _solved_channel_errors(prob: Problem, x: FloatArray) -> FloatArray:
+    """Each channel's part of the error (C,) with the linear parameters solved; inf if not finite."""
+    if prob.metric.quadratic:
+        g = prob.gram(x)
+        if g is None or not (np.all(np.isfinite(g.G)) and np.all(np.isfinite(g.b))):
+            return np.full(len(prob.layout.channels), np.inf)
+        return np.sqrt(quad_cost(g, solve_constrained(g, prob.coef_lo, prob.coef_hi)))
+    _, full = prob.projected(x[prob.searched])
+    e = _channel_errors(prob, full)
+    return np.full(len(prob.layout.channels), np.inf) if e is None else e
+
+
+def _profile(prob: Problem, x: FloatArray, idx: list[int], grid: FloatArray) -> FloatArray:
+    """Per-channel errors (points, C) along the grid of entries idx (search coordinate)."""
+    lay = prob.layout
+    errs = np.empty((grid.size, len(lay.channels)))
+    for k, v in enumerate(grid):
+        trial = x.copy()
+        trial[idx] = lay.from_search(np.full(lay.size, v))[idx]
+        errs[k] = _solved_channel_errors(prob, trial)
+    return errs
+
+
 def profile_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
     """One ``undetermined`` warning per non-linear parameter entry the data does not determine."""
     # A problem of its own: its trials must not touch the fit's best point, trace or counts.
     prob = Problem(problem.model, problem.data, problem.metric, use_form=False)
     lay = prob.layout
-    base = _channel_errors(prob, x)
-    if base is None or not prob.searched:
+    base = _solved_channel_errors(prob, x)
+    if not prob.searched or not np.all(np.isfinite(base)):
         return []
     out = []
     for name in dict.fromkeys(lay.entries[i].param.name for i in prob.searched):
@@ -333,13 +359,7 @@ def profile_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
         if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
             continue
         grid = np.linspace(lo, hi, PROFILE_POINTS)
-        errs = np.empty((grid.size, base.size))
-        for k, v in enumerate(grid):
-            trial = x.copy()
-            trial[idx] = lay.from_search(np.full(lay.size, v))[idx]
-            _, full = prob.projected(trial[prob.searched])
-            e = _channel_errors(prob, full)
-            errs[k] = np.inf if e is None else e
+        errs = _profile(prob, x, idx, grid)
         for i in idx:
             c = lay.entries[i].channel
             e0 = float(np.sqrt(np.sum(base**2))) if c is None else float(base[c])

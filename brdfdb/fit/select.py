@@ -14,8 +14,9 @@ Degenerate fits (a warning whose kind is ``degenerate``: a lobe narrower than th
 by no sample, or an error identical to another model's) are passed over while a non-degenerate
 fit is within the tolerance; when every fit within it is degenerate the choice is made anyway and
 the reason says so. Two models whose errors agree within ``IDENTICAL_REL`` relative are flagged
-here (``identical-errors``): both most likely collapsed to the same degenerate solution (Phong and
-Blinn-Phong needles on the Cornell files agree to 5 digits), which only the comparison shows.
+here, which only the comparison shows: with as many parameters, both most likely collapsed to the
+same degenerate solution (``identical-errors``: Phong and Blinn-Phong needles on the Cornell files
+agree to 5 digits); with more, the extra ones do nothing (``no-better-than-simpler``).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.warnings import KINDS, FitWarning, identical_errors, load_warnings
+from brdfdb.fit.warnings import KINDS, FitWarning, identical_errors, load_warnings, no_better_than_simpler
 
 DEFAULT_TOLERANCE = 0.05
 #: Relative error difference under which two models' fits count as identical: far below what
@@ -34,7 +35,7 @@ DEFAULT_TOLERANCE = 0.05
 #: where they fit), far above the optimisers' tolerance.
 IDENTICAL_REL = 1e-4
 #: Warnings recomputed at every selection (never carried over from an earlier one).
-SELECTION_CODES = ("identical-errors",)
+SELECTION_CODES = ("identical-errors", "no-better-than-simpler")
 
 
 @dataclass(frozen=True)
@@ -65,15 +66,24 @@ class Candidate:
 
 
 def identical_error_warnings(cands: list[Candidate]) -> dict[str, list[FitWarning]]:
-    """identical-errors warnings per model: pairs of models whose errors agree within IDENTICAL_REL."""
+    """Warnings per model from pairs of models whose errors agree within IDENTICAL_REL.
+
+    Of such a pair, a model with more parameters than the other gets ``no-better-than-simpler``
+    (the simpler one is fine: Lambert on a matte sample equals a lobe model whose lobe is off);
+    with as many, both get ``identical-errors`` (Phong and Blinn-Phong needles). Variants of one
+    model are not compared: some are reparameterisations of each other (Blinn-Phong classic and
+    normalized fit the same curves).
+    """
     out: dict[str, list[FitWarning]] = {c.model: [] for c in cands}
     for a in cands:
         for b in cands:
-            if a.model == b.model:
+            if a.model.split(":")[0] == b.model.split(":")[0] or a.n_params < b.n_params:
                 continue
             scale = max(abs(a.error), abs(b.error), 1e-300)
-            if abs(a.error - b.error) <= IDENTICAL_REL * scale:
-                out[a.model].append(identical_errors(b.model, a.error, b.error, IDENTICAL_REL))
+            if abs(a.error - b.error) > IDENTICAL_REL * scale:
+                continue
+            make = identical_errors if a.n_params == b.n_params else no_better_than_simpler
+            out[a.model].append(make(b.model, a.error, b.error, IDENTICAL_REL))
     return out
 
 

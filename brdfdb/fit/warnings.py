@@ -15,6 +15,7 @@ before codes existed hold plain strings; :meth:`FitWarning.from_dict` reads thos
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -87,6 +88,12 @@ KINDS: dict[str, WarningKind] = {k.code: k for k in (
        "Do not choose between these two by their error; check their other warnings and compare "
        "with a third model (brdfdb fit NAME --models cook-torrance).",
        degenerate=True),
+    _K("no-better-than-simpler",
+       "This fit's error equals that of {other}, a model with fewer parameters, to {rel:.1g} relative "
+       "({error:.6g} and {other_error:.6g}): the extra parameters do nothing for this data (for example "
+       "a specular lobe switched off or fitted to no sample), so their values mean nothing.",
+       "Use {other} for this material (brdfdb export NAME --model ... takes the same aliases).",
+       degenerate=True),
     _K("undetermined",
        "The data does not determine {label}: moving it from {lo:.3g} to {hi:.3g} ({share:.0%} of "
        "its allowed range, the other shape parameters held) changes the error by less than "
@@ -144,7 +151,8 @@ class FitWarning:
     def names(self, label: str) -> bool:
         """Whether this warning concerns parameter ``label`` (e.g. "n" or "F0[R]")."""
         p = self.params
-        return label in (p.get("label"), p.get("a"), p.get("b")) or label in (p.get("labels") or ())
+        named = (p.get("label"), p.get("a"), p.get("b"), p.get("shape"))
+        return label in named or label in (p.get("labels") or ())
 
     def to_dict(self) -> dict[str, Any]:
         return {"code": self.code, "params": dict(self.params), "text": self.text}
@@ -153,7 +161,7 @@ class FitWarning:
     def from_dict(cls, d: Mapping[str, Any] | str) -> FitWarning:
         """From a record's entry: a dict of this form, or a plain string (an older record)."""
         if isinstance(d, str):
-            return cls(LEGACY, {}, d)
+            return from_legacy(d)
         return cls(str(d.get("code", LEGACY)), dict(d.get("params") or {}), str(d.get("text", "")))
 
     def __str__(self) -> str:
@@ -253,6 +261,13 @@ def identical_errors(other: str, error: float, other_error: float, rel: float) -
                       "relative: both fits likely degenerate")
 
 
+def no_better_than_simpler(other: str, error: float, other_error: float, rel: float) -> FitWarning:
+    return FitWarning("no-better-than-simpler",
+                      {"other": other, "error": error, "other_error": other_error, "rel": rel},
+                      f"error {error:.6g} no better than the simpler {other}'s ({other_error:.6g}) within "
+                      f"{rel:.1g} relative: the extra parameters do nothing")
+
+
 def undetermined(label: str, value: float, lo: float, hi: float, share: float, rel: float,
                  change: float) -> FitWarning:
     return FitWarning("undetermined",
@@ -283,3 +298,50 @@ def mcmc_low_acceptance(acceptance: float) -> FitWarning:
 def mcmc_failed(message: str) -> FitWarning:
     message = " ".join(message.split())
     return FitWarning("mcmc-failed", {"message": message}, f"MCMC not run, no intervals: {message}")
+
+
+# -- records written before codes existed --------------------------------------------------------
+#
+# Their warnings are the exact sentences the producers above wrote then. Each pattern matches one
+# whole sentence (anchored at both ends), so a sentence is given a code only when it is that
+# warning; anything else stays ``legacy`` (read its text) rather than being explained wrongly.
+_NUM = r"([-+0-9.eE]+|inf|nan)"
+_LEGACY_FORMS: tuple[tuple[str, re.Pattern[str], tuple[str, ...]], ...] = tuple(
+    (code, re.compile(pattern + r"\Z"), names) for code, pattern, names in (
+        ("at-bound", rf"(\S+) at its (lower|upper) bound {_NUM}", ("label", "side", "bound")),
+        ("ill-conditioned", rf"ill-conditioned optimum \(Hessian condition number {_NUM}\): (\S+) and (\S+) "
+         r"trade off", ("cond", "a", "b")),
+        ("no-effect", r"(.+) do\(es\) not change the fit: not determined by the data", ("labels",)),
+        ("too-few-values", r"only (\d+) valid data values for (\d+) parameters: the parameters are not "
+         r"determined by the data", ("n_values", "n_params")),
+        ("masked", r"(\d+) masked \(sample, channel\) entries left out of the fit", ("n_masked",)),
+        ("empty-channel", r"channel (.+) has no valid samples: its colour parameters are not determined",
+         ("channel",)),
+        ("not-finite", r"the model is not finite anywhere the search went: no usable fit", ()),
+        ("mcmc-frozen", r"MCMC: (.+) did not move in some walkers' kept chain \((\d+) of (\d+) walkers never "
+         r"moved at all\): intervals not sampled", ("labels", "still", "walkers")),
+        ("mcmc-short", rf"MCMC chain of (\d+) steps is shorter than {_NUM} tau \(tau = {_NUM} steps\): "
+         r"intervals are approximate", ("steps", "multiple", "tau")),
+        ("mcmc-low-acceptance", rf"MCMC acceptance fraction {_NUM} is low: the posterior is far from normal "
+         r"or badly scaled", ("acceptance",)),
+        ("mcmc-failed", r"MCMC not run, no intervals: (.*)", ("message",)),
+    ))
+
+
+def _value(name: str, text: str) -> Any:
+    if name == "labels":
+        return [t.strip() for t in text.split(",")]
+    if name in ("label", "side", "a", "b", "channel", "message"):
+        return text
+    counts = ("n_values", "n_params", "n_masked", "still", "walkers", "steps")
+    return int(text) if name in counts else float(text)
+
+
+def from_legacy(text: str) -> FitWarning:
+    """A warning sentence of an older record: its code and parameters when it is one of the
+    sentences brdfdb wrote then, else code ``legacy``."""
+    for code, pattern, names in _LEGACY_FORMS:
+        m = pattern.match(text)
+        if m:
+            return FitWarning(code, {n: _value(n, v) for n, v in zip(names, m.groups(), strict=True)}, text)
+    return FitWarning(LEGACY, {}, text)
