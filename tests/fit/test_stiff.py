@@ -94,7 +94,8 @@ def test_fewer_values_than_parameters_is_warned() -> None:
     m = synthetic_measurement(model, {"kd": [0.3], "ks": [0.5], "m": 0.2, "F0": [0.05]}, wi, wo, 0.0, rng,
                               channels=Channels(names=("v",)))
     r = fit(m, model, FitOptions(uncertainty=False))
-    assert any("only 2 valid data values for 4 parameters" in w for w in r.warnings), r.warnings
+    assert any(w.code == "too-few-values" and w.params == {"n_values": 2, "n_params": 4}
+               and "only 2 valid data values for 4 parameters" in w.text for w in r.warnings), r.warnings
 
 
 def test_all_zero_data_keeps_the_fit_when_the_sampler_cannot_run() -> None:
@@ -107,5 +108,5 @@ def test_all_zero_data_keeps_the_fit_when_the_sampler_cannot_run() -> None:
         r = fit(m, model, FitOptions(seed=0))
     assert r.error == 0.0 and np.all(np.isfinite(r.to_record()["errors"]["l2"]))
     # emcee refuses the degenerate posterior (linearly dependent walkers): the fit is kept and says so
-    assert r.mcmc is None and any(w.startswith("MCMC not run") for w in r.warnings), r.warnings
+    assert r.mcmc is None and any(w.code == "mcmc-failed" for w in r.warnings), r.warnings
     assert all(e.percentiles is None for e in r.estimates)

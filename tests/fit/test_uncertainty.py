@@ -88,4 +88,4 @@ def test_short_chain_is_reported() -> None:
     m = synthetic_measurement(model, CASES["blinn1977:classic"], wi, wo, NOISE, rng, channels=ONE)
     r = fit(m, model, FitOptions(seed=1, max_steps=40, walkers=10))
     assert r.mcmc is not None and not r.mcmc["converged"]
-    assert any("shorter than 50 tau" in w for w in r.warnings)
+    assert any(w.code == "mcmc-short" and "shorter than 50 tau" in w.text for w in r.warnings)

@@ -111,7 +111,7 @@ def test_fit_to_fewer_values_than_parameters_says_so(hostile_store, capsys):
     for rec in _stored_numbers_are_finite(hostile_store, "one_sample"):
         n_params = len(rec["estimates"])
         if n_params > 3:
-            said = any("determined" in w or "samples" in w for w in rec["warnings"])
+            said = any("determined" in w["text"] or "samples" in w["text"] for w in rec["warnings"])
             assert said, (rec["model"], rec["warnings"])
 
 
