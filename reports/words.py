@@ -76,9 +76,18 @@ def param_rows(record: dict[str, Any], log_params: set[str]) -> list[ParamRow]:
         rows.append(ParamRow(label=e.get("label", "?"), unit=e.get("unit", ""),
                              value=float(e.get("value", 0.0)), median=get("50"), lo68=get("16"),
                              hi68=get("84"), lo95=lo95, hi95=hi95, tau=e.get("tau"), ess=e.get("ess"),
-                             note=_flagged(e.get("label", "?"), warnings)
-                             or _note(e, lo95, hi95, e.get("name") in log_params)))
+                             note=_judged(_note(e, lo95, hi95, e.get("name") in log_params),
+                                          _flagged(e.get("label", "?"), warnings))))
     return rows
+
+
+def _judged(note: str, flag: str) -> str:
+    """The interval's reading, with a warning's verdict in place of "resolved" (or after it)."""
+    if not flag:
+        return note
+    if note == "resolved" or note.startswith("few effective"):
+        return flag
+    return f"{note}; {flag}"
 
 
 def _flagged(label: str, warnings: list[FitWarning]) -> str:

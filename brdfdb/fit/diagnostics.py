@@ -400,3 +400,26 @@ def fit_checks(problem: Problem, diagnostic: Problem, x: FloatArray,
     if error >= BAD_ERROR:
         return cond, [*warnings, W.not_finite()]
     return cond, warnings + lobe_warnings(problem, x) + profile_warnings(diagnostic, x)
+
+
+# -- posterior intervals that span most of the range ----------------------------------------------
+
+#: A 95% interval covering at least this share of a parameter's range (search coordinate:
+#: decades for log-scale ones) is unresolved (reports/words.py calls its row so).
+UNRESOLVED_SHARE = 0.5
+
+
+def posterior_warnings(problem: Problem, estimates: list) -> list[FitWarning]:
+    """``unresolved`` per sampled parameter whose 95% interval spans UNRESOLVED_SHARE of its range."""
+    out = []
+    for e, est in zip(problem.layout.entries, estimates, strict=True):
+        pct = est.percentiles or {}
+        if pct.get("2.5") is None or pct.get("97.5") is None:
+            continue
+        lo, hi = e.search_bounds
+        lo95, hi95 = (np.clip([pct["2.5"], pct["97.5"]], *e.bounds))
+        a, b = (np.log10(lo95), np.log10(hi95)) if e.log else (lo95, hi95)
+        share = float((b - a) / (hi - lo)) if hi > lo else 0.0
+        if share >= UNRESOLVED_SHARE:
+            out.append(W.unresolved(e.label, float(pct["2.5"]), float(pct["97.5"]), share))
+    return out

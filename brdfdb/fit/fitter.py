@@ -9,7 +9,7 @@ import nlopt
 import numpy as np
 
 from brdfdb.fit.data import DEFAULT_MAX_THETA_DEG, FitData, prepare_data
-from brdfdb.fit.diagnostics import fit_checks
+from brdfdb.fit.diagnostics import fit_checks, posterior_warnings
 from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, Metric, get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.optimize import (
@@ -106,6 +106,7 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
 
         try:
             sample_posterior(problem, result, x, rng, walkers=opts.walkers, max_steps=opts.max_steps)
+            result.warnings += posterior_warnings(problem, result.estimates)
         except (ValueError, np.linalg.LinAlgError) as exc:
             # e.g. a degenerate posterior (all-zero data): emcee refuses linearly dependent
             # walkers. The optimum stands; the record says the intervals are missing and why.

@@ -100,6 +100,10 @@ KINDS: dict[str, WarningKind] = {k.code: k for k in (
        "{rel:.0%}. Its fitted value {value:.3g} is one of many that fit equally well.",
        "Do not read {label} as a property of the material; fix it by physics (e.g. F0 of about "
        "0.04 for a dielectric coat) or use a model without it."),
+    _K("unresolved",
+       "The uncertainty sampler's 95% interval for {label} ({lo95:.3g} to {hi95:.3g}) covers {share:.0%} "
+       "of its allowed range: the data hardly narrows it down.",
+       "Read {label} as unknown within that interval, not as the best-fit value."),
     _K("mcmc-frozen",
        "The uncertainty sampler's walkers did not move along {labels}: there are no intervals for "
        "these parameters.",
@@ -275,6 +279,11 @@ def undetermined(label: str, value: float, lo: float, hi: float, share: float, r
                        "change": change},
                       f"{label} = {value:.4g} is not determined by the data: from {lo:.3g} to {hi:.3g} "
                       f"({share:.0%} of its range) the error changes by at most {100 * change:.2g}%")
+
+
+def unresolved(label: str, lo95: float, hi95: float, share: float) -> FitWarning:
+    return FitWarning("unresolved", {"label": label, "lo95": lo95, "hi95": hi95, "share": share},
+                      f"{label}: the 95% interval {lo95:.3g} to {hi95:.3g} covers {share:.0%} of its range")
 
 
 def mcmc_frozen(labels: list[str], still: int, walkers: int) -> FitWarning:

@@ -28,27 +28,27 @@ def test_linear_parameter_interval() -> None:
 
 
 def test_warnings_are_explained_by_code() -> None:
-    from brdfdb.fit import warnings as W
+    from brdfdb.fit import warnings as fw
 
-    assert "edge of its allowed range" in explain(W.at_bound("kd[R]", "lower", 0.0))
-    assert "trade off" in explain(W.ill_conditioned(3e9, "m", "F0[R]").to_dict())
+    assert "edge of its allowed range" in explain(fw.at_bound("kd[R]", "lower", 0.0))
+    assert "trade off" in explain(fw.ill_conditioned(3e9, "m", "F0[R]").to_dict())
     # the record's dict form and the object explain alike, advice included
-    w = W.mcmc_short(120, 50.0, 33.0)
+    w = fw.mcmc_short(120, 50.0, 33.0)
     assert explain(w) == explain(w.to_dict()) and "What to do:" in explain(w)
 
 
 def test_regex_misreadings_are_gone() -> None:
     """The regex table explained "did not move in some walkers' kept chain" as a too-short chain
     and "channel R has no valid samples" as a parameter without effect; by code each gets its own."""
-    from brdfdb.fit import warnings as W
+    from brdfdb.fit import warnings as fw
 
-    frozen = explain(W.mcmc_frozen(["n"], 3, 16))
+    frozen = explain(fw.mcmc_frozen(["n"], 3, 16))
     assert "did not move" in frozen and "too short" not in frozen
-    empty = explain(W.empty_channel("R"))
+    empty = explain(fw.empty_channel("R"))
     assert "no valid samples" in empty and "does not change" not in empty
     # older records hold the same sentences as strings: read to the same codes
-    assert explain(W.mcmc_frozen(["n"], 3, 16).text) == frozen
-    assert explain(W.empty_channel("R").text) == empty
+    assert explain(fw.mcmc_frozen(["n"], 3, 16).text) == frozen
+    assert explain(fw.empty_channel("R").text) == empty
 
 
 def test_unknown_old_sentences_are_legacy_not_guessed() -> None:
@@ -59,11 +59,11 @@ def test_unknown_old_sentences_are_legacy_not_guessed() -> None:
 def test_flagged_parameter_is_never_called_resolved() -> None:
     """An interval that looks narrow is not "resolved" when a warning says the data does not
     determine the parameter (the Cornell needles had narrow posteriors for n)."""
-    from brdfdb.fit import warnings as W
+    from brdfdb.fit import warnings as fw
 
     narrow = {"2.5": 45.0, "16": 48.0, "50": 50.0, "84": 52.0, "97.5": 55.0}
     rec = {"estimates": [_estimate(percentiles=narrow)],
-           "warnings": [W.undetermined("n", 50.0, 1e-3, 1e6, 1.0, 0.03, 0.02).to_dict()]}
+           "warnings": [fw.undetermined("n", 50.0, 1e-3, 1e6, 1.0, 0.03, 0.02).to_dict()]}
     assert param_rows(rec, log_params={"n"})[0].note.startswith("not determined")
-    rec["warnings"] = [W.lobe_narrow("n", 50.0, 1.0, 5.0, 2, 1000).to_dict()]
+    rec["warnings"] = [fw.lobe_narrow("n", 50.0, 1.0, 5.0, 2, 1000).to_dict()]
     assert param_rows(rec, log_params={"n"})[0].note.startswith("degenerate")
