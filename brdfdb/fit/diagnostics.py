@@ -213,19 +213,19 @@ def specular_spacing(wi: FloatArray, wo: FloatArray) -> float:
     # wi is a unit vector above the horizon: its x and y (rounded) identify it; packed in one int64
     kx, ky = (np.round(wi[:, j] / INCIDENCE_TOL).astype(np.int64) + _KEY_OFFSET for j in (0, 1))
     key = (kx << 24) | ky
-    order = np.argsort(key, kind="stable")
-    k = key[order]
+    k = np.sort(key)  # a plain sort first: data without scans (MERL) needs no more
     starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
-    sizes = np.diff(np.r_[starts, order.size])
+    sizes = np.diff(np.r_[starts, k.size])
     scans = np.flatnonzero(sizes >= MIN_SCAN)
-    if sizes[scans].sum() >= SCANNED_SHARE * order.size:
+    if sizes[scans].sum() >= SCANNED_SHARE * k.size:
+        order = np.argsort(key, kind="stable")
         if scans.size > MAX_SCANS:  # evenly spread incidences stand for all
             scans = scans[np.linspace(0, scans.size - 1, MAX_SCANS).astype(np.intp)]
         per_scan = [_scan_spacing(wi[order[starts[g]]], wo[order[starts[g]:starts[g] + sizes[g]]])
                     for g in scans]
         return float(np.median(per_scan))
     h = wi + wo
-    cos_h = h[:, 2] / np.maximum(np.linalg.norm(h, axis=1), 1e-300)
+    cos_h = h[:, 2] / np.maximum(np.sqrt(np.einsum("ij,ij->i", h, h)), 1e-300)
     theta_h = np.arccos(np.clip(cos_h, -1.0, 1.0))
     few = np.partition(theta_h, min(SMALLEST_THETA_H, theta_h.size - 1))[:SMALLEST_THETA_H + 1]
     distinct = np.unique(np.round(few, 12))[:LOBE_NEAREST + 1]
@@ -252,7 +252,7 @@ def _sampling(d: FitData) -> tuple[np.ndarray, FloatArray, FloatArray, float]:
     wi, wo = d.wi[keep], d.wo[keep]
     theta_i = np.arccos(np.clip(wi[:, 2], -1.0, 1.0))
     # arccos is exact enough here: its error near 0 is about 1.5e-8 rad, far below any width tested
-    offset = np.arccos(np.clip(np.sum(wo * (wi * np.array([-1.0, -1.0, 1.0])), axis=1), -1.0, 1.0))
+    offset = np.arccos(np.clip(np.einsum("ij,ij->i", wo, wi * np.array([-1.0, -1.0, 1.0])), -1.0, 1.0))
     return keep, theta_i, offset, specular_spacing(wi, wo) if keep.any() else float("nan")
 
 
