@@ -360,17 +360,21 @@ def profile_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
             continue
         grid = np.linspace(lo, hi, PROFILE_POINTS)
         errs = _profile(prob, x, idx, grid)
+        hits = []  # (entry, stretch, largest relative change within it)
         for i in idx:
             c = lay.entries[i].channel
             e0 = float(np.sqrt(np.sum(base**2))) if c is None else float(base[c])
             curve = np.sqrt(np.sum(errs**2, axis=1)) if c is None else errs[:, c]
             w = _flat_stretch(grid, curve, float(lay.to_search(x)[i]), e0)
             if w is not None and (w[1] - w[0]) >= PROFILE_SHARE * (hi - lo):
-                e = lay.entries[i]
-                lo_n, hi_n = (10.0 ** w[0], 10.0 ** w[1]) if e.log else w
                 change = float(np.max(curve[(grid >= w[0]) & (grid <= w[1])]) / max(e0, 1e-300) - 1.0)
-                out.append(W.undetermined(e.label, float(x[i]), lo_n, hi_n, (w[1] - w[0]) / (hi - lo),
-                                          PROFILE_REL, max(change, 0.0)))
+                hits.append((i, w, max(change, 0.0)))
+        if hits:  # one warning per parameter, naming its channels, with the narrowest stretch
+            a, b = min((h[1] for h in hits), key=lambda w: w[1] - w[0])
+            lo_n, hi_n = (10.0 ** a, 10.0 ** b) if lay.entries[idx[0]].log else (a, b)
+            labels = [lay.entries[i].label for i, _, _ in hits]
+            out.append(W.undetermined(labels, [float(x[i]) for i, _, _ in hits], lo_n, hi_n,
+                                      (b - a) / (hi - lo), PROFILE_REL, max(h[2] for h in hits)))
     return out
 
 

@@ -96,10 +96,10 @@ KINDS: dict[str, WarningKind] = {k.code: k for k in (
        degenerate=True),
     _K("undetermined",
        "The data does not determine {label}: moving it from {lo:.3g} to {hi:.3g} ({share:.0%} of "
-       "its allowed range, the other shape parameters held) changes the error by less than "
-       "{rel:.0%}. Its fitted value {value:.3g} is one of many that fit equally well.",
-       "Do not read {label} as a property of the material; fix it by physics (e.g. F0 of about "
-       "0.04 for a dielectric coat) or use a model without it."),
+       "its allowed range or more, the other shape parameters held) changes the error by less than "
+       "{rel:.0%}. Its fitted value ({value}) is one of many that fit equally well.",
+       "Do not read {label} as a property of the material: report it as unknown, or compare a model "
+       "without it (brdfdb fit NAME --models ...)."),
     _K("unresolved",
        "The uncertainty sampler's 95% interval for {label} ({lo95:.3g} to {hi95:.3g}) covers {share:.0%} "
        "of its allowed range: the data hardly narrows it down.",
@@ -202,8 +202,9 @@ def _fill(template: str, params: Mapping[str, Any]) -> str:
                      for k, v in params.items()})
     try:
         return template.format_map(values)
-    except (ValueError, TypeError):  # e.g. a number format applied to "?"
-        return template.format_map(_Blank({k: str(v) for k, v in values.items()}))
+    except (ValueError, TypeError):  # e.g. a number format applied to "?" or to a string
+        plain = re.sub(r"\{(\w+):[^}]*\}", r"{\1}", template)
+        return plain.format_map(_Blank({k: str(v) for k, v in values.items()}))
 
 
 # -- builders: the text and the parameters of each warning, in one place ------------------------
@@ -272,13 +273,19 @@ def no_better_than_simpler(other: str, error: float, other_error: float, rel: fl
                       f"{rel:.1g} relative: the extra parameters do nothing")
 
 
-def undetermined(label: str, value: float, lo: float, hi: float, share: float, rel: float,
+def undetermined(labels: list[str], values: list[float], lo: float, hi: float, share: float, rel: float,
                  change: float) -> FitWarning:
+    """Parameter entries (one, or the channels of one per-channel parameter) the data does not
+    determine; lo, hi, share and change are the narrowest stretch and the largest change found."""
+    name = labels[0].split("[")[0]
+    label = ", ".join(labels) if len(labels) <= 4 else f"{name} in {len(labels)} channels"
+    shown = ", ".join(f"{v:.4g}" for v in values[:4]) + (", ..." if len(values) > 4 else "")
+    verb = "is" if len(labels) == 1 else "are"
     return FitWarning("undetermined",
-                      {"label": label, "value": value, "lo": lo, "hi": hi, "share": share, "rel": rel,
-                       "change": change},
-                      f"{label} = {value:.4g} is not determined by the data: from {lo:.3g} to {hi:.3g} "
-                      f"({share:.0%} of its range) the error changes by at most {100 * change:.2g}%")
+                      {"label": label, "labels": list(labels), "value": shown, "lo": lo, "hi": hi,
+                       "share": share, "rel": rel, "change": change},
+                      f"{label} = {shown} {verb} not determined by the data: from {lo:.3g} to {hi:.3g} "
+                      f"({share:.0%} of the range) the error changes by at most {100 * change:.2g}%")
 
 
 def unresolved(label: str, lo95: float, hi95: float, share: float) -> FitWarning:

@@ -120,7 +120,7 @@ def test_schlick_f0_that_only_near_normal_data_sees_is_undetermined() -> None:
     wi, wo = gonio(2.5, 15.0, theta_i_deg=(5, 10, 15, 20, 25), max_o_deg=25.0)
     params = {"kd": [0.3], "ks": [0.5], "m": 0.15, "F0": [0.3]}
     r = fit(grey("cook_torrance1982:beckmann_schlick", params, wi, wo), "cook-torrance", NO_MCMC)
-    und = [w for w in r.warnings if w.code == "undetermined" and w.params["label"] == "F0[v]"]
+    und = [w for w in r.warnings if w.code == "undetermined" and w.params["labels"] == ["F0[v]"]]
     assert und and und[0].params["share"] >= 0.5, r.warnings
 
 

@@ -63,7 +63,7 @@ def test_flagged_parameter_is_never_called_resolved() -> None:
 
     narrow = {"2.5": 45.0, "16": 48.0, "50": 50.0, "84": 52.0, "97.5": 55.0}
     rec = {"estimates": [_estimate(percentiles=narrow)],
-           "warnings": [fw.undetermined("n", 50.0, 1e-3, 1e6, 1.0, 0.03, 0.02).to_dict()]}
+           "warnings": [fw.undetermined(["n"], [50.0], 1e-3, 1e6, 1.0, 0.03, 0.02).to_dict()]}
     assert param_rows(rec, log_params={"n"})[0].note.startswith("not determined")
     rec["warnings"] = [fw.lobe_narrow("n", 50.0, 1.0, 5.0, 2, 1000).to_dict()]
     assert param_rows(rec, log_params={"n"})[0].note.startswith("degenerate")
