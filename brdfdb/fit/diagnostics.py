@@ -12,6 +12,8 @@ units (a pair with correlation rho gives (1 + rho) / (1 - rho)).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from brdfdb.fit import warnings as W  # noqa: N812 (short: the module of warning builders)
@@ -333,19 +335,26 @@ def _solved_channel_errors(prob: Problem, x: FloatArray) -> FloatArray:
     return np.full(len(prob.layout.channels), np.inf) if e is None else e
 
 
-def _profile(prob: Problem, x: FloatArray, idx: list[int], grid: FloatArray) -> FloatArray:
-    """Per-channel errors (points, C) along the grid of entries idx (search coordinate)."""
-    lay = prob.layout
-    errs = np.empty((grid.size, len(lay.channels)))
-    for k, v in enumerate(grid):
-        trial = x.copy()
-        trial[idx] = lay.from_search(np.full(lay.size, v))[idx]
-        errs[k] = _solved_channel_errors(prob, trial)
-    return errs
+class _Profile:
+    """Per-channel errors (C,) at grid point k of the entries idx, each computed once, on demand:
+    the stretch search walks out from the fitted value and stops at the first rise, so a
+    well-determined parameter costs about three evaluations."""
+
+    def __init__(self, prob: Problem, x: FloatArray, idx: list[int], grid: FloatArray) -> None:
+        self.prob, self.x, self.idx, self.grid = prob, x, idx, grid
+        self.rows: dict[int, FloatArray] = {}
+
+    def __call__(self, k: int) -> FloatArray:
+        if k not in self.rows:
+            lay = self.prob.layout
+            trial = self.x.copy()
+            trial[self.idx] = lay.from_search(np.full(lay.size, self.grid[k]))[self.idx]
+            self.rows[k] = _solved_channel_errors(self.prob, trial)
+        return self.rows[k]
 
 
 def profile_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
-    """One ``undetermined`` warning per non-linear parameter entry the data does not determine."""
+    """One ``undetermined`` warning per non-linear parameter the data does not determine."""
     # A problem of its own: its trials must not touch the fit's best point, trace or counts.
     prob = Problem(problem.model, problem.data, problem.metric, use_form=False)
     lay = prob.layout
@@ -359,16 +368,19 @@ def profile_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
         if not (np.isfinite(lo) and np.isfinite(hi) and hi > lo):
             continue
         grid = np.linspace(lo, hi, PROFILE_POINTS)
-        errs = _profile(prob, x, idx, grid)
+        profile = _Profile(prob, x, idx, grid)
         hits = []  # (entry, stretch, largest relative change within it)
         for i in idx:
             c = lay.entries[i].channel
             e0 = float(np.sqrt(np.sum(base**2))) if c is None else float(base[c])
-            curve = np.sqrt(np.sum(errs**2, axis=1)) if c is None else errs[:, c]
-            w = _flat_stretch(grid, curve, float(lay.to_search(x)[i]), e0)
-            if w is not None and (w[1] - w[0]) >= PROFILE_SHARE * (hi - lo):
-                change = float(np.max(curve[(grid >= w[0]) & (grid <= w[1])]) / max(e0, 1e-300) - 1.0)
-                hits.append((i, w, max(change, 0.0)))
+
+            def curve(k: int, c: int | None = c, profile: _Profile = profile) -> float:
+                row = profile(k)
+                return float(np.sqrt(np.sum(row**2))) if c is None else float(row[c])
+
+            found = _flat_stretch(grid, curve, float(lay.to_search(x)[i]), e0)
+            if found is not None and (found[1] - found[0]) >= PROFILE_SHARE * (hi - lo):
+                hits.append((i, found[:2], max(found[2] / e0 - 1.0, 0.0)))
         if hits:  # one warning per parameter, naming its channels, with the narrowest stretch
             a, b = min((h[1] for h in hits), key=lambda w: w[1] - w[0])
             lo_n, hi_n = (10.0 ** a, 10.0 ** b) if lay.entries[idx[0]].log else (a, b)
@@ -378,20 +390,25 @@ def profile_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
     return out
 
 
-def _flat_stretch(grid: FloatArray, curve: FloatArray, u0: float, e0: float) -> tuple[float, float] | None:
-    """The stretch of grid values around u0 where curve <= e0 (1 + PROFILE_REL); None if e0 is 0."""
+def _flat_stretch(grid: FloatArray, curve: Callable[[int], float], u0: float,
+                  e0: float) -> tuple[float, float, float] | None:
+    """(low, high, largest error) of the stretch of grid values around u0 where curve(k) <= e0
+    (1 + PROFILE_REL), walked out from u0; None if e0 is 0 (an exact fit: every change shows)."""
     if not e0 > 0:
-        return None  # an exact fit: every parameter change shows
-    flat = curve <= e0 * (1.0 + PROFILE_REL)
+        return None
+    limit = e0 * (1.0 + PROFILE_REL)
     k = int(np.argmin(np.abs(grid - u0)))
-    if not flat[k]:
-        return (u0, u0)
+    top = curve(k)
+    if not top <= limit:
+        return (u0, u0, e0)
     lo = hi = k
-    while lo > 0 and flat[lo - 1]:
+    while lo > 0 and curve(lo - 1) <= limit:
         lo -= 1
-    while hi < grid.size - 1 and flat[hi + 1]:
+        top = max(top, curve(lo))
+    while hi < grid.size - 1 and curve(hi + 1) <= limit:
         hi += 1
-    return float(min(grid[lo], u0)), float(max(grid[hi], u0))
+        top = max(top, curve(hi))
+    return float(min(grid[lo], u0)), float(max(grid[hi], u0)), top
 
 
 def fit_checks(problem: Problem, diagnostic: Problem, x: FloatArray,
