@@ -16,6 +16,7 @@ before codes existed hold plain strings; :meth:`FitWarning.from_dict` reads thos
 from __future__ import annotations
 
 import re
+import string
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -196,15 +197,24 @@ class _Blank(dict):
         return "?"
 
 
+class _Formatter(string.Formatter):
+    """str.format with a float without a format spec shown to 4 significant digits."""
+
+    def format_field(self, value: Any, format_spec: str) -> str:
+        if not format_spec and isinstance(value, float):
+            return format(value, ".4g")
+        return super().format_field(value, format_spec)
+
+
 def _fill(template: str, params: Mapping[str, Any]) -> str:
     """The template with the warning's parameters; a missing or ill-typed one reads "?"."""
     values = _Blank({k: ", ".join(map(str, v)) if isinstance(v, list | tuple) else v
                      for k, v in params.items()})
     try:
-        return template.format_map(values)
+        return _Formatter().vformat(template, (), values)
     except (ValueError, TypeError):  # e.g. a number format applied to "?" or to a string
         plain = re.sub(r"\{(\w+):[^}]*\}", r"{\1}", template)
-        return plain.format_map(_Blank({k: str(v) for k, v in values.items()}))
+        return _Formatter().vformat(plain, (), values)
 
 
 # -- builders: the text and the parameters of each warning, in one place ------------------------
