@@ -113,8 +113,8 @@ KINDS: dict[str, WarningKind] = {k.code: k for k in (
     _K("mcmc-short",
        "The uncertainty sampler's chain ({steps} steps) is shorter than {multiple:g} "
        "autocorrelation times (tau = {tau:.3g} steps): the intervals are approximate.",
-       "Treat the intervals as rough. The chain stops at 5,000 steps or 10 s and the CLI has no "
-       "option to lengthen it; fewer parameters converge faster (--bands 550, or a simpler model "
+       "Treat the intervals as rough. The sampler stops at its step and time limits and the CLI has "
+       "no option to raise them; fewer parameters converge faster (--bands 550, or a simpler model "
        "in --models)."),
     _K("mcmc-low-acceptance",
        "The uncertainty sampler accepted only {acceptance:.0%} of its moves: the posterior is far "
