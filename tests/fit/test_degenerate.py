@@ -229,3 +229,20 @@ def test_advice_names_only_options_the_cli_has() -> None:
     for kind in KINDS.values():
         for opt in re.findall(r"--[a-z][a-z-]*", kind.advice):
             assert opt in options, (kind.code, opt)
+
+
+def test_records_with_string_warnings_still_load_and_show(tmp_path, capsys) -> None:
+    """A store written before warnings had codes: its sentences show, with codes where known."""
+    from brdfdb.cli.main import main
+    from brdfdb.store import Store
+
+    m = read_measurement(SAMPLES / "matte_clay.astm")
+    record = fit(m, "lambert", NO_MCMC).to_record()
+    record["warnings"] = ["kd[R] at its lower bound 0", "a sentence from a future version"]
+    path = tmp_path / "old.sqlite"
+    with Store(path) as store:
+        store.ingest(m)
+        store.save_fit(m.name, record, {})
+    assert main(["fits", m.name, "--store", str(path)]) == 0
+    out = " ".join(capsys.readouterr().out.split())
+    assert "[at-bound]" in out and "[legacy]" in out
