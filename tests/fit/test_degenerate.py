@@ -246,3 +246,21 @@ def test_records_with_string_warnings_still_load_and_show(tmp_path, capsys) -> N
     assert main(["fits", m.name, "--store", str(path)]) == 0
     out = " ".join(capsys.readouterr().out.split())
     assert "[at-bound]" in out and "[legacy]" in out
+
+
+def test_posterior_interval_over_most_of_the_range_is_a_warning() -> None:
+    """95% intervals of n from 1e-2 to 1e5 (7 of its 9 decades) and of kd from 0.4 to 0.45."""
+    from brdfdb.fit.diagnostics import posterior_warnings
+    from brdfdb.fit.result import ParamEstimate
+
+    wi, wo = gonio(5.0, 15.0)
+    m = grey("phong1975:classic", {"kd": [0.42], "ks": [0.0], "n": 10.0}, wi, wo)
+    prob = Problem(get_model("phong1975:classic"), prepare_data(m), get_metric("l2"))
+
+    def est(label: str, lo: float, hi: float) -> ParamEstimate:
+        p = {"2.5": lo, "16": lo, "50": (lo + hi) / 2, "84": hi, "97.5": hi}
+        return ParamEstimate(label, label, None, "1", (lo + hi) / 2, 0.0, 1e6, percentiles=p)
+
+    found = posterior_warnings(prob, [est("kd[v]", 0.4, 0.45), est("ks[v]", 0.0, 1e-3), est("n", 1e-2, 1e5)])
+    assert [(w.code, w.params["label"]) for w in found] == [("unresolved", "n")]
+    assert found[0].params["share"] == pytest.approx(7.0 / 9.0)
