@@ -138,8 +138,9 @@ LOBE_NEAREST = 6
 SCANNED_SHARE = 0.5
 #: Incidences whose spacing is measured at most (evenly spread over the sorted incidences).
 MAX_SCANS = 64
-#: Smallest theta_h values among which the distinct ones are looked for (pooled spacing).
-SMALLEST_THETA_H = 4096
+#: Difference of theta_h (radians) below which two samples share one (pooled spacing): the
+#: directions carry rounding of about 1e-9.
+THETA_H_TOL = 1e-7
 #: The lobe is narrower than the sampling when its full width at half maximum (2 HWHM) is below
 #: the spacing: it fits between two neighbouring samples.
 NARROW_FWHM_PER_SPACING = 1.0
@@ -227,10 +228,8 @@ def specular_spacing(wi: FloatArray, wo: FloatArray) -> float:
                     for g in scans]
         return float(np.median(per_scan))
     h = wi + wo
-    cos_h = h[:, 2] / np.maximum(np.sqrt(np.einsum("ij,ij->i", h, h)), 1e-300)
-    theta_h = np.arccos(np.clip(cos_h, -1.0, 1.0))
-    few = np.partition(theta_h, min(SMALLEST_THETA_H, theta_h.size - 1))[:SMALLEST_THETA_H + 1]
-    distinct = np.unique(np.round(few, 12))[:LOBE_NEAREST + 1]
+    theta_h = np.arctan2(np.hypot(h[:, 0], h[:, 1]), h[:, 2])  # accurate near 0, unlike arccos
+    distinct = np.unique(np.round(theta_h / THETA_H_TOL))[:LOBE_NEAREST + 1] * THETA_H_TOL
     if distinct.size < 2:
         return float("nan")
     return 2.0 * float(np.median(np.diff(distinct)))

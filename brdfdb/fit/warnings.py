@@ -74,7 +74,8 @@ KINDS: dict[str, WarningKind] = {k.code: k for k in (
        "{shape} is set by the few samples that happen to fall inside it ({n_lit} of {n_samples}), "
        "not by the highlight's shape, and any narrower lobe would fit about as well.",
        "Do not use {shape} as the material's glossiness; compare the models with a Fresnel term "
-       "(brdfdb fits NAME), and prefer data measured with finer steps near the mirror direction.",
+       "(brdfdb fits NAME), and prefer data measured with finer steps near the mirror direction (an "
+       "RGL file: ingest it again with --grid merl --replace, finer there).",
        degenerate=True),
     _K("lobe-unlit",
        "No measured sample lies within the fitted highlight's width of its peak ({reason}): the "
