@@ -118,8 +118,18 @@ class Measurement:
 
     @property
     def n_masked(self) -> int:
-        """Number of (sample, channel) entries that are invalid."""
+        """Number of (sample, channel) entries that are invalid (values, not samples)."""
         return int(self.valid.size - np.count_nonzero(self.valid))
+
+    @property
+    def n_masked_samples(self) -> int:
+        """Samples invalid in every channel: direction pairs that carry no data at all."""
+        return masked_sample_counts(self.valid)[0]
+
+    @property
+    def n_partly_masked(self) -> int:
+        """Samples invalid in some channels but not all."""
+        return masked_sample_counts(self.valid)[1]
 
     def directions(self) -> tuple[FloatArray, FloatArray]:
         """(wi, wo), each (N, 3) unit vectors."""
@@ -130,6 +140,20 @@ class Measurement:
         rows = self.valid.any(axis=1)
         d = np.degrees(self.angles[rows] if rows.any() else self.angles)
         return (float(d[:, 0].min()), float(d[:, 0].max()), float(d[:, 2].min()), float(d[:, 2].max()))
+
+
+def masked_sample_counts(valid: np.ndarray) -> tuple[int, int]:
+    """(samples invalid in every channel, samples invalid in some but not all) of an (N, C) mask.
+
+    A listing counts samples, not (sample, channel) values: three channels masked below the
+    horizon are one masked direction pair, not three.
+    """
+    valid = np.asarray(valid, dtype=bool)
+    if valid.ndim == 1:
+        valid = valid[:, None]
+    n_valid = np.count_nonzero(valid, axis=1)
+    none = int(np.count_nonzero(n_valid == 0))
+    return none, int(np.count_nonzero(n_valid < valid.shape[1])) - none
 
 
 def mask_invalid(values: np.ndarray) -> tuple[FloatArray, np.ndarray]:

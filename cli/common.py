@@ -4,19 +4,30 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
 import click
-from rich.console import Console
+from rich.console import Console, Group, RenderableType
 from rich.markup import escape
+from rich.padding import Padding
+from rich.table import Table
+from rich.text import Text
+
+from brdfdb.errors import BrdfdbError
 
 DEFAULT_STORE = "brdfdb.sqlite"
 STORE_ENV = "BRDFDB_STORE"
 
+#: Where the group-level ``brdfdb --store PATH CMD`` is kept (the root context's meta).
+STORE_META = "brdfdb.store"
+
 #: Wide enough for listings when output is not a terminal (pipes, files, CI logs).
 PIPE_WIDTH = 160
+
+#: Indent of the fields under each row's heading in the list layout of a table too wide to print.
+LIST_INDENT = 2
 
 console = Console(highlight=False)
 if not console.is_terminal:
@@ -24,15 +35,28 @@ if not console.is_terminal:
 
 
 def resolve_store_path(option: str | None) -> Path:
-    """--store PATH, then $BRDFDB_STORE, then ./brdfdb.sqlite."""
-    return Path(option or os.environ.get(STORE_ENV) or DEFAULT_STORE)
+    """The command's --store, then ``brdfdb --store`` (before the command), $BRDFDB_STORE, ./brdfdb.sqlite."""
+    if option:
+        return Path(option)
+    ctx = click.get_current_context(silent=True)
+    given = ctx.find_root().meta.get(STORE_META) if ctx is not None else None
+    return Path(given or os.environ.get(STORE_ENV) or DEFAULT_STORE)
+
+
+def existing_store_path(option: str | None) -> Path:
+    """:func:`resolve_store_path`, which must exist: only ``ingest`` creates a store."""
+    path = resolve_store_path(option)
+    if not path.exists():
+        raise BrdfdbError(f"{path}: no such store (brdfdb ingest FILES --store {path} creates one; "
+                          f"--store or ${STORE_ENV} chooses another)")
+    return path
 
 
 def store_option(func: Callable[..., Any]) -> Callable[..., Any]:
     """``--store PATH`` for a command."""
     return click.option(
         "--store", "store_path", type=click.Path(dir_okay=False), default=None,
-        help=f"SQLite store file [default: ${STORE_ENV}, else ./{DEFAULT_STORE}]",
+        help=f"SQLite store file [default: brdfdb --store, else ${STORE_ENV}, else ./{DEFAULT_STORE}]",
     )(func)
 
 
@@ -52,3 +76,109 @@ def printable(text: object) -> str:
 def safe_text(text: object) -> str:
     """User data for rich output: :func:`printable`, and rich markup shown literally (``[red]``)."""
     return escape(printable(text))
+
+
+# --- tables that never cut a cell -------------------------------------------------------------
+#
+# rich squeezes a table that is wider than the terminal by cutting its widest columns, below
+# the longest word if need be ("1,458," for 1,458,000, a name one letter wide). print_table
+# gives every column at least its longest word and lets cells wrap between words; when even
+# that is too wide, each row is printed as a heading and its fields instead (list layout).
+
+
+def print_table(table: Table, out: Console | None = None) -> None:
+    """Print ``table`` so that no word or number in it is cut, at the console's width."""
+    out = out or console
+    out.print(layout_table(table, out.width))
+
+
+def layout_table(table: Table, width: int) -> RenderableType:
+    """``table`` with column widths that keep every word whole, or its list layout."""
+    cells = [[_text(c) for c in col.cells] for col in table.columns]
+    heads = [_text(col.header) if table.show_header else Text() for col in table.columns]
+    lows = [max((_longest_word(t) for t in (h, *cs)), default=0) for h, cs in zip(heads, cells, strict=True)]
+    highs = [max((_longest_line(t) for t in (h, *cs)), default=0) for h, cs in zip(heads, cells, strict=True)]
+    room = width - table._extra_width - sum(table._get_padding_width(i) for i in range(len(cells)))
+    if sum(highs) <= room:
+        return table
+    if sum(lows) > room:
+        return list_layout(table, width)
+    widths = _narrowed(highs, lows, room)
+    for col, w in zip(table.columns, widths, strict=True):
+        col.width, col.no_wrap, col.overflow = w, False, "fold"
+    table.show_lines = True  # wrapped rows: a rule between rows shows which lines go together
+    return table
+
+
+def _narrowed(highs: list[int], lows: list[int], room: int) -> list[int]:
+    """Column widths summing to ``room``: the widest column gives a cell at a time, first down to
+    half its width (two lines), then down to its longest word."""
+    widths = list(highs)
+    for floors in ([max(lo, -(-hi // 2)) for lo, hi in zip(lows, highs, strict=True)], lows):
+        while sum(widths) > room:
+            narrowable = [k for k in range(len(widths)) if widths[k] > floors[k]]
+            if not narrowable:
+                break
+            widths[max(narrowable, key=lambda k: widths[k])] -= 1
+    return widths
+
+
+def list_layout(table: Table, width: int) -> RenderableType:
+    """Each row as its first cell (bold), then ``header: value`` fields packed onto lines."""
+    heads = [_text(col.header).plain for col in table.columns]
+    rows = list(zip(*([_text(c) for c in col.cells] for col in table.columns), strict=True))
+    parts: list[RenderableType] = []
+    if table.title:
+        parts.append(_text(table.title).copy())
+    for row in rows:
+        if not table.show_header:  # a field/value table: one field a line
+            parts.append(_indented(Text.assemble(row[0], ": ", *_joined(row[1:]))))
+            continue
+        first = row[0].copy()
+        first.stylize("bold")
+        parts.append(first)
+        fields = [Text.assemble((f"{h}: ", "dim"), c)
+                  for h, c in zip(heads[1:], row[1:], strict=True) if c.plain]
+        parts += [_indented(line) for line in _pack(fields, width - LIST_INDENT)]
+    if table.caption:
+        parts.append(_text(table.caption).copy())
+    return Group(*parts)
+
+
+def _indented(line: Text) -> Padding:
+    return Padding(line, (0, 0, 0, LIST_INDENT), expand=False)
+
+
+def _pack(fields: list[Text], width: int, sep: str = "   ") -> list[Text]:
+    """Whole fields on lines of at most ``width`` cells (a longer field gets a line of its own)."""
+    lines: list[Text] = []
+    for f in fields:
+        if lines and lines[-1].cell_len + len(sep) + f.cell_len <= width:
+            lines[-1].append(sep)
+            lines[-1].append_text(f)
+        else:
+            lines.append(f.copy())
+    return lines
+
+
+def _joined(texts: Iterable[Text]) -> list[Text]:
+    out: list[Text] = []
+    for t in texts:
+        out += [Text(" "), t] if out else [t]
+    return out
+
+
+def _text(cell: object) -> Text:
+    if isinstance(cell, Text):
+        return cell
+    if isinstance(cell, str):
+        return Text.from_markup(cell)
+    return Text(str(cell))
+
+
+def _longest_word(t: Text) -> int:
+    return max((Text(w).cell_len for w in t.plain.split()), default=0)
+
+
+def _longest_line(t: Text) -> int:
+    return max((Text(line).cell_len for line in t.plain.splitlines()), default=0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import click
@@ -9,7 +10,17 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from brdfdb import io as bio
-from brdfdb.cli.common import console, json_option, print_json, resolve_store_path, safe_text, store_option
+from brdfdb.cli.common import (
+    console,
+    existing_store_path,
+    json_option,
+    print_json,
+    print_table,
+    printable,
+    resolve_store_path,
+    safe_text,
+    store_option,
+)
 from brdfdb.errors import BrdfdbError
 from brdfdb.store import Store
 
@@ -46,17 +57,23 @@ def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None
             progress.update(task, description=f"storing {safe_text(m.name)}")
             outcome = store.ingest(m, replace=replace)
             progress.advance(task)
-            _report_ingest(progress, path, outcome, m.n_samples, m.n_masked, m.channels.describe())
+            _report_ingest(progress, path, outcome, m)
 
 
-def _report_ingest(progress: Progress, path: Path, outcome, n: int, masked: int, channels: str) -> None:
+def _report_ingest(progress: Progress, path: Path, outcome, m) -> None:
     name = safe_text(outcome.name)
     if outcome.status == "duplicate":
         progress.console.print(f"{safe_text(path)}: same bytes already stored as "
                                f"'{safe_text(outcome.existing_name)}'; skipped")
         return
-    masked_note = f", {masked} masked values" if masked else ""
-    progress.console.print(f"{outcome.status} '{name}': {n} samples, {channels}{masked_note}")
+    progress.console.print(f"{outcome.status} '{name}': {m.n_samples:,} samples, {m.channels.describe()}"
+                           f"{_masked_note(m.n_masked_samples, m.n_partly_masked)}")
+
+
+def _masked_note(masked: int, partly: int) -> str:
+    """Masked samples (no valid channel: below the horizon, no data) and partly masked ones."""
+    note = f", {masked:,} masked (no valid channel)" if masked else ""
+    return note + (f", {partly:,} partly masked (some channels invalid)" if partly else "")
 
 
 def _progress() -> Progress:
@@ -72,10 +89,8 @@ def _coverage(s: dict) -> str:
 
 def _channels_text(s: dict) -> str:
     if s["channel_kind"] == "spectral":
-        import json
-
         wl = json.loads(s["wavelengths_nm"])
-        return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm"
+        return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm" if len(wl) > 1 else f"{wl[0]:g} nm"
     if s["channel_kind"] == "rgb":
         return f"RGB ({s['rgb_space']}, linear)"
     return s["channel_names"]
@@ -86,19 +101,30 @@ def _channels_text(s: dict) -> str:
 @store_option
 def ls(as_json: bool, store_path: str | None) -> None:
     """List the stored measurements."""
-    with Store(resolve_store_path(store_path)) as store:
+    with Store(existing_store_path(store_path)) as store:
         rows = store.summaries()
     if as_json:
-        print_json([{k: v for k, v in r.items() if k != "id"} for r in rows])
+        print_json([_json_summary(r) for r in rows])
         return
-    table = Table(title=f"{len(rows)} measurements")
+    table = Table(title=f"{len(rows)} measurements", caption="masked: samples with no valid channel "
+                  "(below the horizon or no data); +N partly: samples with some channels invalid")
     for col in ("name", "format", "channels", "samples", "masked", "grid", "coverage", "fits"):
-        table.add_column(col, justify="right" if col in ("samples", "masked", "fits") else "left",
-                         no_wrap=col != "name", overflow="fold")
+        table.add_column(col, justify="right" if col in ("samples", "masked", "fits") else "left")
     for r in rows:
+        partly = f" +{r['n_partly_masked']:,} partly" if r["n_partly_masked"] else ""
+        masked = f"{r['n_masked_samples']:,}{partly}"
         table.add_row(safe_text(r["name"]), r["format"], _channels_text(r), f"{r['n_samples']:,}",
-                      f"{r['n_masked']:,}", r["grid"], _coverage(r), str(r["n_fits"]))
-    console.print(table)
+                      masked, r["grid"], _coverage(r), str(r["n_fits"]))
+    print_table(table)
+
+
+def _json_summary(row: dict) -> dict:
+    """A catalogue row for JSON: lists as lists (the SQL columns hold them as text), no row id."""
+    out = {k: v for k, v in row.items() if k != "id"}
+    out["channel_names"] = row["channel_names"].split(",")
+    if row.get("wavelengths_nm") is not None:
+        out["wavelengths_nm"] = json.loads(row["wavelengths_nm"])
+    return out
 
 
 @click.command()
@@ -107,11 +133,10 @@ def ls(as_json: bool, store_path: str | None) -> None:
 @store_option
 def show(name: str, as_json: bool, store_path: str | None) -> None:
     """Show one measurement: catalogue entry, source metadata and fits."""
-    with Store(resolve_store_path(store_path)) as store:
-        summary = store.summary(name)
+    with Store(existing_store_path(store_path)) as store:
+        summary = _json_summary(store.summary(name))
         metadata = store.metadata(name)
         fits = store.fits(name)
-    summary.pop("id")
     if as_json:
         print_json({"measurement": summary, "metadata": metadata, "fits": fits})
         return
@@ -119,16 +144,21 @@ def show(name: str, as_json: bool, store_path: str | None) -> None:
     table.add_column("field", style="bold")
     table.add_column("value")
     for key, value in summary.items():
-        table.add_row(key, safe_text(value))
-    console.print(table)
+        shown = ", ".join(map(_short, value)) if isinstance(value, list) else value
+        table.add_row(key, safe_text(shown))
+    print_table(table)
     meta = Table(title="source metadata")
     meta.add_column("key")
     meta.add_column("value")
     for key, value in metadata.items():
         meta.add_row(safe_text(key), safe_text(value))
-    console.print(meta)
+    print_table(meta)
     for fit in fits:
         console.print(f"fit {fit['id']}: {fit['model']} {fit['metric']} error {fit.get('error')}")
+
+
+def _short(v: object) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
 
 
 @click.command()
@@ -136,7 +166,7 @@ def show(name: str, as_json: bool, store_path: str | None) -> None:
 @store_option
 def rm(names: tuple[str, ...], store_path: str | None) -> None:
     """Remove measurements (and their fits) from the store."""
-    with Store(resolve_store_path(store_path)) as store:
+    with Store(existing_store_path(store_path)) as store:
         for name in names:
             store.remove(name)
             console.print(f"removed '{safe_text(name)}'")
@@ -155,12 +185,14 @@ def convert(name: str, target: str, output: Path, illuminant: str, space: str,
     """Write a stored measurement as a MERL .binary (resampled to its grid) or a goniometer CSV."""
     from brdfdb.convert import convert_measurement
 
-    with Store(resolve_store_path(store_path)) as store:
+    with Store(existing_store_path(store_path)) as store:
         m = store.load(name)
         original = store.source_bytes(name)
-    data, note = convert_measurement(m, target, illuminant=illuminant, space=space, original=original)
+    result = convert_measurement(m, target, illuminant=illuminant, space=space, original=original)
     try:
-        output.write_bytes(data)
+        output.write_bytes(result.data)
     except OSError as exc:
         raise BrdfdbError(f"{output}: cannot write: {exc.strerror}") from None
-    console.print(f"wrote {safe_text(output)} ({target}{', ' + note if note else ''})")
+    console.print(f"wrote {safe_text(output)} ({'; '.join([target, *result.notes])})")
+    for warning in result.warnings:
+        click.echo(f"brdfdb: warning: {printable(warning)}", err=True)

@@ -8,7 +8,7 @@ import sys
 import click
 
 from brdfdb import __version__
-from brdfdb.cli.common import printable
+from brdfdb.cli.common import DEFAULT_STORE, STORE_ENV, STORE_META, printable
 from brdfdb.errors import BrdfdbError
 
 #: Modules in brdfdb.cli that each define ``register(group)``.
@@ -19,8 +19,13 @@ CONTEXT = {"help_option_names": ["-h", "--help"], "show_default": True, "max_con
 
 @click.group(context_settings=CONTEXT)
 @click.version_option(__version__, prog_name="brdfdb")
-def cli() -> None:
+@click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
+              help=f"SQLite store file for the command (its own --store wins) "
+                   f"[default: ${STORE_ENV}, else ./{DEFAULT_STORE}]")
+@click.pass_context
+def cli(ctx: click.Context, store_path: str | None) -> None:
     """brdfdb: measured-BRDF database, model fitting, reports and renderer export."""
+    ctx.meta[STORE_META] = store_path
 
 
 for _name in _COMMAND_MODULES:

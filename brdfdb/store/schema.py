@@ -20,7 +20,7 @@ CREATE TABLE measurements (
     ingested_at TEXT NOT NULL,
     n_samples INTEGER NOT NULL,
     n_channels INTEGER NOT NULL,
-    n_masked INTEGER NOT NULL,
+    n_masked INTEGER NOT NULL,           -- invalid (sample, channel) values; samples: v3
     channel_kind TEXT NOT NULL,          -- rgb | spectral | named
     channel_names TEXT NOT NULL,         -- comma-separated
     rgb_space TEXT,                      -- RGB working space (linear), NULL if spectral
@@ -85,8 +85,16 @@ CREATE TABLE sources (
 );
 """
 
+# v3: masked counts per sample. n_masked counts (sample, channel) values; a listing means
+# samples: a sample is masked when every channel is invalid, partly masked when some are.
+# NULL in rows written before v3: the store computes them from the validity mask on reading.
+_V3 = """
+ALTER TABLE measurements ADD COLUMN n_masked_samples INTEGER;
+ALTER TABLE measurements ADD COLUMN n_partly_masked INTEGER;
+"""
+
 #: migrations[k] takes a store from user_version k to k + 1.
-MIGRATIONS: tuple[str, ...] = (_V1, _V2)
+MIGRATIONS: tuple[str, ...] = (_V1, _V2, _V3)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 

@@ -24,7 +24,7 @@ from typing import Any, TypeVar
 import numpy as np
 
 from brdfdb.errors import NotFoundError, StoreError
-from brdfdb.measurement import Channels, Measurement, SourceInfo
+from brdfdb.measurement import Channels, Measurement, SourceInfo, masked_sample_counts
 from brdfdb.store import arrays
 from brdfdb.store.schema import migrate
 
@@ -127,12 +127,13 @@ class Store:
             "INSERT INTO measurements (name, description, source_file, format, sha256, grid, ingested_at,"
             " n_samples, n_channels, n_masked, channel_kind, channel_names, rgb_space, wavelengths_nm,"
             " value_semantics, angle_unit, angle_unit_stated, theta_i_min_deg, theta_i_max_deg,"
-            " theta_o_min_deg, theta_o_max_deg) VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
+            " theta_o_min_deg, theta_o_max_deg, n_masked_samples, n_partly_masked)"
+            " VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
             (m.name, m.description, m.source.file_name, m.source.format, m.source.sha256, m.grid,
              _now(), m.n_samples, len(ch), m.n_masked, ch.kind, ",".join(ch.names), ch.rgb_space,
              None if ch.wavelengths_nm is None else json.dumps(list(ch.wavelengths_nm)),
              m.source.value_semantics, m.source.angle_unit, int(m.source.angle_unit_stated),
-             ti0, ti1, to0, to1),
+             ti0, ti1, to0, to1, *masked_sample_counts(m.valid)),
         )
         mid = cur.lastrowid
         conn.executemany("INSERT INTO metadata (measurement_id, ord, key, value) VALUES (?,?,?,?)",
@@ -185,7 +186,17 @@ class Store:
         rows = self._conn.execute(
             "SELECT m.*, (SELECT COUNT(*) FROM fits f WHERE f.measurement_id = m.id) AS n_fits"
             " FROM measurements m ORDER BY m.name")
-        return [dict(r) for r in rows]
+        return [self._with_sample_counts(dict(r)) for r in rows]
+
+    def _with_sample_counts(self, row: dict[str, Any]) -> dict[str, Any]:
+        """A row written before schema v3 (or opened read-only before migrating) gets its masked
+        sample counts from the stored validity mask."""
+        if row.get("n_masked_samples") is None or row.get("n_partly_masked") is None:
+            r = self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ? AND name = 'valid'",
+                                   (row["id"],)).fetchone()
+            valid = arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"])
+            row["n_masked_samples"], row["n_partly_masked"] = masked_sample_counts(valid)
+        return row
 
     def summary(self, name: str) -> dict[str, Any]:
         for s in self.summaries():
