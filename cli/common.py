@@ -124,9 +124,15 @@ def _narrowed(highs: list[int], lows: list[int], room: int) -> list[int]:
 
 
 def list_layout(table: Table, width: int) -> RenderableType:
-    """Each row as its first cell (bold), then ``header: value`` fields packed onto lines."""
+    """Each row as its first cell (bold), then ``header: value`` fields packed onto lines.
+
+    Fields are indented under their heading. In a table that names a group once (first cell
+    empty in the rows that follow, e.g. a material and its fits), the second cell heads each row
+    under its group.
+    """
     heads = [_text(col.header).plain for col in table.columns]
     rows = list(zip(*([_text(c) for c in col.cells] for col in table.columns), strict=True))
+    grouped = len(heads) > 2 and any(not row[0].plain for row in rows)
     parts: list[RenderableType] = []
     if table.title:
         parts.append(_text(table.title).copy())
@@ -134,19 +140,29 @@ def list_layout(table: Table, width: int) -> RenderableType:
         if not table.show_header:  # a field/value table: one field a line
             parts.append(_indented(Text.assemble(row[0], ": ", *_joined(row[1:]))))
             continue
-        first = row[0].copy()
-        first.stylize("bold")
-        parts.append(first)
+        titles = row[:2] if grouped else row[:1]
+        if titles[0].plain.isdigit():  # a bare number (an id) says what it counts: "fit 21"
+            titles = (Text(f"{heads[0]} {titles[0].plain}"), *titles[1:])
+        for depth, title in enumerate(titles):
+            if title.plain:
+                parts.append(_indented(_bold(title), depth))
         fields = [Text.assemble((f"{h}: ", "dim"), c)
-                  for h, c in zip(heads[1:], row[1:], strict=True) if c.plain]
-        parts += [_indented(line) for line in _pack(fields, width - LIST_INDENT)]
+                  for h, c in zip(heads[len(titles):], row[len(titles):], strict=True) if c.plain]
+        depth = len(titles)
+        parts += [_indented(line, depth) for line in _pack(fields, width - depth * LIST_INDENT)]
     if table.caption:
         parts.append(_text(table.caption).copy())
     return Group(*parts)
 
 
-def _indented(line: Text) -> Padding:
-    return Padding(line, (0, 0, 0, LIST_INDENT), expand=False)
+def _indented(line: Text, depth: int = 1) -> Padding:
+    return Padding(line, (0, 0, 0, depth * LIST_INDENT), expand=False)
+
+
+def _bold(t: Text) -> Text:
+    t = t.copy()
+    t.stylize("bold")
+    return t
 
 
 def _pack(fields: list[Text], width: int, sep: str = "   ") -> list[Text]:

@@ -6,7 +6,15 @@ import click
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from brdfdb.cli.common import console, json_option, print_json, resolve_store_path, safe_text, store_option
+from brdfdb.cli.common import (
+    console,
+    existing_store_path,
+    json_option,
+    print_json,
+    print_table,
+    safe_text,
+    store_option,
+)
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.batch import DEFAULT_MODELS, BatchReport, resolve_models, run_batch
 from brdfdb.fit.fitter import FitOptions
@@ -49,21 +57,20 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
     """Fit models to stored measurements and save the fits (resumable; Ctrl-C keeps finished fits)."""
     from brdfdb.store import Store
 
-    path = resolve_store_path(store_path)
     if all_ and names:
         raise BrdfdbError("give measurement names or --all, not both")
     if not all_ and not names:
         raise BrdfdbError("name the measurements to fit, or pass --all")
-    if not path.exists():
-        raise BrdfdbError(f"{path}: no such store")
+    path = existing_store_path(store_path)
     if all_:
         with Store(path) as store:
             names = tuple(store.names())
     keys = resolve_models(models)
     options = FitOptions(metric=metric, bands=bands, optimizer=optimizer, seed=seed,
                          uncertainty=not no_uncertainty)
+    # off when not a terminal: a transient bar still leaves a blank line at the top of a pipe
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=console, transient=True) as progress:
+                  console=console, transient=True, disable=not console.is_terminal) as progress:
         task = progress.add_task("fitting", total=None)
 
         def on_done(job, total: int) -> None:
@@ -73,9 +80,14 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
                            tolerance=tolerance, on_done=on_done)
     _print_report(report)
     if report.interrupted:
-        raise click.exceptions.Abort()
+        n = report.saved_before_interrupt
+        click.echo(f"brdfdb: interrupted; {n} fit{'' if n == 1 else 's'} saved by this run. Run the same "
+                   "command again to resume: saved fits are skipped, the rest are fitted", err=True)
+        raise click.exceptions.Exit(130)
     if report.failures:
-        raise BrdfdbError(f"{len(report.failures)} material(s) failed; the other fits are saved")
+        failed = report.failed_materials
+        raise BrdfdbError(f"{len(report.failures)} fit(s) of {len(failed)} material(s) failed "
+                          f"({', '.join(failed)}); the other fits are saved")
 
 
 def _print_report(report: BatchReport) -> None:
@@ -84,7 +96,7 @@ def _print_report(report: BatchReport) -> None:
     for material, message in report.failures:
         console.print(f"[red]{safe_text(material)}: failed: {safe_text(message)}[/red]")
     if report.rows:
-        console.print(_table(report.rows))
+        print_table(_table(report.rows))
     for material, sel in report.selections.items():
         console.print(f"{safe_text(material)}: selected {sel['chosen']}: {safe_text(sel['reason'])}")
 
@@ -94,10 +106,13 @@ def _table(rows: list[dict]) -> Table:
     table = Table(title="fits: error under each metric against run time")
     for col in ("material", "model", *METRIC_NAMES, "fit s", "ns/sample", "MCMC s", "warnings"):
         table.add_column(col, justify="left" if col in ("material", "model") else "right")
+    previous = None
     for r in sorted(rows, key=lambda r: (r["material"], r["error"])):
         errs = [_num(r["errors"].get(m)) for m in METRIC_NAMES]
         mcmc = f"{r.get('uncertainty_time_s') or 0:.2f}"
-        table.add_row(safe_text(r["material"]), r["model"], *errs, f"{r['wall_time_s']:.3f}",
+        material = "" if r["material"] == previous else safe_text(r["material"])  # once per material
+        previous = r["material"]
+        table.add_row(material, r["model"], *errs, f"{r['wall_time_s']:.3f}",
                       f"{r['ns_per_sample']:.1f}", mcmc, str(r["warnings"]))
     return table
 
@@ -114,10 +129,7 @@ def fits_cmd(name: str, as_json: bool, store_path: str | None) -> None:
     """The fits stored for one measurement."""
     from brdfdb.store import Store
 
-    path = resolve_store_path(store_path)
-    if not path.exists():
-        raise BrdfdbError(f"{path}: no such store")
-    with Store(path) as store:
+    with Store(existing_store_path(store_path)) as store:
         records = store.fits(name)
     if as_json:
         print_json(records)
@@ -126,18 +138,19 @@ def fits_cmd(name: str, as_json: bool, store_path: str | None) -> None:
         console.print(f"{safe_text(name)}: no fits (run brdfdb fit {safe_text(name)})")
         return
     table = Table(title=f"fits of {safe_text(name)}")
-    for col in ("id", "model", "metric", "bands", "error", "params", "fit s", "warnings"):
+    for col in ("fit", "model", "metric", "bands", "error", "params", "fit s", "warnings"):
         table.add_column(col)
     for r in records:
-        params = ", ".join(f"{k}={_fmt(v)}" for k, v in (r.get("params") or {}).items())
+        params = "  ".join(f"{k}={_fmt(v)}" for k, v in (r.get("params") or {}).items())
         bands = ",".join(f"{b:g}" for b in r.get("bands") or []) or "colour"
         sel = " (selected)" if (r.get("selection") or {}).get("selected") else ""
         table.add_row(str(r["id"]), r["model"] + sel, r["metric"], bands, _num(r.get("error")), params,
                       f"{r.get('wall_time_s') or 0:.3f}", safe_text("; ".join(r.get("warnings") or [])))
-    console.print(table)
+    print_table(table)
 
 
 def _fmt(v: float | list | None) -> str:
+    """A value, or a per-channel list with a space after each comma (cells wrap between numbers)."""
     if isinstance(v, list):
-        return "[" + ",".join(_num(x) for x in v) + "]"
+        return "[" + ", ".join(_num(x) for x in v) + "]"
     return _num(v)

@@ -10,6 +10,8 @@ skipped unless ``refit``.
 from __future__ import annotations
 
 import contextlib
+import itertools
+import json
 import os
 import time
 from collections.abc import Callable
@@ -54,6 +56,63 @@ class BatchReport:
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (material, model)
     selections: dict[str, dict[str, Any]] = field(default_factory=dict)
     interrupted: bool = False
+    saved_before_interrupt: int = 0  # fits this run saved, counted in the store (interrupted runs)
+
+    @property
+    def failed_materials(self) -> list[str]:
+        """Each material with a failed fit, once (a material fails once per model)."""
+        return list(dict.fromkeys(m for m, _ in self.failures))
+
+
+def check_options(store_path: str, names: list[str], options: FitOptions, jobs: int,
+                  tolerance: float) -> None:
+    """Every option checked before any fit starts: a mistake is one error, not one per fit.
+
+    --bands is checked against each named measurement's stored channels (the catalogue, no
+    arrays loaded); an unknown name raises the store's "not found" error here too.
+    """
+    from brdfdb.fit.optimize import parse_optimizer
+    from brdfdb.store import Store
+
+    parse_optimizer(options.optimizer)
+    if jobs < 1:
+        raise BrdfdbError(f"--jobs must be at least 1, got {jobs}")
+    if not (tolerance >= 0.0):  # also refuses NaN
+        raise BrdfdbError(f"--tolerance must be a share >= 0 (0.05 is 5%), got {tolerance}")
+    with Store(store_path) as store:
+        summaries = {s["name"]: s for s in store.summaries()}
+        for name in names:
+            if name not in summaries:
+                store.summary(name)  # raises "no measurement named ...", with suggestions
+            if options.bands is not None:
+                _check_bands(name, summaries[name], options.bands)
+
+
+def _check_bands(name: str, summary: dict[str, Any], bands: str) -> None:
+    from brdfdb.fit.data import BAND_TOL_NM
+
+    if summary["wavelengths_nm"] is None:
+        raise BrdfdbError(f"{name}: --bands needs spectral data; its channels are "
+                          f"{summary['channel_names'].replace(',', ', ')} (leave --bands out to fit them)")
+    if bands.strip().lower() == "all":
+        return
+    stored = json.loads(summary["wavelengths_nm"])
+    for text in bands.split(","):
+        try:
+            want = float(text.strip().removesuffix("nm"))
+        except ValueError:
+            raise BrdfdbError(f"--bands: {text.strip()!r} is not a wavelength in nm (e.g. 550, "
+                              "450,550,650 or all)") from None
+        if min(abs(w - want) for w in stored) > BAND_TOL_NM:
+            raise BrdfdbError(f"{name}: no band at {want:g} nm; its bands are {_band_list(stored)}")
+
+
+def _band_list(wl: list[float]) -> str:
+    """``400-700 nm every 10 nm (31 bands)`` for an even spacing, else every band."""
+    steps = {round(b - a, 6) for a, b in itertools.pairwise(wl)}
+    if len(wl) > 2 and len(steps) == 1:
+        return f"{wl[0]:g}-{wl[-1]:g} nm every {steps.pop():g} nm ({len(wl)} bands)"
+    return ", ".join(f"{w:g}" for w in wl) + " nm"
 
 
 def summary_row(material: str, record: dict[str, Any], fit_id: int) -> dict[str, Any]:
@@ -155,16 +214,35 @@ def run_batch(store_path: str | Path, names: list[str], models: list[str], optio
               jobs: int = 1, refit: bool = False, select: bool = False,
               tolerance: float = DEFAULT_TOLERANCE,
               on_done: Callable[[Job, int], None] | None = None) -> BatchReport:
-    """Run the fits; ``on_done(job, total_jobs)`` is called as each job ends (for a progress bar)."""
+    """Run the fits; ``on_done(job, total_jobs)`` is called as each job ends (for a progress bar).
+
+    The options are checked first (:func:`check_options`). An interrupted run (Ctrl-C) reports
+    how many fits it saved: each is kept, and running the same batch again skips them.
+    """
     store_path = str(store_path)
+    check_options(store_path, names, options, jobs, tolerance)
     todo, skipped = plan(store_path, names, models, options, refit, select)
     report = BatchReport(skipped=skipped)
-    if jobs < 1:
-        raise BrdfdbError(f"--jobs must be at least 1, got {jobs}")
+    before = _fit_ids(store_path, names)
+    _run(store_path, todo, options, jobs, select, tolerance, report, on_done)
+    if report.interrupted:
+        report.saved_before_interrupt = len(_fit_ids(store_path, names) - before)
+    return report
+
+
+def _fit_ids(store_path: str, names: list[str]) -> set[int]:
+    from brdfdb.store import Store
+
+    with Store(store_path) as store:
+        return {int(f["id"]) for name in names for f in store.fits(name)}
+
+
+def _run(store_path: str, todo: list[Job], options: FitOptions, jobs: int, select: bool, tolerance: float,
+         report: BatchReport, on_done: Callable[[Job, int], None] | None) -> None:
     workers = min(jobs, max(len(todo), 1), os.cpu_count() or 1)
     if workers == 1:
         _run_serial(store_path, todo, options, select, tolerance, report, on_done)
-        return report
+        return
     pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
     futures: dict[Future, Job] = {pool.submit(run_job, store_path, j, options, select, tolerance): j
                                   for j in todo}
@@ -179,9 +257,8 @@ def run_batch(store_path: str | Path, names: list[str], models: list[str], optio
     except KeyboardInterrupt:
         report.interrupted = True
         _stop_workers(pool)
-        return report
+        return
     pool.shutdown()
-    return report
 
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
