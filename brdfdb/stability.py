@@ -433,3 +433,28 @@ def check_model(model: Model, *, reference: bool = True, gradients: bool = True,
         if gradients:
             check_gradients(model, report, subset)
     return report
+
+
+def check_models(models: Sequence[Model], *, reference: bool = True, gradients: bool = True,
+                 rel_tol: float = REL_TOL,
+                 on_start: Callable[[Model, int, int], None] | None = None) -> list[StabilityReport]:
+    """:func:`check_model` on each model in turn; ``on_start(model, index, total)`` before each
+    (the sweep takes seconds per model: a caller shows progress with it)."""
+    reports = []
+    for i, model in enumerate(models):
+        if on_start is not None:
+            on_start(model, i, len(models))
+        reports.append(check_model(model, reference=reference, gradients=gradients, rel_tol=rel_tol))
+    return reports
+
+
+#: The failure counters of a report, with the words a summary uses for each.
+FAILURE_KINDS = (("nonfinite", "non-finite"), ("negative", "negative"),
+                 ("nonzero_below_horizon", "non-zero below horizon"), ("raised", "raised"),
+                 ("inaccurate", "beyond tolerance"), ("underflow_garbage", "not ~0 where float64 underflows"),
+                 ("gradient_nonfinite", "non-finite gradients"))
+
+
+def failures(report: StabilityReport) -> list[str]:
+    """What failed, in words with counts (``["3 negative", "1 raised"]``); empty when ok."""
+    return [f"{getattr(report, attr):,} {words}" for attr, words in FAILURE_KINDS if getattr(report, attr)]

@@ -6,14 +6,15 @@ import math
 
 import click
 import numpy as np
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from brdfdb.cli.common import console, json_option, print_json, resolve_store_path, store_option
+from brdfdb.cli.common import console, existing_store_path, json_option, print_json, print_table, store_option
 from brdfdb.errors import BrdfdbError
 from brdfdb.geometry import spherical_to_vector
 from brdfdb.models import all_models, get_model, listed_models
 from brdfdb.models.base import Model, Param
-from brdfdb.stability import REL_TOL, StabilityReport, check_model, validate_params
+from brdfdb.stability import REL_TOL, StabilityReport, check_models, failures, validate_params
 
 RGB_LABELS = ("r", "g", "b")
 
@@ -55,7 +56,7 @@ def models(as_json: bool) -> None:
             search = "linear (solved)" if p.linear else ("log scale" if p.log_scale else "linear scale")
             table.add_row(p.name, p.unit, f"[{p.lower:g}, {p.upper:g}]", f"{p.default:g}",
                           "per channel" if p.per_channel else "shared", search, p.guide)
-        console.print(table)
+        print_table(table)
 
 
 # --- eval -------------------------------------------------------------------------------------
@@ -107,11 +108,11 @@ def eval_model(model_key: str, param_texts: tuple[str, ...], theta_i: float, the
     wi = spherical_to_vector(_angle("--theta-i", theta_i), _angle("--phi-i", phi_i))
     wo = spherical_to_vector(_angle("--theta-o", theta_o), _angle("--phi-o", phi_o))
     values = np.atleast_1d(model.eval(params, wi, wo)).tolist()
-    labels = RGB_LABELS if len(values) == 3 else tuple(f"ch{i}" for i in range(len(values)))
+    labels = _channel_labels(model, len(values))
     if as_json:
         print_json({"model": model.key, "params": {k: v.tolist() for k, v in params.items()},
-                    "theta_i": theta_i, "phi_i": phi_i, "theta_o": theta_o, "phi_o": phi_o,
-                    "unit": "sr^-1", "values": values})
+                    "channels": labels, "theta_i": theta_i, "phi_i": phi_i, "theta_o": theta_o,
+                    "phi_o": phi_o, "unit": "sr^-1", "values": values})
         return
     where = f"theta_i={theta_i:g} phi_i={phi_i:g} theta_o={theta_o:g} phi_o={phi_o:g} deg"
     given = " ".join(f"{k}={','.join(f'{x:g}' for x in v)}" for k, v in params.items())
@@ -121,7 +122,17 @@ def eval_model(model_key: str, param_texts: tuple[str, ...], theta_i: float, the
     table.add_column("f (sr^-1)", justify="right")
     for label, v in zip(labels, values, strict=True):
         table.add_row(label, f"{v:.10g}")
-    console.print(table)
+    print_table(table)
+
+
+def _channel_labels(model: Model, n: int) -> list[str]:
+    """A bound measurement's own channels (wavelengths in nm, or its colour channels); else r, g, b
+    for three values, ch0, ch1, ... otherwise."""
+    m = getattr(model, "measurement", None)
+    if m is not None and len(m.channels) == n:
+        wl = m.channels.wavelengths_nm
+        return [f"{w:g} nm" for w in wl] if wl is not None else list(m.channels.names)
+    return list(RGB_LABELS) if n == 3 else [f"ch{i}" for i in range(n)]
 
 
 def _bind(model: Model, measurement: str | None, store_path: str | None) -> Model:
@@ -135,7 +146,7 @@ def _bind(model: Model, measurement: str | None, store_path: str | None) -> Mode
     from brdfdb.models.empirical import Empirical
     from brdfdb.store import Store
 
-    with Store(resolve_store_path(store_path)) as store:
+    with Store(existing_store_path(store_path)) as store:
         return Empirical.from_measurement(store.load(measurement), store.source_bytes(measurement))
 
 
@@ -167,26 +178,58 @@ def _print_report(r: StabilityReport) -> None:
         table.add_row(check, result)
     for example in r.examples:
         table.add_row("[red]example[/red]", example)
-    console.print(table)
+    print_table(table)
+
+
+def _summary_table(reports: list[StabilityReport]) -> Table:
+    """One line per model: the verdict, the worst error against mpmath and what failed."""
+    failed = sum(not r.ok for r in reports)
+    verdict = "every model passed" if not failed else f"{failed} of {len(reports)} models FAILED"
+    models_text = f"{len(reports)} model{'' if len(reports) == 1 else 's'}"
+    table = Table(title=f"check-stability: {models_text}, {verdict}", title_justify="left",
+                  caption=f"worst rel. error against the 50-digit mpmath reference (tolerance {REL_TOL:g})",
+                  caption_justify="left")
+    for col in ("model", "result", "worst rel. error", "failures"):
+        table.add_column(col, justify="right" if col == "worst rel. error" else "left")
+    for r in reports:
+        status = "[green]ok[/green]" if r.ok else "[red]FAILED[/red]"
+        worst = f"{r.worst_rel_err:.2g}" if r.has_reference and r.compared else "no reference"
+        table.add_row(r.key, status, worst, ", ".join(failures(r)) or "none")
+    return table
 
 
 @click.command("check-stability")
 @click.argument("model_key", metavar="[MODEL]", required=False)
 @click.option("--no-reference", is_flag=True, help="Skip the comparison with the mpmath reference.")
 @click.option("--no-gradients", is_flag=True, help="Skip the finite-difference gradient check.")
+@click.option("--details", is_flag=True, help="Every check of every model after the summary "
+              "[default: the checks of failed models only]")
 @json_option
-def check_stability(model_key: str | None, no_reference: bool, no_gradients: bool, as_json: bool) -> None:
+def check_stability(model_key: str | None, no_reference: bool, no_gradients: bool, details: bool,
+                    as_json: bool) -> None:
     """Run the extreme-case sweep (grazing, degenerate, parameter bounds) on MODEL or every model.
 
-    Exits 1 if any value is non-finite, negative or non-zero below the horizon, or any other check fails.
+    Prints a summary (one line per model), then the checks of the models that failed (--details:
+    of every model). Exits 1 if any value is non-finite, negative or non-zero below the horizon,
+    or any other check fails.
     """
     chosen = [get_model(model_key)] if model_key else all_models()
-    reports = [check_model(m, reference=not no_reference, gradients=not no_gradients) for m in chosen]
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console, transient=True, disable=not console.is_terminal) as progress:
+        task = progress.add_task("check-stability", total=len(chosen))
+
+        def on_start(model: Model, index: int, total: int) -> None:
+            progress.update(task, completed=index, description=f"checking {model.key}")
+
+        reports = check_models(chosen, reference=not no_reference, gradients=not no_gradients,
+                               on_start=on_start)
     if as_json:
         print_json([_report_dict(r) for r in reports])
     else:
+        print_table(_summary_table(reports))
         for r in reports:
-            _print_report(r)
+            if details or not r.ok:
+                _print_report(r)
     failed = [r.key for r in reports if not r.ok]
     if failed:  # a BrdfdbError: main() prints it on one line and exits 1
         raise BrdfdbError(f"stability check failed for {', '.join(failed)}")

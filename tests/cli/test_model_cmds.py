@@ -82,8 +82,22 @@ def test_check_stability_one_model(capsys) -> None:
 
 
 def test_check_stability_table(capsys) -> None:
-    code, out, _ = run(capsys, "check-stability", "lambert1760", "--no-gradients")
+    code, out, _ = run(capsys, "check-stability", "lambert1760", "--no-gradients", "--details")
     assert code == 0 and "lambert1760:default" in out and "worst rel. error vs mpmath" in out
+
+
+def test_check_stability_summary_comes_first(capsys) -> None:
+    """One line per model first (verdict, worst error against mpmath, failures); the per-check
+    tables follow only for failed models unless --details."""
+    from brdfdb.stability import check_model
+    from brdfdb.models import get_model
+
+    code, out, _ = run(capsys, "check-stability", "lambert1760", "--no-gradients")
+    assert code == 0
+    assert out.splitlines()[0].startswith("check-stability: 1 model, every model passed")
+    worst = check_model(get_model("lambert1760"), gradients=False).worst_rel_err
+    assert f"{worst:.2g}" in out and "none" in out
+    assert "values checked" not in out  # no detail table for a model that passed
 
 
 def test_check_stability_exits_1_on_a_bad_model(capsys, monkeypatch) -> None:
@@ -100,6 +114,8 @@ def test_check_stability_exits_1_on_a_bad_model(capsys, monkeypatch) -> None:
     monkeypatch.setattr(model_cmds, "get_model", lambda key: Broken())
     code, out, err = run(capsys, "check-stability", "anything", "--no-reference", "--no-gradients")
     assert code == 1 and "FAILED" in out and "non-finite" in out
+    summary = out.split("values checked")[0]  # the summary, before the failed model's details
+    assert "1 of 1 models FAILED" in summary and "non-finite" in summary
     assert err == "brdfdb: stability check failed for lambert1760:broken\n"
 
 
@@ -126,3 +142,20 @@ def test_eval_empirical_on_a_stored_measurement(capsys, tmp_path, shared_data) -
     np.testing.assert_allclose(json.loads(out)["values"], m.values[100], rtol=1e-9)
     code, _, err = run(capsys, "eval", "empirical", "--theta-i", "0", "--theta-o", "0", "--phi-o", "0")
     assert code == 1 and "--measurement" in err
+
+
+def test_eval_of_spectral_measurement_labels_channels_by_wavelength(capsys, tmp_path, shared_data) -> None:
+    """The empirical model of a 31-band ASTM file names each value by its band, as the file does."""
+    from brdfdb.io import read_measurement
+
+    path = shared_data / "cornell_astm" / "cayman.astm"
+    store = str(tmp_path / "s.sqlite")
+    assert run(capsys, "ingest", "--store", store, str(path))[0] == 0
+    wl = read_measurement(path).channels.wavelengths_nm
+    angles = ["--theta-i", "30", "--theta-o", "30", "--phi-o", "180"]
+    code, out, err = run(capsys, "eval", "empirical", "--measurement", "cayman", "--store", store, *angles,
+                         "--json")
+    assert code == 0, err
+    assert json.loads(out)["channels"] == [f"{w:g} nm" for w in wl]
+    code, out, _ = run(capsys, "eval", "empirical", "--measurement", "cayman", "--store", store, *angles)
+    assert code == 0 and f"{wl[0]:g} nm" in out and f"{wl[-1]:g} nm" in out and "ch0" not in out
