@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -129,3 +130,119 @@ def test_convert_spectral_astm_to_merl(tmp_path, capsys, astm_files):
     assert b.channels == a.channels and b.n_samples == a.n_samples
     np.testing.assert_allclose(b.angles, a.angles, rtol=1e-12, atol=1e-12)
     np.testing.assert_array_equal(b.values, a.values)
+
+
+# --- masked counts samples, not (sample, channel) values ---------------------------------------
+
+
+def _merl_file(tmp_path, valid_rgb=(True, True, True)) -> tuple[Path, int]:
+    """A MERL file with data in every bin (some channels marked invalid when asked), and the number
+    of its bins below the horizon, counted from the geometry (brdfdb.geometry.above_horizon)."""
+    from brdfdb.geometry import above_horizon
+    from brdfdb.grids import merl_directions
+    from brdfdb.io import merl
+    from brdfdb.measurement import Channels, Measurement, SourceInfo
+
+    angles = merl._grid_angles()
+    n = len(angles)
+    valid = np.tile(np.array(valid_rgb), (n, 1))
+    m = Measurement("gold", angles, np.full((n, 3), 0.25) * valid, valid, Channels.rgb(),
+                    SourceInfo("gold.binary", "merl"), grid="merl")
+    path = tmp_path / "gold.binary"
+    path.write_bytes(merl.write(m))
+    return path, int(np.count_nonzero(~above_horizon(*merl_directions())))
+
+
+def test_masked_counts_samples_below_the_horizon_once(tmp_path, capsys):
+    """A full MERL grid masks its below-horizon bins: that many samples, not 3 x that many values."""
+    path, below = _merl_file(tmp_path)
+    store = str(tmp_path / "s.sqlite")
+    code, out, _ = run(capsys, "ingest", "--store", store, str(path))
+    assert code == 0 and f"{below:,} masked" in out and f"{3 * below:,}" not in out
+    (row,) = json.loads(run(capsys, "ls", "--json", "--store", store)[1])
+    assert row["n_masked_samples"] == below and row["n_partly_masked"] == 0
+    assert row["n_masked"] == 3 * below  # the SQL column keeps counting values (store compatibility)
+    out = run(capsys, "ls", "--store", store)[1]
+    assert f"{below:,}" in out and f"{3 * below:,}" not in out
+
+
+def test_partly_masked_samples_are_counted_apart(tmp_path, capsys):
+    """Blue invalid everywhere: above the horizon every sample is partly masked, none masked."""
+    path, below = _merl_file(tmp_path, valid_rgb=(True, True, False))
+    store = str(tmp_path / "s.sqlite")
+    code, out, _ = run(capsys, "ingest", "--store", store, str(path))
+    from brdfdb.grids import MERL_SIZE
+
+    partly = MERL_SIZE - below
+    assert code == 0 and f"{partly:,} partly masked" in out
+    (row,) = json.loads(run(capsys, "ls", "--json", "--store", store)[1])
+    assert (row["n_masked_samples"], row["n_partly_masked"]) == (below, partly)
+    assert f"+{partly:,} partly" in run(capsys, "ls", "--store", store)[1]
+
+
+def test_stores_written_before_the_sample_counts_still_list_them(tmp_path, capsys):
+    """A schema-2 store (no sample-count columns) is migrated; its rows get their counts from the mask."""
+    import sqlite3
+
+    from brdfdb.store import Store
+    from tests.conftest import make_measurement
+
+    store = tmp_path / "old.sqlite"
+    m = make_measurement(n=300)
+    with Store(store) as s:
+        s.ingest(m)
+    conn = sqlite3.connect(store)
+    conn.execute("ALTER TABLE measurements DROP COLUMN n_masked_samples")
+    conn.execute("ALTER TABLE measurements DROP COLUMN n_partly_masked")
+    conn.execute("PRAGMA user_version = 2")
+    conn.commit()
+    conn.close()
+    rows_invalid = [int((~row).sum()) for row in m.valid]  # per sample, counted one by one
+    expected = (sum(k == 3 for k in rows_invalid), sum(0 < k < 3 for k in rows_invalid))
+    (row,) = json.loads(run(capsys, "ls", "--json", "--store", str(store))[1])
+    assert (row["n_masked_samples"], row["n_partly_masked"]) == expected
+    assert expected[1] > 0
+
+
+def test_ls_and_show_json_give_lists(tmp_path, capsys, astm_files):
+    """Channel names and wavelengths are JSON lists, not the text of a list."""
+    from brdfdb.io import read_measurement
+
+    store = str(tmp_path / "s.sqlite")
+    run(capsys, "ingest", "--store", store, str(astm_files[1]))
+    wl = list(read_measurement(astm_files[1]).channels.wavelengths_nm)
+    (row,) = json.loads(run(capsys, "ls", "--json", "--store", store)[1])
+    assert row["wavelengths_nm"] == wl and row["channel_names"] == [f"{w:g}nm" for w in wl]
+    shown = json.loads(run(capsys, "show", "cayman", "--json", "--store", store)[1])["measurement"]
+    assert shown["wavelengths_nm"] == wl and isinstance(shown["channel_names"], list)
+
+
+def test_convert_says_how_much_of_the_merl_grid_has_data(tmp_path, capsys, astm_files):
+    """1,439 scattered samples fill a sliver of the 1.1 million MERL bins: the note gives the share
+    (counted again here from the written file) and stderr warns that the rest is masked."""
+    from brdfdb.geometry import above_horizon
+    from brdfdb.grids import merl_directions
+    from brdfdb.io import merl
+
+    store = str(tmp_path / "s.sqlite")
+    run(capsys, "ingest", "--store", store, str(astm_files[1]))
+    out = tmp_path / "cayman.binary"
+    code, text, err = run(capsys, "convert", "cayman", "--to", "merl", "-o", str(out), "--store", store)
+    assert code == 0
+    back = merl.read(out.read_bytes(), str(out))
+    above = above_horizon(*merl_directions())
+    filled = int(np.count_nonzero(back.valid.any(axis=1) & above))
+    assert f"data in {filled:,} of the {int(above.sum()):,} bins" in text and "masked" in text
+    assert err.startswith("brdfdb: warning: cayman: the MERL file has data in only") and err.count("\n") == 1
+    assert f"{100 * filled / above.sum():.2g}%" in err
+
+
+def test_convert_of_a_full_merl_grid_does_not_warn(tmp_path):
+    """Data in every bin above the horizon: 100% covered, no warning."""
+    from brdfdb.convert import convert_measurement
+    from brdfdb.io import merl
+
+    path, _ = _merl_file(tmp_path)
+    m = merl.read(path.read_bytes(), str(path))
+    result = convert_measurement(m, "merl")
+    assert result.warnings == [] and any("(100.0%)" in note for note in result.notes)

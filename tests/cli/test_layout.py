@@ -127,7 +127,8 @@ def test_fit_table_every_model_and_error_whole(store, width, capsys) -> None:
     assert code == 0
     _lines_fit(out, width)
     records = json.loads(run(capsys, "fits", "cayman", "--json", "--store", str(store))[1])
-    fitted = [r for r in records if r["model"] in ("lambert1760:default", "cook_torrance1982:beckmann_schlick")]
+    chosen = ("lambert1760:default", "cook_torrance1982:beckmann_schlick")
+    fitted = [r for r in records if r["model"] in chosen]
     _whole(out, ["cayman", *(r["model"] for r in fitted),
                  *(_num(v) for r in fitted for v in r["errors"].values())])
 

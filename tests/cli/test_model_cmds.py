@@ -89,8 +89,8 @@ def test_check_stability_table(capsys) -> None:
 def test_check_stability_summary_comes_first(capsys) -> None:
     """One line per model first (verdict, worst error against mpmath, failures); the per-check
     tables follow only for failed models unless --details."""
-    from brdfdb.stability import check_model
     from brdfdb.models import get_model
+    from brdfdb.stability import check_model
 
     code, out, _ = run(capsys, "check-stability", "lambert1760", "--no-gradients")
     assert code == 0

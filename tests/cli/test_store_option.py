@@ -34,9 +34,9 @@ def test_a_missing_store_is_named_and_not_created(tmp_path: Path, capsys, comman
     store = tmp_path / "nothing-here.sqlite"
     args = [a.replace("{tmp}", str(tmp_path)) for a in command]
     args = ["--store", str(store), *args] if before else [*args, "--store", str(store)]
-    code, out, err = run(capsys, *args)
-    assert code == 1
-    assert err.startswith("brdfdb: ") and err.count("\n") == 1 and "no such store" in err and str(store) in err
+    code, _, err = run(capsys, *args)
+    assert code == 1 and err.startswith("brdfdb: ") and err.count("\n") == 1
+    assert "no such store" in err and str(store) in err
     assert not store.exists() and not list(tmp_path.iterdir())  # nothing written, no empty store
 
 
@@ -60,4 +60,5 @@ def test_ingest_creates_the_store(tmp_path: Path, capsys, shared_data) -> None:
     path = shared_data / "cornell_astm" / "cayman.astm"
     assert run(capsys, "--store", str(store), "ingest", str(path))[0] == 0
     assert store.exists()
-    assert [r["name"] for r in json.loads(run(capsys, "ls", "--json", "--store", str(store))[1])] == ["cayman"]
+    rows = json.loads(run(capsys, "ls", "--json", "--store", str(store))[1])
+    assert [r["name"] for r in rows] == ["cayman"]
