@@ -79,6 +79,10 @@ def test_sigint_keeps_completed_fits_and_rerun_finishes(store: Path, jobs: int) 
     kept = _fits(store)
     total = MATERIALS * len(MODELS)
     assert 2 <= len(kept) < total
+    # the message counts what the store kept (the store started empty) and says how to go on
+    assert f"interrupted; {len(kept)} fits saved by this run" in err, err
+    assert "Run the same command again to resume" in err
+    assert proc.returncode == 130  # the shell's code for a process ended by SIGINT
     for rec in kept.values():  # complete records, none half-written
         assert rec["errors"].keys() == {"l2", "log", "cbrt", "rel"} and rec["mcmc"] is not None
     with Store(store, read_only=True) as s:

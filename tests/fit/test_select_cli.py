@@ -70,3 +70,62 @@ def test_unknown_name_and_bad_model_are_one_line_errors(store_path, capsys) -> N
     assert main(["fit", "shiny", "--models", "torrance-sparrow", "--store", str(store_path)]) == 1
     err = capsys.readouterr().err
     assert err.count("brdfdb: ") == 2 and "Traceback" not in err
+
+
+# --- options are checked before any work ------------------------------------------------------
+
+
+@pytest.fixture
+def spectral_store(store_path, shared_data):
+    cayman = shared_data / "cornell_astm" / "cayman.astm"
+    assert main(["ingest", "--store", str(store_path), str(cayman)]) == 0
+    return store_path
+
+
+def _no_fits(store_path) -> bool:
+    from brdfdb.store import Store
+
+    with Store(store_path) as s:
+        return all(not s.fits(name) for name in s.names())
+
+
+@pytest.mark.parametrize("args, words", [
+    (["cayman", "--bands", "555"], ["cayman", "no band at 555 nm", "400-700 nm every 10 nm", "31 bands"]),
+    (["cayman", "--bands", "550,abc"], ["'abc' is not a wavelength"]),
+    (["cayman", "shiny", "--bands", "550"], ["shiny", "needs spectral data"]),
+    (["cayman", "--optimizer", "foo"], ["--optimizer 'foo'"]),
+    (["cayman", "--optimizer", "direct+foo"], ["unknown local algorithm 'foo'"]),
+    (["--all", "--jobs", "0"], ["--jobs must be at least 1"]),
+    (["--all", "--tolerance", "-0.1"], ["--tolerance"]),
+])
+def test_bad_options_fail_once_before_any_fit(spectral_store, capsys, args, words) -> None:
+    """One line naming the mistake (and the material and its bands), no per-model failures, no fit."""
+    code = main(["fit", *args, "--models", "lambert,blinn-phong", "--no-uncertainty", "--store",
+                 str(spectral_store)])
+    out, err = capsys.readouterr()
+    assert code == 1 and out == ""
+    assert err.startswith("brdfdb: ") and err.count("\n") == 1, err
+    assert all(w in err for w in words), err
+    assert _no_fits(spectral_store)
+
+
+def test_a_material_that_fails_every_model_counts_once(store_path, capsys) -> None:
+    """No sample inside the fit's angle cut: each model fails, the summary names one material."""
+    from brdfdb.store import Store
+    from tests.conftest import make_measurement
+
+    m = make_measurement(n=50, name="grazing")
+    m.angles[:, 0] = np.radians(88.0)  # every incidence beyond the default 80-degree cut
+    with Store(store_path) as s:
+        s.ingest(m)
+    code = main(["fit", "grazing", "--models", "lambert,blinn-phong", "--no-uncertainty", "--store",
+                 str(store_path)])
+    err = capsys.readouterr().err
+    assert code == 1 and "2 fit(s) of 1 material(s) failed (grazing)" in err
+
+
+def test_fit_output_starts_with_its_first_line(store_path, capsys) -> None:
+    """No blank line before the table when the output is not a terminal (a pipe, a file)."""
+    assert main(["fit", "shiny", "--models", "lambert", "--no-uncertainty", "--store", str(store_path)]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0].strip() != ""
