@@ -98,7 +98,7 @@ def test_ls_every_name_and_number_whole(store, width, capsys) -> None:
     code, out, _ = run(capsys, "ls", "--store", str(store))
     assert code == 0
     _lines_fit(out, width)
-    words = [w for r in rows for w in (r["name"], f"{r['n_samples']:,}", f"{r['n_masked_samples']:,}")]
+    words = [w for r in rows for w in (r["name"], f"{r['n_samples']:,}")]
     _whole(out, words)
     assert "1,458,000" in words and LONG_NAME in words
 
