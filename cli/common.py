@@ -23,14 +23,15 @@ STORE_ENV = "BRDFDB_STORE"
 #: Where the group-level ``brdfdb --store PATH CMD`` is kept (the root context's meta).
 STORE_META = "brdfdb.store"
 
-#: Wide enough for listings when output is not a terminal (pipes, files, CI logs).
+#: Wide enough for listings when output is not a terminal (pipes, files, CI logs) and $COLUMNS
+#: does not say otherwise.
 PIPE_WIDTH = 160
 
 #: Indent of the fields under each row's heading in the list layout of a table too wide to print.
 LIST_INDENT = 2
 
 console = Console(highlight=False)
-if not console.is_terminal:
+if not console.is_terminal and not os.environ.get("COLUMNS", "").isdigit():  # $COLUMNS is a choice: kept
     console = Console(highlight=False, width=PIPE_WIDTH)
 
 
