@@ -86,14 +86,15 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
         raise click.exceptions.Exit(130)
     if report.failures:
         failed = report.failed_materials
-        raise BrdfdbError(f"{len(report.failures)} fit(s) of {len(failed)} material(s) failed "
-                          f"({', '.join(failed)}); the other fits are saved")
+        named = ", ".join(failed[:5]) + (f" and {len(failed) - 5} more" if len(failed) > 5 else "")
+        raise BrdfdbError(f"{len(report.failures)} fit(s) of {len(failed)} material(s) failed ({named}); "
+                          "the reasons are above, the other fits are saved")
 
 
 def _print_report(report: BatchReport) -> None:
     for material, model in report.skipped:
         console.print(f"{safe_text(material)}: {model} fitted already; skipped (--refit to redo)")
-    for material, message in report.failures:
+    for material, message in dict.fromkeys(report.failures):  # the same reason once, not once per model
         console.print(f"[red]{safe_text(material)}: failed: {safe_text(message)}[/red]")
     if report.rows:
         print_table(_table(report.rows))
