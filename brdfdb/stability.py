@@ -421,30 +421,41 @@ def check_gradients(model: Model, report: StabilityReport, dirs: Directions) -> 
                 report.note(f"d f/d {p.name} not finite at {labels[i]} | {label}")
 
 
+#: The stages of :func:`check_model`, in order (for progress reports).
+STAGES = ("values", "mpmath reference", "gradients")
+
+
 def check_model(model: Model, *, reference: bool = True, gradients: bool = True,
-                rel_tol: float = REL_TOL) -> StabilityReport:
-    """Run the whole sweep on one model variant."""
+                rel_tol: float = REL_TOL, on_stage: Callable[[str], None] | None = None) -> StabilityReport:
+    """Run the whole sweep on one model variant; ``on_stage(name)`` as each of :data:`STAGES` starts."""
     report = StabilityReport(model.key)
+    stage = on_stage or (lambda name: None)
     with np.errstate(all="ignore"):  # the checks count bad values; warnings would only repeat them
+        stage(STAGES[0])
         check_values(model, report, direction_cases())
         subset = direction_cases(reference_subset=True)
         if reference:
+            stage(STAGES[1])
             check_reference(model, report, subset, rel_tol)
         if gradients:
+            stage(STAGES[2])
             check_gradients(model, report, subset)
     return report
 
 
 def check_models(models: Sequence[Model], *, reference: bool = True, gradients: bool = True,
                  rel_tol: float = REL_TOL,
-                 on_start: Callable[[Model, int, int], None] | None = None) -> list[StabilityReport]:
-    """:func:`check_model` on each model in turn; ``on_start(model, index, total)`` before each
-    (the sweep takes seconds per model: a caller shows progress with it)."""
+                 on_stage: Callable[[Model, int, str], None] | None = None) -> list[StabilityReport]:
+    """:func:`check_model` on each model in turn; ``on_stage(model, index, stage)`` as each stage
+    of each model starts (the sweep takes seconds per model: a caller shows progress with it)."""
     reports = []
     for i, model in enumerate(models):
-        if on_start is not None:
-            on_start(model, i, len(models))
-        reports.append(check_model(model, reference=reference, gradients=gradients, rel_tol=rel_tol))
+        def stage(name: str, model: Model = model, i: int = i) -> None:
+            if on_stage is not None:
+                on_stage(model, i, name)
+
+        reports.append(check_model(model, reference=reference, gradients=gradients, rel_tol=rel_tol,
+                                   on_stage=stage))
     return reports
 
 

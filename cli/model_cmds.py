@@ -6,7 +6,7 @@ import math
 
 import click
 import numpy as np
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from brdfdb.cli.common import console, existing_store_path, json_option, print_json, print_table, store_option
@@ -14,7 +14,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.geometry import spherical_to_vector
 from brdfdb.models import all_models, get_model, listed_models
 from brdfdb.models.base import Model, Param
-from brdfdb.stability import REL_TOL, StabilityReport, check_models, failures, validate_params
+from brdfdb.stability import REL_TOL, STAGES, StabilityReport, check_models, failures, validate_params
 
 RGB_LABELS = ("r", "g", "b")
 
@@ -214,15 +214,17 @@ def check_stability(model_key: str | None, no_reference: bool, no_gradients: boo
     or any other check fails.
     """
     chosen = [get_model(model_key)] if model_key else all_models()
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+    with Progress(TextColumn("{task.description}"), BarColumn(), TimeElapsedColumn(),
                   console=console, transient=True, disable=not console.is_terminal) as progress:
-        task = progress.add_task("check-stability", total=len(chosen))
+        stages = [s for s, on in zip(STAGES, (True, not no_reference, not no_gradients), strict=True) if on]
+        task = progress.add_task("check-stability", total=len(chosen) * len(stages))
 
-        def on_start(model: Model, index: int, total: int) -> None:
-            progress.update(task, completed=index, description=f"checking {model.key}")
+        def on_stage(model: Model, index: int, stage: str) -> None:
+            progress.update(task, completed=index * len(stages) + stages.index(stage),
+                            description=f"model {index + 1}/{len(chosen)} {model.key}: {stage}")
 
         reports = check_models(chosen, reference=not no_reference, gradients=not no_gradients,
-                               on_start=on_start)
+                               on_stage=on_stage)
     if as_json:
         print_json([_report_dict(r) for r in reports])
     else:

@@ -159,3 +159,25 @@ def test_eval_of_spectral_measurement_labels_channels_by_wavelength(capsys, tmp_
     assert json.loads(out)["channels"] == [f"{w:g} nm" for w in wl]
     code, out, _ = run(capsys, "eval", "empirical", "--measurement", "cayman", "--store", store, *angles)
     assert code == 0 and f"{wl[0]:g} nm" in out and f"{wl[-1]:g} nm" in out and "ch0" not in out
+
+
+def test_check_stability_reports_each_stage_of_each_model() -> None:
+    """The sweep calls back as each stage of each model starts (what the progress bar shows)."""
+    from brdfdb.models import get_model
+    from brdfdb.stability import STAGES, check_models
+
+    seen = []
+    models = [get_model("lambert"), get_model("phong")]
+    reports = check_models(models, gradients=False,
+                           on_stage=lambda m, i, stage: seen.append((m.key, i, stage)))
+    assert [r.key for r in reports] == [m.key for m in models]
+    assert seen == [(m.key, i, stage) for i, m in enumerate(models) for stage in STAGES[:2]]
+
+
+def test_check_stability_shows_progress_in_a_terminal() -> None:
+    from tests.cli.test_layout import _run_in_terminal
+
+    status, out = _run_in_terminal(["check-stability", "lambert", "--no-gradients"], 100)
+    assert status == 0, out
+    assert "model 1/1 lambert1760:default: values" in out or "model 1/1 lambert1760:default: mpmath" in out
+    assert "check-stability: 1 model, every model passed" in out
