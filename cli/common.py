@@ -11,7 +11,6 @@ from typing import Any
 import click
 from rich.console import Console, Group, RenderableType
 from rich.markup import escape
-from rich.padding import Padding
 from rich.table import Table
 from rich.text import Text
 
@@ -139,25 +138,33 @@ def list_layout(table: Table, width: int) -> RenderableType:
         parts.append(_text(table.title).copy())
     for row in rows:
         if not table.show_header:  # a field/value table: one field a line
-            parts.append(_indented(Text.assemble(row[0], ": ", *_joined(row[1:]))))
+            parts.append(_indented(Text.assemble(row[0], ": ", *_joined(row[1:])), 1, width))
             continue
         titles = row[:2] if grouped else row[:1]
         if titles[0].plain.isdigit():  # a bare number (an id) says what it counts: "fit 21"
             titles = (Text(f"{heads[0]} {titles[0].plain}"), *titles[1:])
         for depth, title in enumerate(titles):
             if title.plain:
-                parts.append(_indented(_bold(title), depth))
+                parts.append(_indented(_bold(title), depth, width))
         fields = [Text.assemble((f"{h}: ", "dim"), c)
                   for h, c in zip(heads[len(titles):], row[len(titles):], strict=True) if c.plain]
         depth = len(titles)
-        parts += [_indented(line, depth) for line in _pack(fields, width - depth * LIST_INDENT)]
+        parts += [_indented(line, depth, width) for line in _pack(fields, width - depth * LIST_INDENT)]
     if table.caption:
         parts.append(_text(table.caption).copy())
     return Group(*parts)
 
 
-def _indented(line: Text, depth: int = 1) -> Padding:
-    return Padding(line, (0, 0, 0, depth * LIST_INDENT), expand=False)
+def _indented(line: Text, depth: int, width: int) -> Text:
+    """``line`` wrapped between words to fit ``width`` after an indent of ``depth`` steps (no
+    trailing spaces, so that copied text is the text)."""
+    pad = " " * (depth * LIST_INDENT)
+    wrapped = line.wrap(console, max(width - len(pad), 1), overflow="fold")
+    out = Text()
+    for k, piece in enumerate(wrapped):
+        piece.rstrip()
+        out.append_text(Text("\n" if k else "") + Text(pad) + piece)
+    return out
 
 
 def _bold(t: Text) -> Text:

@@ -143,7 +143,7 @@ def show(name: str, as_json: bool, store_path: str | None) -> None:
     table = Table(show_header=False, title=safe_text(name))
     table.add_column("field", style="bold")
     table.add_column("value")
-    for key, value in summary.items():
+    for key, value in _show_order(summary):
         shown = ", ".join(map(_short, value)) if isinstance(value, list) else value
         table.add_row(key, safe_text(shown))
     print_table(table)
@@ -155,6 +155,19 @@ def show(name: str, as_json: bool, store_path: str | None) -> None:
     print_table(meta)
     for fit in fits:
         console.print(f"fit {fit['id']}: {fit['model']} {fit['metric']} error {fit.get('error')}")
+
+
+def _show_order(summary: dict) -> list[tuple[str, object]]:
+    """The catalogue fields, the masked counts together and each saying what it counts."""
+    masked = {"n_masked_samples": "n_masked_samples", "n_partly_masked": "n_partly_masked",
+              "n_masked": "n_masked_values"}
+    out = []
+    for key, value in summary.items():
+        if key == "n_masked":
+            out += [(label, summary[k]) for k, label in masked.items()]
+        elif key not in masked:
+            out.append((key, value))
+    return out
 
 
 def _short(v: object) -> str:

@@ -65,6 +65,9 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
     if all_:
         with Store(path) as store:
             names = tuple(store.names())
+        if not names:
+            raise BrdfdbError(f"{path}: the store holds no measurements; nothing to fit "
+                              "(brdfdb ingest FILES adds them)")
     keys = resolve_models(models)
     options = FitOptions(metric=metric, bands=bands, optimizer=optimizer, seed=seed,
                          uncertainty=not no_uncertainty)

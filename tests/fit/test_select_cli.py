@@ -129,3 +129,12 @@ def test_fit_output_starts_with_its_first_line(store_path, capsys) -> None:
     assert main(["fit", "shiny", "--models", "lambert", "--no-uncertainty", "--store", str(store_path)]) == 0
     out = capsys.readouterr().out
     assert out.splitlines()[0].strip() != ""
+
+
+def test_fit_all_on_an_empty_store_says_so(tmp_path, capsys) -> None:
+    from brdfdb.store import Store
+
+    path = tmp_path / "empty.sqlite"
+    Store(path).close()
+    assert main(["fit", "--all", "--store", str(path)]) == 1
+    assert "holds no measurements" in capsys.readouterr().err
