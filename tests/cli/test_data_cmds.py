@@ -166,7 +166,8 @@ def test_masked_counts_samples_below_the_horizon_once(tmp_path, capsys):
     out = run(capsys, "ls", "--store", store)[1]
     assert f"{below:,}" in out and f"{3 * below:,}" not in out
     out = run(capsys, "show", "gold", "--store", store)[1]
-    assert re.search(rf"n_masked_samples\W+{below}\b", out) and re.search(rf"n_masked_values\W+{3 * below}\b", out)
+    assert re.search(rf"n_masked_samples\W+{below}\b", out)
+    assert re.search(rf"n_masked_values\W+{3 * below}\b", out)
 
 
 def test_partly_masked_samples_are_counted_apart(tmp_path, capsys):
