@@ -98,6 +98,7 @@ def layout_table(table: Table, width: int) -> RenderableType:
     heads = [_text(col.header) if table.show_header else Text() for col in table.columns]
     lows = [max((_longest_word(t) for t in (h, *cs)), default=0) for h, cs in zip(heads, cells, strict=True)]
     highs = [max((_longest_line(t) for t in (h, *cs)), default=0) for h, cs in zip(heads, cells, strict=True)]
+    # borders and padding as rich itself counts them (no public API gives them)
     room = width - table._extra_width - sum(table._get_padding_width(i) for i in range(len(cells)))
     if sum(highs) <= room:
         return table
@@ -106,7 +107,8 @@ def layout_table(table: Table, width: int) -> RenderableType:
     widths = _narrowed(highs, lows, room)
     for col, w in zip(table.columns, widths, strict=True):
         col.width, col.no_wrap, col.overflow = w, False, "fold"
-    table.show_lines = True  # wrapped rows: a rule between rows shows which lines go together
+    if any(_longest_line(c) > w for cs, w in zip(cells, widths, strict=True) for c in cs):
+        table.show_lines = True  # rows of several lines: a rule between rows shows which go together
     return table
 
 

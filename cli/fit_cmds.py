@@ -80,7 +80,8 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
             progress.update(task, total=total, advance=1, description=f"fitted {safe_text(job.material)}")
 
         report = run_batch(path, list(names), keys, options, jobs=jobs, refit=refit, select=select_,
-                           tolerance=tolerance, on_done=on_done)
+                           tolerance=tolerance, on_done=on_done,
+                           on_plan=lambda total: progress.update(task, total=total))
     _print_report(report)
     if report.interrupted:
         n = report.saved_before_interrupt

@@ -213,8 +213,10 @@ def _same_run(record: dict[str, Any], options: FitOptions) -> bool:
 def run_batch(store_path: str | Path, names: list[str], models: list[str], options: FitOptions,
               jobs: int = 1, refit: bool = False, select: bool = False,
               tolerance: float = DEFAULT_TOLERANCE,
-              on_done: Callable[[Job, int], None] | None = None) -> BatchReport:
-    """Run the fits; ``on_done(job, total_jobs)`` is called as each job ends (for a progress bar).
+              on_done: Callable[[Job, int], None] | None = None,
+              on_plan: Callable[[int], None] | None = None) -> BatchReport:
+    """Run the fits; ``on_plan(total_jobs)`` once the jobs are known and ``on_done(job,
+    total_jobs)`` as each job ends (for a progress bar).
 
     The options are checked first (:func:`check_options`). An interrupted run (Ctrl-C) reports
     how many fits it saved: each is kept, and running the same batch again skips them.
@@ -223,6 +225,8 @@ def run_batch(store_path: str | Path, names: list[str], models: list[str], optio
     check_options(store_path, names, options, jobs, tolerance)
     todo, skipped = plan(store_path, names, models, options, refit, select)
     report = BatchReport(skipped=skipped)
+    if on_plan:
+        on_plan(len(todo))
     before = _fit_ids(store_path, names)
     _run(store_path, todo, options, jobs, select, tolerance, report, on_done)
     if report.interrupted:
