@@ -55,7 +55,7 @@ def _to_merl(m: Measurement, illuminant: str, space: str) -> Conversion:
         raise BrdfdbError(f"{m.name}: MERL holds RGB; channels {m.channels.describe()} cannot be written")
     if m.grid != "merl" or m.n_samples != MERL_SIZE:
         values, valid = merl.resample_to_merl(m)
-        notes.append(f"resampled onto the MERL grid (the mean of the {m.n_samples:,} samples in each bin)")
+        notes.append(f"{m.n_samples:,} samples resampled onto the MERL grid (each bin the mean of the samples in it)")
         m = replace(m, angles=merl._grid_angles(), values=values, valid=valid, grid="merl", weights=None)
     above = merl._grid_above_horizon()  # the bins where a BRDF is defined
     filled, defined = int(np.count_nonzero(m.valid.any(axis=1) & above)), int(above.sum())
@@ -64,9 +64,9 @@ def _to_merl(m: Measurement, illuminant: str, space: str) -> Conversion:
                  "the other bins are masked (written as -1, no data)")
     warnings = []
     if share < SPARSE_MERL_COVERAGE:
-        warnings.append(f"{m.name}: the MERL file has data in only {_percent(share)} of its bins; a tool "
-                        "reading it finds no reflectance anywhere else. Convert --to csv to keep the "
-                        "samples as measured, or fit a model and export that instead")
+        warnings.append(f"{m.name}: the MERL file has data in only {_percent(share)} of its bins above the "
+                        "horizon; a tool reading it finds no reflectance anywhere else. Convert --to csv to "
+                        "keep the samples as measured, or fit a model and export that instead")
     return Conversion(merl.write(m), notes, warnings)
 
 
