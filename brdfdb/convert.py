@@ -55,7 +55,8 @@ def _to_merl(m: Measurement, illuminant: str, space: str) -> Conversion:
         raise BrdfdbError(f"{m.name}: MERL holds RGB; channels {m.channels.describe()} cannot be written")
     if m.grid != "merl" or m.n_samples != MERL_SIZE:
         values, valid = merl.resample_to_merl(m)
-        notes.append(f"{m.n_samples:,} samples resampled onto the MERL grid (each bin the mean of the samples in it)")
+        notes.append(f"{m.n_samples:,} samples resampled onto the MERL grid "
+                     "(each bin the mean of the samples in it)")
         m = replace(m, angles=merl._grid_angles(), values=values, valid=valid, grid="merl", weights=None)
     above = merl._grid_above_horizon()  # the bins where a BRDF is defined
     filled, defined = int(np.count_nonzero(m.valid.any(axis=1) & above)), int(above.sum())
