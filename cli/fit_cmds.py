@@ -98,7 +98,7 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
 def _print_report(report: BatchReport) -> None:
     for material, model in report.skipped:
         console.print(f"{safe_text(material)}: {model} fitted already; skipped (--refit to redo)")
-    for material, message in dict.fromkeys(report.failures):  # the same reason once, not once per model
+    for material, message in report.failures:
         console.print(f"[red]{safe_text(material)}: failed: {safe_text(message)}[/red]")
     if report.rows:
         print_table(_table(report.rows))
