@@ -93,7 +93,8 @@ def _check_bands(name: str, summary: dict[str, Any], bands: str) -> None:
 
     if summary["wavelengths_nm"] is None:
         raise BrdfdbError(f"{name}: --bands needs spectral data; its channels are "
-                          f"{summary['channel_names'].replace(',', ', ')} (leave --bands out to fit them)")
+                          f"{summary['channel_names'].replace(',', ', ')} (fit it without --bands: "
+                          "--bands picks bands of spectral measurements only)")
     if bands.strip().lower() == "all":
         return
     stored = json.loads(summary["wavelengths_nm"])
