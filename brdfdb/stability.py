@@ -421,15 +421,51 @@ def check_gradients(model: Model, report: StabilityReport, dirs: Directions) -> 
                 report.note(f"d f/d {p.name} not finite at {labels[i]} | {label}")
 
 
+#: The stages of :func:`check_model`, in order (for progress reports).
+STAGES = ("values", "mpmath reference", "gradients")
+
+
 def check_model(model: Model, *, reference: bool = True, gradients: bool = True,
-                rel_tol: float = REL_TOL) -> StabilityReport:
-    """Run the whole sweep on one model variant."""
+                rel_tol: float = REL_TOL, on_stage: Callable[[str], None] | None = None) -> StabilityReport:
+    """Run the whole sweep on one model variant; ``on_stage(name)`` as each of :data:`STAGES` starts."""
     report = StabilityReport(model.key)
+    stage = on_stage or (lambda name: None)
     with np.errstate(all="ignore"):  # the checks count bad values; warnings would only repeat them
+        stage(STAGES[0])
         check_values(model, report, direction_cases())
         subset = direction_cases(reference_subset=True)
         if reference:
+            stage(STAGES[1])
             check_reference(model, report, subset, rel_tol)
         if gradients:
+            stage(STAGES[2])
             check_gradients(model, report, subset)
     return report
+
+
+def check_models(models: Sequence[Model], *, reference: bool = True, gradients: bool = True,
+                 rel_tol: float = REL_TOL,
+                 on_stage: Callable[[Model, int, str], None] | None = None) -> list[StabilityReport]:
+    """:func:`check_model` on each model in turn; ``on_stage(model, index, stage)`` as each stage
+    of each model starts (the sweep takes seconds per model: a caller shows progress with it)."""
+    reports = []
+    for i, model in enumerate(models):
+        def stage(name: str, model: Model = model, i: int = i) -> None:
+            if on_stage is not None:
+                on_stage(model, i, name)
+
+        reports.append(check_model(model, reference=reference, gradients=gradients, rel_tol=rel_tol,
+                                   on_stage=stage))
+    return reports
+
+
+#: The failure counters of a report, with the words a summary uses for each.
+FAILURE_KINDS = (("nonfinite", "non-finite"), ("negative", "negative"),
+                 ("nonzero_below_horizon", "non-zero below horizon"), ("raised", "raised"),
+                 ("inaccurate", "beyond tolerance"), ("underflow_garbage", "not ~0 where float64 underflows"),
+                 ("gradient_nonfinite", "non-finite gradients"))
+
+
+def failures(report: StabilityReport) -> list[str]:
+    """What failed, in words with counts (``["3 negative", "1 raised"]``); empty when ok."""
+    return [f"{getattr(report, attr):,} {words}" for attr, words in FAILURE_KINDS if getattr(report, attr)]
