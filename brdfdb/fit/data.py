@@ -38,8 +38,12 @@ WEIGHTINGS = ("auto", "unit", "solid-angle")
 class FitData:
     """The kept samples of one measurement, ready for a fit.
 
-    ``wi``, ``wo`` (N, 3); ``y`` (N, C) data in sr^-1 (0 where masked); ``valid`` (N, C);
-    ``w`` (N,) sample weights with mean 1 over the kept samples; ``cos_i`` (N,).
+    ``wi``, ``wo`` (N, 3); ``y`` (N, C) data in sr^-1 (0 where masked; negative values are kept
+    as the file has them); ``valid`` (N, C); ``w`` (N,) sample weights with mean 1 over the kept
+    samples; ``cos_i`` (N,); ``noise_w`` (N, C) relative inverse noise variances of a
+    heteroscedastic noise model (:mod:`brdfdb.fit.likelihood`), None when the noise is equal.
+    A metric that needs non-negative values leaves the negative entries out
+    (:meth:`~brdfdb.fit.metrics.Metric.usable`): ``w_usable`` and ``metric_arrays`` are per metric.
     """
 
     name: str
@@ -54,6 +58,7 @@ class FitData:
     n_source: int  # samples in the measurement
     n_angle_cut: int  # samples left out by the angle cut
     max_theta_deg: float
+    noise_w: FloatArray | None = None
     #: Per data set, shared by every model fitted to it: geometry by class, metric arrays.
     _cache: dict = field(init=False, default_factory=dict, repr=False, compare=False)
 
@@ -71,11 +76,36 @@ class FitData:
 
     @property
     def wv_norm(self) -> FloatArray:
-        """w v / sum w v (N, C), cached."""
+        """w v / sum w v (N, C) over every valid entry (the linear metrics' weights), cached."""
         if "wv_norm" not in self._cache:
             wv = self.w_valid
             self._cache["wv_norm"] = wv / max(float(wv.sum()), 1e-300)
         return self._cache["wv_norm"]
+
+    def w_usable(self, metric: Metric) -> FloatArray:
+        """w v (N, C) with the entries ``metric`` cannot use set to 0 (e.g. negatives under log)."""
+        ok = metric.usable(self.y)
+        return self.w_valid if ok is None else self.w_valid * ok
+
+    def wv_norm_of(self, metric: Metric) -> FloatArray:
+        """w v u / sum w v u (N, C) for the metric's usable entries u, cached."""
+        if not metric.nonnegative or self.n_negative == 0:
+            return self.wv_norm
+        key = ("wv_norm", metric.name)
+        if key not in self._cache:
+            wv = self.w_usable(metric)
+            self._cache[key] = wv / max(float(wv.sum()), 1e-300)
+        return self._cache[key]
+
+    def n_unusable(self, metric: Metric) -> int:
+        """Valid entries that ``metric`` leaves out (negative values under log and cbrt)."""
+        ok = metric.usable(self.y)
+        return 0 if ok is None else int(np.count_nonzero(self.valid & ~ok))
+
+    @property
+    def n_negative(self) -> int:
+        """Valid entries below 0 (e.g. out-of-gamut RGB), kept as the file has them; cached."""
+        return self.cached("n_negative", lambda: int(np.count_nonzero(self.valid & (self.y < 0.0))))
 
     def phi_y(self, metric: Metric) -> FloatArray:
         """phi(y) (N, C) of the metric, cached."""
@@ -87,9 +117,10 @@ class FitData:
     def metric_arrays(self, metric: Metric) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(w v / sum w v, phi(y), omega = w v phi'(y)^2 / sum w v), each (N, C), cached."""
         key = ("omega", metric.name)
+        wv = self.wv_norm_of(metric)
         if key not in self._cache:
-            self._cache[key] = self.wv_norm * metric.slope(self.y, self.cos_i, self.scales()) ** 2
-        return self.wv_norm, self.phi_y(metric), self._cache[key]
+            self._cache[key] = wv * metric.slope(self.y, self.cos_i, self.scales()) ** 2
+        return wv, self.phi_y(metric), self._cache[key]
 
     @property
     def cos_i(self) -> FloatArray:
@@ -110,12 +141,13 @@ class FitData:
 
     @property
     def w_valid(self) -> FloatArray:
-        """w_n v_nc, (N, C)."""
-        return self.w[:, None] * self.valid
+        """w_n v_nc (N, C), times the noise model's inverse variances when there is one."""
+        wv = self.w[:, None] * self.valid
+        return wv if self.noise_w is None else wv * self.noise_w
 
     def scales(self) -> Scales:
         if "scales" not in self._cache:
-            wv = self.w_valid
+            wv = self.w[:, None] * self.valid
             fc = self.y * self.cos_i[:, None]
             self._cache["scales"] = Scales(data_scale(self.y, wv), data_scale(fc, wv))
         return self._cache["scales"]
@@ -124,7 +156,20 @@ class FitData:
         """The subset of rows (e.g. a subsample), weights optionally multiplied."""
         w = self.w[rows] if weight_factor is None else self.w[rows] * weight_factor
         return replace(self, wi=self.wi[rows], wo=self.wo[rows], y=self.y[rows],
-                       valid=self.valid[rows], w=w)
+                       valid=self.valid[rows], w=w,
+                       noise_w=None if self.noise_w is None else self.noise_w[rows])
+
+    def reweighted(self, noise_w: FloatArray) -> FitData:
+        """The same samples under a noise model's inverse variances ``noise_w`` (N, C).
+
+        The data's scales (the ``rel`` metric's RMS) and the geometry stay those of the data, so
+        the metric's transform is unchanged: only the weights of the residuals differ.
+        """
+        out = replace(self, noise_w=np.asarray(noise_w, dtype=np.float64))
+        for key, value in self._cache.items():
+            if key in ("scales", "n_negative") or (isinstance(key, tuple) and key[0] in ("geometry", "phi")):
+                out._cache[key] = value
+        return out
 
 
 def select_channels(m: Measurement, bands: str | None) -> tuple[Measurement, tuple[float, ...] | None]:
@@ -189,3 +234,22 @@ def prepare_data(m: Measurement, bands: str | None = None, max_theta_deg: float 
                    w=w / w.mean(), channels=tuple(sub.channels.names), bands_nm=bands_nm, weighting=used,
                    n_source=m.n_samples, n_angle_cut=int(m.n_samples - np.count_nonzero(keep)),
                    max_theta_deg=max_theta_deg)
+
+
+# -- Warnings raised here -----------------------------------------------------------------------
+# Plain strings for now, kept in this one place so that they convert easily to the typed
+# FitWarning(code, params, text) of brdfdb.fit.warnings.
+
+def negative_value_warnings(data: FitData, metric: Metric) -> list[str]:
+    """Say how many valid entries are negative and which metrics leave them out."""
+    neg = data.n_negative
+    if not neg:
+        return []
+    total = int(np.count_nonzero(data.valid))
+    share = f"{neg:,} of {total:,} valid values ({100.0 * neg / max(total, 1):.1f}%) are negative"
+    if metric.nonnegative:
+        return [f"{share} (e.g. out-of-gamut RGB): the {metric.name} metric cannot use them, so this "
+                f"fit and its {metric.name} error leave them out; fit with --metric l2 or rel to use them"]
+    return [f"{share} (e.g. out-of-gamut RGB): this {metric.name} fit uses them as they are; the log "
+            "and cbrt errors leave them out"]
+

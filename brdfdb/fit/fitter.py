@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import nlopt
 import numpy as np
 
-from brdfdb.fit.data import DEFAULT_MAX_THETA_DEG, FitData, prepare_data
+from brdfdb.fit.data import DEFAULT_MAX_THETA_DEG, FitData, negative_value_warnings, prepare_data
 from brdfdb.fit.diagnostics import bound_warnings, conditioning, data_warnings
 from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, Metric, get_metric
 from brdfdb.fit.objective import BAD_ERROR, Problem
@@ -90,7 +90,8 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
         stages.append(f"LN_BOBYQA all parameters under {metric.name}")
     errors = problem.all_errors(x, METRICS)
     cond, cond_warn = conditioning(_diagnostic_problem(problem, rng), x)
-    warnings = data_warnings(problem) + bound_warnings(problem, x) + cond_warn
+    warnings = data_warnings(problem) + negative_value_warnings(data, metric)
+    warnings += bound_warnings(problem, x) + cond_warn
     if errors[metric.name] >= BAD_ERROR:
         warnings.append("the model is not finite anywhere the search went: no usable fit")
     wall = time.perf_counter() - t0
@@ -102,6 +103,7 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
         n_angle_cut=data.n_angle_cut, weighting=data.weighting, max_theta_deg=data.max_theta_deg,
         stages=stages, hessian_condition=cond, warnings=warnings, trace=problem.trace_array(),
         ns_per_sample=eval_ns_per_sample(model, problem.layout.to_params(x), data),
+        n_negative=data.n_negative, n_metric_masked=data.n_unusable(metric),
     )
     if opts.uncertainty and problem.layout.size:
         from brdfdb.fit.uncertainty import sample_posterior

@@ -28,6 +28,13 @@ rel       f / rms_w(f)                                 plain relative RMS: the R
 closed-form optimum (:mod:`brdfdb.fit.projection`). ``log`` and ``cbrt`` are not; for them the
 projection uses the Gauss-Newton weights (phi'(f) at the data) and the fitter polishes every
 parameter under the exact metric afterwards.
+
+Negative data values are real data (RGL's RGB tables go below 0 where a measured spectrum
+leaves the sRGB gamut; Mitsuba's ``measured`` plugin returns them as they are). Each metric
+decides what it can use (:meth:`Metric.usable`): ``l2`` and ``rel`` are linear in f and use every
+valid entry; ``log`` and ``cbrt`` are compressions of a non-negative signal (log(1 + x) is
+undefined below x = -1, and a perceptual cube root of a negative reflectance has no meaning),
+so they leave negative entries out, and the fit says how many (:mod:`brdfdb.fit.data`).
 """
 
 from __future__ import annotations
@@ -60,6 +67,12 @@ class Metric:
     formula: str
     reference: str
     quadratic: bool
+    #: Whether phi needs f >= 0 (negative data entries are then left out of this metric).
+    nonnegative: bool = False
+
+    def usable(self, y: FloatArray) -> np.ndarray | None:
+        """(N, C) mask of the data entries this metric can use; None: all of them."""
+        return (y >= 0.0) if self.nonnegative else None
 
     def transform(self, f: FloatArray, cos_i: FloatArray, scales: Scales,
                   fc: FloatArray | None = None) -> FloatArray:
@@ -97,9 +110,9 @@ class Metric:
 METRICS: dict[str, Metric] = {
     "l2": Metric("l2", "sqrt(sum w ((f - g) cos ti)^2 / sum w)", "Ngan, Durand & Matusik, EGSR 2005", True),
     "log": Metric("log", "sqrt(sum w (log(1 + f cos ti) - log(1 + g cos ti))^2 / sum w)",
-                  "Löw, Kronander, Ynnerman & Unger, ACM TOG 31(1) 2012", False),
+                  "Löw, Kronander, Ynnerman & Unger, ACM TOG 31(1) 2012", False, nonnegative=True),
     "cbrt": Metric("cbrt", "sqrt(sum w ((f cos ti)^(1/3) - (g cos ti)^(1/3))^2 / sum w)",
-                   "Forés, Ferwerda & Gu, CIC 2012", False),
+                   "Forés, Ferwerda & Gu, CIC 2012", False, nonnegative=True),
     "rel": Metric("rel", "sqrt(sum w (f - g)^2 / sum w f^2)", "relative RMS error", True),
 }
 
@@ -124,8 +137,12 @@ def metric_error(metric: Metric, f_fit: FloatArray, y: FloatArray, cos_i: FloatA
                  w_valid: FloatArray, scales: Scales) -> float:
     """E under ``metric`` for fitted values ``f_fit`` against data ``y`` (both (N, C)).
 
-    ``w_valid`` is w_n v_nc (N, C): a masked entry has weight 0 and never counts.
+    ``w_valid`` is w_n v_nc (N, C): a masked entry has weight 0 and never counts, nor does an
+    entry the metric cannot use (:meth:`Metric.usable`).
     """
+    ok = metric.usable(y)
+    if ok is not None:
+        w_valid = w_valid * ok
     r = metric.transform(f_fit, cos_i, scales) - metric.transform(y, cos_i, scales)
     total = float(np.sum(w_valid))
     e2 = float(np.sum(w_valid * r * r)) / total if total > 0 else 0.0

@@ -205,7 +205,7 @@ class Problem:
             r = m.transform(f, self.data.cos_i, self.scales, fc=fc)
             r -= self.data.phi_y(m)
             np.multiply(r, r, out=r)
-            e2 = float(np.vdot(self.wv_norm, r))
+            e2 = float(np.vdot(self.data.wv_norm_of(m), r))  # each metric's own usable entries
             out[name] = float(np.sqrt(e2)) if np.isfinite(e2) else BAD_ERROR
         return out
 

@@ -68,6 +68,10 @@ class FitResult:
     #: (:func:`brdfdb.fit.fitter.eval_ns_per_sample`).
     ns_per_sample: float = float("nan")
     prepare_s: float = 0.0  # preparing the data (angle cut, weights, colour conversion), not fit time
+    #: Valid entries below 0 (kept as the file has them), and those the fit's metric left out
+    #: (log and cbrt need non-negative values; :meth:`brdfdb.fit.metrics.Metric.usable`).
+    n_negative: int = 0
+    n_metric_masked: int = 0
 
     def to_record(self) -> dict[str, Any]:
         """JSON-ready record: every float finite (non-finite ones become None)."""
@@ -79,7 +83,9 @@ class FitResult:
             "error": self.error, "errors": self.errors, "wall_time_s": self.wall_time_s,
             "ns_per_sample": self.ns_per_sample, "prepare_s": self.prepare_s, "n_evals": self.n_evals,
             "n_samples": self.n_samples,
-            "n_masked": self.n_masked, "n_angle_cut": self.n_angle_cut, "weighting": self.weighting,
+            "n_masked": self.n_masked, "n_negative": self.n_negative,
+            "n_metric_masked": self.n_metric_masked, "n_angle_cut": self.n_angle_cut,
+            "weighting": self.weighting,
             "max_theta_deg": self.max_theta_deg, "stages": self.stages,
             "hessian_condition": self.hessian_condition, "warnings": list(self.warnings),
             "mcmc": self.mcmc, "uncertainty_time_s": self.uncertainty_time_s, "versions": versions(),

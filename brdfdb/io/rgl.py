@@ -23,8 +23,11 @@ data's own interpolation, not a reader artefact.
 This is a vectorised numpy port of RGL's ``brdf-loader`` (``powitacq_rgb.inl``, ``BRDF::eval``)
 and of Mitsuba 3's ``measured`` plugin (``src/bsdfs/measured.cpp`` with
 ``include/mitsuba/core/distr_2d.h``); it agrees with Mitsuba 3 ``scalar_rgb`` to float32
-round-off (see ``tests/io/test_rgl.py``). Like ``powitacq_rgb`` the colour values are clamped
-at 0 (the RGB tables go slightly negative where the measured spectra leave the gamut).
+round-off (see ``tests/io/test_rgl.py``). Negative values are kept as the file has them: the RGB
+tables go below 0 where a measured spectrum leaves the sRGB gamut (e.g. 3% of
+cc_ibiza_sunset's table entries, 4.5% of vch_golden_yellow's), and Mitsuba's ``measured`` returns
+them unclamped; the fit metrics decide what they can use (:mod:`brdfdb.fit.metrics`).
+``powitacq_rgb`` clamps at 0; this reader follows Mitsuba, the renderer the exports target.
 
 Colour: the RGB files hold linear Rec.709/sRGB primaries, the working space of Mitsuba 3's RGB
 variants that render them.
@@ -49,7 +52,7 @@ from numpy.typing import ArrayLike
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import above_horizon, directions_to_angles, normalize, spherical_to_vector
 from brdfdb.grids import merl_directions, merl_solid_angle_weights
-from brdfdb.measurement import BRDF_COS_CONVERTED, Channels, Measurement, SourceInfo, mask_invalid
+from brdfdb.measurement import BRDF_COS_CONVERTED, Channels, Measurement, SourceInfo
 from brdfdb.safemath import FloatArray, safe_asin, safe_div
 
 FORMAT = "rgl"
@@ -460,7 +463,6 @@ class RGLMaterial:
         for c in range(3):
             rgb_slices = [(3 * s + c, w) for s, w in slices]
             rgb[:, c] = self._rgb.eval(sx, sy, rgb_slices)
-        rgb = np.maximum(rgb, 0.0)  # out-of-gamut spectra give small negatives (powitacq_rgb)
         # The tables hold f * cos(theta_o) ("Evaluate f_r * cos", powitacq_rgb.h): divide it out.
         rgb /= wo[:, 2:3]
         if self.jacobian:
@@ -508,8 +510,9 @@ def _grid_directions(material: RGLMaterial, grid: str, source: str
 def read(data: bytes, source: str, grid: str = "native", **options: object) -> Measurement:
     """Read an RGL ``.bsdf`` file and resample it on ``grid`` (``native`` or ``merl``).
 
-    Values are BRDF in sr^-1, linear sRGB/Rec.709; pairs below the horizon (e.g. the files'
-    grazing 90-degree incidence) and non-finite/negative values are marked invalid.
+    Values are BRDF in sr^-1, linear sRGB/Rec.709, negative ones (out-of-gamut colour) kept as
+    they are and valid; pairs below the horizon (e.g. the files' grazing 90-degree incidence)
+    and non-finite values are marked invalid.
     """
     if options:
         raise BrdfdbError(f"{source}: unknown option(s) for RGL files: {', '.join(sorted(options))}")
@@ -517,8 +520,8 @@ def read(data: bytes, source: str, grid: str = "native", **options: object) -> M
         raise BrdfdbError(f"{source}: unknown grid {grid!r} for RGL files; choose one of {', '.join(GRIDS)}")
     material = RGLMaterial.from_bytes(data, source)
     wi, wo, weights = _grid_directions(material, grid, source)
-    values, valid = mask_invalid(material.eval(wi, wo))
-    valid &= above_horizon(wi, wo)[:, None]
+    values = material.eval(wi, wo)
+    valid = np.isfinite(values) & above_horizon(wi, wo)[:, None]
     values[~valid] = 0.0
     name = Path(source).stem
     metadata = {

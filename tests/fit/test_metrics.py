@@ -87,3 +87,60 @@ def test_scattered_samples_have_unit_weight_and_merl_solid_angle() -> None:
     d = prepare_data(m)
     assert d.weighting == "solid-angle" and np.ptp(d.w) > 1.0
     assert d.w.mean() == pytest.approx(1.0)
+
+
+# --- negative values (e.g. out-of-gamut RGB): linear metrics use them, log and cbrt leave them out
+
+Y_NEG = np.array([[2.0], [4.0], [-0.5]])
+G_NEG = np.array([[1.0], [1.0], [0.2]])
+COS_NEG = np.array([1.0, 0.5, 1.0])
+
+
+def _err_neg(name: str) -> float:
+    scales = Scales(float(np.sqrt(np.mean(Y_NEG**2))), 1.0)
+    return metric_error(METRICS[name], G_NEG, Y_NEG, COS_NEG, np.ones((3, 1)), scales)
+
+
+def test_linear_metrics_use_negative_values() -> None:
+    # by hand: residuals -1, -1.5, 0.7 (l2); -1, -3, 0.7 over rms^2 sum 4 + 16 + 0.25 (rel)
+    assert _err_neg("l2") == pytest.approx(np.sqrt((1 + 2.25 + 0.49) / 3))
+    assert _err_neg("rel") == pytest.approx(np.sqrt((1 + 9 + 0.49) / 20.25))
+
+
+def test_log_and_cbrt_leave_negative_values_out() -> None:
+    # the negative entry is dropped: the same errors as the two-sample hand checks above
+    assert _err_neg("log") == pytest.approx(_err("log"))
+    assert _err_neg("cbrt") == pytest.approx(_err("cbrt"))
+
+
+def _negative_measurement() -> Measurement:
+    m = _measurement([10.0, 20.0, 30.0, 40.0])
+    m.values[1, 0] = -0.25
+    return m
+
+
+def test_fit_data_keeps_negatives_and_counts_what_each_metric_leaves_out() -> None:
+    d = prepare_data(_negative_measurement())
+    assert d.y[1, 0] == -0.25 and d.valid[1, 0] and d.n_negative == 1
+    assert d.n_unusable(METRICS["l2"]) == 0 and d.n_unusable(METRICS["rel"]) == 0
+    assert d.n_unusable(METRICS["log"]) == 1 and d.n_unusable(METRICS["cbrt"]) == 1
+    assert d.wv_norm_of(METRICS["log"])[1, 0] == 0.0 and d.wv_norm_of(METRICS["l2"])[1, 0] > 0.0
+    assert d.metric_arrays(METRICS["cbrt"])[2][1, 0] == 0.0
+
+
+@pytest.mark.parametrize(("metric", "left_out"), [("l2", 0), ("log", 1)])
+def test_fit_record_counts_and_warns_about_negative_values(metric: str, left_out: int) -> None:
+    from brdfdb.fit import FitOptions, fit
+
+    r = fit(_negative_measurement(), "lambert1760:default", FitOptions(metric=metric, uncertainty=False))
+    rec = r.to_record()
+    assert rec["n_negative"] == 1 and rec["n_metric_masked"] == left_out
+    text = [w for w in r.warnings if "negative" in w]
+    assert len(text) == 1 and "1 of 4 valid values" in text[0]
+    assert ("leave them out" in text[0]) and (("cannot use them" in text[0]) == bool(left_out))
+    # every metric's error skips exactly the entries it cannot use: the log error is the one of
+    # the three non-negative samples
+    kd = r.params["kd"][0]
+    cos = np.cos(np.radians([10.0, 30.0, 40.0]))
+    logs = np.log1p(kd / np.pi * cos) - np.log1p(cos)
+    assert r.errors["log"] == pytest.approx(np.sqrt(np.mean(logs**2)), rel=1e-9)

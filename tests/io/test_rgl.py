@@ -47,7 +47,7 @@ def _hemisphere(rng: np.random.Generator, n: int) -> np.ndarray:
 
 
 def _mitsuba_brdf(path: Path, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
-    """f (sr^-1) from Mitsuba 3 ``measured``, pair by pair, negatives clamped like powitacq_rgb."""
+    """f (sr^-1) from Mitsuba 3 ``measured``, pair by pair, as it returns them (negatives too)."""
     mi = pytest.importorskip("mitsuba")
     mi.set_variant("scalar_rgb")
     bsdf = mi.load_dict({"type": "measured", "filename": str(path)})
@@ -56,7 +56,7 @@ def _mitsuba_brdf(path: Path, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
     for k in range(wi.shape[0]):
         si.wi = mi.Vector3f(*wi[k])
         out[k] = np.array(bsdf.eval(ctx, si, mi.Vector3f(*wo[k]))) / wo[k, 2]
-    return np.maximum(out, 0.0)
+    return out
 
 
 def _worst_relative(ours: np.ndarray, ref: np.ndarray) -> tuple[float, int]:
@@ -108,7 +108,35 @@ def test_eval_matches_mitsuba(shared_data: Path, seed: int, file_name: str) -> N
     print(f"{file_name}: worst relative error {worst:.3e} over {n} values > {VALUE_FLOOR} sr^-1")
     assert n > 500  # the comparison really covers most pairs
     assert worst < REL_TOL
-    assert np.all(np.isfinite(ours)) and np.all(ours >= 0.0)
+    assert np.all(np.isfinite(ours))
+    # Everywhere, negatives included: within the float32 tolerance of the larger magnitude.
+    np.testing.assert_allclose(ours, ref, rtol=REL_TOL, atol=REL_TOL * VALUE_FLOOR)
+
+
+#: Shared files whose RGB tables go below 0 (out-of-gamut spectra): share of negative table entries.
+NEGATIVE_FILES = {"cc_ibiza_sunset_rgb.bsdf": 0.030, "vch_golden_yellow_rgb.bsdf": 0.045}
+
+
+@pytest.mark.parametrize("file_name", sorted(NEGATIVE_FILES))
+def test_negative_values_are_kept_as_mitsuba_reads_them(shared_data: Path, file_name: str) -> None:
+    """Out-of-gamut entries: Mitsuba's ``measured`` (the reference) returns them negative, and so
+    do we; clamping them at 0 (the reader's earlier behaviour) differs from Mitsuba."""
+    path = _rgl_dir(shared_data) / file_name
+    data = path.read_bytes()
+    material = rgl.RGLMaterial.from_bytes(data, str(path))
+    table = material.fields["rgb"].array
+    assert np.mean(table < 0) == pytest.approx(NEGATIVE_FILES[file_name], abs=2e-3)
+    gen = np.random.default_rng(7)
+    wi, wo = _hemisphere(gen, 4000), _hemisphere(gen, 4000)
+    ours = material.eval(wi, wo)
+    neg = np.flatnonzero((ours < -VALUE_FLOOR).any(axis=1))
+    assert neg.size >= 5  # the sweep really meets negative values
+    ref = _mitsuba_brdf(path, wi[neg], wo[neg])
+    assert np.all(ref.min(axis=1) < 0)
+    np.testing.assert_allclose(ours[neg], ref, rtol=REL_TOL, atol=REL_TOL * VALUE_FLOOR)
+    # Read onto a grid, the negatives stay, counted as valid values.
+    m = rgl.read(data, str(path))
+    assert np.count_nonzero(m.valid & (m.values < 0)) > 0.001 * m.values.size
 
 
 def _anisotropic_variant(base: bytes, phi_i: np.ndarray, jacobian: int) -> bytes:
@@ -193,7 +221,8 @@ def test_read_grids(shared_data: Path, grid: str) -> None:
     n = MERL_SIZE if grid == "merl" else 8 * 1 * 90 * 180
     assert m.values.shape == (n, 3) and m.angles.shape == (n, 4) and m.weights.shape == (n,)
     assert m.grid == grid and m.channels.kind == "rgb" and m.channels.rgb_space == "sRGB"
-    assert np.all(np.isfinite(m.values)) and np.all(m.values >= 0.0)
+    assert np.all(np.isfinite(m.values))
+    assert np.any(m.values[m.valid] < 0.0)  # out-of-gamut colour, kept as the file has it
     assert np.all(m.values[~m.valid] == 0.0)
     assert m.valid.mean() > 0.5
     assert np.all(m.weights > 0) and abs(m.weights.mean() - 1.0) < 1e-12
@@ -332,3 +361,22 @@ def test_tabulated_file_is_read_alike_by_mitsuba_and_us(tmp_path: Path, rng: np.
     inner = wo[:, 2] > np.cos(np.radians(75.0))
     np.testing.assert_allclose(ours[inner], model.eval(params, wi, wo)[inner], rtol=0.05)
     assert rgl.read(data, "tab.bsdf").description == "tabulated"
+
+
+def test_tabulated_negative_entries_are_read_alike_by_mitsuba_and_us(tmp_path: Path,
+                                                                      rng: np.random.Generator) -> None:
+    """A table with negative entries (written by ``tabulate``): Mitsuba's ``measured`` returns the
+    negatives, and so do we, to float32 round-off."""
+    def brdf(wi: np.ndarray, wo: np.ndarray) -> np.ndarray:  # red goes below 0 away from the normal
+        return np.column_stack([0.3 - 0.5 * (1 - wo[:, 2]), np.full(len(wo), 0.2), np.full(len(wo), 0.1)])
+
+    data = rgl.tabulate(brdf, [0, 30, 60], "negative red")
+    path = tmp_path / "neg.bsdf"
+    path.write_bytes(data)
+    wi = np.tile(spherical_to_vector(np.radians(np.float32(30.0)), 0.0), (300, 1))
+    wo = _hemisphere(rng, 300)
+    ours = rgl.RGLMaterial.from_bytes(data, path.name).eval(wi, wo)
+    ref = _mitsuba_brdf(path, wi, wo)
+    assert np.mean(ref[:, 0] < 0) > 0.1
+    np.testing.assert_allclose(ours, ref, rtol=REL_TOL, atol=REL_TOL * VALUE_FLOOR)
+
