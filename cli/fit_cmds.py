@@ -10,6 +10,7 @@ from brdfdb.cli.common import console, json_option, print_json, resolve_store_pa
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.batch import DEFAULT_MODELS, BatchReport, resolve_models, run_batch
 from brdfdb.fit.fitter import FitOptions
+from brdfdb.fit.likelihood import DEFAULT_NOISE, NOISE_MODELS
 from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS
 from brdfdb.fit.select import DEFAULT_TOLERANCE
 
@@ -36,6 +37,9 @@ def register(group: click.Group) -> None:
 @click.option("--seed", type=int, default=0, help="Seed of every random choice (fits are deterministic).")
 @click.option("--jobs", type=int, default=1, help="Worker processes.")
 @click.option("--no-uncertainty", is_flag=True, help="Skip the emcee posterior (faster).")
+@click.option("--noise", type=click.Choice(NOISE_MODELS), default=DEFAULT_NOISE, show_default=True,
+              help="Noise model of the posterior: additive (equal everywhere), mixed (a^2 + (b f)^2, "
+              "grows with the signal), auto (mixed where the data supports it, by BIC).")
 @click.option("--refit", is_flag=True,
               help="Fit again where a fit with the same model, metric and bands exists.")
 @click.option("--select", "select_", is_flag=True,
@@ -44,8 +48,8 @@ def register(group: click.Group) -> None:
               help="Relative error tolerance of --select.")
 @store_option
 def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands: str | None,
-            optimizer: str | None, seed: int, jobs: int, no_uncertainty: bool, refit: bool, select_: bool,
-            tolerance: float, store_path: str | None) -> None:
+            optimizer: str | None, seed: int, jobs: int, no_uncertainty: bool, noise: str, refit: bool,
+            select_: bool, tolerance: float, store_path: str | None) -> None:
     """Fit models to stored measurements and save the fits (resumable; Ctrl-C keeps finished fits)."""
     from brdfdb.store import Store
 
@@ -61,7 +65,7 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
             names = tuple(store.names())
     keys = resolve_models(models)
     options = FitOptions(metric=metric, bands=bands, optimizer=optimizer, seed=seed,
-                         uncertainty=not no_uncertainty)
+                         uncertainty=not no_uncertainty, noise=noise)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=console, transient=True) as progress:
         task = progress.add_task("fitting", total=None)

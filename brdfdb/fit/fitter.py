@@ -10,6 +10,7 @@ import numpy as np
 
 from brdfdb.fit.data import DEFAULT_MAX_THETA_DEG, FitData, negative_value_warnings, prepare_data
 from brdfdb.fit.diagnostics import bound_warnings, conditioning, data_warnings
+from brdfdb.fit.likelihood import DEFAULT_NOISE, check_noise
 from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, Metric, get_metric
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.optimize import (
@@ -53,6 +54,7 @@ class FitOptions:
     linear_form: bool = True  # use the model's LinearForm (grouped, reparameterised) when it has one
     walkers: int | None = None  # emcee settings, None: defaults of brdfdb.fit.uncertainty
     max_steps: int | None = None
+    noise: str = DEFAULT_NOISE  # the posterior's noise model: auto, additive, mixed (fit.likelihood)
 
 
 def fit(measurement: Measurement | FitData, model: Model | str,
@@ -66,6 +68,7 @@ def fit(measurement: Measurement | FitData, model: Model | str,
     model = get_model(model) if isinstance(model, str) else model
     metric = get_metric(opts.metric)
     spec = parse_optimizer(opts.optimizer)
+    check_noise(opts.noise)
     t_prep = time.perf_counter()
     data = measurement if isinstance(measurement, FitData) else prepare_data(
         measurement, opts.bands, opts.max_theta_deg, opts.weighting)
@@ -109,7 +112,8 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
         from brdfdb.fit.uncertainty import sample_posterior
 
         try:
-            sample_posterior(problem, result, x, rng, walkers=opts.walkers, max_steps=opts.max_steps)
+            sample_posterior(problem, result, x, rng, walkers=opts.walkers, max_steps=opts.max_steps,
+                             noise=opts.noise)
         except (ValueError, np.linalg.LinAlgError) as exc:
             # e.g. a degenerate posterior (all-zero data): emcee refuses linearly dependent
             # walkers. The optimum stands; the record says the intervals are missing and why.

@@ -1,14 +1,28 @@
 """The posterior the sampler explores, vectorised over walkers.
 
 Residuals of the metric (phi(f_fit) - phi(f), :mod:`brdfdb.fit.metrics`) are modelled as
-independent normal with variance sigma^2 / w~_nc, w~ the sample weights scaled to mean 1 over
-the n valid entries, sigma a noise/model-discrepancy scale sampled with the rest. Then
+independent normal with variance sigma_nc^2 / w~_nc, w~ the sample weights scaled to mean 1 over
+the n valid entries. Two noise models (:func:`fit_noise`):
 
-    log L = -n/2 (E^2 / sigma^2) - n log sigma,
+* ``additive``: sigma_nc = sigma, one noise/model-discrepancy scale sampled with the rest;
+* ``mixed``: sigma_nc^2 = a^2 + (b g_nc)^2 with g = f phi'(f) at the best-fit model values, the
+  delta-method image of a relative noise b on f (g = f cos(theta_i) under ``l2``, so b is the
+  relative noise of the measured BRDF), plus an additive floor a in the metric's own units.
+  Goniometric noise grows with the signal (shot noise, gain drift): equal noise everywhere
+  then makes the intervals too narrow where the signal is small and too wide where it is large.
 
-with E the metric's error: the optimiser and the sampler read one objective (emcee's advice,
-STYLE.md 5). Priors come from the Param specs: uniform within bounds, log-uniform (flat in
-log10) for log-scale parameters, and log-uniform sigma over six decades around the best fit.
+a and b are fitted by maximum likelihood at the optimum (the profile likelihood of their ratio on
+a grid, the scale in closed form); ``auto`` keeps the mixed model when it raises the
+log-likelihood by more than the BIC penalty of its extra parameter (Schwarz, Ann. Stat. 6(2),
+1978), 0.5 ln n. Their ratio is then held fixed and the common scale is sampled: the variances
+are known up to one factor, so with E the metric's error under the weights w~ / (a^2 + b^2 g^2)
+(normalised), and sigma that factor,
+
+    log L = -n/2 (E^2 / sigma^2) - n log sigma   (+ a constant),
+
+the form of the additive model: the optimiser and the sampler read one objective (emcee's
+advice, STYLE.md 5). Priors come from the Param specs: uniform within bounds, log-uniform (flat
+in log10) for log-scale parameters, and log-uniform sigma over six decades around the best fit.
 
 For quadratic metrics E^2 = sum_c (yy - 2 a.b + a'Ga) in the linear parameters a, with Gram
 sums that depend on the shape parameters only (:mod:`brdfdb.fit.projection`; with a model's
@@ -23,8 +37,12 @@ the box, more shape parameters, a failed check, or a non-quadratic metric use ex
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 
+from brdfdb.errors import BrdfdbError
 from brdfdb.fit.objective import Problem
 from brdfdb.safemath import FloatArray
 
@@ -41,6 +59,109 @@ CHECK_POINTS = 8
 #: Decades either side of the best-fit sigma covered by its prior.
 SIGMA_PRIOR_DECADES = 3.0
 
+#: Noise models: ``auto`` chooses between the other two by BIC.
+NOISE_MODELS = ("auto", "additive", "mixed")
+DEFAULT_NOISE = "auto"
+#: Decades of a / (b g_rms) searched by the mixed model's profile likelihood, either side of 1:
+#: from nearly pure proportional noise (a tiny floor keeps zero-signal entries finite) to nearly
+#: additive.
+NOISE_RATIO_DECADES = 4.0
+#: Grid points of that search (a golden-section-free grid: 0.1 decade apart, ample for weights).
+NOISE_RATIO_POINTS = 81
+#: Entries (at most) from which the noise shape is estimated; a seeded random subset beyond.
+NOISE_FIT_ENTRIES = 200_000
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """The likelihood's noise: sigma_nc^2 = a^2 + (b g_nc)^2 (``additive``: b = 0).
+
+    ``a`` is in the metric's residual units (``l2``: sr^-1 times cos(theta_i)); ``b`` is relative
+    (dimensionless). ``g_rms`` is the RMS of g over the entries used; ``log10_ratio`` the fitted
+    log10(a / (b g_rms)); ``delta_loglik`` the gain of the mixed over the additive model at the
+    optimum; ``chosen_by`` says whether ``auto`` picked it.
+    """
+
+    kind: str
+    a: float
+    b: float
+    g_rms: float
+    log10_ratio: float
+    delta_loglik: float
+    chosen_by: str
+
+    def inverse_variance_shape(self, g: FloatArray) -> FloatArray | None:
+        """1 / (10^(2 ratio) + (g / g_rms)^2) (N, C): the weights up to one factor; None if equal."""
+        if self.kind == "additive":
+            return None
+        return 1.0 / (10.0 ** (2.0 * self.log10_ratio) + (g / self.g_rms) ** 2)
+
+    def summary(self) -> dict[str, Any]:
+        return {"model": self.kind, "chosen_by": self.chosen_by, "a": self.a, "b": self.b,
+                "g_rms": self.g_rms, "log10_a_over_b_grms": self.log10_ratio,
+                "delta_loglik_mixed": self.delta_loglik}
+
+
+def noise_signal(problem: Problem, f: FloatArray) -> FloatArray:
+    """g = f phi'(f) (N, C): a relative noise on f seen through the metric's transform."""
+    d = problem.data
+    return np.abs(f * problem.metric.slope(f, d.cos_i, problem.scales))
+
+
+def check_noise(name: str) -> str:
+    """The noise model's name, or a one-line error listing the known ones."""
+    if name not in NOISE_MODELS:
+        raise BrdfdbError(f"unknown noise model {name!r}; choose one of {', '.join(NOISE_MODELS)}")
+    return name
+
+
+def fit_noise(problem: Problem, x: FloatArray, choice: str,
+              rng: np.random.Generator) -> tuple[NoiseModel, FloatArray | None]:
+    """Maximum-likelihood noise model at the best fit x, and its inverse-variance shape (N, C).
+
+    ``choice`` is ``additive``, ``mixed`` or ``auto`` (mixed if its log-likelihood gain over
+    additive exceeds 0.5 ln n, the BIC penalty of one more parameter).
+    """
+    check_noise(choice)
+    d = problem.data
+    f = problem.values(x)
+    wv = d.w_usable(problem.metric)
+    used = wv > 0
+    n = int(np.count_nonzero(used))
+    if f is None or n == 0:
+        return NoiseModel("additive", 0.0, 0.0, 0.0, np.inf, 0.0, "no finite model values"), None
+    r = problem.metric.transform(f, d.cos_i, problem.scales) - problem.phi_y
+    g = noise_signal(problem, f)
+    q = (wv * (n / float(wv.sum())) * r * r)[used]  # w~ r^2, w~ of mean 1 over the n entries
+    h = g[used]
+    if q.size > NOISE_FIT_ENTRIES:
+        pick = rng.choice(q.size, NOISE_FIT_ENTRIES, replace=False)
+        q, h = q[pick], h[pick]
+    g_rms = float(np.sqrt(np.mean(h * h)))
+    ss = float(np.mean(q))
+    if not (ss > 0 and np.isfinite(ss) and g_rms > 0 and np.isfinite(g_rms)) or choice == "additive":
+        why = "--noise additive" if choice == "additive" else "no signal-dependent part to fit"
+        return NoiseModel("additive", float(np.sqrt(max(ss, 0.0))), 0.0, g_rms, np.inf, 0.0, why), None
+    taus = np.linspace(-NOISE_RATIO_DECADES, NOISE_RATIO_DECADES, NOISE_RATIO_POINTS)
+    hn = (h / g_rms) ** 2
+    m = q.size
+    best = (-np.inf, 0.0, 0.0)
+    for tau in taus:
+        v = 10.0 ** (2.0 * tau) + hn
+        s2 = float(np.mean(q / v))
+        ll = -0.5 * m * np.log(s2) - 0.5 * float(np.sum(np.log(v)))
+        if ll > best[0]:
+            best = (ll, float(tau), s2)
+    ll_add = -0.5 * m * np.log(ss)
+    gain, tau, s2 = best[0] - ll_add, best[1], best[2]
+    if choice == "auto" and gain <= 0.5 * np.log(m):
+        return NoiseModel("additive", float(np.sqrt(ss)), 0.0, g_rms, np.inf, float(gain),
+                          "auto (mixed gains less than 0.5 ln n)"), None
+    s = float(np.sqrt(s2))
+    by = "auto (mixed gains more than 0.5 ln n)" if choice == "auto" else "--noise mixed"
+    model = NoiseModel("mixed", s * 10.0**tau, s / g_rms, g_rms, tau, float(gain), by)
+    return model, model.inverse_variance_shape(g)
+
 
 class Posterior:
     """log p(theta | data) for sampler coordinates theta = (search coordinates..., log10 sigma)."""
@@ -51,7 +172,8 @@ class Posterior:
         self.lay = lay
         self.lo, self.hi = lay.search_bounds()
         self.log = np.array([e.log for e in lay.entries], dtype=bool)
-        self.n_eff = int(np.count_nonzero(problem.data.w_valid > 0))
+        self.n_eff = int(np.count_nonzero(problem.data.w_usable(problem.metric) > 0))
+        self.noise_mean_shape = _mean_shape(problem)
         e_hat = max(problem.exact_error(x_hat), 1e-300)
         self.s_lo = np.log10(e_hat) - SIGMA_PRIOR_DECADES
         self.s_hi = np.log10(e_hat) + SIGMA_PRIOR_DECADES
@@ -197,6 +319,22 @@ class Posterior:
             diff = self.e2_from_gram(q_emu[i: i + 1], x[i: i + 1]) - self.e2_from_gram(q[None], x[i: i + 1])
             worst = max(worst, 0.5 * self.n_eff * abs(float(diff[0])) / sigma**2)
         return worst <= EMULATOR_TOL
+
+
+def _mean_shape(problem: Problem) -> float:
+    """K = sum w v k / sum w v for the noise model's inverse-variance shape k (1 when equal).
+
+    With sigma_nc^2 = s^2 / (w~ k_nc) the log-likelihood is -n/2 E^2 / (s^2 / K) - n log s + const,
+    E^2 under the normalised weights w v k: the sampled sigma is s / sqrt(K).
+    """
+    d = problem.data
+    if d.noise_w is None:
+        return 1.0
+    base = d.w[:, None] * d.valid
+    ok = problem.metric.usable(d.y)
+    if ok is not None:
+        base = base * ok
+    return float(np.sum(base * d.noise_w) / max(float(np.sum(base)), 1e-300))
 
 
 class ChebyshevEmulator:

@@ -2,7 +2,9 @@
 
 The noise follows the fitter's likelihood (:mod:`brdfdb.fit.likelihood`) under the default
 ``l2`` metric: normal on f cos(theta_i) with standard deviation sigma, i.e. sigma / cos(theta_i)
-on f. Noisy values below zero are kept and marked valid, so that the noise stays unbiased.
+on f, plus optionally a signal-proportional part rel_sigma f (the ``mixed`` noise model,
+sd^2 = sigma^2 + (rel_sigma f cos(theta_i))^2 on f cos(theta_i)). Noisy values below zero are
+kept and marked valid, so that the noise stays unbiased.
 """
 
 from __future__ import annotations
@@ -44,11 +46,14 @@ def random_directions(n: int, rng: np.random.Generator, specular_share: float = 
 def synthetic_measurement(model: Model, params: ParamValues, wi: FloatArray, wo: FloatArray,
                           sigma: float, rng: np.random.Generator, name: str = "synthetic",
                           channels: Channels | None = None, grid: str = "scattered",
-                          weights: FloatArray | None = None) -> Measurement:
-    """A Measurement of ``model`` at ``params`` plus normal noise sigma on f cos(theta_i)."""
+                          weights: FloatArray | None = None, rel_sigma: float = 0.0) -> Measurement:
+    """A Measurement of ``model`` at ``params`` plus normal noise sigma on f cos(theta_i) and,
+    independent of it, rel_sigma f on f."""
     f = model.eval(params, wi, wo)
     cos_i = np.maximum(wi[:, 2], 1e-3)
     y = f + sigma * rng.standard_normal(f.shape) / cos_i[:, None]
+    if rel_sigma:
+        y = y + rel_sigma * f * rng.standard_normal(f.shape)
     ch = channels or (Channels.rgb() if f.shape[1] == 3 else Channels(names=tuple(f"c{i}" for i in
                                                                                   range(f.shape[1]))))
     return Measurement(name=name, angles=directions_to_angles(wi, wo), values=y,

@@ -21,13 +21,15 @@ sample size (walkers x kept steps / tau).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import emcee
 import numpy as np
 
 from brdfdb.fit.diagnostics import jacobian
-from brdfdb.fit.likelihood import Posterior
-from brdfdb.fit.objective import Problem
+from brdfdb.fit.likelihood import DEFAULT_NOISE, NoiseModel, Posterior, fit_noise
+from brdfdb.fit.objective import BAD_ERROR, Problem
+from brdfdb.fit.optimize import POLISH_EVALS_PER_DIM, parse_optimizer, polish_all, search_shape
 from brdfdb.fit.result import PERCENTILES, FitResult
 from brdfdb.safemath import FloatArray
 
@@ -51,6 +53,14 @@ T_DOF = 5.0
 STRETCH_SHARE = 0.3
 #: Acceptance fraction under which the sampler is reported as struggling.
 LOW_ACCEPTANCE = 0.1
+#: Evaluations per parameter of the polish under a non-quadratic metric's noise weights (as the
+#: fitter's own polish, brdfdb.fit.fitter.POLISH_EVALS_PER_PARAM).
+POLISH_EVALS_PER_PARAM = 60
+#: Share of the time limit that the polish under the noise weights may take (else it is skipped:
+#: the linear parameters are still re-solved, and the adaptation stage re-centres the proposal).
+NOISE_POLISH_SHARE = 0.2
+#: Rounds of redrawing initial walkers whose log-probability is -inf.
+INIT_REDRAWS = 100
 
 
 def laplace_covariance(problem: Problem, post: Posterior, x: FloatArray) -> FloatArray:
@@ -98,20 +108,26 @@ def independence_move(mu: FloatArray, cov: FloatArray, dof: float = T_DOF) -> em
     return emcee.moves.MHMove(propose)
 
 
-def _initial(mu: FloatArray, cov: FloatArray, post: Posterior, walkers: int,
-             rng: np.random.Generator) -> FloatArray:
-    """Walkers drawn from the Laplace normal, redrawn until each has finite log-probability."""
+def _initial(mu: FloatArray, cov: FloatArray, post: Posterior, walkers: int, rng: np.random.Generator,
+             clock: Callable[[], float], deadline: float) -> emcee.State:
+    """Walkers drawn from the Laplace normal, the ones with log-probability -inf redrawn (up to
+    ``INIT_REDRAWS`` rounds, or until the deadline), all of them evaluated in one call per round.
+
+    The state carries the log-probabilities, so emcee does not evaluate the walkers again: with
+    an exact likelihood on large data one walker costs a model evaluation.
+    """
     lo = np.append(post.lo, post.s_lo)
     hi = np.append(post.hi, post.s_hi)
     L = np.linalg.cholesky(cov + 1e-300 * np.eye(mu.size))
-    p0 = np.empty((walkers, mu.size))
-    for w in range(walkers):
-        for _ in range(100):
-            cand = np.clip(mu + L @ rng.standard_normal(mu.size), lo, hi)
-            if np.isfinite(post(cand[None])[0]):
-                break
-        p0[w] = cand
-    return p0
+    p0 = np.clip(mu + rng.standard_normal((walkers, mu.size)) @ L.T, lo, hi)
+    lp = post(p0)
+    for _ in range(INIT_REDRAWS):
+        bad = ~np.isfinite(lp)
+        if not bad.any() or clock() >= deadline:
+            break
+        p0[bad] = np.clip(mu + rng.standard_normal((int(bad.sum()), mu.size)) @ L.T, lo, hi)
+        lp[bad] = post(p0[bad])
+    return emcee.State(p0, log_prob=lp)
 
 
 def integrated_time(chain: FloatArray, c: float = 5.0) -> tuple[FloatArray, np.ndarray]:
@@ -182,15 +198,21 @@ def _sampler(post: Posterior, nw: int, mu: FloatArray, cov: FloatArray,
 
 def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np.random.Generator,
                      walkers: int | None = None, max_steps: int | None = None,
-                     max_time_s: float = DEFAULT_MAX_TIME_S) -> None:
+                     max_time_s: float = DEFAULT_MAX_TIME_S, noise: str = DEFAULT_NOISE,
+                     clock: Callable[[], float] = time.perf_counter) -> None:
     """Run emcee around the optimum x and fill the result's intervals, summary and warnings.
 
-    Two stages: ``ADAPT_STEPS`` steps with the Laplace proposal, then (proposal re-centred and
-    re-scaled on that chain, :func:`_adapted`) the kept chain, grown in chunks of
-    ``CHUNK_STEPS`` until it is ``TAU_MULTIPLE`` tau long with ``MIN_ESS`` effective samples per
-    parameter, or ``max_steps`` / ``max_time_s`` is reached.
+    First the noise model (:func:`brdfdb.fit.likelihood.fit_noise`; a heteroscedastic one moves
+    the optimum, which is polished again under its weights). Then two stages: ``ADAPT_STEPS``
+    steps with the Laplace proposal, then (proposal re-centred and re-scaled on that chain,
+    :func:`_adapted`) the kept chain, grown until it is ``TAU_MULTIPLE`` tau long with
+    ``MIN_ESS`` effective samples per parameter, or ``max_steps`` / ``max_time_s`` is reached.
+    ``clock`` is read before every step (:func:`_advance`): the time limit is overshot by at
+    most one step plus the final autocorrelation estimate and summary.
     """
-    t0 = time.perf_counter()
+    t0 = clock()
+    deadline = t0 + max_time_s
+    noise_model, problem, x = _noise_problem(problem, x, noise, rng, NOISE_POLISH_SHARE * max_time_s)
     post = Posterior(problem, x)
     mu = np.append(np.clip(problem.layout.to_search(x), post.lo, post.hi),
                    np.log10(max(problem.exact_error(x), 1e-300)))
@@ -199,24 +221,29 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     nw = walkers or max(16, 4 * post.ndim)
     nw += nw % 2
     limit = max_steps or DEFAULT_MAX_STEPS
-    state = emcee.State(_initial(mu, cov, post, nw, rng))
+    state = _initial(mu, cov, post, nw, rng, clock, deadline)
     adapt = min(ADAPT_STEPS, limit // 4)
     done_steps = 0
+    out_of_time = False
+    sampler: emcee.EnsembleSampler | None = None
     if adapt >= BURN_MIN:
         first = _sampler(post, nw, mu, cov, rng)
-        state = first.run_mcmc(state, adapt, progress=False)
-        _raise_if_interrupted(post)
-        mu, cov = _adapted(mu, cov, first.get_chain())
-        done_steps = adapt
-    sampler = _sampler(post, nw, mu, cov, rng)
+        state, out_of_time = _advance(first, state, adapt, post, clock, deadline)
+        if out_of_time:  # no time for a second chain: the first is an MH chain too, report it
+            sampler = first
+        else:
+            mu, cov = _adapted(mu, cov, first.get_chain())
+            done_steps = adapt
+    if sampler is None:
+        sampler = _sampler(post, nw, mu, cov, rng)
     tau: FloatArray | None = None
     burn = BURN_MIN
     while True:
-        state = sampler.run_mcmc(state, min(CHUNK_STEPS, limit - done_steps - sampler.iteration),
-                                 progress=False)
-        _raise_if_interrupted(post)
+        if not out_of_time:
+            todo = min(CHUNK_STEPS, limit - done_steps - sampler.iteration)
+            state, out_of_time = _advance(sampler, state, todo, post, clock, deadline)
         n = sampler.iteration
-        over = done_steps + n >= limit or time.perf_counter() - t0 > max_time_s
+        over = done_steps + n >= limit or out_of_time
         # No estimate of tau until the chain could be long enough by the last one (each costs
         # FFTs of walkers x dimensions x steps).
         if tau is not None and not over and n - burn < TAU_MULTIPLE * tau.max():
@@ -225,7 +252,90 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
         burn, tau, stuck = _burn_and_tau(chain, tau)
         if over or _long_enough(chain, burn, tau, nw):
             break
-    _summarise(problem, result, post, sampler, burn, tau, stuck, how, time.perf_counter() - t0, done_steps)
+    stopped = ("time limit" if out_of_time else "step limit" if done_steps + sampler.iteration >= limit
+               else "converged")
+    _summarise(problem, result, post, sampler, burn, tau, stuck, how, clock() - t0, done_steps)
+    _noise_summary(result, noise_model, post, sampler, burn)
+    result.mcmc.update({"stopped_by": stopped, "max_time_s": max_time_s, "max_steps": limit})
+    if out_of_time:
+        result.warnings.append(f"MCMC stopped by its {max_time_s:g} s time limit after "
+                               f"{done_steps + sampler.iteration} steps: intervals may be too short a "
+                               "sample to trust (see the chain-length warning)")
+        result.mcmc["time_s"] = result.uncertainty_time_s = clock() - t0
+
+
+def _advance(sampler: emcee.EnsembleSampler, state: emcee.State, steps: int, post: Posterior,
+             clock: Callable[[], float], deadline: float) -> tuple[emcee.State, bool]:
+    """Up to ``steps`` steps, the clock read after each; (last state, whether time ran out).
+
+    One step is always taken (a summary needs a chain). A Ctrl-C held back by the posterior is
+    raised here, after the step it interrupted.
+    """
+    last = state
+    for last in sampler.sample(state, iterations=max(steps, 1), progress=False):
+        _raise_if_interrupted(post)
+        if clock() >= deadline:
+            return last, True
+    return last, False
+
+
+def _noise_problem(problem: Problem, x: FloatArray, noise: str, rng: np.random.Generator,
+                   budget_s: float) -> tuple[NoiseModel, Problem, FloatArray]:
+    """The noise model, and the problem under its weights with the optimum polished there.
+
+    Under heteroscedastic noise the likelihood's mode is the weighted least-squares optimum,
+    which differs from the metric's (equal-weight) optimum by up to a few standard deviations:
+    a local polish from x (the search's final stage, :func:`brdfdb.fit.optimize.search_shape`)
+    finds it, so that the Laplace start and the emulator box are centred where the posterior is.
+    The linear parameters are re-solved at x's shape first (one evaluation); the polish runs
+    only if its evaluations, timed by that one, fit in ``budget_s``.
+    """
+    model, shape = fit_noise(problem, x, noise, rng)
+    if shape is None:
+        return model, problem, x
+    wp = Problem(problem.model, problem.data.reweighted(shape), problem.metric,
+                 use_form=problem.form is not None)
+    t = time.perf_counter()
+    if problem.metric.quadratic:
+        wp.projected(x[wp.searched])
+        evals = POLISH_EVALS_PER_DIM * len(wp.searched) + 10
+    else:
+        wp.full_error(x)
+        evals = POLISH_EVALS_PER_PARAM * wp.layout.size
+    if wp.searched and evals * (time.perf_counter() - t) <= budget_s:
+        if problem.metric.quadratic:
+            lo, hi = wp.layout.search_bounds(wp.searched)
+            u0 = np.clip(wp.layout.to_search(wp.best_x)[wp.searched], lo, hi)
+            search_shape(wp, parse_optimizer(None), u0=u0, polish_only=True)
+        else:
+            polish_all(wp, wp.best_x, evals)
+    x_w = wp.best_x.copy() if np.isfinite(wp.best) and wp.best < BAD_ERROR else x
+    return model, wp, x_w
+
+
+def _noise_summary(result: FitResult, noise: NoiseModel, post: Posterior, sampler: emcee.EnsembleSampler,
+                   burn: int) -> None:
+    """The noise model and the posterior percentiles of a and b in the mcmc summary.
+
+    The sampled sigma scales every entry's standard deviation by one factor (the ratio a / b is
+    held at its maximum-likelihood value): a and b are sigma times fixed constants.
+    """
+    s = 10.0 ** sampler.get_chain(discard=burn)[..., -1].ravel()
+    rec = noise.summary()
+    if noise.kind == "mixed":
+        # sigma^2 = s^2 / K with K the weighted mean of the inverse-variance shape (likelihood.py)
+        k = post.noise_mean_shape
+        scale = s * np.sqrt(k)
+        a, b = scale * 10.0**noise.log10_ratio, scale / noise.g_rms
+    else:
+        a, b = s, np.zeros_like(s)
+    rec["a_percentiles"] = {f"{q:g}": float(v) for q, v in zip(PERCENTILES, np.percentile(a, PERCENTILES),
+                                                                strict=True)}
+    rec["b_percentiles"] = {f"{q:g}": float(v) for q, v in zip(PERCENTILES, np.percentile(b, PERCENTILES),
+                                                                strict=True)}
+    assert result.mcmc is not None
+    result.mcmc["noise"] = rec
+    result.mcmc["noise_sigma"] = rec["a_percentiles"]
 
 
 def _long_enough(chain: FloatArray, burn: int, tau: FloatArray, nw: int) -> bool:
