@@ -1,4 +1,5 @@
-"""The sampler's own estimators: autocorrelation time, frozen walkers, the adapted proposal."""
+"""The sampler's own estimators: autocorrelation time, frozen walkers, the adapted proposal; and
+its time limit, honoured in steps under a clock that the test drives."""
 
 from __future__ import annotations
 
@@ -7,7 +8,14 @@ import warnings
 import emcee
 import numpy as np
 
-from brdfdb.fit.uncertainty import TAU_WALKERS, _adapted, _burn_and_tau, integrated_time
+from brdfdb.fit import FitOptions, fit
+from brdfdb.fit.data import prepare_data
+from brdfdb.fit.metrics import get_metric
+from brdfdb.fit.objective import Problem
+from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.uncertainty import TAU_WALKERS, _adapted, _burn_and_tau, integrated_time, sample_posterior
+from brdfdb.measurement import Channels
+from brdfdb.models import get_model
 
 
 def _ar1(steps: int, walkers: int, dims: int, phi: float, seed: int) -> np.ndarray:
@@ -63,3 +71,50 @@ def test_adapted_proposal_is_the_chain_covariance_and_keeps_frozen_laplace_varia
     np.testing.assert_allclose(cov[:2, :2], cov_true[:2, :2], rtol=0.1, atol=0.05)
     assert cov[2, 2] == 0.3 and cov[0, 2] == 0.0 and mu[2] == 5.0
     assert np.all(np.linalg.eigvalsh(cov) > 0)
+
+
+class TickClock:
+    """A clock that advances ``tick`` seconds each time it is read: a sampler that reads it
+    once per step sees time pass in proportion to its steps, whatever the machine's speed."""
+
+    def __init__(self, tick: float) -> None:
+        self.tick, self.now, self.reads = tick, 0.0, 0
+
+    def __call__(self) -> float:
+        self.reads += 1
+        self.now += self.tick
+        return self.now
+
+
+def _posterior_run(max_time_s: float, clock: TickClock, max_steps: int | None = None):
+    model = get_model("blinn1977:classic")
+    rng = np.random.default_rng(8)
+    wi, wo = random_directions(120, rng)
+    m = synthetic_measurement(model, {"kd": [0.3], "ks": [2.0], "n": 100.0}, wi, wo, 0.02, rng,
+                              channels=Channels(names=("v",)))
+    r = fit(m, model, FitOptions(seed=2, uncertainty=False))
+    problem = Problem(model, prepare_data(m), get_metric("l2"))
+    x = np.array([e.value for e in r.estimates])
+    sample_posterior(problem, r, x, np.random.default_rng(2), max_time_s=max_time_s, max_steps=max_steps,
+                     noise="additive", clock=clock)
+    return r
+
+
+def test_time_limit_is_checked_after_every_step() -> None:
+    """Under a clock of 0.01 s per read and a 0.5 s limit the sampler may take at most 50 steps
+    (it used to read the clock once per 100-step chunk, and ran to its step limit here)."""
+    clock = TickClock(0.01)
+    r = _posterior_run(0.5, clock)
+    mc = r.mcmc
+    assert mc is not None and mc["stopped_by"] == "time limit"
+    assert mc["steps"] <= 50 and clock.reads <= 60
+    assert mc["time_s"] <= 0.5 + 5 * clock.tick  # the stated overshoot: one step and the summary
+    # the diagnostics survive the early stop, and say the chain is short
+    assert np.isfinite(mc["tau_max"]) and np.isfinite(mc["ess_min"]) and not mc["converged"]
+    assert any("time limit" in w for w in r.warnings) and any("shorter than" in w for w in r.warnings)
+    assert all(e.percentiles is not None for e in r.estimates)
+
+
+def test_step_limit_and_convergence_are_told_apart_from_the_time_limit() -> None:
+    assert _posterior_run(1e9, TickClock(0.01), max_steps=60).mcmc["stopped_by"] == "step limit"
+    assert _posterior_run(1e9, TickClock(0.01)).mcmc["stopped_by"] == "converged"

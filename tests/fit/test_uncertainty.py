@@ -1,9 +1,15 @@
 """Posterior intervals: calibration on synthetic data with known truth, reproducibility.
 
 Calibration (Cook, Gelman & Rubin 2006 style coverage check): 200 synthetic data sets per
-model, 150 samples each, normal noise on f cos(theta_i) as the likelihood assumes
-(:mod:`brdfdb.fit.synthetic`); the 68% interval (16-84th percentile) must contain the truth in
-58-78% of sets and the 95% interval (2.5-97.5th) in 89-99%, for every parameter.
+model and noise, 150 samples each, normal noise on f cos(theta_i) (:mod:`brdfdb.fit.synthetic`):
+additive (sd 0.02, as the additive likelihood assumes), proportional (5% of f, as goniometric
+noise grows with the signal) and mixed (0.01 plus 5% of f), all fitted with the default noise
+model ``auto``; the 68% interval (16-84th percentile) must contain the truth in 58-78% of sets
+and the 95% interval (2.5-97.5th) in 89-99%, for every parameter. Under 5% proportional noise
+the additive likelihood alone gave Blinn-Phong's ks 55% and 85% (60 sets): too narrow.
+Proportional and mixed noise are checked on the two models with shape parameters (Lambert's
+one linear parameter adds run time, not a new way to fail); the noise model's own fit (a, b
+recovered, the choice) is tested on its own below.
 
 Why 200 sets: at 100 sets the binomial spread is 4.7 and 2.2 percentage points, so the bands
 were about 2 sigma, and with 9 parameters x 2 levels a chance failure somewhere was likely.
@@ -29,6 +35,8 @@ ONE = Channels(names=("v",))
 SETS = 200
 SAMPLES = 150
 NOISE = 0.02
+#: (additive sd on f cos(theta_i), relative sd on f) of each noise kind.
+NOISES = {"additive": (NOISE, 0.0), "proportional": (0.0, 0.05), "mixed": (0.01, 0.05)}
 CASES = {
     "lambert1760:default": {"kd": [0.3]},
     "blinn1977:classic": {"kd": [0.3], "ks": [2.0], "n": 100.0},
@@ -41,15 +49,21 @@ def _truth(params: dict, name: str) -> float:
     return float(v[0] if isinstance(v, list) else v)
 
 
+CALIBRATED = [(key, "additive") for key in sorted(CASES)] + [
+    (key, noise) for key in ("blinn1977:classic", "cook_torrance1982:beckmann_schlick")
+    for noise in ("proportional", "mixed")]
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("key", sorted(CASES))
-def test_intervals_are_calibrated(key: str) -> None:
+@pytest.mark.parametrize(("key", "noise"), CALIBRATED)
+def test_intervals_are_calibrated(key: str, noise: str) -> None:
     model, params = get_model(key), CASES[key]
+    sigma, rel = NOISES[noise]
     hits68, hits95 = [], []
     for s in range(SETS):
         rng = np.random.default_rng(10_000 + s)
         wi, wo = random_directions(SAMPLES, rng)
-        m = synthetic_measurement(model, params, wi, wo, NOISE, rng, channels=Channels(names=("v",)))
+        m = synthetic_measurement(model, params, wi, wo, sigma, rng, channels=ONE, rel_sigma=rel)
         r = fit(m, model, FitOptions(seed=s))
         assert r.mcmc is not None and r.mcmc["converged"], r.warnings
         hits68.append([e.percentiles["16"] <= _truth(params, e.name) <= e.percentiles["84"]
@@ -89,3 +103,82 @@ def test_short_chain_is_reported() -> None:
     r = fit(m, model, FitOptions(seed=1, max_steps=40, walkers=10))
     assert r.mcmc is not None and not r.mcmc["converged"]
     assert any("shorter than 50 tau" in w for w in r.warnings)
+
+
+# --- the noise model: its fit, its choice, its record ------------------------------------------
+
+def _noisy(seed: int, n: int, sigma: float, rel: float, key: str = "blinn1977:classic"):
+    model = get_model(key)
+    rng = np.random.default_rng(seed)
+    wi, wo = random_directions(n, rng)
+    return model, synthetic_measurement(model, CASES[key], wi, wo, sigma, rng, channels=ONE, rel_sigma=rel)
+
+
+def _noise_at_optimum(model, m, choice: str):
+    from brdfdb.fit.data import prepare_data
+    from brdfdb.fit.likelihood import fit_noise
+    from brdfdb.fit.metrics import get_metric
+    from brdfdb.fit.objective import Problem
+
+    r = fit(m, model, FitOptions(uncertainty=False))
+    problem = Problem(model, prepare_data(m), get_metric("l2"))
+    return fit_noise(problem, np.array([e.value for e in r.estimates]), choice, np.random.default_rng(0))
+
+
+def test_mixed_noise_recovers_the_generating_a_and_b() -> None:
+    """Reference: the noise the data was made with (sd 0.01 on f cos(theta_i), 5% of f)."""
+    model, m = _noisy(21, 4000, 0.01, 0.05)
+    noise, shape = _noise_at_optimum(model, m, "mixed")
+    assert noise.kind == "mixed" and shape is not None and np.all(shape > 0)
+    assert noise.b == pytest.approx(0.05, rel=0.1)
+    assert noise.a == pytest.approx(0.01, rel=0.2)
+
+
+@pytest.mark.parametrize(("sigma", "rel", "kind"), [(0.02, 0.0, "additive"), (0.0, 0.05, "mixed"),
+                                                    (0.01, 0.05, "mixed")])
+def test_auto_chooses_the_noise_the_data_has(sigma: float, rel: float, kind: str) -> None:
+    model, m = _noisy(22, 400, sigma, rel)
+    noise, shape = _noise_at_optimum(model, m, "auto")
+    assert noise.kind == kind and (shape is None) == (kind == "additive")
+    assert noise.chosen_by.startswith("auto")
+
+
+def test_the_record_holds_the_noise_model_and_its_a_and_b() -> None:
+    model, m = _noisy(23, 300, 0.0, 0.05)
+    r = fit(m, model, FitOptions(seed=4, noise="mixed"))
+    assert r.mcmc is not None
+    noise = r.mcmc["noise"]
+    assert noise["model"] == "mixed" and noise["chosen_by"] == "--noise mixed"
+    b = noise["b_percentiles"]
+    assert b["2.5"] <= 0.05 <= b["97.5"] and b["2.5"] < noise["b"] < b["97.5"]
+    assert noise["a_percentiles"]["50"] < 0.2 * 0.05 * noise["g_rms"]  # no additive part was put in
+    rec = r.to_record()
+    assert rec["mcmc"]["noise"]["model"] == "mixed"
+    a = fit(m, model, FitOptions(seed=4, noise="additive"))
+    assert a.mcmc is not None and a.mcmc["noise"]["model"] == "additive" and a.mcmc["noise"]["b"] == 0.0
+
+
+def test_unknown_noise_model_is_a_user_error() -> None:
+    from brdfdb.errors import BrdfdbError
+
+    model, m = _noisy(24, 50, 0.02, 0.0)
+    with pytest.raises(BrdfdbError, match="unknown noise model 'gaussian'; choose one of auto, additive"):
+        fit(m, model, FitOptions(noise="gaussian"))
+
+
+def test_fit_command_takes_the_noise_option(tmp_path, capsys) -> None:
+    import json
+
+    from brdfdb.cli.main import main
+    from brdfdb.store import Store
+
+    _, m = _noisy(25, 200, 0.0, 0.05, key="lambert1760:default")
+    path = tmp_path / "s.sqlite"
+    with Store(path) as store:
+        store.ingest(m)
+    assert main(["fit", m.name, "--models", "lambert", "--noise", "mixed", "--store", str(path)]) == 0
+    capsys.readouterr()
+    assert main(["fits", m.name, "--json", "--store", str(path)]) == 0
+    (rec,) = json.loads(capsys.readouterr().out)
+    assert rec["mcmc"]["noise"]["model"] == "mixed"
+    assert main(["fit", m.name, "--noise", "poisson", "--store", str(path)]) != 0
