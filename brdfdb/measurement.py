@@ -82,8 +82,10 @@ class Measurement:
     """Goniometric samples: N direction pairs by C channels.
 
     ``angles`` is (N, 4) float64 [theta_i, phi_i, theta_o, phi_o] in radians (DESIGN.md frame);
-    ``values`` is (N, C) BRDF in sr^-1; ``valid`` is (N, C) bool. Invalid entries (negative,
-    NaN, flagged by the source) hold 0 in ``values`` and are never used by a fit.
+    ``values`` is (N, C) BRDF in sr^-1; ``valid`` is (N, C) bool. Invalid entries (NaN, flagged
+    by the source, negative where the format means "no data") hold 0 in ``values`` and are never
+    used by a fit. Negative values that are data (RGL's out-of-gamut RGB) stay valid; the fit
+    metrics decide whether they can use them (:mod:`brdfdb.fit.metrics`).
     ``grid`` is ``scattered`` for free samples, or the name of a regular grid (``merl``,
     ``native``) whose samples carry solid-angle ``weights``.
     """

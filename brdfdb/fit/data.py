@@ -236,6 +236,14 @@ def prepare_data(m: Measurement, bands: str | None = None, max_theta_deg: float 
                    max_theta_deg=max_theta_deg)
 
 
+def check_usable(data: FitData, metric: Metric) -> None:
+    """A one-line error when the metric can use none of the valid values (all negative)."""
+    ok = metric.usable(data.y)
+    if ok is not None and np.any(data.valid) and not np.any(data.valid & ok):
+        raise BrdfdbError(f"{data.name}: every valid value is negative; the {metric.name} metric needs "
+                          "non-negative values (use --metric l2 or rel)")
+
+
 # -- Warnings raised here -----------------------------------------------------------------------
 # Plain strings for now, kept in this one place so that they convert easily to the typed
 # FitWarning(code, params, text) of brdfdb.fit.warnings.

@@ -8,7 +8,13 @@ from dataclasses import dataclass
 import nlopt
 import numpy as np
 
-from brdfdb.fit.data import DEFAULT_MAX_THETA_DEG, FitData, negative_value_warnings, prepare_data
+from brdfdb.fit.data import (
+    DEFAULT_MAX_THETA_DEG,
+    FitData,
+    check_usable,
+    negative_value_warnings,
+    prepare_data,
+)
 from brdfdb.fit.diagnostics import bound_warnings, conditioning, data_warnings
 from brdfdb.fit.likelihood import DEFAULT_NOISE, check_noise
 from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, Metric, get_metric
@@ -73,6 +79,7 @@ def fit(measurement: Measurement | FitData, model: Model | str,
     data = measurement if isinstance(measurement, FitData) else prepare_data(
         measurement, opts.bands, opts.max_theta_deg, opts.weighting)
     prepare_s = time.perf_counter() - t_prep
+    check_usable(data, metric)
     with single_threaded_blas():
         result = _fit(data, model, metric, spec, opts)
     result.prepare_s = prepare_s

@@ -144,3 +144,13 @@ def test_fit_record_counts_and_warns_about_negative_values(metric: str, left_out
     cos = np.cos(np.radians([10.0, 30.0, 40.0]))
     logs = np.log1p(kd / np.pi * cos) - np.log1p(cos)
     assert r.errors["log"] == pytest.approx(np.sqrt(np.mean(logs**2)), rel=1e-9)
+
+
+def test_a_metric_that_can_use_no_value_is_a_user_error() -> None:
+    from brdfdb.fit import FitOptions, fit
+
+    m = _measurement([10.0, 20.0])
+    m.values[:] = -0.1
+    with pytest.raises(BrdfdbError, match="every valid value is negative; the cbrt metric"):
+        fit(m, "lambert1760:default", FitOptions(metric="cbrt", uncertainty=False))
+    assert fit(m, "lambert1760:default", FitOptions(uncertainty=False)).params["kd"] == [0.0]

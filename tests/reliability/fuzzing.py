@@ -346,7 +346,9 @@ def check_measurement(m: Measurement) -> None:
     theta = m.angles[:, [0, 2]]
     assert np.all((theta >= 0) & (theta <= theta_max + 1e-9)), "theta out of range"
     assert np.all(np.isfinite(m.values)), "non-finite value stored"
-    assert np.all(m.values >= 0), "negative value stored"
+    # RGL's RGB tables go below 0 out of gamut and are kept as the file has them (as Mitsuba
+    # reads them); every other format's negatives are invalid entries.
+    assert m.source.format == "rgl" or np.all(m.values >= 0), "negative value stored"
     assert not np.any(m.values[~m.valid]), "masked entry is not 0"
     if m.weights is not None:
         assert m.weights.shape == (n,) and np.all(np.isfinite(m.weights)) and np.all(m.weights >= 0)
