@@ -5,7 +5,8 @@ weights (a synthetic Cook-Torrance MERL material if the file is missing). Figure
 ``REPEATS`` runs, the machine is shared): wall time of each model's fit (no
 uncertainty) and of the four together; a baseline ``scipy.optimize.least_squares`` fit of
 Cook-Torrance (numerical Jacobian, every parameter, all samples, same metric) for the speed-up
-at equal or lower error; fit time against sample count; emcee time and effective samples.
+at equal or lower error; fit time against sample count; emcee time against its limit (what
+stopped the chain), effective samples and the noise model, a GGX conductor included.
 
 The fitter runs its BLAS single-threaded (:mod:`brdfdb.fit.threads`). The baseline runs as a
 typical user would run it, with numpy's default BLAS threads; it is also timed single-threaded,
@@ -31,6 +32,8 @@ from brdfdb.models import get_model
 
 MODELS = ("lambert1760:default", "phong1975:classic", "blinn1977:classic",
           "cook_torrance1982:beckmann_schlick")
+#: An exact-likelihood model (more shape parameters than emulated): its chain shows the time limit.
+CONDUCTOR = "walter2007:ggx_conductor"
 RGL_FILE = Path("/work/shared/data/rgl_epfl/colodur_napoli_4f_rgb.bsdf")
 REPEATS = 3
 TRUTH = {"kd": [0.2, 0.1, 0.05], "ks": [0.3, 0.3, 0.3], "m": 0.08, "F0": [0.04, 0.04, 0.04]}
@@ -99,11 +102,14 @@ def main() -> None:
         sub = data.take(idx)
         rs = fit(sub, MODELS[-1], FitOptions(uncertainty=False))
         print(f"  growth: {n:8d} pairs  Cook-Torrance fit {rs.wall_time_s:6.2f} s, error {rs.error:.6g}")
-    for key in MODELS:
+    for key in (*MODELS, CONDUCTOR):
         r = fit(data, key, FitOptions(uncertainty=True))
         mc = r.mcmc or {}
-        print(f"  emcee {key:30s} {r.uncertainty_time_s:6.2f} s  ESS min {mc.get('ess_min', 0):7.0f}  "
-              f"tau {mc.get('tau_max', 0):5.2f}  converged {mc.get('converged')}  ({mc.get('likelihood')})")
+        noise = (mc.get("noise") or {}).get("model")
+        print(f"  emcee {key:30s} {r.uncertainty_time_s:6.2f} s of {mc.get('max_time_s', 0):g} s "
+              f"(stopped by {mc.get('stopped_by')}, {mc.get('steps', 0)} steps)  "
+              f"ESS min {mc.get('ess_min', 0):7.0f}  tau {mc.get('tau_max', 0):5.2f}  "
+              f"converged {mc.get('converged')}  noise {noise}  ({mc.get('likelihood')})")
 
 
 if __name__ == "__main__":
