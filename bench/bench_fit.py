@@ -34,6 +34,8 @@ MODELS = ("lambert1760:default", "phong1975:classic", "blinn1977:classic",
           "cook_torrance1982:beckmann_schlick")
 #: An exact-likelihood model (more shape parameters than emulated): its chain shows the time limit.
 CONDUCTOR = "walter2007:ggx_conductor"
+#: Pairs of the conductor's data (a random subset: its search on all pairs would dominate the bench).
+CONDUCTOR_PAIRS = 20_000
 RGL_FILE = Path("/work/shared/data/rgl_epfl/colodur_napoli_4f_rgb.bsdf")
 REPEATS = 3
 TRUTH = {"kd": [0.2, 0.1, 0.05], "ks": [0.3, 0.3, 0.3], "m": 0.08, "F0": [0.04, 0.04, 0.04]}
@@ -102,8 +104,9 @@ def main() -> None:
         sub = data.take(idx)
         rs = fit(sub, MODELS[-1], FitOptions(uncertainty=False))
         print(f"  growth: {n:8d} pairs  Cook-Torrance fit {rs.wall_time_s:6.2f} s, error {rs.error:.6g}")
+    small = data.take(np.sort(rng.choice(data.n, size=CONDUCTOR_PAIRS, replace=False)))
     for key in (*MODELS, CONDUCTOR):
-        r = fit(data, key, FitOptions(uncertainty=True))
+        r = fit(small if key == CONDUCTOR else data, key, FitOptions(uncertainty=True))
         mc = r.mcmc or {}
         noise = (mc.get("noise") or {}).get("model")
         print(f"  emcee {key:30s} {r.uncertainty_time_s:6.2f} s of {mc.get('max_time_s', 0):g} s "
