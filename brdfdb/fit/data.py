@@ -256,8 +256,8 @@ def negative_value_warnings(data: FitData, metric: Metric) -> list[str]:
     total = int(np.count_nonzero(data.valid))
     share = f"{neg:,} of {total:,} valid values ({100.0 * neg / max(total, 1):.1f}%) are negative"
     if metric.nonnegative:
-        return [f"{share} (e.g. out-of-gamut RGB): the {metric.name} metric cannot use them, so this "
+        return [f"{share} (out-of-gamut colour, or noise around 0): the {metric.name} metric cannot use them, so this "
                 f"fit and its {metric.name} error leave them out; fit with --metric l2 or rel to use them"]
-    return [f"{share} (e.g. out-of-gamut RGB): this {metric.name} fit uses them as they are; the log "
+    return [f"{share} (out-of-gamut colour, or noise around 0): this {metric.name} fit uses them as they are; the log "
             "and cbrt errors leave them out"]
 
