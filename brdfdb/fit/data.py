@@ -254,10 +254,10 @@ def negative_value_warnings(data: FitData, metric: Metric) -> list[str]:
     if not neg:
         return []
     total = int(np.count_nonzero(data.valid))
-    share = f"{neg:,} of {total:,} valid values ({100.0 * neg / max(total, 1):.1f}%) are negative"
+    share = (f"{neg:,} of {total:,} valid values ({100.0 * neg / max(total, 1):.1f}%) are negative "
+             "(out-of-gamut colour, or noise around 0)")
     if metric.nonnegative:
-        return [f"{share} (out-of-gamut colour, or noise around 0): the {metric.name} metric cannot use them, so this "
-                f"fit and its {metric.name} error leave them out; fit with --metric l2 or rel to use them"]
-    return [f"{share} (out-of-gamut colour, or noise around 0): this {metric.name} fit uses them as they are; the log "
-            "and cbrt errors leave them out"]
+        return [f"{share}: the {metric.name} metric cannot use them, so this fit and its {metric.name} "
+                "error leave them out; fit with --metric l2 or rel to use them"]
+    return [f"{share}: this {metric.name} fit uses them as they are; the log and cbrt errors leave them out"]
 
