@@ -207,8 +207,9 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     steps with the Laplace proposal, then (proposal re-centred and re-scaled on that chain,
     :func:`_adapted`) the kept chain, grown until it is ``TAU_MULTIPLE`` tau long with
     ``MIN_ESS`` effective samples per parameter, or ``max_steps`` / ``max_time_s`` is reached.
-    ``clock`` is read before every step (:func:`_advance`): the time limit is overshot by at
-    most one step plus the final autocorrelation estimate and summary.
+    ``clock`` is read after every step (:func:`_advance`): the time limit is overshot by at
+    most one step plus the final autocorrelation estimate and summary. ``mcmc.stopped_by`` says
+    which ended the chain: ``long enough``, ``time limit`` or ``step limit``.
     """
     t0 = clock()
     deadline = t0 + max_time_s
@@ -250,14 +251,14 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
             continue
         chain = sampler.get_chain()
         burn, tau, stuck = _burn_and_tau(chain, tau)
-        if over or _long_enough(chain, burn, tau, nw):
+        enough = _long_enough(chain, burn, tau, nw)
+        if over or enough:
             break
-    stopped = ("time limit" if out_of_time else "step limit" if done_steps + sampler.iteration >= limit
-               else "converged")
+    stopped = "long enough" if enough else "time limit" if out_of_time else "step limit"
     _summarise(problem, result, post, sampler, burn, tau, stuck, how, clock() - t0, done_steps)
     _noise_summary(result, noise_model, post, sampler, burn)
     result.mcmc.update({"stopped_by": stopped, "max_time_s": max_time_s, "max_steps": limit})
-    if out_of_time:
+    if stopped == "time limit":
         result.warnings.append(f"MCMC stopped by its {max_time_s:g} s time limit after "
                                f"{done_steps + sampler.iteration} steps: intervals may be too short a "
                                "sample to trust (see the chain-length warning)")

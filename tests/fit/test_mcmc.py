@@ -117,4 +117,5 @@ def test_time_limit_is_checked_after_every_step() -> None:
 
 def test_step_limit_and_convergence_are_told_apart_from_the_time_limit() -> None:
     assert _posterior_run(1e9, TickClock(0.01), max_steps=60).mcmc["stopped_by"] == "step limit"
-    assert _posterior_run(1e9, TickClock(0.01)).mcmc["stopped_by"] == "converged"
+    done = _posterior_run(1e9, TickClock(0.01)).mcmc
+    assert done["stopped_by"] == "long enough" and done["converged"]
