@@ -37,6 +37,8 @@ the box, more shape parameters, a failed check, or a non-quadratic metric use ex
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -262,8 +264,13 @@ class Posterior:
         return out
 
     def build_emulator(self, center: FloatArray, sd: FloatArray, rng: np.random.Generator,
-                       sigma: float) -> str:
-        """Try to emulate the Gram sums around ``center`` (search coords); returns a description."""
+                       sigma: float, budget_s: float = np.inf,
+                       clock: Callable[[], float] = time.perf_counter) -> str:
+        """Try to emulate the Gram sums around ``center`` (search coords); returns a description.
+
+        A node count whose exact Gram sums (timed by one of them on ``clock``) would take more
+        than ``budget_s`` is not tried: the sampler's time limit covers the emulator too.
+        """
         if not self.problem.metric.quadratic:
             return "exact (non-quadratic metric)"
         d = self.searched.size
@@ -278,7 +285,16 @@ class Posterior:
         c, half = center[self.searched], BOX_SIGMAS * sd[self.searched]
         a = np.maximum(c - half, self.lo[self.searched])
         b = np.minimum(c + half, self.hi[self.searched])
+        t = clock()
+        self.gram_exact(self.x_template)
+        one = clock() - t
+        spent = 0.0
         for nodes in NODE_SCHEDULE[d]:
+            cost = (nodes**d + CHECK_POINTS) * one
+            if spent + cost > budget_s:
+                self.emulator = None
+                return f"exact ({nodes}^{d} emulator nodes would take about {cost:.2g} s)"
+            spent += cost
             emu = ChebyshevEmulator.fit(self._gram_at_search, a, b, nodes)
             if emu is None:
                 return "exact (model not finite in the box)"

@@ -59,6 +59,8 @@ POLISH_EVALS_PER_PARAM = 60
 #: Share of the time limit that the polish under the noise weights may take (else it is skipped:
 #: the linear parameters are still re-solved, and the adaptation stage re-centres the proposal).
 NOISE_POLISH_SHARE = 0.2
+#: Share of the time limit that building the Gram-sum emulator may take (else: exact sums).
+EMULATOR_SHARE = 0.3
 #: Rounds of redrawing initial walkers whose log-probability is -inf.
 INIT_REDRAWS = 100
 
@@ -218,7 +220,8 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     mu = np.append(np.clip(problem.layout.to_search(x), post.lo, post.hi),
                    np.log10(max(problem.exact_error(x), 1e-300)))
     cov = laplace_covariance(problem, post, x)
-    how = post.build_emulator(mu[:-1], np.sqrt(np.diag(cov))[:-1], rng, 10.0 ** mu[-1])
+    how = post.build_emulator(mu[:-1], np.sqrt(np.diag(cov))[:-1], rng, 10.0 ** mu[-1],
+                              budget_s=EMULATOR_SHARE * max_time_s, clock=clock)
     nw = walkers or max(16, 4 * post.ndim)
     nw += nw % 2
     limit = max_steps or DEFAULT_MAX_STEPS

@@ -119,3 +119,25 @@ def test_step_limit_and_convergence_are_told_apart_from_the_time_limit() -> None
     assert _posterior_run(1e9, TickClock(0.01), max_steps=60).mcmc["stopped_by"] == "step limit"
     done = _posterior_run(1e9, TickClock(0.01)).mcmc
     assert done["stopped_by"] == "long enough" and done["converged"]
+
+
+def test_emulator_is_not_built_past_its_share_of_the_time_limit() -> None:
+    from brdfdb.fit.likelihood import Posterior
+
+    model = get_model("blinn1977:classic")
+    rng = np.random.default_rng(9)
+    wi, wo = random_directions(120, rng)
+    m = synthetic_measurement(model, {"kd": [0.3], "ks": [2.0], "n": 100.0}, wi, wo, 0.02, rng,
+                              channels=Channels(names=("v",)))
+    r = fit(m, model, FitOptions(uncertainty=False))
+    problem = Problem(model, prepare_data(m), get_metric("l2"))
+    x = np.array([e.value for e in r.estimates])
+    sd = np.full(len(x), 0.01)
+    # one Gram evaluation costs one tick (0.01 s) of the driven clock: 9 nodes + 8 checks = 0.17 s
+    post = Posterior(problem, x)
+    assert post.build_emulator(problem.layout.to_search(x), sd, rng, 0.02, budget_s=0.1,
+                               clock=TickClock(0.01)).startswith("exact (9^1 emulator nodes would take")
+    assert post.emulator is None
+    post = Posterior(problem, x)
+    assert post.build_emulator(problem.layout.to_search(x), sd, rng, 0.02, budget_s=1.0,
+                               clock=TickClock(0.01)).startswith("Chebyshev-emulated")
