@@ -225,6 +225,13 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     nw = walkers or max(16, 4 * post.ndim)
     nw += nw % 2
     limit = max_steps or DEFAULT_MAX_STEPS
+    t = clock()
+    post(mu[None])
+    walker_s = clock() - t
+    if 2 * nw * walker_s > deadline - clock():  # the initial walkers and one step do not fit
+        _laplace_only(problem, result, post, mu, cov, how, noise_model, nw * walker_s, max_time_s,
+                      clock() - t0)
+        return
     state = _initial(mu, cov, post, nw, rng, clock, deadline)
     adapt = min(ADAPT_STEPS, limit // 4)
     done_steps = 0
@@ -259,7 +266,7 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
             break
     stopped = "long enough" if enough else "time limit" if out_of_time else "step limit"
     _summarise(problem, result, post, sampler, burn, tau, stuck, how, clock() - t0, done_steps)
-    _noise_summary(result, noise_model, post, sampler, burn)
+    _noise_summary(result, noise_model, post, 10.0 ** sampler.get_chain(discard=burn)[..., -1].ravel())
     result.mcmc.update({"stopped_by": stopped, "max_time_s": max_time_s, "max_steps": limit})
     if stopped == "time limit":
         result.warnings.append(f"MCMC stopped by its {max_time_s:g} s time limit after "
@@ -317,14 +324,41 @@ def _noise_problem(problem: Problem, x: FloatArray, noise: str, rng: np.random.G
     return model, wp, x_w
 
 
-def _noise_summary(result: FitResult, noise: NoiseModel, post: Posterior, sampler: emcee.EnsembleSampler,
-                   burn: int) -> None:
+def _laplace_only(problem: Problem, result: FitResult, post: Posterior, mu: FloatArray, cov: FloatArray,
+                  how: str, noise: NoiseModel, step_s: float, max_time_s: float, seconds: float) -> None:
+    """Percentiles of the Laplace (normal) approximation, when not even one step fits the limit.
+
+    The approximation is the sampler's own start (:func:`laplace_covariance`), normal in the
+    search coordinates; percentiles map through the monotone coordinate change exactly.
+    """
+    from scipy.stats import norm
+
+    z = norm.ppf(np.array(PERCENTILES) / 100.0)
+    u = mu[None, :] + z[:, None] * np.sqrt(np.diag(cov))[None, :]
+    u[:, :-1] = np.clip(u[:, :-1], post.lo, post.hi)
+    pct = np.column_stack([post.natural(u), 10.0 ** u[:, -1]])
+    for i, est in enumerate(result.estimates):
+        est.percentiles = {f"{q:g}": float(pct[k, i]) for k, q in enumerate(PERCENTILES)}
+        est.tau = est.ess = None
+    result.mcmc = {"walkers": 0, "steps": 0, "kept_steps": 0, "converged": False, "likelihood": how,
+                   "method": "laplace", "exact_evaluations": post.n_exact, "time_s": seconds,
+                   "stopped_by": "time limit", "max_time_s": max_time_s,
+                   "step_s_estimate": step_s}
+    result.chain = None
+    result.uncertainty_time_s = seconds
+    _noise_summary(result, noise, post, pct[:, -1])
+    result.warnings.append(f"MCMC not run: one step of the chain would take about {step_s:.2g} s, more "
+                           f"than the {max_time_s:g} s time limit leaves; intervals are the Laplace "
+                           "(normal) approximation at the optimum, not sampled")
+
+
+def _noise_summary(result: FitResult, noise: NoiseModel, post: Posterior, s: FloatArray) -> None:
     """The noise model and the posterior percentiles of a and b in the mcmc summary.
 
-    The sampled sigma scales every entry's standard deviation by one factor (the ratio a / b is
-    held at its maximum-likelihood value): a and b are sigma times fixed constants.
+    ``s`` are draws (or percentiles) of the sampled sigma, which scales every entry's standard
+    deviation by one factor (the ratio a / b is held at its maximum-likelihood value): a and b
+    are sigma times fixed constants, so their percentiles are sigma's, scaled.
     """
-    s = 10.0 ** sampler.get_chain(discard=burn)[..., -1].ravel()
     rec = noise.summary()
     if noise.kind == "mixed":
         # sigma^2 = s^2 / K with K the weighted mean of the inverse-variance shape (likelihood.py)

@@ -141,3 +141,30 @@ def test_emulator_is_not_built_past_its_share_of_the_time_limit() -> None:
     post = Posterior(problem, x)
     assert post.build_emulator(problem.layout.to_search(x), sd, rng, 0.02, budget_s=1.0,
                                clock=TickClock(0.01)).startswith("Chebyshev-emulated")
+
+
+def test_no_time_for_one_step_gives_laplace_intervals_and_says_so() -> None:
+    """Under a clock where the walkers and a step cannot fit the limit the sampler does not start:
+    the intervals are the Laplace approximation's, which for Lambert (a linear model, a normal
+    posterior) agree with a sampled chain's (the reference) to a few percent of their width."""
+    model = get_model("lambert1760:default")
+    rng = np.random.default_rng(10)
+    wi, wo = random_directions(200, rng)
+    m = synthetic_measurement(model, {"kd": [0.3]}, wi, wo, 0.02, rng, channels=Channels(names=("v",)))
+    runs = []
+    for limit in (0.05, 1e9):
+        r = fit(m, model, FitOptions(seed=3, uncertainty=False))
+        problem = Problem(model, prepare_data(m), get_metric("l2"))
+        x = np.array([e.value for e in r.estimates])
+        sample_posterior(problem, r, x, np.random.default_rng(3), max_time_s=limit, noise="additive",
+                         clock=TickClock(0.01))
+        runs.append(r)
+    quick, full = runs
+    assert quick.mcmc["method"] == "laplace" and quick.mcmc["steps"] == 0 and quick.chain is None
+    assert any(w.startswith("MCMC not run: one step") for w in quick.warnings)
+    assert full.mcmc["converged"] and "method" not in full.mcmc
+    p, q = quick.estimates[0].percentiles, full.estimates[0].percentiles
+    width = q["97.5"] - q["2.5"]
+    for k in p:
+        assert abs(p[k] - q[k]) < 0.05 * width, (k, p, q)
+    assert quick.mcmc["noise"]["a_percentiles"]["16"] < quick.mcmc["noise"]["a"]
