@@ -11,11 +11,14 @@ metric's residuals). Two emcee moves are mixed:
 * the affine-invariant stretch move (Goodman & Weare, CAMCoS 5(1), 2010) with weight
   ``STRETCH_SHARE``, which keeps the chain moving where the Laplace picture is wrong.
 
-The chain grows in chunks until it is at least ``TAU_MULTIPLE`` integrated autocorrelation times
-long after burn-in (emcee's guidance, ``emcee.autocorr.integrated_time``), or until
+The chain grows until it is at least ``TAU_MULTIPLE`` integrated autocorrelation times long
+after burn-in (emcee's guidance, ``emcee.autocorr.integrated_time``), or until
 ``max_steps``/``max_time_s``; a shorter chain is reported and the result says so in its
-warnings. Reported per parameter: the 2.5/16/50/84/97.5 percentiles, tau and the effective
-sample size (walkers x kept steps / tau).
+warnings. The time limit covers everything here and is read after every step; the emulator and
+the noise polish are skipped when they would take more than their share of it, and when not even
+the walkers and one step fit, the intervals are the Laplace approximation's (said so). Reported
+per parameter: the 2.5/16/50/84/97.5 percentiles, tau and the effective sample size (walkers x
+kept steps / tau); and the noise model with its a and b (:func:`brdfdb.fit.likelihood.fit_noise`).
 """
 
 from __future__ import annotations
