@@ -64,6 +64,10 @@ POLISH_EVALS_PER_PARAM = 60
 NOISE_POLISH_SHARE = 0.2
 #: Share of the time limit that building the Gram-sum emulator may take (else: exact sums).
 EMULATOR_SHARE = 0.3
+#: Steps (after the initial walkers) that must fit the time left, timed by one walker, for a
+#: chain to run at all: a shorter chain is no sample (most walkers never move), so the intervals
+#: are then the Laplace approximation's.
+MIN_CHAIN_STEPS = 2 * BURN_MIN
 #: Rounds of redrawing initial walkers whose log-probability is -inf.
 INIT_REDRAWS = 100
 
@@ -231,7 +235,7 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     t = clock()
     post(mu[None])
     walker_s = clock() - t
-    if 2 * nw * walker_s > deadline - clock():  # the initial walkers and one step do not fit
+    if (1 + MIN_CHAIN_STEPS) * nw * walker_s > deadline - clock():  # walkers and a short chain
         _laplace_only(problem, result, post, mu, cov, how, noise_model, nw * walker_s, max_time_s,
                       clock() - t0)
         return
@@ -350,9 +354,9 @@ def _laplace_only(problem: Problem, result: FitResult, post: Posterior, mu: Floa
     result.chain = None
     result.uncertainty_time_s = seconds
     _noise_summary(result, noise, post, pct[:, -1])
-    result.warnings.append(f"MCMC not run: one step of the chain would take about {step_s:.2g} s, more "
-                           f"than the {max_time_s:g} s time limit leaves; intervals are the Laplace "
-                           "(normal) approximation at the optimum, not sampled")
+    result.warnings.append(f"MCMC not run: one step of the chain would take about {step_s:.2g} s, too "
+                           f"long for {MIN_CHAIN_STEPS} steps in the {max_time_s:g} s time limit; intervals "
+                           "are the Laplace (normal) approximation at the optimum, not sampled")
 
 
 def _noise_summary(result: FitResult, noise: NoiseModel, post: Posterior, s: FloatArray) -> None:

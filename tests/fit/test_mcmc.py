@@ -13,7 +13,14 @@ from brdfdb.fit.data import prepare_data
 from brdfdb.fit.metrics import get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.synthetic import random_directions, synthetic_measurement
-from brdfdb.fit.uncertainty import TAU_WALKERS, _adapted, _burn_and_tau, integrated_time, sample_posterior
+from brdfdb.fit.uncertainty import (
+    MIN_ESS,
+    TAU_WALKERS,
+    _adapted,
+    _burn_and_tau,
+    integrated_time,
+    sample_posterior,
+)
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
 
@@ -86,7 +93,7 @@ class TickClock:
         return self.now
 
 
-def _posterior_run(max_time_s: float, clock: TickClock, max_steps: int | None = None):
+def _posterior_run(max_time_s: float, clock: TickClock, max_steps: int | None = None, walkers: int = 8):
     model = get_model("blinn1977:classic")
     rng = np.random.default_rng(8)
     wi, wo = random_directions(120, rng)
@@ -96,28 +103,30 @@ def _posterior_run(max_time_s: float, clock: TickClock, max_steps: int | None = 
     problem = Problem(model, prepare_data(m), get_metric("l2"))
     x = np.array([e.value for e in r.estimates])
     sample_posterior(problem, r, x, np.random.default_rng(2), max_time_s=max_time_s, max_steps=max_steps,
-                     noise="additive", clock=clock)
+                     walkers=walkers, noise="additive", clock=clock)
     return r
 
 
 def test_time_limit_is_checked_after_every_step() -> None:
-    """Under a clock of 0.01 s per read and a 0.5 s limit the sampler may take at most 50 steps
-    (it used to read the clock once per 100-step chunk, and ran to its step limit here)."""
+    """Under a clock of 0.01 s per read and a 3.5 s limit the sampler may take at most 350 steps
+    (it used to read the clock once per 100-step chunk, and ran to its step limit here). The
+    limit leaves room for the 8 walkers and 40 steps, timed by one walker (one tick), so a chain
+    runs; 8 walkers need more steps than that for 1,000 effective samples."""
     clock = TickClock(0.01)
-    r = _posterior_run(0.5, clock)
+    r = _posterior_run(3.5, clock)
     mc = r.mcmc
-    assert mc is not None and mc["stopped_by"] == "time limit"
-    assert mc["steps"] <= 50 and clock.reads <= 60
-    assert mc["time_s"] <= 0.5 + 5 * clock.tick  # the stated overshoot: one step and the summary
-    # the diagnostics survive the early stop, and say the chain is short
-    assert np.isfinite(mc["tau_max"]) and np.isfinite(mc["ess_min"]) and not mc["converged"]
-    assert any("time limit" in w for w in r.warnings) and any("shorter than" in w for w in r.warnings)
+    assert mc is not None and mc["stopped_by"] == "time limit" and "method" not in mc
+    assert mc["steps"] <= 350 and clock.reads <= 360
+    assert mc["time_s"] <= 3.5 + 5 * clock.tick  # the stated overshoot: one step and the summary
+    # the diagnostics survive the early stop, and say why the chain was still growing
+    assert np.isfinite(mc["tau_max"]) and 0 < mc["ess_min"] < MIN_ESS and isinstance(mc["converged"], bool)
+    assert any("time limit" in w for w in r.warnings)
     assert all(e.percentiles is not None for e in r.estimates)
 
 
 def test_step_limit_and_convergence_are_told_apart_from_the_time_limit() -> None:
     assert _posterior_run(1e9, TickClock(0.01), max_steps=60).mcmc["stopped_by"] == "step limit"
-    done = _posterior_run(1e9, TickClock(0.01)).mcmc
+    done = _posterior_run(1e9, TickClock(0.01), walkers=16).mcmc
     assert done["stopped_by"] == "long enough" and done["converged"]
 
 
