@@ -20,6 +20,7 @@ from typing import Any
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.fitter import FitOptions, fit
+from brdfdb.fit.likelihood import DEFAULT_NOISE
 from brdfdb.fit.result import FitResult
 from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, select_model
 
@@ -109,6 +110,7 @@ def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
 def _record(r: FitResult, options: FitOptions) -> dict[str, Any]:
     rec = r.to_record()
     rec["bands_option"] = options.bands
+    rec["noise_option"] = options.noise
     return rec
 
 
@@ -148,7 +150,9 @@ def plan(store_path: str, names: list[str], models: list[str], options: FitOptio
 
 
 def _same_run(record: dict[str, Any], options: FitOptions) -> bool:
-    return record.get("metric") == options.metric and record.get("bands_option") == options.bands
+    # another --noise is another posterior (records from before the option count as the default)
+    return (record.get("metric") == options.metric and record.get("bands_option") == options.bands
+            and record.get("noise_option", DEFAULT_NOISE) == options.noise)
 
 
 def run_batch(store_path: str | Path, names: list[str], models: list[str], options: FitOptions,

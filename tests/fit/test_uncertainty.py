@@ -181,4 +181,10 @@ def test_fit_command_takes_the_noise_option(tmp_path, capsys) -> None:
     assert main(["fits", m.name, "--json", "--store", str(path)]) == 0
     (rec,) = json.loads(capsys.readouterr().out)
     assert rec["mcmc"]["noise"]["model"] == "mixed"
+    # another noise model is another run, not "fitted already"
+    assert main(["fit", m.name, "--models", "lambert", "--noise", "additive", "--store", str(path)]) == 0
+    assert "fitted already" not in capsys.readouterr().out
+    assert main(["fits", m.name, "--json", "--store", str(path)]) == 0
+    (rec,) = json.loads(capsys.readouterr().out)
+    assert rec["mcmc"]["noise"]["model"] == "additive"
     assert main(["fit", m.name, "--noise", "poisson", "--store", str(path)]) != 0
