@@ -64,7 +64,7 @@ POLISH_EVALS_PER_PARAM = 60
 NOISE_POLISH_SHARE = 0.2
 #: Share of the time limit that building the Gram-sum emulator may take (else: exact sums).
 EMULATOR_SHARE = 0.3
-#: Steps (after the initial walkers) that must fit the time left, timed by one walker, for a
+#: Steps (after the initial walkers) that must fit the time left, timed by one call, for a
 #: chain to run at all: a shorter chain is no sample (most walkers never move), so the intervals
 #: are then the Laplace approximation's.
 MIN_CHAIN_STEPS = 2 * BURN_MIN
@@ -234,10 +234,11 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     limit = max_steps or DEFAULT_MAX_STEPS
     t = clock()
     post(mu[None])
-    walker_s = clock() - t
-    if (1 + MIN_CHAIN_STEPS) * nw * walker_s > deadline - clock():  # walkers and a short chain
-        _laplace_only(problem, result, post, mu, cov, how, noise_model, nw * walker_s, max_time_s,
-                      clock() - t0)
+    # an emulated (or closed-form) likelihood evaluates all walkers in one vectorised call; an
+    # exact one costs a model evaluation per walker
+    step_s = (clock() - t) * (1 if post.emulator is not None else nw)
+    if (1 + MIN_CHAIN_STEPS) * step_s > deadline - clock():  # the walkers and a short chain
+        _laplace_only(problem, result, post, mu, cov, how, noise_model, step_s, max_time_s, clock() - t0)
         return
     state = _initial(mu, cov, post, nw, rng, clock, deadline)
     adapt = min(ADAPT_STEPS, limit // 4)
