@@ -31,6 +31,20 @@ def _colour():
     return colour
 
 
+#: Fewest bands that a spectrum needs to be turned into a colour: colour-science interpolates
+#: between bands, and one or two bands say nothing about the rest of the visible range.
+MIN_COLOUR_BANDS = 3
+
+
+def require_colour(wavelengths_nm: tuple[float, ...]) -> None:
+    """Raise the user's error when bands at these wavelengths are too few to make a colour."""
+    if len(wavelengths_nm) < MIN_COLOUR_BANDS:
+        bands = ", ".join(f"{w:g}" for w in wavelengths_nm)
+        raise BrdfdbError(f"{len(wavelengths_nm)} spectral band(s) ({bands} nm) are too few to make a "
+                          f"colour (at least {MIN_COLOUR_BANDS} are needed); fit the bands themselves "
+                          "with --bands all")
+
+
 @lru_cache(maxsize=32)
 def spectral_to_rgb_matrix(wavelengths_nm: tuple[float, ...], illuminant: str = DEFAULT_ILLUMINANT,
                            space: str = DEFAULT_SPACE) -> FloatArray:
@@ -39,6 +53,7 @@ def spectral_to_rgb_matrix(wavelengths_nm: tuple[float, ...], illuminant: str = 
     A spectrally flat BRDF of value v maps to rgb = (v, v, v) when the illuminant is the
     space's white (the tristimulus normalisation k makes the illuminant's Y equal 1).
     """
+    require_colour(wavelengths_nm)
     colour = _colour()
     if illuminant not in colour.SDS_ILLUMINANTS:
         raise BrdfdbError(f"unknown illuminant {illuminant!r}; e.g. D65, D50, A, E")
@@ -71,7 +86,10 @@ def to_rgb(m: Measurement, illuminant: str = DEFAULT_ILLUMINANT, space: str = DE
         return m
     if m.channels.wavelengths_nm is None:
         raise BrdfdbError(f"{m.name}: channels {m.channels.describe()} are neither RGB nor spectral")
-    matrix = spectral_to_rgb_matrix(m.channels.wavelengths_nm, illuminant, space)
+    try:
+        matrix = spectral_to_rgb_matrix(m.channels.wavelengths_nm, illuminant, space)
+    except BrdfdbError as exc:
+        raise BrdfdbError(f"{m.name}: {exc}") from None
     valid = np.repeat(m.valid.all(axis=1, keepdims=True), 3, axis=1)
     values = np.where(valid, m.values @ matrix, 0.0)
     meta = dict(m.metadata, **{"brdfdb.rgb_from_spectral": f"{OBSERVER}, illuminant {illuminant}, {space}"})

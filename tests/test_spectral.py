@@ -49,3 +49,23 @@ def test_unknown_illuminant_or_space():
         spectral_to_rgb_matrix(WAVELENGTHS, "D99")
     with pytest.raises(BrdfdbError, match="working space"):
         spectral_to_rgb_matrix(WAVELENGTHS, "D65", "NoSuchRGB")
+
+
+@pytest.mark.parametrize("bands", [(550.0,), (450.0, 650.0)])
+def test_too_few_bands_for_a_colour_is_a_user_error(bands, tmp_path, capsys):
+    """One or two bands have no colour: a one-line error naming the measurement and the way out
+    (before: an IndexError traceback from inside colour-science)."""
+    from brdfdb.cli.main import main
+    from brdfdb.store import Store
+
+    m = make_measurement(n=40, channels=Channels.spectral(bands), name="few_bands")
+    with pytest.raises(BrdfdbError, match=r"few_bands: .*too few to make a colour.*--bands all"):
+        to_rgb(m)
+    path = tmp_path / "s.sqlite"
+    with Store(path) as store:
+        store.ingest(m)
+    assert main(["fit", "few_bands", "--models", "lambert", "--no-uncertainty", "--store", str(path)]) != 0
+    err = capsys.readouterr().err
+    assert "too few to make a colour" in err and "Traceback" not in err
+    assert main(["fit", "few_bands", "--models", "lambert", "--no-uncertainty", "--bands", "all",
+                 "--store", str(path)]) == 0

@@ -22,6 +22,7 @@ from typing import Any
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.fitter import FitOptions, fit
+from brdfdb.fit.likelihood import DEFAULT_NOISE
 from brdfdb.fit.result import FitResult
 from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, annotate, select_model
 
@@ -86,6 +87,20 @@ def check_options(store_path: str, names: list[str], options: FitOptions, jobs: 
                 store.summary(name)  # raises "no measurement named ...", with suggestions
             if options.bands is not None:
                 _check_bands(name, summaries[name], options.bands)
+            else:
+                _check_colour(name, summaries[name])
+
+
+def _check_colour(name: str, summary: dict[str, Any]) -> None:
+    """Without --bands a spectral measurement is fitted in colour: it needs bands enough for one."""
+    from brdfdb.spectral import require_colour
+
+    if summary["wavelengths_nm"] is None:
+        return
+    try:
+        require_colour(tuple(json.loads(summary["wavelengths_nm"])))
+    except BrdfdbError as exc:
+        raise BrdfdbError(f"{name}: {exc}") from None
 
 
 def _check_bands(name: str, summary: dict[str, Any], bands: str) -> None:
@@ -167,6 +182,7 @@ def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
 def _record(r: FitResult, options: FitOptions) -> dict[str, Any]:
     rec = r.to_record()
     rec["bands_option"] = options.bands
+    rec["noise_option"] = options.noise
     return rec
 
 
@@ -206,7 +222,9 @@ def plan(store_path: str, names: list[str], models: list[str], options: FitOptio
 
 
 def _same_run(record: dict[str, Any], options: FitOptions) -> bool:
-    return record.get("metric") == options.metric and record.get("bands_option") == options.bands
+    # another --noise is another posterior (records from before the option count as the default)
+    return (record.get("metric") == options.metric and record.get("bands_option") == options.bands
+            and record.get("noise_option", DEFAULT_NOISE) == options.noise)
 
 
 def run_batch(store_path: str | Path, names: list[str], models: list[str], options: FitOptions,

@@ -8,8 +8,15 @@ from dataclasses import dataclass
 import nlopt
 import numpy as np
 
-from brdfdb.fit.data import DEFAULT_MAX_THETA_DEG, FitData, prepare_data
+from brdfdb.fit.data import (
+    DEFAULT_MAX_THETA_DEG,
+    FitData,
+    check_usable,
+    negative_value_warnings,
+    prepare_data,
+)
 from brdfdb.fit.diagnostics import fit_checks, posterior_warnings
+from brdfdb.fit.likelihood import DEFAULT_NOISE, check_noise
 from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, Metric, get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.optimize import (
@@ -54,6 +61,8 @@ class FitOptions:
     linear_form: bool = True  # use the model's LinearForm (grouped, reparameterised) when it has one
     walkers: int | None = None  # emcee settings, None: defaults of brdfdb.fit.uncertainty
     max_steps: int | None = None
+    max_time_s: float | None = None  # the sampler's time limit per fit, None: its default
+    noise: str = DEFAULT_NOISE  # the posterior's noise model: auto, additive, mixed (fit.likelihood)
 
 
 def fit(measurement: Measurement | FitData, model: Model | str,
@@ -67,10 +76,12 @@ def fit(measurement: Measurement | FitData, model: Model | str,
     model = get_model(model) if isinstance(model, str) else model
     metric = get_metric(opts.metric)
     spec = parse_optimizer(opts.optimizer)
+    check_noise(opts.noise)
     t_prep = time.perf_counter()
     data = measurement if isinstance(measurement, FitData) else prepare_data(
         measurement, opts.bands, opts.max_theta_deg, opts.weighting)
     prepare_s = time.perf_counter() - t_prep
+    check_usable(data, metric)
     with single_threaded_blas():
         result = _fit(data, model, metric, spec, opts)
     result.prepare_s = prepare_s
@@ -91,6 +102,7 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
         stages.append(f"LN_BOBYQA all parameters under {metric.name}")
     errors = problem.all_errors(x, METRICS)
     cond, warnings = fit_checks(problem, _diagnostic_problem(problem, rng), x, errors[metric.name])
+    warnings += negative_value_warnings(data, metric)
     wall = time.perf_counter() - t0
     result = FitResult(
         material=data.name, model=model.key, metric=metric.name, optimizer=spec.label, seed=int(opts.seed),
@@ -100,12 +112,15 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
         n_angle_cut=data.n_angle_cut, weighting=data.weighting, max_theta_deg=data.max_theta_deg,
         stages=stages, hessian_condition=cond, warnings=warnings, trace=problem.trace_array(),
         ns_per_sample=eval_ns_per_sample(model, problem.layout.to_params(x), data),
+        n_negative=data.n_negative, n_metric_masked=data.n_unusable(metric),
     )
     if opts.uncertainty and problem.layout.size:
         from brdfdb.fit.uncertainty import sample_posterior
 
         try:
-            sample_posterior(problem, result, x, rng, walkers=opts.walkers, max_steps=opts.max_steps)
+            sample_posterior(problem, result, x, rng, walkers=opts.walkers, max_steps=opts.max_steps,
+                             noise=opts.noise,
+                             **({} if opts.max_time_s is None else {"max_time_s": opts.max_time_s}))
             result.warnings += posterior_warnings(problem, result.estimates)
         except (ValueError, np.linalg.LinAlgError) as exc:
             # e.g. a degenerate posterior (all-zero data): emcee refuses linearly dependent

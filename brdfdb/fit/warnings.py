@@ -111,12 +111,26 @@ KINDS: dict[str, WarningKind] = {k.code: k for k in (
        "these parameters.",
        "Read the best-fit values only; the posterior of {labels} is degenerate (often a parameter "
        "against a bound or with no effect; see the other warnings)."),
+    _K("negative-values",
+       "{n_negative} of {n_valid} valid data values ({share:.1%}) are negative (out-of-gamut colour "
+       "from a spectral-to-RGB conversion, or noise around 0). {use}",
+       "{advice}"),
+    _K("mcmc-time-limit",
+       "The uncertainty sampler stopped at its {max_time_s:g} s time limit after {steps} steps: the "
+       "chain may be too short a sample to trust (see the chain-length warning).",
+       "Rerun with a longer limit (brdfdb fit NAME --refit --mcmc-time 60), or fit fewer parameters "
+       "(--bands 550)."),
+    _K("mcmc-laplace",
+       "One step of the uncertainty sampler would take about {step_s:.2g} s, too long for "
+       "{min_steps} steps in the {max_time_s:g} s time limit: the intervals are the Laplace (normal) "
+       "approximation at the optimum, not sampled.",
+       "Treat the intervals as approximate, or rerun with a longer limit (brdfdb fit NAME --refit "
+       "--mcmc-time 600) or on a coarser grid (an RGL file: ingest it with --grid merl)."),
     _K("mcmc-short",
        "The uncertainty sampler's chain ({steps} steps) is shorter than {multiple:g} "
        "autocorrelation times (tau = {tau:.3g} steps): the intervals are approximate.",
-       "Treat the intervals as rough. The sampler stops at its step and time limits and the CLI has "
-       "no option to raise them; fewer parameters converge faster (--bands 550, or a simpler model "
-       "in --models)."),
+       "Treat the intervals as rough, or rerun with a longer chain (brdfdb fit NAME --refit "
+       "--mcmc-steps 20000 --mcmc-time 120); fewer parameters converge faster (--bands 550)."),
     _K("mcmc-low-acceptance",
        "The uncertainty sampler accepted only {acceptance:.0%} of its moves: the posterior is far "
        "from normal or badly scaled, and the intervals are rough.",
@@ -302,6 +316,36 @@ def undetermined(labels: list[str], values: list[float], lo: float, hi: float, s
 def unresolved(label: str, lo95: float, hi95: float, share: float) -> FitWarning:
     return FitWarning("unresolved", {"label": label, "lo95": lo95, "hi95": hi95, "share": share},
                       f"{label}: the 95% interval {lo95:.3g} to {hi95:.3g} covers {share:.0%} of its range")
+
+
+def negative_values(n_negative: int, n_valid: int, metric: str, masks_them: bool) -> FitWarning:
+    share = n_negative / max(n_valid, 1)
+    head = (f"{n_negative:,} of {n_valid:,} valid values ({100.0 * share:.1f}%) are negative "
+            "(out-of-gamut colour, or noise around 0)")
+    if masks_them:
+        use = (f"The {metric} metric cannot use them, so this fit and its {metric} error leave them out.")
+        advice = "Fit with --metric l2 or --metric rel to use every value."
+        text = (f"{head}: the {metric} metric cannot use them, so this fit and its {metric} error "
+                "leave them out; fit with --metric l2 or rel to use them")
+    else:
+        use = f"This {metric} fit uses them as they are; the log and cbrt errors leave them out."
+        advice = ""
+        text = f"{head}: this {metric} fit uses them as they are; the log and cbrt errors leave them out"
+    return FitWarning("negative-values", {"n_negative": n_negative, "n_valid": n_valid, "share": share,
+                                          "metric": metric, "use": use, "advice": advice}, text)
+
+
+def mcmc_time_limit(max_time_s: float, steps: int) -> FitWarning:
+    return FitWarning("mcmc-time-limit", {"max_time_s": max_time_s, "steps": steps},
+                      f"MCMC stopped by its {max_time_s:g} s time limit after {steps} steps: intervals "
+                      "may be too short a sample to trust (see the chain-length warning)")
+
+
+def mcmc_laplace(step_s: float, min_steps: int, max_time_s: float) -> FitWarning:
+    return FitWarning("mcmc-laplace", {"step_s": step_s, "min_steps": min_steps, "max_time_s": max_time_s},
+                      f"MCMC not run: one step of the chain would take about {step_s:.2g} s, too long "
+                      f"for {min_steps} steps in the {max_time_s:g} s time limit; intervals are the "
+                      "Laplace (normal) approximation at the optimum, not sampled")
 
 
 def mcmc_frozen(labels: list[str], still: int, walkers: int) -> FitWarning:
