@@ -6,6 +6,7 @@ model keeps one colour (its index in the page's fit list) across figures.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -14,6 +15,8 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import Formatter, MaxNLocator
 
 from brdfdb.geometry import from_half_diff, spherical_to_vector, to_half_diff
 from brdfdb.reports.data import FitView, Material, luminance
@@ -58,28 +61,38 @@ def _thin(n: int, limit: int, seed: int = 0) -> np.ndarray:
 
 
 def coverage(mat: Material, path: Path) -> None:
+    _save(coverage_figure(mat), path)
+
+
+def masked_samples(mat: Material) -> int:
+    """Samples with at least one channel masked (the store's count may be per channel value)."""
+    return int((~mat.measurement.valid.all(axis=1)).sum())
+
+
+def coverage_figure(mat: Material) -> Figure:
     """Measured directions: theta_o against relative azimuth (polar), coloured by theta_i."""
     a = np.degrees(mat.measurement.angles)
     keep = mat.measurement.valid.any(axis=1)
     idx = _thin(int(keep.sum()), MAX_SCATTER)
     a = a[keep][idx]
     dphi = np.mod(a[:, 3] - a[:, 1], 360.0)
-    fig = plt.figure(figsize=(7.2, 3.4))
+    fig = plt.figure(figsize=(7.2, 3.8))
     ax = fig.add_subplot(1, 2, 1, projection="polar")
     sc = ax.scatter(np.radians(dphi), a[:, 2], c=a[:, 0], s=4, cmap="plasma", vmin=0, vmax=90)
     ax.set_rlim(0, 90)
     ax.set_rticks([30, 60, 90])
-    ax.set_yticklabels(["30°", "60°", "90°"])
+    ax.set_yticklabels(["30°", "60°", ""])  # the rim is 90°; its label would sit on the angle's 90°
     ax.set_rlabel_position(112)  # between the angle labels, clear of the points
-    ax.set_title("θo (radius) against φo − φi (angle)")
+    ax.set_title("θo (radius) against φo − φi (angle)", pad=16)
     fig.colorbar(sc, ax=ax, pad=0.12, shrink=0.85, label="θi (degrees)")
     ax2 = fig.add_subplot(1, 2, 2)
     ax2.hist(np.degrees(mat.measurement.angles[:, 0]), bins=np.arange(0, 92, 2), color="#555")
     ax2.set_xlabel("θi (degrees)")
     ax2.set_ylabel("samples")
-    ax2.set_title(f"{mat.measurement.n_samples:,} samples, {mat.measurement.n_masked:,} masked values")
+    n, masked = mat.measurement.n_samples, masked_samples(mat)
+    ax2.set_title(f"{n:,} samples\n{masked:,} masked ({masked / max(n, 1):.0%})")
     fig.tight_layout()
-    _save(fig, path)
+    return fig
 
 
 def _cut_directions(ti_deg: float, perpendicular: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -113,25 +126,49 @@ def polar_cuts(mat: Material, log_path: Path, linear_path: Path) -> None:
 
     One figure is drawn and saved twice, with a log and a linear radial scale.
     """
+    fig = polar_figure(mat, log=True)
+    fig.savefig(log_path, format="png")
+    set_polar_scale(fig, log=False)
+    _save(fig, linear_path)
+
+
+#: Layout of the polar cuts (inches): width of a half-disc panel, its column origins, and the
+#: space above it (theta labels and title) and below it (radial tick labels).
+POLAR_W, POLAR_X0, POLAR_ABOVE, POLAR_BELOW = 3.4, (0.45, 4.7), 0.75, 0.3
+
+
+def polar_figure(mat: Material, log: bool = True) -> Figure:
+    """The polar cuts as a figure (radial scale log or linear; :func:`set_polar_scale` switches).
+
+    A polar axes with a 180° theta range keeps a square box and draws its half disc across the
+    middle of it, so each box is placed by hand: the box's empty quarters lie over the title and
+    the neighbouring rows, and the figure holds no empty half panels.
+    """
     inc = mat.incidence_deg
-    fig, axes = plt.subplots(len(inc), 2, figsize=(8.4, 3.0 * len(inc) + 1.0),
-                             subplot_kw={"projection": "polar"}, squeeze=False)
-    peaks = {}
-    for row, ti in enumerate(inc):
-        for col, perp in enumerate((False, True)):
-            peaks[row, col] = _polar_panel(axes[row, col], mat, ti, perp)
-    handles, labels = axes[0, 0].get_legend_handles_labels()
     rows = len(inc)
-    legend_in = 0.5 + 0.22 * -(-len(labels) // 3)  # inches below the panels for the legend
+    legend_in = 0.2 + 0.2 * -(-(2 + len(mat.fits)) // 3)  # inches below the panels for the legend
+    row_in = POLAR_ABOVE + POLAR_W / 2 + POLAR_BELOW
+    width, height = 8.4, rows * row_in + legend_in
+    fig = plt.figure(figsize=(width, height))
+    fig._brdfdb_polar = {"peaks": {}, "inc": inc, "axes": {}}
+    for row, ti in enumerate(inc):
+        y0 = height - (row + 1) * row_in + POLAR_BELOW  # bottom of the half disc, inches
+        for col, perp in enumerate((False, True)):
+            ax = fig.add_axes((POLAR_X0[col] / width, (y0 - POLAR_W / 4) / height, POLAR_W / width,
+                               POLAR_W / height),
+                              projection="polar")
+            fig._brdfdb_polar["axes"][row, col] = ax
+            fig._brdfdb_polar["peaks"][row, col] = _polar_panel(ax, mat, ti, perp)
+    handles, labels = fig._brdfdb_polar["axes"][0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, frameon=False)
-    # fixed margins: tight_layout on polar axes costs seconds per figure
-    fig.subplots_adjust(left=0.06, right=0.96, top=1 - 0.35 / fig.get_figheight(),
-                        bottom=legend_in / fig.get_figheight(), hspace=0.35 + 0.02 * rows, wspace=0.25)
-    for path, log in ((log_path, True), (linear_path, False)):
-        for (row, col), peak in peaks.items():
-            _radial_scale(axes[row, col], peak, log, arrow_ti=None if col else inc[row])
-        fig.savefig(path, format="png")
-    plt.close(fig)
+    set_polar_scale(fig, log)
+    return fig
+
+
+def set_polar_scale(fig: Figure, log: bool) -> None:
+    info = fig._brdfdb_polar
+    for (row, col), peak in info["peaks"].items():
+        _radial_scale(info["axes"][row, col], peak, log, arrow_ti=None if col else info["inc"][row])
 
 
 def _polar_panel(ax, mat: Material, ti: float, perp: bool) -> float:
@@ -153,8 +190,11 @@ def _polar_panel(ax, mat: Material, ti: float, perp: bool) -> float:
     ax.set_xticks(np.radians([-90, -60, -30, 0, 30, 60, 90]))
     ax.tick_params(axis="y", labelsize=7)
     side = "perpendicular plane (φo − φi = ±90°)" if perp else "plane of incidence (+: mirror side)"
-    ax.set_title(f"θi = {ti:g}°, {side}", pad=4)
-    ax.text(0.5, 0.44, "radius: f (sr⁻¹)", fontsize=7, ha="center", va="top", color="#444",
+    # the half disc fills the middle half of the (square) axes box: a title at the box's top would
+    # float far above it
+    ax.text(0.5, 0.75 + 0.36 / POLAR_W, f"θi = {ti:g}°, {side}", ha="center", va="bottom",
+            fontsize=plt.rcParams["axes.titlesize"], transform=ax.transAxes)
+    ax.text(0.5, 0.56, "radius: f (sr⁻¹)", fontsize=7, ha="center", va="bottom", color="#444",
             transform=ax.transAxes)
     return peak
 
@@ -199,6 +239,10 @@ def coverage_mask(mat: Material, wi: FloatArray, wo: FloatArray) -> np.ndarray:
 
 
 def residual_maps(mat: Material, path: Path, n: int = 90) -> None:
+    _save(residual_figure(mat, n), path)
+
+
+def residual_figure(mat: Material, n: int = 90) -> Figure:
     """Measured log10 f and each fit's log2(fit / measured) over theta_h x theta_d at phi_d = 90°."""
     th = np.radians((np.arange(n) + 0.5) * 90.0 / n)
     td = np.radians((np.arange(n) + 0.5) * 90.0 / n)
@@ -235,10 +279,14 @@ def residual_maps(mat: Material, path: Path, n: int = 90) -> None:
             ax.set_ylabel("θd (degrees)")
         ax.set_facecolor("#eeeeee")
     fig.tight_layout()
-    _save(fig, path)
+    return fig
 
 
 def convergence(fits: list[FitView], path: Path) -> None:
+    _save(convergence_figure(fits), path)
+
+
+def convergence_figure(fits: list[FitView]) -> Figure:
     """Best error so far against elapsed wall time, one step line per fit."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     metrics = set()
@@ -259,7 +307,7 @@ def convergence(fits: list[FitView], path: Path) -> None:
     if ax.get_legend_handles_labels()[0]:
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2, frameon=False)
     fig.tight_layout()
-    _save(fig, path)
+    return fig
 
 
 def _log_ticks(ax) -> None:
@@ -272,6 +320,10 @@ def _log_ticks(ax) -> None:
 
 
 def error_vs_cost(fits: list[FitView], path: Path, metric: str) -> None:
+    _save(cost_figure(fits, metric), path)
+
+
+def cost_figure(fits: list[FitView], metric: str) -> Figure:
     """Final error against fit time and against evaluation cost (ns per sample), log axes."""
     fig, axes = plt.subplots(1, 2, figsize=(7.6, 4.0), sharey=True)
     for k, f in enumerate(fits):
@@ -294,7 +346,7 @@ def error_vs_cost(fits: list[FitView], path: Path, metric: str) -> None:
     if handles:
         fig.legend(handles, labels, loc="lower center", ncol=2, frameon=False)
     fig.tight_layout(rect=(0, 0.16, 1, 1))
-    _save(fig, path)
+    return fig
 
 
 def _corner_columns(estimates: list[dict]) -> list[int]:
@@ -310,43 +362,97 @@ def _corner_columns(estimates: list[dict]) -> list[int]:
 
 def corner(fit: FitView, path: Path) -> bool:
     """Corner plot of a fit's chain (marginals and pair scatter); False when there is no chain."""
-    chain = fit.chain
-    logs = {p.name for p in fit.model.params if p.log_scale}  # the chain holds search coordinates
-    labels = [f"log10 {e.get('label', '?')}" if e.get("name") in logs else e.get("label", "?")
-              for e in fit.record.get("estimates") or []]
-    if chain is None or chain.size == 0 or not labels:
+    fig = corner_figure(fit)
+    if fig is None:
         return False
-    flat = np.asarray(chain, dtype=np.float64).reshape(-1, chain.shape[-1])[:, : len(labels)]
-    flat = flat[np.all(np.isfinite(flat), axis=1)]
-    if len(flat) < 2:
-        return False
-    flat = flat[_thin(len(flat), CORNER_SAMPLES)]
-    cols = _corner_columns(fit.record.get("estimates") or [])
-    flat, labels = flat[:, cols], [labels[c] for c in cols]
-    p = len(cols)
-    fig, axes = plt.subplots(p, p, figsize=(1.7 * p + 0.6, 1.7 * p + 0.4), squeeze=False)
-    for i in range(p):
-        for j in range(p):
-            ax = axes[i, j]
-            if j > i:
-                ax.axis("off")
-                continue
-            if i == j:
-                ax.hist(flat[:, i], bins=30, color="#4c72b0", histtype="stepfilled", alpha=0.8)
-                ax.set_yticks([])
-            else:
-                ax.plot(flat[:, j], flat[:, i], ".", ms=1, color="#4c72b0", alpha=0.3)
-            ax.tick_params(labelsize=6)
-            if i == p - 1:
-                ax.set_xlabel(labels[j], fontsize=8)
-            else:
-                ax.set_xticklabels([])
-            if j == 0 and i > 0:
-                ax.set_ylabel(labels[i], fontsize=8)
-            elif j > 0:
-                ax.set_yticklabels([])
-    fig.suptitle(f"{fit.short}: posterior samples" + (" (one channel shown)" if len(cols) < len(
-        fit.record.get("estimates") or []) else ""), fontsize=9)
-    fig.tight_layout()
     _save(fig, path)
     return True
+
+
+def _axis_label(estimate: dict, column: FloatArray) -> str:
+    """The parameter's label and unit, saying log10 only if the chain column holds log10 values.
+
+    The chain's coordinates are decided from the numbers: a column whose median matches the
+    recorded median (plain units) is plain; one that matches its log10 is log10.
+    """
+    label, unit = estimate.get("label", "?"), estimate.get("unit", "")
+    unit_text = "" if unit in ("", "1", None) else f" ({unit.replace('sr^-1', 'sr⁻¹')})"
+    p50 = (estimate.get("percentiles") or {}).get("50", estimate.get("value"))
+    med = float(np.median(column))
+    plain = p50 is None or float(p50) <= 0 or np.isclose(med, float(p50), rtol=0.5)
+    if not plain and np.isclose(med, np.log10(float(p50)), rtol=0.05, atol=0.05):
+        return f"log10 {label}{unit_text}"
+    return f"{label}{unit_text}"
+
+
+class DistinctFormatter(Formatter):
+    """Tick labels in plain numbers with just enough significant digits to tell them apart.
+
+    No offset or scale text ("1e-3", "+9.9e-1"): on small panels it lands on the axis label, and
+    a reader has to combine two texts to get one number.
+    """
+
+    def __call__(self, x: float, pos: int | None = None) -> str:
+        return f"{x:.4g}"
+
+    def format_ticks(self, values) -> list[str]:
+        for digits in range(2, 10):
+            labels = [f"{v:.{digits}g}" for v in values]
+            if len(set(labels)) == len(labels):
+                return labels
+        return [f"{v:.10g}" for v in values]
+
+
+def _corner_ticks(axis) -> None:
+    """Three ticks, plain labels with no offset text, small enough not to run together."""
+    axis.set_major_locator(MaxNLocator(nbins=3, min_n_ticks=2))
+    axis.set_major_formatter(DistinctFormatter())
+
+
+def corner_figure(fit: FitView) -> Figure | None:
+    """Corner plot of a fit's chain (marginals and pair scatter); None when there is no chain."""
+    chain = fit.chain
+    estimates = fit.record.get("estimates") or []
+    if chain is None or chain.size == 0 or not estimates:
+        return None
+    flat = np.asarray(chain, dtype=np.float64).reshape(-1, chain.shape[-1])[:, : len(estimates)]
+    flat = flat[np.all(np.isfinite(flat), axis=1)]
+    if len(flat) < 2:
+        return None
+    flat = flat[_thin(len(flat), CORNER_SAMPLES)]
+    cols = _corner_columns(estimates)
+    flat = flat[:, cols]
+    labels = [_axis_label(estimates[c], flat[:, k]) for k, c in enumerate(cols)]
+    p = len(cols)
+    size = max(1.9 * p + 0.8, 3.6)  # one parameter still leaves room for the title
+    fig, axes = plt.subplots(p, p, figsize=(size, size * (0.95 if p > 1 else 0.8)), squeeze=False)
+    for i in range(p):
+        for j in range(p):
+            _corner_panel(axes[i, j], flat, labels, i, j, p)
+    title = f"{fit.short}: posterior samples" + (" (one channel shown)" if p < len(estimates) else "")
+    fig.suptitle("\n".join(textwrap.wrap(title, width=int(size * 12))), fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def _corner_panel(ax, flat: FloatArray, labels: list[str], i: int, j: int, p: int) -> None:
+    if j > i:
+        ax.axis("off")
+        return
+    if i == j:
+        ax.hist(flat[:, i], bins=30, color="#4c72b0", histtype="stepfilled", alpha=0.8)
+        ax.set_yticks([])
+    else:
+        ax.plot(flat[:, j], flat[:, i], ".", ms=1, color="#4c72b0", alpha=0.3)
+        _corner_ticks(ax.yaxis)
+    _corner_ticks(ax.xaxis)
+    ax.tick_params(labelsize=6.5)
+    if i == p - 1:
+        ax.set_xlabel(labels[j], fontsize=8)
+        ax.tick_params(axis="x", labelrotation=35)
+    else:
+        ax.set_xticklabels([])
+    if j == 0 and i > 0:
+        ax.set_ylabel(labels[i], fontsize=8)
+    elif j > 0 and i != j:
+        ax.set_yticklabels([])

@@ -210,6 +210,7 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
     best, (kept, why) = mat.best, mat.kept
     return {
         "mat": mat, "s": mat.summary, "channels": _channels_text(mat.summary), "rel": rel,
+        "masked_samples": plots.masked_samples(mat),
         "metadata": list(mat.metadata.items()), "models": models, "has_fits": has_fits,
         "scene_b64": lobes.scene_base64(scene),
         "lobe_info": {"manifest": manifest, "incidence": lobe_set.incidence_deg, "peaks": lobe_set.peaks,
