@@ -176,12 +176,14 @@ def _polar_panel(ax, mat: Material, ti: float, perp: bool) -> float:
     s, wi, wo = _cut_directions(ti, perp)
     meas = luminance(mat.measured(wi, wo), None)
     xs, ys = _cut_samples(mat, ti, perp)
+    # the scale holds every curve: a fit that overshoots the measurement is shown doing so
     peak = max(float(meas.max()), float(ys.max()) if ys.size else 0.0, 1e-6)
     if xs.size:
         ax.plot(np.radians(xs), ys, "o", ms=3, color="black", label="measured samples", zorder=5)
     ax.plot(np.radians(s), meas, "--", color="#888", lw=1, label="measured (interpolated)")
     for k, f in enumerate(mat.fits):
         val = luminance(f.eval(wi, wo), f.bands)
+        peak = max(peak, float(val.max()))
         ax.plot(np.radians(s), val, color=colour(k), lw=1.4, label=f.short)
     ax.set_theta_zero_location("N")
     ax.set_theta_direction(-1)
@@ -393,14 +395,25 @@ class DistinctFormatter(Formatter):
     """
 
     def __call__(self, x: float, pos: int | None = None) -> str:
-        return f"{x:.4g}"
+        return _plain(x, 4)
 
     def format_ticks(self, values) -> list[str]:
         for digits in range(2, 10):
-            labels = [f"{v:.{digits}g}" for v in values]
+            labels = [_plain(v, digits) for v in values]
             if len(set(labels)) == len(labels):
                 return labels
-        return [f"{v:.10g}" for v in values]
+        return [_plain(v, 10) for v in values]
+
+
+def _plain(v: float, digits: int) -> str:
+    """``digits`` significant digits, positional between 1e-3 and 1e6 (no "1e+04"), else scientific."""
+    if v == 0 or not np.isfinite(v):
+        return f"{v:g}"
+    mag = int(np.floor(np.log10(abs(v))))
+    if -3 <= mag < 6:
+        text = f"{v:.{max(0, digits - 1 - mag)}f}"
+        return text.rstrip("0").rstrip(".") if "." in text else text
+    return f"{v:.{digits - 1}e}"
 
 
 def _corner_ticks(axis) -> None:
