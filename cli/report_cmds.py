@@ -11,6 +11,27 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.store import Store
 
 
+def _build_with_progress(store: Store, names: list[str], output: Path, jobs: int | None, exports: bool):
+    """build_site with materials done / total: a bar on a terminal, one line per page otherwise."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from brdfdb.reports.site import build_site
+
+    if not console.is_terminal:
+        def line(done: int, total: int, name: str) -> None:
+            console.print(f"written {done}/{total}: {safe_text(name)}")
+
+        return build_site(store, names, output, jobs=jobs, exports=exports, progress=line)
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console, transient=True) as bar:
+        task = bar.add_task("writing report pages", total=len(names))
+
+        def update(done: int, total: int, name: str) -> None:
+            bar.update(task, completed=done, description=f"written: {safe_text(name)}")
+
+        return build_site(store, names, output, jobs=jobs, exports=exports, progress=update)
+
+
 def register(group: click.Group) -> None:
     group.add_command(report)
 
@@ -28,15 +49,11 @@ def register(group: click.Group) -> None:
 def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, exports: bool,
            store_path: str | None) -> None:
     """Write a static HTML report (index + one page per material) that opens from file://."""
-    from brdfdb.reports.site import build_site
-
     if all_ == bool(names):
         raise BrdfdbError("give measurement NAMES or --all (not both)")
     with Store(resolve_store_path(store_path), read_only=True) as store:
         chosen = store.names() if all_ else list(names)
         for name in chosen:
             store.summary(name)  # an unknown name fails before any file is written
-        with console.status("writing report") as status:
-            result = build_site(store, chosen, output, jobs=jobs, exports=exports,
-                                progress=lambda n: status.update(f"written: {safe_text(n)}"))
+        result = _build_with_progress(store, chosen, output, jobs, exports)
     console.print(f"wrote {len(result.pages)} material pages; open {safe_text(result.index.resolve())}")

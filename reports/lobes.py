@@ -295,6 +295,8 @@ def render_png(mat: Material, lobes: LobeSet, path: Path, fits: list[str]) -> No
 # -- the vtk.js runtime, once per site ---------------------------------------------------------
 
 _FAVICON = re.compile(r'(\w+)=document\.querySelector\("head"\);\1&&\[16,32,96,160,196\]')
+#: The viewer logs the keys of every scene it loads ("hashes,scene"): a debugging leftover.
+_STRAY_LOG = re.compile(r'console\.log\(Object\.keys\((\w+)\)\),')
 
 
 def runtime_js() -> str:
@@ -302,7 +304,7 @@ def runtime_js() -> str:
 
     The viewer page is a module script; modules do not load from ``file://``, so it is wrapped
     in an async function (same strictness, no globals leaked). Its favicon links (to a web
-    site) are disabled.
+    site) and its stray ``console.log`` of each scene's keys are removed.
     """
     from trame_vtk.tools.vtksz2html import HTML_VIEWER_PATH
 
@@ -315,6 +317,10 @@ def runtime_js() -> str:
     body, count = _FAVICON.subn(r"\1=null;\1&&[16,32,96,160,196]", module)
     if count != 1:
         raise BrdfdbError(f"{HTML_VIEWER_PATH}: could not disable the viewer's favicon links "
+                          "(trame-vtk changed?)")
+    body, count = _STRAY_LOG.subn("", body)
+    if count != 1:
+        raise BrdfdbError(f"{HTML_VIEWER_PATH}: could not remove the viewer's console.log of scene keys "
                           "(trame-vtk changed?)")
     return ("window.global = window.global || {};\n(async function () {\n\"use strict\";\n" + body
             + "\n})();\n")

@@ -70,8 +70,12 @@ def _num(value: Any, digits: int = 4) -> str:
     return f"{v:.{digits}g}"
 
 
+#: ``progress(done, total, name)``: called as each material page is finished.
+Progress = Callable[[int, int, str], None]
+
+
 def build_site(store: Store, names: list[str], out: Path,
-               progress: Callable[[str], None] | None = None, jobs: int | None = None,
+               progress: Progress | None = None, jobs: int | None = None,
                exports: bool = False) -> SiteResult:
     """Write the report for ``names`` into ``out`` (created; existing report files replaced).
 
@@ -93,9 +97,9 @@ def build_site(store: Store, names: list[str], out: Path,
     if jobs == 1:
         rows = []
         for task in tasks:
-            if progress:
-                progress(task[1])
             rows.append(_build_one(*task))
+            if progress:
+                progress(len(rows), len(tasks), task[1])
     else:
         rows = _build_parallel(tasks, jobs, progress)
     index = safe_join(out, "index.html")
@@ -105,19 +109,20 @@ def build_site(store: Store, names: list[str], out: Path,
 
 
 def _build_parallel(tasks: list[tuple[str, str, str, str, bool]], jobs: int,
-                    progress: Callable[[str], None] | None) -> list[dict[str, Any]]:
+                    progress: Progress | None) -> list[dict[str, Any]]:
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     # spawn: a forked VTK/OpenGL or matplotlib state is not safe to reuse in a child
     with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
-        futures = [pool.submit(_build_one, *task) for task in tasks]
-        rows = []
-        for task, fut in zip(tasks, futures, strict=True):
-            rows.append(fut.result())
+        futures = {pool.submit(_build_one, *task): k for k, task in enumerate(tasks)}
+        rows: list[dict[str, Any] | None] = [None] * len(tasks)
+        for done, fut in enumerate(as_completed(futures), start=1):  # in finishing order
+            k = futures[fut]
+            rows[k] = fut.result()
             if progress:
-                progress(task[1])
-    return rows
+                progress(done, len(tasks), tasks[k][1])
+    return [r for r in rows if r is not None]
 
 
 def _build_one(store_path: str, name: str, page: str, out: str, exports: bool = False) -> dict[str, Any]:

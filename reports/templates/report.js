@@ -1,5 +1,7 @@
 /* brdfdb report pages: sortable and filterable tables, image toggles, and the 3D lobe viewer.
-   Plain script, no network; the vtk.js runtime (vtk-viewer.js) calls window.loadDataSet. */
+   Plain script, no network. Once the page has been read, it loads the vtk.js runtime
+   (vtk-viewer.js, ~1 MB) where the browser has WebGL; the runtime calls window.loadDataSet.
+   Without WebGL the page keeps its static lobe image and says why. */
 (function () {
   "use strict";
   const $ = (sel, root) => (root || document).querySelector(sel);
@@ -161,6 +163,7 @@
     $("#lobe-viewer").dataset.actors = String(n);
     if (n >= lobes.info.manifest.length) {
       lobes.ready = true;
+      document.body.dataset.viewer = "ready";
       apply();
       hashToggles();
       return;
@@ -180,11 +183,41 @@
     waitForActors(200);
   };
 
+  /* Why the interactive view cannot run here ("" when it can). */
+  function webglProblem() {
+    try {
+      const canvas = document.createElement("canvas");
+      if (canvas.getContext("webgl2") || canvas.getContext("webgl")) return "";
+    } catch (e) { /* a browser that throws has no WebGL either */ }
+    return "this browser gives the page no WebGL (3D graphics are switched off or not supported)";
+  }
+
+  function startViewer() {
+    const el = $("#lobe-viewer");
+    if (!el) return;
+    const why = webglProblem();
+    if (why) {
+      const status = $("#lobe-status");
+      status.textContent = `The interactive 3D view is not shown: ${why}. The static view below shows ` +
+        "the same lobes (measured surface and the best and kept fits).";
+      status.hidden = false;
+      $(".viewer-wrap").hidden = true;
+      document.body.dataset.viewer = "static";
+      return;
+    }
+    document.body.dataset.viewer = "loading";
+    const script = document.createElement("script");
+    script.src = el.dataset.runtime;
+    script.async = true;
+    document.body.appendChild(script);
+  }
+
   document.addEventListener("DOMContentLoaded", () => {
     if (hashOptions().only) document.body.classList.add("only-lobes");
     $$("table.sortable").forEach(makeSortable);
     const filter = $("#filter"), table = $("#materials");
     if (filter && table) makeFilter(filter, table);
     imageToggles();
+    startViewer();
   });
 })();

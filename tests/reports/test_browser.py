@@ -1,4 +1,6 @@
-"""The report in headless Chromium: no console errors, the 3D viewer draws, toggling a model changes it."""
+"""The report in headless Chromium: no console errors or stray output, the 3D viewer draws, toggling a
+model changes it; the page reads before the viewer's runtime loads, and without WebGL it keeps its
+static view and says why."""
 
 from __future__ import annotations
 
@@ -16,10 +18,14 @@ CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 #: Window of the screenshots, and the part of it the viewer fills in "#only-lobes" mode (x0, y0, x1, y1).
 WINDOW = (1280, 760)
 VIEWER_BOX = (40, 180, 860, 660)
-#: Flags from TOOLCHAIN.md, plus opting in to SwiftShader WebGL without a deprecation message.
+#: Flags from TOOLCHAIN.md. Software WebGL (SwiftShader) is opted in to only where a test draws the
+#: 3D view (SWIFTSHADER); the other tests see what a browser without that opt-in gives the page.
 FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
          "--disable-component-update", "--disable-sync", "--no-first-run", "--hide-scrollbars",
-         "--enable-unsafe-swiftshader", "--virtual-time-budget=15000", "--enable-logging=stderr", "--v=0"]
+         "--virtual-time-budget=15000", "--enable-logging=stderr", "--v=0"]
+SWIFTSHADER = "--enable-unsafe-swiftshader"
+#: Chromium's own console notice when it falls back to software WebGL unasked (not the page's output).
+CHROMIUM_NOTICE = "Automatic fallback to software WebGL has been deprecated"
 
 pytestmark = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="chromium is not installed")
 
@@ -31,33 +37,74 @@ def _chromium(url: str, *args: str) -> tuple[str, str]:
     return proc.stdout, proc.stderr
 
 
+def _console_lines(stderr: str) -> list[str]:
+    return [ln for ln in stderr.splitlines() if ":CONSOLE" in ln and CHROMIUM_NOTICE not in ln]
+
+
 def _console_errors(stderr: str) -> list[str]:
-    lines = [ln for ln in stderr.splitlines() if ":CONSOLE" in ln]
-    return [ln for ln in lines if re.search(r"Uncaught|Error|ERROR:CONSOLE|Failed to load|net::", ln)]
+    return [ln for ln in _console_lines(stderr)
+            if re.search(r"Uncaught|Error|ERROR:CONSOLE|Failed to load|net::", ln)]
 
 
 def _screenshot(url: str, out: Path) -> np.ndarray:
     from matplotlib import image
 
-    _, err = _chromium(url, f"--window-size={WINDOW[0]},{WINDOW[1]}", f"--screenshot={out}")
+    _, err = _chromium(url, SWIFTSHADER, f"--window-size={WINDOW[0]},{WINDOW[1]}", f"--screenshot={out}")
     assert out.is_file(), err[-2000:]
     assert not _console_errors(err), _console_errors(err)
     x0, y0, x1, y1 = VIEWER_BOX
     return image.imread(str(out))[y0:y1, x0:x1, :3]
 
 
-def test_pages_load_without_console_errors(built_site: Path) -> None:
+def test_console_output_is_seen(tmp_path: Path) -> None:
+    """The probe the console tests stand on: a page's console.log reaches Chromium's log."""
+    page = tmp_path / "probe.html"
+    page.write_text('<!doctype html><script>console.log("brdfdb-probe")</script>', encoding="utf-8")
+    _, err = _chromium(page.as_uri(), "--dump-dom")
+    assert any("brdfdb-probe" in ln for ln in _console_lines(err))
+
+
+@pytest.mark.parametrize("webgl", ["opted-in", "default"])
+def test_pages_load_without_console_output(built_site: Path, webgl: str) -> None:
+    """No errors and no stray logging, with software WebGL opted in and without (no deprecated fallback)."""
+    extra = [SWIFTSHADER] if webgl == "opted-in" else []
     for page in [built_site / "index.html", *sorted((built_site / "materials").glob("*.html"))]:
-        dom, err = _chromium(page.as_uri(), "--dump-dom")
+        dom, err = _chromium(page.as_uri(), *extra, "--dump-dom")
         assert "</html>" in dom
-        assert not _console_errors(err), (page.name, _console_errors(err))
-        if page.parent.name == "materials":  # the viewer logs one line: proof that console output is seen
-            assert ":CONSOLE" in err
+        assert not _console_lines(err), (page.name, _console_lines(err))
+        if page.parent.name == "materials":  # the viewer runs, or the page says why it does not
+            state = re.search(r'<body[^>]*data-viewer="(\w+)"', dom)
+            assert state and state[1] in ("ready", "static"), (page.name, state)
+            if state[1] == "static":
+                assert '<p id="lobe-status" class="note">The interactive 3D view is not shown: ' in dom
+
+
+def test_without_webgl_the_page_shows_the_static_view_and_why(built_site: Path) -> None:
+    page = built_site / "materials" / "garnet_red.html"
+    dom, err = _chromium(page.as_uri(), "--disable-3d-apis", "--dump-dom")
+    assert not _console_lines(err), _console_lines(err)
+    assert re.search(r'<body[^>]*data-viewer="static"', dom)
+    status = re.search(r'<p id="lobe-status" class="note">(.*?)</p>', dom, re.S)
+    assert status and "no WebGL" in status[1]
+    assert re.search(r'<div class="viewer-wrap" hidden', dom)
+    assert 'src="garnet_red/lobes.png"' in dom and "vtk-viewer.js" not in dom.split("</main>")[-1]
+
+
+def test_viewer_runtime_loads_after_the_page_is_read(built_site: Path) -> None:
+    """No script tag of the 1 MB runtime in the page (it would hold up DOMContentLoaded); the page's
+    script adds it once the document has been parsed."""
+    page = built_site / "materials" / "garnet_red.html"
+    html = page.read_text(encoding="utf-8")
+    assert not re.search(r"<script[^>]*vtk-viewer\.js", html)
+    dom, _ = _chromium(page.as_uri(), SWIFTSHADER, "--dump-dom")
+    tail = dom.split("</footer>")[-1]
+    runtime = r'<script src="\.\./assets/vtk-viewer\.js" async=""></script>'
+    assert re.search(r'<script src="\.\./assets/report\.js"></script>\s*' + runtime, tail), tail[:300]
 
 
 def test_viewer_loads_every_actor(built_site: Path) -> None:
     page = built_site / "materials" / "garnet_red.html"
-    dom, _ = _chromium(page.as_uri(), "--dump-dom")
+    dom, _ = _chromium(page.as_uri(), SWIFTSHADER, "--dump-dom")
     info = json.loads(re.search(r'id="lobe-info">(.*?)</script>', dom, re.S)[1])
     viewer = re.search(r'<div id="lobe-viewer"[^>]*>', dom)[0]
     assert f'data-actors="{len(info["manifest"])}"' in viewer

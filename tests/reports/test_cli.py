@@ -25,7 +25,9 @@ def test_report_writes_site_and_prints_its_path(report_store: Path, tmp_path: Pa
     out = tmp_path / "r"
     assert main(["report", "--store", str(report_store), "garnet_red", "-o", str(out)]) == 0
     assert (out / "index.html").is_file() and (out / "materials" / "garnet_red.html").is_file()
-    assert "index.html" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "index.html" in printed
+    assert "written 1/1: garnet_red" in printed  # materials done / total, not a bare spinner
 
 
 def test_exports_are_written_and_linked(report_store: Path, tmp_path: Path) -> None:
