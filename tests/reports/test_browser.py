@@ -121,3 +121,39 @@ def test_canvas_is_drawn_and_toggling_a_model_changes_it(built_site: Path, tmp_p
     assert base.std() > 0.02, "the 3D viewer is blank"
     toggled = _screenshot(f"{page.as_uri()}#only-lobes&toggle={shown[0]}", tmp_path / "b.png")
     assert np.abs(base - toggled).mean() > 1e-3, "hiding a model did not change the picture"
+
+
+def _measure(page: Path, expression: str, width: int) -> object:
+    """Evaluate a JavaScript expression over ``d``, the document of ``page`` laid out in a frame
+    ``width`` CSS pixels wide (headless windows are at least 500 px wide); returns its JSON value.
+
+    The frame page sits beside ``page`` and file access between them is allowed for this run.
+    """
+    probe = page.with_name(f"probe-{page.name}")
+    probe.write_text(
+        f'<!doctype html><title>-</title><iframe id="f" src="{page.name}" width="{width}" height="900">'
+        "</iframe>"
+        '<script>f.addEventListener("load", () => { const d = f.contentDocument; '
+        f"document.title = JSON.stringify({expression}); }});</script>", encoding="utf-8")
+    try:
+        dom, _ = _chromium(probe.as_uri(), "--allow-file-access-from-files", "--window-size=1600,1000",
+                           "--dump-dom")
+    finally:
+        probe.unlink()
+    title = re.search(r"<title>(.*?)</title>", dom, re.S)[1]
+    return json.loads(title.replace("&quot;", '"').replace("&amp;", "&"))
+
+
+def test_index_has_no_page_wide_horizontal_scroll_at_420_px(built_site: Path) -> None:
+    client, scroll = _measure(built_site / "index.html",
+                              "[d.documentElement.clientWidth, d.documentElement.scrollWidth]", 420)
+    assert scroll <= client, f"the index is {scroll} px wide in a {client} px wide page"
+
+
+def test_fit_table_fits_a_1400_px_page(built_site: Path) -> None:
+    page = built_site / "materials" / "garnet_red.html"
+    table = "d.querySelector('table.fits')"
+    sizes = _measure(page, "[d.documentElement.clientWidth, d.documentElement.scrollWidth, "
+                           f"{table}.scrollWidth, {table}.clientWidth]", 1400)
+    page_client, page_scroll, table_scroll, table_client = sizes
+    assert page_scroll <= page_client and table_scroll <= table_client, sizes
