@@ -18,6 +18,7 @@ import base64
 import io
 import re
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,8 +29,16 @@ from brdfdb.geometry import spherical_to_vector
 from brdfdb.reports.data import Material, luminance
 from brdfdb.safemath import FloatArray
 
-#: Outgoing grid of a lobe: polar and azimuthal steps (resolution against page size).
+#: Base outgoing grid of a lobe: polar and azimuthal steps (resolution against page size).
 N_THETA, N_PHI = 20, 48
+#: Highest polar angle of the grid, radians (just above the horizon, where every model is 0).
+THETA_MAX = np.radians(89.0)
+#: Peak search: zoom steps, points per side of each local grid, and the shrink factor per step.
+PEAK_STEPS, PEAK_POINTS, PEAK_SHRINK = 20, 9, 3.0
+#: Refinement around the peak: node offsets halve from the base spacing until a lobe's half width
+#: holds REFINE_PER_HALF_WIDTH of them (at most REFINE_MAX halvings: 2^-16 of 4.7°, far below any
+#: measured lobe).
+REFINE_PER_HALF_WIDTH, REFINE_MAX = 4, 16
 #: Decades of value shown by the log10 colouring below the measured peak.
 VALUE_DECADES = 3.0
 #: Residual colouring: log2(fit / measured), both floored at this share of the measured peak (so
@@ -42,8 +51,10 @@ RADIUS_MODES = ("f", "fcos")
 #: f_fit - f_measured (measured grey).
 COLOURINGS = ("model", "value", "residual")
 #: Colours of the static PNG's model wireframes (the page uses the same order).
-MODEL_COLOURS = ("#e6550d", "#3182bd", "#31a354", "#756bb1", "#d6616b", "#636363", "#8c564b", "#e377c2",
+MODEL_COLOURS = ("#e6550d", "#3182bd", "#31a354", "#756bb1", "#d6616b", "#e7ba52", "#8c564b", "#e377c2",
                  "#bcbd22", "#17becf")
+#: The measurement's colour wherever fits are drawn in their model colours (no model colour is a
+#: grey, and a value colour map would share hues with them: viridis holds the green of a model).
 MEASURED_GREY = (0.78, 0.78, 0.78)
 
 
@@ -54,9 +65,10 @@ class Lobe:
     model: str  # "measured" or a fit id as text
     incidence: int  # index into the page's incidence list
     radius: str
-    points: FloatArray  # (N_THETA * N_PHI, 3)
+    points: FloatArray  # (n_theta * n_phi, 3)
     value: FloatArray  # f or f cos, luminance, sr^-1
     residual: FloatArray | None = None  # log2(fit / measured)
+    shape: tuple[int, int] = (N_THETA, N_PHI)  # (n_theta, n_phi) of its grid
 
 
 @dataclass
@@ -69,53 +81,129 @@ class LobeSet:
     residual_range: dict[str, list[float]] = field(default_factory=dict)
 
 
-def _hemisphere() -> tuple[FloatArray, FloatArray]:
-    """Outgoing directions (N_THETA, N_PHI, 3) and their theta, pole to just above the horizon."""
-    theta = np.linspace(0.0, np.radians(89.0), N_THETA)
-    phi = np.linspace(0.0, 2 * np.pi, N_PHI)
+#: A lobe as a function: outgoing directions (N, 3) -> luminance (N,), sr^-1.
+LobeValue = Callable[[FloatArray], FloatArray]
+#: Spacing of the scan of the plane of incidence that seeds the peak search, radians: isotropic
+#: lobes (specular, retro, off-specular) peak in that plane, and a needle lobe falls between the
+#: base grid's nodes.
+PLANE_SCAN_STEP = np.radians(0.05)
+
+
+def _directions(theta: FloatArray, phi: FloatArray) -> FloatArray:
     tt, pp = np.meshgrid(theta, phi, indexing="ij")
-    return spherical_to_vector(tt, pp), tt
+    return spherical_to_vector(tt, pp).reshape(-1, 3)
+
+
+def find_peak(value: LobeValue, theta_i: float) -> tuple[float, float, float]:
+    """(theta, phi, value) of a lobe's maximum over the outgoing hemisphere (light at phi = 0).
+
+    Seeds: the base grid, a fine scan of the plane of incidence and the mirror direction; then
+    PEAK_STEPS zooms of a small local grid around the best point, so a lobe narrower than the
+    grid spacing is still found at its top.
+    """
+    scan = np.arange(0.0, THETA_MAX, PLANE_SCAN_STEP)
+    seeds = [(t, p) for t in np.linspace(0.0, THETA_MAX, N_THETA) for p in np.linspace(0, 2 * np.pi, N_PHI)]
+    seeds += [(t, p) for t in scan for p in (0.0, np.pi)] + [(min(theta_i, THETA_MAX), np.pi)]
+    st, sp = np.array(seeds).T
+    v = value(spherical_to_vector(st, sp))
+    k = int(np.argmax(v))
+    best_t, best_p, best_v = float(st[k]), float(sp[k]), float(v[k])
+    dt, dp = THETA_MAX / (N_THETA - 1), 2 * np.pi / (N_PHI - 1)
+    dt, dp = min(dt, 4 * PLANE_SCAN_STEP) if best_p in (0.0, np.pi) else dt, dp
+    for _ in range(PEAK_STEPS):
+        ts = np.clip(best_t + np.linspace(-dt, dt, PEAK_POINTS), 0.0, THETA_MAX)
+        ps = best_p + np.linspace(-dp, dp, PEAK_POINTS)
+        v = value(_directions(ts, ps))
+        k = int(np.argmax(v))
+        if v[k] > best_v:
+            best_t, best_p, best_v = ts[k // PEAK_POINTS], ps[k % PEAK_POINTS], float(v[k])
+        dt, dp = dt / PEAK_SHRINK * 2, dp / PEAK_SHRINK * 2  # keep the local grids overlapping
+    return float(best_t), float(np.mod(best_p, 2 * np.pi)), best_v
+
+
+def _half_width(value: LobeValue, t0: float, p0: float, peak: float, base: float) -> float:
+    """Angle (radians) from the peak at which the lobe falls below half its height above the floor."""
+    offsets = base * 2.0 ** -np.arange(REFINE_MAX + 1)
+    dirs = np.concatenate([_directions(np.clip([t0 + o, t0 - o], 0, THETA_MAX), [p0]) for o in offsets])
+    v = value(dirs).reshape(len(offsets), 2).min(axis=1)
+    floor = float(v[0])
+    inside = np.nonzero(v - floor >= 0.5 * (peak - floor))[0]
+    return float(offsets[inside[0]]) if inside.size else float(offsets[-1])
+
+
+def lobe_grid(value: LobeValue, theta_i: float) -> tuple[FloatArray, FloatArray]:
+    """Polar and azimuthal nodes (radians) of a lobe's mesh: the base grid, plus nodes that close in
+    geometrically on the lobe's peak until its half width holds several of them, so a lobe of any
+    width is drawn through its true peak (the peak itself is a node)."""
+    theta = np.linspace(0.0, THETA_MAX, N_THETA)
+    phi = np.linspace(0.0, 2 * np.pi, N_PHI)
+    t0, p0, peak = find_peak(value, theta_i)
+    base = THETA_MAX / (N_THETA - 1)
+    width = _half_width(value, t0, p0, peak, base)
+    levels = int(np.clip(np.ceil(np.log2(base * REFINE_PER_HALF_WIDTH / max(width, 1e-12))), 1, REFINE_MAX))
+    offsets = base * 2.0 ** -np.arange(1, levels + 1)  # the base spacing itself is in the grid
+    theta = np.unique(np.clip(np.concatenate([theta, [t0], t0 + offsets, t0 - offsets]), 0.0, THETA_MAX))
+    if t0 > 1e-6:  # at the pole the azimuth has no meaning
+        # the same angular steps along the azimuth: d(angle) = sin(theta) d(phi)
+        dphi = offsets / max(np.sin(t0), 1e-3)
+        dphi = dphi[dphi < 2 * np.pi / (N_PHI - 1)]  # coarser ones add nothing to the base grid
+        extra = np.mod(np.concatenate([[p0], p0 + dphi, p0 - dphi]), 2 * np.pi)
+        phi = np.unique(np.concatenate([phi, extra]))
+        if phi[-1] < 2 * np.pi:
+            phi = np.append(phi, 2 * np.pi)  # closed in azimuth
+    return theta, phi
 
 
 def compute_lobes(mat: Material) -> LobeSet:
     """Measured and fitted lobes at the page's incidence angles, in both radius modes."""
-    wo, theta_o = _hemisphere()
-    wo = wo.reshape(-1, 3)
-    cos_o = np.cos(theta_o).reshape(-1)
     out = LobeSet(incidence_deg=list(mat.incidence_deg))
     for mode in RADIUS_MODES:
         out.peaks[mode], out.residual_range[mode] = [], []
     for k, ti in enumerate(mat.incidence_deg):
-        wi = np.broadcast_to(spherical_to_vector(np.radians(ti), 0.0), wo.shape)
-        measured = {None: luminance(mat.measured(wi, wo), None)}
-        fitted = {}
-        for f in mat.fits:
-            if f.bands not in measured:
-                measured[f.bands] = luminance(mat.measured(wi, wo, f.bands), f.bands)
-            fitted[f.id] = (luminance(f.eval(wi, wo), f.bands), measured[f.bands])
+        wi0 = spherical_to_vector(np.radians(ti), 0.0)
+
+        def at(wo: FloatArray, wi0: FloatArray = wi0) -> FloatArray:
+            return np.broadcast_to(wi0, wo.shape)
+
+        def measured(wo: FloatArray, bands=None) -> FloatArray:
+            return luminance(mat.measured(at(wo), wo, bands), bands)
+
         for mode in RADIUS_MODES:
-            w = cos_o if mode == "fcos" else 1.0
-            ref = measured[None] * w
+            w = (lambda wo: np.clip(wo[:, 2], 0, None)) if mode == "fcos" else (lambda wo: 1.0)
+            grid = lobe_grid(lambda wo, w=w: measured(wo) * w(wo), np.radians(ti))
+            wo = _directions(*grid)
+            ref = measured(wo) * w(wo)
             peak = float(ref.max()) if ref.max() > 0 else 1.0
             out.peaks[mode].append(peak)
-            out.lobes.append(Lobe("measured", k, mode, wo * (ref / peak)[:, None], ref))
+            shape = (len(grid[0]), len(grid[1]))
+            out.lobes.append(Lobe("measured", k, mode, wo * (ref / peak)[:, None], ref, shape=shape))
             floor = RATIO_FLOOR_REL * peak
-            for fid, (val, meas) in fitted.items():
-                v = val * w
-                r = np.log2((v + floor) / (meas * w + floor))
-                out.lobes.append(Lobe(str(fid), k, mode, wo * (v / peak)[:, None], v, r))
+            for f in mat.fits:
+                def fitted(wo: FloatArray, f=f, w=w) -> FloatArray:
+                    return luminance(f.eval(at(wo), wo), f.bands) * w(wo)
+
+                grid = lobe_grid(fitted, np.radians(ti))
+                wo = _directions(*grid)
+                v = fitted(wo)
+                meas = measured(wo, f.bands) * w(wo)
+                r = np.log2((v + floor) / (meas + floor))
+                out.lobes.append(Lobe(str(f.id), k, mode, wo * (v / peak)[:, None], v, r,
+                                      shape=(len(grid[0]), len(grid[1]))))
             out.residual_range[mode].append(RESIDUAL_LOG2)
     return out
 
 
 def _colour_rgb(lobe: Lobe, colouring: str, peak: float, res_range: float, model_colour: str) -> np.ndarray:
-    """uint8 (N, 3) colours: viridis of log10 value, RdBu of the residual, or the model's colour."""
+    """uint8 (N, 3) colours: viridis of log10 value, RdBu of the residual, or the model's colour
+    (the measurement grey)."""
     from matplotlib import colormaps
     from matplotlib.colors import to_rgb
 
     if colouring == "model" and lobe.model != "measured":
         rgba = np.tile([*to_rgb(model_colour), 1.0], (lobe.value.size, 1))
-    elif colouring in ("value", "model"):
+    elif colouring == "model":
+        rgba = np.tile([*MEASURED_GREY, 1.0], (lobe.value.size, 1))
+    elif colouring == "value":
         lo = np.log10(peak) - VALUE_DECADES
         t = (np.log10(np.maximum(lobe.value, 1e-300)) - lo) / VALUE_DECADES
         rgba = colormaps["viridis"](np.clip(t, 0, 1))
@@ -129,7 +217,7 @@ def _colour_rgb(lobe: Lobe, colouring: str, peak: float, res_range: float, model
 def _mesh(lobe: Lobe):
     import pyvista as pv
 
-    pts = lobe.points.reshape(N_THETA, N_PHI, 3)
+    pts = lobe.points.reshape(*lobe.shape, 3)
     grid = pv.StructuredGrid(pts[..., 0], pts[..., 1], pts[..., 2])
     return grid.extract_surface(algorithm=None)
 
@@ -264,32 +352,67 @@ def scene_base64(data: bytes) -> str:
     return base64.b64encode(data).decode("ascii")
 
 
+#: Pixels of one incidence's view in the static PNG (before trimming its empty margins).
+STATIC_VIEW = (480, 420)
+
+
 def render_png(mat: Material, lobes: LobeSet, path: Path, fits: list[str]) -> None:
-    """Static lobes (radius f, coloured by value) at every incidence, measured and ``fits``."""
-    n = len(lobes.incidence_deg)
+    """Static lobes (radius f) at every incidence: the measurement as a grey surface, ``fits`` as
+    wireframes in their model colours; titled in the page's figure font."""
+    import matplotlib.pyplot as plt
+
+    views = [_static_view(mat, lobes, k, fits) for k in range(len(lobes.incidence_deg))]
+    height = max(v.shape[0] for v in views)
+    # white above the shorter views: the surfaces stand on one line and the titles share a row
+    views = [np.pad(v, ((height - v.shape[0], 0), (0, 0), (0, 0)), constant_values=255) for v in views]
+    widths = [v.shape[1] for v in views]
+    dpi = 100
+    fig = plt.figure(figsize=(sum(widths) / dpi, height / dpi + 0.32), dpi=dpi)
+    x = 0.0
+    for view, w, ti in zip(views, widths, lobes.incidence_deg, strict=True):
+        ax = fig.add_axes((x / sum(widths), 0.0, w / sum(widths), height / (height + 32)))
+        ax.imshow(view, interpolation="none")
+        ax.set_axis_off()
+        ax.set_title(f"θi = {ti:g}°", fontsize=10, pad=3)
+        x += w
+    fig.savefig(path, format="png", dpi=dpi)
+    plt.close(fig)
+
+
+def _static_view(mat: Material, lobes: LobeSet, k: int, fits: list[str]) -> np.ndarray:
+    """One incidence: the scene seen from the page's camera direction, fitted to its bounds and
+    trimmed of empty margins (so no lobe runs off an edge and no third of the image is empty)."""
     colours = model_colours(mat)
-    plotter = _plotter(shape=(1, n), window_size=(300 * n, 320), border=False)
-    for k, ti in enumerate(lobes.incidence_deg):
-        plotter.subplot(0, k)
-        plotter.set_background("white")
-        disc, lines = _context_meshes(ti)
-        plotter.add_mesh(disc, color="#d9d2c3", lighting=False)
-        plotter.add_mesh(lines, color="#444444", line_width=3)
-        for lobe in lobes.lobes:
-            wanted = lobe.model == "measured" or lobe.model in fits
-            if lobe.incidence != k or lobe.radius != "f" or not wanted:
-                continue
-            mesh = _mesh(lobe)
-            if lobe.model == "measured":
-                peak = lobes.peaks["f"][k]
-                mesh.point_data["rgb"] = _colour_rgb(lobe, "value", peak, 1.0, "")
-                plotter.add_mesh(mesh, scalars="rgb", rgb=True, smooth_shading=True)
-            else:
-                plotter.add_mesh(mesh, color=colours[lobe.model], style="wireframe", line_width=2)
-        plotter.add_text(f"theta_i = {ti:g} deg", position="upper_edge", font_size=11, color="black")
-        _camera(plotter)
-    plotter.screenshot(str(path))
+    plotter = _plotter(window_size=STATIC_VIEW)
+    plotter.set_background("white")
+    disc, lines = _context_meshes(lobes.incidence_deg[k])
+    plotter.add_mesh(disc, color="#d9d2c3", lighting=False)
+    plotter.add_mesh(lines, color="#444444", line_width=3)
+    for lobe in lobes.lobes:
+        if lobe.incidence != k or lobe.radius != "f" or not (lobe.model == "measured" or lobe.model in fits):
+            continue
+        mesh = _mesh(lobe)
+        if lobe.model == "measured":
+            plotter.add_mesh(mesh, color=MEASURED_GREY, smooth_shading=True)
+        else:
+            plotter.add_mesh(mesh, color=colours[lobe.model], style="wireframe", line_width=2)
+    _camera(plotter)
+    plotter.reset_camera()  # keeps the direction of view, fits every actor in
+    plotter.camera.zoom(1.08)
+    img = np.asarray(plotter.screenshot(return_img=True))[..., :3]
     plotter.close()
+    return _trim(img, pad=6)
+
+
+def _trim(img: np.ndarray, pad: int) -> np.ndarray:
+    """The image cut to its non-white content plus ``pad`` pixels."""
+    content = np.any(img < 250, axis=-1)
+    rows, cols = np.nonzero(content.any(axis=1))[0], np.nonzero(content.any(axis=0))[0]
+    if rows.size == 0:
+        return img
+    r0, r1 = max(rows[0] - pad, 0), min(rows[-1] + pad + 1, img.shape[0])
+    c0, c1 = max(cols[0] - pad, 0), min(cols[-1] + pad + 1, img.shape[1])
+    return img[r0:r1, c0:c1]
 
 
 # -- the vtk.js runtime, once per site ---------------------------------------------------------

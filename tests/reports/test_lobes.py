@@ -46,3 +46,70 @@ def test_incidence_angles_are_measured_ones() -> None:
     m = make_measurement(n=400)
     m.angles[:, 0] = np.radians(np.repeat([10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 85.0, 89.0], 50))
     assert incidence_angles(m) == [10.0, 30.0, 40.0, 60.0]  # four of them, evenly; grazing left out
+
+
+def _needle_material(key: str, params: dict) -> Material:
+    m = make_measurement(n=600)
+    rec = {"model": key, "metric": "l2", "error": 0.1, "errors": {"l2": 0.1}, "params": params,
+           "estimates": [], "warnings": []}
+    fit = FitView(id=3, record=rec, model=get_model(key))
+    return Material(name=m.name, summary={}, metadata=m.metadata, measurement=m, fits=[fit], page="x.html")
+
+
+def _dense_peak(fit: FitView, ti_deg: float) -> float:
+    """The model's largest value near the mirror direction on a 0.005° grid (±1°): an independent
+    search, far finer than any mesh the page could hold."""
+    from brdfdb.geometry import spherical_to_vector
+    from brdfdb.reports.data import luminance
+
+    t = np.radians(ti_deg + np.arange(-1.0, 1.0, 0.005))
+    p = np.pi + np.radians(np.arange(-1.0, 1.0, 0.005))
+    tt, pp = np.meshgrid(np.clip(t, 0, np.radians(89)), p)
+    wo = spherical_to_vector(tt.ravel(), pp.ravel())
+    wi = np.broadcast_to(spherical_to_vector(np.radians(ti_deg), 0.0), wo.shape)
+    return float(luminance(fit.eval(wi, wo), None).max())
+
+
+def test_needle_lobes_are_drawn_with_their_true_peak() -> None:
+    """Phong classic n = 1e5 peaks at the mirror direction at kd/pi + ks (analytic); Cook-Torrance
+    m = 0.006 (cayman's fit) a little off it (dense search). The base 20 x 48 mesh misses both."""
+    cases = [("phong1975:classic", {"kd": [0.1] * 3, "ks": [50.0] * 3, "n": [1e5]}, 0.1 / np.pi + 50.0),
+             ("cook_torrance1982:beckmann_schlick", {"kd": [0.0] * 3, "ks": [0.04] * 3, "m": [0.006],
+                                                     "F0": [0.05] * 3}, None)]
+    for key, params, analytic in cases:
+        mat = _needle_material(key, params)
+        lobe_set = lobes.compute_lobes(mat)
+        for lobe in lobe_set.lobes:
+            if lobe.model != "3" or lobe.radius != "f":
+                continue
+            ti = lobe_set.incidence_deg[lobe.incidence]
+            true = analytic if analytic is not None else _dense_peak(mat.fits[0], ti)
+            drawn = np.linalg.norm(lobe.points, axis=1).max() * lobe_set.peaks["f"][lobe.incidence]
+            assert abs(drawn - true) <= 0.01 * true, (key, ti, drawn, true)
+
+
+def test_measured_lobe_is_grey_where_fits_have_model_colours() -> None:
+    """In model colouring the measurement must not share a hue with any model (viridis holds green)."""
+    from matplotlib.colors import to_rgb
+
+    mat = _material()
+    lobe_set = lobes.compute_lobes(mat)
+    measured = next(lb for lb in lobe_set.lobes if lb.model == "measured")
+    rgb = lobes._colour_rgb(measured, "model", lobe_set.peaks["f"][0], 2.0, "")
+    assert np.all(rgb == (np.array(lobes.MEASURED_GREY) * 255).astype(np.uint8))
+    for c in lobes.MODEL_COLOURS:
+        r, g, b = to_rgb(c)
+        assert max(r, g, b) - min(r, g, b) > 0.2, f"{c} is a grey, like the measurement"
+
+
+def test_static_png_is_filled_and_titled_in_the_page_font(tmp_path) -> None:
+    from matplotlib import image
+
+    from tests.reports import figcheck
+
+    mat = _material()
+    lobe_set = lobes.compute_lobes(mat)
+    path = tmp_path / "lobes.png"
+    lobes.render_png(mat, lobe_set, path, ["7"])
+    rows, cols = figcheck.empty_share(image.imread(str(path)))
+    assert rows <= figcheck.MAX_EMPTY and cols <= figcheck.MAX_EMPTY, (rows, cols)
