@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import Formatter, MaxNLocator
 
-from brdfdb.geometry import from_half_diff, spherical_to_vector, to_half_diff
+from brdfdb.geometry import from_half_diff, spherical_to_vector
 from brdfdb.reports.data import FitView, Material, luminance
 from brdfdb.reports.lobes import MODEL_COLOURS
 from brdfdb.safemath import FloatArray
@@ -221,22 +221,24 @@ def _radial_scale(ax, peak: float, log: bool, arrow_ti: float | None) -> None:
                                         arrowprops={"arrowstyle": "<-", "color": "#c00", "lw": 1})]
 
 
+#: Most samples the coverage test looks up (a k-d tree of more is slow to build and adds nothing).
+COVERAGE_MAX_SAMPLES = 400_000
+
+
 def coverage_mask(mat: Material, wi: FloatArray, wo: FloatArray) -> np.ndarray:
-    """True where the half/diff point is near a valid measured sample."""
+    """True where the half/diff point is near a valid measured sample, in the empirical model's
+    embedding (so "covered" means what the interpolation has to go on). Dense grids are not
+    thinned below COVERAGE_MAX_SAMPLES: random thinning left holes, isolated no-data pixels."""
     from scipy.spatial import cKDTree
 
-    def embed(a: FloatArray, b: FloatArray) -> FloatArray:
-        th, _, td, pd = to_half_diff(a, b)
-        pd = np.mod(pd, np.pi)
-        pd = np.where(pd > np.pi / 2, np.pi - pd, pd)
-        return np.column_stack([th, td * np.cos(pd), td * np.sin(pd)])
+    from brdfdb.models.empirical import _embed
 
     m = mat.measurement
     keep = m.valid.any(axis=1)
     mi, mo = m.directions()
-    pts = embed(mi[keep], mo[keep])
-    idx = _thin(len(pts), 60000)
-    dist, _ = cKDTree(pts[idx]).query(embed(wi, wo), k=1)
+    pts = _embed(mi[keep], mo[keep])
+    idx = _thin(len(pts), COVERAGE_MAX_SAMPLES)
+    dist, _ = cKDTree(pts[idx]).query(_embed(wi, wo), k=1)
     return (dist <= COVERAGE_RAD) & (wi[:, 2] > 0) & (wo[:, 2] > 0)
 
 

@@ -24,8 +24,10 @@ SIZE = 160
 LIGHT_DIR = normalize(np.array([-0.55, 0.55, 0.63]))
 #: Irradiance of the light, normal to it (W m^-2 per unit radiance scale).
 IRRADIANCE = np.pi
-#: Exposure maps the measured render's 99th-percentile luminance to 1; the tone curve (Reinhard
-#: 2002, extended) reaches white at this multiple of it, so highlights compress instead of clipping.
+#: Exposure maps the 99th percentile of the brightest channel, over the measurement and every fit,
+#: to 1 (a channel, not luminance: a saturated blue has little luminance, and exposing for it blew
+#: a grey fit out to white); the tone curve (Reinhard 2002, extended) reaches white at this
+#: multiple of it, so highlights compress instead of clipping.
 WHITE = 4.0
 #: Grey of the PNG background (sRGB 8-bit).
 BACKGROUND = 40
@@ -62,11 +64,15 @@ def render(brdf: Callable[[FloatArray, FloatArray], FloatArray], size: int = SIZ
     return img
 
 
-def exposure_for(reference: FloatArray) -> float:
-    """Scale that brings the reference's bright pixels near the top of the tone curve."""
-    y = reference @ np.array([0.2126, 0.7152, 0.0722])
-    lit = y[y > 0]
-    p99 = float(np.percentile(lit, 99)) if lit.size else 1.0
+def exposure_for(*images: FloatArray) -> float:
+    """One scale for all ``images`` (linear RGB, any shape (..., 3)) that brings the bright pixels of
+    the brightest of them near the top of the tone curve, in every channel."""
+    p99 = 0.0
+    for img in images:
+        top = np.asarray(img, dtype=np.float64).reshape(-1, 3).max(axis=1)
+        lit = top[top > 0]
+        if lit.size:
+            p99 = max(p99, float(np.percentile(lit, 99)))
     return 1.0 / p99 if p99 > 0 else 1.0
 
 

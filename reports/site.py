@@ -304,30 +304,52 @@ def _mcmc_text(mc: dict[str, Any]) -> str:
 
 
 def _renders(mat: Material, folder: Path, rel: str) -> list[dict[str, Any]]:
-    """Lit spheres of the measurement and each fit, with differences; PNG shown, EXR linked."""
+    """Lit spheres of the measurement and each fit, with differences; PNG shown, EXR linked.
+
+    A fit on a few spectral bands has no colour (it is drawn grey, the mean of its bands), so the
+    measurement is also rendered on those bands, in grey, and the fit is compared with that.
+    """
     all_bands = mat.measurement.channels.wavelengths_nm
     no_data = ~renders.covered_pixels(lambda wi, wo: plots.coverage_mask(mat, wi, wo))
-    measured = renders.render(lambda wi, wo: mat.measured(wi, wo))
-    measured[no_data] = 0.0
-    exposure = renders.exposure_for(measured.reshape(-1, 3))
-    out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured, exposure, None,
-                         no_data)]
+    measured = {None: renders.render(lambda wi, wo: mat.measured(wi, wo))}
     for f in mat.fits:
-        img = renders.render(lambda wi, wo, f=f: to_display_rgb(f.eval(wi, wo), f.bands, all_bands))
-        ref = measured if f.bands is None else renders.render(
-            lambda wi, wo, f=f: to_display_rgb(mat.measured(wi, wo, f.bands), f.bands, all_bands))
-        diff = renders.difference(img, ref)
+        if f.bands is not None and f.bands not in measured:
+            measured[f.bands] = renders.render(
+                lambda wi, wo, b=f.bands: to_display_rgb(mat.measured(wi, wo, b), b, all_bands))
+    for img in measured.values():
+        img[no_data] = 0.0
+    fitted = {f.id: renders.render(lambda wi, wo, f=f: to_display_rgb(f.eval(wi, wo), f.bands, all_bands))
+              for f in mat.fits}
+    exposure = renders.exposure_for(*measured.values(), *fitted.values())
+    out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured[None], exposure,
+                         None, no_data)]
+    for bands, img in measured.items():
+        if bands is not None:
+            tag = "measured-" + "-".join(f"{b:g}" for b in bands)
+            out.append(_write_render(folder, rel, tag, f"Measurement {_bands_text(bands, all_bands)}", img,
+                                     exposure, None, no_data))
+    for f in mat.fits:
+        diff = renders.difference(fitted[f.id], measured[f.bands])
         diff[no_data] = 0.0
-        item = _write_render(folder, rel, str(f.id), f.short, img, exposure, diff, no_data)
-        out.append(item)
+        title = f.short if f.bands is None else f"{f.short} (against the measurement {_bands_text(f.bands)})"
+        out.append(_write_render(folder, rel, str(f.id), title, fitted[f.id], exposure, diff, no_data))
     return out
+
+
+def _bands_text(bands: tuple[float, ...], all_bands: tuple[float, ...] | None = None) -> str:
+    """'@550 nm', with why it is grey when ``all_bands`` is given and the bands are too few for colour."""
+    text = f"@{bands[0]:g} nm" if len(bands) == 1 else f"@{len(bands)} bands"
+    if all_bands is None or tuple(bands) == tuple(all_bands):
+        return text
+    return text + (" in grey (one band has no colour)" if len(bands) == 1
+                   else " in grey (the mean of its bands: too few for a colour)")
 
 
 def _write_render(folder: Path, rel: str, tag: str, title: str, img, exposure: float, diff,
                   no_data) -> dict[str, Any]:
     renders.write_exr(folder / f"render-{tag}.exr", img)
     renders.write_png(folder / f"render-{tag}.png",
-                      renders.tone_map(img, exposure, no_data if tag == "measured" else None))
+                      renders.tone_map(img, exposure, no_data if tag.startswith("measured") else None))
     item = {"title": title, "png": f"{rel}render-{tag}.png", "exr": f"{rel}render-{tag}.exr",
             "diff_png": None, "diff_exr": None}
     if diff is not None:

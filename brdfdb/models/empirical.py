@@ -7,10 +7,13 @@ features are aligned with the axes:
 
 * on the MERL grid (Matusik et al. 2003), trilinear interpolation between bin centres in index
   space (the theta_h index is sqrt-spaced, as in the grid), phi_d periodic with period pi;
-* for scattered samples, inverse-distance weighting of the k nearest samples in the embedding
-  (theta_h, theta_d cos phi_d, theta_d sin phi_d), with phi_d folded to [0, pi/2] by reciprocity
-  (phi_d ~ phi_d + pi) and bilateral symmetry (phi_d ~ -phi_d). The embedding keeps theta_d = 0
-  a single point, where phi_d has no meaning. A sample point is reproduced exactly.
+* for scattered samples, linear interpolation over a Delaunay tessellation of the embedding (up
+  to LINEAR_MAX_SAMPLES samples), else and outside it inverse-distance weighting of the k nearest
+  samples in the embedding
+  (theta_h, theta_d, sin theta_h sin theta_d cos 2 phi_d): reciprocity (phi_d ~ phi_d + pi) and
+  bilateral symmetry (phi_d ~ -phi_d) leave cos 2 phi_d, and its weight vanishes where phi_d has
+  no meaning (theta_d = 0, and theta_h = 0 for isotropic data). A sample point is reproduced
+  exactly.
 
 A measurement read from an RGL ``.bsdf`` file, given its source bytes, is evaluated exactly
 through the file's own warped parameterisation (Dupuy & Jakob 2018) instead.
@@ -34,13 +37,26 @@ from brdfdb.safemath import FloatArray
 NEIGHBOURS = 8
 #: Distances below this (radians, in the embedding) count as "at the sample": exact reproduction.
 SAME_POINT = 1e-9
+#: Scattered measurements up to this many samples are interpolated linearly over a Delaunay
+#: tessellation of the embedding (inverse-distance weighting outside its hull). Sparse data needs
+#: it: IDW draws flat patches around each sample and a highlight between them as a star (4x the
+#: error of linear interpolation on a Blinn-Phong lobe sampled as Cornell's ASTM files are).
+#: Denser grids are fine under IDW, and a tessellation of them costs seconds.
+LINEAR_MAX_SAMPLES = 50_000
 
 
 def _embed(wi: FloatArray, wo: FloatArray) -> FloatArray:
+    """(theta_h, theta_d, sin theta_h sin theta_d cos 2 phi_d): distances in which isotropy holds.
+
+    Reciprocity (phi_d ~ phi_d + pi) and bilateral symmetry (phi_d ~ -phi_d) make an isotropic
+    BRDF a function of cos 2 phi_d; and phi_d stops mattering both at theta_d = 0 (wi = wo) and at
+    theta_h = 0 (h on the normal: turning the pair about the normal changes nothing). The third
+    coordinate vanishes at both, so samples at another phi_d count as near there. Embedding
+    phi_d with theta_d alone kept it apart at theta_h = 0, which drew the highlight of sparse
+    scattered data as a star with a gap through it.
+    """
     theta_h, _, theta_d, phi_d = to_half_diff(wi, wo)
-    phi_d = np.mod(phi_d, np.pi)
-    phi_d = np.where(phi_d > np.pi / 2, np.pi - phi_d, phi_d)
-    return np.column_stack([theta_h, theta_d * np.cos(phi_d), theta_d * np.sin(phi_d)])
+    return np.column_stack([theta_h, theta_d, np.sin(theta_h) * np.sin(theta_d) * np.cos(2 * phi_d)])
 
 
 class Empirical(Model):
@@ -56,6 +72,7 @@ class Empirical(Model):
     def __init__(self, measurement: Measurement | None = None, source_bytes: bytes | None = None) -> None:
         self.measurement = measurement
         self._tree = None
+        self._linear = None  # False: not available for this measurement
         self._rgl = None
         if measurement is not None and source_bytes is not None and measurement.source.format == "rgl":
             from brdfdb.io.rgl import RGLMaterial
@@ -74,7 +91,34 @@ class Empirical(Model):
             return {None: self._rgl.eval(geom.wi, geom.wo)}
         if self.measurement.grid == "merl":
             return {None: self._merl_trilinear(geom.wi, geom.wo)}
-        return {None: self._scattered_idw(geom.wi, geom.wo)}
+        return {None: self._scattered(geom.wi, geom.wo)}
+
+    def _linear_interpolator(self):
+        """Linear interpolation over the Delaunay tessellation of the fully valid samples, or None."""
+        if self._linear is None:
+            self._linear = False
+            m = self.measurement
+            ok = m.valid.all(axis=1)
+            if 4 <= int(ok.sum()) <= LINEAR_MAX_SAMPLES:
+                from scipy.interpolate import LinearNDInterpolator
+                from scipy.spatial import QhullError
+
+                wi, wo = angles_to_directions(m.angles[ok])
+                try:
+                    self._linear = LinearNDInterpolator(_embed(wi, wo), m.values[ok], fill_value=np.nan)
+                except (QhullError, ValueError):  # degenerate (e.g. flat) sample sets: IDW alone
+                    self._linear = False
+        return self._linear or None
+
+    def _scattered(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
+        """Linear where the tessellation covers the point (and no sample sits on it), else IDW."""
+        out, at_sample = self._scattered_idw(wi, wo)
+        linear = self._linear_interpolator()
+        if linear is not None:
+            lin = linear(_embed(wi, wo))
+            use = np.isfinite(lin).all(axis=1) & ~at_sample
+            out[use] = lin[use]
+        return out
 
     def _merl_trilinear(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
         m = self.measurement
@@ -99,7 +143,8 @@ class Empirical(Model):
                     den += weight
         return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
 
-    def _scattered_idw(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
+    def _scattered_idw(self, wi: FloatArray, wo: FloatArray) -> tuple[FloatArray, np.ndarray]:
+        """IDW values and whether each point sits on a sample (reproduced exactly)."""
         from scipy.spatial import cKDTree
 
         m = self.measurement
@@ -114,4 +159,4 @@ class Empirical(Model):
         weight = weight[:, :, None] * m.valid[idx]
         num = (weight * m.values[idx]).sum(axis=1)
         den = weight.sum(axis=1)
-        return np.divide(num, den, out=np.zeros_like(num), where=den > 0)
+        return np.divide(num, den, out=np.zeros_like(num), where=den > 0), exact.any(axis=1)
