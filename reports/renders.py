@@ -24,9 +24,9 @@ SIZE = 160
 LIGHT_DIR = normalize(np.array([-0.55, 0.55, 0.63]))
 #: Irradiance of the light, normal to it (W m^-2 per unit radiance scale).
 IRRADIANCE = np.pi
-#: Exposure maps the 99th percentile of the brightest channel, over the measurement and every fit,
-#: to 1 (a channel, not luminance: a saturated blue has little luminance, and exposing for it blew
-#: a grey fit out to white); the tone curve (Reinhard 2002, extended) reaches white at this
+#: Exposure maps the 99th percentile of the brightest channel of the measurement's renders to 1 (a
+#: channel, not luminance: a saturated blue has little luminance, and exposing for it blew a grey
+#: fit out to white); the tone curve (Reinhard 2002, extended) reaches white at this
 #: multiple of it, so highlights compress instead of clipping.
 WHITE = 4.0
 #: Grey of the PNG background (sRGB 8-bit).

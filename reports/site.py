@@ -320,7 +320,7 @@ def _renders(mat: Material, folder: Path, rel: str) -> list[dict[str, Any]]:
         img[no_data] = 0.0
     fitted = {f.id: renders.render(lambda wi, wo, f=f: to_display_rgb(f.eval(wi, wo), f.bands, all_bands))
               for f in mat.fits}
-    exposure = renders.exposure_for(*measured.values(), *fitted.values())
+    exposure = renders.exposure_for(*measured.values())  # a fit far off the data shows as such
     out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured[None], exposure,
                          None, no_data)]
     for bands, img in measured.items():

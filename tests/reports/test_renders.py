@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from brdfdb.reports import renders
 
@@ -32,3 +33,74 @@ def test_tone_map_is_monotone_and_keeps_background() -> None:
     out = renders.tone_map(img, 1.0)
     assert out[0, 0].tolist() == [renders.BACKGROUND] * 3
     assert out[1, 1, 0] < out[1, 1, 1] < out[1, 1, 2]
+
+
+def test_exposure_keeps_a_grey_fit_of_a_saturated_measurement_below_white() -> None:
+    """A saturated blue has little luminance: exposing for its luminance blew a grey fit to white."""
+    blue, grey = np.array([0.02, 0.02, 0.9]), np.array([0.3, 0.3, 0.3])
+    measured = renders.render(lambda wi, wo: np.tile(blue / np.pi, (len(wi), 1)), size=64)
+    fit = renders.render(lambda wi, wo: np.tile(grey / np.pi, (len(wi), 1)), size=64)
+    out = renders.tone_map(fit, renders.exposure_for(measured))
+    _, sphere = renders.sphere_mask(64)
+    assert out[sphere].max() < 250
+
+
+def _astm_like(model, params):
+    """``model`` sampled at the directions of a Cornell ASTM file (sparse, scattered)."""
+    from brdfdb.geometry import angles_to_directions
+    from brdfdb.io import read_measurement
+    from brdfdb.measurement import Channels, Measurement
+    from tests.conftest import SHARED_DATA
+
+    path = SHARED_DATA / "cornell_astm" / "cayman.astm"
+    if not path.is_file():
+        pytest.skip(f"{path} is not present")
+    src = read_measurement(path, "auto", None)
+    values = model.eval(params, *angles_to_directions(src.angles))
+    return Measurement(name="t", angles=src.angles, values=values, valid=np.ones_like(values, bool),
+                       channels=Channels.rgb(), source=src.source, grid="scattered")
+
+
+def test_interpolated_scattered_highlight_follows_the_model() -> None:
+    """The measurement render of sparse data against the analytic render of the BRDF it sampled
+    (Blinn-Phong n = 60): no star, no uncovered gap through the highlight."""
+    from brdfdb.models import get_model
+    from brdfdb.models.empirical import Empirical
+    from brdfdb.reports.data import Material
+    from brdfdb.reports.plots import coverage_mask
+
+    model = get_model("blinn1977:classic")
+    params = {"kd": np.array([0.2] * 3), "ks": np.array([2.0] * 3), "n": np.array(60.0)}
+    m = _astm_like(model, params)
+    truth = renders.render(lambda wi, wo: model.eval(params, wi, wo))[..., 1]
+    got = renders.render(lambda wi, wo: Empirical(m).eval({}, wi, wo))[..., 1]
+    lit = truth > 0.05 * truth.max()
+    rel = np.abs(got - truth)[lit] / truth[lit]
+    assert np.median(rel) < 0.06, np.median(rel)  # 0.12 with the former IDW embedding; 0.035 now
+    highlight = truth > 0.5 * truth.max()
+    covered = renders.covered_pixels(lambda wi, wo: coverage_mask(Material("t", {}, {}, m), wi, wo))
+    assert covered[highlight].all(), "pixels of the highlight are marked as having no data"
+
+
+def test_dense_grids_have_no_isolated_no_data_pixels() -> None:
+    """A regular grid denser than the coverage lookup once thinned it at random: holes."""
+    from brdfdb.measurement import Channels, Measurement, SourceInfo
+    from brdfdb.reports.data import Material
+    from brdfdb.reports.plots import coverage_mask
+
+    ti, to, po = np.meshgrid(np.radians(np.arange(0, 81, 5.0)), np.radians(np.arange(0, 89, 2.0)),
+                             np.radians(np.arange(0, 360, 2.5)), indexing="ij")
+    angles = np.column_stack([ti.ravel(), np.zeros(ti.size), to.ravel(), po.ravel()])
+    values = np.full((len(angles), 3), 0.1)
+    m = Measurement(name="g", angles=angles, values=values, valid=np.ones_like(values, bool),
+                    channels=Channels.rgb(), source=SourceInfo("g", "test"), grid="native")
+    covered = renders.covered_pixels(lambda wi, wo: coverage_mask(Material("g", {}, {}, m), wi, wo))
+    hole = ~covered
+    inner = hole[1:-1, 1:-1]
+    neighbours_covered = np.ones_like(inner)
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if dy or dx:
+                h, w = covered.shape
+                neighbours_covered &= covered[1 + dy:h - 1 + dy, 1 + dx:w - 1 + dx]
+    assert not (inner & neighbours_covered).any(), f"{int((inner & neighbours_covered).sum())} isolated holes"
