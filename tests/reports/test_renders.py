@@ -82,25 +82,39 @@ def test_interpolated_scattered_highlight_follows_the_model() -> None:
     assert covered[highlight].all(), "pixels of the highlight are marked as having no data"
 
 
-def test_dense_grids_have_no_isolated_no_data_pixels() -> None:
-    """A regular grid denser than the coverage lookup once thinned it at random: holes."""
-    from brdfdb.measurement import Channels, Measurement, SourceInfo
+#: A patch of no-data pixels this small, wholly inside the lit, covered area, is a hole in the
+#: coverage picture (specks), not a region the measurement does not reach.
+SPECK_PIXELS = 12
+
+
+def _isolated_holes(covered: np.ndarray) -> int:
+    """Pixels of no-data specks: 8-connected no-data patches of at most SPECK_PIXELS that touch no
+    unlit or background pixel (the edges of the lit area, at grazing angles no measurement
+    reaches, are honest gaps)."""
+    from scipy import ndimage
+
+    size = covered.shape[0]
+    mask, wi, _ = renders.sphere_geometry(size)
+    lit = np.zeros_like(mask)
+    lit[mask] = wi[:, 2] > 0
+    labels, n = ndimage.label(~covered, structure=np.ones((3, 3)))
+    edge = ndimage.binary_dilation(~lit, structure=np.ones((3, 3)))
+    count = 0
+    for k in range(1, n + 1):
+        patch = labels == k
+        if patch.sum() <= SPECK_PIXELS and not (patch & edge).any():
+            count += int(patch.sum())
+    return count
+
+
+@pytest.mark.parametrize("sample", ["matte_clay.astm", "satin_paint.bsdf"])
+def test_no_isolated_no_data_pixels(sample: str) -> None:
+    """The demo's matte_clay (scattered) and satin_paint (RGL grid) showed specks of no-data pixels:
+    a ring round the highlight (phi_d kept apart at theta_h = 0) and holes left by thinning."""
+    from brdfdb.io import read_measurement
     from brdfdb.reports.data import Material
     from brdfdb.reports.plots import coverage_mask
 
-    ti, to, po = np.meshgrid(np.radians(np.arange(0, 81, 5.0)), np.radians(np.arange(0, 89, 2.0)),
-                             np.radians(np.arange(0, 360, 2.5)), indexing="ij")
-    angles = np.column_stack([ti.ravel(), np.zeros(ti.size), to.ravel(), po.ravel()])
-    values = np.full((len(angles), 3), 0.1)
-    m = Measurement(name="g", angles=angles, values=values, valid=np.ones_like(values, bool),
-                    channels=Channels.rgb(), source=SourceInfo("g", "test"), grid="native")
-    covered = renders.covered_pixels(lambda wi, wo: coverage_mask(Material("g", {}, {}, m), wi, wo))
-    hole = ~covered
-    inner = hole[1:-1, 1:-1]
-    neighbours_covered = np.ones_like(inner)
-    for dy in (-1, 0, 1):
-        for dx in (-1, 0, 1):
-            if dy or dx:
-                h, w = covered.shape
-                neighbours_covered &= covered[1 + dy:h - 1 + dy, 1 + dx:w - 1 + dx]
-    assert not (inner & neighbours_covered).any(), f"{int((inner & neighbours_covered).sum())} isolated holes"
+    m = read_measurement(Path(__file__).parents[2] / "samples" / sample, "auto", None)
+    covered = renders.covered_pixels(lambda wi, wo: coverage_mask(Material("m", {}, {}, m), wi, wo))
+    assert _isolated_holes(covered) == 0
