@@ -38,7 +38,7 @@ PEAK_STEPS, PEAK_POINTS, PEAK_SHRINK = 20, 9, 3.0
 #: Refinement around the peak: node offsets halve from the base spacing until a lobe's half width
 #: holds REFINE_PER_HALF_WIDTH of them (at most REFINE_MAX halvings: 2^-16 of 4.7°, far below any
 #: measured lobe).
-REFINE_PER_HALF_WIDTH, REFINE_MAX = 4, 16
+REFINE_PER_HALF_WIDTH, REFINE_MAX = 3, 16
 #: Decades of value shown by the log10 colouring below the measured peak.
 VALUE_DECADES = 3.0
 #: Residual colouring: log2(fit / measured), both floored at this share of the measured peak (so
@@ -86,7 +86,7 @@ LobeValue = Callable[[FloatArray], FloatArray]
 #: Spacing of the scan of the plane of incidence that seeds the peak search, radians: isotropic
 #: lobes (specular, retro, off-specular) peak in that plane, and a needle lobe falls between the
 #: base grid's nodes.
-PLANE_SCAN_STEP = np.radians(0.05)
+PLANE_SCAN_STEP = np.radians(0.2)
 
 
 def _directions(theta: FloatArray, phi: FloatArray) -> FloatArray:
@@ -140,7 +140,7 @@ def lobe_grid(value: LobeValue, theta_i: float) -> tuple[FloatArray, FloatArray]
     t0, p0, peak = find_peak(value, theta_i)
     base = THETA_MAX / (N_THETA - 1)
     width = _half_width(value, t0, p0, peak, base)
-    levels = int(np.clip(np.ceil(np.log2(base * REFINE_PER_HALF_WIDTH / max(width, 1e-12))), 1, REFINE_MAX))
+    levels = int(np.clip(np.ceil(np.log2(base * REFINE_PER_HALF_WIDTH / max(width, 1e-12))), 0, REFINE_MAX))
     offsets = base * 2.0 ** -np.arange(1, levels + 1)  # the base spacing itself is in the grid
     theta = np.unique(np.clip(np.concatenate([theta, [t0], t0 + offsets, t0 - offsets]), 0.0, THETA_MAX))
     if t0 > 1e-6:  # at the pole the azimuth has no meaning
@@ -168,9 +168,14 @@ def compute_lobes(mat: Material) -> LobeSet:
         def measured(wo: FloatArray, bands=None) -> FloatArray:
             return luminance(mat.measured(at(wo), wo, bands), bands)
 
+        # one grid per lobe, refined around the peak of f (f cos theta_o peaks there too, or is
+        # broad enough for the base grid)
+        grids = {f.id: lobe_grid(lambda wo, f=f: luminance(f.eval(at(wo), wo), f.bands), np.radians(ti))
+                 for f in mat.fits}
+        grids["measured"] = lobe_grid(measured, np.radians(ti))
         for mode in RADIUS_MODES:
             w = (lambda wo: np.clip(wo[:, 2], 0, None)) if mode == "fcos" else (lambda wo: 1.0)
-            grid = lobe_grid(lambda wo, w=w: measured(wo) * w(wo), np.radians(ti))
+            grid = grids["measured"]
             wo = _directions(*grid)
             ref = measured(wo) * w(wo)
             peak = float(ref.max()) if ref.max() > 0 else 1.0
@@ -182,7 +187,7 @@ def compute_lobes(mat: Material) -> LobeSet:
                 def fitted(wo: FloatArray, f=f, w=w) -> FloatArray:
                     return luminance(f.eval(at(wo), wo), f.bands) * w(wo)
 
-                grid = lobe_grid(fitted, np.radians(ti))
+                grid = grids[f.id]
                 wo = _directions(*grid)
                 v = fitted(wo)
                 meas = measured(wo, f.bands) * w(wo)

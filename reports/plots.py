@@ -97,7 +97,12 @@ def coverage_figure(mat: Material) -> Figure:
 
 def _cut_directions(ti_deg: float, perpendicular: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(signed theta_o degrees, wi, wo) along a cut: + toward the mirror side (or +90° azimuth)."""
+    # geometric steps down to 0.001° round the mirror direction (the normal in the perpendicular
+    # plane), where a needle lobe peaks: a uniform 1° grid steps over it
+    near = np.logspace(-3, 0.5, 40)
+    centre = 0.0 if perpendicular else ti_deg
     s = np.linspace(-89.0, 89.0, CURVE_POINTS)
+    s = np.unique(np.clip(np.concatenate([s, [centre], centre + near, centre - near]), -89.0, 89.0))
     phi = np.where(s >= 0, np.pi / 2 if perpendicular else np.pi, -np.pi / 2 if perpendicular else 0.0)
     wo = spherical_to_vector(np.radians(np.abs(s)), phi)
     wi = np.broadcast_to(spherical_to_vector(np.radians(ti_deg), 0.0), wo.shape)

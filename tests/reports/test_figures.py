@@ -141,3 +141,20 @@ def test_one_parameter_corner_title_is_not_clipped() -> None:
     fig = plots.corner_figure(fit)
     assert "Lambert @550 nm" in fig._suptitle.get_text()
     _assert_clean(fig, "one-parameter corner plot")
+
+
+def test_polar_cut_shows_a_needle_lobe_at_its_peak() -> None:
+    """Phong classic n = 1e5 peaks at the mirror direction at kd/pi + ks (analytic), in the plane
+    of incidence; a 1° curve sampling misses it by orders of magnitude."""
+    from tests.conftest import make_measurement
+
+    m = make_measurement(n=600)
+    rec = {"model": "phong1975:classic", "params": {"kd": [0.1] * 3, "ks": [50.0] * 3, "n": [1e5]},
+           "estimates": [], "warnings": [], "error": 0.1, "errors": {"l2": 0.1}}
+    fit = FitView(id=3, record=rec, model=get_model("phong1975:classic"))
+    mat = Material(name="x", summary={}, metadata={}, measurement=m, fits=[fit])
+    fig = plots.polar_figure(mat)
+    for row, ti in enumerate(mat.incidence_deg):
+        ax = fig._brdfdb_polar["axes"][row, 0]
+        line = next(ln for ln in ax.get_lines() if ln.get_label() == fit.short)
+        assert np.isclose(np.max(line.get_ydata()), 0.1 / np.pi + 50.0, rtol=1e-3), ti
