@@ -88,10 +88,14 @@
       grad = info.gradients.residual;
       labels = [`−${r} (${2 ** -r}×)`, "0 (equal)", `+${r} (${2 ** r}×)`];
       caption = `log2(fit / measured) of ${what}; red: fit too bright, blue: too dark; measured grey lines`;
+    } else if (st.colour === "model") {
+      grad = "linear-gradient(to right, #c7c7c7, #c7c7c7)";
+      labels = ["", "", ""];
+      caption = `radius ${what} (sr⁻¹); measured: grey surface; fits: wireframes in their model colours (swatches above)`;
     } else {
       grad = info.gradients.value;
       labels = [fmt(peak * 10 ** -info.decades), fmt(peak * 10 ** (-info.decades / 2)), fmt(peak)];
-      caption = `${what} (sr⁻¹), log colour scale` + (st.colour === "model" ? "; fits in their model colour" : "");
+      caption = `${what} (sr⁻¹), log colour scale`;
     }
     $(".bar", box).style.background = grad;
     ticks.forEach((t, i) => { t.textContent = labels[i]; });
