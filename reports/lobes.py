@@ -140,7 +140,9 @@ def lobe_grid(value: LobeValue, theta_i: float) -> tuple[FloatArray, FloatArray]
     t0, p0, peak = find_peak(value, theta_i)
     base = THETA_MAX / (N_THETA - 1)
     width = _half_width(value, t0, p0, peak, base)
-    levels = int(np.clip(np.ceil(np.log2(base * REFINE_PER_HALF_WIDTH / max(width, 1e-12))), 0, REFINE_MAX))
+    # a lobe at least a base step wide is drawn well enough by the base grid and its peak node
+    levels = 0 if width >= base else int(np.clip(np.ceil(np.log2(base * REFINE_PER_HALF_WIDTH / width)), 0,
+                                                 REFINE_MAX))
     offsets = base * 2.0 ** -np.arange(1, levels + 1)  # the base spacing itself is in the grid
     theta = np.unique(np.clip(np.concatenate([theta, [t0], t0 + offsets, t0 - offsets]), 0.0, THETA_MAX))
     if t0 > 1e-6:  # at the pole the azimuth has no meaning
@@ -222,7 +224,7 @@ def _colour_rgb(lobe: Lobe, colouring: str, peak: float, res_range: float, model
 def _mesh(lobe: Lobe):
     import pyvista as pv
 
-    pts = lobe.points.reshape(*lobe.shape, 3)
+    pts = lobe.points.reshape(*lobe.shape, 3).astype(np.float32)  # half the page weight of float64
     grid = pv.StructuredGrid(pts[..., 0], pts[..., 1], pts[..., 2])
     return grid.extract_surface(algorithm=None)
 
