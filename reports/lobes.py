@@ -395,20 +395,36 @@ def _static_view(mat: Material, lobes: LobeSet, k: int, fits: list[str]) -> np.n
     disc, lines = _context_meshes(lobes.incidence_deg[k])
     plotter.add_mesh(disc, color="#d9d2c3", lighting=False)
     plotter.add_mesh(lines, color="#444444", line_width=3)
+    framed = [disc, lines]
     for lobe in lobes.lobes:
         if lobe.incidence != k or lobe.radius != "f" or not (lobe.model == "measured" or lobe.model in fits):
             continue
         mesh = _mesh(lobe)
         if lobe.model == "measured":
             plotter.add_mesh(mesh, color=MEASURED_GREY, smooth_shading=True)
+            framed.append(mesh)
         else:
             plotter.add_mesh(mesh, color=colours[lobe.model], style="wireframe", line_width=2)
     _camera(plotter)
-    plotter.reset_camera()  # keeps the direction of view, fits every actor in
+    # framed on the measurement and the surface (keeping the direction of view): a fit's needle
+    # lobe may be many times taller than the data, and would shrink them to nothing. The page's
+    # caption gives how far each fit's peak reaches (peak_ratios).
+    b = np.array([m.bounds for m in framed])
+    plotter.reset_camera(bounds=(b[:, 0].min(), b[:, 1].max(), b[:, 2].min(), b[:, 3].max(), b[:, 4].min(),
+                                 b[:, 5].max()))
     plotter.camera.zoom(1.08)
     img = np.asarray(plotter.screenshot(return_img=True))[..., :3]
     plotter.close()
     return _trim(img, pad=6)
+
+
+def peak_ratios(lobes: LobeSet, model: str) -> list[float]:
+    """A fit's peak over the measured peak (radius f), per incidence."""
+    out = [0.0] * len(lobes.incidence_deg)
+    for lobe in lobes.lobes:
+        if lobe.model == model and lobe.radius == "f":
+            out[lobe.incidence] = float(np.linalg.norm(lobe.points, axis=1).max())
+    return out
 
 
 def _trim(img: np.ndarray, pad: int) -> np.ndarray:

@@ -222,7 +222,7 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
                       "residual": lobe_set.residual_range, "models": models,
                       "default_models": ["measured", *shown], "decades": lobes.VALUE_DECADES,
                       "gradients": lobes.gradients()},
-        "static_models": [m for m in models if m["id"] in shown],
+        "static_models": [dict(m, reach=_reach(lobe_set, m["id"])) for m in models if m["id"] in shown],
         "metrics": _metric_columns(fits),
         "fit_rows": [_fit_row(f, k, best, kept) for k, f in enumerate(fits)],
         "uncertainty": [_uncertainty(f, k, folder, rel) for k, f in enumerate(fits)],
@@ -243,6 +243,17 @@ def _write_figures(mat: Material, folder: Path, shown: list[str]) -> tuple[lobes
         plots.convergence(mat.fits, folder / "convergence.png")
         plots.error_vs_cost(mat.fits, folder / "cost.png", RANK_METRIC)
     return lobe_set, scene, manifest
+
+
+#: A fit lobe taller than this multiple of the measured peak runs out of the static view's frame.
+REACH_NOTE = 1.5
+
+
+def _reach(lobe_set: lobes.LobeSet, model: str) -> str:
+    """'' or which incidences the fit's lobe runs out of the static frame at, and how far."""
+    parts = [f"{lobe_set.incidence_deg[k]:g}°: {r:.3g}×" for k, r in
+             enumerate(lobes.peak_ratios(lobe_set, model)) if r > REACH_NOTE]
+    return "" if not parts else "peak over the measured peak, beyond the frame at θi = " + ", ".join(parts)
 
 
 def _static_fits(mat: Material) -> list:
