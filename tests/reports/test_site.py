@@ -8,6 +8,7 @@ from pathlib import Path
 from urllib.parse import unquote, urlparse
 
 import numpy as np
+import pytest
 
 from brdfdb.reports import renders
 
@@ -80,3 +81,41 @@ def test_renders_are_linear_exr_matching_the_png(built_site: Path) -> None:
     assert (folder / "render-measured.png").stat().st_size > 1000
     diffs = sorted(folder.glob("diff-*.exr"))
     assert len(diffs) == 2  # one per fit
+
+
+@pytest.fixture(scope="module")
+def band_site(tmp_path_factory) -> Path:
+    """garnet_red with a colour Lambert fit and a --bands 550 one, as a one-page site."""
+    from brdfdb.fit import FitOptions, fit
+    from brdfdb.io import read_measurement
+    from brdfdb.reports.site import build_site
+    from brdfdb.store import Store
+    from tests.conftest import SHARED_DATA
+
+    path = SHARED_DATA / "cornell_astm" / "garnet_red.astm"
+    if not path.is_file():
+        pytest.skip(f"{path} is not present")
+    folder = tmp_path_factory.mktemp("bands")
+    m = read_measurement(path, "auto", None)
+    with Store(folder / "s.sqlite") as store:
+        store.ingest(m)
+        for bands in (None, "550"):
+            result = fit(m, "lambert1760:default", FitOptions(uncertainty=False, seed=1, bands=bands))
+            store.save_fit(m.name, result.to_record(), result.arrays())
+        build_site(store, [m.name], folder / "site", jobs=1)
+    return folder / "site"
+
+
+def test_a_band_fit_is_rendered_beside_the_measurement_on_its_band(band_site: Path) -> None:
+    """A --bands 550 fit has no colour: the page shows the measurement on 550 nm too, in grey, says
+    so, and the fit's difference image is taken against that render."""
+    built_site = band_site
+    html = (built_site / "materials" / "garnet_red.html").read_text(encoding="utf-8")
+    assert "Measurement @550 nm in grey (one band has no colour)" in html
+    assert "Lambert @550 nm (against the measurement @550 nm)" in html
+    folder = built_site / "materials" / "garnet_red"
+    grey = renders.read_exr(folder / "render-measured-550.exr")
+    lit = grey.max(axis=-1) > 0
+    assert lit.any() and np.allclose(grey[lit][:, 0], grey[lit][:, 2])  # grey: R = G = B
+    colour = renders.read_exr(folder / "render-measured.exr")
+    assert not np.allclose(colour[lit][:, 0], colour[lit][:, 2], rtol=0.05)  # garnet red is red
