@@ -70,8 +70,12 @@ def _num(value: Any, digits: int = 4) -> str:
     return f"{v:.{digits}g}"
 
 
+#: ``progress(done, total, name)``: called as each material page is finished.
+Progress = Callable[[int, int, str], None]
+
+
 def build_site(store: Store, names: list[str], out: Path,
-               progress: Callable[[str], None] | None = None, jobs: int | None = None,
+               progress: Progress | None = None, jobs: int | None = None,
                exports: bool = False) -> SiteResult:
     """Write the report for ``names`` into ``out`` (created; existing report files replaced).
 
@@ -93,9 +97,9 @@ def build_site(store: Store, names: list[str], out: Path,
     if jobs == 1:
         rows = []
         for task in tasks:
-            if progress:
-                progress(task[1])
             rows.append(_build_one(*task))
+            if progress:
+                progress(len(rows), len(tasks), task[1])
     else:
         rows = _build_parallel(tasks, jobs, progress)
     index = safe_join(out, "index.html")
@@ -105,19 +109,20 @@ def build_site(store: Store, names: list[str], out: Path,
 
 
 def _build_parallel(tasks: list[tuple[str, str, str, str, bool]], jobs: int,
-                    progress: Callable[[str], None] | None) -> list[dict[str, Any]]:
+                    progress: Progress | None) -> list[dict[str, Any]]:
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     # spawn: a forked VTK/OpenGL or matplotlib state is not safe to reuse in a child
     with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
-        futures = [pool.submit(_build_one, *task) for task in tasks]
-        rows = []
-        for task, fut in zip(tasks, futures, strict=True):
-            rows.append(fut.result())
+        futures = {pool.submit(_build_one, *task): k for k, task in enumerate(tasks)}
+        rows: list[dict[str, Any] | None] = [None] * len(tasks)
+        for done, fut in enumerate(as_completed(futures), start=1):  # in finishing order
+            k = futures[fut]
+            rows[k] = fut.result()
             if progress:
-                progress(task[1])
-    return rows
+                progress(done, len(tasks), tasks[k][1])
+    return [r for r in rows if r is not None]
 
 
 def _build_one(store_path: str, name: str, page: str, out: str, exports: bool = False) -> dict[str, Any]:
@@ -210,13 +215,14 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
     best, (kept, why) = mat.best, mat.kept
     return {
         "mat": mat, "s": mat.summary, "channels": _channels_text(mat.summary), "rel": rel,
+        "masked_samples": plots.masked_samples(mat),
         "metadata": list(mat.metadata.items()), "models": models, "has_fits": has_fits,
         "scene_b64": lobes.scene_base64(scene),
         "lobe_info": {"manifest": manifest, "incidence": lobe_set.incidence_deg, "peaks": lobe_set.peaks,
                       "residual": lobe_set.residual_range, "models": models,
                       "default_models": ["measured", *shown], "decades": lobes.VALUE_DECADES,
                       "gradients": lobes.gradients()},
-        "static_models": [m for m in models if m["id"] in shown],
+        "static_models": [dict(m, reach=_reach(lobe_set, m["id"])) for m in models if m["id"] in shown],
         "metrics": _metric_columns(fits),
         "fit_rows": [_fit_row(f, k, best, kept) for k, f in enumerate(fits)],
         "uncertainty": [_uncertainty(f, k, folder, rel) for k, f in enumerate(fits)],
@@ -237,6 +243,17 @@ def _write_figures(mat: Material, folder: Path, shown: list[str]) -> tuple[lobes
         plots.convergence(mat.fits, folder / "convergence.png")
         plots.error_vs_cost(mat.fits, folder / "cost.png", RANK_METRIC)
     return lobe_set, scene, manifest
+
+
+#: A fit lobe taller than this multiple of the measured peak runs out of the static view's frame.
+REACH_NOTE = 1.5
+
+
+def _reach(lobe_set: lobes.LobeSet, model: str) -> str:
+    """'' or which incidences the fit's lobe runs out of the static frame at, and how far."""
+    parts = [f"{lobe_set.incidence_deg[k]:g}°: {r:.3g}×" for k, r in
+             enumerate(lobes.peak_ratios(lobe_set, model)) if r > REACH_NOTE]
+    return "" if not parts else "peak over the measured peak, beyond the frame at θi = " + ", ".join(parts)
 
 
 def _static_fits(mat: Material) -> list:
@@ -298,30 +315,52 @@ def _mcmc_text(mc: dict[str, Any]) -> str:
 
 
 def _renders(mat: Material, folder: Path, rel: str) -> list[dict[str, Any]]:
-    """Lit spheres of the measurement and each fit, with differences; PNG shown, EXR linked."""
+    """Lit spheres of the measurement and each fit, with differences; PNG shown, EXR linked.
+
+    A fit on a few spectral bands has no colour (it is drawn grey, the mean of its bands), so the
+    measurement is also rendered on those bands, in grey, and the fit is compared with that.
+    """
     all_bands = mat.measurement.channels.wavelengths_nm
     no_data = ~renders.covered_pixels(lambda wi, wo: plots.coverage_mask(mat, wi, wo))
-    measured = renders.render(lambda wi, wo: mat.measured(wi, wo))
-    measured[no_data] = 0.0
-    exposure = renders.exposure_for(measured.reshape(-1, 3))
-    out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured, exposure, None,
-                         no_data)]
+    measured = {None: renders.render(lambda wi, wo: mat.measured(wi, wo))}
     for f in mat.fits:
-        img = renders.render(lambda wi, wo, f=f: to_display_rgb(f.eval(wi, wo), f.bands, all_bands))
-        ref = measured if f.bands is None else renders.render(
-            lambda wi, wo, f=f: to_display_rgb(mat.measured(wi, wo, f.bands), f.bands, all_bands))
-        diff = renders.difference(img, ref)
+        if f.bands is not None and f.bands not in measured:
+            measured[f.bands] = renders.render(
+                lambda wi, wo, b=f.bands: to_display_rgb(mat.measured(wi, wo, b), b, all_bands))
+    for img in measured.values():
+        img[no_data] = 0.0
+    fitted = {f.id: renders.render(lambda wi, wo, f=f: to_display_rgb(f.eval(wi, wo), f.bands, all_bands))
+              for f in mat.fits}
+    exposure = renders.exposure_for(*measured.values())  # a fit far off the data shows as such
+    out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured[None], exposure,
+                         None, no_data)]
+    for bands, img in measured.items():
+        if bands is not None:
+            tag = "measured-" + "-".join(f"{b:g}" for b in bands)
+            out.append(_write_render(folder, rel, tag, f"Measurement {_bands_text(bands, all_bands)}", img,
+                                     exposure, None, no_data))
+    for f in mat.fits:
+        diff = renders.difference(fitted[f.id], measured[f.bands])
         diff[no_data] = 0.0
-        item = _write_render(folder, rel, str(f.id), f.short, img, exposure, diff, no_data)
-        out.append(item)
+        title = f.short if f.bands is None else f"{f.short} (against the measurement {_bands_text(f.bands)})"
+        out.append(_write_render(folder, rel, str(f.id), title, fitted[f.id], exposure, diff, no_data))
     return out
+
+
+def _bands_text(bands: tuple[float, ...], all_bands: tuple[float, ...] | None = None) -> str:
+    """'@550 nm', with why it is grey when ``all_bands`` is given and the bands are too few for colour."""
+    text = f"@{bands[0]:g} nm" if len(bands) == 1 else f"@{len(bands)} bands"
+    if all_bands is None or tuple(bands) == tuple(all_bands):
+        return text
+    return text + (" in grey (one band has no colour)" if len(bands) == 1
+                   else " in grey (the mean of its bands: too few for a colour)")
 
 
 def _write_render(folder: Path, rel: str, tag: str, title: str, img, exposure: float, diff,
                   no_data) -> dict[str, Any]:
     renders.write_exr(folder / f"render-{tag}.exr", img)
     renders.write_png(folder / f"render-{tag}.png",
-                      renders.tone_map(img, exposure, no_data if tag == "measured" else None))
+                      renders.tone_map(img, exposure, no_data if tag.startswith("measured") else None))
     item = {"title": title, "png": f"{rel}render-{tag}.png", "exr": f"{rel}render-{tag}.exr",
             "diff_png": None, "diff_exr": None}
     if diff is not None:

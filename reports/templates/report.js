@@ -1,5 +1,7 @@
 /* brdfdb report pages: sortable and filterable tables, image toggles, and the 3D lobe viewer.
-   Plain script, no network; the vtk.js runtime (vtk-viewer.js) calls window.loadDataSet. */
+   Plain script, no network. Once the page has been read, it loads the vtk.js runtime
+   (vtk-viewer.js, ~1 MB) where the browser has WebGL; the runtime calls window.loadDataSet.
+   Without WebGL the page keeps its static lobe image and says why. */
 (function () {
   "use strict";
   const $ = (sel, root) => (root || document).querySelector(sel);
@@ -86,10 +88,14 @@
       grad = info.gradients.residual;
       labels = [`−${r} (${2 ** -r}×)`, "0 (equal)", `+${r} (${2 ** r}×)`];
       caption = `log2(fit / measured) of ${what}; red: fit too bright, blue: too dark; measured grey lines`;
+    } else if (st.colour === "model") {
+      grad = "linear-gradient(to right, #c7c7c7, #c7c7c7)";
+      labels = ["", "", ""];
+      caption = `radius ${what} (sr⁻¹); measured: grey surface; fits: wireframes in their model colours (swatches above)`;
     } else {
       grad = info.gradients.value;
       labels = [fmt(peak * 10 ** -info.decades), fmt(peak * 10 ** (-info.decades / 2)), fmt(peak)];
-      caption = `${what} (sr⁻¹), log colour scale` + (st.colour === "model" ? "; fits in their model colour" : "");
+      caption = `${what} (sr⁻¹), log colour scale`;
     }
     $(".bar", box).style.background = grad;
     ticks.forEach((t, i) => { t.textContent = labels[i]; });
@@ -161,6 +167,7 @@
     $("#lobe-viewer").dataset.actors = String(n);
     if (n >= lobes.info.manifest.length) {
       lobes.ready = true;
+      document.body.dataset.viewer = "ready";
       apply();
       hashToggles();
       return;
@@ -180,11 +187,41 @@
     waitForActors(200);
   };
 
+  /* Why the interactive view cannot run here ("" when it can). */
+  function webglProblem() {
+    try {
+      const canvas = document.createElement("canvas");
+      if (canvas.getContext("webgl2") || canvas.getContext("webgl")) return "";
+    } catch (e) { /* a browser that throws has no WebGL either */ }
+    return "this browser gives the page no WebGL (3D graphics are switched off or not supported)";
+  }
+
+  function startViewer() {
+    const el = $("#lobe-viewer");
+    if (!el) return;
+    const why = webglProblem();
+    if (why) {
+      const status = $("#lobe-status");
+      status.textContent = `The interactive 3D view is not shown: ${why}. The static view below shows ` +
+        "the same lobes (measured surface and the best and kept fits).";
+      status.hidden = false;
+      $(".viewer-wrap").hidden = true;
+      document.body.dataset.viewer = "static";
+      return;
+    }
+    document.body.dataset.viewer = "loading";
+    const script = document.createElement("script");
+    script.src = el.dataset.runtime;
+    script.async = true;
+    document.body.appendChild(script);
+  }
+
   document.addEventListener("DOMContentLoaded", () => {
     if (hashOptions().only) document.body.classList.add("only-lobes");
     $$("table.sortable").forEach(makeSortable);
     const filter = $("#filter"), table = $("#materials");
     if (filter && table) makeFilter(filter, table);
     imageToggles();
+    startViewer();
   });
 })();
