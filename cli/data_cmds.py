@@ -66,8 +66,20 @@ def _report_ingest(progress: Progress, path: Path, outcome, m) -> None:
         progress.console.print(f"{safe_text(path)}: same bytes already stored as "
                                f"'{safe_text(outcome.existing_name)}'; skipped")
         return
+    if outcome.status == "unchanged":
+        kept = f", {_fits(outcome.fits)} kept" if outcome.fits else ""
+        progress.console.print(f"'{name}': {safe_text(path)} has the bytes stored already and reads the "
+                               f"same; nothing replaced{kept}")
+        return
     progress.console.print(f"{outcome.status} '{name}': {m.n_samples:,} samples, {m.channels.describe()}"
                            f"{_masked_note(m.n_masked_samples, m.n_partly_masked)}")
+    if outcome.status == "replaced" and outcome.fits:
+        progress.console.print(f"'{name}': {_fits(outcome.fits)} of the replaced data deleted "
+                               f"(brdfdb fit {name} fits it again)")
+
+
+def _fits(n: int) -> str:
+    return f"its {n} fit{'' if n == 1 else 's'}"
 
 
 def _masked_note(masked: int, partly: int) -> str:

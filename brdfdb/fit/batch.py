@@ -152,7 +152,7 @@ def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
     from brdfdb.store import Store
 
     with Store(store_path) as store:
-        m = store.load(job.material)
+        m, fitted = store.load_identified(job.material)  # each save checks it is still this one
         t = time.perf_counter()
         data = prepare_data(m, options.bands, options.max_theta_deg, options.weighting)
         prepare_s = time.perf_counter() - t
@@ -162,7 +162,7 @@ def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
             r = fit(data, key, options)
             r.prepare_s = prepare_s
             record, arrays = _record(r, options), r.arrays()
-            fit_id = store.save_fit(job.material, record, arrays, replace=True)
+            fit_id = store.save_fit(job.material, record, arrays, replace=True, fitted=fitted)
             saved.append((record, fit_id, arrays))
             rows.append(summary_row(job.material, record, fit_id))
         if not select:
@@ -174,7 +174,7 @@ def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
         for rec, fit_id, arrays in saved:
             rec = annotate(rec, selection)
             fit_id = store.save_fit(job.material, rec, store.fit_arrays(fit_id) if arrays is None else arrays,
-                                    replace=True)
+                                    replace=True, fitted=fitted)
             rows.append(summary_row(job.material, rec, fit_id))
     return rows, selection
 

@@ -1,5 +1,5 @@
 """The embedded SQLite store (DESIGN.md, Store)."""
 
-from brdfdb.store.store import IngestOutcome, Store
+from brdfdb.store.store import Identity, IngestOutcome, Store
 
-__all__ = ["IngestOutcome", "Store"]
+__all__ = ["Identity", "IngestOutcome", "Store"]

@@ -45,11 +45,36 @@ _SAMPLE_ARRAYS = ("angles", "values", "valid", "weights")
 
 @dataclass(frozen=True)
 class IngestOutcome:
-    """What an ingest did: ``added``, ``replaced`` or ``duplicate`` (same bytes already stored)."""
+    """What an ingest did: ``added``, ``replaced``, ``unchanged`` (``--replace`` with the bytes
+    stored already, read the same: nothing changed, its fits kept) or ``duplicate`` (same bytes
+    stored under another name). ``fits`` counts the fits kept (unchanged) or deleted (replaced)."""
 
     status: str
     name: str
     existing_name: str | None = None
+    fits: int = 0
+
+
+@dataclass(frozen=True)
+class Identity:
+    """Which stored measurement a name meant when it was loaded.
+
+    A replaced measurement gets a new id (:meth:`Store.ingest` inserts the new row before it
+    deletes the old one, so SQLite cannot hand the old id out again), and the sha256 and
+    ingest time (its grid and sample count too) tell it apart from one removed and ingested
+    again.
+    """
+
+    id: int
+    sha256: str
+    grid: str
+    n_samples: int
+    ingested_at: str
+
+    @classmethod
+    def of(cls, row: sqlite3.Row) -> Identity:
+        return cls(int(row["id"]), str(row["sha256"]), str(row["grid"]), int(row["n_samples"]),
+                   str(row["ingested_at"]))
 
 
 class Store:
@@ -104,37 +129,57 @@ class Store:
 
     # -- measurements ---------------------------------------------------------------------------
     def ingest(self, m: Measurement, *, replace: bool = False) -> IngestOutcome:
-        """Add a measurement in one transaction; same bytes (and grid) already stored: duplicate."""
+        """Add a measurement in one transaction; same bytes (and grid) already stored: duplicate.
+
+        ``replace`` with the same bytes, read the same, changes nothing and keeps the fits
+        (``unchanged``); otherwise the old measurement goes with its fits, and the outcome
+        counts them.
+        """
         with self.transaction() as conn:
             dup = conn.execute("SELECT name FROM measurements WHERE sha256 = ? AND grid = ?",
                                (m.source.sha256, m.grid)).fetchone()
             if dup is not None and not (replace and dup[0] == m.name):
                 return IngestOutcome("duplicate", m.name, dup[0])
-            clash = conn.execute("SELECT id FROM measurements WHERE name = ?", (m.name,)).fetchone()
+            clash = conn.execute("SELECT * FROM measurements WHERE name = ?", (m.name,)).fetchone()
             if clash is not None and not replace:
                 raise StoreError(f"{self.path}: a measurement named {m.name!r} exists already "
                                  "(use --replace to overwrite it, or --name to choose another)")
-            if clash is not None:
-                conn.execute("DELETE FROM measurements WHERE id = ?", (clash[0],))
+            if clash is None:
+                self._insert_measurement(conn, m)
+                return IngestOutcome("added", m.name)
+            n_fits = int(conn.execute("SELECT COUNT(*) FROM fits WHERE measurement_id = ?",
+                                      (clash["id"],)).fetchone()[0])
+            if self._same_as_stored(conn, clash, m):
+                return IngestOutcome("unchanged", m.name, fits=n_fits)
+            # The new row first, under a free name, so that its id is not the old one's (SQLite
+            # reuses the largest id once it is deleted): a fit of the old data is refused.
+            tag = f"\x00replaced {clash['id']}"
+            conn.execute("UPDATE measurements SET name = ?, grid = ? WHERE id = ?", (tag, tag, clash["id"]))
             self._insert_measurement(conn, m)
+            conn.execute("DELETE FROM measurements WHERE id = ?", (clash["id"],))
             _drop_orphan_sources(conn)
-        return IngestOutcome("replaced" if clash is not None else "added", m.name)
+        return IngestOutcome("replaced", m.name, fits=n_fits)
+
+    def _same_as_stored(self, conn: sqlite3.Connection, row: sqlite3.Row, m: Measurement) -> bool:
+        """Whether ``m`` is what ``row`` holds: catalogue, metadata and every sample array (the
+        same bytes read by another brdfdb version may give other values)."""
+        if any(row[k] != v for k, v in _catalogue(m).items()):
+            return False
+        meta = [(r["key"], r["value"]) for r in conn.execute(
+            "SELECT key, value FROM metadata WHERE measurement_id = ? ORDER BY ord", (row["id"],))]
+        if meta != [(k, str(v)) for k, v in m.metadata.items()]:
+            return False
+        stored = {r["name"]: arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"]) for r in
+                  conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ?", (row["id"],))}
+        new = {k: np.asarray(getattr(m, k)) for k in _SAMPLE_ARRAYS if getattr(m, k) is not None}
+        return stored.keys() == new.keys() and all(
+            stored[k].dtype == new[k].dtype and stored[k].shape == new[k].shape
+            and stored[k].tobytes() == np.ascontiguousarray(new[k]).tobytes() for k in new)
 
     def _insert_measurement(self, conn: sqlite3.Connection, m: Measurement) -> None:
-        ti0, ti1, to0, to1 = m.theta_range_deg()
-        ch = m.channels
-        cur = conn.execute(
-            "INSERT INTO measurements (name, description, source_file, format, sha256, grid, ingested_at,"
-            " n_samples, n_channels, n_masked, channel_kind, channel_names, rgb_space, wavelengths_nm,"
-            " value_semantics, angle_unit, angle_unit_stated, theta_i_min_deg, theta_i_max_deg,"
-            " theta_o_min_deg, theta_o_max_deg, n_masked_samples, n_partly_masked)"
-            " VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
-            (m.name, m.description, m.source.file_name, m.source.format, m.source.sha256, m.grid,
-             _now(), m.n_samples, len(ch), m.n_masked, ch.kind, ",".join(ch.names), ch.rgb_space,
-             None if ch.wavelengths_nm is None else json.dumps(list(ch.wavelengths_nm)),
-             m.source.value_semantics, m.source.angle_unit, int(m.source.angle_unit_stated),
-             ti0, ti1, to0, to1, *masked_sample_counts(m.valid)),
-        )
+        row = {**_catalogue(m), "ingested_at": _now()}
+        cur = conn.execute(f"INSERT INTO measurements ({', '.join(row)}) VALUES ({','.join('?' * len(row))})",
+                           tuple(row.values()))
         mid = cur.lastrowid
         conn.executemany("INSERT INTO metadata (measurement_id, ord, key, value) VALUES (?,?,?,?)",
                          [(mid, i, k, str(v)) for i, (k, v) in enumerate(m.metadata.items())])
@@ -158,14 +203,36 @@ class Store:
 
     def load(self, name: str) -> Measurement:
         """The stored measurement, arrays decoded."""
-        row = self._measurement_row(name)
-        blobs = {r["name"]: arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"]) for r in
-                 self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ?", (row["id"],))}
-        return Measurement(
-            name=row["name"], angles=blobs["angles"], values=blobs["values"], valid=blobs["valid"],
-            channels=_channels(row), source=_source(row), metadata=self.metadata(name),
-            description=row["description"], grid=row["grid"], weights=blobs.get("weights"),
-        )
+        return self.load_identified(name)[0]
+
+    def load_identified(self, name: str) -> tuple[Measurement, Identity]:
+        """The stored measurement and its identity, read from one snapshot of the store (a
+        concurrent replace is seen whole or not at all); :meth:`save_fit` takes the identity."""
+        with self._snapshot():
+            row = self._measurement_row(name)
+            blobs = {r["name"]: arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"]) for r in
+                     self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ?", (row["id"],))}
+            m = Measurement(
+                name=row["name"], angles=blobs["angles"], values=blobs["values"], valid=blobs["valid"],
+                channels=_channels(row), source=_source(row), metadata=self.metadata(name),
+                description=row["description"], grid=row["grid"], weights=blobs.get("weights"),
+            )
+            return m, Identity.of(row)
+
+    def identity(self, name: str) -> Identity:
+        return Identity.of(self._measurement_row(name))
+
+    @contextmanager
+    def _snapshot(self) -> Iterator[None]:
+        """A read transaction: every query inside sees the same state of the store (WAL)."""
+        if self._conn.in_transaction:
+            yield
+            return
+        self._conn.execute("BEGIN DEFERRED")
+        try:
+            yield
+        finally:
+            _rollback(self._conn)  # nothing was written: ending the read is all it does
 
     def metadata(self, name: str) -> dict[str, str]:
         row = self._measurement_row(name)
@@ -213,12 +280,17 @@ class Store:
 
     # -- fits ---------------------------------------------------------------------------------
     def save_fit(self, name: str, record: dict[str, Any], fit_arrays: dict[str, np.ndarray],
-                 *, replace: bool = True) -> int:
-        """Store one fit result and its arrays in one transaction; returns the fit id."""
+                 *, replace: bool = True, fitted: Identity | None = None) -> int:
+        """Store one fit result and its arrays in one transaction; returns the fit id.
+
+        ``fitted`` is the identity of the measurement the fit was made from (from
+        :meth:`load_identified`): if ``name`` is another measurement now (replaced, or removed
+        and ingested again), or gone, the fit is refused.
+        """
         text = json.dumps(record, allow_nan=False)  # a NaN parameter is never stored
         bands = ",".join(str(b) for b in record.get("bands") or [])
         with self.transaction() as conn:
-            mid = self._measurement_row(name)["id"]
+            mid = self._fit_target(name, fitted)
             key = (mid, record["model"], record["metric"], bands)
             old = conn.execute(
                 "SELECT id FROM fits WHERE measurement_id=? AND model=? AND metric=? AND bands=?", key,
@@ -236,6 +308,20 @@ class Store:
             for aname, value in fit_arrays.items():
                 _insert_array(conn, "fit_arrays", fit_id, aname, value)
         return fit_id
+
+    def _fit_target(self, name: str, fitted: Identity | None) -> int:
+        """The id of the measurement a fit of ``name`` is saved onto (inside the transaction)."""
+        row = self._conn.execute("SELECT * FROM measurements WHERE name = ?", (name,)).fetchone()
+        if fitted is None:
+            if row is None:
+                raise self._not_found(name)
+            return int(row["id"])
+        if row is None:
+            raise StoreError(f"{name} was removed while it was being fitted; fit not saved")
+        if Identity.of(row) != fitted:
+            raise StoreError(f"{name} was replaced while it was being fitted; fit not saved; rerun "
+                             "the fit (it is of the data read before the replace)")
+        return fitted.id
 
     def fits(self, name: str) -> list[dict[str, Any]]:
         """The fit records of a measurement (each with its ``id``), oldest first."""
@@ -364,6 +450,24 @@ def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
         return StoreError(f"{path}: cannot write the store (disk I/O error: disk full, over quota or "
                           "failing); nothing was changed")
     return StoreError(f"{path}: store error: {text}; nothing was changed")
+
+
+def _catalogue(m: Measurement) -> dict[str, Any]:
+    """The measurements row of ``m``, but its ingest time."""
+    ti0, ti1, to0, to1 = m.theta_range_deg()
+    ch = m.channels
+    masked, partly = masked_sample_counts(m.valid)
+    return {
+        "name": m.name, "description": m.description, "source_file": m.source.file_name,
+        "format": m.source.format, "sha256": m.source.sha256, "grid": m.grid, "n_samples": m.n_samples,
+        "n_channels": len(ch), "n_masked": m.n_masked, "channel_kind": ch.kind,
+        "channel_names": ",".join(ch.names), "rgb_space": ch.rgb_space,
+        "wavelengths_nm": None if ch.wavelengths_nm is None else json.dumps(list(ch.wavelengths_nm)),
+        "value_semantics": m.source.value_semantics, "angle_unit": m.source.angle_unit,
+        "angle_unit_stated": int(m.source.angle_unit_stated), "theta_i_min_deg": ti0,
+        "theta_i_max_deg": ti1, "theta_o_min_deg": to0, "theta_o_max_deg": to1,
+        "n_masked_samples": masked, "n_partly_masked": partly,
+    }
 
 
 def _channels(row: sqlite3.Row) -> Channels:
