@@ -96,9 +96,10 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
     _print_report(report)
     if report.interrupted:
         n = report.saved_before_interrupt
-        click.echo(f"brdfdb: interrupted; {n} fit{'' if n == 1 else 's'} saved by this run. Run the same "
-                   "command again to resume: saved fits are skipped, the rest are fitted", err=True)
-        raise click.exceptions.Exit(130)
+        how = " (SIGTERM)" if report.terminated else ""
+        click.echo(f"brdfdb: interrupted{how}; {n} fit{'' if n == 1 else 's'} saved by this run. Run the "
+                   "same command again to resume: saved fits are skipped, the rest are fitted", err=True)
+        raise click.exceptions.Exit(143 if report.terminated else 130)  # 128 + the signal, as shells do
     if report.failures:
         failed = report.failed_materials
         named = ", ".join(failed[:5]) + (f" and {len(failed) - 5} more" if len(failed) > 5 else "")

@@ -10,11 +10,15 @@ skipped unless ``refit``.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import itertools
 import json
+import multiprocessing
 import os
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,6 +61,7 @@ class BatchReport:
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (material, model)
     selections: dict[str, dict[str, Any]] = field(default_factory=dict)
     interrupted: bool = False
+    terminated: bool = False  # the interrupt was a SIGTERM (exit 143), not a Ctrl-C (130)
     saved_before_interrupt: int = 0  # fits this run saved, counted in the store (interrupted runs)
 
     @property
@@ -186,18 +191,69 @@ def _record(r: FitResult, options: FitOptions) -> dict[str, Any]:
     return rec
 
 
-def _worker_init() -> None:
-    """Worker initialiser: Ctrl-C is the parent's to handle (it stops the workers), and the
-    imports every fit needs are done here, so that no fit's timing carries them."""
+#: prctl(2) option: the signal the kernel sends this process when its parent dies (Linux).
+PR_SET_PDEATHSIG = 1
+#: How often a worker looks whether its parent is still there, where prctl is missing (s).
+PARENT_POLL_S = 0.5
+
+
+def _worker_init(parent: int | None) -> None:
+    """Worker initialiser: the worker dies with its parent (:func:`_die_with_parent`); Ctrl-C and
+    SIGTERM are the parent's to handle (it stops the workers); and the imports every fit needs
+    are done here, so that no fit's timing carries them."""
     import importlib
-    import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    _die_with_parent(parent)
 
     # emcee (via uncertainty) and colour-science (spectral-to-RGB) take seconds to import
     for name in ("brdfdb.fit.uncertainty", "brdfdb.models", "brdfdb.store", "colour"):
         with contextlib.suppress(ImportError):
             importlib.import_module(name)
+
+
+def _die_with_parent(parent: int | None) -> None:
+    """End this worker when the parent process ends, however it ends (SIGKILL included): an
+    orphaned worker would go on fitting and saving, then wait forever for the next job.
+
+    Linux: the kernel sends SIGKILL on the parent's death (prctl PR_SET_PDEATHSIG; a fit in
+    flight is lost whole, its transaction never committed). Elsewhere, and in case prctl fails,
+    a thread ends the worker once its parent process id changes (the orphan is adopted).
+    ``parent`` is the forking process's id: if the parent is gone already, prctl came too late.
+    """
+    with contextlib.suppress(OSError, AttributeError, TypeError):  # no libc prctl: the thread only
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    start = os.getppid()
+    if parent is not None and start != parent:
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(start,), name="brdfdb-parent-watch", daemon=True).start()
+
+
+def _watch_parent(start: int) -> None:
+    while os.getppid() == start:
+        time.sleep(PARENT_POLL_S)
+    os._exit(1)
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt(report: BatchReport) -> Iterator[None]:
+    """SIGTERM (``kill``, a service manager, a job scheduler) stops the run like Ctrl-C does:
+    finished fits kept, the count reported; ``report.terminated`` tells the exit status."""
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set from the main thread
+        return
+
+    def on_term(signum: int, frame: object) -> None:
+        report.terminated = True
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def plan(store_path: str, names: list[str], models: list[str], options: FitOptions, refit: bool,
@@ -235,8 +291,9 @@ def run_batch(store_path: str | Path, names: list[str], models: list[str], optio
     """Run the fits; ``on_plan(total_jobs)`` once the jobs are known and ``on_done(job,
     total_jobs)`` as each job ends (for a progress bar).
 
-    The options are checked first (:func:`check_options`). An interrupted run (Ctrl-C) reports
-    how many fits it saved: each is kept, and running the same batch again skips them.
+    The options are checked first (:func:`check_options`). An interrupted run (Ctrl-C or
+    SIGTERM) reports how many fits it saved: each is kept, and running the same batch again
+    skips them.
     """
     store_path = str(store_path)
     check_options(store_path, names, options, jobs, tolerance)
@@ -245,7 +302,8 @@ def run_batch(store_path: str | Path, names: list[str], models: list[str], optio
     if on_plan:
         on_plan(len(todo))
     before = _fit_ids(store_path, names)
-    _run(store_path, todo, options, jobs, select, tolerance, report, on_done)
+    with _sigterm_as_interrupt(report):
+        _run(store_path, todo, options, jobs, select, tolerance, report, on_done)
     if report.interrupted:
         report.saved_before_interrupt = len(_fit_ids(store_path, names) - before)
     return report
@@ -264,7 +322,11 @@ def _run(store_path: str, todo: list[Job], options: FitOptions, jobs: int, selec
     if workers == 1:
         _run_serial(store_path, todo, options, select, tolerance, report, on_done)
         return
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init)
+    context = multiprocessing.get_context()
+    # a forked worker's parent is this process; under spawn or forkserver it may be another
+    parent = os.getpid() if context.get_start_method() == "fork" else None
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_worker_init,
+                               initargs=(parent,))
     futures: dict[Future, Job] = {pool.submit(run_job, store_path, j, options, select, tolerance): j
                                   for j in todo}
     try:
@@ -284,15 +346,19 @@ def _run(store_path: str, todo: list[Job], options: FitOptions, jobs: int, selec
 
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
     """Cancel queued jobs and end the workers now: a fit in flight is lost whole (each fit is
-    saved in one transaction, so nothing half-written stays), every saved fit is kept."""
+    saved in one transaction, so nothing half-written stays), every saved fit is kept.
+
+    SIGKILL (the workers ignore SIGTERM, which is the parent's), and a wait until each is gone:
+    the count of saved fits is taken after, so no worker commits behind it.
+    """
     processes = list(getattr(pool, "_processes", {}).values())  # no public API for this
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         with contextlib.suppress(Exception):
-            proc.terminate()
+            proc.kill()
     for proc in processes:
         with contextlib.suppress(Exception):
-            proc.join(timeout=5)
+            proc.join()  # bounded: SIGKILL cannot be caught or ignored
 
 
 def _run_serial(store_path: str, todo: list[Job], options: FitOptions, select: bool, tolerance: float,

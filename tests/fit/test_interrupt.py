@@ -1,11 +1,16 @@
-"""Ctrl-C in ``brdfdb fit --all``: every completed fit stays in the store, a re-run does the rest.
+"""Ctrl-C and SIGTERM in ``brdfdb fit --all``: every completed fit stays in the store, a re-run
+does the rest; and the worker processes of ``--jobs`` never outlive the parent, even a SIGKILL.
 
 The CLI runs as a subprocess in its own session; SIGINT goes to the whole process group (as a
-terminal's Ctrl-C does: parent and worker processes) once some fits are in the store.
+terminal's Ctrl-C does: parent and worker processes) once some fits are in the store, SIGTERM
+to the parent alone (``kill PID``) or to the group. Every wait is on a condition (fits in the
+store, processes in /proc), bounded only by HANG_S, which a working run never comes near: no
+step is assumed to take less than some time.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -25,7 +30,8 @@ from brdfdb.store import Store
 REPO = Path(__file__).resolve().parents[2]
 MATERIALS = 6
 MODELS = ("lambert1760:default", "blinn1977:classic", "cook_torrance1982:beckmann_schlick")
-TIMEOUT_S = 300
+#: Reaching this bound on any wait is a hang, and fails the test; it is no speed requirement.
+HANG_S = 900
 
 
 def _env() -> dict[str, str]:
@@ -59,21 +65,62 @@ def store(tmp_path: Path) -> Path:
     return path
 
 
+def _start(store: Path, jobs: int) -> subprocess.Popen:
+    return subprocess.Popen(_fit_args(store, jobs), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=_env(), start_new_session=True)
+
+
+def _wait_until(condition, proc: subprocess.Popen | None = None) -> bool:
+    """Poll ``condition()`` until it holds (True), ``proc`` ends or HANG_S pass (False)."""
+    deadline = time.monotonic() + HANG_S
+    while not condition():
+        if (proc is not None and proc.poll() is not None) or time.monotonic() > deadline:
+            return condition()
+        time.sleep(0.02)
+    return True
+
+
+def _children(pid: int) -> set[int]:
+    """Live processes whose parent is ``pid`` (Linux /proc)."""
+    out = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # ended meanwhile
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            out.add(int(stat.parent.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    """Running, not a zombie (an orphan's zombie waits for an init that may not reap it)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _end(proc: subprocess.Popen) -> None:
+    """Whatever the test found, nothing of the run is left behind (its whole session)."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGKILL)
+
+
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_sigint_keeps_completed_fits_and_rerun_finishes(store: Path, jobs: int) -> None:
-    proc = subprocess.Popen(_fit_args(store, jobs), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=_env(), start_new_session=True)
-    deadline = time.monotonic() + TIMEOUT_S
+    proc = _start(store, jobs)
     try:
-        while proc.poll() is None and len(_fits(store)) < 2 and time.monotonic() < deadline:
-            time.sleep(0.02)
+        _wait_until(lambda: len(_fits(store)) >= 2, proc)
         assert proc.poll() is None, "the batch ended before it could be interrupted"
         os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        _, err = proc.communicate(timeout=HANG_S)
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+        _end(proc)
     assert proc.returncode != 0  # interrupted, not finished
     assert "Traceback" not in err, err
     kept = _fits(store)
@@ -91,10 +138,82 @@ def test_sigint_keeps_completed_fits_and_rerun_finishes(store: Path, jobs: int) 
             assert "chain" in s.fit_arrays(rec["id"])
 
     again = subprocess.run(_fit_args(store, jobs), capture_output=True, text=True, env=_env(),
-                           timeout=TIMEOUT_S)
+                           timeout=HANG_S)
     assert again.returncode == 0, again.stderr
     assert again.stdout.count("fitted already") == len(kept)  # the kept fits are not redone
     done = _fits(store)
     assert len(done) == total
     for key, rec in kept.items():
         assert done[key]["id"] == rec["id"]
+
+
+@pytest.mark.parametrize(("jobs", "target"), [(1, "parent"), (2, "parent"), (2, "group")])
+def test_sigterm_is_handled_like_ctrl_c(store: Path, jobs: int, target: str) -> None:
+    """``kill PID`` (SIGTERM to the parent alone) or a SIGTERM to the whole group: the finished fits
+    are kept and counted as after Ctrl-C, exit status 143 (128 + SIGTERM), no worker left."""
+    proc = _start(store, jobs)
+    try:
+        _wait_until(lambda: len(_fits(store)) >= 1 and len(_children(proc.pid)) >= jobs - 1, proc)
+        assert proc.poll() is None, "the batch ended before it could be terminated"
+        workers = _children(proc.pid)
+        assert len(workers) == (2 if jobs == 2 else 0)
+        (os.kill if target == "parent" else os.killpg)(proc.pid, signal.SIGTERM)
+        _, err = proc.communicate(timeout=HANG_S)
+        assert _wait_until(lambda: not any(map(_alive, workers))), "a worker outlived the run"
+    finally:
+        _end(proc)
+    assert "Traceback" not in err, err
+    kept = _fits(store)
+    assert 1 <= len(kept) < MATERIALS * len(MODELS)
+    n = len(kept)
+    assert f"brdfdb: interrupted (SIGTERM); {n} fit{'' if n == 1 else 's'} saved by this run" in err, err
+    assert "Run the same command again to resume" in err
+    assert proc.returncode == 143
+    with Store(store, read_only=True) as s:
+        assert s.integrity_check() == "ok"
+
+
+def test_workers_die_with_a_killed_parent(store: Path) -> None:
+    """SIGKILL of the parent of ``fit --jobs 2`` (no handler can run): the workers end too, not
+    left behind adopted by init to finish their fits and then wait for jobs forever."""
+    proc = _start(store, 2)
+    try:
+        _wait_until(lambda: len(_fits(store)) >= 1 and len(_children(proc.pid)) >= 2, proc)
+        assert proc.poll() is None, "the batch ended before it could be killed"
+        workers = _children(proc.pid)
+        assert len(workers) == 2
+        os.kill(proc.pid, signal.SIGKILL)  # the parent only: its workers are not signalled
+        proc.wait()
+        assert _wait_until(lambda: not any(map(_alive, workers))), \
+            f"workers {sorted(w for w in workers if _alive(w))} outlived their killed parent"
+    finally:
+        _end(proc)
+    with Store(store, read_only=True) as s:
+        assert s.integrity_check() == "ok"
+
+
+def test_parent_watch_ends_an_orphan_without_prctl(tmp_path: Path) -> None:
+    """The portable fallback alone (no prctl): a process running ``_watch_parent`` ends once its
+    parent is SIGKILLed and it is adopted."""
+    pid_file = tmp_path / "child.pid"
+    script = (
+        "import os, sys, time\n"
+        "from brdfdb.fit.batch import _watch_parent\n"
+        "if os.fork() == 0:\n"
+        "    start = os.getppid()\n"
+        f"    open({str(pid_file)!r} + '.tmp', 'w').write(str(os.getpid()))\n"
+        f"    os.rename({str(pid_file)!r} + '.tmp', {str(pid_file)!r})\n"
+        "    _watch_parent(start)\n"
+        "    os._exit(0)\n"
+        "time.sleep(3600)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], env=_env(), start_new_session=True)
+    try:
+        assert _wait_until(pid_file.exists, proc), "the child did not start"
+        child = int(pid_file.read_text())
+        assert _alive(child)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        assert _wait_until(lambda: not _alive(child)), "the orphan kept running"
+    finally:
+        _end(proc)
