@@ -10,6 +10,7 @@ that still finds the store locked is retried with backoff (:func:`_retry_locked`
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import random
 import sqlite3
@@ -60,9 +61,10 @@ class Identity:
     """Which stored measurement a name meant when it was loaded.
 
     A replaced measurement gets a new id (:meth:`Store.ingest` inserts the new row before it
-    deletes the old one, so SQLite cannot hand the old id out again), and the sha256 and
-    ingest time (its grid and sample count too) tell it apart from one removed and ingested
-    again.
+    deletes the old one, so SQLite cannot hand the old id out again). One removed and ingested
+    again may get the old id back: its source's sha256, grid, sample count and ingest time tell
+    it apart, and a digest of its stored sample arrays catches the same bytes read into other
+    values within the same second (found by the property test in test_fit_identity.py).
     """
 
     id: int
@@ -70,11 +72,12 @@ class Identity:
     grid: str
     n_samples: int
     ingested_at: str
+    arrays: str  # sha256 over the stored sample-array rows
 
     @classmethod
-    def of(cls, row: sqlite3.Row) -> Identity:
+    def of(cls, row: sqlite3.Row, array_rows: list[sqlite3.Row]) -> Identity:
         return cls(int(row["id"]), str(row["sha256"]), str(row["grid"]), int(row["n_samples"]),
-                   str(row["ingested_at"]))
+                   str(row["ingested_at"]), _digest(array_rows))
 
 
 class Store:
@@ -210,17 +213,24 @@ class Store:
         concurrent replace is seen whole or not at all); :meth:`save_fit` takes the identity."""
         with self._snapshot():
             row = self._measurement_row(name)
-            blobs = {r["name"]: arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"]) for r in
-                     self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ?", (row["id"],))}
+            array_rows = self._array_rows(int(row["id"]))
+            blobs = {r["name"]: arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"])
+                     for r in array_rows}
             m = Measurement(
                 name=row["name"], angles=blobs["angles"], values=blobs["values"], valid=blobs["valid"],
                 channels=_channels(row), source=_source(row), metadata=self.metadata(name),
                 description=row["description"], grid=row["grid"], weights=blobs.get("weights"),
             )
-            return m, Identity.of(row)
+            return m, Identity.of(row, array_rows)
 
     def identity(self, name: str) -> Identity:
-        return Identity.of(self._measurement_row(name))
+        with self._snapshot():
+            row = self._measurement_row(name)
+            return Identity.of(row, self._array_rows(int(row["id"])))
+
+    def _array_rows(self, mid: int) -> list[sqlite3.Row]:
+        return self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ? ORDER BY name",
+                                  (mid,)).fetchall()
 
     @contextmanager
     def _snapshot(self) -> Iterator[None]:
@@ -318,7 +328,7 @@ class Store:
             return int(row["id"])
         if row is None:
             raise StoreError(f"{name} was removed while it was being fitted; fit not saved")
-        if Identity.of(row) != fitted:
+        if Identity.of(row, self._array_rows(int(row["id"]))) != fitted:
             raise StoreError(f"{name} was replaced while it was being fitted; fit not saved; rerun "
                              "the fit (it is of the data read before the replace)")
         return fitted.id
@@ -450,6 +460,17 @@ def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
         return StoreError(f"{path}: cannot write the store (disk I/O error: disk full, over quota or "
                           "failing); nothing was changed")
     return StoreError(f"{path}: store error: {text}; nothing was changed")
+
+
+def _digest(array_rows: list[sqlite3.Row]) -> str:
+    """sha256 over stored array rows (name, dtype, shape, codec, bytes; in name order)."""
+    h = hashlib.sha256()
+    for r in sorted(array_rows, key=lambda r: r["name"]):
+        for part in (r["name"], r["dtype"], r["shape"], r["codec"]):
+            h.update(part.encode() + b"\0")
+        h.update(len(r["data"]).to_bytes(8, "little"))
+        h.update(r["data"])
+    return h.hexdigest()
 
 
 def _catalogue(m: Measurement) -> dict[str, Any]:

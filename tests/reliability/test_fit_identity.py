@@ -16,9 +16,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import brdfdb.fit.batch as batch
 from brdfdb.cli.main import main
+from brdfdb.errors import StoreError
 from brdfdb.fit.fitter import FitOptions
 from brdfdb.store import Store
 from tests.conftest import make_measurement
@@ -216,3 +219,60 @@ def test_replace_never_reuses_the_id(tmp_path: Path) -> None:
         s.ingest(make_measurement(n=50, name="x", seed=2), replace=True)
         assert s.identity("x").id != old.id
         assert s.names() == ["a", "x"] and s.integrity_check() == "ok"
+
+
+# -- any sequence of store changes between load and save (hypothesis) ---------------------------
+
+#: What another process may do meanwhile: (operation, seed). x starts as seed 1; y is another name.
+_OPS = st.lists(st.tuples(st.sampled_from(["replace_x", "replace_x_scaled", "rm_x", "add_x", "add_y",
+                                           "rm_y"]), st.integers(1, 3)), max_size=4)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(ops=_OPS)
+def test_save_after_any_changes_lands_only_on_the_loaded_data(tmp_path_factory, ops) -> None:
+    path = tmp_path_factory.mktemp("ops") / "s.sqlite"
+    with Store(path) as s:
+        s.ingest(make_measurement(n=40, name="x", seed=1))
+        m, fitted = s.load_identified("x")
+        same = True  # whether x has only ever held what was loaded, in the same row
+        for op, seed in ops:
+            same &= _apply(s, op, seed)
+        try:
+            s.save_fit("x", {"model": "m", "metric": "l2", "error": 0.0}, {"a": np.zeros(2)}, fitted=fitted)
+            saved = True
+        except StoreError as exc:
+            assert str(exc).startswith(("x was replaced while it was being fitted; fit not saved",
+                                        "x was removed while it was being fitted; fit not saved"))
+            saved = False
+        if saved:
+            now = s.load("x")
+            assert all(np.array_equal(getattr(now, k), getattr(m, k)) for k in ("angles", "values", "valid"))
+        if same:
+            assert saved
+        assert s.integrity_check() == "ok"
+
+
+def _apply(s: Store, op: str, seed: int) -> bool:
+    """Do one change; False if it made x another row (or removed it)."""
+    names = s.names()
+    if op in ("replace_x", "replace_x_scaled"):
+        m = make_measurement(n=40, name="x", seed=seed)
+        if op == "replace_x_scaled":
+            m = replace(m, values=m.values * 2)
+        outcome = s.ingest(m, replace=True)
+        return outcome.status in ("unchanged", "duplicate") if "x" in names else False
+    if op == "rm_x":
+        if "x" in names:
+            s.remove("x")
+        return False
+    if op == "add_x":
+        if "x" not in names:
+            s.ingest(make_measurement(n=40, name="x", seed=seed))
+            return False
+        return True
+    if op == "add_y" and "y" not in names:
+        s.ingest(make_measurement(n=30, name="y", seed=seed + 10, sha=f"y{seed}"))
+    if op == "rm_y" and "y" in names:
+        s.remove("y")
+    return True
