@@ -18,7 +18,6 @@ stochastic algorithms are seeded (``nlopt.srand``), so a fit is deterministic fo
 
 from __future__ import annotations
 
-import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -118,22 +117,54 @@ def _unit(u: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
     return (u - lo) / np.where(hi > lo, hi - lo, 1.0)
 
 
+#: What nlopt raises when it stops short of its tolerance at a point that is still a fair result:
+#: NLOPT_ROUNDOFF_LIMITED, and NLOPT_FAILURE (LD_LBFGS's line search giving up where the
+#: central-difference gradient no longer points downhill, next to the optimum or a kink of the
+#: projected objective). nlopt 2.11's Python module raises its own SWIG classes for these
+#: (``nlopt.runtime_error``, ``nlopt.roundoff_limited``), which are *not* subclasses of Python's
+#: RuntimeError; other builds raise ``RuntimeError`` / ``nlopt.RoundoffLimited``. All are listed.
+#: Invalid arguments (``nlopt.invalid_argument``, ``ValueError``) are bugs and propagate.
+NLOPT_STOPS: tuple[type[BaseException], ...] = tuple(dict.fromkeys(
+    [getattr(nlopt, n) for n in ("RoundoffLimited", "roundoff_limited", "runtime_error") if hasattr(nlopt, n)]
+    + [RuntimeError]))
+
+
+@dataclass
+class Minimum:
+    """What one nlopt run returns: the best point it visited, its value and how it ended."""
+
+    u: FloatArray
+    value: float
+    stopped: str | None = None  # the nlopt failure that ended it early, None if it ended normally
+
+
 def _nlopt_minimize(alg: str, func: Callable[[FloatArray], float], u0: FloatArray, lo: FloatArray,
-                    hi: FloatArray, maxeval: int, step: FloatArray | None = None) -> tuple[FloatArray, float]:
-    """Minimise func over the box with one nlopt algorithm; returns (best u, best value)."""
+                    hi: FloatArray, maxeval: int, step: FloatArray | None = None) -> Minimum:
+    """Minimise func over the box with one nlopt algorithm; the best point seen.
+
+    An exception raised by func itself is re-raised as it is (never taken for an nlopt stop);
+    an nlopt stop from :data:`NLOPT_STOPS` keeps the best point seen (it is a visited point, not a
+    bad one) and is named in ``Minimum.stopped``.
+    """
     d = u0.size
     opt = nlopt.opt(getattr(nlopt, alg), d)
     opt.set_lower_bounds(lo)
     opt.set_upper_bounds(hi)
     opt.set_maxeval(int(maxeval))
-    best = [np.clip(u0, lo, hi), np.inf]
+    best = Minimum(np.clip(u0, lo, hi), np.inf)
+    raised: list[BaseException] = []
 
     def wrapped(u: FloatArray, grad: FloatArray) -> float:
-        val = func(u)
-        if grad.size:
-            grad[:] = _central_gradient(func, u, lo, hi)
-        if val < best[1]:
-            best[0], best[1] = u.copy(), val
+        try:
+            val = func(u)
+            if grad.size:
+                grad[:] = _central_gradient(func, u, lo, hi)
+        except BaseException as exc:  # re-raised below, after nlopt has unwound
+            raised.append(exc)
+            opt.force_stop()
+            return float("inf")
+        if val < best.value:
+            best.u, best.value = u.copy(), float(val)
         return val
 
     opt.set_min_objective(wrapped)
@@ -147,10 +178,25 @@ def _nlopt_minimize(alg: str, func: Callable[[FloatArray], float], u0: FloatArra
         opt.set_ftol_rel(1e-12)
         if step is not None:
             opt.set_initial_step(step)
-    # Keep the best point seen when nlopt gives up (round-off): that is not a bad point.
-    with contextlib.suppress(nlopt.RoundoffLimited, RuntimeError, ValueError):
-        opt.optimize(best[0])
-    return best[0], float(best[1])
+    try:
+        opt.optimize(best.u.copy())
+    except NLOPT_STOPS as exc:
+        if not raised:
+            best.stopped = _nlopt_name(exc)
+    except nlopt.ForcedStop:
+        if not raised:
+            raise
+    if raised:
+        raise raised[0]
+    return best
+
+
+def _nlopt_name(exc: BaseException) -> str:
+    """'roundoff limited' / 'failure': what nlopt said, in words (its SWIG messages are empty)."""
+    name = type(exc).__name__
+    if "roundoff" in name.lower():
+        return "roundoff limited"
+    return f"failure ({name}: {exc})" if str(exc) else f"failure ({name})"
 
 
 def _central_gradient(func: Callable[[FloatArray], float], u: FloatArray, lo: FloatArray,
@@ -215,18 +261,29 @@ def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = 
     stages: list[str] = []
     s(start)
     if spec.global_alg and not polish_only:
-        _nlopt_minimize(spec.global_alg, s, start, s.lo, s.hi, spec.global_evals_per_dim * d)
-        stages.append(spec.global_alg)
+        res = _nlopt_minimize(spec.global_alg, s, start, s.lo, s.hi, spec.global_evals_per_dim * d)
+        stages.append(spec.global_alg + _stops_note([res.stopped] if res.stopped else []))
     starts = [start] if polish_only else _starts(s.visited, s.lo, s.hi, spec.starts)
     frac = 0.01 if polish_only else 0.05
     best_u, best_err = start, np.inf
+    stops: list[str] = []
     for u in starts:
         budget = POLISH_EVALS_PER_DIM * d + 10 if polish_only else spec.local_evals_per_dim * d + 10
-        u_opt, err = _nlopt_minimize(spec.local_alg, s, u, s.lo, s.hi, budget, step=frac * (s.hi - s.lo))
-        if err < best_err:
-            best_u, best_err = u_opt, err
-    stages.append(f"{spec.local_alg} x{len(starts)}")
+        res = _nlopt_minimize(spec.local_alg, s, u, s.lo, s.hi, budget, step=frac * (s.hi - s.lo))
+        if res.stopped:
+            stops.append(res.stopped)
+        if res.value < best_err:
+            best_u, best_err = res.u, res.value
+    stages.append(f"{spec.local_alg} x{len(starts)}" + _stops_note(stops))
     return best_u, best_err, stages
+
+
+def _stops_note(stops: list[str]) -> str:
+    """' (2 ended early by nlopt failure ...; ...)' for the stage label, or '' if none did."""
+    if not stops:
+        return ""
+    kinds = ", ".join(sorted(set(stops)))
+    return f" ({len(stops)} ended early by nlopt {kinds}; each keeps the best point it reached)"
 
 
 def polish_all(problem: Problem, x0: FloatArray, maxeval: int) -> tuple[FloatArray, float]:
@@ -243,5 +300,5 @@ def polish_all(problem: Problem, x0: FloatArray, maxeval: int) -> tuple[FloatArr
     def func(u: FloatArray) -> float:
         return problem.full_error(lay.from_search(u))
 
-    u, err = _nlopt_minimize("LN_BOBYQA", func, u0, lo, hi, maxeval, step=step)
-    return lay.from_search(u), err
+    res = _nlopt_minimize("LN_BOBYQA", func, u0, lo, hi, maxeval, step=step)
+    return lay.from_search(res.u), res.value
