@@ -13,8 +13,8 @@ Data: the demo samples (``samples/generate.py --if-missing`` makes rough_gold.bi
 shared Cornell ASTM and RGL files. To keep the run time modest, data sets above ``MAX_ROWS``
 kept samples are subsampled (every k-th kept sample, weights unchanged) and the fit and the scan
 see the same subsample; conductor grids (m x eta x kappa) are coarser than the others.
-Coverage: every registered model on three data sets of different kinds, and the default models
-on every data set.
+Coverage: every registered model on three data sets of different kinds (conductor models, the
+slowest, on one), and the default models on every data set.
 """
 
 from __future__ import annotations
@@ -59,6 +59,8 @@ DATA = {
     "vch_golden_yellow": SHARED / "rgl_epfl" / "vch_golden_yellow_rgb.bsdf",
 }
 EVERY_MODEL_ON = ("blue_plastic", "acryl_blue", "paper_white")
+#: Conductor models (7 searched dimensions, the slowest fits and scans) on these only.
+CONDUCTORS_ON = ("acryl_blue",)
 DEFAULT_MODELS = ("lambert", "phong", "blinn-phong", "cook-torrance")
 
 
@@ -66,7 +68,8 @@ def _conductor(key: str) -> bool:
     return "kappa" in {p.name for p in get_model(key).params}
 
 
-CASES = sorted({(d, m.key) for d in EVERY_MODEL_ON for m in all_models() if not _conductor(m.key)}
+CASES = sorted({(d, m.key) for d in EVERY_MODEL_ON for m in all_models()
+                if d in CONDUCTORS_ON or not _conductor(m.key)}
                | {(d, get_model(k).key) for d in DATA for k in DEFAULT_MODELS})
 
 _cache: dict[str, FitData] = {}
