@@ -62,3 +62,16 @@ def test_lbfgs_runs_on_ggx_and_reaches_the_default_optimum(lacquer, optimizer: s
     r = fit(lacquer, "ggx", FitOptions(uncertainty=False, optimizer=optimizer))
     assert r.error <= ref.error * 1.01
     assert any("LD_LBFGS" in s for s in r.stages)
+
+
+def test_cli_fit_with_crs2_lbfgs_on_ggx(tmp_path, capsys) -> None:
+    """The command a user typed: it used to print 'runtime_error:' and count a failure."""
+    from brdfdb.cli.main import main
+
+    store = str(tmp_path / "s.sqlite")
+    assert main(["ingest", "--store", store, str(SAMPLES / "red_lacquer.csv")]) == 0
+    code = main(["fit", "red_lacquer", "--store", store, "--models", "ggx", "--optimizer", "crs2+lbfgs",
+                 "--no-uncertainty", "--jobs", "1"])
+    out = capsys.readouterr()
+    assert code == 0, out.err
+    assert "runtime_error" not in out.out + out.err
