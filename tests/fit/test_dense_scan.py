@@ -116,3 +116,13 @@ def test_scan_matches_brute_force(key: str) -> None:
         u[p.searched] = combo
         best = min(best, p.projected(lay.from_search(u)[p.searched])[0])
     assert scan.error == pytest.approx(best, rel=1e-10)
+
+
+def test_scan_through_the_linear_form_agrees() -> None:
+    """use_form=True solves Schlick F0 exactly (no F0 grid): never worse than the plain scan, and
+    within what the plain scan's F0 grid (steps 0.05, then 0.0125 and 0.003 after the zooms) loses."""
+    data = _data("red_lacquer")
+    plain = dense_scan("cook-torrance", data, points=POINTS)
+    form = dense_scan("cook-torrance", data, points=POINTS, use_form=True)
+    assert form.error <= plain.error * (1 + 1e-9)
+    assert form.error >= plain.error * 0.95
