@@ -118,10 +118,9 @@ def to_gltf(mat: ExportMaterial) -> pygltflib.GLTF2:
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
     """``.gltf`` (JSON) or ``.glb`` (binary)."""
     from brdfdb.export.material import write_text
+    from brdfdb.safeio import write_file
 
     doc = to_gltf(mat)
     if path.suffix.lower() == ".glb":
-        write_text(path, "")  # checks the folder; then pygltflib writes the bytes
-        doc.save_binary(str(path))
-        return [path]
+        return [write_file(path, b"".join(doc.save_to_bytes()))]
     return [write_text(path, doc.gltf_to_json() + "\n")]

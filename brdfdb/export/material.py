@@ -758,16 +758,10 @@ def diffuse_fit(samples: Samples) -> dict[str, Any]:
 
 
 def write_text(path: Path, text: str) -> Path:
-    """Write an output file whole (temporary file, then rename), refusing a missing folder."""
-    path = Path(path)
-    if path.is_dir():
-        raise BrdfdbError(f"{path}: is a folder; give the output file's path")
-    if not path.parent.is_dir():
-        raise BrdfdbError(f"{path}: folder {path.parent} does not exist")
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
-    return path
+    """Write an output file whole, never through a link (:func:`brdfdb.safeio.write_file`)."""
+    from brdfdb.safeio import write_file
+
+    return write_file(path, text)
 
 
 def comment_safe(text: str) -> str:

@@ -5,11 +5,16 @@ sha256) with the prefix ``brdfdb:``:
 
 * Mitsuba 3 XML: a placeholder ``<bsdf type="..." id="brdfdb:NAME"/>`` (replaced in place)
   and/or ``<ref id="brdfdb:NAME"/>`` (a definition is inserted at the top of the scene when
-  the scene has none). Relative ``filename`` values are rewritten as absolute paths of the
-  input's folder, so meshes and textures still load from the output folder.
+  the scene has none). Relative ``filename`` values (``<string name="filename">`` and
+  ``<include filename=...>``) are rewritten as absolute paths of the input's folder, so meshes,
+  textures and included files still load from the output folder. brdfdb reads none of them.
 * glTF 2.0 (``.gltf``/``.glb``): a material whose ``name`` is ``brdfdb:NAME`` (or whose
   ``extras.brdfdb`` is ``NAME``) is replaced in place, index kept, so meshes keep pointing at it.
-  External buffers are embedded as data URIs, so the written ``.gltf`` stands alone.
+  External buffers are embedded as data URIs, so the written ``.gltf`` stands alone; a buffer
+  is read only if its URI (percent-decoded, after symlink resolution) names a file inside the
+  scene's own folder, otherwise the fill is refused: a scene from elsewhere cannot make brdfdb
+  copy ``/etc/passwd`` or ``../../secret`` into its output. ``data:`` URIs are kept; image URIs
+  are never read.
 
 For each referenced material the candidates are the closed-form Lambertian
 (:func:`~brdfdb.export.material.diffuse_fit`) and the export of its best stored fit; the
@@ -34,6 +39,8 @@ from __future__ import annotations
 import copy
 import difflib
 import json
+import os
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,6 +57,7 @@ from brdfdb.export.material import (
     gate_problem,
     lobe_from_params,
 )
+from brdfdb.safeio import OutputRoot, shown
 from brdfdb.sanitize import safe_filename, safe_join
 
 #: Prefix that marks a reference to a database material.
@@ -158,22 +166,24 @@ def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: fl
         if problem:
             mat.warnings.append(problem)
             mat.notes.append(f"WARNING (written with --force): {problem}")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    result = filler(scene, out, mats)
+    root = OutputRoot(out_dir)
+    root.check(out)
+    root.check(out_dir / "materials")  # every link refused before anything is written
+    result = filler(scene, out, mats, root)
     result.choices = {ref: why for ref, (_, why, _) in choices.items()}
     result.problems = problems
-    result.records = _write_records(out_dir, result.materials)
+    result.records = _write_records(root, result.materials)
     return result
 
 
-def _write_records(out_dir: Path, materials: dict[str, ExportMaterial]) -> list[Path]:
-    folder = out_dir / "materials"
-    folder.mkdir(exist_ok=True)
+def _write_records(root: OutputRoot, materials: dict[str, ExportMaterial]) -> list[Path]:
+    folder = root.mkdir(root.path / "materials")
     taken: set[str] = set()
     paths = []
     for mat in materials.values():
         path = safe_join(folder, safe_filename(mat.name, taken, ".json"))
-        path.write_text(json.dumps(json_export.to_json(mat), indent=2, allow_nan=False, default=str) + "\n")
+        text = json.dumps(json_export.to_json(mat), indent=2, allow_nan=False, default=str)
+        root.write_text(path, text + "\n")
         paths.append(path)
     return paths
 
@@ -205,9 +215,8 @@ def _parse_xml(path: Path) -> ET.ElementTree:
         raise BrdfdbError(f"{path}: not well-formed XML ({exc})") from None
 
 
-def _fill_mitsuba(scene: Path, out: Path, mats: dict[str, ExportMaterial]) -> SceneResult:
-    tree = _parse_xml(scene)
-    root = tree.getroot()
+def _fill_mitsuba(scene: Path, out: Path, mats: dict[str, ExportMaterial], root: OutputRoot) -> SceneResult:
+    output, root = root, _parse_xml(scene).getroot()
     parents = {child: parent for parent in root.iter() for child in parent}
     defined = set()
     for el in list(root.iter()):
@@ -223,7 +232,7 @@ def _fill_mitsuba(scene: Path, out: Path, mats: dict[str, ExportMaterial]) -> Sc
         pos = _insert(root, pos, mats[ref], PREFIX + ref)  # each block after the previous one
     _absolute_filenames(root, scene.parent)
     ET.indent(root)
-    out.write_text(ET.tostring(root, encoding="unicode") + "\n", encoding="utf-8")
+    output.write_text(out, ET.tostring(root, encoding="unicode") + "\n")
     return SceneResult(out, materials=mats)
 
 
@@ -236,10 +245,13 @@ def _insert(parent: ET.Element, index: int, mat: ExportMaterial, obj_id: str) ->
 
 
 def _absolute_filenames(root: ET.Element, base: Path) -> None:
-    for el in root.iter("string"):
-        value = el.get("value", "")
-        if el.get("name") == "filename" and value and not Path(value).is_absolute():
-            el.set("value", str((base / value).resolve()))
+    """Relative file references made absolute (the output lives elsewhere); none is read here."""
+    for el in root.iter():
+        attr = "value" if el.tag == "string" and el.get("name") == "filename" else \
+            "filename" if el.tag == "include" else None
+        value = el.get(attr, "") if attr else ""
+        if value and not Path(value).is_absolute():
+            el.set(attr, str((base / value).resolve()))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -263,12 +275,13 @@ def _load_gltf(scene: Path) -> Any:
         raise BrdfdbError(f"{scene}: not a readable glTF file ({exc})") from None
 
 
-def _fill_gltf(scene: Path, out: Path, mats: dict[str, ExportMaterial]) -> SceneResult:
+def _fill_gltf(scene: Path, out: Path, mats: dict[str, ExportMaterial], root: OutputRoot) -> SceneResult:
     import pygltflib
 
     from brdfdb.export import gltf
 
     doc = copy.deepcopy(_load_gltf(scene))
+    _embed_buffers(doc, scene)  # before pygltflib could open a buffer file itself
     used = set(doc.extensionsUsed or [])
     for i, material in enumerate(doc.materials):
         ref = _gltf_reference(material)
@@ -277,8 +290,49 @@ def _fill_gltf(scene: Path, out: Path, mats: dict[str, ExportMaterial]) -> Scene
             used.update(exts)
     doc.extensionsUsed = sorted(used)
     if out.suffix == ".glb":
-        doc.save_binary(str(out))
+        root.write_bytes(out, b"".join(doc.save_to_bytes()))
     else:
         doc.convert_buffers(pygltflib.BufferFormat.DATAURI)
-        out.write_text(doc.gltf_to_json() + "\n", encoding="utf-8")
+        root.write_text(out, doc.gltf_to_json() + "\n")
     return SceneResult(out, materials=mats)
+
+
+#: A URI with a scheme (``file:``, ``http:``, ...): RFC 3986 section 3.1.
+_SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.-]*:")
+
+
+def scene_file(scene: Path, uri: str, what: str) -> Path:
+    """The file a scene's relative URI names, if it lies inside the scene's folder (after
+    percent-decoding and symlink resolution); a one-line error otherwise."""
+    from urllib.parse import unquote
+
+    folder = scene.parent.resolve()
+    refused = BrdfdbError(f"{shown(scene)}: {what} refers to {shown(uri[:200])!r}, outside the scene's "
+                          "folder; brdfdb reads only files inside the scene's own folder (copy it there)")
+    if _SCHEME.match(uri) or "\0" in uri:
+        raise refused
+    hits = []
+    for text in dict.fromkeys((unquote(uri), uri)):  # the glTF URI decoded, and as written
+        if "\0" in text or os.path.isabs(text):
+            raise refused
+        path = (scene.parent / text).resolve()
+        if not path.is_relative_to(folder):
+            raise refused
+        if path.is_file():
+            hits.append(path)
+    if not hits:
+        raise BrdfdbError(f"{shown(scene)}: {what} refers to {shown(uri[:200])!r}, which is not a file in "
+                          "the scene's folder")
+    return hits[0]
+
+
+def _embed_buffers(doc: Any, scene: Path) -> None:
+    """Every external buffer as a data URI, read only from inside the scene's folder."""
+    import base64
+
+    for i, buffer in enumerate(doc.buffers):
+        uri = buffer.uri
+        if uri is None or uri.startswith("data:"):
+            continue
+        data = scene_file(scene, uri, f"buffers[{i}].uri").read_bytes()
+        buffer.uri = "data:application/octet-stream;base64," + base64.b64encode(data).decode("ascii")

@@ -134,12 +134,13 @@ def define(stage: Usd.Stage, mat: ExportMaterial, name: str | None = None) -> Us
 
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
     """A ``.usda`` (text) or ``.usdc``/``.usd`` layer with the one material."""
-    if not path.parent.is_dir():
-        raise BrdfdbError(f"{path}: folder {path.parent} does not exist")
+    from brdfdb.safeio import staged_file
+
     layer = Sdf.Layer.CreateAnonymous(path.suffix or ".usda")
     stage = Usd.Stage.Open(layer)
     stage.GetRootLayer().comment = " | ".join(mat.summary_lines())
     define(stage, mat)
-    if not stage.GetRootLayer().Export(str(path)):
-        raise BrdfdbError(f"{path}: USD could not write the file")
+    with staged_file(path) as tmp:  # USD writes by file name: a fresh file, renamed into place
+        if not stage.GetRootLayer().Export(str(tmp)):
+            raise BrdfdbError(f"{path}: USD could not write the file")
     return [path]

@@ -1,0 +1,300 @@
+"""Output files written only where the user said, never through a link, never half-written.
+
+Every writer of brdfdb (exports, scenes, the report site, conversions) goes through one
+:class:`OutputRoot`: the folder the user named (``-o`` of ``report``/``export --scene``, or the
+folder of an ``-o FILE``). Below it:
+
+- a path is checked twice: lexically (built from the root, no ``..``) and after resolution
+  (``Path.resolve`` lies inside the resolved root);
+- a symbolic link anywhere below the root (a folder, the file itself, a dangling link) is
+  refused with a one-line :class:`~brdfdb.errors.BrdfdbError` naming it: an output tree is
+  brdfdb's own, and a link in it is either a mistake or a trap (``site/materials`` -> ``/home``);
+- every file is written to a fresh temporary file created exclusively in its target folder
+  (:func:`tempfile.mkstemp`: ``O_CREAT | O_EXCL | O_NOFOLLOW``, an unpredictable name) and then
+  renamed over the target (:func:`os.replace` replaces a link, it never writes through one), so
+  a reader sees the old file or the new one, never a part;
+- a :class:`Manifest` in a folder lists the files brdfdb wrote there, so a rebuild removes only
+  those (a user's ``notes.txt`` beside them survives).
+
+The user-named root itself may be a link (the user chose it); nothing below it may be.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import stat
+import tempfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path, PurePosixPath
+
+from brdfdb.errors import BrdfdbError
+
+#: File, in a folder brdfdb writes, that lists the files brdfdb wrote there (relative paths).
+MANIFEST = ".brdfdb-files.json"
+#: Longest path text put into an error line (a path can be thousands of characters).
+MAX_SHOWN = 300
+
+
+def _umask() -> int:
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+#: Mode of written files: what a plain ``open(path, "w")`` would give (mkstemp makes 0600).
+FILE_MODE = 0o666 & ~_umask()
+
+
+def shown(path: str | os.PathLike) -> str:
+    """A path for an error line: printable, one line, bounded."""
+    text = "".join(ch if ch.isprintable() else "?" for ch in os.fspath(path))
+    return text if len(text) <= MAX_SHOWN else text[:MAX_SHOWN] + "…"
+
+
+def _link_error(link: Path) -> BrdfdbError:
+    try:
+        target = f" (to {shown(os.readlink(link))})"
+    except OSError:
+        target = ""
+    return BrdfdbError(f"{shown(link)}: is a symbolic link{target}; brdfdb does not write through links in "
+                       "an output folder; remove the link or choose another folder")
+
+
+class OutputRoot:
+    """The folder the user named for output, and the only place writes may go."""
+
+    def __init__(self, root: str | os.PathLike, create: bool = True) -> None:
+        self.path = Path(root)
+        if create and not self.path.is_dir():
+            try:
+                self.path.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise BrdfdbError(f"{shown(self.path)}: cannot create the output folder: "
+                                  f"{exc.strerror}") from None
+        if not self.path.is_dir():
+            raise BrdfdbError(f"{shown(self.path)}: folder does not exist")
+        self.real = self.path.resolve()
+
+    # -- checks ----------------------------------------------------------------------------
+
+    def check(self, path: str | os.PathLike) -> Path:
+        """``path`` (built from the root) if it is inside the root and no part below it is a link."""
+        path = Path(path)
+        try:
+            rel = path.relative_to(self.path)
+        except ValueError:
+            raise BrdfdbError(f"{shown(path)}: outside the output folder {shown(self.path)}") from None
+        if any(part in ("..", "") for part in rel.parts) or rel.is_absolute():
+            raise BrdfdbError(f"{shown(path)}: outside the output folder {shown(self.path)}")
+        cur = self.path
+        for part in rel.parts:
+            cur = cur / part
+            if os.path.islink(cur):
+                raise _link_error(cur)
+        if not path.resolve().is_relative_to(self.real):
+            raise BrdfdbError(f"{shown(path)}: resolves outside the output folder {shown(self.path)}")
+        return path
+
+    def mkdir(self, path: str | os.PathLike) -> Path:
+        """Create ``path`` and its parents below the root, refusing a link or a file on the way."""
+        path = self.check(path)
+        cur = self.path
+        for part in path.relative_to(self.path).parts:
+            cur = cur / part
+            try:
+                os.mkdir(cur)
+            except FileExistsError:
+                pass
+            except OSError as exc:
+                raise BrdfdbError(f"{shown(cur)}: cannot create folder: {exc.strerror}") from None
+            mode = os.lstat(cur).st_mode
+            if stat.S_ISLNK(mode):  # planted between the check and now
+                raise _link_error(cur)
+            if not stat.S_ISDIR(mode):
+                raise BrdfdbError(f"{shown(cur)}: is a file, not a folder; remove it or choose another "
+                                  "folder")
+        return path
+
+    # -- writing -----------------------------------------------------------------------------
+
+    def _temp(self, path: Path, suffix: str) -> tuple[int, Path]:
+        folder = path.parent
+        if not folder.is_dir():
+            raise BrdfdbError(f"{shown(path)}: folder {shown(folder)} does not exist")
+        try:
+            fd, name = tempfile.mkstemp(dir=folder, prefix=f".{path.name[:60]}.", suffix=suffix)
+        except OSError as exc:
+            raise BrdfdbError(f"{shown(path)}: cannot write: {exc.strerror}") from None
+        return fd, Path(name)
+
+    def _install(self, tmp: Path, path: Path) -> None:
+        """Rename the finished temporary file over ``path`` (never through a link or onto a folder)."""
+        try:
+            mode = os.lstat(path).st_mode
+        except FileNotFoundError:
+            mode = None
+        try:
+            if mode is not None and stat.S_ISLNK(mode):
+                raise _link_error(path)
+            if mode is not None and stat.S_ISDIR(mode):
+                raise BrdfdbError(f"{shown(path)}: is a folder; give the output file's path")
+            os.chmod(tmp, FILE_MODE)
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+
+    def write_bytes(self, path: str | os.PathLike, data: bytes) -> Path:
+        path = self.check(path)
+        self._refuse_folder(path)
+        fd, tmp = self._temp(path, ".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise BrdfdbError(f"{shown(path)}: cannot write: {exc.strerror}") from None
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        self._install(tmp, path)
+        return path
+
+    def write_text(self, path: str | os.PathLike, text: str) -> Path:
+        return self.write_bytes(path, text.encode("utf-8"))
+
+    @contextlib.contextmanager
+    def staged(self, path: str | os.PathLike) -> Iterator[Path]:
+        """A fresh temporary path (same suffix) for a library that writes by file name; renamed
+        over ``path`` when the block ends without an error and the library wrote something."""
+        path = self.check(path)
+        self._refuse_folder(path)
+        fd, tmp = self._temp(path, path.suffix)
+        os.close(fd)
+        try:
+            yield tmp
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        if os.lstat(tmp).st_size == 0 or not stat.S_ISREG(os.lstat(tmp).st_mode):
+            tmp.unlink(missing_ok=True)
+            raise BrdfdbError(f"{shown(path)}: nothing was written")
+        self._install(tmp, path)
+
+    def install(self, tmp: Path, path: str | os.PathLike) -> Path:
+        """Move a file brdfdb wrote in a private staging folder (see :meth:`stage_folder`) to ``path``."""
+        path = self.check(path)
+        self._install(tmp, path)
+        return path
+
+    @contextlib.contextmanager
+    def stage_folder(self, folder: str | os.PathLike) -> Iterator[Path]:
+        """A private fresh folder (``mkdtemp``, mode 0700) inside ``folder`` for libraries that write
+        many files by name; removed at the end (move what is kept out with :meth:`install`)."""
+        folder = self.check(folder)
+        stage = Path(tempfile.mkdtemp(dir=folder, prefix=".brdfdb-stage-"))
+        try:
+            yield stage
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+
+    def remove(self, path: str | os.PathLike) -> bool:
+        """Delete a regular file below the root (never a link, never a folder); False if absent."""
+        path = self.check(path)
+        try:
+            mode = os.lstat(path).st_mode
+        except FileNotFoundError:
+            return False
+        if not stat.S_ISREG(mode):
+            return False
+        path.unlink()
+        return True
+
+    @staticmethod
+    def _refuse_folder(path: Path) -> None:
+        if path.is_dir():
+            raise BrdfdbError(f"{shown(path)}: is a folder; give the output file's path")
+
+
+def for_file(path: str | os.PathLike) -> OutputRoot:
+    """The root of a single output file (``-o out/m.xml``): its folder, which must exist."""
+    path = Path(path)
+    if path.is_dir() and not path.is_symlink():
+        raise BrdfdbError(f"{shown(path)}: is a folder; give the output file's path")
+    if not path.parent.is_dir():
+        raise BrdfdbError(f"{shown(path)}: folder {shown(path.parent)} does not exist")
+    return OutputRoot(path.parent, create=False)
+
+
+def write_file(path: str | os.PathLike, data: bytes | str) -> Path:
+    """Write one output file whole, safely (see the module notes); the file's folder is the root."""
+    root = for_file(path)
+    target = root.path / Path(path).name
+    if isinstance(data, str):
+        return root.write_text(target, data)
+    return root.write_bytes(target, data)
+
+
+@contextlib.contextmanager
+def staged_file(path: str | os.PathLike) -> Iterator[Path]:
+    """:meth:`OutputRoot.staged` for one output file whose folder is the root."""
+    root = for_file(path)
+    with root.staged(root.path / Path(path).name) as tmp:
+        yield tmp
+
+
+# ---------------------------------------------------------------------------------------------
+# What brdfdb wrote in a folder
+
+
+def _valid_entry(entry: object) -> str | None:
+    if not isinstance(entry, str) or not entry:
+        return None
+    p = PurePosixPath(entry)
+    if p.is_absolute() or any(part in ("..", ".", "") for part in p.parts) or "\\" in entry:
+        return None
+    return p.as_posix()
+
+
+class Manifest:
+    """The files brdfdb wrote in ``folder`` (relative paths), kept in :data:`MANIFEST` there."""
+
+    def __init__(self, root: OutputRoot, folder: Path) -> None:
+        self.root = root
+        self.folder = root.check(folder)
+        self.old = self._read()
+        self.new: set[str] = set()
+
+    def _read(self) -> set[str]:
+        path = self.root.check(self.folder / MANIFEST)
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            return set()
+        except (OSError, ValueError):  # damaged: forget it (and delete nothing)
+            return set()
+        files = data.get("files") if isinstance(data, dict) else None
+        return {e for e in map(_valid_entry, files if isinstance(files, list) else []) if e}
+
+    def add(self, paths: Iterable[str | os.PathLike]) -> None:
+        for p in paths:
+            rel = _valid_entry(Path(p).relative_to(self.folder).as_posix())
+            if rel:
+                self.new.add(rel)
+
+    def finish(self) -> list[Path]:
+        """Remove the files of the previous run that this run did not write; save the new list."""
+        removed = []
+        for rel in sorted(self.old - self.new):
+            path = self.folder / rel
+            if self.root.remove(path):
+                removed.append(path)
+                with contextlib.suppress(OSError):  # a folder brdfdb made, now empty
+                    if path.parent != self.folder and not os.listdir(path.parent):
+                        os.rmdir(self.root.check(path.parent))
+        self.root.write_text(self.folder / MANIFEST,
+                             json.dumps({"written_by": "brdfdb", "files": sorted(self.new)}, indent=1) + "\n")
+        return removed
