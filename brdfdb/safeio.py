@@ -98,6 +98,18 @@ class OutputRoot:
             raise BrdfdbError(f"{shown(path)}: resolves outside the output folder {shown(self.path)}")
         return path
 
+    def refuse_links(self, *paths: str | os.PathLike) -> None:
+        """Check, before anything is written, the parts of the tree brdfdb will write: each path,
+        and every entry below it when it is a folder (a link anywhere there is refused)."""
+        for path in paths:
+            path = self.check(path)
+            if not os.path.isdir(path):
+                continue
+            for top, dirs, files in os.walk(path, followlinks=False):
+                for name in sorted(dirs + files):
+                    if os.path.islink(os.path.join(top, name)):
+                        raise _link_error(Path(top, name))
+
     def mkdir(self, path: str | os.PathLike) -> Path:
         """Create ``path`` and its parents below the root, refusing a link or a file on the way."""
         path = self.check(path)
@@ -143,6 +155,9 @@ class OutputRoot:
                 raise BrdfdbError(f"{shown(path)}: is a folder; give the output file's path")
             os.chmod(tmp, FILE_MODE)
             os.replace(tmp, path)
+        except OSError as exc:
+            tmp.unlink(missing_ok=True)
+            raise BrdfdbError(f"{shown(path)}: cannot write: {exc.strerror}") from None
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise

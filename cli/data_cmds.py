@@ -202,10 +202,9 @@ def convert(name: str, target: str, output: Path, illuminant: str, space: str,
         m = store.load(name)
         original = store.source_bytes(name)
     result = convert_measurement(m, target, illuminant=illuminant, space=space, original=original)
-    try:
-        output.write_bytes(result.data)
-    except OSError as exc:
-        raise BrdfdbError(f"{output}: cannot write: {exc.strerror}") from None
+    from brdfdb.safeio import write_file
+
+    write_file(output, result.data)  # fresh file renamed into place, never through a link
     console.print(f"wrote {safe_text(output)} ({'; '.join([target, *result.notes])})")
     for warning in result.warnings:
         click.echo(f"brdfdb: warning: {printable(warning)}", err=True)

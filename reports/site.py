@@ -10,13 +10,17 @@ Layout of the output folder::
 Every page opens from ``file://`` with no network: figures are files beside the page, the 3D
 scene is embedded in its page, and the scripts are the site's own. File names come from
 :func:`brdfdb.sanitize.safe_filename`, so no material name can write outside the folder.
+
+Every file is written through :class:`brdfdb.safeio.OutputRoot` (fresh temporary file, renamed
+into place; a link anywhere in the site refused). Figures are drawn into a private staging
+folder and moved into place. Each ``materials/<m>/`` keeps a manifest of the files brdfdb wrote
+there; a rebuild removes only those, so a user's own files in it survive.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
@@ -31,6 +35,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.reports import lobes, plots, renders
 from brdfdb.reports.data import RANK_METRIC, Material, load_material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
+from brdfdb.safeio import Manifest, OutputRoot
 from brdfdb.sanitize import safe_filename, safe_join
 from brdfdb.store import Store
 
@@ -82,9 +87,10 @@ def build_site(store: Store, names: list[str], out: Path,
     """
     if not names:
         raise BrdfdbError(f"{store.path}: no measurements to report")
-    out.mkdir(parents=True, exist_ok=True)
-    _write_assets(out / "assets")
-    (out / "materials").mkdir(exist_ok=True)
+    root = OutputRoot(out)
+    root.refuse_links(out / "index.html", out / "assets", out / "materials")  # before any work
+    _write_assets(root, out / "assets")
+    root.mkdir(out / "materials")
     taken: set[str] = set()
     pages = [safe_filename(name, taken, ".html") for name in names]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(names)))
@@ -98,9 +104,8 @@ def build_site(store: Store, names: list[str], out: Path,
             rows.append(_build_one(*task))
     else:
         rows = _build_parallel(tasks, jobs, progress)
-    index = safe_join(out, "index.html")
-    index.write_text(environment().get_template("index.html").render(
-        rows=rows, version=__version__, rank_metric=RANK_METRIC), encoding="utf-8")
+    index = root.write_text(safe_join(out, "index.html"), environment().get_template("index.html").render(
+        rows=rows, version=__version__, rank_metric=RANK_METRIC))
     return SiteResult(index=index, pages=[safe_join(out / "materials", p) for p in pages])
 
 
@@ -122,23 +127,24 @@ def _build_parallel(tasks: list[tuple[str, str, str, str, bool]], jobs: int,
 
 def _build_one(store_path: str, name: str, page: str, out: str, exports: bool = False) -> dict[str, Any]:
     """One material page (in a worker process or in this one); returns its index row."""
+    root = OutputRoot(out, create=False)
+    folder = root.mkdir(safe_join(root.path / "materials", Path(page).stem))
+    manifest = Manifest(root, folder)
     with Store(store_path, read_only=True) as store:
         mat = load_material(store, name)
         mat.page = page
-        links = _write_exports(store, mat, Path(out)) if exports and mat.fits else None
-    build_material(environment(), mat, Path(out), links)
+        links = _write_exports(store, mat, root, manifest) if exports and mat.fits else None
+    build_material(environment(), mat, root.path, links, manifest)
+    manifest.finish()  # files of an earlier run that this one did not write; nothing else
     return _index_row(mat)
 
 
-def _write_exports(store: Store, mat: Material, out: Path) -> list[dict[str, str]]:
+def _write_exports(store: Store, mat: Material, root: OutputRoot, manifest: Manifest) -> list[dict[str, str]]:
     """Every export target of the material's default fit, under materials/<m>/export/."""
     from brdfdb.export import export_material
 
     stem = Path(mat.page).stem
-    folder = safe_join(out / "materials", f"{stem}/export")
-    if folder.exists():
-        shutil.rmtree(folder)
-    folder.mkdir(parents=True)
+    folder = root.mkdir(safe_join(root.path / "materials", f"{stem}/export"))
     links = []
     for target, suffix in EXPORT_SUFFIX.items():
         try:
@@ -146,17 +152,18 @@ def _write_exports(store: Store, mat: Material, out: Path) -> list[dict[str, str
         except BrdfdbError as exc:  # a target that cannot express this fit says why on the page
             links.append({"target": target, "error": str(exc), "files": []})
             continue
+        manifest.add(paths)
         files = [f"{stem}/export/{p.relative_to(folder).as_posix()}" for p in paths]
         links.append({"target": target, "error": "", "files": files})
     return links
 
 
-def _write_assets(folder: Path) -> None:
-    folder.mkdir(parents=True, exist_ok=True)
+def _write_assets(root: OutputRoot, folder: Path) -> None:
+    root.mkdir(folder)
     templates = resources.files("brdfdb.reports") / "templates"
     for name in _ASSETS:
-        (folder / name).write_text((templates / name).read_text(encoding="utf-8"), encoding="utf-8")
-    lobes.write_runtime(folder)
+        root.write_text(folder / name, (templates / name).read_text(encoding="utf-8"))
+    root.write_text(folder / "vtk-viewer.js", lobes.runtime_js())
 
 
 def _index_row(mat: Material) -> dict[str, Any]:
@@ -183,20 +190,29 @@ def _channels_text(s: dict[str, Any]) -> str:
 
 
 def build_material(env: Environment, mat: Material, out: Path,
-                   export_links: list[dict[str, str]] | None = None) -> Path:
-    """Figures, renders and the page of one material; returns the page's path."""
+                   export_links: list[dict[str, str]] | None = None,
+                   manifest: Manifest | None = None) -> Path:
+    """Figures, renders and the page of one material; returns the page's path.
+
+    ``manifest`` records the files written in ``materials/<m>/`` (the caller finishes it, which
+    removes the files of an earlier run that are not written again); without one, a manifest is
+    kept here."""
+    root = OutputRoot(out, create=False)
     stem = Path(mat.page).stem
-    folder = safe_join(out / "materials", stem)
-    for old in folder.glob("*") if folder.exists() else []:
-        if old.is_file():  # figures of an earlier run; export/ was just written
-            old.unlink()
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = root.mkdir(safe_join(root.path / "materials", stem))
+    own = manifest is None
+    manifest = Manifest(root, folder) if own else manifest
     rel = f"{stem}/"
-    context = _page_context(mat, folder, rel)
+    with root.stage_folder(folder) as stage:  # figure libraries write by name: a private folder
+        context = _page_context(mat, stage, rel)
+        for tmp in sorted(stage.iterdir()):
+            manifest.add([root.install(tmp, folder / tmp.name)])
     context["export_links"] = export_links
     context["export_targets"] = list(EXPORT_SUFFIX)
-    page = safe_join(out / "materials", mat.page)
-    page.write_text(env.get_template("material.html").render(**context), encoding="utf-8")
+    page = root.write_text(safe_join(root.path / "materials", mat.page),
+                           env.get_template("material.html").render(**context))
+    if own:
+        manifest.finish()
     return page
 
 

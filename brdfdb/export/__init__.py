@@ -71,6 +71,7 @@ def export_material(store, name: str, target: str, path: str | Path, model: str 
     writes it with the problem stated in the file and in ``mat.warnings``.
     """
     module = target_module(target)
+    check_output(path)  # a planted link or a missing folder is refused before a (slow) refit
     m, records = store.load(name), store.fits(name)
     samples = Samples(m, max_theta_deg=choose_fit(records, name, model).get("max_theta_deg"))  # the fit's cut
     mat = build(m, records, target, model=model, direct=direct, seed=seed, samples=samples)
@@ -87,6 +88,14 @@ def export_material(store, name: str, target: str, path: str | Path, model: str 
                             "refused and better options are named)")
         mat.notes.append(f"WARNING (written with --force): {problem}")
     return mat, module.write(mat, Path(path))
+
+
+def check_output(path: str | Path) -> None:
+    """Refuse an output file that is a link, a folder, or in a missing folder (brdfdb.safeio)."""
+    from brdfdb.safeio import for_file
+
+    root = for_file(path)
+    root.check(root.path / Path(path).name)
 
 
 def better_options(m, records: list[dict], target: str, mat: ExportMaterial, model: str | None,

@@ -156,6 +156,8 @@ def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: fl
     out = safe_join(out_dir, safe_filename(scene.stem, ext=scene.suffix.lower()))
     if out.resolve() == scene.resolve():
         raise BrdfdbError(f"{scene}: the output would overwrite the input scene; choose another folder")
+    if out_dir.is_dir():  # a planted link is refused before the (slow) choice of materials
+        OutputRoot(out_dir, create=False).refuse_links(out, out_dir / "materials")
     filler = _fill_mitsuba if kind == "mitsuba" else _fill_gltf
     choices = _materials(store, _references(scene, kind), scene, kind, tolerance, seed)
     problems = [f"{scene}: {PREFIX}{ref}: {problem}" for ref, (_, _, problem) in choices.items() if problem]
@@ -167,8 +169,7 @@ def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: fl
             mat.warnings.append(problem)
             mat.notes.append(f"WARNING (written with --force): {problem}")
     root = OutputRoot(out_dir)
-    root.check(out)
-    root.check(out_dir / "materials")  # every link refused before anything is written
+    root.refuse_links(out, out_dir / "materials")  # every link refused before anything is written
     result = filler(scene, out, mats, root)
     result.choices = {ref: why for ref, (_, why, _) in choices.items()}
     result.problems = problems
@@ -200,6 +201,7 @@ def _references(scene: Path, kind: str) -> list[str]:
         root = _parse_xml(scene).getroot()
         return [el.get("id", "")[len(PREFIX):] for el in root.iter() if el.get("id", "").startswith(PREFIX)]
     doc = _load_gltf(scene)
+    _buffer_files(doc, scene)  # a reference outside the scene's folder is refused before any work
     return [r for r in (_gltf_reference(m) for m in doc.materials) if r is not None]
 
 
@@ -326,13 +328,20 @@ def scene_file(scene: Path, uri: str, what: str) -> Path:
     return hits[0]
 
 
+def _buffer_files(doc: Any, scene: Path) -> dict[int, Path]:
+    """The file of every external buffer (index -> path), each inside the scene's folder."""
+    files = {}
+    for i, buffer in enumerate(doc.buffers):
+        uri = buffer.uri
+        if uri is not None and not uri.startswith("data:"):
+            files[i] = scene_file(scene, uri, f"buffers[{i}].uri")
+    return files
+
+
 def _embed_buffers(doc: Any, scene: Path) -> None:
     """Every external buffer as a data URI, read only from inside the scene's folder."""
     import base64
 
-    for i, buffer in enumerate(doc.buffers):
-        uri = buffer.uri
-        if uri is None or uri.startswith("data:"):
-            continue
-        data = scene_file(scene, uri, f"buffers[{i}].uri").read_bytes()
-        buffer.uri = "data:application/octet-stream;base64," + base64.b64encode(data).decode("ascii")
+    for i, path in _buffer_files(doc, scene).items():
+        data = path.read_bytes()
+        doc.buffers[i].uri = "data:application/octet-stream;base64," + base64.b64encode(data).decode("ascii")
