@@ -153,11 +153,12 @@ def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: fl
     if kind is None:
         raise BrdfdbError(f"{scene}: unknown scene format; expected Mitsuba .xml or glTF .gltf/.glb")
     out_dir = Path(out_dir)
-    out = safe_join(out_dir, safe_filename(scene.stem, ext=scene.suffix.lower()))
+    name = safe_filename(scene.stem, ext=scene.suffix.lower())
+    if out_dir.is_dir():  # a planted link is refused (named) before the (slow) choice of materials
+        OutputRoot(out_dir, create=False).refuse_links(out_dir / name, out_dir / "materials")
+    out = safe_join(out_dir, name)
     if out.resolve() == scene.resolve():
         raise BrdfdbError(f"{scene}: the output would overwrite the input scene; choose another folder")
-    if out_dir.is_dir():  # a planted link is refused before the (slow) choice of materials
-        OutputRoot(out_dir, create=False).refuse_links(out, out_dir / "materials")
     filler = _fill_mitsuba if kind == "mitsuba" else _fill_gltf
     choices = _materials(store, _references(scene, kind), scene, kind, tolerance, seed)
     problems = [f"{scene}: {PREFIX}{ref}: {problem}" for ref, (_, _, problem) in choices.items() if problem]
