@@ -92,7 +92,7 @@ def test_root_refuses_a_link_anywhere_below_it(tmp_path: Path, victim: Victim, k
                                                op: str) -> None:
     root = OutputRoot(tmp_path / "out")
     link = root.path / ("victim.txt" if where == "target" else where.split("/")[0])
-    if where == "target" and kind == "folder" or where != "target" and kind == "file":
+    if (where == "target" and kind == "folder") or (where != "target" and kind == "file"):
         kind = "dangling"  # a folder link as the file / a file link as a folder: same as dangling here
     victim.plant(link, kind)
     target = root.path / ("victim.txt" if where == "target" else f"{where}/victim.txt")
