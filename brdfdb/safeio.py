@@ -75,7 +75,8 @@ class OutputRoot:
                 raise BrdfdbError(f"{shown(self.path)}: cannot create the output folder: "
                                   f"{exc.strerror}") from None
         if not self.path.is_dir():
-            raise BrdfdbError(f"{shown(self.path)}: folder does not exist")
+            what = "is not a folder" if self.path.exists() else "folder does not exist"
+            raise BrdfdbError(f"{shown(self.path)}: {what}")
         self.real = self.path.resolve()
 
     # -- checks ----------------------------------------------------------------------------

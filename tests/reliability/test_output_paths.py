@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from brdfdb.cli.main import main
 from brdfdb.errors import BrdfdbError
@@ -264,3 +266,37 @@ def test_report_rebuild_keeps_the_users_files(tmp_path: Path) -> None:
     second = json.loads((folder / MANIFEST).read_text())["files"]
     assert "notes.txt" not in second and set(second) == left - {"notes.txt", "README.md", "mine", MANIFEST}
     assert not [n for n in os.listdir(folder) if n.startswith(".brdfdb-stage")]
+
+
+# ---------------------------------------------------------------------------------------------
+# Random trees: any path, links planted at random places on the way
+
+PARTS = ["a", "b", "..", ".", "materials", "x.png", ".x.png.tmp"]
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(parts=st.lists(st.sampled_from(PARTS), min_size=1, max_size=4),
+       links=st.lists(st.tuples(st.integers(0, 3), st.sampled_from(KINDS)), max_size=3))
+def test_random_paths_and_links(tmp_path_factory: pytest.TempPathFactory, parts: list[str],
+                                links: list[tuple[int, str]]) -> None:
+    base = tmp_path_factory.mktemp("random")
+    victim = Victim(base)
+    root = OutputRoot(base / "out")
+    planted = []
+    for depth, kind in links:  # a link at the depth-th component of the path, if that is a plain name
+        sub = parts[:depth + 1]
+        if len(sub) == depth + 1 and all(p not in ("..", ".") for p in sub):
+            link = root.path.joinpath(*sub)
+            if not os.path.lexists(link) and not any(os.path.islink(q) for q in link.parents):
+                planted.append(victim.plant(link, kind))
+    target = root.path.joinpath(*parts)
+    try:
+        root.mkdir(target.parent) if target.parent != root.path else None
+        root.write_text(target, "written")
+    except BrdfdbError as exc:
+        assert "\n" not in str(exc)
+    else:
+        assert not planted or all(not str(target).startswith(str(p)) for p in planted)
+        assert target.resolve().is_relative_to(root.real) and target.read_text() == "written"
+    assert victim.untouched()
+    assert all(p.is_symlink() for p in planted)
