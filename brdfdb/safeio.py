@@ -81,16 +81,21 @@ class OutputRoot:
 
     # -- checks ----------------------------------------------------------------------------
 
+    def _split(self, path: Path) -> tuple[Path, Path]:
+        """(the root as spelled in ``path``, the rest): built from the root as named or resolved."""
+        for base in (self.path, self.real):
+            try:
+                rel = path.relative_to(base)
+            except ValueError:
+                continue
+            if not any(part in ("..", "") for part in rel.parts):
+                return base, rel
+        raise BrdfdbError(f"{shown(path)}: outside the output folder {shown(self.path)}")
+
     def check(self, path: str | os.PathLike) -> Path:
         """``path`` (built from the root) if it is inside the root and no part below it is a link."""
         path = Path(path)
-        try:
-            rel = path.relative_to(self.path)
-        except ValueError:
-            raise BrdfdbError(f"{shown(path)}: outside the output folder {shown(self.path)}") from None
-        if any(part in ("..", "") for part in rel.parts) or rel.is_absolute():
-            raise BrdfdbError(f"{shown(path)}: outside the output folder {shown(self.path)}")
-        cur = self.path
+        cur, rel = self._split(path)
         for part in rel.parts:
             cur = cur / part
             if os.path.islink(cur):
@@ -114,8 +119,8 @@ class OutputRoot:
     def mkdir(self, path: str | os.PathLike) -> Path:
         """Create ``path`` and its parents below the root, refusing a link or a file on the way."""
         path = self.check(path)
-        cur = self.path
-        for part in path.relative_to(self.path).parts:
+        cur, rel = self._split(path)
+        for part in rel.parts:
             cur = cur / part
             try:
                 os.mkdir(cur)
@@ -195,7 +200,11 @@ class OutputRoot:
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
-        if os.lstat(tmp).st_size == 0 or not stat.S_ISREG(os.lstat(tmp).st_mode):
+        try:
+            st = os.lstat(tmp)
+        except FileNotFoundError:
+            st = None
+        if st is None or st.st_size == 0 or not stat.S_ISREG(st.st_mode):
             tmp.unlink(missing_ok=True)
             raise BrdfdbError(f"{shown(path)}: nothing was written")
         self._install(tmp, path)
@@ -296,9 +305,13 @@ class Manifest:
         return {e for e in map(_valid_entry, files if isinstance(files, list) else []) if e}
 
     def add(self, paths: Iterable[str | os.PathLike]) -> None:
-        for p in paths:
-            rel = _valid_entry(Path(p).relative_to(self.folder).as_posix())
-            if rel:
+        real = self.folder.resolve()
+        for p in map(Path, paths):
+            try:  # the folder as spelled (named or resolved): compare resolved folders
+                rel = (p.parent.resolve() / p.name).relative_to(real).as_posix()
+            except ValueError:
+                continue  # not in this folder: not this manifest's to remove later
+            if _valid_entry(rel):
                 self.new.add(rel)
 
     def finish(self) -> list[Path]:

@@ -201,13 +201,15 @@ def test_scene_fill_refuses_links_in_its_output(store_path: Path, tmp_path: Path
     assert victim.untouched()
 
 
-def test_scene_fill_writes_inside_its_folder(store_path: Path, tmp_path: Path, victim: Victim) -> None:
+def test_scene_fill_writes_inside_its_folder(store_path: Path, tmp_path: Path, victim: Victim,
+                                             monkeypatch) -> None:
     scene = tmp_path / "in" / "scene.xml"
     scene.parent.mkdir()
     scene.write_text(SCENE_XML)
     out = tmp_path / "out"
     victim.plant(out / ".scene.xml.tmp", "file")
-    code = main(["export", "--scene", str(scene), "-o", str(out), "--store", str(store_path), "--force"])
+    monkeypatch.chdir(tmp_path)  # a relative output folder
+    code = main(["export", "--scene", str(scene), "-o", "out", "--store", str(store_path), "--force"])
     assert code == 0
     assert (out / "scene.xml").is_file() and (out / "materials" / "mat.json").is_file()
     assert victim.untouched()
@@ -235,11 +237,13 @@ def test_report_refuses_links_in_its_site(store_path: Path, tmp_path: Path, vict
     assert not (out / "index.html").is_file() or place.startswith("index")  # refused before any work
 
 
-def test_report_rebuild_keeps_the_users_files(tmp_path: Path) -> None:
+def test_report_rebuild_keeps_the_users_files(tmp_path: Path, monkeypatch) -> None:
     """The bug: a rebuild deleted every file in materials/<name>/, the user's notes too.
 
     First a report of ``mat`` with a fit (figures of the fit), then one of the same name without
-    fits: the fit's figures of the first run go, the user's files stay."""
+    fits: the fit's figures of the first run go, the user's files stay. The site is named by a
+    relative path that is itself a link (the user's choice, allowed: only links below it are
+    refused)."""
     with_fit, without = tmp_path / "a.sqlite", tmp_path / "b.sqlite"
     for path, fits in ((with_fit, True), (without, False)):
         with Store(path) as s:
@@ -247,7 +251,10 @@ def test_report_rebuild_keeps_the_users_files(tmp_path: Path) -> None:
             if fits:
                 s.save_fit("mat", lambert_record(), {"trace": np.zeros((1, 3))})
     site = tmp_path / "site"
-    assert main(["report", "mat", "-o", str(site), "--jobs", "1", "--store", str(with_fit)]) == 0
+    (tmp_path / "real-site").mkdir()
+    site.symlink_to("real-site", target_is_directory=True)
+    monkeypatch.chdir(tmp_path)
+    assert main(["report", "mat", "-o", "site", "--jobs", "1", "--store", str(with_fit)]) == 0
     folder = site / "materials" / "mat"
     first = json.loads((folder / MANIFEST).read_text())["files"]
     fit_figures = {"render-1.png", "diff-1.exr", "convergence.png"}
@@ -257,7 +264,7 @@ def test_report_rebuild_keeps_the_users_files(tmp_path: Path) -> None:
     (folder / "README.md").write_text("# mine\n")
     (folder / "mine").mkdir()
     (folder / "mine" / "keep.png").write_bytes(b"not brdfdb's")
-    assert main(["report", "mat", "-o", str(site), "--jobs", "1", "--store", str(without)]) == 0
+    assert main(["report", "mat", "-o", "site", "--jobs", "1", "--store", str(without)]) == 0
     left = {p.name for p in folder.iterdir()}
     assert {"notes.txt", "README.md", "mine", "lobes.png", "render-measured.png"} <= left
     assert not fit_figures & left  # the first run's own files that this run did not write
