@@ -188,7 +188,7 @@ def rm(names: tuple[str, ...], store_path: str | None) -> None:
 @click.command()
 @click.argument("name")
 @click.option("--to", "target", type=click.Choice(CONVERT_TARGETS), required=True, help="Output format.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
+@click.option("-o", "--output", type=click.Path(path_type=Path), required=True,
               help="Output file.")
 @click.option("--illuminant", default="D65", help="Illuminant for spectral data written as RGB (MERL).")
 @click.option("--space", default="sRGB", help="Linear RGB working space for spectral data written as RGB.")

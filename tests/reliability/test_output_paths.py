@@ -176,6 +176,15 @@ def test_export_writes_a_fresh_file_beside_planted_links(store_path: Path, tmp_p
     assert len(list(out.iterdir())) == 5  # the file and the four links: no temporary left behind
 
 
+@pytest.mark.parametrize("kind", KINDS)
+def test_convert_refuses_a_link_as_its_output(store_path: Path, tmp_path: Path, victim: Victim, capsys,
+                                              kind: str) -> None:
+    link = victim.plant(tmp_path / "out" / "m.csv", kind)
+    assert main(["convert", "mat", "--to", "csv", "-o", str(link), "--store", str(store_path)]) == 1
+    assert one_line_naming(capsys.readouterr().err, link)
+    assert victim.untouched()
+
+
 # ---------------------------------------------------------------------------------------------
 # export --scene DIR
 
