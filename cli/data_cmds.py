@@ -200,7 +200,7 @@ def rm(names: tuple[str, ...], store_path: str | None) -> None:
 @click.command()
 @click.argument("name")
 @click.option("--to", "target", type=click.Choice(CONVERT_TARGETS), required=True, help="Output format.")
-@click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
+@click.option("-o", "--output", type=click.Path(path_type=Path), required=True,
               help="Output file.")
 @click.option("--illuminant", default="D65", help="Illuminant for spectral data written as RGB (MERL).")
 @click.option("--space", default="sRGB", help="Linear RGB working space for spectral data written as RGB.")
@@ -214,10 +214,9 @@ def convert(name: str, target: str, output: Path, illuminant: str, space: str,
         m = store.load(name)
         original = store.source_bytes(name)
     result = convert_measurement(m, target, illuminant=illuminant, space=space, original=original)
-    try:
-        output.write_bytes(result.data)
-    except OSError as exc:
-        raise BrdfdbError(f"{output}: cannot write: {exc.strerror}") from None
+    from brdfdb.safeio import write_file
+
+    write_file(output, result.data)  # fresh file renamed into place, never through a link
     console.print(f"wrote {safe_text(output)} ({'; '.join([target, *result.notes])})")
     for warning in result.warnings:
         click.echo(f"brdfdb: warning: {printable(warning)}", err=True)
