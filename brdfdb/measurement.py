@@ -17,6 +17,35 @@ BRDF_COS_CONVERTED = "brdf_cos_converted"  # the source stored f*cos(theta_o); d
 #: Default RGB working space: linear sRGB / Rec.709 primaries, D65 white.
 DEFAULT_RGB_SPACE = "sRGB"
 
+#: Wavelengths a goniometric reflectance can be measured at, in nm. Below ~200 nm air absorbs
+#: (the Schumann-Runge bands of O2; vacuum UV needs an evacuated instrument), so no goniometer in
+#: air measures there; 15,000 nm (15 um) ends the 8-14 um thermal-infrared window where IR
+#: scatterometers work (e.g. CO2-laser BRDF at 10.6 um, ASTM E2387). A value outside is a unit or
+#: parsing mistake (0-2 nm read from a micrometre column, 100,000 nm from Angstroms).
+MIN_WAVELENGTH_NM = 200.0
+MAX_WAVELENGTH_NM = 15_000.0
+
+
+def check_wavelengths(wavelengths_nm: tuple[float, ...]) -> None:
+    """Raise the user's error unless the wavelengths are finite, in the plausible range and
+    strictly increasing (so also unique): a measurement never holds another kind."""
+    if not wavelengths_nm:
+        raise BrdfdbError("a spectral measurement needs at least one wavelength")
+    for w in wavelengths_nm:
+        if not (MIN_WAVELENGTH_NM <= w <= MAX_WAVELENGTH_NM):  # also refuses NaN
+            raise BrdfdbError(f"wavelength {_nm(w)} nm is outside {MIN_WAVELENGTH_NM:g}-"
+                              f"{MAX_WAVELENGTH_NM:g} nm, where goniometric reflectance is measured "
+                              "(check the file's wavelength unit: nm are expected)")
+    for a, b in zip(wavelengths_nm, wavelengths_nm[1:]):
+        if not b > a:
+            what = "appears twice" if a == b else f"comes after {_nm(a)} nm"
+            raise BrdfdbError(f"wavelength {_nm(b)} nm {what}: wavelengths must be unique and increasing")
+
+
+def _nm(w: float) -> str:
+    """A wavelength for a message, short even for a 400-digit one."""
+    return f"{w:.6g}"
+
 
 @dataclass(frozen=True)
 class Channels:
@@ -25,6 +54,13 @@ class Channels:
     names: tuple[str, ...]
     wavelengths_nm: tuple[float, ...] | None = None
     rgb_space: str | None = None  # colour-science RGB colourspace name, linear encoding
+
+    def __post_init__(self) -> None:
+        if self.wavelengths_nm is not None:
+            object.__setattr__(self, "wavelengths_nm", tuple(float(w) for w in self.wavelengths_nm))
+            check_wavelengths(self.wavelengths_nm)
+            if len(self.names) != len(self.wavelengths_nm):
+                raise BrdfdbError(f"{len(self.names)} channel names for {len(self.wavelengths_nm)} wavelengths")
 
     @classmethod
     def rgb(cls, space: str = DEFAULT_RGB_SPACE) -> Channels:

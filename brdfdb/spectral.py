@@ -36,13 +36,42 @@ def _colour():
 MIN_COLOUR_BANDS = 3
 
 
+#: Domain of the CIE 1931 colour-matching functions (nm): bands outside it carry no colour.
+VISIBLE_NM = (360.0, 830.0)
+#: Band spacings (nm) that ASTM E308's tables are for; other spacings are first interpolated
+#: linearly to 1 nm, as E308 asks of data measured at other intervals.
+E308_INTERVALS = (1.0, 5.0, 10.0, 20.0)
+
+
 def require_colour(wavelengths_nm: tuple[float, ...]) -> None:
     """Raise the user's error when bands at these wavelengths are too few to make a colour."""
-    if len(wavelengths_nm) < MIN_COLOUR_BANDS:
-        bands = ", ".join(f"{w:g}" for w in wavelengths_nm)
-        raise BrdfdbError(f"{len(wavelengths_nm)} spectral band(s) ({bands} nm) are too few to make a "
-                          f"colour (at least {MIN_COLOUR_BANDS} are needed); fit the bands themselves "
-                          "with --bands all")
+    lo, hi = VISIBLE_NM
+    visible = [w for w in wavelengths_nm if lo <= w <= hi]
+    if len(visible) < MIN_COLOUR_BANDS:
+        shown = wavelengths_nm[:6]
+        bands = ", ".join(f"{w:g}" for w in shown) + (", ..." if len(wavelengths_nm) > 6 else "")
+        raise BrdfdbError(f"{len(visible)} spectral band(s) of {len(wavelengths_nm)} ({bands} nm) lie in "
+                          f"the visible range {lo:g}-{hi:g} nm: too few to make a colour (at least "
+                          f"{MIN_COLOUR_BANDS} are needed); fit the bands themselves with --bands all")
+
+
+def _impulse(colour, wavelengths_nm: tuple[float, ...], k: int):
+    """The spectral distribution that is 1 at band k and 0 at the others, on a spacing E308 has
+    tables for (the bands' own, or 1 nm by linear interpolation)."""
+    from colour.algebra import LinearInterpolator
+
+    impulse = np.zeros(len(wavelengths_nm))
+    impulse[k] = 1.0
+    steps = set(np.round(np.diff(wavelengths_nm), 9))
+    if len(steps) == 1 and steps.pop() in E308_INTERVALS:
+        return colour.SpectralDistribution(dict(zip(wavelengths_nm, impulse, strict=True)))
+    sd = colour.SpectralDistribution(dict(zip(wavelengths_nm, impulse, strict=True)),
+                                     interpolator=LinearInterpolator)
+    start, end = np.ceil(wavelengths_nm[0]), np.floor(wavelengths_nm[-1])
+    if not end > start:
+        raise BrdfdbError(f"bands {wavelengths_nm[0]:g}-{wavelengths_nm[-1]:g} nm span too little of the "
+                          "spectrum to make a colour; fit the bands themselves with --bands all")
+    return sd.interpolate(colour.SpectralShape(start, end, 1))
 
 
 @lru_cache(maxsize=32)
@@ -65,9 +94,7 @@ def spectral_to_rgb_matrix(wavelengths_nm: tuple[float, ...], illuminant: str = 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # colour warns about extrapolating outside the bands
         for k in range(len(wavelengths_nm)):
-            impulse = np.zeros(len(wavelengths_nm))
-            impulse[k] = 1.0
-            sd = colour.SpectralDistribution(dict(zip(wavelengths_nm, impulse, strict=True)))
+            sd = _impulse(colour, wavelengths_nm, k)
             xyz_rows.append(colour.sd_to_XYZ(sd, cmfs, sd_illuminant) / 100.0)
         xyz = np.array(xyz_rows)  # (bands, 3)
         white_xy = colour.CCS_ILLUMINANTS[OBSERVER][illuminant]

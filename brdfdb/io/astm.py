@@ -204,7 +204,10 @@ def channels_from_names(names: list[str], source: str, where: str) -> tuple[Chan
         if len(set(wl)) != len(wl):
             raise FormatError(source, where, "the same wavelength appears twice")
         order = sorted(range(len(wl)), key=wl.__getitem__)
-        return Channels.spectral([wl[k] for k in order]), order
+        try:  # the range check lives with Channels; the file and line are known here
+            return Channels.spectral([wl[k] for k in order]), order
+        except BrdfdbError as exc:
+            raise FormatError(source, where, str(exc)) from None
     lower = [n.lower() for n in stripped]
     for rgb in (["r", "g", "b"], ["red", "green", "blue"]):
         if sorted(lower) == sorted(rgb):
