@@ -40,3 +40,8 @@ def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, e
             result = build_site(store, chosen, output, jobs=jobs, exports=exports,
                                 progress=lambda n: status.update(f"written: {safe_text(n)}"))
     console.print(f"wrote {len(result.pages)} material pages; open {safe_text(result.index.resolve())}")
+    for name, reason in result.failed:
+        console.print(f"[red]{safe_text(name)}: no page: {safe_text(reason)}[/red]")
+    if result.failed:
+        raise BrdfdbError(f"{len(result.failed)} material(s) have no page (the reasons are above); the index "
+                          "and the other pages are written")

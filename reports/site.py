@@ -18,7 +18,7 @@ import json
 import os
 import shutil
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -47,6 +47,7 @@ METRIC_ORDER = ("l2", "log", "cbrt", "rel")
 class SiteResult:
     index: Path
     pages: list[Path]
+    failed: list[tuple[str, str]] = field(default_factory=list)  # (material, reason): no page
 
 
 def environment() -> Environment:
@@ -91,33 +92,47 @@ def build_site(store: Store, names: list[str], out: Path,
     tasks = [(str(store.path), name, page, str(out), exports)
              for name, page in zip(names, pages, strict=True)]
     if jobs == 1:
-        rows = []
+        results = []
         for task in tasks:
             if progress:
                 progress(task[1])
-            rows.append(_build_one(*task))
+            results.append(_build_guarded(*task))
     else:
-        rows = _build_parallel(tasks, jobs, progress)
+        results = _build_parallel(tasks, jobs, progress)
+    # one material that cannot be shown (bad stored data, a bug) costs its page, not the site
+    rows = [r for r in results if isinstance(r, dict)]
+    failed = [(task[1], r) for task, r in zip(tasks, results, strict=True) if isinstance(r, str)]
     index = safe_join(out, "index.html")
     index.write_text(environment().get_template("index.html").render(
         rows=rows, version=__version__, rank_metric=RANK_METRIC), encoding="utf-8")
-    return SiteResult(index=index, pages=[safe_join(out / "materials", p) for p in pages])
+    built = [p for task, p, r in zip(tasks, pages, results, strict=True) if isinstance(r, dict)]
+    return SiteResult(index=index, pages=[safe_join(out / "materials", p) for p in built], failed=failed)
 
 
 def _build_parallel(tasks: list[tuple[str, str, str, str, bool]], jobs: int,
-                    progress: Callable[[str], None] | None) -> list[dict[str, Any]]:
+                    progress: Callable[[str], None] | None) -> list[dict[str, Any] | str]:
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     # spawn: a forked VTK/OpenGL or matplotlib state is not safe to reuse in a child
     with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
-        futures = [pool.submit(_build_one, *task) for task in tasks]
+        futures = [pool.submit(_build_guarded, *task) for task in tasks]
         rows = []
         for task, fut in zip(tasks, futures, strict=True):
             rows.append(fut.result())
             if progress:
                 progress(task[1])
     return rows
+
+
+def _build_guarded(store_path: str, name: str, page: str, out: str, exports: bool = False) -> dict[str, Any] | str:
+    """_build_one's index row, or the one-line reason the material's page could not be built."""
+    try:
+        return _build_one(store_path, name, page, out, exports)
+    except BrdfdbError as exc:
+        return " ".join(str(exc).split())
+    except Exception as exc:  # a bug shown for one material must not stop the others' pages
+        return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
 
 
 def _build_one(store_path: str, name: str, page: str, out: str, exports: bool = False) -> dict[str, Any]:
