@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,7 +37,7 @@ def check_wavelengths(wavelengths_nm: tuple[float, ...]) -> None:
             raise BrdfdbError(f"wavelength {_nm(w)} nm is outside {MIN_WAVELENGTH_NM:g}-"
                               f"{MAX_WAVELENGTH_NM:g} nm, where goniometric reflectance is measured "
                               "(check the file's wavelength unit: nm are expected)")
-    for a, b in zip(wavelengths_nm, wavelengths_nm[1:]):
+    for a, b in itertools.pairwise(wavelengths_nm):
         if not b > a:
             what = "appears twice" if a == b else f"comes after {_nm(a)} nm"
             raise BrdfdbError(f"wavelength {_nm(b)} nm {what}: wavelengths must be unique and increasing")
@@ -60,7 +61,8 @@ class Channels:
             object.__setattr__(self, "wavelengths_nm", tuple(float(w) for w in self.wavelengths_nm))
             check_wavelengths(self.wavelengths_nm)
             if len(self.names) != len(self.wavelengths_nm):
-                raise BrdfdbError(f"{len(self.names)} channel names for {len(self.wavelengths_nm)} wavelengths")
+                raise BrdfdbError(f"{len(self.names)} channel names for "
+                                  f"{len(self.wavelengths_nm)} wavelengths")
 
     @classmethod
     def rgb(cls, space: str = DEFAULT_RGB_SPACE) -> Channels:

@@ -125,7 +125,8 @@ def _build_parallel(tasks: list[tuple[str, str, str, str, bool]], jobs: int,
     return rows
 
 
-def _build_guarded(store_path: str, name: str, page: str, out: str, exports: bool = False) -> dict[str, Any] | str:
+def _build_guarded(store_path: str, name: str, page: str, out: str,
+                   exports: bool = False) -> dict[str, Any] | str:
     """_build_one's index row, or the one-line reason the material's page could not be built."""
     try:
         return _build_one(store_path, name, page, out, exports)

@@ -104,7 +104,7 @@ def _check_colour(name: str, summary: dict[str, Any]) -> None:
 
 
 def _check_bands(name: str, summary: dict[str, Any], bands: str) -> None:
-    from brdfdb.fit.data import BAND_TOL_NM
+    from brdfdb.fit.data import BAND_TOL_NM, parse_band
 
     if summary["wavelengths_nm"] is None:
         raise BrdfdbError(f"{name}: --bands needs spectral data; its channels are "
@@ -113,12 +113,13 @@ def _check_bands(name: str, summary: dict[str, Any], bands: str) -> None:
     if bands.strip().lower() == "all":
         return
     stored = json.loads(summary["wavelengths_nm"])
+    chosen: set[int] = set()
     for text in bands.split(","):
-        try:
-            want = float(text.strip().removesuffix("nm"))
-        except ValueError:
-            raise BrdfdbError(f"--bands: {text.strip()!r} is not a wavelength in nm (e.g. 550, "
-                              "450,550,650 or all)") from None
+        want = parse_band(text)
+        near = min(range(len(stored)), key=lambda k: abs(stored[k] - want))
+        if near in chosen:
+            raise BrdfdbError(f"--bands: {bands.strip()[:60]!r} names a band twice; name each band once")
+        chosen.add(near)
         if min(abs(w - want) for w in stored) > BAND_TOL_NM:
             raise BrdfdbError(f"{name}: no band at {want:g} nm; its bands are {_band_list(stored)}")
 

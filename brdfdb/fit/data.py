@@ -15,7 +15,7 @@ import numpy as np
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.metrics import Metric, Scales, data_scale
-from brdfdb.fit.warnings import FitWarning, negative_values
+from brdfdb.fit.warnings import FitWarning, gross_outliers, negative_values
 from brdfdb.grids import MERL_SIZE, merl_solid_angle_weights
 from brdfdb.measurement import Measurement
 from brdfdb.safemath import FloatArray
@@ -33,6 +33,17 @@ ANGLE_TOL_DEG = 1e-3
 BAND_TOL_NM = 0.5
 
 WEIGHTINGS = ("auto", "unit", "solid-angle")
+
+#: A measured BRDF above this (sr^-1) is no reflectance. A goniometer reads a perfect mirror as
+#: rho / (Omega cos theta_o) through its detector's solid angle Omega (Nicodemus et al. 1977,
+#: NBS Monograph 160, Eq. 21's f_r = dL_r / dE_i over a finite aperture); 1e12 sr^-1 needs
+#: Omega < 1e-12 sr, an aperture under 1e-4 degrees, far finer than any instrument's. Float64
+#: residuals of values this size stay finite even squared (the l2 metric).
+OUTLIER_MAX_SR = 1e12
+#: A value over this multiple of its channel's median (of positive valid values) is no data
+#: either: the brightest measured mirror-like peaks are ~1e4 sr^-1 over a dark diffuse floor of
+#: ~1e-3 sr^-1 (ratio ~1e7); 1e10 leaves three decades of margin above that.
+OUTLIER_MEDIAN_MULTIPLE = 1e10
 
 
 @dataclass
@@ -60,6 +71,8 @@ class FitData:
     n_angle_cut: int  # samples left out by the angle cut
     max_theta_deg: float
     noise_w: FloatArray | None = None
+    #: Warnings about the values themselves, found while preparing (gross outliers left out).
+    value_warnings: tuple[FitWarning, ...] = ()
     #: Per data set, shared by every model fitted to it: geometry by class, metric arrays.
     _cache: dict = field(init=False, default_factory=dict, repr=False, compare=False)
 
@@ -188,16 +201,28 @@ def select_channels(m: Measurement, bands: str | None) -> tuple[Measurement, tup
     if bands.strip().lower() == "all":
         return m, tuple(wl)
     cols = [_band_column(m.name, wl, text) for text in bands.split(",")]
+    if len(set(cols)) < len(cols):
+        raise BrdfdbError(f"--bands: {bands.strip()[:60]!r} names a band twice; name each band once")
     sub = replace(m, values=m.values[:, cols], valid=m.valid[:, cols],
                   channels=type(m.channels).spectral([wl[c] for c in cols]))
     return sub, tuple(wl[c] for c in cols)
 
 
-def _band_column(name: str, wl: tuple[float, ...], text: str) -> int:
+def parse_band(text: str) -> float:
+    """One --bands item in nm (``550``, ``550nm``, ``550.5 nm``); anything else, NaN and
+    infinities included, is the user's one-line error."""
+    item = text.strip()
     try:
-        want = float(text.strip().removesuffix("nm"))
+        want = float(item.lower().removesuffix("nm").strip())
     except ValueError:
-        raise BrdfdbError(f"--bands: {text!r} is not a wavelength in nm (e.g. 550, or 'all')") from None
+        want = float("nan")
+    if not np.isfinite(want) or want <= 0.0:
+        raise BrdfdbError(f"--bands: {item[:40]!r} is not a wavelength in nm (e.g. 550, 450,550,650 or all)")
+    return want
+
+
+def _band_column(name: str, wl: tuple[float, ...], text: str) -> int:
+    want = parse_band(text)
     k = int(np.argmin(np.abs(np.asarray(wl) - want)))
     if abs(wl[k] - want) > BAND_TOL_NM:
         raise BrdfdbError(f"{name}: no band at {want:g} nm; stored bands {wl[0]:g}-{wl[-1]:g} nm "
@@ -231,10 +256,37 @@ def prepare_data(m: Measurement, bands: str | None = None, max_theta_deg: float 
         raise BrdfdbError(f"{m.name}: no valid samples with theta_i and theta_o <= {max_theta_deg:g} deg")
     wi, wo = sub.directions()
     w = w[keep]
-    return FitData(name=m.name, wi=wi[keep], wo=wo[keep], y=sub.values[keep], valid=sub.valid[keep],
+    y, valid = sub.values[keep], sub.valid[keep]
+    outliers = find_gross_outliers(y, valid)
+    notes: tuple[FitWarning, ...] = ()
+    if outliers.any():
+        rows = np.flatnonzero(keep)[np.flatnonzero(outliers.any(axis=1))]
+        notes = (gross_outliers(int(np.count_nonzero(outliers)), int(np.count_nonzero(valid)), rows.tolist(),
+                                float(np.max(np.abs(y[outliers]))), OUTLIER_MAX_SR, OUTLIER_MEDIAN_MULTIPLE),)
+        valid = valid & ~outliers
+        if not valid.any():
+            raise BrdfdbError(f"{m.name}: every valid value is a gross outlier (above "
+                              f"{OUTLIER_MAX_SR:g} sr^-1 or not finite): no reflectance to fit; check the "
+                              "file's value unit")
+    return FitData(name=m.name, wi=wi[keep], wo=wo[keep], y=np.where(valid, y, 0.0), valid=valid,
                    w=w / w.mean(), channels=tuple(sub.channels.names), bands_nm=bands_nm, weighting=used,
                    n_source=m.n_samples, n_angle_cut=int(m.n_samples - np.count_nonzero(keep)),
-                   max_theta_deg=max_theta_deg)
+                   max_theta_deg=max_theta_deg, value_warnings=notes)
+
+
+def find_gross_outliers(y: FloatArray, valid: np.ndarray) -> np.ndarray:
+    """(N, C) mask of valid entries that cannot be a measured reflectance: not finite (e.g. a
+    colour conversion overflowed), above OUTLIER_MAX_SR, or above OUTLIER_MEDIAN_MULTIPLE times
+    the median of their channel's positive valid values (a robust centre: one outlier among
+    many values cannot move it)."""
+    a = np.abs(np.where(valid, y, 0.0))
+    with np.errstate(invalid="ignore"):
+        bad = valid & (~np.isfinite(y) | (a > OUTLIER_MAX_SR))
+        for c in range(y.shape[1]):
+            pos = valid[:, c] & (a[:, c] > 0.0) & ~bad[:, c]
+            if pos.any():
+                bad[:, c] |= valid[:, c] & (a[:, c] > OUTLIER_MEDIAN_MULTIPLE * float(np.median(a[pos, c])))
+    return bad
 
 
 def check_usable(data: FitData, metric: Metric) -> None:
@@ -246,6 +298,11 @@ def check_usable(data: FitData, metric: Metric) -> None:
 
 
 # -- Warnings raised here -----------------------------------------------------------------------
+
+def value_warnings(data: FitData, metric: Metric) -> list[FitWarning]:
+    """Warnings about the data's values: gross outliers left out, negative entries."""
+    return [*data.value_warnings, *negative_value_warnings(data, metric)]
+
 
 def negative_value_warnings(data: FitData, metric: Metric) -> list[FitWarning]:
     """Say how many valid entries are negative and whether this metric leaves them out."""

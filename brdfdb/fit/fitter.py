@@ -8,12 +8,13 @@ from dataclasses import dataclass
 import nlopt
 import numpy as np
 
+from brdfdb.errors import BrdfdbError
 from brdfdb.fit.data import (
     DEFAULT_MAX_THETA_DEG,
     FitData,
     check_usable,
-    negative_value_warnings,
     prepare_data,
+    value_warnings,
 )
 from brdfdb.fit.diagnostics import fit_checks, posterior_warnings
 from brdfdb.fit.likelihood import DEFAULT_NOISE, check_noise
@@ -102,7 +103,10 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
         stages.append(f"LN_BOBYQA all parameters under {metric.name}")
     errors = problem.all_errors(x, METRICS)
     cond, warnings = fit_checks(problem, _diagnostic_problem(problem, rng), x, errors[metric.name])
-    warnings += negative_value_warnings(data, metric)
+    if any(w.code == "not-finite" for w in warnings):  # a failure, never saved as a fit
+        raise BrdfdbError(f"{data.name}: {model.key}: the model is not finite anywhere the search went "
+                          f"(error {errors[metric.name]:.3g}): no usable fit")
+    warnings += value_warnings(data, metric)
     wall = time.perf_counter() - t0
     result = FitResult(
         material=data.name, model=model.key, metric=metric.name, optimizer=spec.label, seed=int(opts.seed),

@@ -65,6 +65,14 @@ KINDS: dict[str, WarningKind] = {k.code: k for k in (
        "Channel {channel} has no valid samples at all: its colour parameters are arbitrary "
        "(they stay at their defaults) and say nothing about the material.",
        "Ignore channel {channel}'s parameters, or fit only the channels with data (--bands)."),
+    _K("gross-outliers",
+       "{n_outliers} of {n_valid} valid data values ({samples}; the largest {largest:.3g} sr^-1) are "
+       "beyond anything a measured reflectance can be: above {bound:g} sr^-1, or more than {multiple:g} "
+       "times their channel's median. They are almost surely damaged or mis-scaled entries of the file, "
+       "and were left out of this fit: kept in, one such value outweighs all the others and the fit "
+       "collapses (every coefficient at 0).",
+       "Check the file at those samples (brdfdb show NAME); if it is wrong there, correct it and ingest "
+       "it again (brdfdb ingest FILE --name NAME --replace)."),
     _K("not-finite",
        "The model produced no usable values anywhere the search went: the fit is not usable.",
        "Ignore this fit."),
@@ -263,6 +271,18 @@ def masked(n_masked: int) -> FitWarning:
 def empty_channel(channel: str) -> FitWarning:
     return FitWarning("empty-channel", {"channel": channel},
                       f"channel {channel} has no valid samples: its colour parameters are not determined")
+
+
+def gross_outliers(n_outliers: int, n_valid: int, samples: list[int], largest: float, bound: float,
+                   multiple: float) -> FitWarning:
+    """Values left out of a fit as gross outliers; ``samples`` are 0-based sample indices."""
+    shown = ", ".join(str(k + 1) for k in samples[:5]) + (", ..." if len(samples) > 5 else "")
+    where = f"sample{'s' if len(samples) > 1 else ''} {shown}"
+    return FitWarning("gross-outliers",
+                      {"n_outliers": n_outliers, "n_valid": n_valid, "samples": where, "largest": largest,
+                       "bound": bound, "multiple": multiple},
+                      f"{n_outliers} gross outlier value(s) left out of the fit ({where}, the largest "
+                      f"{largest:.3g} sr^-1): above {bound:g} sr^-1 or {multiple:g} times the channel median")
 
 
 def not_finite() -> FitWarning:
