@@ -1,0 +1,122 @@
+"""Wavelengths are checked where channels are made: every reader's spectra and every stored one.
+
+The reference for each case is the rule as stated in brdfdb/measurement.py, re-written here as
+a plain predicate: finite, within MIN_WAVELENGTH_NM-MAX_WAVELENGTH_NM, strictly increasing. The
+readers sort their columns by wavelength, so for them the rule is: unique and in range.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.io import astm, gonio_csv
+from brdfdb.measurement import MAX_WAVELENGTH_NM, MIN_WAVELENGTH_NM, Channels
+from tests.conftest import make_measurement
+
+SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+#: Wavelengths of every kind the issue names: NaN, infinities, negative, 0, tiny, huge, plus
+#: plausible ones (so that duplicates and unsorted lists of good values are drawn too).
+WAVELENGTH = st.one_of(
+    st.sampled_from([math.nan, math.inf, -math.inf, -400.0, 0.0, 1.0, 2.0, 199.99, 200.0, 15000.0,
+                     15000.01, 1e5, 1e300, 400.0, 550.0, 700.0]),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.floats(min_value=MIN_WAVELENGTH_NM, max_value=MAX_WAVELENGTH_NM),
+)
+
+
+def _plausible(w: float) -> bool:
+    return math.isfinite(w) and MIN_WAVELENGTH_NM <= w <= MAX_WAVELENGTH_NM
+
+
+@SETTINGS
+@given(st.lists(WAVELENGTH, min_size=0, max_size=8))
+def test_channels_keep_only_finite_plausible_increasing_wavelengths(wl: list[float]) -> None:
+    ok = bool(wl) and all(map(_plausible, wl)) and all(b > a for a, b in itertools.pairwise(wl))
+    if ok:
+        ch = Channels.spectral(wl)
+        assert ch.wavelengths_nm == tuple(wl) and len(ch) == len(wl)
+        assert Channels.from_dict(ch.to_dict()) == ch
+    else:
+        with pytest.raises(BrdfdbError) as exc:
+            Channels.spectral(wl)
+        assert "\n" not in str(exc.value) and len(str(exc.value)) < 300
+
+
+def test_single_band_is_a_spectrum() -> None:
+    """One band is allowed (fits use --bands all; colour needs 3, brdfdb/spectral.py)."""
+    assert Channels.spectral([550.0]).describe() == "550 nm"
+
+
+#: Header words for a wavelength column: the readers' forms, and digit strings too long for a
+#: float (``999...9nm``, which float() reads as inf).
+NAME_NUMBER = st.one_of(
+    st.sampled_from(["0", "1", "2", "199", "200", "550", "550.5", "15000", "15001", "100000", "9" * 400,
+                     "0.000", "400.", "12345678901234567890"]),
+    st.integers(min_value=0, max_value=10**7).map(str),
+    st.floats(min_value=0, max_value=1e6, allow_nan=False).map(lambda f: f"{f:.3f}"),
+)
+NAME = st.tuples(NAME_NUMBER, st.sampled_from(["nm", " nm", "", "NM"])).map("".join)
+
+
+def _astm(names: list[str]) -> bytes:
+    row = " ".join(["0.3", "0", "0.3", "3.1"] + ["0.2"] * len(names))
+    return (f"SAMPLE_NAME w\nNUM_POINTS 2\nVARS theta_i,phi_i,theta_s,phi_s,{','.join(names)}\n\n"
+            f"{row}\n{row}\n").encode()
+
+
+def _csv(names: list[str]) -> bytes:
+    row = ",".join(["0.3", "0", "0.3", "3.1"] + ["0.2"] * len(names))
+    return (f"theta_i,phi_i,theta_o,phi_o,{','.join(names)}\n{row}\n{row}\n").encode()
+
+
+@SETTINGS
+@given(st.lists(NAME, min_size=1, max_size=6), st.sampled_from(["astm", "csv"]))
+def test_readers_refuse_implausible_wavelengths_naming_the_file(names: list[str], fmt: str) -> None:
+    """ASTM and CSV headers: stored spectra are unique, in range and sorted; else one line naming
+    the file and its header line."""
+    wl = [float(n.strip().lower().removesuffix("nm")) for n in names]
+    ok = all(map(_plausible, wl)) and len(set(wl)) == len(wl)
+    module, data, source = ((astm, _astm(names), "w.astm") if fmt == "astm"
+                            else (gonio_csv, _csv(names), "w.csv"))
+    if ok:
+        m = module.read(data, source)
+        assert m.channels.wavelengths_nm == tuple(sorted(wl))
+    else:
+        with pytest.raises(BrdfdbError) as exc:
+            module.read(data, source)
+        text = str(exc.value)
+        assert text.startswith(f"{source}: line ") and "\n" not in text, text
+        if "wavelength" in text:  # this check's own message stays short for a 400-digit name
+            assert len(text) < 300, text
+
+
+@pytest.mark.parametrize("fmt", ["astm", "csv"])
+@pytest.mark.parametrize("names", [["9" * 400 + "nm", "500nm"], ["0nm", "1nm", "2nm"],
+                                   ["100000nm", "100010nm", "100020nm"], ["500nm", "500.0nm"]])
+def test_ingest_refuses_bad_wavelengths_in_one_line(tmp_path, capsys, fmt: str, names: list[str]) -> None:
+    """The cases of issue 11 through the CLI: exit 1, one line, nothing stored."""
+    from brdfdb.cli.main import main
+    from brdfdb.store import Store
+
+    path = tmp_path / f"bad.{fmt}"
+    path.write_bytes(_astm(names) if fmt == "astm" else _csv(names))
+    store = tmp_path / "s.sqlite"
+    assert main(["ingest", "--store", str(store), str(path)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"brdfdb: {path}: line ") and err.count("\n") == 1 and "Traceback" not in err, err
+    if store.exists():
+        with Store(store) as s:
+            assert s.names() == []
+
+
+def test_measurement_with_spectral_channels_of_wrong_count_is_refused() -> None:
+    with pytest.raises(BrdfdbError):
+        Channels(names=("a",), wavelengths_nm=(400.0, 500.0))
+    assert make_measurement(channels=Channels.spectral([400, 410, 420])).channels.kind == "spectral"
