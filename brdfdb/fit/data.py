@@ -203,6 +203,7 @@ def select_channels(m: Measurement, bands: str | None) -> tuple[Measurement, tup
     cols = [_band_column(m.name, wl, text) for text in bands.split(",")]
     if len(set(cols)) < len(cols):
         raise BrdfdbError(f"--bands: {bands.strip()[:60]!r} names a band twice; name each band once")
+    cols.sort()  # a spectrum's bands are in increasing wavelength, however they were asked for
     sub = replace(m, values=m.values[:, cols], valid=m.valid[:, cols],
                   channels=type(m.channels).spectral([wl[c] for c in cols]))
     return sub, tuple(wl[c] for c in cols)
