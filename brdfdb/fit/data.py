@@ -34,15 +34,16 @@ BAND_TOL_NM = 0.5
 
 WEIGHTINGS = ("auto", "unit", "solid-angle")
 
-#: A measured BRDF above this (sr^-1) is no reflectance. A goniometer reads a perfect mirror as
-#: rho / (Omega cos theta_o) through its detector's solid angle Omega (Nicodemus et al. 1977,
-#: NBS Monograph 160, Eq. 21's f_r = dL_r / dE_i over a finite aperture); 1e12 sr^-1 needs
-#: Omega < 1e-12 sr, an aperture under 1e-4 degrees, far finer than any instrument's. Float64
-#: residuals of values this size stay finite even squared (the l2 metric).
+#: A measured BRDF above this (sr^-1) is no reflectance. The BRDF is f_r = dL_r / dE_i
+#: (Nicodemus et al. 1977, NBS Monograph 160), so a goniometer whose detector subtends a solid
+#: angle Omega reads a perfect mirror as rho / (Omega cos theta_o): 1e12 sr^-1 needs Omega <
+#: 1e-12 sr, an aperture under 1e-4 degrees, far finer than any instrument's. Float64 residuals
+#: of values this size stay finite even squared (the l2 metric).
 OUTLIER_MAX_SR = 1e12
 #: A value over this multiple of its channel's median (of positive valid values) is no data
-#: either: the brightest measured mirror-like peaks are ~1e4 sr^-1 over a dark diffuse floor of
-#: ~1e-3 sr^-1 (ratio ~1e7); 1e10 leaves three decades of margin above that.
+#: either. The shared real measurements peak at most 2.4e6 times their median (RGL
+#: cc_ibiza_sunset: 8.3e3 sr^-1 over 3.5e-3; Cornell cayman 2.8e5): 1e10 leaves over three
+#: decades of margin above that.
 OUTLIER_MEDIAN_MULTIPLE = 1e10
 
 

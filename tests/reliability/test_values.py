@@ -109,6 +109,18 @@ def test_bright_real_peaks_are_not_outliers(floor: float, decades: float, n_peak
     assert not find_gross_outliers(y, np.ones_like(y, dtype=bool)).any()
 
 
+def test_real_measurements_have_no_gross_outliers(shared_data) -> None:
+    """Every shared real file (Cornell ASTM, RGL): nothing flagged, peaks up to 2.4e6 x median."""
+    from brdfdb.io import detect_format, read_bytes, reader
+
+    files = sorted(p for p in shared_data.rglob("*") if p.suffix in (".astm", ".bsdf"))
+    assert files
+    for p in files:
+        data = read_bytes(p)
+        m = reader(detect_format(data, p.name)).read(data, p.name)
+        assert not find_gross_outliers(m.values, m.valid).any(), p.name
+
+
 def test_all_values_beyond_any_reflectance_is_one_line() -> None:
     m = _flat(level=1e200)
     with pytest.raises(BrdfdbError, match="gross outlier"):
