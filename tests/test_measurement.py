@@ -120,3 +120,27 @@ def test_measurement_with_spectral_channels_of_wrong_count_is_refused() -> None:
     with pytest.raises(BrdfdbError):
         Channels(names=("a",), wavelengths_nm=(400.0, 500.0))
     assert make_measurement(channels=Channels.spectral([400, 410, 420])).channels.kind == "spectral"
+
+
+@pytest.mark.parametrize("bands", [[400, 500, 600], [450, 555.5, 700], [380, 390, 405, 640, 780]])
+def test_colour_of_bands_at_any_spacing(bands: list[float]) -> None:
+    """Spacings ASTM E308 has no table for (colour-science raised ValueError): linear to 1 nm.
+    Reference: a spectrally flat BRDF v is (v, v, v) in sRGB under D65, the space's white (the
+    tristimulus normalisation makes the illuminant's Y 1; brdfdb/spectral.py)."""
+    import numpy as np
+
+    from brdfdb.spectral import to_rgb
+
+    m = make_measurement(n=30, channels=Channels.spectral(bands))
+    m.values[:] = 0.25
+    m.valid[:] = True
+    rgb = to_rgb(m)
+    assert np.allclose(rgb.values, 0.25, atol=2e-3), rgb.values[0]
+
+
+def test_no_colour_from_bands_outside_the_visible() -> None:
+    from brdfdb.spectral import to_rgb
+
+    m = make_measurement(n=30, channels=Channels.spectral([1000, 1010, 1020]))
+    with pytest.raises(BrdfdbError, match="360-830 nm"):
+        to_rgb(m)
