@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.fit.data import parse_band
 from brdfdb.fit.fitter import FitOptions, fit
 from brdfdb.fit.likelihood import DEFAULT_NOISE
 from brdfdb.fit.result import FitResult
@@ -66,11 +67,15 @@ class BatchReport:
 
 
 def check_options(store_path: str, names: list[str], options: FitOptions, jobs: int,
-                  tolerance: float) -> None:
+                  tolerance: float) -> dict[str, str]:
     """Every option checked before any fit starts: a mistake is one error, not one per fit.
 
     --bands is checked against each named measurement's stored channels (the catalogue, no
-    arrays loaded); an unknown name raises the store's "not found" error here too.
+    arrays loaded); an unknown name raises the store's "not found" error here too. Spectral
+    data that cannot make a colour (too few visible bands) is the material's, not the options'
+    fault: when only some named measurements are such, they are returned ({name: reason}) to be
+    reported as failed while the others are fitted (one bad material never stops ``fit --all``);
+    when all are, that is the one error.
     """
     from brdfdb.fit.optimize import parse_optimizer
     from brdfdb.store import Store
@@ -80,15 +85,27 @@ def check_options(store_path: str, names: list[str], options: FitOptions, jobs: 
         raise BrdfdbError(f"--jobs must be at least 1, got {jobs}")
     if not (tolerance >= 0.0):  # also refuses NaN
         raise BrdfdbError(f"--tolerance must be a share >= 0 (0.05 is 5%), got {tolerance}")
+    if options.bands is not None and options.bands.strip().lower() != "all":
+        for text in options.bands.split(","):
+            parse_band(text)  # a malformed --bands is one error whatever the materials
+    refused: dict[str, str] = {}
+    first: BrdfdbError | None = None
     with Store(store_path) as store:
         summaries = {s["name"]: s for s in store.summaries()}
         for name in names:
             if name not in summaries:
                 store.summary(name)  # raises "no measurement named ...", with suggestions
-            if options.bands is not None:
+            if options.bands is not None:  # an option that does not apply: the user's mistake
                 _check_bands(name, summaries[name], options.bands)
-            else:
+                continue
+            try:  # data that cannot make a colour: that material's failure
                 _check_colour(name, summaries[name])
+            except BrdfdbError as exc:
+                first = first or exc
+                refused[name] = str(exc)
+    if first is not None and len(refused) == len(set(names)):
+        raise first
+    return refused
 
 
 def _check_colour(name: str, summary: dict[str, Any]) -> None:
@@ -104,7 +121,7 @@ def _check_colour(name: str, summary: dict[str, Any]) -> None:
 
 
 def _check_bands(name: str, summary: dict[str, Any], bands: str) -> None:
-    from brdfdb.fit.data import BAND_TOL_NM, parse_band
+    from brdfdb.fit.data import BAND_TOL_NM
 
     if summary["wavelengths_nm"] is None:
         raise BrdfdbError(f"{name}: --bands needs spectral data; its channels are "
@@ -117,11 +134,11 @@ def _check_bands(name: str, summary: dict[str, Any], bands: str) -> None:
     for text in bands.split(","):
         want = parse_band(text)
         near = min(range(len(stored)), key=lambda k: abs(stored[k] - want))
+        if abs(stored[near] - want) > BAND_TOL_NM:
+            raise BrdfdbError(f"{name}: no band at {want:g} nm; its bands are {_band_list(stored)}")
         if near in chosen:
             raise BrdfdbError(f"--bands: {bands.strip()[:60]!r} names a band twice; name each band once")
         chosen.add(near)
-        if min(abs(w - want) for w in stored) > BAND_TOL_NM:
-            raise BrdfdbError(f"{name}: no band at {want:g} nm; its bands are {_band_list(stored)}")
 
 
 def _band_list(wl: list[float]) -> str:
@@ -240,9 +257,10 @@ def run_batch(store_path: str | Path, names: list[str], models: list[str], optio
     how many fits it saved: each is kept, and running the same batch again skips them.
     """
     store_path = str(store_path)
-    check_options(store_path, names, options, jobs, tolerance)
+    refused = check_options(store_path, names, options, jobs, tolerance)
+    names = [n for n in names if n not in refused]
     todo, skipped = plan(store_path, names, models, options, refit, select)
-    report = BatchReport(skipped=skipped)
+    report = BatchReport(skipped=skipped, failures=list(refused.items()))
     if on_plan:
         on_plan(len(todo))
     before = _fit_ids(store_path, names)

@@ -235,3 +235,17 @@ def test_report_all_writes_the_index_and_names_the_bad_material(tmp_path, capsys
     assert "old: no page: wavelength 0 nm is outside" in " ".join(captured.out.split())
     assert captured.err.startswith("brdfdb: 1 material(s) have no page") and captured.err.count("\n") == 1
     assert "Traceback" not in captured.out + captured.err
+
+
+def test_fit_all_fits_the_others_when_one_material_cannot_be_fitted(tmp_path, capsys) -> None:
+    """A single-band spectrum (allowed, but no colour) in the store: `fit --all` stopped at it."""
+    path = tmp_path / "s.sqlite"
+    with Store(path) as s:
+        s.ingest(_flat(n=60, name="rgb"))
+        s.ingest(_flat(n=60, name="one_band", channels=Channels.spectral([550])))
+    code = main(["fit", "--store", str(path), "--all", "--models", "lambert", "--no-uncertainty"])
+    captured = capsys.readouterr()
+    assert code == 1 and captured.err.startswith("brdfdb: 1 fit(s) of 1 material(s) failed (one_band)")
+    assert "one_band: failed: one_band: 1 spectral band(s)" in " ".join(captured.out.split())
+    with Store(path) as s:
+        assert len(s.fits("rgb")) == 1 and s.fits("one_band") == []
