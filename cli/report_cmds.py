@@ -57,3 +57,8 @@ def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, e
             store.summary(name)  # an unknown name fails before any file is written
         result = _build_with_progress(store, chosen, output, jobs, exports)
     console.print(f"wrote {len(result.pages)} material pages; open {safe_text(result.index.resolve())}")
+    for name, reason in result.failed:
+        console.print(f"[red]{safe_text(name)}: no page: {safe_text(reason)}[/red]")
+    if result.failed:
+        raise BrdfdbError(f"{len(result.failed)} material(s) have no page (the reasons are above); the index "
+                          "and the other pages are written")
