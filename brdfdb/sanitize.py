@@ -97,3 +97,20 @@ def safe_join(root: Path | str, name: str) -> Path:
         raise BrdfdbError(f"{root_path}: refusing to write {name!r}: it resolves to {target}, "
                           "outside the output folder")
     return base / rel
+
+
+#: Longest message or status line printed (characters): a hostile file's names or counts can
+#: otherwise make one error line megabytes long.
+MAX_LINE = 500
+
+
+def shorten(text: str, limit: int = MAX_LINE) -> str:
+    """``text`` if at most ``limit`` characters, else its start and end around an ellipsis and a
+    count of what was left out (``abc … [1,234 characters left out] … xyz``), at most ``limit``."""
+    if len(text) <= limit:
+        return text
+    marker = f" … [{len(text):,} characters, {{:,}} left out] … "
+    keep = max(0, limit - len(marker.format(len(text))))
+    head, tail = keep - keep // 3, keep // 3
+    cut = len(text) - head - tail
+    return f"{text[:head]}{marker.format(cut)}{text[len(text) - tail:] if tail else ''}"

@@ -22,9 +22,14 @@ from brdfdb.cli.common import (
     store_option,
 )
 from brdfdb.errors import BrdfdbError
+from brdfdb.io.limits import BYTES_PER_SAMPLE, DEFAULT_MAX_SAMPLES, VALUES_PER_SAMPLE
+from brdfdb.sanitize import shorten
 from brdfdb.store import Store
 
 GRIDS = ("native", "merl")
+
+#: Longest piece of file-given text (a name, a channel list) in an ingest status line.
+STATUS_PIECE = 200
 CONVERT_TARGETS = ("merl", "csv")
 
 
@@ -42,13 +47,19 @@ def register(group: click.Group) -> None:
               help="Sampling of formats evaluated at ingest (RGL .bsdf): the file's incidence angles "
                    "times a dense outgoing grid, or the MERL half/difference grid [default: native]")
 @click.option("--replace", is_flag=True, help="Overwrite a measurement of the same name.")
+@click.option("--max-samples", type=click.IntRange(min=1), default=DEFAULT_MAX_SAMPLES,
+              help="Refuse a file that would give more samples (direction pairs) than this, before "
+                   f"reading it whole; also allows {VALUES_PER_SAMPLE} values (samples x channels) "
+                   f"and {BYTES_PER_SAMPLE} file bytes per sample.")
 @store_option
 def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None, replace: bool,
-           store_path: str | None) -> None:
+           max_samples: int, store_path: str | None) -> None:
     """Read measurement files into the store (each file is one transaction)."""
     if name and len(files) > 1:
         raise BrdfdbError("--name needs exactly one file")
-    options = {} if grid is None else {"grid": grid}
+    options: dict[str, object] = {"max_samples": max_samples}
+    if grid is not None:
+        options["grid"] = grid
     with Store(resolve_store_path(store_path)) as store, _progress() as progress:
         task = progress.add_task("ingest", total=len(files))
         for path in files:
@@ -61,12 +72,15 @@ def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None
 
 
 def _report_ingest(progress: Progress, path: Path, outcome, m) -> None:
-    name = safe_text(outcome.name)
+    # each piece from the file shortened before escaping, so that the line stays short and whole
+    name = safe_text(shorten(outcome.name, STATUS_PIECE))
     if outcome.status == "duplicate":
-        progress.console.print(f"{safe_text(path)}: same bytes already stored as "
-                               f"'{safe_text(outcome.existing_name)}'; skipped")
+        existing = safe_text(shorten(outcome.existing_name, STATUS_PIECE))
+        progress.console.print(f"{safe_text(shorten(str(path), STATUS_PIECE))}: same bytes already "
+                               f"stored as '{existing}'; skipped")
         return
-    progress.console.print(f"{outcome.status} '{name}': {m.n_samples:,} samples, {m.channels.describe()}"
+    channels = safe_text(shorten(m.channels.describe(), STATUS_PIECE))
+    progress.console.print(f"{outcome.status} '{name}': {m.n_samples:,} samples, {channels}"
                            f"{_masked_note(m.n_masked_samples, m.n_partly_masked)}")
 
 

@@ -10,6 +10,7 @@ import click
 from brdfdb import __version__
 from brdfdb.cli.common import DEFAULT_STORE, STORE_ENV, STORE_META, printable
 from brdfdb.errors import BrdfdbError
+from brdfdb.sanitize import shorten
 
 #: Modules in brdfdb.cli that each define ``register(group)``.
 _COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds")
@@ -37,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         status = cli.main(args=argv, prog_name="brdfdb", standalone_mode=False)
     except BrdfdbError as exc:
-        click.echo(f"brdfdb: {printable(' '.join(str(exc).split()))}", err=True)
+        click.echo(f"brdfdb: {shorten(printable(' '.join(str(exc).split())))}", err=True)
         return 1
     except click.exceptions.Abort:
         click.echo("brdfdb: aborted", err=True)

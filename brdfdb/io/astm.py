@@ -36,16 +36,20 @@ channel names) are shared with :mod:`brdfdb.io.gonio_csv`.
 
 from __future__ import annotations
 
+import codecs
 import math
 import re
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from brdfdb.errors import BrdfdbError, FormatError
+from brdfdb.io.limits import check_channels, check_max_samples, check_samples
 from brdfdb.measurement import Channels, Measurement, SourceInfo, mask_invalid
 from brdfdb.safemath import FloatArray
+from brdfdb.sanitize import shorten
 
 FORMAT = "astm"
 EXTENSIONS = (".astm",)
@@ -56,6 +60,15 @@ ANGLE_TOL_RAD = 1e-5
 
 #: Longest field that the vectorised number parser takes (longer ones are parsed one by one).
 FAST_FIELD_CHARS = 64
+
+#: Bytes of text decoded at a time (see :func:`iter_lines`).
+TEXT_CHUNK = 1 << 20
+
+#: Fields converted to numbers per block (see :func:`fill_table`): about 4 MB of Python strings.
+FIELDS_PER_BLOCK = 1 << 16
+
+#: Longest piece of file text quoted in a message.
+QUOTE_CHARS = 40
 
 #: Metadata key for the number of masked (sample, channel) entries.
 MASKED_COUNT_KEY = "brdfdb.masked_count"
@@ -84,13 +97,53 @@ _UNIT_IN_TEXT = re.compile(r"\b(deg|degrees?|rad|radians?)\b", re.IGNORECASE)
 
 def decode_text(data: bytes, source: str, what: str) -> str:
     """Bytes -> str (UTF-8, else Latin-1); a NUL byte means a binary file, refused."""
+    return data.decode(text_encoding(data, source, what))
+
+
+def text_encoding(data: bytes, source: str, what: str) -> str:
+    """``utf-8-sig`` if the whole file is UTF-8, else ``latin-1``; a NUL byte is refused.
+
+    Checked a chunk at a time, so that the decision costs no copy of the file.
+    """
     nul = data.find(b"\x00")
     if nul >= 0:
         raise FormatError(source, f"byte {nul}", f"binary data (NUL byte); expected {what} text")
+    decoder = codecs.getincrementaldecoder("utf-8")()
+    view = memoryview(data)
     try:
-        return data.decode("utf-8-sig")
+        for start in range(0, len(data), TEXT_CHUNK):
+            decoder.decode(view[start:start + TEXT_CHUNK])
+        decoder.decode(b"", final=True)
     except UnicodeDecodeError:
-        return data.decode("latin-1")  # lab software often writes Latin-1 headers
+        return "latin-1"  # lab software often writes Latin-1 headers
+    return "utf-8-sig"
+
+
+def check_text_head(head: bytes, source: str, what: str) -> None:
+    """Refuse a text format's file whose first bytes hold a NUL (binary data) before reading on."""
+    nul = head.find(b"\x00")
+    if nul >= 0:
+        raise FormatError(source, f"byte {nul}", f"binary data (NUL byte); expected {what} text")
+
+
+def iter_lines(data: bytes, encoding: str) -> Iterator[tuple[int, str]]:
+    """(line number from 1, line) exactly as ``data.decode(encoding).splitlines()`` gives them,
+    decoded about :data:`TEXT_CHUNK` bytes at a time so that the whole text never exists at once.
+
+    Chunks end just after a ``\\n`` (or, in a file without any, a ``\\r``), so that no line
+    break, ``\\r\\n`` included, and no UTF-8 sequence is cut.
+    """
+    pos, n, codec = 0, 0, encoding
+    while pos < len(data):
+        start = pos + TEXT_CHUNK - 1
+        cut = data.find(b"\n", start)
+        if cut < 0:
+            cut = data.find(b"\r", start)
+        end = len(data) if cut < 0 else cut + 1
+        for line in data[pos:end].decode(codec).splitlines():
+            n += 1
+            yield n, line
+        pos, codec = end, "utf-8" if encoding == "utf-8-sig" else encoding  # a BOM only at the start
 
 
 def is_number(field: str) -> bool:
@@ -127,6 +180,58 @@ def parse_number_rows(rows: list[list[str]], line_numbers: list[int], columns: l
     return np.array([float(f) for f in flat]).reshape(len(rows), ncol)  # all checked above
 
 
+def fill_table(rows: Iterable[tuple[int, list[str]]], n_rows: int, names: list[str],
+               plan: ColumnPlan, source: str) -> tuple[FloatArray, FloatArray, np.ndarray]:
+    """(angles (N, 4), channel values (N, C), line numbers (N,)) of the ``n_rows`` data rows.
+
+    The rows (line number, fields) are parsed in blocks of about :data:`FIELDS_PER_BLOCK` fields
+    straight into the output arrays, so that the Python strings of only one block are alive at a
+    time (memory: the output plus a fixed block, not the 30-80 times the text it used to be).
+    """
+    angles = np.empty((n_rows, len(ANGLE_ROLES)))
+    values = np.empty((n_rows, len(plan.channel_cols)))
+    lines = np.empty(n_rows, dtype=np.int64 if n_rows and n_rows > 2**31 - 1 else np.int32)
+    block: list[list[str]] = []
+    block_lines: list[int] = []
+    done = fields = 0
+
+    def flush() -> int:
+        table = parse_number_rows(block, block_lines, names, source)
+        k = len(block)
+        angles[done:done + k] = table[:, plan.angle_cols]
+        values[done:done + k] = table[:, plan.channel_cols]
+        lines[done:done + k] = block_lines
+        block.clear()
+        block_lines.clear()
+        return k
+
+    for n, row in rows:
+        if done + len(block) >= n_rows:
+            raise BrdfdbError(f"{source}: more data rows than counted ({n_rows:,}); the file changed?")
+        block.append(row)
+        block_lines.append(n)
+        fields += len(row)
+        if fields >= FIELDS_PER_BLOCK:
+            done += flush()
+            fields = 0
+    done += flush()
+    if done != n_rows:
+        raise BrdfdbError(f"{source}: {done:,} data rows, {n_rows:,} counted; the file changed?")
+    return angles, values, lines
+
+
+def mask_in_place(raw: FloatArray) -> tuple[FloatArray, np.ndarray, int]:
+    """:func:`masked_values` without a second copy of the values: (raw cleaned, valid, masked).
+
+    Same rule as :func:`brdfdb.measurement.mask_invalid`: NaN, infinite and negative values are
+    invalid and become 0.
+    """
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(raw) & (raw >= 0.0)
+    raw[~valid] = 0.0
+    return raw, valid, int(valid.size - np.count_nonzero(valid))
+
+
 def unit_word(word: str | None) -> str | None:
     """'deg'/'Radians'/... -> 'degrees'/'radians' (None stays None)."""
     return None if word is None else _UNIT_WORDS[word.lower()]
@@ -161,6 +266,7 @@ class ColumnPlan:
 
 def plan_columns(names: list[str], source: str, where: str) -> ColumnPlan:
     """Sort header column names into the four angles and the channels."""
+    check_channels(len(names) - len(ANGLE_ROLES), source, where)
     roles: dict[str, int] = {}
     units: set[str] = set()
     others: list[int] = []
@@ -297,8 +403,9 @@ class _Parsed:
     header: list[tuple[int, str, str]]  # (line, key, value)
     vars_line: int
     names: list[str]
-    rows: list[list[str]]
-    row_lines: list[int]
+    n_rows: int
+    first_row_line: int
+    last_row_line: int
 
 
 def sniff(head: bytes) -> bool:
@@ -307,6 +414,15 @@ def sniff(head: bytes) -> bool:
         return False
     text = head.decode("latin-1")
     return re.search(r"^\s*(VARS|NUM_POINTS)[ \t]", text, re.MULTILINE) is not None
+
+
+#: A text format: the opener scans the whole file for NUL bytes before reading it.
+TEXT = True
+
+
+def check_head(head: bytes, size: int, source: str) -> None:
+    """Refuse binary data from the file's first bytes, before the rest is read."""
+    check_text_head(head, source, "ASTM E1392")
 
 
 def _split_fields(line: str) -> list[str]:
@@ -321,21 +437,27 @@ def _is_data_line(line: str) -> bool:
     return is_number(_split_fields(line)[0])
 
 
-def _parse_lines(text: str, source: str) -> _Parsed:
+def _scan_lines(data: bytes, encoding: str, source: str, max_samples: int) -> _Parsed:
+    """First pass: the header, and the data rows counted (not parsed; nothing per row is kept).
+
+    Every non-blank line from the first one that starts with a number on is a data row.
+    """
     header: list[tuple[int, str, str]] = []
     vars_line = 0
     names: list[str] = []
-    rows: list[list[str]] = []
-    row_lines: list[int] = []
-    for n, line in enumerate(text.splitlines(), start=1):
+    n_rows = first = last = 0
+    for n, line in iter_lines(data, encoding):
         if not line.strip():
             continue
-        if rows or _is_data_line(line):
+        if n_rows or _is_data_line(line):
             if not vars_line:
                 raise FormatError(source, f"line {n}", "data row before any VARS line; expected "
                                   "'VARS theta_i,phi_i,theta_s,phi_s,<channels>' in the header")
-            rows.append(_split_fields(line))
-            row_lines.append(n)
+            n_rows += 1
+            first, last = first or n, n
+            if n_rows > max_samples:
+                raise FormatError(source, f"line {n}", f"more than {max_samples:,} data rows, the "
+                                  "limit of samples; pass --max-samples to raise it")
             continue
         parts = line.strip().split(None, 1)
         key, value = parts[0], parts[1].strip() if len(parts) > 1 else ""
@@ -347,7 +469,14 @@ def _parse_lines(text: str, source: str) -> _Parsed:
     if not vars_line:
         raise FormatError(source, None, "no VARS line; expected 'VARS theta_i,phi_i,theta_s,phi_s,"
                           "<channels>' before the data")
-    return _Parsed(header, vars_line, names, rows, row_lines)
+    return _Parsed(header, vars_line, names, n_rows, first, last)
+
+
+def _data_rows(data: bytes, encoding: str, first_row_line: int) -> Iterator[tuple[int, list[str]]]:
+    """Second pass: (line, fields) of every data row (the rows :func:`_scan_lines` counted)."""
+    for n, line in iter_lines(data, encoding):
+        if n >= first_row_line and line.strip():
+            yield n, _split_fields(line)
 
 
 def _header_metadata(header: list[tuple[int, str, str]]) -> dict[str, str]:
@@ -357,16 +486,20 @@ def _header_metadata(header: list[tuple[int, str, str]]) -> dict[str, str]:
     return meta
 
 
-def _check_num_points(p: _Parsed, source: str) -> None:
+def _check_num_points(p: _Parsed, source: str, max_samples: int) -> None:
     for line, key, value in p.header:
         if key.upper() != "NUM_POINTS":
             continue
         if not re.fullmatch(r"\d+", value):
-            raise FormatError(source, f"line {line}", f"NUM_POINTS must be a whole number, found {value!r}")
-        if int(value) != len(p.rows):
-            span = f" (lines {p.row_lines[0]}-{p.row_lines[-1]})" if p.rows else ""
+            raise FormatError(source, f"line {line}", f"NUM_POINTS must be a whole number, found "
+                              f"{shorten(value, QUOTE_CHARS)!r}")
+        if int(value) > max_samples:
+            raise FormatError(source, f"line {line}", f"NUM_POINTS says {shorten(value, QUOTE_CHARS)} "
+                              f"samples, over the limit of {max_samples:,}; pass --max-samples to raise it")
+        if int(value) != p.n_rows:
+            span = f" (lines {p.first_row_line}-{p.last_row_line})" if p.n_rows else ""
             raise FormatError(source, f"line {line}", f"NUM_POINTS says {int(value)} but the file has "
-                              f"{len(p.rows)} data rows{span}")
+                              f"{p.n_rows} data rows{span}")
 
 
 def _stated_unit(p: _Parsed, plan: ColumnPlan, option: str | None, source: str) -> str | None:
@@ -387,22 +520,31 @@ def _stated_unit(p: _Parsed, plan: ColumnPlan, option: str | None, source: str) 
 
 
 def read(data: bytes, source: str, **options: object) -> Measurement:
-    """Parse an ASTM E1392 file (see the module docstring). Option: ``angle_unit``."""
-    check_options(options, {"angle_unit"}, source)
+    """Parse an ASTM E1392 file (see the module docstring).
+
+    Options: ``angle_unit``, ``max_samples`` (:mod:`brdfdb.io.limits`; NUM_POINTS and the rows
+    are checked against it before any array is made).
+    """
+    check_options(options, {"angle_unit", "max_samples"}, source)
     option_unit = check_angle_unit_option(options.get("angle_unit"), source)
-    p = _parse_lines(decode_text(data, source, "ASTM E1392"), source)
-    _check_num_points(p, source)
-    plan = plan_columns(p.names, source, f"line {p.vars_line} (VARS)")
-    if not p.rows:
+    max_samples = check_max_samples(options.get("max_samples"), source)
+    encoding = text_encoding(data, source, "ASTM E1392")
+    p = _scan_lines(data, encoding, source, max_samples)
+    _check_num_points(p, source, max_samples)
+    where = f"line {p.vars_line} (VARS)"
+    plan = plan_columns(p.names, source, where)
+    if not p.n_rows:
         raise FormatError(source, None, "no data rows after the header")
-    table = parse_number_rows(p.rows, p.row_lines, p.names, source)
-    raw_angles = table[:, plan.angle_cols]
+    check_samples(p.n_rows, len(plan.channels), max_samples, source, where)
+    raw_angles, raw, row_lines = fill_table(_data_rows(data, encoding, p.first_row_line), p.n_rows,
+                                            p.names, plan, source)
     unit = _stated_unit(p, plan, option_unit, source)
     stated = unit is not None
     if unit is None:
         unit = decide_angle_unit(raw_angles[:, [0, 2]], raw_angles[:, [1, 3]], source)
-    angles = angles_in_radians(raw_angles, unit, p.row_lines, column_labels(plan, p.names), source)
-    values, valid, n_masked = masked_values(table[:, plan.channel_cols])
+    angles = angles_in_radians(raw_angles, unit, row_lines, column_labels(plan, p.names), source)
+    del raw_angles
+    values, valid, n_masked = mask_in_place(raw)
     meta = _header_metadata(p.header)
     meta[MASKED_COUNT_KEY] = str(n_masked)
     return Measurement(

@@ -30,6 +30,7 @@ Negative, NaN and infinite values are invalid (masked), counted in ``brdfdb.mask
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,15 +42,18 @@ from brdfdb.io.astm import (
     angles_in_radians,
     check_angle_unit_option,
     check_options,
+    check_text_head,
     column_labels,
     decide_angle_unit,
-    decode_text,
-    masked_values,
+    fill_table,
+    iter_lines,
+    mask_in_place,
     parse_angle_name,
-    parse_number_rows,
     plan_columns,
+    text_encoding,
     unit_in_text,
 )
+from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import BRDF, BRDF_COS_CONVERTED, Measurement, SourceInfo
 from brdfdb.safemath import COS_EPSILON
 
@@ -70,8 +74,7 @@ class _Parsed:
     header_line: int = 0
     names: list[str] = field(default_factory=list)
     delimiter: str = ","
-    rows: list[list[str]] = field(default_factory=list)
-    row_lines: list[int] = field(default_factory=list)
+    n_rows: int = 0
 
 
 def _first_header_line(text: str) -> str | None:
@@ -95,6 +98,15 @@ def sniff(head: bytes) -> bool:
     return len(roles) == 4
 
 
+#: A text format: the opener scans the whole file for NUL bytes before reading it.
+TEXT = True
+
+
+def check_head(head: bytes, size: int, source: str) -> None:
+    """Refuse binary data from the file's first bytes, before the rest is read."""
+    check_text_head(head, source, "CSV")
+
+
 def _pick_delimiter(header: str) -> str | None:
     return next((d for d in DELIMITERS if d in header), None)
 
@@ -116,9 +128,11 @@ def _add_comment(p: _Parsed, line: str, n: int) -> None:
     p.meta_lines[key.lower()] = n
 
 
-def _parse_lines(text: str, source: str, delimiter: str | None) -> _Parsed:
+def _scan_lines(data: bytes, encoding: str, source: str, delimiter: str | None,
+                max_samples: int) -> _Parsed:
+    """First pass: comments, the header row, and the data rows counted (not parsed)."""
     p = _Parsed()
-    for n, line in enumerate(text.splitlines(), start=1):
+    for n, line in iter_lines(data, encoding):
         if not line.strip():
             continue
         if line.lstrip().startswith("#"):
@@ -130,13 +144,22 @@ def _parse_lines(text: str, source: str, delimiter: str | None) -> _Parsed:
                                   "names separated by commas, tabs or semicolons")
             p.header_line, p.delimiter, p.names = n, delim, _split(line, delim)
         else:
-            p.rows.append(_split(line, p.delimiter))
-            p.row_lines.append(n)
+            p.n_rows += 1
+            if p.n_rows > max_samples:
+                raise FormatError(source, f"line {n}", f"more than {max_samples:,} data rows, the "
+                                  "limit of samples; pass --max-samples to raise it")
     if not p.header_line:
         raise FormatError(source, None, "no header row; expected e.g. theta_i,phi_i,theta_o,phi_o,R,G,B")
-    if not p.rows:
+    if not p.n_rows:
         raise FormatError(source, None, "no data rows after the header")
     return p
+
+
+def _data_rows(data: bytes, encoding: str, p: _Parsed) -> Iterator[tuple[int, list[str]]]:
+    """Second pass: (line, fields) of every data row (the rows :func:`_scan_lines` counted)."""
+    for n, line in iter_lines(data, encoding):
+        if n > p.header_line and line.strip() and not line.lstrip().startswith("#"):
+            yield n, _split(line, p.delimiter)
 
 
 def _meta_value(p: _Parsed, keys: set[str]) -> tuple[str, int] | None:
@@ -186,30 +209,37 @@ def _description(meta: dict[str, str]) -> str:
 def read(data: bytes, source: str, **options: object) -> Measurement:
     """Parse a goniometer CSV/TSV export (see the module docstring).
 
-    Options: ``angle_unit`` ('degrees'/'radians'/'auto'), ``delimiter`` (one character).
+    Options: ``angle_unit`` ('degrees'/'radians'/'auto'), ``delimiter`` (one character),
+    ``max_samples`` (:mod:`brdfdb.io.limits`; the rows are counted against it before any array
+    is made).
     """
-    check_options(options, {"angle_unit", "delimiter"}, source)
+    check_options(options, {"angle_unit", "delimiter", "max_samples"}, source)
     option_unit = check_angle_unit_option(options.get("angle_unit"), source)
+    max_samples = check_max_samples(options.get("max_samples"), source)
     delimiter = options.get("delimiter")
     if delimiter is not None and (not isinstance(delimiter, str) or len(delimiter) != 1):
         raise BrdfdbError(f"{source}: delimiter must be one character, not {delimiter!r}")
-    p = _parse_lines(decode_text(data, source, "CSV"), source, delimiter)
-    plan = plan_columns(p.names, source, f"line {p.header_line} (header)")
-    table = parse_number_rows(p.rows, p.row_lines, p.names, source)
-    raw_angles = table[:, plan.angle_cols]
+    encoding = text_encoding(data, source, "CSV")
+    p = _scan_lines(data, encoding, source, delimiter, max_samples)
+    where = f"line {p.header_line} (header)"
+    plan = plan_columns(p.names, source, where)
+    check_samples(p.n_rows, len(plan.channels), max_samples, source, where)
+    raw_angles, raw, row_lines = fill_table(_data_rows(data, encoding, p), p.n_rows, p.names, plan, source)
     unit = _stated_unit(p, plan.unit, option_unit, source)
     stated = unit is not None
     if unit is None:
         unit = decide_angle_unit(raw_angles[:, [0, 2]], raw_angles[:, [1, 3]], source)
-    angles = angles_in_radians(raw_angles, unit, p.row_lines, column_labels(plan, p.names), source)
-    raw = table[:, plan.channel_cols]
+    angles = angles_in_radians(raw_angles, unit, row_lines, column_labels(plan, p.names), source)
+    del raw_angles
     semantics = BRDF
     if _brdf_cos(p, source):
         cos_o = np.cos(angles[:, 2])[:, None]
-        # f*cos at theta_o = 90 deg carries no BRDF information: NaN -> masked
-        raw = np.divide(raw, cos_o, out=np.full_like(raw, np.nan), where=cos_o > COS_EPSILON)
+        # f*cos at theta_o = 90 deg carries no BRDF information: NaN -> masked (in place: no copy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            np.divide(raw, cos_o, out=raw, where=cos_o > COS_EPSILON)
+        raw[np.broadcast_to(cos_o <= COS_EPSILON, raw.shape)] = np.nan
         semantics = BRDF_COS_CONVERTED
-    values, valid, n_masked = masked_values(raw)
+    values, valid, n_masked = mask_in_place(raw)
     meta = dict(p.meta)
     meta[MASKED_COUNT_KEY] = str(n_masked)
     return Measurement(

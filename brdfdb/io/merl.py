@@ -27,6 +27,7 @@ from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import above_horizon, directions_to_angles
 from brdfdb.grids import MERL_SHAPE, MERL_SIZE, merl_directions, merl_index, merl_solid_angle_weights
 from brdfdb.io.astm import MASKED_COUNT_KEY, check_options, masked_values
+from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.safemath import FloatArray
 
@@ -69,23 +70,23 @@ def sniff(head: bytes) -> bool:
     return head[:HEADER_BYTES] == _DIMS_BYTES
 
 
-def _check_size(data: bytes, source: str) -> None:
-    """Dimensions against the real byte length (before anything is allocated), then the grid."""
-    if len(data) < HEADER_BYTES:
-        raise FormatError(source, f"byte {len(data)}", f"file ends after {len(data)} bytes; a MERL "
+def check_head(head: bytes, size: int, source: str) -> None:
+    """Dimensions against the file's ``size`` (before the file is read), then the grid."""
+    if size < HEADER_BYTES or len(head) < HEADER_BYTES:
+        raise FormatError(source, f"byte {size}", f"file ends after {size} bytes; a MERL "
                           "file starts with three int32 dimensions (12 bytes)")
-    dims = [int(d) for d in np.frombuffer(data, dtype="<i4", count=3)]
+    dims = [int(d) for d in np.frombuffer(head, dtype="<i4", count=3)]
     if min(dims) <= 0:
         raise FormatError(source, "byte 0", f"dimensions {tuple(dims)} must be positive (expected 90 90 180)")
     n = dims[0] * dims[1] * dims[2]  # Python int: no overflow
     expected = HEADER_BYTES + 3 * 8 * n
-    if expected > len(data):
+    if expected > size:
         what = "truncated" if tuple(dims) == MERL_SHAPE else f"dimensions {tuple(dims)} (byte 0) claim"
-        block = "RGB"[min(2, (len(data) - HEADER_BYTES) // (8 * n))]
-        raise FormatError(source, f"byte {len(data)}", f"{what}: {expected:,} bytes needed for 3 x "
-                          f"{n:,} float64 values, the file has {len(data):,} (ends in the {block} block)")
-    if expected < len(data):
-        raise FormatError(source, f"byte {expected}", f"{len(data) - expected:,} unexpected bytes after "
+        block = "RGB"[min(2, (size - HEADER_BYTES) // (8 * n))]
+        raise FormatError(source, f"byte {size}", f"{what}: {expected:,} bytes needed for 3 x "
+                          f"{n:,} float64 values, the file has {size:,} (ends in the {block} block)")
+    if expected < size:
+        raise FormatError(source, f"byte {expected}", f"{size - expected:,} unexpected bytes after "
                           f"the B block (dimensions {tuple(dims)} give {expected:,} bytes)")
     if tuple(dims) != MERL_SHAPE:
         raise FormatError(source, "byte 0", f"dimensions {tuple(dims)}: only the MERL grid (90, 90, 180) "
@@ -93,9 +94,11 @@ def _check_size(data: bytes, source: str) -> None:
 
 
 def read(data: bytes, source: str, **options: object) -> Measurement:
-    """Parse a MERL ``.binary`` file (see the module docstring); no options."""
-    check_options(options, set(), source)
-    _check_size(data, source)
+    """Parse a MERL ``.binary`` file (see the module docstring); option ``max_samples``."""
+    check_options(options, {"max_samples"}, source)
+    check_head(data[:HEADER_BYTES], len(data), source)
+    check_samples(MERL_SIZE, 3, check_max_samples(options.get("max_samples"), source), source, None,
+                  "the MERL grid")
     raw = np.frombuffer(data, dtype="<f8", count=3 * MERL_SIZE, offset=HEADER_BYTES)
     scaled = raw.reshape(3, MERL_SIZE).T * SCALES  # negatives stay negative -> masked
     values, valid, n_masked = masked_values(scaled)

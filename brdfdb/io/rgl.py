@@ -51,9 +51,11 @@ from numpy.typing import ArrayLike
 
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import above_horizon, directions_to_angles, normalize, spherical_to_vector
-from brdfdb.grids import merl_directions, merl_solid_angle_weights
+from brdfdb.grids import MERL_SIZE, merl_directions, merl_solid_angle_weights
+from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import BRDF_COS_CONVERTED, Channels, Measurement, SourceInfo
 from brdfdb.safemath import FloatArray, safe_asin, safe_div
+from brdfdb.sanitize import shorten
 
 FORMAT = "rgl"
 EXTENSIONS = (".bsdf",)
@@ -76,6 +78,15 @@ NATIVE_PHI_O_STEP_DEG = 2.0
 
 #: Most dimensions a field may claim (the format needs 5; numpy allows 64).
 MAX_NDIM = 16
+
+#: Longest field name quoted in a message.
+QUOTE_CHARS = 60
+
+#: Longest list of field names quoted in a message.
+FIELD_LIST_CHARS = 200
+
+#: Most fields a file may declare (the database files have 10; each costs a Python object).
+MAX_FIELDS = 256
 
 #: Slack on theta_i beyond 90 degrees: the files store pi/2 in float32 (89.9999957 deg).
 THETA_I_TOL_RAD = 1e-5
@@ -142,9 +153,8 @@ def sniff(head: bytes) -> bool:
     return head[:len(MAGIC)] == MAGIC
 
 
-def parse_tensor_file(data: bytes, source: str) -> TensorFile:
-    """Parse the tensor_file container, checking every field against the file size first."""
-    cur = _Cursor(data, source)
+def _preamble(cur: _Cursor, source: str) -> tuple[tuple[int, int], int]:
+    """(version, field count) from the first 18 bytes."""
     magic = cur.take_bytes(len(MAGIC), "the magic")
     if magic != MAGIC:
         raise FormatError(source, "byte 0", f"not an RGL tensor file (magic {magic!r}, "
@@ -154,11 +164,27 @@ def parse_tensor_file(data: bytes, source: str) -> TensorFile:
         raise FormatError(source, "byte 12", f"unsupported tensor_file version "
                           f"{version[0]}.{version[1]} (expected 1.0)")
     (n_fields,) = cur.take("<I", "the field count")
+    if n_fields > MAX_FIELDS:
+        raise FormatError(source, "byte 14", f"the header claims {n_fields:,} fields; at most "
+                          f"{MAX_FIELDS:,} are supported (the format's files have about 10)")
+    return version, n_fields
+
+
+def check_head(head: bytes, size: int, source: str) -> None:
+    """Refuse a file that is not a tensor_file v1.0 from its first bytes (before reading it)."""
+    _preamble(_Cursor(head, source), source)
+
+
+def parse_tensor_file(data: bytes, source: str) -> TensorFile:
+    """Parse the tensor_file container, checking every field against the file size first."""
+    cur = _Cursor(data, source)
+    version, n_fields = _preamble(cur, source)
     fields: dict[str, TensorField] = {}
     for _ in range(n_fields):
         f = _parse_field(cur, data, source)
         if f.name in fields:
-            raise FormatError(source, f"byte {f.header_at}", f"duplicate field {f.name!r}")
+            raise FormatError(source, f"byte {f.header_at}",
+                              f"duplicate field {shorten(repr(f.name), QUOTE_CHARS)}")
         fields[f.name] = f
     return TensorFile(version=version, fields=fields)
 
@@ -170,24 +196,26 @@ def _parse_field(cur: _Cursor, data: bytes, source: str) -> TensorField:
     try:
         name = raw_name.decode("utf-8")
     except UnicodeDecodeError:
-        raise FormatError(source, f"byte {at + 2}", f"field name {raw_name!r} is not UTF-8") from None
-    ndim, code, offset = cur.take("<HBQ", f"the header of field {name!r}")
+        raise FormatError(source, f"byte {at + 2}", f"field name {shorten(repr(raw_name), QUOTE_CHARS)} "
+                          "is not UTF-8") from None
+    shown = shorten(repr(name), QUOTE_CHARS)  # a name can be 65,535 bytes long
+    ndim, code, offset = cur.take("<HBQ", f"the header of field {shown}")
     if code not in DTYPES:
         raise FormatError(source, f"byte {at + 4 + name_len}",
-                          f"field {name!r} has unknown dtype code {code} (known: 1-11)")
+                          f"field {shown} has unknown dtype code {code} (known: 1-11)")
     if ndim > MAX_NDIM:
         raise FormatError(source, f"byte {at + 2 + name_len}",
-                          f"field {name!r} claims {ndim} dimensions (at most {MAX_NDIM})")
-    shape = cur.take(f"<{ndim}Q", f"the shape of field {name!r}") if ndim else ()
+                          f"field {shown} claims {ndim} dimensions (at most {MAX_NDIM})")
+    shape = cur.take(f"<{ndim}Q", f"the shape of field {shown}") if ndim else ()
     if any(s > len(data) for s in shape):  # also keeps a zero-size field's other extents sane
-        raise FormatError(source, f"byte {at}", f"field {name!r} claims shape {shape}, an extent "
+        raise FormatError(source, f"byte {at}", f"field {shown} claims shape {shape}, an extent "
                           f"past the end of the {len(data)}-byte file (truncated or corrupt)")
     # Python ints: the product cannot overflow, so a huge claimed shape is refused, not wrapped.
     n_items = math.prod(int(s) for s in shape)
     n_bytes = n_items * DTYPES[code].itemsize
     if offset > len(data) or n_bytes > len(data) - offset:
         raise FormatError(source, f"byte {at}",
-                          f"field {name!r} claims {n_bytes} bytes at byte offset {offset}, "
+                          f"field {shown} claims {n_bytes} bytes at byte offset {offset}, "
                           f"past the end of the {len(data)}-byte file (truncated or corrupt)")
     array = np.frombuffer(data, dtype=DTYPES[code], count=n_items, offset=offset).reshape(shape)
     return TensorField(name, code, int(offset), tuple(int(s) for s in shape), at, array)
@@ -369,8 +397,8 @@ class RGLMaterial:
         f = tf.fields
         for name, (ndim, code) in _REQUIRED.items():
             if name not in f:
-                raise FormatError(source, None,
-                                  f"field {name!r} is missing (fields: {', '.join(map(repr, f))})")
+                raise FormatError(source, None, f"field {name!r} is missing (fields: "
+                                  f"{shorten(', '.join(map(repr, f)), FIELD_LIST_CHARS)})")
             if len(f[name].shape) != ndim or f[name].dtype_code != code:
                 raise FormatError(source, f"byte {f[name].header_at}",
                                   f"field {name!r} is {f[name].describe()}, expected {ndim}-D "
@@ -507,7 +535,28 @@ def _grid_directions(material: RGLMaterial, grid: str, source: str
     raise BrdfdbError(f"{source}: unknown grid {grid!r} for RGL files; choose one of {', '.join(GRIDS)}")
 
 
-def read(data: bytes, source: str, grid: str = "native", **options: object) -> Measurement:
+def native_outgoing_count() -> int:
+    """Outgoing directions per incidence on the native grid (16,200)."""
+    return (round(90 / NATIVE_THETA_O_STEP_DEG)) * round(360 / NATIVE_PHI_O_STEP_DEG)
+
+
+def _check_grid_size(tf: TensorFile, grid: str, max_samples: int, source: str) -> None:
+    """Refuse a file whose incidence grid would give more samples than allowed, before any table."""
+    if grid != "native":
+        check_samples(MERL_SIZE, 3, max_samples, source, None, "the MERL grid")
+        return
+    dims = [tf.fields[k].shape for k in ("phi_i", "theta_i") if k in tf.fields]
+    if len(dims) < 2 or any(len(d) != 1 for d in dims):
+        return  # RGLMaterial names the missing or misshapen field
+    (n_phi,), (n_theta,) = dims
+    n_out = native_outgoing_count()
+    check_samples(n_phi * n_theta * n_out, 3, max_samples, source, f"byte {tf.fields['theta_i'].header_at}",
+                  f"{n_phi * n_theta:,} incidences ({n_phi:,} phi_i x {n_theta:,} theta_i) x {n_out:,} "
+                  "outgoing directions on the native grid")
+
+
+def read(data: bytes, source: str, grid: str = "native", max_samples: int | None = None,
+         **options: object) -> Measurement:
     """Read an RGL ``.bsdf`` file and resample it on ``grid`` (``native`` or ``merl``).
 
     Values are BRDF in sr^-1, linear sRGB/Rec.709, negative ones (out-of-gamut colour) kept as
@@ -518,7 +567,10 @@ def read(data: bytes, source: str, grid: str = "native", **options: object) -> M
         raise BrdfdbError(f"{source}: unknown option(s) for RGL files: {', '.join(sorted(options))}")
     if grid not in GRIDS:
         raise BrdfdbError(f"{source}: unknown grid {grid!r} for RGL files; choose one of {', '.join(GRIDS)}")
-    material = RGLMaterial.from_bytes(data, source)
+    max_samples = check_max_samples(max_samples, source)
+    tf = parse_tensor_file(data, source)
+    _check_grid_size(tf, grid, max_samples, source)
+    material = RGLMaterial(tf, source)
     wi, wo, weights = _grid_directions(material, grid, source)
     values = material.eval(wi, wo)
     valid = np.isfinite(values) & above_horizon(wi, wo)[:, None]
