@@ -343,11 +343,12 @@ def angles_in_radians(raw: FloatArray, unit: str, line_numbers: list[int], names
     theta must be in [0, 90 deg] and phi in [-360, 360 deg] (rounding slack allowed, theta then
     clipped into range); NaN or infinite angles are refused. ``names`` say where each of the
     four columns is, for messages (``column 3 (theta_s)``): see :func:`column_labels`.
+    ``raw`` is converted in place, a column at a time (no copy of the table).
     """
-    rad = np.radians(raw) if unit == "degrees" else raw.copy()
+    rad = raw
     limits = [(0.0, math.pi / 2), (-2 * math.pi, 2 * math.pi)] * 2
     for k, (lo, hi) in enumerate(limits):
-        col = rad[:, k]
+        col = np.radians(raw[:, k]) if unit == "degrees" else raw[:, k]
         bad = ~np.isfinite(col) | (col < lo - ANGLE_TOL_RAD) | (col > hi + ANGLE_TOL_RAD)
         if np.any(bad):
             i = int(np.argmax(bad))
@@ -356,6 +357,7 @@ def angles_in_radians(raw: FloatArray, unit: str, line_numbers: list[int], names
                 raise FormatError(source, where, f"angle {raw[i, k]:g} is not a finite number")
             rng = f"[{math.degrees(lo):g}, {math.degrees(hi):g}] degrees"
             raise FormatError(source, where, f"angle {raw[i, k]:g} {unit} is not in {rng}")
+        rad[:, k] = col  # after the check: messages quote the file's own number
     rad[:, 0] = np.clip(rad[:, 0], 0.0, math.pi / 2)
     rad[:, 2] = np.clip(rad[:, 2], 0.0, math.pi / 2)
     return rad

@@ -112,7 +112,10 @@ def _pick_delimiter(header: str) -> str | None:
 
 
 def _split(line: str, delim: str) -> list[str]:
-    fields = [f.strip().strip('"').strip("'").strip() for f in line.split(delim)]
+    if '"' in line or "'" in line:
+        fields = [f.strip().strip('"').strip("'").strip() for f in line.split(delim)]
+    else:  # the same fields, a quarter of the calls (this runs once per field of the file)
+        fields = [f.strip() for f in line.split(delim)]
     if len(fields) > 1 and fields[-1] == "":
         fields.pop()  # tolerate one trailing delimiter
     return fields
