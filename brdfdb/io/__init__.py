@@ -71,28 +71,34 @@ def _kind(mode: int) -> str:
     return "not a regular file"
 
 
+def _refuse_unless_regular(path: Path, mode: int) -> None:
+    if stat.S_ISDIR(mode):
+        raise BrdfdbError(f"{path}: is a directory, expected a measurement file")
+    if not stat.S_ISREG(mode):
+        raise BrdfdbError(f"{path}: is {_kind(mode)}, not a regular file; brdfdb reads only "
+                          "regular measurement files")
+
+
 def _open_regular(path: Path) -> tuple[int, int]:
     """(file descriptor, size) of a regular file, opened for reading.
 
-    O_NONBLOCK: opening a FIFO with no writer then returns at once instead of blocking forever,
-    and the fstat that follows refuses it (devices such as /dev/zero likewise) before any read.
+    The file's type is checked before it is opened (a socket cannot be opened at all) and again
+    on the open descriptor (it may have been replaced in between). O_NONBLOCK: opening a FIFO
+    with no writer then returns at once instead of blocking forever.
     """
     try:
+        _refuse_unless_regular(path, os.stat(path).st_mode)
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
     except FileNotFoundError:
         raise BrdfdbError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise BrdfdbError(f"{path}: is a directory, expected a measurement file") from None
     except OSError as exc:
         raise BrdfdbError(f"{path}: cannot read: {exc.strerror}") from None
     st = os.fstat(fd)
-    if stat.S_ISDIR(st.st_mode):
+    try:
+        _refuse_unless_regular(path, st.st_mode)
+    except BrdfdbError:
         os.close(fd)
-        raise BrdfdbError(f"{path}: is a directory, expected a measurement file")
-    if not stat.S_ISREG(st.st_mode):
-        os.close(fd)
-        raise BrdfdbError(f"{path}: is {_kind(st.st_mode)}, not a regular file; brdfdb reads only "
-                          "regular measurement files")
+        raise
     return fd, st.st_size
 
 

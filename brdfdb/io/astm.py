@@ -62,10 +62,10 @@ ANGLE_TOL_RAD = 1e-5
 FAST_FIELD_CHARS = 64
 
 #: Bytes of text decoded at a time (see :func:`iter_lines`).
-TEXT_CHUNK = 1 << 20
+TEXT_CHUNK = 1 << 18
 
-#: Fields converted to numbers per block (see :func:`fill_table`): about 4 MB of Python strings.
-FIELDS_PER_BLOCK = 1 << 16
+#: Fields converted to numbers per block (see :func:`fill_table`): about 1 MB of Python strings.
+FIELDS_PER_BLOCK = 1 << 14
 
 #: Longest piece of file text quoted in a message.
 QUOTE_CHARS = 40

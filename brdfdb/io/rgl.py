@@ -88,6 +88,9 @@ FIELD_LIST_CHARS = 200
 #: Most fields a file may declare (the database files have 10; each costs a Python object).
 MAX_FIELDS = 256
 
+#: Smallest header entry of a field: u16 name length, empty name, u16 ndim, u8 dtype, u64 offset.
+MIN_FIELD_HEADER_BYTES = 13
+
 #: Slack on theta_i beyond 90 degrees: the files store pi/2 in float32 (89.9999957 deg).
 THETA_I_TOL_RAD = 1e-5
 
@@ -153,8 +156,8 @@ def sniff(head: bytes) -> bool:
     return head[:len(MAGIC)] == MAGIC
 
 
-def _preamble(cur: _Cursor, source: str) -> tuple[tuple[int, int], int]:
-    """(version, field count) from the first 18 bytes."""
+def _preamble(cur: _Cursor, size: int, source: str) -> tuple[tuple[int, int], int]:
+    """(version, field count) from the first 18 bytes of a file of ``size`` bytes."""
     magic = cur.take_bytes(len(MAGIC), "the magic")
     if magic != MAGIC:
         raise FormatError(source, "byte 0", f"not an RGL tensor file (magic {magic!r}, "
@@ -165,20 +168,23 @@ def _preamble(cur: _Cursor, source: str) -> tuple[tuple[int, int], int]:
                           f"{version[0]}.{version[1]} (expected 1.0)")
     (n_fields,) = cur.take("<I", "the field count")
     if n_fields > MAX_FIELDS:
+        room = max(0, size - cur.pos) // MIN_FIELD_HEADER_BYTES
+        fits = "" if n_fields <= room else (f", and a {size:,}-byte file has room for at most "
+                                            f"{room:,} (truncated or corrupt)")
         raise FormatError(source, "byte 14", f"the header claims {n_fields:,} fields; at most "
-                          f"{MAX_FIELDS:,} are supported (the format's files have about 10)")
+                          f"{MAX_FIELDS:,} are supported (the format's files have about 10){fits}")
     return version, n_fields
 
 
 def check_head(head: bytes, size: int, source: str) -> None:
     """Refuse a file that is not a tensor_file v1.0 from its first bytes (before reading it)."""
-    _preamble(_Cursor(head, source), source)
+    _preamble(_Cursor(head, source), size, source)
 
 
 def parse_tensor_file(data: bytes, source: str) -> TensorFile:
     """Parse the tensor_file container, checking every field against the file size first."""
     cur = _Cursor(data, source)
-    version, n_fields = _preamble(cur, source)
+    version, n_fields = _preamble(cur, len(data), source)
     fields: dict[str, TensorField] = {}
     for _ in range(n_fields):
         f = _parse_field(cur, data, source)
