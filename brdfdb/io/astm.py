@@ -70,6 +70,9 @@ FIELDS_PER_BLOCK = 1 << 14
 #: Longest piece of file text quoted in a message.
 QUOTE_CHARS = 40
 
+#: Longest list of column names quoted in a message.
+LIST_CHARS = 200
+
 #: Metadata key for the number of masked (sample, channel) entries.
 MASKED_COUNT_KEY = "brdfdb.masked_count"
 
@@ -277,7 +280,8 @@ def plan_columns(names: list[str], source: str, where: str) -> ColumnPlan:
             continue
         role, unit = parsed
         if role in roles:
-            raise FormatError(source, where, f"two columns for {role}: {names[roles[role]]!r} and {name!r}")
+            first, second = (shorten(repr(n), QUOTE_CHARS) for n in (names[roles[role]], name))
+            raise FormatError(source, where, f"two columns for {role}: {first} and {second}")
         roles[role] = j
         if unit:
             units.add(unit)
@@ -303,7 +307,8 @@ def channels_from_names(names: list[str], source: str, where: str) -> tuple[Chan
     """
     stripped = [n.strip() for n in names]
     if len({n.lower() for n in stripped}) != len(stripped):
-        raise FormatError(source, where, f"repeated channel column in {','.join(stripped)}")
+        raise FormatError(source, where, f"repeated channel column in "
+                          f"{shorten(','.join(stripped), LIST_CHARS)}")
     matches = [_WAVELENGTH_NAME.match(n) for n in stripped]
     if all(matches):
         wl = [float(m.group(1)) for m in matches if m]

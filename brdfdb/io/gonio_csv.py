@@ -39,6 +39,7 @@ import numpy as np
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.io.astm import (
     MASKED_COUNT_KEY,
+    QUOTE_CHARS,
     angles_in_radians,
     check_angle_unit_option,
     check_options,
@@ -56,6 +57,7 @@ from brdfdb.io.astm import (
 from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import BRDF, BRDF_COS_CONVERTED, Measurement, SourceInfo
 from brdfdb.safemath import COS_EPSILON
+from brdfdb.sanitize import shorten
 
 FORMAT = "csv"
 EXTENSIONS = (".csv", ".tsv", ".txt")
@@ -182,7 +184,8 @@ def _stated_unit(p: _Parsed, name_unit: str | None, option: str | None, source: 
     if comment is not None:
         comment_unit = unit_in_text(comment[0])
         if comment_unit is None:
-            raise FormatError(source, f"line {comment[1]}", f"angle unit {comment[0]!r} not understood; "
+            shown = shorten(repr(comment[0]), QUOTE_CHARS)
+            raise FormatError(source, f"line {comment[1]}", f"angle unit {shown} not understood; "
                               "expected degrees or radians")
         if name_unit and comment_unit != name_unit:
             raise FormatError(source, f"line {p.header_line}", f"column names say {name_unit} but the "
@@ -200,8 +203,8 @@ def _brdf_cos(p: _Parsed, source: str) -> bool:
         return True
     if word == "brdf":
         return False
-    raise FormatError(source, f"line {found[1]}", f"values {found[0]!r} not understood; "
-                      "expected brdf or brdf_cos")
+    shown = shorten(repr(found[0]), QUOTE_CHARS)
+    raise FormatError(source, f"line {found[1]}", f"values {shown} not understood; expected brdf or brdf_cos")
 
 
 def _description(meta: dict[str, str]) -> str:

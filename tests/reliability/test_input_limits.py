@@ -383,6 +383,22 @@ def test_long_text_in_text_headers_gives_short_lines(tmp_path, capsys, text, whe
     assert all(len(line) <= LONGEST_LINE for line in (captured.err + captured.out).splitlines())
     if status == 1:
         _one_line_error(captured.err, path)
+        # the readers' own messages are short too, not only what the CLI prints
+        with pytest.raises(BrdfdbError) as info:
+            bio.read_measurement(path)
+        assert len(str(info.value)) <= MAX_LINE + len(str(path))
+
+
+@HYPOTHESIS
+@given(length=st.integers(1, 100_000), case=st.sampled_from(["two_theta_i", "values_comment"]))
+def test_long_column_names_and_comments_give_short_reader_messages(length, case):
+    if case == "two_theta_i":  # the angle-name pattern allows any run of underscores before a unit
+        data = f"theta_i,phi_i,theta_o,phi_o,theta_i{'_' * length}deg,R\n0.1,0,0.2,3.1,0.1,0.5\n"
+    else:
+        data = f"# values: brdf{'x' * length}\ntheta_i,phi_i,theta_o,phi_o,R\n0.1,0,0.2,3.1,0.5\n"
+    with pytest.raises(FormatError) as info:
+        gonio_csv.read(data.encode(), "long.csv")
+    assert len(str(info.value)) <= MAX_LINE
 
 
 def test_status_line_of_many_long_channel_names_is_short(tmp_path, capsys):
