@@ -102,22 +102,37 @@ def _open_regular(path: Path) -> tuple[int, int]:
     return fd, st.st_size
 
 
+def _pread(fd: int, n: int, offset: int) -> bytes:
+    """Up to ``n`` bytes at ``offset`` (os.pread where the platform has it)."""
+    if hasattr(os, "pread"):
+        return os.pread(fd, n, offset)
+    os.lseek(fd, offset, os.SEEK_SET)
+    return os.read(fd, n)
+
+
 def _read_exactly(fd: int, offset: int, n: int) -> bytes:
-    """Up to ``n`` bytes from ``offset`` (fewer at the end of the file)."""
-    parts, got = [], 0
+    """Up to ``n`` bytes from ``offset`` (fewer at the end of the file).
+
+    One read call first: for a regular file it returns everything, with no copy; the loop (and
+    its join) is for platforms that return less.
+    """
+    first = _pread(fd, n, offset)
+    if len(first) == n or not first:
+        return first
+    parts, got = [first], len(first)
     while got < n:
-        chunk = os.pread(fd, min(n - got, READ_CHUNK), offset + got)
+        chunk = _pread(fd, min(n - got, READ_CHUNK), offset + got)
         if not chunk:
             break
         parts.append(chunk)
         got += len(chunk)
-    return parts[0] if len(parts) == 1 else b"".join(parts)
+    return b"".join(parts)
 
 
 def _first_nul(fd: int, size: int) -> int:
     """Offset of the first NUL byte of a file (-1 if none), read in chunks, nothing kept."""
     for offset in range(0, size, READ_CHUNK):
-        at = os.pread(fd, READ_CHUNK, offset).find(b"\x00")
+        at = _pread(fd, READ_CHUNK, offset).find(b"\x00")
         if at >= 0:
             return offset + at
     return -1
@@ -137,7 +152,7 @@ def read_file(path: Path, fmt: str = "auto", max_samples: int | None = None) -> 
     try:
         if size == 0:
             raise FormatError(source, "byte 0", "file is empty")
-        head = os.pread(fd, SNIFF_BYTES, 0)
+        head = _pread(fd, SNIFF_BYTES, 0)
         if fmt == "auto":
             fmt = detect_format(head, source)
         module = reader(fmt)
