@@ -39,7 +39,7 @@ from __future__ import annotations
 import codecs
 import math
 import re
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -183,9 +183,25 @@ def parse_number_rows(rows: list[list[str]], line_numbers: list[int], columns: l
     return np.array([float(f) for f in flat]).reshape(len(rows), ncol)  # all checked above
 
 
+class RowLines:
+    """Line number of the i-th data row, found again by a new pass over the rows when asked.
+
+    Only error messages need it, so no array of line numbers is kept (4-8 bytes a row).
+    """
+
+    def __init__(self, rows: Callable[[], Iterable[tuple[int, list[str]]]]) -> None:
+        self._rows = rows
+
+    def __getitem__(self, i: int) -> int:
+        for k, (n, _) in enumerate(self._rows()):
+            if k == i:
+                return n
+        raise IndexError(i)
+
+
 def fill_table(rows: Iterable[tuple[int, list[str]]], n_rows: int, names: list[str],
-               plan: ColumnPlan, source: str) -> tuple[FloatArray, FloatArray, np.ndarray]:
-    """(angles (N, 4), channel values (N, C), line numbers (N,)) of the ``n_rows`` data rows.
+               plan: ColumnPlan, source: str) -> tuple[FloatArray, FloatArray]:
+    """(angles (N, 4), channel values (N, C)) of the ``n_rows`` data rows.
 
     The rows (line number, fields) are parsed in blocks of about :data:`FIELDS_PER_BLOCK` fields
     straight into the output arrays, so that the Python strings of only one block are alive at a
@@ -193,7 +209,6 @@ def fill_table(rows: Iterable[tuple[int, list[str]]], n_rows: int, names: list[s
     """
     angles = np.empty((n_rows, len(ANGLE_ROLES)))
     values = np.empty((n_rows, len(plan.channel_cols)))
-    lines = np.empty(n_rows, dtype=np.int64 if n_rows and n_rows > 2**31 - 1 else np.int32)
     block: list[list[str]] = []
     block_lines: list[int] = []
     done = fields = 0
@@ -203,7 +218,6 @@ def fill_table(rows: Iterable[tuple[int, list[str]]], n_rows: int, names: list[s
         k = len(block)
         angles[done:done + k] = table[:, plan.angle_cols]
         values[done:done + k] = table[:, plan.channel_cols]
-        lines[done:done + k] = block_lines
         block.clear()
         block_lines.clear()
         return k
@@ -220,7 +234,7 @@ def fill_table(rows: Iterable[tuple[int, list[str]]], n_rows: int, names: list[s
     done += flush()
     if done != n_rows:
         raise BrdfdbError(f"{source}: {done:,} data rows, {n_rows:,} counted; the file changed?")
-    return angles, values, lines
+    return angles, values
 
 
 def mask_in_place(raw: FloatArray) -> tuple[FloatArray, np.ndarray, int]:
@@ -341,7 +355,7 @@ def decide_angle_unit(theta: FloatArray, phi: FloatArray, source: str) -> str:
                       f"|theta| {t:g}, largest |phi| {p:g}); state the unit in the file or pass angle_unit")
 
 
-def angles_in_radians(raw: FloatArray, unit: str, line_numbers: list[int], names: list[str],
+def angles_in_radians(raw: FloatArray, unit: str, line_numbers: Sequence[int] | RowLines, names: list[str],
                       source: str) -> FloatArray:
     """(N, 4) [theta_i, phi_i, theta_o, phi_o] in the file's unit -> radians, range-checked.
 
@@ -543,8 +557,11 @@ def read(data: bytes, source: str, **options: object) -> Measurement:
     if not p.n_rows:
         raise FormatError(source, None, "no data rows after the header")
     check_samples(p.n_rows, len(plan.channels), max_samples, source, where)
-    raw_angles, raw, row_lines = fill_table(_data_rows(data, encoding, p.first_row_line), p.n_rows,
-                                            p.names, plan, source)
+    def rows() -> Iterator[tuple[int, list[str]]]:
+        return _data_rows(data, encoding, p.first_row_line)
+
+    raw_angles, raw = fill_table(rows(), p.n_rows, p.names, plan, source)
+    row_lines = RowLines(rows)
     unit = _stated_unit(p, plan, option_unit, source)
     stated = unit is not None
     if unit is None:

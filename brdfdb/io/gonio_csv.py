@@ -40,6 +40,7 @@ from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.io.astm import (
     MASKED_COUNT_KEY,
     QUOTE_CHARS,
+    RowLines,
     angles_in_radians,
     check_angle_unit_option,
     check_options,
@@ -230,7 +231,11 @@ def read(data: bytes, source: str, **options: object) -> Measurement:
     where = f"line {p.header_line} (header)"
     plan = plan_columns(p.names, source, where)
     check_samples(p.n_rows, len(plan.channels), max_samples, source, where)
-    raw_angles, raw, row_lines = fill_table(_data_rows(data, encoding, p), p.n_rows, p.names, plan, source)
+    def rows() -> Iterator[tuple[int, list[str]]]:
+        return _data_rows(data, encoding, p)
+
+    raw_angles, raw = fill_table(rows(), p.n_rows, p.names, plan, source)
+    row_lines = RowLines(rows)
     unit = _stated_unit(p, plan.unit, option_unit, source)
     stated = unit is not None
     if unit is None:

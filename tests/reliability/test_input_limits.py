@@ -457,7 +457,8 @@ def test_text_readers_peak_memory_is_at_most_5x_the_file(tmp_path):
              "short": tmp_path / "short_rows.csv"}
     _cornell_shaped(files["astm"], 8)
     files["csv"].write_bytes(gonio_csv.write(bio.read_measurement(files["astm"])))
-    rows = "10,0,20,180,0.5,0.4,0.3\n" * ((4 << 20) // 24)  # the worst case: 24 bytes per row
+    # the worst case, 24 bytes per row; 16 MB, as a fixed few MB of the reader count for less
+    rows = "10,0,20,180,0.5,0.4,0.3\n" * ((16 << 20) // 24)
     files["short"].write_text("# units: degrees\ntheta_i,phi_i,theta_o,phi_o,R,G,B\n" + rows)
     proc = _run_python(_PEAK, *map(str, files.values()), timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
