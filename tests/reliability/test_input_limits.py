@@ -39,7 +39,7 @@ from brdfdb import io as bio
 from brdfdb.cli.main import main
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.io import astm, gonio_csv, limits, merl, rgl
-from brdfdb.sanitize import MAX_LINE
+from brdfdb.sanitize import MAX_LINE, shorten
 from tests.conftest import SHARED_DATA
 
 REPO = Path(__file__).resolve().parents[2]
@@ -475,3 +475,20 @@ def test_merl_header_is_checked_before_the_file_is_read(tmp_path):
     with address_space_limit(256 << 20), pytest.raises(BrdfdbError, match="unexpected bytes"):
         bio.read_measurement(path, max_samples=limits.DEFAULT_MAX_SAMPLES * 2)
     assert merl.HEADER_BYTES == 12
+
+
+@HYPOTHESIS
+@given(text=st.text(max_size=3_000), limit=st.integers(60, 1_000))
+def test_shorten_bounds_any_text_and_says_what_it_left_out(text, limit):
+    """The shared helper: at most ``limit`` characters, the start kept, the count of what went."""
+    out = shorten(text, limit)
+    assert len(out) <= limit
+    if len(text) <= limit:
+        assert out == text
+        return
+    head = out.split(" … [", 1)[0]
+    assert text.startswith(head) and len(head) > 0
+    left_out = int(out.split(" left out] … ", 1)[0].rsplit(", ", 1)[1].replace(",", ""))
+    tail = out.split(" left out] … ", 1)[1]
+    assert len(head) + left_out + len(tail) == len(text) and text.endswith(tail)
+    assert f"[{len(text):,} characters" in out
