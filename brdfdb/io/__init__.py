@@ -5,7 +5,7 @@ Each reader module defines ``FORMAT`` (its name), ``EXTENSIONS``, ``sniff(head: 
 ``read(data: bytes, source: str, **options) -> Measurement`` (``source`` names the file in
 messages; every reader takes the ``max_samples`` option of :mod:`brdfdb.io.limits`) and may
 define ``check_head(head, size, source)`` (refuse a file from its first bytes and its size, before
-the rest is read) and ``TEXT = True`` (a NUL byte anywhere means binary data, refused). Readers
+the rest is read) and ``TEXT = "<kind of text>"`` (a NUL byte anywhere means binary data, refused). Readers
 never see the file system, so the store hashes exactly the bytes parsed; only this module opens
 files, and only regular ones (:func:`read_file`).
 """
@@ -163,8 +163,9 @@ def read_file(path: Path, fmt: str = "auto", max_samples: int | None = None) -> 
             raise FormatError(source, None, f"file of {size:,} bytes, over the limit of {limit:,} "
                               f"({BYTES_PER_SAMPLE} bytes per allowed sample); pass --max-samples "
                               "to raise it")
-        if getattr(module, "TEXT", False) and (nul := _first_nul(fd, size)) >= 0:
-            raise FormatError(source, f"byte {nul}", f"binary data (NUL byte); expected {fmt} text")
+        text_kind = getattr(module, "TEXT", None)
+        if text_kind and (nul := _first_nul(fd, size)) >= 0:
+            raise FormatError(source, f"byte {nul}", f"binary data (NUL byte); expected {text_kind} text")
         data = _read_exactly(fd, 0, size + 1)  # one byte more: a file that grew is refused
     except OSError as exc:
         raise BrdfdbError(f"{path}: cannot read: {exc.strerror}") from None

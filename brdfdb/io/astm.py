@@ -438,7 +438,7 @@ def sniff(head: bytes) -> bool:
 
 
 #: A text format: the opener scans the whole file for NUL bytes before reading it.
-TEXT = True
+TEXT = "ASTM E1392"
 
 
 def check_head(head: bytes, size: int, source: str) -> None:

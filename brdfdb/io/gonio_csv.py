@@ -102,7 +102,7 @@ def sniff(head: bytes) -> bool:
 
 
 #: A text format: the opener scans the whole file for NUL bytes before reading it.
-TEXT = True
+TEXT = "CSV"
 
 
 def check_head(head: bytes, size: int, source: str) -> None:
