@@ -30,6 +30,7 @@ Negative, NaN and infinite values are invalid (masked), counted in ``brdfdb.mask
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -38,20 +39,26 @@ import numpy as np
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.io.astm import (
     MASKED_COUNT_KEY,
+    QUOTE_CHARS,
+    RowLines,
     angles_in_radians,
     check_angle_unit_option,
     check_options,
+    check_text_head,
     column_labels,
     decide_angle_unit,
-    decode_text,
-    masked_values,
+    fill_table,
+    iter_lines,
+    mask_in_place,
     parse_angle_name,
-    parse_number_rows,
     plan_columns,
+    text_encoding,
     unit_in_text,
 )
+from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import BRDF, BRDF_COS_CONVERTED, Measurement, SourceInfo
 from brdfdb.safemath import COS_EPSILON
+from brdfdb.sanitize import shorten
 
 FORMAT = "csv"
 EXTENSIONS = (".csv", ".tsv", ".txt")
@@ -70,8 +77,7 @@ class _Parsed:
     header_line: int = 0
     names: list[str] = field(default_factory=list)
     delimiter: str = ","
-    rows: list[list[str]] = field(default_factory=list)
-    row_lines: list[int] = field(default_factory=list)
+    n_rows: int = 0
 
 
 def _first_header_line(text: str) -> str | None:
@@ -95,12 +101,24 @@ def sniff(head: bytes) -> bool:
     return len(roles) == 4
 
 
+#: A text format: the opener scans the whole file for NUL bytes before reading it.
+TEXT = "CSV"
+
+
+def check_head(head: bytes, size: int, source: str) -> None:
+    """Refuse binary data from the file's first bytes, before the rest is read."""
+    check_text_head(head, source, "CSV")
+
+
 def _pick_delimiter(header: str) -> str | None:
     return next((d for d in DELIMITERS if d in header), None)
 
 
 def _split(line: str, delim: str) -> list[str]:
-    fields = [f.strip().strip('"').strip("'").strip() for f in line.split(delim)]
+    if '"' in line or "'" in line:
+        fields = [f.strip().strip('"').strip("'").strip() for f in line.split(delim)]
+    else:  # the same fields, a quarter of the calls (this runs once per field of the file)
+        fields = [f.strip() for f in line.split(delim)]
     if len(fields) > 1 and fields[-1] == "":
         fields.pop()  # tolerate one trailing delimiter
     return fields
@@ -116,9 +134,11 @@ def _add_comment(p: _Parsed, line: str, n: int) -> None:
     p.meta_lines[key.lower()] = n
 
 
-def _parse_lines(text: str, source: str, delimiter: str | None) -> _Parsed:
+def _scan_lines(data: bytes, encoding: str, source: str, delimiter: str | None,
+                max_samples: int) -> _Parsed:
+    """First pass: comments, the header row, and the data rows counted (not parsed)."""
     p = _Parsed()
-    for n, line in enumerate(text.splitlines(), start=1):
+    for n, line in iter_lines(data, encoding):
         if not line.strip():
             continue
         if line.lstrip().startswith("#"):
@@ -130,13 +150,22 @@ def _parse_lines(text: str, source: str, delimiter: str | None) -> _Parsed:
                                   "names separated by commas, tabs or semicolons")
             p.header_line, p.delimiter, p.names = n, delim, _split(line, delim)
         else:
-            p.rows.append(_split(line, p.delimiter))
-            p.row_lines.append(n)
+            p.n_rows += 1
+            if p.n_rows > max_samples:
+                raise FormatError(source, f"line {n}", f"more than {max_samples:,} data rows, the "
+                                  "limit of samples; pass --max-samples to raise it")
     if not p.header_line:
         raise FormatError(source, None, "no header row; expected e.g. theta_i,phi_i,theta_o,phi_o,R,G,B")
-    if not p.rows:
+    if not p.n_rows:
         raise FormatError(source, None, "no data rows after the header")
     return p
+
+
+def _data_rows(data: bytes, encoding: str, p: _Parsed) -> Iterator[tuple[int, list[str]]]:
+    """Second pass: (line, fields) of every data row (the rows :func:`_scan_lines` counted)."""
+    for n, line in iter_lines(data, encoding):
+        if n > p.header_line and line.strip() and not line.lstrip().startswith("#"):
+            yield n, _split(line, p.delimiter)
 
 
 def _meta_value(p: _Parsed, keys: set[str]) -> tuple[str, int] | None:
@@ -156,7 +185,8 @@ def _stated_unit(p: _Parsed, name_unit: str | None, option: str | None, source: 
     if comment is not None:
         comment_unit = unit_in_text(comment[0])
         if comment_unit is None:
-            raise FormatError(source, f"line {comment[1]}", f"angle unit {comment[0]!r} not understood; "
+            shown = shorten(repr(comment[0]), QUOTE_CHARS)
+            raise FormatError(source, f"line {comment[1]}", f"angle unit {shown} not understood; "
                               "expected degrees or radians")
         if name_unit and comment_unit != name_unit:
             raise FormatError(source, f"line {p.header_line}", f"column names say {name_unit} but the "
@@ -174,8 +204,8 @@ def _brdf_cos(p: _Parsed, source: str) -> bool:
         return True
     if word == "brdf":
         return False
-    raise FormatError(source, f"line {found[1]}", f"values {found[0]!r} not understood; "
-                      "expected brdf or brdf_cos")
+    shown = shorten(repr(found[0]), QUOTE_CHARS)
+    raise FormatError(source, f"line {found[1]}", f"values {shown} not understood; expected brdf or brdf_cos")
 
 
 def _description(meta: dict[str, str]) -> str:
@@ -186,30 +216,41 @@ def _description(meta: dict[str, str]) -> str:
 def read(data: bytes, source: str, **options: object) -> Measurement:
     """Parse a goniometer CSV/TSV export (see the module docstring).
 
-    Options: ``angle_unit`` ('degrees'/'radians'/'auto'), ``delimiter`` (one character).
+    Options: ``angle_unit`` ('degrees'/'radians'/'auto'), ``delimiter`` (one character),
+    ``max_samples`` (:mod:`brdfdb.io.limits`; the rows are counted against it before any array
+    is made).
     """
-    check_options(options, {"angle_unit", "delimiter"}, source)
+    check_options(options, {"angle_unit", "delimiter", "max_samples"}, source)
     option_unit = check_angle_unit_option(options.get("angle_unit"), source)
+    max_samples = check_max_samples(options.get("max_samples"), source)
     delimiter = options.get("delimiter")
     if delimiter is not None and (not isinstance(delimiter, str) or len(delimiter) != 1):
         raise BrdfdbError(f"{source}: delimiter must be one character, not {delimiter!r}")
-    p = _parse_lines(decode_text(data, source, "CSV"), source, delimiter)
-    plan = plan_columns(p.names, source, f"line {p.header_line} (header)")
-    table = parse_number_rows(p.rows, p.row_lines, p.names, source)
-    raw_angles = table[:, plan.angle_cols]
+    encoding = text_encoding(data, source, "CSV")
+    p = _scan_lines(data, encoding, source, delimiter, max_samples)
+    where = f"line {p.header_line} (header)"
+    plan = plan_columns(p.names, source, where)
+    check_samples(p.n_rows, len(plan.channels), max_samples, source, where)
+    def rows() -> Iterator[tuple[int, list[str]]]:
+        return _data_rows(data, encoding, p)
+
+    raw_angles, raw = fill_table(rows(), p.n_rows, p.names, plan, source)
+    row_lines = RowLines(rows)
     unit = _stated_unit(p, plan.unit, option_unit, source)
     stated = unit is not None
     if unit is None:
         unit = decide_angle_unit(raw_angles[:, [0, 2]], raw_angles[:, [1, 3]], source)
-    angles = angles_in_radians(raw_angles, unit, p.row_lines, column_labels(plan, p.names), source)
-    raw = table[:, plan.channel_cols]
+    angles = angles_in_radians(raw_angles, unit, row_lines, column_labels(plan, p.names), source)
+    del raw_angles
     semantics = BRDF
     if _brdf_cos(p, source):
         cos_o = np.cos(angles[:, 2])[:, None]
-        # f*cos at theta_o = 90 deg carries no BRDF information: NaN -> masked
-        raw = np.divide(raw, cos_o, out=np.full_like(raw, np.nan), where=cos_o > COS_EPSILON)
+        # f*cos at theta_o = 90 deg carries no BRDF information: NaN -> masked (in place: no copy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            np.divide(raw, cos_o, out=raw, where=cos_o > COS_EPSILON)
+        raw[np.broadcast_to(cos_o <= COS_EPSILON, raw.shape)] = np.nan
         semantics = BRDF_COS_CONVERTED
-    values, valid, n_masked = masked_values(raw)
+    values, valid, n_masked = mask_in_place(raw)
     meta = dict(p.meta)
     meta[MASKED_COUNT_KEY] = str(n_masked)
     return Measurement(
