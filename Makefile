@@ -29,6 +29,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check brdfdb cli reports tests bench samples
+	$(BIN)/python samples/generate.py --if-missing
 	$(BIN)/python -m pytest -q
 
 # The long reader fuzz run (make test runs 2,000 inputs per reader); FUZZ_INPUTS per reader.
