@@ -9,6 +9,11 @@ characters. Reports and exporters turn them into file names only through this mo
   :data:`MAX_STEM` characters) and resolves collisions against the names already taken;
 - :func:`safe_join` joins a name under an output folder and refuses any result outside it.
 
+Text written into files or shown to people goes through the second half of this module:
+:func:`xml_text` (what XML 1.0 can hold), :func:`valid_unicode` (what UTF-8 can hold),
+:func:`display_text` (terminal lines: every unprintable character as an escape) and
+:func:`neutralise_bidi` (report pages: bidirectional controls as escapes).
+
 The mapping is deterministic (same name and same ``taken`` set, same result), so a re-run of an
 export writes the same files. Distinct names that map to the same text are told apart by a
 short hash of the original name, then by a counter.
@@ -97,3 +102,71 @@ def safe_join(root: Path | str, name: str) -> Path:
         raise BrdfdbError(f"{root_path}: refusing to write {name!r}: it resolves to {target}, "
                           "outside the output folder")
     return base / rel
+
+
+# ---------------------------------------------------------------------------------------------
+# Text inside files and on screen
+#
+# Names and metadata come from other labs' files, so they may hold any code point. Each output
+# format has its own rules (the exporters apply them: XML 1.0 here, pbrt-v4 and Mitsuba in their
+# modules); text shown to people (terminal, report) never carries characters that reorder or
+# hide what is around them.
+
+#: Shown when a character cannot be written at all (a control character in XML 1.0, a lone
+#: surrogate anywhere): U+FFFD REPLACEMENT CHARACTER, visible and never a markup character.
+REPLACEMENT = "\ufffd"
+
+#: Unicode bidirectional embedding, override and isolate controls (UAX #9, "Explicit
+#: Directional Formatting"): LRE RLE PDF LRO RLO (U+202A-U+202E) and LRI RLI FSI PDI
+#: (U+2066-U+2069). In displayed text they reorder what follows them ("Trojan Source",
+#: CVE-2021-42574), so a name holding one can make a report or a terminal line read wrongly.
+BIDI_CONTROLS = frozenset(chr(c) for c in (*range(0x202A, 0x202F), *range(0x2066, 0x206A)))
+
+
+def _xml_char_ok(ch: str) -> bool:
+    """XML 1.0 (Fifth Edition) ``Char``: #x9 | #xA | #xD | [#x20-#xD7FF] | [#xE000-#xFFFD] |
+    [#x10000-#x10FFFF]. Nothing else may appear in a document, not even as ``&#N;``."""
+    c = ord(ch)
+    return c in (0x9, 0xA, 0xD) or 0x20 <= c <= 0xD7FF or 0xE000 <= c <= 0xFFFD or c >= 0x10000
+
+
+def xml_text(text: str) -> str:
+    """``text`` with every character XML 1.0 cannot hold (C0 controls other than tab and line
+    breaks, lone surrogates, U+FFFE/U+FFFF) replaced by :data:`REPLACEMENT`."""
+    if all(_xml_char_ok(ch) for ch in text):
+        return text
+    return "".join(ch if _xml_char_ok(ch) else REPLACEMENT for ch in text)
+
+
+def valid_unicode(text: str) -> str:
+    """``text`` with lone surrogates (undecodable bytes kept by ``surrogateescape``) replaced by
+    :data:`REPLACEMENT`, so that it encodes as UTF-8."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        return "".join(REPLACEMENT if 0xD800 <= ord(ch) <= 0xDFFF else ch for ch in text)
+    return text
+
+
+def _escape_char(ch: str) -> str:
+    c = ord(ch)
+    return f"\\x{c:02x}" if c < 0x100 else f"\\u{c:04x}" if c < 0x10000 else f"\\U{c:08x}"
+
+
+def display_text(text: object) -> str:
+    """Text for a terminal or a page: control characters, bidirectional controls and every other
+    unprintable character (line breaks included) shown as Python-style escapes (``\\x1b``,
+    ``\\u202e``), never sent, so no name can move the cursor, recolour the terminal or reorder
+    the text around it. Spaces and printable characters (accents, CJK, emoji) stay as they are."""
+    s = str(text)
+    if s.isprintable():  # the common case: nothing to do (a space is printable)
+        return s
+    return "".join(ch if ch.isprintable() else _escape_char(ch) for ch in s)
+
+
+def neutralise_bidi(text: str) -> str:
+    """``text`` with each bidirectional control (:data:`BIDI_CONTROLS`) shown as its escape
+    (``\\u202e``), everything else unchanged (for pages, where line breaks are markup's job)."""
+    if not any(ch in BIDI_CONTROLS for ch in text):
+        return text
+    return "".join(_escape_char(ch) if ch in BIDI_CONTROLS else ch for ch in text)

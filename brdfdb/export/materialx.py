@@ -17,13 +17,22 @@ materials, ``<name>_standard_surface`` and ``<name>_open_pbr``.
 from __future__ import annotations
 
 import json
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import MaterialX as mx  # noqa: N813 (the package's documented alias)
 
 from brdfdb.export import gltf
 from brdfdb.export.gltf import extras
-from brdfdb.export.material import ExportMaterial, Lobe, PbrParams, comment_safe, write_text
+from brdfdb.export.material import (
+    ExportMaterial,
+    Lobe,
+    PbrParams,
+    comment_safe,
+    note_written_name,
+    write_text,
+)
+from brdfdb.sanitize import xml_text
 
 realise, own, space, kind = gltf.realise, gltf.own, gltf.space, gltf.kind
 #: What the stated error evaluates (see the module notes: not Standard Surface's own layering).
@@ -45,7 +54,7 @@ def add_materials(doc: mx.Document, mat: ExportMaterial, name: str | None = None
     p = mat.pbr
     assert p is not None
     base = mx.createValidName(name or mat.name)
-    info = json.dumps(extras(mat), default=str)
+    info = json.dumps(extras(mat), default=str)  # ASCII: every control character as a \\u escape
     ss = doc.addNode("standard_surface", f"{base}_standard_surface_shader", "surfaceshader")
     for key, value in (("base", 1.0), ("base_color", _color(p.base_color)), ("metalness", p.metallic),
                        ("specular", p.specular), ("specular_color", _color(p.specular_color)),
@@ -86,10 +95,40 @@ def validate(doc: mx.Document) -> None:
         raise ValueError(f"MaterialX validation failed: {message}")
 
 
+def to_xml(doc: mx.Document) -> str:
+    """The document as well-formed XML 1.0.
+
+    MaterialX's own writer (``writeToXmlString``, pugixml) leaves ``<`` unescaped in attribute
+    values and writes control characters as ``&#01;``, neither of which XML 1.0 allows, so a
+    name with ``<`` in a ``doc`` attribute made a file that strict XML parsers refuse. This
+    writes the same elements and attributes, in the same order, through ElementTree, which
+    escapes markup in attributes; characters XML 1.0 cannot hold are replaced
+    (:func:`brdfdb.sanitize.xml_text`). MaterialX reads the result back as an equal document
+    (tests/reliability/test_export_escaping.py).
+    """
+    root = ET.Element(doc.getCategory(), {k: xml_text(doc.getAttribute(k)) for k in doc.getAttributeNames()})
+    _add_children(root, doc)
+    ET.indent(root)
+    return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def _add_children(parent: ET.Element, element: mx.Element) -> None:
+    for child in element.getChildren():
+        if child.getCategory() == "comment":
+            parent.append(ET.Comment(comment_safe(child.getDocString())))
+            continue
+        attrs = {"name": xml_text(child.getName())}
+        attrs.update((k, xml_text(child.getAttribute(k))) for k in child.getAttributeNames())
+        _add_children(ET.SubElement(parent, child.getCategory(), attrs), child)
+
+
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
+    note_written_name(mat, mx.createValidName(mat.name), "materialx",
+                      "MaterialX element names hold only letters, digits and '_' (the full name is in "
+                      "each material's brdfdb attribute)")
     doc = to_document(mat)
     validate(doc)
-    return [write_text(path, mx.writeToXmlString(doc))]
+    return [write_text(path, to_xml(doc))]
 
 
 __all__ = ["Lobe", "add_materials", "realise", "to_document", "validate", "write"]

@@ -32,10 +32,12 @@ from brdfdb.export.material import (
     Lobe,
     comment_safe,
     lobe_space,
+    note_written_name,
     schlick_as_conductor,
     write_text,
 )
 from brdfdb.export.refine import Space
+from brdfdb.sanitize import xml_text
 
 #: Mitsuba scene-description version written in the files.
 XML_VERSION = "3.0.0"
@@ -135,6 +137,26 @@ def _fmt(x: float) -> str:
     return repr(float(x))
 
 
+def attribute_text(text: str) -> str:
+    """``text`` as a Mitsuba 3 XML attribute value means it (ElementTree escapes the markup).
+
+    Mitsuba's parser (src/core/parser.cpp, ``substitute_parameters``) replaces ``$name`` in every
+    attribute with a load-time parameter and fails on an undefined one; a ``$`` preceded by a
+    backslash is kept as a literal ``$`` (the backslash removed). So each ``$`` is written as
+    ``\\$``; nothing else in an attribute is special to Mitsuba. Characters XML 1.0 cannot hold
+    at all are replaced first (:func:`brdfdb.sanitize.xml_text`).
+    """
+    return xml_text(text).replace("$", "\\$")
+
+
+def material_id(mat: ExportMaterial) -> str:
+    """The attribute text of the material's ``id``; what XML cannot hold is stated in its notes."""
+    written = xml_text(mat.name)
+    note_written_name(mat, written, "mitsuba", "XML 1.0 cannot hold control characters (other than tab "
+                      "and line breaks), so each was replaced by U+FFFD; use this id in a <ref>")
+    return attribute_text(mat.name)
+
+
 def dict_to_element(d: dict[str, Any], tag: str = "bsdf", obj_id: str | None = None) -> ET.Element:
     """A Mitsuba XML element from a load_dict dictionary (rgb, float, string, bool, nested objects)."""
     el = ET.Element(tag, {"type": d["type"]})
@@ -158,12 +180,14 @@ def dict_to_element(d: dict[str, Any], tag: str = "bsdf", obj_id: str | None = N
         elif isinstance(value, int | float):
             ET.SubElement(el, "float", name=key, value=_fmt(value))
         else:
-            ET.SubElement(el, "string", name=key, value=str(value))
+            ET.SubElement(el, "string", name=key, value=attribute_text(str(value)))
     return el
 
 
 def bsdf_element(mat: ExportMaterial, obj_id: str | None = None) -> ET.Element:
-    return dict_to_element(bsdf_dict(mat), "bsdf", obj_id if obj_id is not None else mat.name)
+    """The BSDF element with ``id`` the material's name, or ``obj_id`` (attribute text as it
+    stands in a scene file, already in Mitsuba's own escaping)."""
+    return dict_to_element(bsdf_dict(mat), "bsdf", obj_id if obj_id is not None else material_id(mat))
 
 
 def comments(mat: ExportMaterial) -> list[ET.Element]:

@@ -31,10 +31,12 @@ from brdfdb.export.material import (
     Lobe,
     comment_safe,
     lobe_space,
+    note_written_name,
     schlick_as_conductor,
     write_text,
 )
 from brdfdb.export.refine import Space
+from brdfdb.sanitize import REPLACEMENT
 
 #: ks within this of 1 in every channel needs no mix (the conductor alone).
 UNIT_KS_TOL = 1e-6
@@ -87,9 +89,31 @@ def form_note(lobe: Lobe) -> str:
         "written as pbrt-v4 'mix' of 'diffuse' and 'conductor' (amount = ks)"
 
 
-def _q(text: str) -> str:
-    """A pbrt string literal (no quotes or line breaks inside)."""
-    return '"' + comment_safe(text).replace('"', "'") + '"'
+#: pbrt-v4's string escapes (src/pbrt/parser.cpp, ``decodeEscaped``): \b \f \n \r \t \\ \' \"; any
+#: other character after a backslash is an error, and a raw line feed ends the file's string
+#: with "unterminated string".
+ESCAPES = {"\b": "\\b", "\f": "\\f", "\n": "\\n", "\r": "\\r", "\t": "\\t", "\\": "\\\\", '"': '\\"'}
+
+
+def _unwritable(ch: str) -> bool:
+    """A control character pbrt-v4 has no escape for (C0, DEL, C1), or a lone surrogate."""
+    c = ord(ch)
+    return ch not in ESCAPES and (c < 0x20 or 0x7F <= c <= 0x9F or 0xD800 <= c <= 0xDFFF)
+
+
+def written_name(name: str) -> str:
+    """The name pbrt-v4 reads back from :func:`quote` of ``name``."""
+    return "".join(REPLACEMENT if _unwritable(ch) else ch for ch in name)
+
+
+def quote(text: str) -> str:
+    """A pbrt-v4 string literal that its tokenizer reads back as :func:`written_name` of ``text``.
+
+    Quotes, backslashes, line breaks, tabs, backspace and form feed are escaped; other control
+    characters have no escape and would be raw bytes in a text file, so they are replaced by
+    U+FFFD (the material's notes say so).
+    """
+    return '"' + "".join(ESCAPES.get(ch, ch) for ch in written_name(text)) + '"'
 
 
 def _rgb(values: tuple[float, ...] | np.ndarray) -> str:
@@ -106,7 +130,7 @@ def _conductor_params(lobe: Lobe) -> list[str]:
 
 def _named(name: str, kind: str, params: list[str]) -> str:
     body = "".join(f"\n    {p}" for p in params)
-    return f'MakeNamedMaterial {_q(name)}\n    "string type" [ "{kind}" ]{body}\n'
+    return f'MakeNamedMaterial {quote(name)}\n    "string type" [ "{kind}" ]{body}\n'
 
 
 def statements(mat: ExportMaterial, name: str | None = None) -> str:
@@ -121,15 +145,20 @@ def statements(mat: ExportMaterial, name: str | None = None) -> str:
     reflect = np.asarray(lobe.kd) / (1.0 - a) if a < 1.0 else np.zeros(lobe.channels)
     parts = [_named(f"{name}.diffuse", "diffuse", [f'"rgb reflectance" {_rgb(reflect)}']),
              _named(f"{name}.specular", "conductor", _conductor_params(lobe)),
-             _named(name, "mix", [f'"string materials" [ {_q(name + ".diffuse")} {_q(name + ".specular")} ]',
-                                  f'"float amount" [ {a!r} ]'])]
+             _named(name, "mix", [f'"string materials" [ {quote(f"{name}.diffuse")} '
+                                  f'{quote(f"{name}.specular")} ]', f'"float amount" [ {a!r} ]'])]
     return "".join(parts)
 
 
 def to_text(mat: ExportMaterial) -> str:
+    note_written_name(mat, written_name(mat.name), "pbrt", "pbrt-v4 strings have no escape for this "
+                      "control character, so it was replaced by U+FFFD")
+    body = statements(mat)  # before the header: it may add a note
     head = "".join(f"# {comment_safe(line)}\n" for line in mat.summary_lines())
-    use = f"# use: Include this file, then NamedMaterial {_q(mat.name)}\n"
-    return head + use + statements(mat)
+    literal = quote(mat.name)
+    use = literal if comment_safe(literal) == literal else \
+        "with the name of the last MakeNamedMaterial below (a comment cannot show it)"
+    return f"{head}# use: Include this file, then NamedMaterial {use}\n{body}"
 
 
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
@@ -141,7 +170,8 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
 
 
 def tokenize(text: str) -> list[str]:
-    """pbrt-v4 tokens: quoted strings (kept with quotes), brackets, bare words; # comments skipped."""
+    """pbrt-v4 tokens: quoted strings (decoded, kept with quotes), brackets, bare words; # comments
+    skipped."""
     out: list[str] = []
     i, n = 0, len(text)
     while i < n:
@@ -152,9 +182,8 @@ def tokenize(text: str) -> list[str]:
             while i < n and text[i] != "\n":
                 i += 1
         elif ch == '"':
-            j = text.index('"', i + 1)
-            out.append(text[i:j + 1])
-            i = j + 1
+            value, i = _string(text, i + 1)
+            out.append(f'"{value}"')
         elif ch in "[]":
             out.append(ch)
             i += 1
@@ -167,6 +196,25 @@ def tokenize(text: str) -> list[str]:
     return out
 
 
+_DECODE = {v[1]: k for k, v in ESCAPES.items()} | {"'": "'"}
+
+
+def _string(text: str, i: int) -> tuple[str, int]:
+    """The decoded string starting after the opening quote at ``i - 1``, and the index after it."""
+    out = []
+    while True:
+        ch = text[i]  # IndexError at the end: an unterminated string
+        if ch == '"':
+            return "".join(out), i + 1
+        if ch == "\n":
+            raise ValueError("unterminated string (a line feed inside quotes)")
+        if ch == "\\":
+            i += 1
+            ch = _DECODE[text[i]]  # KeyError: an escape pbrt-v4 refuses
+        out.append(ch)
+        i += 1
+
+
 def parse_named_materials(text: str) -> dict[str, dict[str, object]]:
     """``MakeNamedMaterial`` statements -> {name: {"type": ..., "<param name>": value(s)}}."""
     toks = tokenize(text)
@@ -175,7 +223,7 @@ def parse_named_materials(text: str) -> dict[str, dict[str, object]]:
     while i < len(toks):
         if toks[i] != "MakeNamedMaterial":
             raise ValueError(f"unexpected token {toks[i]!r}")
-        name, params, i = toks[i + 1].strip('"'), {}, i + 2
+        name, params, i = toks[i + 1][1:-1], {}, i + 2
         while i < len(toks) and toks[i].startswith('"'):
             ptype, pname = toks[i].strip('"').split()
             values, i = _values(toks, i + 1)
@@ -197,4 +245,4 @@ def _convert(ptype: str, token: str) -> object:
         return float(token)
     if ptype == "bool":
         return token.strip('"') == "true"
-    return token.strip('"')
+    return token[1:-1] if token.startswith('"') else token

@@ -30,7 +30,7 @@ from pxr import Gf, Sdf, Tf, Usd, UsdShade
 from brdfdb.errors import BrdfdbError
 from brdfdb.export.gltf import ROUGHNESS_MIN, extras
 from brdfdb.export.gltf import realise as _gltf_realise
-from brdfdb.export.material import ExportMaterial, Lobe, PbrParams, pbr_from_lobe
+from brdfdb.export.material import ExportMaterial, Lobe, PbrParams, note_written_name, pbr_from_lobe
 from brdfdb.export.refine import Space
 from brdfdb.models.fresnel import fresnel_schlick, normal_incidence
 from brdfdb.models.microfacet import ALPHA_MIN
@@ -136,6 +136,11 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
     """A ``.usda`` (text) or ``.usdc``/``.usd`` layer with the one material."""
     if not path.parent.is_dir():
         raise BrdfdbError(f"{path}: folder {path.parent} does not exist")
+    # a prim name is an identifier (letters, digits, '_'); the full name is string metadata
+    # (customData, the layer comment), which USD's writer quotes and escapes itself
+    note_written_name(mat, Tf.MakeValidIdentifier(mat.name), "usd",
+                      "USD prim names hold only letters, digits and '_' (the full name is in the "
+                      "material's customData 'brdfdb')")
     layer = Sdf.Layer.CreateAnonymous(path.suffix or ".usda")
     stage = Usd.Stage.Open(layer)
     stage.GetRootLayer().comment = " | ".join(mat.summary_lines())
