@@ -16,6 +16,7 @@ materials, ``<name>_standard_surface`` and ``<name>_open_pbr``.
 
 from __future__ import annotations
 
+import functools
 import json
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -83,13 +84,19 @@ def to_document(mat: ExportMaterial) -> mx.Document:
     return doc
 
 
-def validate(doc: mx.Document) -> None:
-    """Validate against the standard libraries (raises ValueError with MaterialX's message)."""
+@functools.cache
+def _libraries() -> mx.Document:
+    """MaterialX's standard libraries, loaded once per process (never modified: imported by copy)."""
     lib = mx.createDocument()
     mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), lib)
+    return lib
+
+
+def validate(doc: mx.Document) -> None:
+    """Validate against the standard libraries (raises ValueError with MaterialX's message)."""
     checked = mx.createDocument()
     checked.copyContentFrom(doc)
-    checked.importLibrary(lib)
+    checked.importLibrary(_libraries())
     ok, message = checked.validate()
     if not ok:
         raise ValueError(f"MaterialX validation failed: {message}")

@@ -30,7 +30,14 @@ from pxr import Gf, Sdf, Tf, Usd, UsdShade
 from brdfdb.errors import BrdfdbError
 from brdfdb.export.gltf import ROUGHNESS_MIN, extras
 from brdfdb.export.gltf import realise as _gltf_realise
-from brdfdb.export.material import ExportMaterial, Lobe, PbrParams, note_written_name, pbr_from_lobe
+from brdfdb.export.material import (
+    ExportMaterial,
+    Lobe,
+    PbrParams,
+    comment_safe,
+    note_written_name,
+    pbr_from_lobe,
+)
 from brdfdb.export.refine import Space
 from brdfdb.models.fresnel import fresnel_schlick, normal_incidence
 from brdfdb.models.microfacet import ALPHA_MIN
@@ -132,6 +139,12 @@ def define(stage: Usd.Stage, mat: ExportMaterial, name: str | None = None) -> Us
     return material
 
 
+def layer_comment(mat: ExportMaterial) -> str:
+    """The summary as one printable line: USD's writer escapes most control characters in a
+    comment, but a NUL ends it (the rest of the summary was lost)."""
+    return " | ".join(comment_safe(line) for line in mat.summary_lines())
+
+
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
     """A ``.usda`` (text) or ``.usdc``/``.usd`` layer with the one material."""
     if not path.parent.is_dir():
@@ -143,7 +156,7 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
                       "material's customData 'brdfdb')")
     layer = Sdf.Layer.CreateAnonymous(path.suffix or ".usda")
     stage = Usd.Stage.Open(layer)
-    stage.GetRootLayer().comment = " | ".join(mat.summary_lines())
+    stage.GetRootLayer().comment = layer_comment(mat)
     define(stage, mat)
     if not stage.GetRootLayer().Export(str(path)):
         raise BrdfdbError(f"{path}: USD could not write the file")

@@ -1,0 +1,271 @@
+"""Hostile names in every export target, read back by the target's own library or a strict parser.
+
+Names come from other labs' files: control characters, quotes, backslashes, ``<&>``, line
+breaks, Mitsuba's ``$`` parameters, bidirectional overrides, characters outside the BMP and
+very long names are written to every target, and each file must be accepted by what reads it:
+
+* Mitsuba 3 XML: expat (a strict XML 1.0 parser) and ``mitsuba.load_file``; the BSDF's id is
+  the name, with only the characters XML 1.0 cannot hold replaced (U+FFFD);
+* MaterialX: expat, ``MaterialX.readFromXmlFile`` and ``validate`` against the standard
+  libraries; the name round-trips through the ``brdfdb`` attribute;
+* USD: ``pxr.Usd.Stage.Open``; customData and the layer comment round-trip;
+* glTF: ``pygltflib`` and ``json``; JSON: ``json``;
+* pbrt-v4: :func:`pbrt_tokens`, written here from pbrt-v4's lexer (src/pbrt/parser.cpp,
+  ``Tokenizer::Next`` and ``decodeEscaped``, mmp/pbrt-v4): that is the reference, not brdfdb's
+  own reader.
+"""
+
+from __future__ import annotations
+
+import json
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from brdfdb.export import target_module
+from brdfdb.export.material import build
+from brdfdb.sanitize import REPLACEMENT, xml_text
+from tests.conftest import make_measurement
+
+#: Characters and sequences each format treats specially somewhere.
+SPECIAL = ["\x00", "\x01", "\x08", "\x0b", "\x0c", "\x1b", "\x7f", "\x85", "\x9f", '"', "'", "\\", "<",
+           "&", ">", "\n", "\r", "\t", "\r\n", "$", "${x}", "\\$", "$$", "--", "-", "#", "[", "]", "]]>",
+           "<!--", "-->", "&amp;", "%", "{", "}", ",", ".", "/", " ", "\u2028", "\u2029", "\ufeff",
+           "\ufffe", "\uffff", "\U0001f600", "\U00010000", "\U0010fffd",
+           *(chr(c) for c in range(0x202A, 0x202F)), *(chr(c) for c in range(0x2066, 0x206A))]
+
+#: Any code point but lone surrogates (a store cannot hold them: SQLite takes UTF-8).
+PIECES = st.one_of(st.sampled_from(SPECIAL), st.characters(exclude_categories=("Cs",)))
+NAMES = st.one_of(
+    st.lists(PIECES, max_size=30).map("".join),
+    st.tuples(st.lists(PIECES, min_size=1, max_size=5).map("".join), st.integers(200, 2000)).map(
+        lambda t: t[0] * t[1]),  # very long
+)
+
+FIT = {"model": "walter2007:ggx_conductor", "metric": "l2", "error": 0.5, "errors": {"l2": 0.5},
+       "params": {"kd": [0.2, 0.2, 0.2], "ks": [0.5] * 3, "m": 0.2, "eta": [1.5] * 3, "kappa": [0.0] * 3},
+       "channels": ["R", "G", "B"], "bands": None, "max_theta_deg": 80.0, "warnings": []}
+
+SUFFIX = {"mitsuba": ".xml", "pbrt": ".pbrt", "gltf": ".gltf", "materialx": ".mtlx", "usd": ".usda",
+          "json": ".json"}
+SETTINGS = settings(max_examples=25, deadline=None,
+                    suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@pytest.fixture(scope="module")
+def materials() -> dict:
+    """One exported material per target, built once (a blend: pbrt writes three statements)."""
+    m = make_measurement(300, name="base")
+    return {t: build(m, [FIT], t) for t in SUFFIX}
+
+
+def hostile(mat, name: str):
+    """The material under a hostile name, from a hostile file, with its own lists (notes grow)."""
+    return replace(mat, name=name, provenance={**mat.provenance, "name": name, "file_name": name,
+                                               "description": name},
+                   notes=list(mat.notes), approximations=list(mat.approximations))
+
+
+def write(mat, target: str, folder: Path) -> Path:
+    """A fresh file per call: USD caches layers by path, and hypothesis reuses ``tmp_path``."""
+    path = Path(tempfile.mkdtemp(dir=folder)) / f"m{SUFFIX[target]}"
+    (path,) = target_module(target).write(mat, path)
+    return path
+
+
+# ---------------------------------------------------------------------------------------------
+# pbrt-v4's lexer, from src/pbrt/parser.cpp (mmp/pbrt-v4), on the file's bytes
+
+
+class PbrtSyntaxError(ValueError):
+    pass
+
+
+#: ``decodeEscaped``: the only characters allowed after a backslash, and what they mean.
+PBRT_ESCAPES = {ord("b"): 8, ord("f"): 12, ord("n"): 10, ord("r"): 13, ord("t"): 9, ord("\\"): 92,
+                ord("'"): 39, ord('"'): 34}
+
+
+def pbrt_tokens(data: bytes) -> list[bytes]:
+    """``Tokenizer::Next``: whitespace is ' ', '\\n', '\\t', '\\r'; a quoted string ends at the next
+    unescaped '"', is refused at a raw '\\n' ("unterminated string") or the end of the file, and
+    its escapes are decoded (any other escaped character is an error); '[' and ']' are tokens;
+    '#' starts a comment to '\\n' or '\\r'; anything else runs to whitespace, '"', '[' or ']'.
+    ``CheckUTF`` refuses a UTF-16 byte-order mark. Comments are dropped here."""
+    if data[:2] in (b"\xfe\xff", b"\xff\xfe"):
+        raise PbrtSyntaxError("UTF-16 file")
+    out, i, n = [], 0, len(data)
+    while i < n:
+        ch = data[i]
+        if ch in b" \n\t\r":
+            i += 1
+        elif ch == ord('"'):
+            j, buf = i + 1, bytearray(b'"')
+            while True:
+                if j >= n:
+                    raise PbrtSyntaxError("premature EOF")
+                c = data[j]
+                if c == ord('"'):
+                    break
+                if c == ord("\n"):
+                    raise PbrtSyntaxError("unterminated string")
+                if c == ord("\\"):
+                    j += 1
+                    if j >= n:
+                        raise PbrtSyntaxError("premature EOF")
+                    if data[j] not in PBRT_ESCAPES:
+                        raise PbrtSyntaxError(f"unexpected escaped character {chr(data[j])!r}")
+                    c = PBRT_ESCAPES[data[j]]
+                buf.append(c)
+                j += 1
+            out.append(bytes(buf + b'"'))
+            i = j + 1
+        elif ch in b"[]":
+            out.append(bytes([ch]))
+            i += 1
+        elif ch == ord("#"):
+            while i < n and data[i] not in b"\n\r":
+                i += 1
+        else:
+            j = i
+            while j < n and data[j] not in b' \n\t\r"[]':
+                j += 1
+            out.append(data[i:j])
+            i = j
+    return out
+
+
+def pbrt_named_materials(data: bytes) -> dict[str, str]:
+    """``MakeNamedMaterial "name" "string type" [ "kind" ] <params>`` statements -> {name: kind},
+    names decoded as strict UTF-8 (pbrt-v4's ``dequoteString`` needs the quotes)."""
+    toks, out, i = pbrt_tokens(data), {}, 0
+    while i < len(toks):
+        if toks[i] != b"MakeNamedMaterial":
+            raise PbrtSyntaxError(f"unexpected token {toks[i]!r}")
+        name = toks[i + 1]
+        if not (len(name) >= 2 and name.startswith(b'"') and name.endswith(b'"')):
+            raise PbrtSyntaxError(f"expected quoted string, got {name!r}")
+        i += 2
+        params: dict[bytes, list[bytes]] = {}
+        while i < len(toks) and toks[i].startswith(b'"'):
+            decl = toks[i]
+            if toks[i + 1] == b"[":
+                end = toks.index(b"]", i + 2)
+                params[decl], i = toks[i + 2:end], end + 1
+            else:
+                params[decl], i = [toks[i + 1]], i + 2
+        out[name[1:-1].decode("utf-8")] = params[b'"string type"'][0][1:-1].decode("utf-8")
+    return out
+
+
+def test_pbrt_lexer_reference_refuses_what_pbrt_refuses() -> None:
+    """The reference lexer itself: pbrt-v4's errors for a raw line feed and an unknown escape."""
+    for bad in (b'MakeNamedMaterial "a\nb"', b'MakeNamedMaterial "a\\qb"', b'MakeNamedMaterial "ab'):
+        with pytest.raises(PbrtSyntaxError):
+            pbrt_tokens(bad)
+    assert pbrt_tokens(b'"a\\\\b\\"c" # x\r[ 1 ]') == [b'"a\\b"c"', b"[", b"1", b"]"]
+
+
+def test_backslash_in_a_pbrt_name(materials, tmp_path: Path) -> None:
+    """The issue's case: a backslash (and a quote) in a name; before, ``a\\nb`` was written raw,
+    and pbrt-v4 read a line feed in its place (and a quote became an apostrophe)."""
+    mat = hostile(materials["pbrt"], 'a\\nb "q"')
+    names = pbrt_named_materials(write(mat, "pbrt", tmp_path).read_bytes())
+    assert set(names) == {'a\\nb "q"', 'a\\nb "q".diffuse', 'a\\nb "q".specular'}
+
+
+@SETTINGS
+@given(name=NAMES)
+def test_pbrt(materials, tmp_path: Path, name: str) -> None:
+    from brdfdb.export.pbrt import written_name
+
+    mat = hostile(materials["pbrt"], name)
+    names = pbrt_named_materials(write(mat, "pbrt", tmp_path).read_bytes())
+    stem = written_name(name)
+    assert names == {f"{stem}.diffuse": "diffuse", f"{stem}.specular": "conductor", stem: "mix"}
+    assert (stem == name) == (not any(REPLACEMENT in n for n in mat.notes if "is written as" in n))
+
+
+# ---------------------------------------------------------------------------------------------
+# XML targets
+
+
+def test_control_character_in_a_mitsuba_name(materials, tmp_path: Path) -> None:
+    """The issue's case: a control character in a name (before: written raw, not XML at all)."""
+    mi = pytest.importorskip("mitsuba")
+    mi.set_variant("scalar_rgb")
+    mat = hostile(materials["mitsuba"], "paint\x01 $HOME")
+    path = write(mat, "mitsuba", tmp_path)
+    ET.parse(path)
+    assert mi.load_file(str(path)).id() == f"paint{REPLACEMENT} $HOME"
+    assert any("U+FFFD" in n and "is written as" in n for n in mat.notes)
+
+
+@SETTINGS
+@given(name=NAMES)
+def test_mitsuba(materials, tmp_path: Path, name: str) -> None:
+    mi = pytest.importorskip("mitsuba")
+    mi.set_variant("scalar_rgb")
+    path = write(hostile(materials["mitsuba"], name), "mitsuba", tmp_path)
+    ET.parse(path)  # expat: well-formed XML 1.0
+    assert mi.load_file(str(path)).id() == xml_text(name)
+
+
+def test_lt_in_a_materialx_doc_attribute(materials, tmp_path: Path) -> None:
+    """The issue's case: ``<`` in a name reaches the ``doc`` attribute (before: written raw)."""
+    path = write(hostile(materials["materialx"], "a<b>&c"), "materialx", tmp_path)
+    ET.parse(path)
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=NAMES)
+def test_materialx(materials, tmp_path: Path, name: str) -> None:
+    mx = pytest.importorskip("MaterialX")
+    from brdfdb.export.materialx import to_document, validate
+
+    mat = hostile(materials["materialx"], name)
+    path = write(mat, "materialx", tmp_path)
+    ET.parse(path)
+    doc = mx.createDocument()
+    mx.readFromXmlFile(doc, str(path))
+    validate(doc)
+    own = mx.createDocument()  # what MaterialX reads from its own writer's text (lenient pugixml)
+    mx.readFromXmlString(own, mx.writeToXmlString(to_document(mat)))
+    assert doc == own
+    for m in doc.getMaterialNodes():
+        assert json.loads(m.getAttribute("brdfdb"))["material"] == name
+
+
+# ---------------------------------------------------------------------------------------------
+# USD, glTF, JSON
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(name=NAMES)
+def test_usd(materials, tmp_path: Path, name: str) -> None:
+    pxr = pytest.importorskip("pxr")
+    from brdfdb.export.usd import layer_comment
+
+    mat = hostile(materials["usd"], name)
+    path = write(mat, "usd", tmp_path)
+    stage = pxr.Usd.Stage.Open(str(path))
+    (material,) = [p for p in stage.Traverse() if p.GetTypeName() == "Material"]
+    assert json.loads(material.GetCustomDataByKey("brdfdb"))["material"] == name
+    assert stage.GetRootLayer().comment == layer_comment(mat)  # before: cut at a NUL in the file name
+
+
+@SETTINGS
+@given(name=NAMES)
+def test_gltf_and_json(materials, tmp_path: Path, name: str) -> None:
+    pygltflib = pytest.importorskip("pygltflib")
+    path = write(hostile(materials["gltf"], name), "gltf", tmp_path)
+    (m,) = pygltflib.GLTF2().load(str(path)).materials
+    assert (m.name or "") == name and m.extras["brdfdb"].get("material", "") == name  # pygltflib drops ""
+    assert json.loads(path.read_text(encoding="utf-8"))["materials"][0].get("name", "") == name
+    path = write(hostile(materials["json"], name), "json", tmp_path)
+    assert json.loads(path.read_bytes().decode("ascii"))["name"] == name  # ASCII: every escape JSON's own
