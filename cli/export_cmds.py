@@ -8,7 +8,7 @@ import click
 
 from brdfdb.cli.common import console, printable, resolve_store_path, safe_text, store_option
 from brdfdb.errors import BrdfdbError
-from brdfdb.export import TARGETS, export_material
+from brdfdb.export import TARGETS, export_material, library_warnings
 from brdfdb.export.material import GATE_FACTOR
 from brdfdb.export.scene import DEFAULT_TOLERANCE, fill_scene, parse_tolerance
 from brdfdb.store import Store
@@ -39,6 +39,14 @@ def register(group: click.Group) -> None:
 def export(name: str | None, target: str | None, output: Path, model: str | None, direct: bool,
            scene: Path | None, tolerance: str, seed: int, force: bool, store_path: str | None) -> None:
     """Export NAME's fit to a renderer (--to), or fill a scene's materials (--scene)."""
+    with library_warnings() as messages:  # libraries' Python warnings, as our own lines
+        _export(name, target, output, model, direct, scene, tolerance, seed, force, store_path)
+    for message in messages:
+        click.echo(f"brdfdb: warning: {message}", err=True)
+
+
+def _export(name: str | None, target: str | None, output: Path, model: str | None, direct: bool,
+            scene: Path | None, tolerance: str, seed: int, force: bool, store_path: str | None) -> None:
     with Store(resolve_store_path(store_path), read_only=True) as store:
         if scene is not None:
             if name or target or model or direct:

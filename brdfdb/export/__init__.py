@@ -12,6 +12,10 @@ express of a lobe, exactly or with stated approximations) and ``write(material, 
 from __future__ import annotations
 
 import importlib
+import shlex
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 
@@ -28,6 +32,7 @@ from brdfdb.export.material import (
     gate_problem,
     lobe_from_params,
 )
+from brdfdb.sanitize import display_text
 
 #: target name -> module in brdfdb.export
 TARGETS: dict[str, str] = {
@@ -44,6 +49,7 @@ __all__ = [
     "Samples",
     "build",
     "export_material",
+    "library_warnings",
     "target_module",
 ]
 
@@ -111,10 +117,47 @@ def better_options(m, records: list[dict], target: str, mat: ExportMaterial, mod
                      lambda rec=rec: build(m, [rec], target, seed=seed, samples=samples))
     diffuse = diffuse_fit(samples)
     lobe, _ = lobe_from_params(diffuse["model"], diffuse["params"], len(diffuse["params"]["kd"]))
-    consider(f"a Lambertian ('brdfdb fit {m.name} --models lambert', then --model lambert)",
+    # the two commands spelled out: 'fit' takes --models, 'export' takes --model
+    consider(f"a Lambertian (run: brdfdb fit {shlex.quote(m.name)} --models lambert; then export with "
+             "--model lambert)",
              lambda: finish(m, diffuse, target, lobe, [], None, samples))
     for other in ALTERNATIVE_TARGETS if not found else ():  # other targets only when this one has none
         if other != target:
             consider(f"--to {other}", lambda other=other: build(m, records, other, model=model, seed=seed,
                                                                  samples=samples))
     return [text for _, text in sorted(found)[:3]]
+
+
+#: Longest library warning text passed on (pygltflib quotes whole data URIs).
+WARNING_CHARS = 300
+
+
+@contextmanager
+def library_warnings() -> Iterator[list[str]]:
+    """Collect the Python warnings libraries raise during an export (pygltflib, numpy) into the
+    yielded list, as our own one-line messages (filled when the block ends), so that none reaches
+    the user as a Python warning line with a source location."""
+    messages: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield messages
+        finally:
+            for w in caught:
+                text = library_warning_text(w.message, w.category, w.filename)
+                if text is not None and text not in messages:
+                    messages.append(text)
+
+
+def library_warning_text(message: Warning | str, category: type[Warning], filename: str) -> str | None:
+    """Our words for a library's warning, or None when it says nothing the user needs."""
+    text = display_text(" ".join(str(message).split()))
+    if len(text) > WARNING_CHARS:
+        text = text[:WARNING_CHARS] + "..."
+    if "pygltflib" in filename:
+        if "orphaned" in text:  # the input scene is never modified; its buffer data is in the output
+            return None
+        return f"the glTF library (pygltflib) warned: {text}; check the written file"
+    if issubclass(category, RuntimeWarning):  # numpy: overflow, division by zero, invalid value
+        return f"a numerical warning during the export ({text}); check the error stated in the output"
+    return f"{category.__name__} during the export: {text}"

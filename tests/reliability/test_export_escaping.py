@@ -269,3 +269,78 @@ def test_gltf_and_json(materials, tmp_path: Path, name: str) -> None:
     assert json.loads(path.read_text(encoding="utf-8"))["materials"][0].get("name", "") == name
     path = write(hostile(materials["json"], name), "json", tmp_path)
     assert json.loads(path.read_bytes().decode("ascii"))["name"] == name  # ASCII: every escape JSON's own
+
+
+# ---------------------------------------------------------------------------------------------
+# What the export command says
+
+
+def test_gate_hint_names_each_commands_own_option(tmp_path: Path) -> None:
+    """The Lambertian hint: ``fit`` takes ``--models``, ``export`` takes ``--model`` (before: the
+    hint read as 'fit ... --models lambert, then --model lambert'), with the name shell-quoted."""
+    import re
+
+    import numpy as np
+
+    from brdfdb.export import ExportGateError, export_material
+    from brdfdb.store import Store
+    from tests.export.conftest import record
+
+    m = make_measurement(400, name="matte paint")
+    wi, _ = m.directions()
+    m.values = np.where(wi[:, 2:3] > 0, np.full((len(m.values), 3), 0.5 / np.pi), 0.0)  # Lambert 0.5
+    m.valid = np.ones_like(m.valid)
+    bad = record("walter2007:ggx_conductor", {"kd": [0.0] * 3, "ks": [1.0] * 3, "m": 0.01,
+                                              "eta": [1.5] * 3, "kappa": [3.0] * 3})
+    with Store(tmp_path / "s.db") as store:
+        store.ingest(m)
+        store.save_fit("matte paint", bad, {"trace": np.zeros((1, 3))})
+        with pytest.raises(ExportGateError) as info:
+            export_material(store, "matte paint", "mitsuba", tmp_path / "m.xml")
+    text = str(info.value)
+    assert "brdfdb fit 'matte paint' --models lambert; then export with --model lambert" in text
+    assert not re.search(r"brdfdb fit [^;]*--model\b(?!s)", text)
+
+
+def test_library_warnings_become_our_lines() -> None:
+    """numpy's RuntimeWarning inside an export becomes one line of ours; nothing is shown."""
+    import warnings
+
+    import numpy as np
+
+    from brdfdb.export import library_warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any warning escaping the block fails the test
+        with library_warnings() as messages:
+            np.divide(np.ones(1), np.zeros(1))
+            np.divide(np.ones(1), np.zeros(1))
+    assert len(messages) == 1 and "numerical warning" in messages[0] and "divide by zero" in messages[0]
+
+
+def test_no_python_warning_lines_on_stderr(tmp_path: Path) -> None:
+    """``export --scene`` of a glTF scene with an external buffer: pygltflib's UserWarning
+    ("Conversion will leave data.bin file orphaned", with its source line) reached stderr."""
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    from brdfdb.store import Store
+    from tests.conftest import REPO
+    from tests.export.conftest import record
+
+    with Store(tmp_path / "s.db") as store:
+        store.ingest(make_measurement(300, name="clay"))
+        store.save_fit("clay", record("lambert1760:default", {"kd": [0.5] * 3}), {"trace": np.zeros((1, 3))})
+    (tmp_path / "data.bin").write_bytes(bytes(12))
+    (tmp_path / "s.gltf").write_text(json.dumps({
+        "asset": {"version": "2.0"}, "buffers": [{"uri": "data.bin", "byteLength": 12}],
+        "bufferViews": [{"buffer": 0, "byteLength": 12}], "materials": [{"name": "brdfdb:clay"}]}))
+    argv = ["export", "--scene", str(tmp_path / "s.gltf"), "-o", str(tmp_path / "out"), "--force",
+            "--store", str(tmp_path / "s.db")]
+    run = subprocess.run([sys.executable, "-m", "brdfdb.cli.main", *argv], capture_output=True, text=True,
+                         cwd=REPO, timeout=300)
+    for line in run.stderr.splitlines():
+        assert line.startswith("brdfdb: "), run.stderr
+    assert "Warning:" not in run.stderr and "warnings.warn" not in run.stderr
