@@ -82,8 +82,54 @@ _UNIT_IN_TEXT = re.compile(r"\b(deg|degrees?|rad|radians?)\b", re.IGNORECASE)
 # Shared text-table helpers (also used by brdfdb.io.gonio_csv)
 
 
+#: Byte-order marks of UTF-32 (checked first: UTF-32LE's begins with UTF-16LE's) and UTF-16.
+_BOMS = ((b"\xff\xfe\x00\x00", "utf-32", "UTF-32"), (b"\x00\x00\xfe\xff", "utf-32", "UTF-32"),
+         (b"\xff\xfe", "utf-16", "UTF-16"), (b"\xfe\xff", "utf-16", "UTF-16"))
+#: Bytes looked at for UTF-16 without a byte-order mark, and the share of zero high bytes that
+#: marks it (ASCII and Latin-1 text: every high byte zero; a binary file has zero code units).
+_UTF16_PROBE = 512
+_UTF16_ZERO_SHARE = 0.75
+
+
+def text_codec(data: bytes) -> tuple[str, str] | None:
+    """(Python codec, name) of UTF-16/UTF-32 text, from a byte-order mark or, for UTF-16 without
+    one, from the pattern of zero bytes in every other position; None for anything else.
+
+    Windows tools ("Unicode" in Notepad, PowerShell's ``>``) write UTF-16 with a BOM; the NUL
+    bytes of its ASCII characters made such a file "binary data"."""
+    for bom, codec, name in _BOMS:
+        if data.startswith(bom):
+            return codec, name
+    head = data[:_UTF16_PROBE]
+    head = head[:len(head) - len(head) % 2]  # whole code units
+    if len(head) < 4:
+        return None
+    units = [head[i:i + 2] for i in range(0, len(head), 2)]
+    if b"\x00\x00" in units:  # a NUL character: not text
+        return None
+    for codec, high in (("utf-16-le", 1), ("utf-16-be", 0)):
+        if sum(u[high] == 0 for u in units) >= _UTF16_ZERO_SHARE * len(units) and \
+                all(u[1 - high] != 0 for u in units if u[high] == 0):
+            return codec, "UTF-16"
+    return None
+
+
 def decode_text(data: bytes, source: str, what: str) -> str:
-    """Bytes -> str (UTF-8, else Latin-1); a NUL byte means a binary file, refused."""
+    """Bytes -> str: UTF-16/UTF-32 (:func:`text_codec`), else UTF-8, else Latin-1; a NUL byte in
+    anything else means a binary file, refused."""
+    found = text_codec(data)
+    if found is not None:
+        codec, name = found
+        try:
+            text = data.decode(codec)
+        except UnicodeDecodeError as exc:
+            raise FormatError(source, f"byte {exc.start}", f"{name} text that does not decode "
+                              f"({exc.reason}); save it as UTF-8 {what} text") from None
+        nul = text.find("\x00")
+        if nul >= 0:
+            raise FormatError(source, f"character {nul}", f"binary data (NUL in {name} text); expected "
+                              f"{what} text")
+        return text.removeprefix("\ufeff")
     nul = data.find(b"\x00")
     if nul >= 0:
         raise FormatError(source, f"byte {nul}", f"binary data (NUL byte); expected {what} text")
@@ -91,6 +137,32 @@ def decode_text(data: bytes, source: str, what: str) -> str:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError:
         return data.decode("latin-1")  # lab software often writes Latin-1 headers
+
+
+def sniff_text(head: bytes) -> str | None:
+    """The first bytes of a file as text for sniffing (UTF-16/32 decoded, else Latin-1); None
+    for binary data (a NUL byte outside UTF-16/32)."""
+    found = text_codec(head)
+    if found is not None:
+        width = 4 if found[0] == "utf-32" else 2
+        return head[:len(head) - len(head) % width].decode(found[0], errors="replace").removeprefix("\ufeff")
+    return None if b"\x00" in head else head.decode("latin-1")
+
+
+def split_lines(text: str) -> list[str]:
+    """Lines ended by ``\\n`` or ``\\r\\n`` (a file with only ``\\r`` line ends: by ``\\r``).
+
+    Not ``str.splitlines``: it also breaks at U+0085 (byte 0x85 of a Latin-1 header, "..." in
+    Windows-1252), U+2028, U+2029, vertical tab, form feed and U+001C-U+001E, which split a
+    header line in two and shifted every line number after it."""
+    if "\n" not in text:
+        lines = text.split("\r") if "\r" in text else [text]
+    else:
+        lines = text.split("\n")
+        lines = [line[:-1] if line.endswith("\r") else line for line in lines]
+    if lines and lines[-1] == "":
+        lines.pop()
+    return lines
 
 
 def is_number(field: str) -> bool:
@@ -303,9 +375,9 @@ class _Parsed:
 
 def sniff(head: bytes) -> bool:
     """An ASTM file has a ``VARS`` (or ``NUM_POINTS``) header line among its first lines."""
-    if b"\x00" in head:
+    text = sniff_text(head)
+    if text is None:
         return False
-    text = head.decode("latin-1")
     return re.search(r"^\s*(VARS|NUM_POINTS)[ \t]", text, re.MULTILINE) is not None
 
 
@@ -327,7 +399,7 @@ def _parse_lines(text: str, source: str) -> _Parsed:
     names: list[str] = []
     rows: list[list[str]] = []
     row_lines: list[int] = []
-    for n, line in enumerate(text.splitlines(), start=1):
+    for n, line in enumerate(split_lines(text), start=1):
         if not line.strip():
             continue
         if rows or _is_data_line(line):

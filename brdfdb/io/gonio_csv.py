@@ -48,6 +48,8 @@ from brdfdb.io.astm import (
     parse_angle_name,
     parse_number_rows,
     plan_columns,
+    sniff_text,
+    split_lines,
     unit_in_text,
 )
 from brdfdb.measurement import BRDF, BRDF_COS_CONVERTED, Measurement, SourceInfo
@@ -75,7 +77,7 @@ class _Parsed:
 
 
 def _first_header_line(text: str) -> str | None:
-    for line in text.splitlines():
+    for line in split_lines(text):
         if line.strip() and not line.lstrip().startswith("#"):
             return line
     return None
@@ -83,9 +85,10 @@ def _first_header_line(text: str) -> str | None:
 
 def sniff(head: bytes) -> bool:
     """A header row (after any '#' lines) that names theta and phi columns, delimited."""
-    if b"\x00" in head:
+    text = sniff_text(head)
+    if text is None:
         return False
-    line = _first_header_line(head.decode("latin-1"))
+    line = _first_header_line(text)
     if line is None or line.lstrip().upper().startswith("VARS"):
         return False
     delim = _pick_delimiter(line)
@@ -118,7 +121,7 @@ def _add_comment(p: _Parsed, line: str, n: int) -> None:
 
 def _parse_lines(text: str, source: str, delimiter: str | None) -> _Parsed:
     p = _Parsed()
-    for n, line in enumerate(text.splitlines(), start=1):
+    for n, line in enumerate(split_lines(text), start=1):
         if not line.strip():
             continue
         if line.lstrip().startswith("#"):

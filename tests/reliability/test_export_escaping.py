@@ -344,3 +344,82 @@ def test_no_python_warning_lines_on_stderr(tmp_path: Path) -> None:
     for line in run.stderr.splitlines():
         assert line.startswith("brdfdb: "), run.stderr
     assert "Warning:" not in run.stderr and "warnings.warn" not in run.stderr
+
+
+# ---------------------------------------------------------------------------------------------
+# Readers: line splitting and UTF-16 (the text that becomes names and metadata)
+
+SAMPLES = Path(__file__).resolve().parents[2] / "samples"
+
+
+def _latin1_astm(value: str) -> bytes:
+    """matte_clay.astm with its SAMPLE_NAME replaced, as Latin-1 bytes (invalid UTF-8 when
+    ``value`` holds a byte above 0x7f, so the reader falls back to Latin-1)."""
+    text = (SAMPLES / "matte_clay.astm").read_text()
+    rest = text.split("\n", 1)[1]
+    return f"SAMPLE_NAME {value}\n{rest}".encode("latin-1")
+
+
+@pytest.mark.parametrize("ch", ["\x85", "\x1c", "\x1d", "\x1e", "\x0b", "\x0c"])
+def test_latin1_header_byte_does_not_split_a_line(ch: str) -> None:
+    """Byte 0x85 in a Latin-1 header is U+0085, where ``str.splitlines`` breaks a line (as at
+    U+001C-U+001E, vertical tab and form feed): the header lost its tail and line numbers shifted."""
+    from brdfdb.errors import FormatError
+    from brdfdb.io import astm
+
+    value = f"clay{ch}batch \xe9 2"
+    m = astm.read(_latin1_astm(value), "clay.astm")
+    assert m.metadata["SAMPLE_NAME"] == value
+    row = b"\n0.17453292519943295,0.0,0.0,0.0,"  # the first data row, on line 5
+    bad = _latin1_astm(value).replace(row, row.replace(b",0.0,0.0,0.0,", b",x,0.0,0.0,"), 1)
+    with pytest.raises(FormatError, match="line 5"):  # the line a text editor shows
+        astm.read(bad, "clay.astm")
+
+
+def test_csv_header_byte_does_not_split_a_line() -> None:
+    from brdfdb.io import gonio_csv
+
+    text = (SAMPLES / "red_lacquer.csv").read_text().replace("# SAMPLE_NAME: Red lacquer",
+                                                              "# SAMPLE_NAME: Red\x85lacquer \xe9", 1)
+    m = gonio_csv.read(text.encode("latin-1"), "red.csv")
+    assert "Red\x85lacquer \xe9" in m.description
+
+
+@pytest.mark.parametrize("codec", ["utf-16", "utf-16-le", "utf-16-be", "utf-32"])
+@pytest.mark.parametrize("sample", ["matte_clay.astm", "red_lacquer.csv"])
+def test_utf16_text_is_read(codec: str, sample: str) -> None:
+    """A UTF-16 file (with or without its byte-order mark) was refused as "binary data (NUL
+    byte)": it reads as the same measurement as its UTF-8 original, format detected."""
+    from brdfdb import io as bio
+
+    text = (SAMPLES / sample).read_text(encoding="utf-8").replace("\n", "\r\n")
+    data = text.encode(codec)
+    fmt = bio.detect_format(data, "no-extension")
+    want = bio.reader(fmt).read(text.encode("utf-8"), sample)
+    got = bio.reader(fmt).read(data, sample)
+    assert fmt == Path(sample).suffix.lstrip(".") and got.metadata == want.metadata
+    assert (got.values == want.values).all() and (got.angles == want.angles).all()
+
+
+def test_broken_utf16_says_save_as_utf8() -> None:
+    from brdfdb.errors import FormatError
+    from brdfdb.io import astm
+
+    data = (SAMPLES / "matte_clay.astm").read_text().encode("utf-16")[:-1]  # odd length: truncated
+    with pytest.raises(FormatError, match=r"UTF-16 text .*save it as UTF-8"):
+        astm.read(data, "clay.astm")
+
+
+@SETTINGS
+@given(text=st.text(st.characters(exclude_categories=("Cs",)), max_size=200))
+def test_split_lines_breaks_only_at_line_feeds(text: str) -> None:
+    """Reference: the text split at '\\n' with one '\\r' before it dropped (what a reader of
+    the file in a text editor with Unix or Windows line ends counts)."""
+    from brdfdb.io.astm import split_lines
+
+    if "\n" not in text and "\r" in text:
+        return  # a classic-Mac file: its own rule
+    want = [line.removesuffix("\r") for line in text.split("\n")]
+    if want and want[-1] == "":
+        want.pop()
+    assert split_lines(text) == want
