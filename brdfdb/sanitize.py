@@ -170,3 +170,12 @@ def neutralise_bidi(text: str) -> str:
     if not any(ch in BIDI_CONTROLS for ch in text):
         return text
     return "".join(_escape_char(ch) if ch in BIDI_CONTROLS else ch for ch in text)
+
+
+def page_text(value: object) -> object:
+    """Jinja's ``finalize`` for report pages: every ``{{ ... }}`` string with its bidirectional
+    controls neutralised (:func:`neutralise_bidi`) before autoescaping; markup stays markup
+    (``type(value)(...)`` keeps ``markupsafe.Markup``), anything else is left as it is."""
+    if isinstance(value, str) and any(ch in BIDI_CONTROLS for ch in value):
+        return type(value)(neutralise_bidi(value))
+    return value

@@ -15,6 +15,7 @@ from rich.table import Table
 from rich.text import Text
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.sanitize import display_text
 
 DEFAULT_STORE = "brdfdb.sqlite"
 STORE_ENV = "BRDFDB_STORE"
@@ -69,8 +70,9 @@ def print_json(obj: Any) -> None:
 
 
 def printable(text: object) -> str:
-    """Text with control characters (terminal escape sequences) shown as \\xNN, never sent."""
-    return "".join(ch if ch.isprintable() or ch == " " else f"\\x{ord(ch):02x}" for ch in str(text))
+    """Text with control characters (terminal escape sequences) and bidirectional overrides shown
+    as escapes (``\\x1b``, ``\\u202e``), never sent (:func:`brdfdb.sanitize.display_text`)."""
+    return display_text(text)
 
 
 def safe_text(text: object) -> str:

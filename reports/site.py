@@ -31,7 +31,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.reports import lobes, plots, renders
 from brdfdb.reports.data import RANK_METRIC, Material, load_material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
-from brdfdb.sanitize import safe_filename, safe_join
+from brdfdb.sanitize import page_text, safe_filename, safe_join
 from brdfdb.store import Store
 
 #: Static files copied from the templates folder into assets/.
@@ -50,9 +50,10 @@ class SiteResult:
 
 
 def environment() -> Environment:
-    """Jinja2 with autoescaping on for every template (names and metadata come from files)."""
+    """Jinja2 with autoescaping on for every template (names and metadata come from files), and
+    bidirectional controls in every value shown as escapes (a name cannot reorder the page)."""
     env = Environment(loader=PackageLoader("brdfdb.reports", "templates"), autoescape=True,
-                      trim_blocks=True, lstrip_blocks=True)
+                      trim_blocks=True, lstrip_blocks=True, finalize=page_text)
     env.filters["num"] = _num
     return env
 

@@ -423,3 +423,60 @@ def test_split_lines_breaks_only_at_line_feeds(text: str) -> None:
     if want and want[-1] == "":
         want.pop()
     assert split_lines(text) == want
+
+
+# ---------------------------------------------------------------------------------------------
+# Bidirectional overrides in the report and on the terminal
+
+BIDI = [chr(c) for c in (*range(0x202A, 0x202F), *range(0x2066, 0x206A))]  # UAX #9 explicit controls
+TROJAN = "paint\u202etxt.exe\u202c \u2067iso\u2069"
+
+
+def _no_raw_bidi(text: str) -> bool:
+    return not any(ch in text for ch in BIDI)
+
+
+def test_report_pages_neutralise_bidi_controls() -> None:
+    """Every ``{{ }}`` value of a page (text and attributes) shows bidirectional controls as
+    escapes; markup passed as markup stays markup. Before: written raw, reordering the page."""
+    from markupsafe import Markup
+
+    from brdfdb.reports.site import environment
+
+    env = environment()
+    template = env.from_string('<p title="{{ x }}">{{ x }}</p>{{ m }}')
+    html = template.render(x=TROJAN, m=Markup("<b>\u202e</b>"))
+    assert _no_raw_bidi(html) and "paint\\u202etxt.exe\\u202c" in html and "<b>\\u202e</b>" in html
+    row = {"name": TROJAN, "page": "materials/p.html", "thumb": "t.png", "format": "astm", "channels": "RGB",
+           "samples": 10, "best": None, "kept": None, "kept_why": TROJAN, "best_error": None,
+           "kept_error": None, "fit_time": None}
+    page = env.get_template("index.html").render(rows=[row], version="0", rank_metric="l2")
+    assert _no_raw_bidi(page) and page.count("paint\\u202etxt.exe") >= 2
+
+
+@SETTINGS
+@given(text=st.text(st.one_of(st.sampled_from(BIDI), st.characters(exclude_categories=("Cs",))), max_size=40))
+def test_terminal_text_has_no_control_or_bidi_character(text: str) -> None:
+    """What the CLI prints of a name: nothing unprintable (controls, bidi, line breaks) is sent,
+    and every printable character is kept."""
+    from brdfdb.cli.common import printable
+
+    shown = printable(text)
+    assert shown.isprintable()
+    assert all(ch in shown for ch in text if ch.isprintable())
+
+
+def test_cli_lines_show_bidi_as_escapes(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """``ls`` and a one-line error with a name holding RTL overrides (before: ``\\x202e``, which
+    reads as byte 0x20 and '2e')."""
+    from brdfdb.cli.main import main
+    from brdfdb.store import Store
+
+    with Store(tmp_path / "s.db") as store:
+        store.ingest(make_measurement(50, name=TROJAN))
+    assert main(["ls", "--store", str(tmp_path / "s.db")]) == 0
+    out = capsys.readouterr().out
+    assert _no_raw_bidi(out) and "\\u202e" in out
+    assert main(["show", TROJAN + "x", "--store", str(tmp_path / "s.db")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("brdfdb: ") and _no_raw_bidi(err) and "\\u202e" in err
