@@ -151,6 +151,8 @@ def library_warnings() -> Iterator[list[str]]:
 
 def library_warning_text(message: Warning | str, category: type[Warning], filename: str) -> str | None:
     """Our words for a library's warning, or None when it says nothing the user needs."""
+    if issubclass(category, DeprecationWarning | PendingDeprecationWarning | ImportWarning):
+        return None  # for developers (an "always" filter also surfaces the ones Python hides)
     text = display_text(" ".join(str(message).split()))
     if len(text) > WARNING_CHARS:
         text = text[:WARNING_CHARS] + "..."

@@ -315,6 +315,7 @@ def test_library_warnings_become_our_lines() -> None:
         with library_warnings() as messages:
             np.divide(np.ones(1), np.zeros(1))
             np.divide(np.ones(1), np.zeros(1))
+            warnings.warn("old API", DeprecationWarning, stacklevel=1)  # for developers: dropped
     assert len(messages) == 1 and "numerical warning" in messages[0] and "divide by zero" in messages[0]
 
 
