@@ -18,6 +18,7 @@ very long names are written to every target, and each file must be accepted by w
 from __future__ import annotations
 
 import json
+import os
 import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import replace
@@ -53,8 +54,11 @@ FIT = {"model": "walter2007:ggx_conductor", "metric": "l2", "error": 0.5, "error
 
 SUFFIX = {"mitsuba": ".xml", "pbrt": ".pbrt", "gltf": ".gltf", "materialx": ".mtlx", "usd": ".usda",
           "json": ".json"}
-SETTINGS = settings(max_examples=25, deadline=None,
+#: Names per target and run (``EXPORT_NAMES=500`` for a longer run); MaterialX and USD, slower, half.
+EXAMPLES = int(os.environ.get("EXPORT_NAMES", "25"))
+SETTINGS = settings(max_examples=EXAMPLES, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
+SLOW = settings(SETTINGS, max_examples=max(EXAMPLES // 2, 1))
 
 
 @pytest.fixture(scope="module")
@@ -222,7 +226,7 @@ def test_lt_in_a_materialx_doc_attribute(materials, tmp_path: Path) -> None:
     ET.parse(path)
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@SLOW
 @given(name=NAMES)
 def test_materialx(materials, tmp_path: Path, name: str) -> None:
     mx = pytest.importorskip("MaterialX")
@@ -245,7 +249,7 @@ def test_materialx(materials, tmp_path: Path, name: str) -> None:
 # USD, glTF, JSON
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@SLOW
 @given(name=NAMES)
 def test_usd(materials, tmp_path: Path, name: str) -> None:
     pxr = pytest.importorskip("pxr")
