@@ -129,6 +129,13 @@ def _read_exactly(fd: int, offset: int, n: int) -> bytes:
     return b"".join(parts)
 
 
+def _wide_text(head: bytes) -> bool:
+    """Whether a file's first bytes are UTF-16/UTF-32 text (the text readers' own test)."""
+    from brdfdb.io.astm import text_codec  # the text readers' shared helpers live there
+
+    return text_codec(head) is not None
+
+
 def _first_nul(fd: int, size: int) -> int:
     """Offset of the first NUL byte of a file (-1 if none), read in chunks, nothing kept."""
     for offset in range(0, size, READ_CHUNK):
@@ -164,7 +171,8 @@ def read_file(path: Path, fmt: str = "auto", max_samples: int | None = None) -> 
                               f"({BYTES_PER_SAMPLE} bytes per allowed sample); pass --max-samples "
                               "to raise it")
         text_kind = getattr(module, "TEXT", None)
-        if text_kind and (nul := _first_nul(fd, size)) >= 0:
+        # UTF-16/UTF-32 text holds NUL bytes; the reader decodes it and checks for NUL characters
+        if text_kind and not _wide_text(head) and (nul := _first_nul(fd, size)) >= 0:
             raise FormatError(source, f"byte {nul}", f"binary data (NUL byte); expected {text_kind} text")
         data = _read_exactly(fd, 0, size + 1)  # one byte more: a file that grew is refused
     except OSError as exc:

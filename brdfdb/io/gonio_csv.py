@@ -42,6 +42,7 @@ from brdfdb.io.astm import (
     QUOTE_CHARS,
     RowLines,
     angles_in_radians,
+    as_utf8,
     check_angle_unit_option,
     check_options,
     check_text_head,
@@ -52,6 +53,7 @@ from brdfdb.io.astm import (
     mask_in_place,
     parse_angle_name,
     plan_columns,
+    sniff_text,
     text_encoding,
     unit_in_text,
 )
@@ -89,9 +91,10 @@ def _first_header_line(text: str) -> str | None:
 
 def sniff(head: bytes) -> bool:
     """A header row (after any '#' lines) that names theta and phi columns, delimited."""
-    if b"\x00" in head:
+    text = sniff_text(head)
+    if text is None:
         return False
-    line = _first_header_line(head.decode("latin-1"))
+    line = _first_header_line(text)
     if line is None or line.lstrip().upper().startswith("VARS"):
         return False
     delim = _pick_delimiter(line)
@@ -226,6 +229,7 @@ def read(data: bytes, source: str, **options: object) -> Measurement:
     delimiter = options.get("delimiter")
     if delimiter is not None and (not isinstance(delimiter, str) or len(delimiter) != 1):
         raise BrdfdbError(f"{source}: delimiter must be one character, not {delimiter!r}")
+    data = as_utf8(data, source, "CSV")
     encoding = text_encoding(data, source, "CSV")
     p = _scan_lines(data, encoding, source, delimiter, max_samples)
     where = f"line {p.header_line} (header)"
