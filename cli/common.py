@@ -55,7 +55,7 @@ def existing_store_path(option: str | None) -> Path:
 def store_option(func: Callable[..., Any]) -> Callable[..., Any]:
     """``--store PATH`` for a command."""
     return click.option(
-        "--store", "store_path", type=click.Path(dir_okay=False), default=None,
+        "--store", "store_path", type=click.Path(), default=None,  # a folder: the store's own one-line error
         help=f"SQLite store file [default: brdfdb --store, else ${STORE_ENV}, else ./{DEFAULT_STORE}]",
     )(func)
 

@@ -1,4 +1,4 @@
-"""Commands on the store's measurements: ingest, ls, show, rm, convert."""
+"""Commands on the store's measurements: ingest, ls, show, rm, convert, check-store."""
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ CONVERT_TARGETS = ("merl", "csv")
 
 
 def register(group: click.Group) -> None:
-    for command in (ingest, ls, show, rm, convert):
+    for command in (ingest, ls, show, rm, convert, check_store):
         group.add_command(command)
 
 
@@ -93,7 +93,7 @@ def _channels_text(s: dict) -> str:
         return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm" if len(wl) > 1 else f"{wl[0]:g} nm"
     if s["channel_kind"] == "rgb":
         return f"RGB ({s['rgb_space']}, linear)"
-    return s["channel_names"]
+    return ", ".join(s["channel_names"])
 
 
 @click.command()
@@ -101,7 +101,7 @@ def _channels_text(s: dict) -> str:
 @store_option
 def ls(as_json: bool, store_path: str | None) -> None:
     """List the stored measurements."""
-    with Store(existing_store_path(store_path)) as store:
+    with Store(existing_store_path(store_path), read_only=True) as store:
         rows = store.summaries()
     if as_json:
         print_json([_json_summary(r) for r in rows])
@@ -121,7 +121,6 @@ def ls(as_json: bool, store_path: str | None) -> None:
 def _json_summary(row: dict) -> dict:
     """A catalogue row for JSON: lists as lists (the SQL columns hold them as text), no row id."""
     out = {k: v for k, v in row.items() if k != "id"}
-    out["channel_names"] = row["channel_names"].split(",")
     if row.get("wavelengths_nm") is not None:
         out["wavelengths_nm"] = json.loads(row["wavelengths_nm"])
     return out
@@ -133,7 +132,7 @@ def _json_summary(row: dict) -> dict:
 @store_option
 def show(name: str, as_json: bool, store_path: str | None) -> None:
     """Show one measurement: catalogue entry, source metadata and fits."""
-    with Store(existing_store_path(store_path)) as store:
+    with Store(existing_store_path(store_path), read_only=True) as store:
         summary = _json_summary(store.summary(name))
         metadata = store.metadata(name)
         fits = store.fits(name)
@@ -198,7 +197,7 @@ def convert(name: str, target: str, output: Path, illuminant: str, space: str,
     """Write a stored measurement as a MERL .binary (resampled to its grid) or a goniometer CSV."""
     from brdfdb.convert import convert_measurement
 
-    with Store(existing_store_path(store_path)) as store:
+    with Store(existing_store_path(store_path), read_only=True) as store:
         m = store.load(name)
         original = store.source_bytes(name)
     result = convert_measurement(m, target, illuminant=illuminant, space=space, original=original)
@@ -209,3 +208,25 @@ def convert(name: str, target: str, output: Path, illuminant: str, space: str,
     console.print(f"wrote {safe_text(output)} ({'; '.join([target, *result.notes])})")
     for warning in result.warnings:
         click.echo(f"brdfdb: warning: {printable(warning)}", err=True)
+
+
+@click.command("check-store")
+@store_option
+def check_store(store_path: str | None) -> None:
+    """Read the whole store and name every damaged part: SQLite's own checks, every array against
+    its checksum, every source file against its sha256, every fit record (nothing is written)."""
+    path = existing_store_path(store_path)
+    with Store(path, read_only=True) as store:
+        check = store.verify()
+    for problem in check.problems:
+        console.print(f"damaged: {safe_text(problem)}")
+    read = (f"{check.measurements:,} measurements, {check.fits:,} fits, {check.arrays:,} arrays, "
+            f"{check.sources:,} source files")
+    if check.problems:
+        raise BrdfdbError(f"{path}: {len(check.problems):,} damaged parts (listed above) among {read}; "
+                          "ingest damaged measurements again with --replace, refit damaged fits with "
+                          "--refit, or restore the store from a backup")
+    unchecked = (f"; {check.unchecked_arrays:,} arrays were stored before checksums (the next command "
+                 "that writes to the store, such as ingest, fit or rm, adds them)"
+                 if check.unchecked_arrays else "")
+    console.print(f"{safe_text(path)}: ok: {read} read and checked{unchecked}")

@@ -160,7 +160,7 @@ def fits_cmd(name: str, as_json: bool, store_path: str | None) -> None:
     """The fits stored for one measurement."""
     from brdfdb.store import Store
 
-    with Store(existing_store_path(store_path)) as store:
+    with Store(existing_store_path(store_path), read_only=True) as store:
         records = store.fits(name)
     if as_json:
         print_json(records)

@@ -19,7 +19,7 @@ CONTEXT = {"help_option_names": ["-h", "--help"], "show_default": True, "max_con
 
 @click.group(context_settings=CONTEXT)
 @click.version_option(__version__, prog_name="brdfdb")
-@click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
+@click.option("--store", "store_path", type=click.Path(), default=None,
               help=f"SQLite store file for the command (its own --store wins) "
                    f"[default: ${STORE_ENV}, else ./{DEFAULT_STORE}]")
 @click.pass_context

@@ -146,7 +146,7 @@ def _bind(model: Model, measurement: str | None, store_path: str | None) -> Mode
     from brdfdb.models.empirical import Empirical
     from brdfdb.store import Store
 
-    with Store(existing_store_path(store_path)) as store:
+    with Store(existing_store_path(store_path), read_only=True) as store:
         return Empirical.from_measurement(store.load(measurement), store.source_bytes(measurement))
 
 

@@ -179,7 +179,7 @@ def _channels_text(s: dict[str, Any]) -> str:
         return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm"
     if s["channel_kind"] == "rgb":
         return f"RGB ({s['rgb_space']}, linear)"
-    return str(s["channel_names"])
+    return ", ".join(s["channel_names"])
 
 
 def build_material(env: Environment, mat: Material, out: Path,

@@ -108,7 +108,7 @@ def _check_bands(name: str, summary: dict[str, Any], bands: str) -> None:
 
     if summary["wavelengths_nm"] is None:
         raise BrdfdbError(f"{name}: --bands needs spectral data; its channels are "
-                          f"{summary['channel_names'].replace(',', ', ')} (fit it without --bands: "
+                          f"{', '.join(summary['channel_names'])} (fit it without --bands: "
                           "--bands picks bands of spectral measurements only)")
     if bands.strip().lower() == "all":
         return

@@ -4,10 +4,15 @@ zlib at level 1, kept only where it pays: noisy measured floats shrink by a few 
 most, and inflating them costs more than reading the bytes, so an array whose compressed form
 is not at least ``MIN_SAVING`` smaller is stored raw. Masks, weights and regular grids compress
 well. A 1.46-million-direction RGB measurement reads back in about a quarter of a second.
+
+Each array row carries a checksum (:func:`checksum`: sha256 of its dtype, shape, codec and
+stored bytes), checked before anything is inflated, so that damaged bytes are never decoded
+into numbers that look right (SQLite's own ``integrity_check`` does not read BLOB contents).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import zlib
 
@@ -20,27 +25,80 @@ ZLIB_LEVEL = 1
 MIN_SAVING = 0.2
 
 
+class DamagedArrayError(ValueError):
+    """Stored array bytes that fail their checksum or do not decode (the message says how)."""
+
+
 def pack(raw: bytes) -> tuple[str, bytes]:
     """(codec, blob): zlib where it saves at least MIN_SAVING, else the bytes as they are."""
     packed = zlib.compress(raw, ZLIB_LEVEL)
     return (ZLIB, packed) if len(packed) <= (1 - MIN_SAVING) * len(raw) else (RAW, raw)
 
 
-def unpack(codec: str, blob: bytes) -> bytes:
-    """Inverse of :func:`pack`."""
+def unpack(codec: str, blob: bytes, size: int | None = None) -> bytes:
+    """Inverse of :func:`pack`; ``size``, when known, is the length the result must have.
+
+    Damaged bytes raise :class:`DamagedArrayError`, never zlib's own error; with ``size`` a stream
+    that would inflate beyond it is stopped there (a damaged length cannot exhaust memory).
+    """
     if codec not in (ZLIB, RAW):
-        raise ValueError(f"unknown codec {codec!r}")
-    return zlib.decompress(blob) if codec == ZLIB else blob
+        raise DamagedArrayError(f"unknown codec {printable_short(codec)}")
+    if codec == RAW:
+        raw = bytes(blob)
+    else:
+        try:
+            inflater = zlib.decompressobj()
+            raw = inflater.decompress(blob, size + 1) if size is not None else inflater.decompress(blob)
+            if not inflater.eof and (size is None or len(raw) <= size):
+                raise DamagedArrayError("its compressed stream is cut short")
+        except zlib.error as exc:
+            raise DamagedArrayError(f"its compressed stream does not inflate ({exc})") from None
+    if size is not None and len(raw) != size:
+        raise DamagedArrayError(f"it holds {len(raw):,} bytes, not the {size:,} its header states")
+    return raw
 
 
-def encode(array: np.ndarray) -> tuple[str, str, str, bytes]:
-    """(dtype, shape JSON, codec, blob) for one array, in C order."""
+def checksum(dtype: str, shape: str, codec: str, blob: bytes) -> str:
+    """sha256 of an array row as stored: its description and its (compressed) bytes."""
+    h = hashlib.sha256()
+    for part in (dtype, shape, codec):
+        h.update(str(part).encode("utf-8", "surrogatepass") + b"\0")
+    h.update(blob)
+    return h.hexdigest()
+
+
+def encode(array: np.ndarray) -> tuple[str, str, str, bytes, str]:
+    """(dtype, shape JSON, codec, blob, checksum) for one array, in C order."""
     array = np.ascontiguousarray(array)
     codec, blob = pack(array.tobytes())
-    return array.dtype.str, json.dumps(list(array.shape)), codec, blob
+    dtype, shape = array.dtype.str, json.dumps(list(array.shape))
+    return dtype, shape, codec, blob, checksum(dtype, shape, codec, blob)
 
 
-def decode(dtype: str, shape: str, codec: str, blob: bytes) -> np.ndarray:
-    """Inverse of :func:`encode`; a writable array."""
-    raw = unpack(codec, blob)
-    return np.frombuffer(bytearray(raw), dtype=np.dtype(dtype)).reshape(json.loads(shape))
+def decode(dtype: str, shape: str, codec: str, blob: bytes, sha256: str | None = None) -> np.ndarray:
+    """Inverse of :func:`encode`; a writable array. ``sha256`` None: a row from before checksums.
+
+    Raises :class:`DamagedArrayError` for bytes that fail the checksum or do not make the array
+    their description states.
+    """
+    if sha256 is not None and checksum(dtype, shape, codec, blob) != sha256:
+        raise DamagedArrayError("its bytes do not match their checksum")
+    try:
+        dt = np.dtype(dtype)
+        if dt.hasobject:
+            raise ValueError(dtype)
+        dims = json.loads(shape)
+        if not isinstance(dims, list) or not all(isinstance(d, int) and d >= 0 for d in dims):
+            raise ValueError(shape)
+        size = int(np.prod(dims, dtype=np.int64)) * dt.itemsize
+    except (TypeError, ValueError):
+        raise DamagedArrayError(f"its description is unreadable (dtype {printable_short(dtype)}, "
+                           f"shape {printable_short(shape)})") from None
+    raw = unpack(codec, blob, size)
+    return np.frombuffer(bytearray(raw), dtype=dt).reshape(dims)
+
+
+def printable_short(text: object, limit: int = 40) -> str:
+    """A stored text for an error line: its repr, cut to ``limit`` characters."""
+    shown = repr(text)
+    return shown if len(shown) <= limit else shown[: limit - 3] + "..."

@@ -1,12 +1,20 @@
 """The store's SQL schema and its migrations; the version lives in ``PRAGMA user_version``.
 
+A store is recognised by ``PRAGMA application_id`` (:data:`APPLICATION_ID`, set in the same
+transaction that creates the tables); stores made before v4 carry none and are recognised by
+their tables, then stamped. Any other SQLite file is refused untouched (:func:`recognise`).
+
 The catalogue is plain SQL so that the ``sqlite3`` shell can query it; bulk arrays are
 compressed BLOBs in their own tables (see :mod:`brdfdb.store.arrays`).
 """
 
 from __future__ import annotations
 
+import functools
+import json
 import sqlite3
+from collections.abc import Callable
+from dataclasses import dataclass
 
 _V1 = """
 CREATE TABLE measurements (
@@ -22,7 +30,7 @@ CREATE TABLE measurements (
     n_channels INTEGER NOT NULL,
     n_masked INTEGER NOT NULL,           -- invalid (sample, channel) values; samples: v3
     channel_kind TEXT NOT NULL,          -- rgb | spectral | named
-    channel_names TEXT NOT NULL,         -- comma-separated
+    channel_names TEXT NOT NULL,         -- comma-separated; a JSON list since v4
     rgb_space TEXT,                      -- RGB working space (linear), NULL if spectral
     wavelengths_nm TEXT,                 -- JSON list, NULL if RGB
     value_semantics TEXT NOT NULL,       -- brdf | brdf_cos_converted
@@ -93,24 +101,169 @@ ALTER TABLE measurements ADD COLUMN n_masked_samples INTEGER;
 ALTER TABLE measurements ADD COLUMN n_partly_masked INTEGER;
 """
 
+# v4: a checksum with every stored array (sha256 of its dtype, shape, codec and bytes: see
+# arrays.checksum), checked on every load; channel names as a JSON list (a comma inside a
+# name made the comma-joined form unreadable). Rows written before v4 get the checksum of the
+# bytes they hold now (nothing older can tell whether those were already damaged).
+_V4 = """
+ALTER TABLE sample_arrays ADD COLUMN sha256 TEXT;
+ALTER TABLE fit_arrays ADD COLUMN sha256 TEXT;
+"""
+
+
+def _v4(conn: sqlite3.Connection) -> None:
+    from brdfdb.store import arrays
+
+    for statement in _statements(_V4):
+        conn.execute(statement)
+    for table, owner in (("sample_arrays", "measurement_id"), ("fit_arrays", "fit_id")):
+        keys = conn.execute(f"SELECT {owner}, name FROM {table}").fetchall()
+        for key in keys:
+            row = conn.execute(f"SELECT dtype, shape, codec, data FROM {table}"
+                               f" WHERE {owner} = ? AND name = ?", tuple(key)).fetchone()
+            conn.execute(f"UPDATE {table} SET sha256 = ? WHERE {owner} = ? AND name = ?",
+                         (arrays.checksum(*row), *key))
+    rows = conn.execute("SELECT id, channel_kind, channel_names, n_channels, wavelengths_nm"
+                        " FROM measurements")
+    for mid, kind, text, n, wl in rows.fetchall():
+        names = old_channel_names(kind, text, n, None if wl is None else json.loads(wl))
+        conn.execute("UPDATE measurements SET channel_names = ? WHERE id = ?", (json.dumps(names), mid))
+
+
+def old_channel_names(kind: str, text: str, n: int, wavelengths: list[float] | None) -> list[str]:
+    """Channel names from their comma-joined form (before v4).
+
+    Where a name held a comma the pieces outnumber the channels: spectral names are rebuilt from
+    the wavelengths (Channels.spectral), a single channel keeps the whole text, and otherwise the
+    surplus pieces are joined back into the last name (the only reading that keeps every piece).
+    """
+    pieces = text.split(",")
+    if len(pieces) == n or n < 1:
+        return pieces
+    if kind == "spectral" and wavelengths is not None and len(wavelengths) == n:
+        return [f"{float(w):g}nm" for w in wavelengths]
+    if n == 1:
+        return [text]
+    return [*pieces[: n - 1], ",".join(pieces[n - 1:])]
+
+
+Step = str | Callable[[sqlite3.Connection], None]
+
 #: migrations[k] takes a store from user_version k to k + 1.
-MIGRATIONS: tuple[str, ...] = (_V1, _V2, _V3)
+MIGRATIONS: tuple[Step, ...] = (_V1, _V2, _V3, _v4)
 SCHEMA_VERSION = len(MIGRATIONS)
+
+#: ``PRAGMA application_id`` of a brdfdb store: "BRDF" in ASCII.
+APPLICATION_ID = 0x42524446
+
+#: The first version whose arrays carry checksums and whose channel names are JSON.
+CHECKSUM_VERSION = 4
+
+
+class NotAStoreError(Exception):
+    """An SQLite file that is not a brdfdb store (the message says what it is)."""
+
+
+class NewerStoreError(Exception):
+    """A store written by a newer brdfdb."""
+
+
+@dataclass(frozen=True)
+class Identity:
+    """What an SQLite file is: ``empty`` (no tables: a new store), ``store`` or ``unstamped``
+    (a brdfdb store made before application ids), at schema ``version``."""
+
+    kind: str
+    version: int
+
+
+def recognise(conn: sqlite3.Connection) -> Identity:
+    """Whether ``conn`` holds a brdfdb store, reading only (raises NotAStoreError, NewerStoreError)."""
+    app_id = conn.execute("PRAGMA application_id").fetchone()[0]
+    version = conn.execute("PRAGMA user_version").fetchone()[0]
+    tables = table_columns(conn)
+    if app_id not in (0, APPLICATION_ID):
+        raise NotAStoreError(f"an SQLite database of another program (application id {app_id:#010x})")
+    if not tables and version == 0:
+        return Identity("empty", 0)
+    if version > SCHEMA_VERSION and app_id == APPLICATION_ID:
+        raise NewerStoreError(f"written by a newer brdfdb (schema version {version}; this brdfdb knows "
+                              f"up to {SCHEMA_VERSION}): upgrade brdfdb to use it")
+    if app_id == APPLICATION_ID:
+        return Identity("store", version)
+    if 1 <= version <= SCHEMA_VERSION and _looks_like(tables, expected_columns(version)):
+        return Identity("unstamped", version)
+    shown = ", ".join(sorted(tables)[:5]) + (", ..." if len(tables) > 5 else "")
+    raise NotAStoreError(f"an SQLite database of another program (user_version {version}, "
+                         f"tables {shown or 'none'})")
+
+
+def _looks_like(tables: dict[str, set[str]], expected: dict[str, set[str]]) -> bool:
+    return all(name in tables and cols <= tables[name] for name, cols in expected.items())
+
+
+def missing_parts(conn: sqlite3.Connection, version: int) -> list[str]:
+    """Tables and columns that a store of ``version`` must have and this one lacks."""
+    tables = table_columns(conn)
+    out = []
+    for name, cols in expected_columns(version).items():
+        if name not in tables:
+            out.append(f"table {name}")
+        else:
+            out += [f"column {name}.{c}" for c in sorted(cols - tables[name])]
+    return out
+
+
+def table_columns(conn: sqlite3.Connection) -> dict[str, set[str]]:
+    names = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'"
+                                        " AND name NOT LIKE 'sqlite_%'").fetchall()]
+    return {n: {r[1] for r in conn.execute(f"PRAGMA table_info({_quoted(n)})").fetchall()} for n in names}
+
+
+def _quoted(name: str) -> str:
+    return '"' + name.replace('"', '""') + '"'
+
+
+@functools.cache
+def expected_columns(version: int) -> dict[str, frozenset[str]]:
+    """The tables and columns of a store at ``version``: the migrations run on an empty database."""
+    conn = sqlite3.connect(":memory:")
+    try:
+        for step in MIGRATIONS[:version]:
+            _apply(conn, step)
+        return {k: frozenset(v) for k, v in table_columns(conn).items()}
+    finally:
+        conn.close()
+
+
+def _apply(conn: sqlite3.Connection, step: Step) -> None:
+    if callable(step):
+        step(conn)
+    else:
+        for statement in _statements(step):
+            conn.execute(statement)
 
 
 def migrate(conn: sqlite3.Connection) -> int:
-    """Bring the schema up to SCHEMA_VERSION, one transaction per step; returns the version."""
+    """Bring the schema up to SCHEMA_VERSION, one transaction per step; returns the version.
+
+    A new store (no tables) gets its application id in the transaction that creates its tables,
+    so that no other process ever sees brdfdb tables without it.
+    """
     version = conn.execute("PRAGMA user_version").fetchone()[0]
     if version > SCHEMA_VERSION:
-        raise RuntimeError(f"store schema version {version} is newer than this brdfdb ({SCHEMA_VERSION})")
+        raise NewerStoreError(f"written by a newer brdfdb (schema version {version}; this brdfdb knows "
+                              f"up to {SCHEMA_VERSION}): upgrade brdfdb to use it")
     while version < SCHEMA_VERSION:
         conn.execute("BEGIN IMMEDIATE")
         try:
             # Read again under the write lock: another process may have migrated meanwhile
             # (two commands opening a new store at once).
             if conn.execute("PRAGMA user_version").fetchone()[0] == version:
-                for statement in _statements(MIGRATIONS[version]):
-                    conn.execute(statement)
+                if version == 0:
+                    recognise(conn)  # still empty under the lock (raises if not)
+                    conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+                _apply(conn, MIGRATIONS[version])
                 conn.execute(f"PRAGMA user_version = {version + 1}")
             conn.execute("COMMIT")
         except BaseException:
@@ -118,6 +271,19 @@ def migrate(conn: sqlite3.Connection) -> int:
             raise
         version = conn.execute("PRAGMA user_version").fetchone()[0]
     return version
+
+
+def stamp(conn: sqlite3.Connection) -> None:
+    """Give a store made before application ids its id (one transaction)."""
+    conn.execute("BEGIN IMMEDIATE")
+    try:
+        if conn.execute("PRAGMA application_id").fetchone()[0] == 0:
+            recognise(conn)
+            conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
+        conn.execute("COMMIT")
+    except BaseException:
+        conn.execute("ROLLBACK")
+        raise
 
 
 def _statements(script: str) -> list[str]:

@@ -5,18 +5,27 @@ leaves the store exactly as it was. The journal is WAL, so readers (``brdfdb rep
 block a writer; a writer waits for another writer with SQLite's busy timeout, and an operation
 that still finds the store locked is retried with backoff (:func:`_retry_locked`), so that
 "database is locked" never reaches the user while other brdfdb processes make progress.
+
+Opening never changes a file that is not a brdfdb store (:func:`brdfdb.store.schema.recognise`),
+and a read-only store never writes: it is opened ``mode=ro``, and ``immutable`` where SQLite
+cannot open a WAL file read-only (a read-only medium). Every array is checked against its
+checksum and every source file against its sha256 as it is read; :meth:`Store.verify` checks
+them all.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
+import os
 import random
+import shutil
 import sqlite3
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, TypeVar
@@ -25,8 +34,7 @@ import numpy as np
 
 from brdfdb.errors import NotFoundError, StoreError
 from brdfdb.measurement import Channels, Measurement, SourceInfo, masked_sample_counts
-from brdfdb.store import arrays
-from brdfdb.store.schema import migrate
+from brdfdb.store import arrays, schema
 
 #: How long one attempt waits for another writer inside SQLite (ms).
 BUSY_TIMEOUT_MS = 60_000
@@ -36,6 +44,14 @@ BUSY_TIMEOUT_MS = 60_000
 LOCK_WAIT_S = 600.0
 BACKOFF_FIRST_S = 0.01
 BACKOFF_MAX_S = 2.0
+
+#: A committed change must leave this much room on the disk beyond what merging the
+#: write-ahead log into the store takes, so that the next small write (``rm``) still fits.
+ROOM_MARGIN_BYTES = 256 * 1024
+
+#: The write-ahead log is cut back to this size whenever it restarts (a big ingest would
+#: otherwise keep its full size on the disk for as long as any connection is open).
+WAL_SIZE_LIMIT_BYTES = 4 * 1024 * 1024
 
 _T = TypeVar("_T")
 
@@ -52,28 +68,47 @@ class IngestOutcome:
     existing_name: str | None = None
 
 
+class DamagedStoreError(StoreError):
+    """A part of the store (``what``: a measurement's array, a fit, a source file) is damaged."""
+
+    def __init__(self, message: str, what: str, detail: str) -> None:
+        super().__init__(message)
+        self.what, self.detail = what, detail
+
+
+@dataclass
+class StoreCheck:
+    """What :meth:`Store.verify` read, and each damaged part it found (one line each)."""
+
+    measurements: int = 0
+    fits: int = 0
+    arrays: int = 0
+    sources: int = 0
+    unchecked_arrays: int = 0  # written before checksums (schema < 4): decoded, not checksummed
+    problems: list[str] = field(default_factory=list)
+
+
 class Store:
     """A brdfdb store in one SQLite file (created on first use)."""
 
     def __init__(self, path: str | Path, *, read_only: bool = False) -> None:
         self.path = Path(path)
-        self._conn = _connect(self.path, read_only)
+        self.read_only = read_only
         try:
-            self._conn.execute("PRAGMA foreign_keys = ON")
-            if not read_only:
-                _retry_locked(lambda: self._conn.execute("PRAGMA journal_mode = WAL"))
-                _retry_locked(lambda: migrate(self._conn))
+            self._conn, self.version = (_open_read_only if read_only else _open_read_write)(self.path)
+        except schema.NotAStoreError as exc:
+            raise StoreError(f"{self.path}: not a brdfdb store ({exc}); nothing was changed") from None
+        except schema.NewerStoreError as exc:
+            raise StoreError(f"{self.path}: {exc}") from None
         except sqlite3.OperationalError as exc:
-            self._conn.close()
             if _is_locked(exc) or "readonly" in str(exc) or "full" in str(exc):
                 raise _store_error(self.path, exc) from None
+            if "unable to open" in str(exc) and not _writable(self.path):
+                raise StoreError(f"{self.path}: the store is read-only (its file or folder cannot be "
+                                 "written); nothing was changed") from None
             raise StoreError(f"{self.path}: not a usable brdfdb store ({exc})") from None
         except sqlite3.DatabaseError as exc:
-            self._conn.close()
             raise StoreError(f"{self.path}: not a usable brdfdb store ({exc})") from None
-        except RuntimeError as exc:
-            self._conn.close()
-            raise StoreError(f"{self.path}: {exc}") from None
         self._conn.store_path = self.path  # from now on a damaged file is reported as such
 
     # -- lifetime -----------------------------------------------------------------------------
@@ -95,12 +130,34 @@ class Store:
             raise _store_error(self.path, exc) from None
         try:
             yield self._conn
+            self._check_room()
             _retry_locked(lambda: self._conn.execute("COMMIT"))
         except BaseException as exc:
             _rollback(self._conn)
+            if isinstance(exc, sqlite3.Error) or (isinstance(exc, StoreError) and "disk" in str(exc)):
+                _release_wal(self._conn)
             if isinstance(exc, sqlite3.Error):
                 raise _store_error(self.path, exc) from None
             raise
+
+    def _check_room(self) -> None:
+        """Refuse a change the disk could take into the log but not into the store file.
+
+        A committed transaction waits in the write-ahead log until a checkpoint copies it into
+        the store file; on a nearly full disk that copy fails, the log stays, and from then on
+        no write fits (not even ``rm``). So the store must be able to grow to its new size.
+        """
+        page_size = self._conn.execute("PRAGMA page_size").fetchone()[0]
+        pages = self._conn.execute("PRAGMA page_count").fetchone()[0]
+        growth = pages * page_size - self.path.stat().st_size
+        if growth <= 0:
+            return
+        free = shutil.disk_usage(self.path.parent).free
+        if free < growth + ROOM_MARGIN_BYTES:
+            need = _mb(growth + ROOM_MARGIN_BYTES)
+            raise StoreError(f"{self.path}: the disk is nearly full: {_mb(free)} free, and the store must "
+                             f"grow by {need} to take this change; nothing was changed "
+                             "(free space on that disk, or move the store to a larger one)")
 
     # -- measurements ---------------------------------------------------------------------------
     def ingest(self, m: Measurement, *, replace: bool = False) -> IngestOutcome:
@@ -130,7 +187,7 @@ class Store:
             " theta_o_min_deg, theta_o_max_deg, n_masked_samples, n_partly_masked)"
             " VALUES (?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?,?)",
             (m.name, m.description, m.source.file_name, m.source.format, m.source.sha256, m.grid,
-             _now(), m.n_samples, len(ch), m.n_masked, ch.kind, ",".join(ch.names), ch.rgb_space,
+             _now(), m.n_samples, len(ch), m.n_masked, ch.kind, json.dumps(list(ch.names)), ch.rgb_space,
              None if ch.wavelengths_nm is None else json.dumps(list(ch.wavelengths_nm)),
              m.source.value_semantics, m.source.angle_unit, int(m.source.angle_unit_stated),
              ti0, ti1, to0, to1, *masked_sample_counts(m.valid)),
@@ -157,15 +214,53 @@ class Store:
         return NotFoundError(f"{self.path}: no measurement named {name!r}{_suggest(name, self.names())}")
 
     def load(self, name: str) -> Measurement:
-        """The stored measurement, arrays decoded."""
+        """The stored measurement, arrays decoded and checked against their checksums."""
         row = self._measurement_row(name)
-        blobs = {r["name"]: arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"]) for r in
+        what = f"measurement {name!r}"
+        blobs = {r["name"]: self._decode(r, f"{what}: array {r['name']!r}") for r in
                  self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ?", (row["id"],))}
+        _check_shapes(blobs, row["n_samples"], row["n_channels"], lambda detail: self._damaged(what, detail))
         return Measurement(
             name=row["name"], angles=blobs["angles"], values=blobs["values"], valid=blobs["valid"],
-            channels=_channels(row), source=_source(row), metadata=self.metadata(name),
+            channels=self._channels(row), source=_source(row), metadata=self.metadata(name),
             description=row["description"], grid=row["grid"], weights=blobs.get("weights"),
         )
+
+    def _decode(self, r: sqlite3.Row, what: str) -> np.ndarray:
+        """One array row decoded; damage is a StoreError naming ``what``."""
+        sha = r["sha256"] if self.version >= schema.CHECKSUM_VERSION else None
+        try:
+            if sha is None and self.version >= schema.CHECKSUM_VERSION:
+                raise arrays.DamagedArrayError("its checksum is missing")
+            return arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"], sha)
+        except arrays.DamagedArrayError as exc:
+            raise self._damaged(what, exc) from None
+
+    def _damaged(self, what: str, detail: object) -> StoreError:
+        """``what`` is damaged, and what to do about it."""
+        todo = ("fit the measurement again with --refit" if what.startswith("fit") else
+                "ingest its file again with --replace, or restore the store from a backup")
+        return DamagedStoreError(f"{self.path}: {what} is damaged: {detail}; {todo} "
+                                 "(brdfdb check-store lists all damage)", what, str(detail))
+
+    def _channels(self, row: sqlite3.Row) -> Channels:
+        wl = row["wavelengths_nm"]
+        return Channels(names=tuple(self._channel_names(row)), rgb_space=row["rgb_space"],
+                        wavelengths_nm=None if wl is None else tuple(json.loads(wl)))
+
+    def _channel_names(self, row: sqlite3.Row | dict[str, Any]) -> list[str]:
+        text = row["channel_names"]
+        if self.version < schema.CHECKSUM_VERSION:  # comma-joined before v4
+            wl = row["wavelengths_nm"]
+            return schema.old_channel_names(row["channel_kind"], text, row["n_channels"],
+                                            None if wl is None else json.loads(wl))
+        try:
+            names = json.loads(text)
+        except (TypeError, ValueError):
+            names = None
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise self._damaged(f"measurement {row['name']!r}", "its channel names are not a JSON list")
+        return names
 
     def metadata(self, name: str) -> dict[str, str]:
         row = self._measurement_row(name)
@@ -173,28 +268,44 @@ class Store:
             "SELECT key, value FROM metadata WHERE measurement_id = ? ORDER BY ord", (row["id"],))}
 
     def source_bytes(self, name: str) -> bytes | None:
-        """The bytes of the file a measurement was read from (None if it came from no file)."""
+        """The bytes of the file a measurement was read from (None if it came from no file),
+        checked against the sha256 they are stored under."""
         sha = self._measurement_row(name)["sha256"]
-        row = self._conn.execute("SELECT codec, data FROM sources WHERE sha256 = ?", (sha,)).fetchone()
-        return None if row is None else arrays.unpack(row["codec"], row["data"])
+        if self.version < 2:  # sources came with v2
+            return None
+        row = self._conn.execute("SELECT size, codec, data FROM sources WHERE sha256 = ?", (sha,)).fetchone()
+        if row is None:
+            return None
+        what = f"measurement {name!r}: its stored source file"
+        try:
+            data = arrays.unpack(row["codec"], row["data"], row["size"])
+            if hashlib.sha256(data).hexdigest() != sha:
+                raise arrays.DamagedArrayError("its bytes do not match their sha256")
+        except arrays.DamagedArrayError as exc:
+            raise self._damaged(what, exc) from None
+        return data
 
     def names(self) -> list[str]:
         return [r[0] for r in self._conn.execute("SELECT name FROM measurements ORDER BY name")]
 
     def summaries(self) -> list[dict[str, Any]]:
-        """One catalogue row per measurement, with its fit count, for listings."""
+        """One catalogue row per measurement, with its fit count, for listings; channel names
+        as a list."""
         rows = self._conn.execute(
             "SELECT m.*, (SELECT COUNT(*) FROM fits f WHERE f.measurement_id = m.id) AS n_fits"
             " FROM measurements m ORDER BY m.name")
-        return [self._with_sample_counts(dict(r)) for r in rows]
+        return [self._catalogue_row(dict(r)) for r in rows]
 
-    def _with_sample_counts(self, row: dict[str, Any]) -> dict[str, Any]:
+    def _catalogue_row(self, row: dict[str, Any]) -> dict[str, Any]:
         """A row written before schema v3 (or opened read-only before migrating) gets its masked
         sample counts from the stored validity mask."""
+        row["channel_names"] = self._channel_names(row)
         if row.get("n_masked_samples") is None or row.get("n_partly_masked") is None:
             r = self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ? AND name = 'valid'",
                                    (row["id"],)).fetchone()
-            valid = arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"])
+            if r is None:
+                raise self._damaged(f"measurement {row['name']!r}", "its array 'valid' is missing")
+            valid = self._decode(r, f"measurement {row['name']!r}: array 'valid'")
             row["n_masked_samples"], row["n_partly_masked"] = masked_sample_counts(valid)
         return row
 
@@ -241,29 +352,166 @@ class Store:
         """The fit records of a measurement (each with its ``id``), oldest first."""
         mid = self._measurement_row(name)["id"]
         rows = self._conn.execute("SELECT id, record FROM fits WHERE measurement_id = ? ORDER BY id", (mid,))
-        return [{"id": r["id"], **json.loads(r["record"])} for r in rows]
+        return [{"id": r["id"], **self._record(r["id"], r["record"], name)} for r in rows]
+
+    def _record(self, fit_id: int, text: str, name: str) -> dict[str, Any]:
+        try:
+            record = json.loads(text)
+        except (TypeError, ValueError):
+            record = None
+        if not isinstance(record, dict):
+            raise self._damaged(f"fit {fit_id} of {name!r}", "its record is not a JSON object")
+        return record
 
     def fit_arrays(self, fit_id: int) -> dict[str, np.ndarray]:
+        """The arrays of one fit (chains, samples), checked against their checksums."""
         rows = self._conn.execute("SELECT * FROM fit_arrays WHERE fit_id = ?", (fit_id,))
-        return {r["name"]: arrays.decode(r["dtype"], r["shape"], r["codec"], r["data"]) for r in rows}
+        return {r["name"]: self._decode(r, f"fit {fit_id}: array {r['name']!r}") for r in rows}
 
     def integrity_check(self) -> str:
         return str(self._conn.execute("PRAGMA integrity_check").fetchone()[0])
 
+    # -- checking -----------------------------------------------------------------------------
+    def verify(self) -> StoreCheck:
+        """Read the whole store: SQLite's own checks, then every measurement, array, source file
+        and fit record as the commands read them; each damaged part is one problem line."""
+        check = StoreCheck()
+        self._check_sqlite(check)
+        check.arrays = self._conn.execute("SELECT (SELECT COUNT(*) FROM sample_arrays) + "
+                                          "(SELECT COUNT(*) FROM fit_arrays)").fetchone()[0]
+        if self.version < schema.CHECKSUM_VERSION:
+            check.unchecked_arrays = check.arrays
+        for name in self.names():
+            check.measurements += 1
+            self._check_part(check, lambda n=name: self.load(n))
+            if self._check_part(check, lambda n=name: self.source_bytes(n)) is not None:
+                check.sources += 1
+            for fit_id in [r[0] for r in self._conn.execute(
+                    "SELECT f.id FROM fits f JOIN measurements m ON m.id = f.measurement_id WHERE m.name = ?",
+                    (name,))]:
+                check.fits += 1
+                self._check_part(check, lambda i=fit_id, n=name: self._fit_record(i, n))
+                self._check_part(check, lambda i=fit_id: self.fit_arrays(i))
+        return check
 
-def _connect(path: Path, read_only: bool) -> sqlite3.Connection:
+    def _check_sqlite(self, check: StoreCheck) -> None:
+        try:
+            lines = [r[0] for r in self._conn.execute("PRAGMA integrity_check(20)").fetchall()]
+            check.problems += [f"SQLite: {line}" for line in lines if line != "ok"]
+            for table, rowid, parent, _ in self._conn.execute("PRAGMA foreign_key_check").fetchall():
+                check.problems.append(f"SQLite: row {rowid} of {table} refers to a missing row of {parent}")
+        except StoreError as exc:
+            check.problems.append(f"SQLite: {str(exc).removeprefix(f'{self.path}: ')}")
+
+    def _check_part(self, check: StoreCheck, read: Callable[[], _T]) -> _T | None:
+        try:
+            return read()
+        except DamagedStoreError as exc:
+            check.problems.append(f"{exc.what}: {exc.detail}")
+        except StoreError as exc:  # SQLite found the damage (a malformed page)
+            check.problems.append(str(exc).removeprefix(f"{self.path}: ").split("; ")[0])
+        return None
+
+    def _fit_record(self, fit_id: int, name: str) -> dict[str, Any]:
+        row = self._conn.execute("SELECT record FROM fits WHERE id = ?", (fit_id,)).fetchone()
+        return self._record(fit_id, row["record"], name)
+
+
+def _open_read_only(path: Path) -> tuple[sqlite3.Connection, int]:
+    """A read-only connection to a store (never a write, not even a migration) and its version."""
+    _check_path(path, read_only=True)
+    conn = _connect(path, True)
+    try:
+        ident = _retry_locked(lambda: schema.recognise(conn))
+        if ident.kind == "empty":
+            raise StoreError(f"{path}: an empty file, not a brdfdb store (brdfdb ingest FILES --store {path} "
+                             "makes one)")
+        _require_parts(conn, path, ident.version)
+        conn.execute("PRAGMA foreign_keys = ON")
+        return conn, ident.version
+    except BaseException:
+        conn.close()
+        raise
+
+
+def _open_read_write(path: Path) -> tuple[sqlite3.Connection, int]:
+    """A connection to a store, created if need be, recognised before anything is written, migrated."""
+    _check_path(path, read_only=False)
+    if path.exists() and path.stat().st_size > 0:
+        probe = _connect(path, True)  # an existing file is read first: another program's is left as it is
+        try:
+            _retry_locked(lambda: schema.recognise(probe))
+        finally:
+            probe.close()
+    conn = _connect(path, False)
+    try:
+        conn.execute("PRAGMA foreign_keys = ON")
+        if _retry_locked(lambda: conn.execute("PRAGMA journal_mode").fetchone()[0]).lower() != "wal":
+            _retry_locked(lambda: conn.execute("PRAGMA journal_mode = WAL"))
+        if conn.execute("PRAGMA application_id").fetchone()[0] == 0 and schema.table_columns(conn):
+            _retry_locked(lambda: schema.stamp(conn))
+        version = _retry_locked(lambda: schema.migrate(conn))
+        _require_parts(conn, path, version)
+        conn.execute(f"PRAGMA journal_size_limit = {WAL_SIZE_LIMIT_BYTES}")
+        return conn, version
+    except BaseException:
+        conn.close()
+        raise
+
+
+def _check_path(path: Path, read_only: bool) -> None:
     if path.is_dir():
-        raise StoreError(f"{path}: is a directory, expected a store file")
+        raise StoreError(f"{path}: is a directory, expected a store file "
+                         f"(for example {path / 'brdfdb.sqlite'})")
     if read_only and not path.exists():
         raise StoreError(f"{path}: no such store")
     if not read_only and not path.parent.exists():
         raise StoreError(f"{path}: folder {path.parent} does not exist")
-    uri = f"{path.resolve().as_uri()}?mode={'ro' if read_only else 'rwc'}"
+
+
+def _require_parts(conn: sqlite3.Connection, path: Path, version: int) -> None:
+    missing = schema.missing_parts(conn, version)
+    if missing:
+        raise StoreError(f"{path}: the store is damaged: {', '.join(missing[:4])} missing; restore it from "
+                         "a backup (sqlite3's .recover may save part of it)")
+
+
+def _writable(path: Path) -> bool:
+    return os.access(path.parent, os.W_OK) and (not path.exists() or os.access(path, os.W_OK))
+
+
+def _connect(path: Path, read_only: bool) -> sqlite3.Connection:
+    """A connection: ``mode=ro`` when ``read_only`` (``immutable`` where that cannot open a WAL
+    store: a read-only medium), else ``mode=rwc``."""
     try:
-        conn = sqlite3.connect(uri, uri=True, isolation_level=None, timeout=BUSY_TIMEOUT_MS / 1000,
-                               factory=_Connection)
+        if not read_only:
+            return _sqlite_connect(path, "rwc")
+        try:
+            conn = _sqlite_connect(path, "ro")
+            _retry_locked(lambda: conn.execute("PRAGMA schema_version").fetchone())  # opens the WAL index
+            return conn
+        except sqlite3.OperationalError as exc:
+            conn.close()
+            if "unable to open" not in str(exc) or not path.exists():
+                raise
+        # SQLite needs to create the -shm (and -wal) files to read a WAL store; in a folder it
+        # may not write, only an immutable open reads it. That is exact only with no log left.
+        wal = path.with_name(path.name + "-wal")
+        if wal.exists() and wal.stat().st_size > 0:
+            raise StoreError(f"{path}: cannot be read here: its write-ahead log {wal.name} holds changes not "
+                             "yet merged into it, and its folder cannot be written; copy the store together "
+                             f"with {wal.name} to a writable folder and read it there")
+        conn = _sqlite_connect(path, "ro&immutable=1")
+        conn.execute("PRAGMA schema_version").fetchone()
+        return conn
     except sqlite3.OperationalError as exc:
         raise StoreError(f"{path}: cannot open store: {exc}") from None
+
+
+def _sqlite_connect(path: Path, mode: str) -> sqlite3.Connection:
+    uri = f"{path.resolve().as_uri()}?mode={mode}"
+    conn = sqlite3.connect(uri, uri=True, isolation_level=None, timeout=BUSY_TIMEOUT_MS / 1000,
+                           factory=_Connection)
     conn.row_factory = sqlite3.Row
     conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
     return conn
@@ -307,7 +555,10 @@ def _guard(cur: sqlite3.Cursor, op: Callable[..., _T], *args: Any) -> _T:
         # Exactly DatabaseError: SQLITE_CORRUPT / SQLITE_NOTADB. Its subclasses (locks, a full
         # disk, constraints) are handled where they can happen.
         path = getattr(cur.connection, "store_path", None)
-        if type(exc) is sqlite3.DatabaseError and path is not None:
+        text = str(exc)
+        missing = isinstance(exc, sqlite3.OperationalError) and ("no such table" in text
+                                                                 or "no such column" in text)
+        if (type(exc) is sqlite3.DatabaseError or missing) and path is not None:
             raise StoreError(f"{path}: the store file is damaged ({exc}); restore it from a backup "
                              "(sqlite3's .recover may save part of it)") from None
         raise
@@ -343,13 +594,54 @@ def _rollback(conn: sqlite3.Connection) -> None:
             conn.execute("ROLLBACK")
 
 
+def _release_wal(conn: sqlite3.Connection) -> None:
+    """After a failed write: give back the disk space the write-ahead log took for it.
+
+    The log keeps its size after a rollback; on a full disk that space is what the next
+    command needs. A TRUNCATE checkpoint empties it when no reader holds it (readers are not
+    waited for: the busy timeout is lifted for this one call).
+    """
+    with contextlib.suppress(sqlite3.Error):
+        conn.execute("PRAGMA busy_timeout = 0")
+        conn.execute("PRAGMA wal_checkpoint(TRUNCATE)").fetchall()
+    with contextlib.suppress(sqlite3.Error):
+        conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
+
+
+def _check_shapes(blobs: dict[str, np.ndarray], n: int, c: int, damaged: Callable[[str], StoreError]) -> None:
+    """A measurement's arrays agree with its catalogue row (damage otherwise)."""
+    want = {"angles": ((n, 4), "f"), "values": ((n, c), "f"), "valid": ((n, c), "b"), "weights": ((n,), "f")}
+    for name in ("angles", "values", "valid"):
+        if name not in blobs:
+            raise damaged(f"its array {name!r} is missing")
+    for name, (shape, kind) in want.items():
+        if name in blobs and (blobs[name].shape != shape or blobs[name].dtype.kind != kind):
+            raise damaged(f"its array {name!r} is {blobs[name].dtype} {blobs[name].shape}, expected {shape}")
+
+
+def _mb(n: int) -> str:
+    return f"{n / 1e6:.1f} MB"
+
+
+def _wal_advice(path: Path) -> str:
+    """What to do about a write-ahead log left on a full disk."""
+    wal = path.with_name(path.name + "-wal")
+    size = wal.stat().st_size if wal.exists() else 0
+    if size < ROOM_MARGIN_BYTES:
+        return ""
+    return (f"; its write-ahead log {wal.name} ({_mb(size)}) still waits to be merged into the store: "
+            f"free about {_mb(size)} on that disk (or move the store with its -wal file), then run the "
+            "command again")
+
+
 def _drop_orphan_sources(conn: sqlite3.Connection) -> None:
     conn.execute("DELETE FROM sources WHERE sha256 NOT IN (SELECT sha256 FROM measurements)")
 
 
 def _insert_array(conn: sqlite3.Connection, table: str, owner_id: int, name: str, value: np.ndarray) -> None:
     """One compressed array row; ``table`` is one of our two array tables, never user input."""
-    conn.execute(f"INSERT INTO {table} VALUES (?,?,?,?,?,?)", (owner_id, name, *arrays.encode(value)))
+    # columns: owner, name, dtype, shape, codec, data, sha256 (v4 added the last)
+    conn.execute(f"INSERT INTO {table} VALUES (?,?,?,?,?,?,?)", (owner_id, name, *arrays.encode(value)))
 
 
 def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
@@ -357,19 +649,13 @@ def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
     if "readonly" in text or "read-only" in text:
         return StoreError(f"{path}: the store is read-only; nothing was changed")
     if "full" in text:
-        return StoreError(f"{path}: the disk or the store is full; nothing was changed")
+        return StoreError(f"{path}: the disk or the store is full; nothing was changed{_wal_advice(path)}")
     if "locked" in text or "busy" in text:
         return StoreError(f"{path}: the store stayed locked by another brdfdb process; nothing was changed")
     if "disk I/O error" in text:  # e.g. a file-size limit or quota: SQLite only sees a failed write
         return StoreError(f"{path}: cannot write the store (disk I/O error: disk full, over quota or "
                           "failing); nothing was changed")
     return StoreError(f"{path}: store error: {text}; nothing was changed")
-
-
-def _channels(row: sqlite3.Row) -> Channels:
-    wl = row["wavelengths_nm"]
-    return Channels(names=tuple(row["channel_names"].split(",")),
-                    wavelengths_nm=None if wl is None else tuple(json.loads(wl)), rgb_space=row["rgb_space"])
 
 
 def _source(row: sqlite3.Row) -> SourceInfo:

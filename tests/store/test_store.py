@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import sqlite3
 
 import numpy as np
@@ -142,17 +143,18 @@ def test_array_codec_compresses_only_where_it_pays(rng):
     mask = np.ones((10_000, 3), bool)
     noisy = rng.random((10_000, 3))
     for array, expect in ((mask, arrays.ZLIB), (noisy, arrays.RAW)):
-        dtype, shape, codec, blob = arrays.encode(array)
+        dtype, shape, codec, blob, sha = arrays.encode(array)
         assert codec == expect
-        np.testing.assert_array_equal(arrays.decode(dtype, shape, codec, blob), array)
+        np.testing.assert_array_equal(arrays.decode(dtype, shape, codec, blob, sha), array)
 
 
 def test_source_bytes_kept_once_and_dropped_with_last_user(store):
-    m = make_measurement(name="a", sha="cd" * 32)
-    m.source.data = b"the file as it was read"
+    data = b"the file as it was read"
+    m = make_measurement(name="a", sha=hashlib.sha256(data).hexdigest())
+    m.source.data = data
     store.ingest(m)
     assert store.source_bytes("a") == m.source.data
-    twin = make_measurement(name="b", sha="cd" * 32)
+    twin = make_measurement(name="b", sha=m.source.sha256)
     twin.grid, twin.source.data = "merl", m.source.data  # same file, other grid: one copy
     store.ingest(twin)
     conn = sqlite3.connect(store.path)
@@ -178,4 +180,4 @@ def test_version_1_store_is_migrated(tmp_path):
         s.ingest(make_measurement(name="after"))
         assert s.names() == ["after"]
     conn = sqlite3.connect(path)
-    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 3
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 4
