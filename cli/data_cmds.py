@@ -223,7 +223,8 @@ def check_store(store_path: str | None) -> None:
     read = (f"{check.measurements:,} measurements, {check.fits:,} fits, {check.arrays:,} arrays, "
             f"{check.sources:,} source files")
     if check.problems:
-        raise BrdfdbError(f"{path}: {len(check.problems):,} damaged parts (listed above) among {read}; "
+        n = len(check.problems)
+        raise BrdfdbError(f"{path}: {n:,} damaged part{'s' * (n != 1)} (listed above) among {read}; "
                           "ingest damaged measurements again with --replace, refit damaged fits with "
                           "--refit, or restore the store from a backup")
     unchecked = (f"; {check.unchecked_arrays:,} arrays were stored before checksums (the next command "

@@ -53,6 +53,9 @@ ROOM_MARGIN_BYTES = 256 * 1024
 #: otherwise keep its full size on the disk for as long as any connection is open).
 WAL_SIZE_LIMIT_BYTES = 4 * 1024 * 1024
 
+#: Lines of SQLite's own integrity check that check-store shows (the first say where).
+SQLITE_PROBLEMS_SHOWN = 10
+
 _T = TypeVar("_T")
 
 #: Arrays of a measurement kept as BLOBs; weights are optional.
@@ -97,7 +100,7 @@ class Store:
         try:
             self._conn, self.version = (_open_read_only if read_only else _open_read_write)(self.path)
         except schema.NotAStoreError as exc:
-            raise StoreError(f"{self.path}: not a brdfdb store ({exc}); nothing was changed") from None
+            raise StoreError(f"{self.path}: not a brdfdb store: {exc}; nothing was changed") from None
         except schema.NewerStoreError as exc:
             raise StoreError(f"{self.path}: {exc}") from None
         except sqlite3.OperationalError as exc:
@@ -152,12 +155,16 @@ class Store:
         growth = pages * page_size - self.path.stat().st_size
         if growth <= 0:
             return
+        # Pages still in SQLite's cache reach the log only at COMMIT; every new page passes
+        # through the log, so the log must reach at least ``growth`` bytes.
+        wal = self.path.with_name(self.path.name + "-wal")
+        log_to_come = max(0, growth - (wal.stat().st_size if wal.exists() else 0))
+        need = growth + log_to_come + ROOM_MARGIN_BYTES
         free = shutil.disk_usage(self.path.parent).free
-        if free < growth + ROOM_MARGIN_BYTES:
-            need = _mb(growth + ROOM_MARGIN_BYTES)
-            raise StoreError(f"{self.path}: the disk is nearly full: {_mb(free)} free, and the store must "
-                             f"grow by {need} to take this change; nothing was changed "
-                             "(free space on that disk, or move the store to a larger one)")
+        if free < need:
+            raise StoreError(f"{self.path}: the disk is nearly full: {_mb(free)} free, and the store needs "
+                             f"{_mb(need)} to take this change; nothing was changed (free space on that "
+                             "disk, or move the store to a larger one)")
 
     # -- measurements ---------------------------------------------------------------------------
     def ingest(self, m: Measurement, *, replace: bool = False) -> IngestOutcome:
@@ -276,7 +283,7 @@ class Store:
         row = self._conn.execute("SELECT size, codec, data FROM sources WHERE sha256 = ?", (sha,)).fetchone()
         if row is None:
             return None
-        what = f"measurement {name!r}: its stored source file"
+        what = f"the stored source file of measurement {name!r}"
         try:
             data = arrays.unpack(row["codec"], row["data"], row["size"])
             if hashlib.sha256(data).hexdigest() != sha:
@@ -396,8 +403,9 @@ class Store:
 
     def _check_sqlite(self, check: StoreCheck) -> None:
         try:
-            lines = [r[0] for r in self._conn.execute("PRAGMA integrity_check(20)").fetchall()]
-            check.problems += [f"SQLite: {line}" for line in lines if line != "ok"]
+            rows = self._conn.execute(f"PRAGMA integrity_check({SQLITE_PROBLEMS_SHOWN})").fetchall()
+            lines = [line for r in rows for line in str(r[0]).splitlines() if line != "ok"]
+            check.problems += [f"SQLite: {line}" for line in lines[:SQLITE_PROBLEMS_SHOWN]]
             for table, rowid, parent, _ in self._conn.execute("PRAGMA foreign_key_check").fetchall():
                 check.problems.append(f"SQLite: row {rowid} of {table} refers to a missing row of {parent}")
         except StoreError as exc:
