@@ -5,7 +5,10 @@ Each failing command prints one clear line and exits 1; the store is exactly as 
 
 from __future__ import annotations
 
+import os
 import resource
+import shlex
+import shutil
 import signal
 import sqlite3
 import subprocess
@@ -16,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from brdfdb.cli.main import main
 from brdfdb.errors import StoreError
 from brdfdb.store import Store
 from tests.conftest import make_measurement
@@ -162,3 +166,183 @@ def test_a_failed_commit_is_rolled_back_and_reported(store_path, monkeypatch):
         s._conn = real
         assert s.names() == ["kept"]
     assert procs.state(store_path) == before
+
+
+# --- another program's database, a newer store, a dropped table, a folder ---------------------
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
+
+
+def _cli(capsys, args: list[str]) -> subprocess.CompletedProcess:
+    """One CLI run in this process (the same entry point as the ``brdfdb`` script)."""
+    code = main(args)
+    out = capsys.readouterr()
+    return subprocess.CompletedProcess(args, code, out.out, out.err)
+
+
+@pytest.mark.parametrize("kind", ["tables", "app-id", "user-version"])
+def test_another_programs_database_is_refused_untouched(tmp_path, shared_data, capsys, kind):
+    """Refused by every command, and the file (journal mode included) left byte for byte."""
+    path = tmp_path / "other.db"
+    conn = sqlite3.connect(path)
+    conn.execute("CREATE TABLE notes (id INTEGER PRIMARY KEY, text TEXT)")
+    conn.execute("INSERT INTO notes (text) VALUES ('mine')")
+    if kind == "app-id":
+        conn.execute("PRAGMA application_id = 1234")
+    if kind == "user-version":
+        conn.execute("PRAGMA user_version = 2")
+    conn.commit()
+    conn.close()
+    before = _files(tmp_path)
+    for args in (["ls"], ["show", "notes"], ["rm", "notes"], ["check-store"],
+                 ["ingest", str(shared_data / "cornell_astm" / "cayman.astm")]):
+        _one_clean_line(_cli(capsys, [*args, "--store", str(path)]), "not a brdfdb store", "another program")
+    assert _files(tmp_path) == before
+    assert procs.query(path, "PRAGMA journal_mode") == [("delete",)]
+
+
+def test_a_store_from_a_newer_brdfdb_is_refused_by_every_command(store_path, tmp_path, capsys):
+    conn = sqlite3.connect(store_path)
+    conn.execute("PRAGMA user_version = 99")
+    conn.close()
+    before = store_path.read_bytes()
+    site = tmp_path / "site"
+    for args in (["ls"], ["show", "kept"], ["report", "--all", "-o", str(site)], ["fit", "kept"],
+                 ["export", "kept", "--to", "json", "-o", str(tmp_path / "k.json")], ["rm", "kept"]):
+        result = _cli(capsys, [*args, "--store", str(store_path)])
+        _one_clean_line(result, "newer brdfdb", "schema version 99")
+    assert not site.exists() and not (tmp_path / "k.json").exists()
+    assert store_path.read_bytes() == before
+
+
+@pytest.mark.parametrize("table", ["fits", "sample_arrays", "sources", "metadata"])
+def test_a_dropped_table_is_one_line_everywhere(store_path, tmp_path, capsys, table):
+    conn = sqlite3.connect(store_path)
+    conn.execute(f"DROP TABLE {table}")
+    conn.commit()
+    conn.close()
+    for args in (["ls"], ["show", "kept"], ["convert", "kept", "--to", "csv", "-o", str(tmp_path / "k.csv")],
+                 ["check-store"], ["rm", "kept"]):
+        result = _cli(capsys, [*args, "--store", str(store_path)])
+        _one_clean_line(result, "damaged", f"table {table} missing")
+
+
+def test_store_option_naming_a_folder_is_one_line(tmp_path, capsys):
+    for args in (["ls", "--store", str(tmp_path)], ["--store", str(tmp_path), "ls"],
+                 ["ingest", "--store", str(tmp_path), "x.astm"]):
+        _one_clean_line(_cli(capsys, args), "is a directory", "expected a store file")
+
+
+# --- real media: a read-only file system, a full disk (private mount namespaces) ----------------
+
+
+def _mounts_work() -> bool:
+    """Private mount namespaces with tmpfs (root, util-linux unshare): real media, nothing shared."""
+    if os.geteuid() != 0 or shutil.which("unshare") is None:
+        return False
+    probe = subprocess.run(["unshare", "-m", "sh", "-c", "mount -t tmpfs -o size=1m tmpfs /mnt"],
+                           capture_output=True)
+    return probe.returncode == 0
+
+
+needs_mounts = pytest.mark.skipif(not _mounts_work(), reason="needs root and unshare -m to mount tmpfs")
+
+
+def _in_mount(tmp_path: Path, size: str, setup: list[list[str]], read_only: bool, commands: list[list[str]]
+              ) -> list[subprocess.CompletedProcess]:
+    """Run brdfdb commands with a tmpfs of ``size`` at ``tmp_path/m`` (the store ``m/s.sqlite``),
+    in a private mount namespace; after ``setup`` the tmpfs is remounted read-only if asked.
+    Each command's exit status, stdout and stderr come back through files outside the mount."""
+    mnt, out = tmp_path / "m", tmp_path / "out"
+    mnt.mkdir()
+    out.mkdir()
+    cli = " ".join(shlex.quote(a) for a in procs.cli_args([]))
+    lines = ["set -u", f"mount -t tmpfs -o size={size} tmpfs {shlex.quote(str(mnt))}"]
+    lines += [f"{cli} {' '.join(shlex.quote(a) for a in c)} >/dev/null" for c in setup]
+    if read_only:
+        lines.append(f"mount -o remount,ro {shlex.quote(str(mnt))}")
+    for k, c in enumerate(commands):
+        o = shlex.quote(str(out / str(k)))
+        lines.append(f"{cli} {' '.join(shlex.quote(a) for a in c)} >{o}.out 2>{o}.err; echo $? >{o}.rc")
+    lines.append(f"ls -la {shlex.quote(str(mnt))} >{shlex.quote(str(out / 'ls'))}")
+    subprocess.run(["unshare", "-m", "sh", "-c", "\n".join(lines)], env=procs.env(), check=True,
+                   timeout=procs.RUN_TIMEOUT_S * len(commands) + 60)
+    return [subprocess.CompletedProcess(c, int((out / f"{k}.rc").read_text()), (out / f"{k}.out").read_text(),
+                                        (out / f"{k}.err").read_text()) for k, c in enumerate(commands)]
+
+
+@pytest.mark.slow
+@needs_mounts
+def test_a_wal_store_on_a_read_only_file_system_is_read(tmp_path, shared_data):
+    store = str(tmp_path / "m" / "s.sqlite")
+    cayman = str(shared_data / "cornell_astm" / "cayman.astm")
+    setup = [["ingest", "--store", store, cayman],
+             ["fit", "cayman", "--models", "lambert", "--no-uncertainty", "--store", store]]
+    reads = [["ls", "--store", store], ["show", "cayman", "--store", store],
+             ["fits", "cayman", "--store", store],
+             ["convert", "cayman", "--to", "csv", "-o", str(tmp_path / "c.csv"), "--store", store],
+             ["export", "cayman", "--to", "json", "-o", str(tmp_path / "c.json"), "--store", store],
+             ["report", "--all", "-o", str(tmp_path / "site"), "--store", store],
+             ["check-store", "--store", store]]
+    writes = [["rm", "cayman", "--store", store], ["ingest", cayman, "--name", "again", "--store", store]]
+    results = _in_mount(tmp_path, "20m", setup, True, reads + writes)
+    for r in results[: len(reads)]:
+        assert r.returncode == 0 and "Traceback" not in r.stderr, (r.args, r.stderr)
+    assert "cayman" in results[0].stdout
+    assert (tmp_path / "c.csv").exists() and (tmp_path / "c.json").exists()
+    assert (tmp_path / "site" / "index.html").exists()
+    for r in results[len(reads):]:
+        _one_clean_line(r, "read-only", "nothing was changed")
+
+
+@needs_mounts
+def test_a_log_left_on_a_read_only_file_system_is_named(tmp_path):
+    """A -wal with changes in it cannot be read without writing: say so, never read around it."""
+    store = tmp_path / "m" / "s.sqlite"
+    script = textwrap.dedent(f"""
+        import os, sqlite3
+        from brdfdb.store import Store
+        from tests.conftest import make_measurement
+        with Store({str(store)!r}) as s:
+            s.ingest(make_measurement(n=50, name="kept"))
+            s._conn.execute("PRAGMA wal_autocheckpoint = 0")
+            s.ingest(make_measurement(n=50, name="in-log", seed=2))
+            os._exit(0)  # no checkpoint at close: the log keeps 'in-log'
+    """)
+    setup_py = tmp_path / "setup.py"
+    setup_py.write_text(script)
+    mnt, out = tmp_path / "m", tmp_path / "out"
+    mnt.mkdir()
+    out.mkdir()
+    cli = " ".join(shlex.quote(a) for a in procs.cli_args(["ls", "--store", str(store)]))
+    lines = [f"mount -t tmpfs -o size=8m tmpfs {mnt}", f"{sys.executable} {setup_py}",
+             f"rm -f {store}-shm", f"mount -o remount,ro {mnt}",
+             f"{cli} >{out}/o 2>{out}/e; echo $? >{out}/rc"]
+    subprocess.run(["unshare", "-m", "sh", "-c", "\n".join(lines)], env=procs.env(), check=True, timeout=300)
+    result = subprocess.CompletedProcess([], int((out / "rc").read_text()), (out / "o").read_text(),
+                                         (out / "e").read_text())
+    _one_clean_line(result, "write-ahead log", "copy the store together with s.sqlite-wal")
+
+
+@pytest.mark.slow
+@needs_mounts
+def test_a_change_too_big_for_the_disk_is_refused_and_rm_still_works(tmp_path, shared_data):
+    """Measured here: on 5-7 MB disks the 129,600-sample RGL ingest used to commit into the log,
+    the checkpoint then failed for lack of room, and every later write (rm too) failed."""
+    store = str(tmp_path / "m" / "s.sqlite")
+    setup = [["ingest", "--store", store, str(shared_data / "cornell_astm" / "cayman.astm")]]
+    commands = [["ingest", "--store", store, str(shared_data / "rgl_epfl" / "paper_white_rgb.bsdf")],
+                ["rm", "cayman", "--store", store], ["ls", "--json", "--store", store]]
+    for size in ("5m", "7m"):
+        sub = tmp_path / size
+        sub.mkdir()
+        big, rm, ls = _in_mount(sub, size, [[a.replace(str(tmp_path), str(sub)) for a in c] for c in setup],
+                                False, [[a.replace(str(tmp_path), str(sub)) for a in c] for c in commands])
+        _one_clean_line(big, "nearly full", "nothing was changed")
+        assert rm.returncode == 0, rm.stderr
+        assert ls.returncode == 0 and ls.stdout.strip() == "[]", ls.stderr
+        rows = [line.split() for line in (sub / "out" / "ls").read_text().splitlines()[1:]]
+        listing = {row[-1]: int(row[4]) for row in rows}
+        assert listing.get("s.sqlite-wal", 0) == 0  # the log gave its room back (ls leaves it empty)
