@@ -494,11 +494,11 @@ def _connect(path: Path, read_only: bool) -> sqlite3.Connection:
     try:
         if not read_only:
             return _sqlite_connect(path, "rwc")
+        conn = _sqlite_connect(path, "ro")
         try:
-            conn = _sqlite_connect(path, "ro")
             _retry_locked(lambda: conn.execute("PRAGMA schema_version").fetchone())  # opens the WAL index
             return conn
-        except sqlite3.OperationalError as exc:
+        except sqlite3.Error as exc:
             conn.close()
             if "unable to open" not in str(exc) or not path.exists():
                 raise
