@@ -217,11 +217,8 @@ def missing_parts(conn: sqlite3.Connection, version: int) -> list[str]:
 def table_columns(conn: sqlite3.Connection) -> dict[str, set[str]]:
     names = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'"
                                         " AND name NOT LIKE 'sqlite_%'").fetchall()]
-    return {n: {r[1] for r in conn.execute(f"PRAGMA table_info({_quoted(n)})").fetchall()} for n in names}
-
-
-def _quoted(name: str) -> str:
-    return '"' + name.replace('"', '""') + '"'
+    return {n: {r[0] for r in conn.execute("SELECT name FROM pragma_table_info(?)", (n,)).fetchall()}
+            for n in names}
 
 
 @functools.cache

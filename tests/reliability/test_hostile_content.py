@@ -207,6 +207,11 @@ FORMATTED_SQL_ALLOWED = {
     ("brdfdb/store/schema.py", "PRAGMA user_version"),  # an int
     ("brdfdb/store/schema.py", "statement"),  # statements of the constant migration scripts
     ("brdfdb/store/store.py", "sql"),  # the connection wrapper passing its caller's SQL through
+    ("brdfdb/store/schema.py", "PRAGMA application_id"),  # an int constant
+    ("brdfdb/store/schema.py", "FROM {table}"),  # v4 migration: one of two constant table names
+    ("brdfdb/store/schema.py", "UPDATE {table} SET"),  # the same
+    ("brdfdb/store/store.py", "PRAGMA journal_size_limit"),  # an int constant
+    ("brdfdb/store/store.py", "PRAGMA integrity_check("),  # an int constant
 }
 
 
