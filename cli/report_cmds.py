@@ -57,6 +57,10 @@ def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, e
             store.summary(name)  # an unknown name fails before any file is written
         result = _build_with_progress(store, chosen, output, jobs, exports)
     console.print(f"wrote {len(result.pages)} material pages; open {safe_text(result.index.resolve())}")
+    if len(result.failed) == 1:  # the reason itself is the error line
+        name, reason = result.failed[0]
+        others = "; the index and the other pages are written" if len(chosen) > 1 else ""
+        raise BrdfdbError(f"{name}: no page: {reason}{others}")
     for name, reason in result.failed:
         console.print(f"[red]{safe_text(name)}: no page: {safe_text(reason)}[/red]")
     if result.failed:

@@ -232,8 +232,9 @@ def test_report_all_writes_the_index_and_names_the_bad_material(tmp_path, capsys
     captured = capsys.readouterr()
     assert code == 1
     assert (out / "index.html").is_file() and "good" in (out / "index.html").read_text(encoding="utf-8")
-    assert "old: no page: wavelength 0 nm is outside" in " ".join(captured.out.split())
-    assert captured.err.startswith("brdfdb: 1 material(s) have no page") and captured.err.count("\n") == 1
+    # one failed page: its reason is the one error line, which says the rest was written
+    assert captured.err.startswith("brdfdb: old: no page: wavelength 0 nm is outside")
+    assert "the index and the other pages are written" in captured.err and captured.err.count("\n") == 1
     assert "Traceback" not in captured.out + captured.err
 
 
