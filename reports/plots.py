@@ -307,9 +307,13 @@ def convergence_figure(fits: list[FitView]) -> Figure:
         ax.step(t, tr[:, 2], where="post", color=colour(k), lw=1.5, label=f.short,
                 marker="o" if len(tr) < 3 else None, ms=4)
         metrics.add(f.record.get("metric", "?"))
+    ax.set_xlabel("elapsed wall time (s)")
+    if not metrics:  # no fit recorded a trace: say so rather than draw empty log axes
+        ax.text(0.5, 0.5, "no convergence trace recorded", ha="center", va="center", transform=ax.transAxes)
+        fig.tight_layout()
+        return fig
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("elapsed wall time (s)")
     ax.set_ylabel(f"best error so far ({', '.join(sorted(metrics)) or 'fit metric'})")
     ax.grid(True, which="both", alpha=0.3)
     _log_ticks(ax)

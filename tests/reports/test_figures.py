@@ -158,3 +158,18 @@ def test_polar_cut_shows_a_needle_lobe_at_its_peak() -> None:
         ax = fig._brdfdb_polar["axes"][row, 0]
         line = next(ln for ln in ax.get_lines() if ln.get_label() == fit.short)
         assert np.isclose(np.max(line.get_ydata()), 0.1 / np.pi + 50.0, rtol=1e-3), ti
+
+
+def test_convergence_without_any_trace_says_so() -> None:
+    """No fit recorded a trace: the figure says so in words, not with empty log axes (which also
+    made matplotlib warn "Data has no positive values" on the user's terminal)."""
+    import warnings
+
+    from brdfdb.reports.plots import convergence_figure
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fig = convergence_figure([])
+    texts = [t.get_text() for t in fig.axes[0].texts]
+    assert texts == ["no convergence trace recorded"]
+    assert fig.axes[0].get_yscale() == "linear"
