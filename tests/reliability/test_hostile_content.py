@@ -212,6 +212,8 @@ FORMATTED_SQL_ALLOWED = {
     ("brdfdb/store/schema.py", "UPDATE {table} SET"),  # the same
     ("brdfdb/store/store.py", "PRAGMA journal_size_limit"),  # an int constant
     ("brdfdb/store/store.py", "PRAGMA integrity_check("),  # an int constant
+    # the measurement row: column names are the constant keys of store._catalogue, values bound
+    ("brdfdb/store/store.py", "INSERT INTO measurements ({"),
 }
 
 
