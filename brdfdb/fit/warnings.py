@@ -120,8 +120,9 @@ KINDS: dict[str, WarningKind] = {k.code: k for k in (
        "Read the best-fit values only; the posterior of {labels} is degenerate (often a parameter "
        "against a bound or with no effect; see the other warnings)."),
     _K("negative-values",
-       "{n_negative} of {n_valid} valid data values ({share:.1%}) are negative (out-of-gamut colour "
-       "from a spectral-to-RGB conversion, or noise around 0). {use}",
+       "Negative values are not light: they come from a colour outside the RGB working space "
+       "(a saturated spectrum converted to RGB gives a negative channel) or from noise around 0. "
+       "{use}",
        "{advice}"),
     _K("mcmc-time-limit",
        "The uncertainty sampler stopped at its {max_time_s:g} s time limit after {steps} steps: the "

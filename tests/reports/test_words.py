@@ -67,3 +67,19 @@ def test_flagged_parameter_is_never_called_resolved() -> None:
     assert param_rows(rec, log_params={"n"})[0].note.startswith("not determined")
     rec["warnings"] = [fw.lobe_narrow("n", 50.0, 1.0, 5.0, 2, 1000).to_dict()]
     assert param_rows(rec, log_params={"n"})[0].note.startswith("degenerate")
+
+
+def test_a_parameter_on_its_bound_is_read_as_a_limit() -> None:
+    """kd[R] = 0 on its lower bound: the posterior is cut by the bound, so a narrow interval next
+    to 0 is a limit ("at most"), not a resolved measurement (blue_plastic's fits showed it so)."""
+    from brdfdb.fit import warnings as fw
+
+    e = _estimate(name="kd", label="kd[R]", lower=0.0, upper=1.0, value=0.0,
+                  percentiles={"2.5": 3e-7, "16": 2e-6, "50": 7e-6, "84": 2e-5, "97.5": 4e-5})
+    record = {"estimates": [e, _estimate(label="kd[G]", name="kd", lower=0.0, upper=1.0, value=0.14,
+                                         percentiles={"2.5": 0.139, "16": 0.14, "50": 0.14, "84": 0.141,
+                                                      "97.5": 0.142})],
+              "warnings": [fw.at_bound("kd[R]", "lower", 0.0).to_dict()]}
+    rows = param_rows(record, log_params=set())
+    assert rows[0].note == "at its lower bound: read as a limit, not a measurement"
+    assert rows[1].note == "resolved"
