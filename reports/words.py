@@ -100,6 +100,9 @@ def _flagged(label: str, warnings: list[FitWarning]) -> str:
         if w.degenerate and (not lobe or w.names(label) or label.startswith("ks")):
             return f"degenerate fit ({w.code}): the value describes a collapsed solution, see the warnings"
     for w in warnings:
+        if w.code == "optimum-outside-interval" and w.names(label):
+            return "the best fit lies outside this interval: see the warnings"
+    for w in warnings:
         if w.code == "at-bound" and w.names(label):  # the interval is cut by the bound
             return f"at its {w.params.get('side', 'allowed')} bound: read as a limit, not a measurement"
     return ""

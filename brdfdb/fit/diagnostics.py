@@ -430,12 +430,17 @@ UNRESOLVED_SHARE = 0.5
 
 
 def posterior_warnings(problem: Problem, estimates: list) -> list[FitWarning]:
-    """``unresolved`` per sampled parameter whose 95% interval spans UNRESOLVED_SHARE of its range."""
+    """``unresolved`` per sampled parameter whose 95% interval spans UNRESOLVED_SHARE of its range;
+    ``optimum-outside-interval`` per parameter whose best-fit value lies outside its 95% interval
+    (the posterior, weighted by its noise model, is centred elsewhere than the fit's optimum)."""
     out = []
     for e, est in zip(problem.layout.entries, estimates, strict=True):
         pct = est.percentiles or {}
         if pct.get("2.5") is None or pct.get("97.5") is None:
             continue
+        if not pct["2.5"] <= est.value <= pct["97.5"]:
+            out.append(W.optimum_outside_interval(e.label, float(est.value), float(pct["2.5"]),
+                                                  float(pct["97.5"])))
         lo, hi = e.search_bounds
         lo95, hi95 = (np.clip([pct["2.5"], pct["97.5"]], *e.bounds))
         a, b = (np.log10(lo95), np.log10(hi95)) if e.log else (lo95, hi95)

@@ -114,6 +114,14 @@ KINDS: dict[str, WarningKind] = {k.code: k for k in (
        "The uncertainty sampler's 95% interval for {label} ({lo95:.3g} to {hi95:.3g}) covers {share:.0%} "
        "of its allowed range: the data hardly narrows it down.",
        "Read {label} as unknown within that interval, not as the best-fit value."),
+    _K("optimum-outside-interval",
+       "The best-fit value of {label} ({value:.4g}) lies outside its own 95% interval ({lo95:.4g} to "
+       "{hi95:.4g}): the fit minimises the error metric with the data's own weights, while the "
+       "uncertainty sampler weighs each sample by its noise model (with --noise auto, noise that "
+       "grows with the signal) and, for a model that does not describe the data exactly, settles "
+       "on another compromise. The interval is that other fit's uncertainty, not this value's.",
+       "Quote the best-fit value without this interval, or refit with --refit --noise additive for "
+       "intervals around the metric's optimum; a better-fitting model removes the gap."),
     _K("mcmc-frozen",
        "The uncertainty sampler's walkers did not move along {labels}: there are no intervals for "
        "these parameters.",
@@ -332,6 +340,13 @@ def undetermined(labels: list[str], values: list[float], lo: float, hi: float, s
                        "share": share, "rel": rel, "change": change},
                       f"{label} = {shown} {verb} not determined by the data: from {lo:.3g} to {hi:.3g} "
                       f"({share:.0%} of the range) the error changes by at most {100 * change:.2g}%")
+
+
+def optimum_outside_interval(label: str, value: float, lo95: float, hi95: float) -> FitWarning:
+    params = {"label": label, "value": value, "lo95": lo95, "hi95": hi95}
+    return FitWarning("optimum-outside-interval", params,
+                      f"{label}: the best fit {value:.4g} lies outside the 95% interval {lo95:.4g} to "
+                      f"{hi95:.4g} (the sampler's noise model weighs the data differently)")
 
 
 def unresolved(label: str, lo95: float, hi95: float, share: float) -> FitWarning:

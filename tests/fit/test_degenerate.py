@@ -264,3 +264,26 @@ def test_posterior_interval_over_most_of_the_range_is_a_warning() -> None:
     found = posterior_warnings(prob, [est("kd[v]", 0.4, 0.45), est("ks[v]", 0.0, 1e-3), est("n", 1e-2, 1e5)])
     assert [(w.code, w.params["label"]) for w in found] == [("unresolved", "n")]
     assert found[0].params["share"] == pytest.approx(7.0 / 9.0)
+
+
+def test_a_best_fit_outside_its_own_interval_is_flagged() -> None:
+    """The posterior's 95% interval must hold the best-fit value, or the record says why not (the
+    demo's blue_plastic Cook-Torrance had m = 0.131 against an interval 0.101-0.104, silently).
+    Reference: the interval is given here, so the check alone is tested; the reading follows."""
+    from brdfdb.fit.diagnostics import posterior_warnings
+    from brdfdb.reports.words import param_rows
+
+    wi, wo = gonio(5.0, 15.0)
+    m = grey("lambert1760:default", {"kd": [0.5]}, wi, wo)
+    r = fit(m, "lambert1760:default", FitOptions(uncertainty=False))
+    prob = Problem(get_model("lambert1760:default"), prepare_data(m), get_metric("l2"))
+    (est,) = r.estimates
+    v = est.value
+    inside = {"2.5": v * 0.99, "16": v, "50": v, "84": v, "97.5": v * 1.01}
+    est.percentiles = inside
+    assert "optimum-outside-interval" not in {w.code for w in posterior_warnings(prob, r.estimates)}
+    est.percentiles = {k: v * 1.1 for k, v in inside.items()}  # centred 10% above the optimum
+    (w,) = [w for w in posterior_warnings(prob, r.estimates) if w.code == "optimum-outside-interval"]
+    assert w.names(est.label) and "outside the 95% interval" in w.text
+    record = {"estimates": [e.to_dict() for e in r.estimates], "warnings": [w.to_dict()]}
+    assert param_rows(record, log_params=set())[0].note.startswith("the best fit lies outside")
