@@ -65,6 +65,9 @@ def _span(lo: float, hi: float, log: bool) -> float:
 def param_rows(record: dict[str, Any], log_params: set[str]) -> list[ParamRow]:
     """Table rows for a fit's estimates, with a note saying what the interval means."""
     warnings = load_warnings(record.get("warnings"))
+    mcmc = record.get("mcmc") or {}
+    # a chain that did not converge gives rough intervals however narrow they look
+    unconverged = mcmc.get("converged") is False and mcmc.get("method") != "laplace"
     rows = []
     for e in record.get("estimates") or []:
         pct = e.get("percentiles") or {}
@@ -76,7 +79,7 @@ def param_rows(record: dict[str, Any], log_params: set[str]) -> list[ParamRow]:
         rows.append(ParamRow(label=e.get("label", "?"), unit=e.get("unit", ""),
                              value=float(e.get("value", 0.0)), median=get("50"), lo68=get("16"),
                              hi68=get("84"), lo95=lo95, hi95=hi95, tau=e.get("tau"), ess=e.get("ess"),
-                             note=_judged(_note(e, lo95, hi95, e.get("name") in log_params),
+                             note=_judged(_note(e, lo95, hi95, e.get("name") in log_params, unconverged),
                                           _flagged(e.get("label", "?"), warnings))))
     return rows
 
@@ -85,7 +88,7 @@ def _judged(note: str, flag: str) -> str:
     """The interval's reading, with a warning's verdict in place of "resolved" (or after it)."""
     if not flag:
         return note
-    if note == "resolved" or note.startswith("few effective"):
+    if note == "resolved" or note.startswith(("few effective", "rough")):
         return flag
     return f"{note}; {flag}"
 
@@ -108,7 +111,8 @@ def _flagged(label: str, warnings: list[FitWarning]) -> str:
     return ""
 
 
-def _note(e: dict[str, Any], lo95: float | None, hi95: float | None, log: bool) -> str:
+def _note(e: dict[str, Any], lo95: float | None, hi95: float | None, log: bool,
+          unconverged: bool = False) -> str:
     if lo95 is None or hi95 is None:
         return "not sampled (fit run without uncertainty): best-fit value only"
     lower, upper = float(e.get("lower", 0.0)), float(e.get("upper", 0.0))
@@ -120,4 +124,6 @@ def _note(e: dict[str, Any], lo95: float | None, hi95: float | None, log: bool) 
     tau = e.get("tau")
     if tau is not None and e.get("ess") is not None and e["ess"] < MIN_TAU_MULTIPLE:
         return "few effective samples: treat the interval as rough"
+    if unconverged:
+        return "rough: the sampler's chain did not converge (see the warnings)"
     return "resolved"

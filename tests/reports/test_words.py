@@ -83,3 +83,13 @@ def test_a_parameter_on_its_bound_is_read_as_a_limit() -> None:
     rows = param_rows(record, log_params=set())
     assert rows[0].note == "at its lower bound: read as a limit, not a measurement"
     assert rows[1].note == "resolved"
+
+
+def test_an_unconverged_chain_is_never_resolved() -> None:
+    """A narrow interval from a chain that did not converge is rough, whatever its width."""
+    narrow = {"2.5": 45.0, "16": 48.0, "50": 50.0, "84": 52.0, "97.5": 55.0}
+    record = {"estimates": [_estimate(percentiles=narrow)], "mcmc": {"converged": False, "method": "emcee"}}
+    note = param_rows(record, log_params={"n"})[0].note
+    assert note.startswith("rough: the sampler's chain did not converge")
+    record["mcmc"]["converged"] = True
+    assert param_rows(record, log_params={"n"})[0].note == "resolved"
