@@ -299,10 +299,12 @@ def convergence_figure(fits: list[FitView]) -> Figure:
     """Best error so far against elapsed wall time, one step line per fit."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     metrics = set()
+    positive = False  # a log error axis needs a positive error somewhere (a perfect fit has 0)
     for k, f in enumerate(fits):
         tr = f.trace
         if tr is None or len(tr) == 0:
             continue
+        positive = positive or bool(np.any(tr[:, 2] > 0))
         t = np.maximum(tr[:, 0], 1e-4)
         ax.step(t, tr[:, 2], where="post", color=colour(k), lw=1.5, label=f.short,
                 marker="o" if len(tr) < 3 else None, ms=4)
@@ -313,7 +315,8 @@ def convergence_figure(fits: list[FitView]) -> Figure:
         fig.tight_layout()
         return fig
     ax.set_xscale("log")
-    ax.set_yscale("log")
+    if positive:
+        ax.set_yscale("log")
     ax.set_ylabel(f"best error so far ({', '.join(sorted(metrics)) or 'fit metric'})")
     ax.grid(True, which="both", alpha=0.3)
     _log_ticks(ax)
