@@ -14,12 +14,10 @@ import json
 import os
 import pty
 import re
-import select
 import struct
 import subprocess
 import sys
 import termios
-import time
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +27,7 @@ from rich.table import Table
 from brdfdb.cli import common
 from brdfdb.cli.main import main
 from tests.conftest import REPO
+from tests.reliability import procs
 
 WIDTHS = (80, 100)
 
@@ -174,23 +173,8 @@ def _run_in_terminal(args: list[str], columns: int) -> tuple[int, str]:
     proc = subprocess.Popen([sys.executable, "-m", "brdfdb.cli.main", *args], stdin=slave, stdout=slave,
                             stderr=slave, env=env, start_new_session=True)
     os.close(slave)
-    chunks, deadline = [], time.monotonic() + 120
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([master], [], [], 1.0)
-        if not ready:
-            if proc.poll() is not None:
-                break
-            continue
-        try:
-            data = os.read(master, 1 << 16)
-        except OSError:  # EIO: the child closed the terminal
-            break
-        if not data:
-            break
-        chunks.append(data)
-    os.close(master)
-    status = proc.wait(timeout=10)
-    text = b"".join(chunks).decode("utf-8", "replace").replace("\r\n", "\n")
+    status, text = procs.read_terminal(master, proc, 120)
+    text = text.replace("\r\n", "\n")
     return status, re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", text)
 
 

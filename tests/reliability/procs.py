@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import select
 import signal
 import sqlite3
 import subprocess
@@ -116,3 +117,24 @@ def fit_records(path: Path) -> dict[tuple[str, str], dict]:
         rec = json.loads(record)
         out[(name, model)] = {k: v for k, v in rec.items() if k not in VOLATILE and not k.endswith("_s")}
     return out
+
+
+def read_terminal(master: int, proc: subprocess.Popen, timeout: float) -> tuple[int, str]:
+    """Everything ``proc`` writes to the pty whose master end is ``master``, until it closes the
+    terminal or ``timeout`` seconds pass; (exit status, text). Closes ``master``."""
+    chunks, deadline = [], time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        ready, _, _ = select.select([master], [], [], 1.0)
+        if not ready:
+            if proc.poll() is not None:
+                break
+            continue
+        try:
+            data = os.read(master, 1 << 16)
+        except OSError:  # EIO: the child closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    return proc.wait(timeout=10), b"".join(chunks).decode("utf-8", "replace")

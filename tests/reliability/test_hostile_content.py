@@ -10,9 +10,7 @@ import ast
 import json
 import os
 import pty
-import select
 import subprocess
-import time
 from pathlib import Path
 
 import pytest
@@ -100,23 +98,7 @@ def run_in_terminal(args: list[str], timeout: float = procs.RUN_TIMEOUT_S) -> tu
     proc = subprocess.Popen(procs.cli_args(args), stdin=slave, stdout=slave, stderr=slave, env=env,
                             start_new_session=True)
     os.close(slave)
-    chunks, deadline = [], time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        ready, _, _ = select.select([master], [], [], 1.0)
-        if not ready:
-            if proc.poll() is not None:
-                break
-            continue
-        try:
-            data = os.read(master, 1 << 16)
-        except OSError:  # EIO: the child closed the terminal
-            break
-        if not data:
-            break
-        chunks.append(data)
-    os.close(master)
-    status = proc.wait(timeout=10)
-    return status, b"".join(chunks).decode("utf-8", "replace")
+    return procs.read_terminal(master, proc, timeout)
 
 
 def _no_payload(output: str) -> None:
