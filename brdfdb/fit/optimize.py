@@ -154,6 +154,10 @@ def _nlopt_minimize(alg: str, func: Callable[[FloatArray], float], u0: FloatArra
     opt.set_maxeval(int(maxeval))
     best = Minimum(np.clip(u0, lo, hi), np.inf)
     raised: list[BaseException] = []
+    # The callback reaches opt only through this list, emptied on return: a closure over opt
+    # itself would make a cycle opt -> callback -> opt that the cycle collector cannot see into
+    # (SWIG objects), and every fit's problem and data would stay in memory for good.
+    live = [opt]
 
     def wrapped(u: FloatArray, grad: FloatArray) -> float:
         try:
@@ -162,7 +166,7 @@ def _nlopt_minimize(alg: str, func: Callable[[FloatArray], float], u0: FloatArra
                 grad[:] = _central_gradient(func, u, lo, hi)
         except BaseException as exc:  # re-raised below, after nlopt has unwound
             raised.append(exc)
-            opt.force_stop()
+            live[0].force_stop()
             return float("inf")
         if val < best.value:
             best.u, best.value = u.copy(), float(val)
@@ -187,6 +191,8 @@ def _nlopt_minimize(alg: str, func: Callable[[FloatArray], float], u0: FloatArra
     except nlopt.ForcedStop:
         if not raised:
             raise
+    finally:
+        live.clear()
     if raised:
         raise raised[0]
     return best

@@ -7,6 +7,8 @@ data (a different algorithm pair must reach the same optimum, within 1%).
 
 from __future__ import annotations
 
+import gc
+import weakref
 from pathlib import Path
 
 import nlopt
@@ -47,6 +49,34 @@ def test_minimum_is_the_best_point_visited() -> None:
                           -np.ones(2), np.ones(2), 200, step=np.full(2, 0.1))
     np.testing.assert_allclose(res.u, [0.25, 0.25], atol=1e-5)
     assert res.value < 1e-9
+
+
+class _Objective:
+    def __call__(self, u: np.ndarray) -> float:
+        return float(np.sum((u - 0.25) ** 2))
+
+
+@pytest.mark.parametrize("alg", ["GN_DIRECT_L", "LN_BOBYQA", "LD_LBFGS", "GN_MLSL_LDS"])
+def test_objective_is_released_after_the_search(alg: str) -> None:
+    """nlopt's SWIG objects are invisible to the cycle collector: a callback that refers back to
+    its optimizer keeps the objective (in a fit: the problem and all its data) alive for good."""
+    func = _Objective()
+    ref = weakref.ref(func)
+    _nlopt_minimize(alg, func, np.array([0.9, -0.9]), -np.ones(2), np.ones(2), 60, step=np.full(2, 0.1))
+    del func
+    gc.collect()
+    assert ref() is None
+
+
+def test_fit_data_is_released_after_a_fit() -> None:
+    """A batch of fits holds one data set at a time, not every one it has fitted."""
+    data = prepare_data(read_measurement(SAMPLES / "red_lacquer.csv"))
+    ref = weakref.ref(data)
+    for key in ("lambert", "blinn", "ggx"):
+        fit(data, key, FitOptions(uncertainty=False))
+    del data
+    gc.collect()
+    assert ref() is None
 
 
 @pytest.fixture(scope="module")
