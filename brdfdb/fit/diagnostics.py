@@ -229,10 +229,21 @@ def specular_spacing(wi: FloatArray, wo: FloatArray) -> float:
         return float(np.median(per_scan))
     h = wi + wo
     theta_h = np.arctan2(np.hypot(h[:, 0], h[:, 1]), h[:, 2])  # accurate near 0, unlike arccos
-    distinct = np.unique(np.round(theta_h / THETA_H_TOL))[:LOBE_NEAREST + 1] * THETA_H_TOL
+    distinct = _smallest_distinct(np.round(theta_h / THETA_H_TOL), LOBE_NEAREST + 1) * THETA_H_TOL
     if distinct.size < 2:
         return float("nan")
     return 2.0 * float(np.median(np.diff(distinct)))
+
+
+def _smallest_distinct(values: FloatArray, k: int, pool: int = 4096) -> FloatArray:
+    """The k smallest distinct values, sorted: np.unique(values)[:k], without sorting all of them
+    (a partition finds the ``pool`` smallest; all are sorted only when those hold fewer than k)."""
+    if values.size > pool:
+        small = values[values <= np.partition(values, pool)[pool]]
+        distinct = np.unique(small)
+        if distinct.size >= k:
+            return distinct[:k]
+    return np.unique(values)[:k]
 
 
 def _scan_spacing(wi: FloatArray, out: FloatArray) -> float:
@@ -250,10 +261,11 @@ def _sampling(d: FitData) -> tuple[np.ndarray, FloatArray, FloatArray, float]:
     samples count (a valid channel, above the horizon), their theta_i and angle to the mirror
     direction, and the sample spacing near the specular direction."""
     keep = d.valid.any(axis=1) & (d.wi[:, 2] > 0) & (d.wo[:, 2] > 0)
-    wi, wo = d.wi[keep], d.wo[keep]
+    wi, wo = (d.wi, d.wo) if keep.all() else (d.wi[keep], d.wo[keep])  # no copies when all count
     theta_i = np.arccos(np.clip(wi[:, 2], -1.0, 1.0))
     # arccos is exact enough here: its error near 0 is about 1.5e-8 rad, far below any width tested
-    offset = np.arccos(np.clip(np.einsum("ij,ij->i", wo, wi * np.array([-1.0, -1.0, 1.0])), -1.0, 1.0))
+    cos_mirror = wo[:, 2] * wi[:, 2] - wo[:, 0] * wi[:, 0] - wo[:, 1] * wi[:, 1]  # wo . mirror(wi)
+    offset = np.arccos(np.clip(cos_mirror, -1.0, 1.0))
     return keep, theta_i, offset, specular_spacing(wi, wo) if keep.any() else float("nan")
 
 

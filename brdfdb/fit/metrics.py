@@ -85,14 +85,22 @@ class Metric:
             return f / scales.rms_f
         if fc is None:
             fc = f * cos_i[:, None]
-        elif self.name == "l2":
-            return fc.copy()
+            return self.transform_into(f, fc, scales, out=fc)  # fc is our own: in place
+        return self.transform_into(f, fc, scales, out=np.empty_like(fc))
+
+    def transform_into(self, f: FloatArray, fc: FloatArray, scales: Scales, out: FloatArray) -> FloatArray:
+        """phi(f) written into ``out`` (may be ``fc`` itself), given fc = f cos(theta_i): the
+        per-fit error pass over every sample then allocates nothing per metric."""
+        if self.name == "rel":
+            return np.divide(f, scales.rms_f, out=out)
         if self.name == "l2":
-            return fc
+            if out is not fc:
+                np.copyto(out, fc)
+            return out
         if self.name == "log":
-            out = np.maximum(fc, 0.0)
+            np.maximum(fc, 0.0, out=out)
             return np.log1p(out, out=out)
-        return np.cbrt(fc)
+        return np.cbrt(fc, out=out)
 
     def slope(self, f: FloatArray, cos_i: FloatArray, scales: Scales) -> FloatArray:
         """phi'(f) at the data: the weights under which the linear projection approximates E."""

@@ -200,9 +200,10 @@ class Problem:
         if f is None:
             return dict.fromkeys(metrics, BAD_ERROR)
         fc = f * self.data.cos_i[:, None]
+        r = np.empty_like(f)  # one scratch array for every metric's residuals
         out = {}
         for name, m in metrics.items():
-            r = m.transform(f, self.data.cos_i, self.scales, fc=fc)
+            m.transform_into(f, fc, self.scales, out=r)
             r -= self.data.phi_y(m)
             np.multiply(r, r, out=r)
             e2 = float(np.vdot(self.data.wv_norm_of(m), r))  # each metric's own usable entries
