@@ -6,14 +6,17 @@ is not at least ``MIN_SAVING`` smaller is stored raw. Masks, weights and regular
 well. A 1.46-million-direction RGB measurement reads back in about a quarter of a second.
 
 Each array row carries a checksum (:func:`checksum`: sha256 of its dtype, shape, codec and
-stored bytes), checked before anything is inflated, so that damaged bytes are never decoded
-into numbers that look right (SQLite's own ``integrity_check`` does not read BLOB contents).
+stored bytes), checked before any array is returned, so that damaged bytes never become numbers
+that look right (SQLite's own ``integrity_check`` does not read BLOB contents). Large blobs are
+hashed on a second thread while they inflate (hashlib and zlib both release the GIL); inflation
+is bounded by the size the row states, so a damaged stream cannot exhaust memory meanwhile.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import threading
 import zlib
 
 import numpy as np
@@ -23,6 +26,8 @@ RAW = "raw"
 ZLIB_LEVEL = 1
 #: Fraction of the raw size that compression must save to be used.
 MIN_SAVING = 0.2
+#: Blobs from this size on are checked on a second thread while they decode.
+PARALLEL_CHECK_BYTES = 1 << 20
 
 
 class DamagedArrayError(ValueError):
@@ -78,11 +83,44 @@ def encode(array: np.ndarray) -> tuple[str, str, str, bytes, str]:
 def decode(dtype: str, shape: str, codec: str, blob: bytes, sha256: str | None = None) -> np.ndarray:
     """Inverse of :func:`encode`; a writable array. ``sha256`` None: a row from before checksums.
 
-    Raises :class:`DamagedArrayError` for bytes that fail the checksum or do not make the array
-    their description states.
+    Raises :class:`DamagedArrayError` for bytes that fail the checksum (said first, whatever else
+    is wrong) or do not make the array their description states.
     """
-    if sha256 is not None and checksum(dtype, shape, codec, blob) != sha256:
-        raise DamagedArrayError("its bytes do not match their checksum")
+    check = None
+    if sha256 is not None:
+        if len(blob) >= PARALLEL_CHECK_BYTES:
+            check = _Checksum(dtype, shape, codec, blob)
+            check.start()
+        elif checksum(dtype, shape, codec, blob) != sha256:
+            raise DamagedArrayError("its bytes do not match their checksum")
+    try:
+        array = _decode_unchecked(dtype, shape, codec, blob)
+    except DamagedArrayError:
+        _require_match(check, sha256)
+        raise
+    _require_match(check, sha256)
+    return array
+
+
+class _Checksum(threading.Thread):
+    """:func:`checksum` of one row, computed beside the decoding."""
+
+    def __init__(self, *row: object) -> None:
+        super().__init__(daemon=True)
+        self.row, self.digest = row, ""
+
+    def run(self) -> None:
+        self.digest = checksum(*self.row)
+
+
+def _require_match(check: _Checksum | None, sha256: str | None) -> None:
+    if check is not None:
+        check.join()
+        if check.digest != sha256:
+            raise DamagedArrayError("its bytes do not match their checksum")
+
+
+def _decode_unchecked(dtype: str, shape: str, codec: str, blob: bytes) -> np.ndarray:
     try:
         dt = np.dtype(dtype)
         if dt.hasobject:

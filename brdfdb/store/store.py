@@ -762,13 +762,21 @@ def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
 
 
 def _digest(array_rows: list[sqlite3.Row]) -> str:
-    """sha256 over stored array rows (name, dtype, shape, codec, bytes; in name order)."""
+    """sha256 over stored array rows (name, dtype, shape, codec, bytes; in name order).
+
+    A row with its own checksum (schema v4: sha256 of its description and bytes, checked on every
+    decode) enters by that checksum, so a load hashes its bytes once, not twice.
+    """
     h = hashlib.sha256()
     for r in sorted(array_rows, key=lambda r: r["name"]):
         for part in (r["name"], r["dtype"], r["shape"], r["codec"]):
             h.update(part.encode() + b"\0")
-        h.update(len(r["data"]).to_bytes(8, "little"))
-        h.update(r["data"])
+        own = r["sha256"] if "sha256" in r.keys() else None  # noqa: SIM118 (a Row iterates values)
+        if own:
+            h.update(b"row sha256 " + str(own).encode())
+        else:
+            h.update(len(r["data"]).to_bytes(8, "little"))
+            h.update(r["data"])
     return h.hexdigest()
 
 
