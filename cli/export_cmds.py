@@ -8,8 +8,7 @@ import click
 
 from brdfdb.cli.common import console, printable, resolve_store_path, safe_text, store_option
 from brdfdb.errors import BrdfdbError
-from brdfdb.export import TARGETS, export_material, library_warnings
-from brdfdb.export.material import GATE_FACTOR
+from brdfdb.export import GATE_FACTOR, TARGETS, export_material, library_warnings
 from brdfdb.export.scene import DEFAULT_TOLERANCE, fill_scene, parse_tolerance
 from brdfdb.store import Store
 

@@ -163,14 +163,15 @@ def _build_one(store_path: str, name: str, page: str, out: str, exports: bool = 
 
 def _write_exports(store: Store, mat: Material, root: OutputRoot, manifest: Manifest) -> list[dict[str, str]]:
     """Every export target of the material's default fit, under materials/<m>/export/."""
-    from brdfdb.export import export_material
+    from brdfdb.export import ExportSession, export_material
 
+    session = ExportSession()  # the GGX refits of one material serve all its targets
     stem = Path(mat.page).stem
     folder = root.mkdir(safe_join(root.path / "materials", f"{stem}/export"))
     links = []
     for target, suffix in EXPORT_SUFFIX.items():
         try:
-            _, paths = export_material(store, mat.name, target, folder / f"{stem}{suffix}")
+            _, paths = export_material(store, mat.name, target, folder / f"{stem}{suffix}", session=session)
         except BrdfdbError as exc:  # a target that cannot express this fit says why on the page
             links.append({"target": target, "error": str(exc), "files": []})
             continue

@@ -19,8 +19,13 @@ from typing import Any
 import numpy as np
 import pygltflib
 
-from brdfdb.export.material import ExportMaterial, Lobe, PbrParams, pbr_from_lobe
+from brdfdb.export.files import write_text
+from brdfdb.export.gltf_brdf import PbrParams, pbr_from_lobe
+from brdfdb.export.lobe import Lobe
+from brdfdb.export.material import ExportMaterial
 from brdfdb.export.refine import Space
+from brdfdb.export.scene import fill_gltf, gltf_references
+from brdfdb.export.targets import SceneFill, Target
 
 #: Values closer than this to an extension's default leave the extension out.
 DEFAULT_TOL = 1e-6
@@ -117,10 +122,15 @@ def to_gltf(mat: ExportMaterial) -> pygltflib.GLTF2:
 
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
     """``.gltf`` (JSON) or ``.glb`` (binary)."""
-    from brdfdb.export.material import write_text
     from brdfdb.safeio import write_file
 
     doc = to_gltf(mat)
     if path.suffix.lower() == ".glb":
         return [write_file(path, b"".join(doc.save_to_bytes()))]
     return [write_text(path, doc.gltf_to_json() + "\n")]
+
+
+TARGET = Target(
+    name="gltf", title="glTF", suffixes=(".gltf", ".glb"), distributions=("ggx",), pbr=True,
+    reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write, space=space, kind=kind,
+    scene=SceneFill((".gltf", ".glb"), gltf_references, fill_gltf))

@@ -1,7 +1,7 @@
 """JSON export: every parameter with its unit, the fit's intervals, model, metric, errors, provenance.
 
 The ``lobe`` block is the renderer-neutral material (Walter 2007 form, see
-:mod:`brdfdb.export.material`); ``fit`` is the stored record it came from, with the posterior
+:mod:`brdfdb.export.lobe`); ``fit`` is the stored record it came from, with the posterior
 percentiles of every parameter (``estimates``) when the fit sampled them.
 """
 
@@ -12,7 +12,10 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from brdfdb.export.material import ExportMaterial, Lobe, write_text
+from brdfdb.export.files import write_text
+from brdfdb.export.lobe import Lobe
+from brdfdb.export.material import ExportMaterial
+from brdfdb.export.targets import Target
 
 #: Format identifier of the file.
 SCHEMA = "brdfdb-export/1"
@@ -28,7 +31,6 @@ UNITS: dict[str, str] = {
 
 #: What the stated error evaluates: the lobe as written.
 REFERENCE = "the renderer-neutral lobe as written (brdfdb's walter2007 / lambert1760 models)"
-space = None  # the lobe is written as it is: nothing to fit
 
 
 def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
@@ -50,3 +52,9 @@ def to_json(mat: ExportMaterial) -> dict[str, Any]:
 
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
     return [write_text(path, json.dumps(to_json(mat), indent=2, allow_nan=False, default=str) + "\n")]
+
+
+#: No ``space``: the lobe is written as it is, so there is nothing to fit.
+TARGET = Target(
+    name="json", title="JSON", suffixes=(".json",), distributions=("beckmann", "ggx"), pbr=False,
+    reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write)

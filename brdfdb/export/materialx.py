@@ -24,15 +24,12 @@ from pathlib import Path
 import MaterialX as mx  # noqa: N813 (the package's documented alias)
 
 from brdfdb.export import gltf
+from brdfdb.export.files import comment_safe, note_written_name, write_text
 from brdfdb.export.gltf import extras
-from brdfdb.export.material import (
-    ExportMaterial,
-    Lobe,
-    PbrParams,
-    comment_safe,
-    note_written_name,
-    write_text,
-)
+from brdfdb.export.gltf_brdf import PbrParams
+from brdfdb.export.lobe import Lobe
+from brdfdb.export.material import ExportMaterial
+from brdfdb.export.targets import Target
 from brdfdb.sanitize import xml_text
 
 realise, own, space, kind = gltf.realise, gltf.own, gltf.space, gltf.kind
@@ -138,4 +135,9 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
     return [write_text(path, to_xml(doc))]
 
 
-__all__ = ["Lobe", "add_materials", "realise", "to_document", "validate", "write"]
+TARGET = Target(
+    name="materialx", title="MaterialX", suffixes=(".mtlx",), distributions=gltf.TARGET.distributions,
+    pbr=True, reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write, space=space,
+    kind=kind)
+
+__all__ = ["TARGET", "Lobe", "add_materials", "realise", "to_document", "validate", "write"]

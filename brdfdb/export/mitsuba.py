@@ -27,16 +27,13 @@ from typing import Any
 
 import numpy as np
 
-from brdfdb.export.material import (
-    ExportMaterial,
-    Lobe,
-    comment_safe,
-    lobe_space,
-    note_written_name,
-    schlick_as_conductor,
-    write_text,
-)
-from brdfdb.export.refine import Space
+from brdfdb.export.convert import schlick_as_conductor
+from brdfdb.export.files import comment_safe, note_written_name, write_text
+from brdfdb.export.lobe import Lobe
+from brdfdb.export.material import ExportMaterial
+from brdfdb.export.refine import Space, lobe_space
+from brdfdb.export.scene import fill_mitsuba, mitsuba_references
+from brdfdb.export.targets import SceneFill, Target
 from brdfdb.sanitize import xml_text
 
 #: Mitsuba scene-description version written in the files.
@@ -216,3 +213,9 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
     """XML, or a Python dict when the path ends in ``.py``."""
     text = to_python(mat) if path.suffix == ".py" else to_xml(mat)
     return [write_text(path, text)]
+
+
+TARGET = Target(
+    name="mitsuba", title="Mitsuba", suffixes=(".xml", ".py"), distributions=("beckmann", "ggx"), pbr=False,
+    reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write, space=space,
+    scene=SceneFill((".xml",), mitsuba_references, fill_mitsuba))

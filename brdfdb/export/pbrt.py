@@ -26,16 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfdb.export.material import (
-    ExportMaterial,
-    Lobe,
-    comment_safe,
-    lobe_space,
-    note_written_name,
-    schlick_as_conductor,
-    write_text,
-)
-from brdfdb.export.refine import Space
+from brdfdb.export.convert import schlick_as_conductor
+from brdfdb.export.files import comment_safe, note_written_name, write_text
+from brdfdb.export.lobe import Lobe
+from brdfdb.export.material import ExportMaterial
+from brdfdb.export.refine import Space, lobe_space
+from brdfdb.export.targets import Target
 from brdfdb.sanitize import REPLACEMENT
 
 #: ks within this of 1 in every channel needs no mix (the conductor alone).
@@ -163,6 +159,11 @@ def to_text(mat: ExportMaterial) -> str:
 
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
     return [write_text(path, to_text(mat))]
+
+
+TARGET = Target(
+    name="pbrt", title="pbrt-v4", suffixes=(".pbrt",), distributions=("ggx",), pbr=False, reference=REFERENCE,
+    realise=realise, own=own, form_note=form_note, write=write, space=space)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -20,13 +20,20 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.optimize import least_squares
 
+from brdfdb.export.convert import schlick_as_conductor
+from brdfdb.export.lobe import Lobe, as_tuple
 from brdfdb.models.fresnel import fresnel_conductor
+from brdfdb.models.microfacet import ALPHA_MIN
 from brdfdb.safemath import FloatArray
+
+if TYPE_CHECKING:
+    from brdfdb.export.samples import Samples
+    from brdfdb.export.targets import Target
 
 #: Samples used by the local search (the error stated is always over every sample).
 MAX_SEARCH_SAMPLES = 5_000
@@ -124,3 +131,87 @@ def subsample(n: int, seed: int = 0) -> np.ndarray:
     if n <= MAX_SEARCH_SAMPLES:
         return np.arange(n)
     return np.sort(np.random.default_rng(seed).choice(n, MAX_SEARCH_SAMPLES, replace=False))
+
+
+# ---------------------------------------------------------------------------------------------
+# The target's parameters fitted from every start
+
+
+def fit_own(target: Target, starts: list[Any], source: Lobe, samples: Samples,
+            obj: Any, error: float) -> tuple[Any, float, str]:
+    """The target's parameters (its ``space``) fitted to the samples from every start (and, for a
+    lobe, from the conductor nearest the source lobe); kept only if better than the mapping."""
+    assert target.space is not None  # only targets with a parameter space are fitted
+    d = samples.data
+    rows = subsample(d.wi.shape[0])
+    sub = samples.subset(rows)
+    best, best_e = obj, error
+    extra: list[Any] = []
+    if isinstance(obj, Lobe) and source.form != "diffuse" and source.fresnel != "conductor":
+        like = conductor_like(replace(source, masking=obj.masking), d.wi[rows], d.wo[rows], d.w[rows],
+                              d.cos_i[rows])
+        extra = [target.space(replace(obj, ks=like.ks, fresnel="conductor", eta=like.eta, k=like.k, f0=()))]
+    for start in starts:
+        space = target.space(start)
+        more = [sp.x0 for sp in extra if sp.x0.size == space.x0.size]
+        cand, _ = fit_space(space, sub.error_of_obj, sub.residuals_of, more)
+        e = samples.error_of(cand.eval)
+        if e < best_e:
+            best, best_e = cand, e
+    if best is obj:
+        return obj, error, ""
+    return best, best_e, (f"{target.name} parameters fitted to the measurement through {target.reference}: "
+                          f"error {error:.4g} as mapped from the lobe, {best_e:.4g} fitted")
+
+
+# ---------------------------------------------------------------------------------------------
+# A lobe's parameters as a search space (Mitsuba and pbrt-v4 fit their own parameters)
+
+#: Bounds of the searched conductor index and extinction (the walter2007 model's bounds).
+ETA_BOUNDS = (0.01, 10.0)
+K_MAX = 20.0
+
+
+def as_conductor(lobe: Lobe) -> Lobe:
+    """The same lobe with a conductor Fresnel: a dielectric's ior as eta with k = 0, F = 1 as the
+    near-perfect reflector eta = 1, k = K_MAX (F0 = 0.99), Schlick through its F0."""
+    if lobe.fresnel == "conductor" or lobe.form == "diffuse":
+        return lobe
+    n = lobe.channels
+    if lobe.fresnel == "dielectric":
+        return replace(lobe, fresnel="conductor", eta=(lobe.ior,) * n, k=(0.0,) * n)
+    if lobe.fresnel == "none":
+        return replace(lobe, fresnel="conductor", eta=(1.0,) * n, k=(K_MAX,) * n)
+    return schlick_as_conductor(lobe)[0]
+
+
+def lobe_space(lobe: Lobe, grey_ks: bool) -> Space:
+    """The lobe's own parameters: kd (or, with ``grey_ks``, the diffuse reflectance of a mix and
+    its grey amount), ks, log alpha, log eta, k; a diffuse lobe varies kd only."""
+    lobe = as_conductor(lobe)
+    c = lobe.channels
+    kd, ks = np.asarray(lobe.kd), np.asarray(lobe.ks)
+    if lobe.form == "diffuse":
+        return Space(kd.copy(), np.zeros(c), np.ones(c), lambda x: replace(lobe, kd=as_tuple(x)))
+    if grey_ks:
+        a = float(min(ks.mean(), 1.0))
+        head = np.r_[np.clip(kd / max(1.0 - a, 1e-12), 0, 1), a]
+        head_lo, head_hi = np.zeros(c + 1), np.ones(c + 1)
+    else:
+        head, head_lo, head_hi = np.r_[kd, ks], np.zeros(2 * c), np.ones(2 * c)
+    nh = head.size
+    x0 = np.r_[head, np.log(max(lobe.alpha, ALPHA_MIN)), np.log(np.clip(lobe.eta, *ETA_BOUNDS)),
+               np.clip(lobe.k, 0.0, K_MAX)]
+    lo = np.r_[head_lo, np.log(ALPHA_MIN), np.full(c, np.log(ETA_BOUNDS[0])), np.zeros(c)]
+    hi = np.r_[head_hi, 0.0, np.full(c, np.log(ETA_BOUNDS[1])), np.full(c, K_MAX)]
+
+    def make(x: FloatArray) -> Lobe:
+        if grey_ks:
+            a = float(x[c])
+            kd_, ks_ = (1.0 - a) * x[:c], np.full(c, a)
+        else:
+            kd_, ks_ = x[:c], x[c:2 * c]
+        return replace(lobe, kd=as_tuple(kd_), ks=as_tuple(ks_), alpha=float(np.exp(x[nh])),
+                       eta=as_tuple(np.exp(x[nh + 1:nh + 1 + c])), k=as_tuple(x[nh + 1 + c:]))
+
+    return Space(x0, lo, hi, make)

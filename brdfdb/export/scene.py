@@ -17,7 +17,7 @@ sha256) with the prefix ``brdfdb:``:
   are never read.
 
 For each referenced material the candidates are the closed-form Lambertian
-(:func:`~brdfdb.export.material.diffuse_fit`) and the export of its best stored fit; the
+(:func:`~brdfdb.export.choose.diffuse_fit`) and the export of its best stored fit; the
 simplest one is written whose error exceeds the best candidate's by at most ``tolerance``
 times the data's weighted RMS of f cos(theta_i) (so 5 % means "costs at most 5 % of the
 signal"): a matte material becomes a plain ``diffuse``, not a microfacet blend. Nothing the
@@ -25,7 +25,7 @@ scene does not reference is written.
 
 Nothing is swapped silently: when the simplest candidate is kept although the stored fit
 itself is better by more than the tolerance (because the target could not keep the fit:
-its export fails the export gate, :func:`~brdfdb.export.material.gate_problem`), or when the
+its export fails the export gate, :func:`~brdfdb.export.gate.gate_problem`), or when the
 material written fails the gate, the fill is refused with the reason (``force`` writes it,
 and the reason goes into the material's notes and :attr:`SceneResult.problems`). A
 simplification within the tolerance is stated in the material's notes and returned in
@@ -47,16 +47,14 @@ from pathlib import Path
 from typing import Any
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.export import json_export, mitsuba
-from brdfdb.export.material import (
-    ExportMaterial,
-    Samples,
-    build,
-    diffuse_fit,
-    finish,
-    gate_problem,
-    lobe_from_params,
-)
+from brdfdb.export.assemble import finish
+from brdfdb.export.choose import diffuse_fit
+from brdfdb.export.convert import lobe_from_params
+from brdfdb.export.gate import gate_problem
+from brdfdb.export.material import ExportMaterial
+from brdfdb.export.samples import Samples
+from brdfdb.export.session import ExportSession
+from brdfdb.export.targets import get_target, scene_target
 from brdfdb.safeio import OutputRoot, shown
 from brdfdb.sanitize import safe_filename, safe_join
 
@@ -106,20 +104,21 @@ def resolve_reference(store: Any, ref: str, source: Path) -> str:
     raise BrdfdbError(f"{source}: material reference {PREFIX}{ref} is not in the store{hint}")
 
 
-def simplest_material(store: Any, name: str, target: str, tolerance: float,
-                      seed: int = 0) -> tuple[ExportMaterial, str, str | None]:
+def simplest_material(store: Any, name: str, target: str, tolerance: float, seed: int = 0,
+                      session: ExportSession | None = None) -> tuple[ExportMaterial, str, str | None]:
     """The simplest candidate within ``tolerance`` (module notes), why it was chosen, and the
     problem that makes it untrustworthy (a silent swap or a gate failure), if any."""
+    session = session or ExportSession()
     m = store.load(name)
     samples = Samples(m)
     record = diffuse_fit(samples)
     mapped = lobe_from_params(record["model"], record["params"], len(record["params"]["kd"]))
     assert mapped is not None
-    diffuse = finish(m, record, target, mapped[0], ["closed-form Lambertian (the simplest candidate)"], None,
-                     samples)
+    diffuse = finish(m, record, get_target(target), mapped[0],
+                     ["closed-form Lambertian (the simplest candidate)"], None, samples)
     candidates = [diffuse]
     records = store.fits(name)
-    fitted = build(m, records, target, seed=seed, samples=samples) if records else None
+    fitted = session.build(m, records, target, seed=seed, samples=samples) if records else None
     if fitted is not None:
         candidates.append(fitted)
     best = min(c.error for c in candidates)
@@ -149,9 +148,8 @@ def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: fl
     scene = Path(scene)
     if not scene.is_file():
         raise BrdfdbError(f"{scene}: no such scene file")
-    kind = {".xml": "mitsuba", ".gltf": "gltf", ".glb": "gltf"}.get(scene.suffix.lower())
-    if kind is None:
-        raise BrdfdbError(f"{scene}: unknown scene format; expected Mitsuba .xml or glTF .gltf/.glb")
+    target = scene_target(scene)
+    assert target.scene is not None
     out_dir = Path(out_dir)
     name = safe_filename(scene.stem, ext=scene.suffix.lower())
     if out_dir.is_dir():  # a planted link is refused (named) before the (slow) choice of materials
@@ -159,8 +157,7 @@ def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: fl
     out = safe_join(out_dir, name)
     if out.resolve() == scene.resolve():
         raise BrdfdbError(f"{scene}: the output would overwrite the input scene; choose another folder")
-    filler = _fill_mitsuba if kind == "mitsuba" else _fill_gltf
-    choices = _materials(store, _references(scene, kind), scene, kind, tolerance, seed)
+    choices = _materials(store, target.scene.references(scene), scene, target.name, tolerance, seed)
     problems = [f"{scene}: {PREFIX}{ref}: {problem}" for ref, (_, _, problem) in choices.items() if problem]
     if problems and not force:
         raise BrdfdbError(f"{'; '.join(problems)}; nothing written (--force writes the scene anyway)")
@@ -171,7 +168,7 @@ def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: fl
             mat.notes.append(f"WARNING (written with --force): {problem}")
     root = OutputRoot(out_dir)
     root.refuse_links(out, out_dir / "materials")  # every link refused before anything is written
-    result = filler(scene, out, mats, root)
+    result = target.scene.fill(scene, out, mats, root)
     result.choices = {ref: why for ref, (_, why, _) in choices.items()}
     result.problems = problems
     result.records = _write_records(root, result.materials)
@@ -179,6 +176,8 @@ def fill_scene(store: Any, scene: str | Path, out_dir: str | Path, tolerance: fl
 
 
 def _write_records(root: OutputRoot, materials: dict[str, ExportMaterial]) -> list[Path]:
+    from brdfdb.export import json_export
+
     folder = root.mkdir(root.path / "materials")
     taken: set[str] = set()
     paths = []
@@ -193,17 +192,9 @@ def _write_records(root: OutputRoot, materials: dict[str, ExportMaterial]) -> li
 def _materials(store: Any, refs: list[str], source: Path, target: str, tolerance: float,
                seed: int) -> dict[str, tuple[ExportMaterial, str, str | None]]:
     names = {ref: resolve_reference(store, ref, source) for ref in dict.fromkeys(refs)}
-    return {ref: simplest_material(store, name, target, tolerance, seed) for ref, name in names.items()}
-
-
-def _references(scene: Path, kind: str) -> list[str]:
-    """The ``brdfdb:`` references of a scene, in order of appearance."""
-    if kind == "mitsuba":
-        root = _parse_xml(scene).getroot()
-        return [el.get("id", "")[len(PREFIX):] for el in root.iter() if el.get("id", "").startswith(PREFIX)]
-    doc = _load_gltf(scene)
-    _buffer_files(doc, scene)  # a reference outside the scene's folder is refused before any work
-    return [r for r in (_gltf_reference(m) for m in doc.materials) if r is not None]
+    session = ExportSession()  # one refit per material and model, whatever refers to it
+    return {ref: simplest_material(store, name, target, tolerance, seed, session)
+            for ref, name in names.items()}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -218,7 +209,13 @@ def _parse_xml(path: Path) -> ET.ElementTree:
         raise BrdfdbError(f"{path}: not well-formed XML ({exc})") from None
 
 
-def _fill_mitsuba(scene: Path, out: Path, mats: dict[str, ExportMaterial], root: OutputRoot) -> SceneResult:
+def mitsuba_references(scene: Path) -> list[str]:
+    """The ``brdfdb:`` references of a Mitsuba scene, in order of appearance."""
+    root = _parse_xml(scene).getroot()
+    return [el.get("id", "")[len(PREFIX):] for el in root.iter() if el.get("id", "").startswith(PREFIX)]
+
+
+def fill_mitsuba(scene: Path, out: Path, mats: dict[str, ExportMaterial], root: OutputRoot) -> SceneResult:
     output, root = root, _parse_xml(scene).getroot()
     parents = {child: parent for parent in root.iter() for child in parent}
     defined = set()
@@ -241,6 +238,8 @@ def _fill_mitsuba(scene: Path, out: Path, mats: dict[str, ExportMaterial], root:
 
 def _insert(parent: ET.Element, index: int, mat: ExportMaterial, obj_id: str) -> int:
     """Insert the material's comment block and its BSDF at ``index``; returns the index after them."""
+    from brdfdb.export import mitsuba
+
     block = [*mitsuba.comments(mat), mitsuba.bsdf_element(mat, obj_id)]
     for k, el in enumerate(block):
         parent.insert(index + k, el)
@@ -278,7 +277,14 @@ def _load_gltf(scene: Path) -> Any:
         raise BrdfdbError(f"{scene}: not a readable glTF file ({exc})") from None
 
 
-def _fill_gltf(scene: Path, out: Path, mats: dict[str, ExportMaterial], root: OutputRoot) -> SceneResult:
+def gltf_references(scene: Path) -> list[str]:
+    """The ``brdfdb:`` references of a glTF scene, in order of its materials."""
+    doc = _load_gltf(scene)
+    _buffer_files(doc, scene)  # a reference outside the scene's folder is refused before any work
+    return [r for r in (_gltf_reference(m) for m in doc.materials) if r is not None]
+
+
+def fill_gltf(scene: Path, out: Path, mats: dict[str, ExportMaterial], root: OutputRoot) -> SceneResult:
     import pygltflib
 
     from brdfdb.export import gltf

@@ -28,17 +28,14 @@ from numpy.typing import ArrayLike
 from pxr import Gf, Sdf, Tf, Usd, UsdShade
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.export.files import comment_safe, note_written_name
 from brdfdb.export.gltf import ROUGHNESS_MIN, extras
 from brdfdb.export.gltf import realise as _gltf_realise
-from brdfdb.export.material import (
-    ExportMaterial,
-    Lobe,
-    PbrParams,
-    comment_safe,
-    note_written_name,
-    pbr_from_lobe,
-)
+from brdfdb.export.gltf_brdf import PbrParams, pbr_from_lobe
+from brdfdb.export.lobe import Lobe
+from brdfdb.export.material import ExportMaterial
 from brdfdb.export.refine import Space
+from brdfdb.export.targets import Target
 from brdfdb.models.fresnel import fresnel_schlick, normal_incidence
 from brdfdb.models.microfacet import ALPHA_MIN
 from brdfdb.safemath import COS_EPSILON, FloatArray
@@ -162,3 +159,8 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
         if not stage.GetRootLayer().Export(str(tmp)):
             raise BrdfdbError(f"{path}: USD could not write the file")
     return [path]
+
+
+TARGET = Target(
+    name="usd", title="USD", suffixes=(".usda", ".usdc", ".usd"), distributions=("ggx",), pbr=True,
+    reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write, space=space, kind=kind)

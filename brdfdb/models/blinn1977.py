@@ -38,6 +38,7 @@ n         1       [0, 1e6]   10       shared, log scale: 1-10 broad sheen, 100-1
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import ClassVar
 
 import mpmath
 
@@ -49,6 +50,7 @@ from brdfdb.safemath import FloatArray
 class _BlinnPhong(CosinePowerLobe):
     name = "blinn1977"
     norm_k = 8
+    cosine: ClassVar[str] = "N.H"  # the cosine raised to n (Phong's is R.V)
 
     def lobe_cosine(self, geom: LobeGeometry) -> FloatArray:
         return geom.base_h

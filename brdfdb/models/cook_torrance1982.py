@@ -80,6 +80,7 @@ class _CookTorrance(MicrofacetModel):
     category = "simulation"
     reference = "Cook & Torrance, ACM TOG 1(1) 1982, specular term F D G / (pi (N.L)(N.V))"
     distribution: ClassVar[str]  # "beckmann" or "gaussian"
+    masking: ClassVar[str] = "v-groove"  # the paper's parameter-free G, not Smith
     published: ClassVar[bool]  # True: pi denominator, D_ct = pi D_n; False: Walter 2007 form
 
     @property

@@ -22,6 +22,7 @@ kd        1      [0, 1]  0.5      per channel, linear; albedo: 0.02-0.05 coal/bl
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import ClassVar
 
 import mpmath
 import numpy as np
@@ -49,6 +50,7 @@ class Lambert(Model):
     category = "simplistic"
     reference = "Lambert, Photometria (1760); BRDF f = kd/pi"
     params = (KD,)
+    diffuse_only: ClassVar[bool] = True  # no specular term (exporters write it as a plain diffuse)
 
     def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
         return {"kd": diffuse_basis(geom)}

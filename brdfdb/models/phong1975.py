@@ -223,6 +223,7 @@ class CosinePowerLobe(Model):
 class _Phong(CosinePowerLobe):
     name = "phong1975"
     norm_k = 2
+    cosine: ClassVar[str] = "R.V"  # the cosine raised to n (Blinn-Phong's is N.H)
 
     def lobe_cosine(self, geom: LobeGeometry) -> FloatArray:
         return geom.base_r

@@ -83,6 +83,7 @@ class _Walter(MicrofacetModel):
     category = "renderer"
     reference = "Walter et al., EGSR 2007, eq. (20) f = F D G / (4 cos_i cos_o), G = G1 G1 (eq. 23)"
     distribution: ClassVar[str]
+    masking: ClassVar[str] = "smith"  # separable Smith G = G1(wi) G1(wo), the G1 form in ``g1``
     g1: ClassVar[str]
 
     def specular(self, params: ParamValues, geom: MicrofacetGeometry) -> FloatArray:

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
-from brdfdb.export import ExportGateError, export_material
-from brdfdb.export.material import GATE_FACTOR, Samples, resolve_model
+from brdfdb.export import GATE_FACTOR, ExportGateError, Samples, export_material
 from brdfdb.measurement import Channels, Measurement, SourceInfo
+from brdfdb.models import get_model as resolve_model
 from brdfdb.store import Store
 from tests.export.conftest import record
 
@@ -133,7 +133,7 @@ def test_gltf_fits_its_own_parameters(tmp_path: Path) -> None:
 def test_pbrt_file_gives_its_stated_error(grazing_store: Path, tmp_path: Path) -> None:
     """The pbrt-v4 statements parsed back (mix amount, diffuse reflectance, conductor) and evaluated
     with pbrt-v4's height-correlated masking give the error the file states."""
-    from brdfdb.export.material import Lobe
+    from brdfdb.export import Lobe
     from brdfdb.export.pbrt import parse_named_materials
 
     with Store(grazing_store, read_only=True) as store:

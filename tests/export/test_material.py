@@ -6,8 +6,11 @@ import numpy as np
 import pytest
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.export import build
-from brdfdb.export.material import Lobe, choose_fit, decide_kind, lobe_direct, resolve_model
+from brdfdb.export import Lobe, build
+from brdfdb.export.choose import choose_fit
+from brdfdb.export.convert import lobe_direct
+from brdfdb.export.kind import decide_kind
+from brdfdb.models import get_model as resolve_model
 from tests.export.conftest import record
 
 

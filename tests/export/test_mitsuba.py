@@ -101,7 +101,7 @@ def test_blend_above_one_is_exact(tmp_path: Path) -> None:
     """max kd + max ks > 1: the scaled reflectances exceed 1 and go as unbounded srgb textures."""
     import xml.etree.ElementTree as ET
 
-    from brdfdb.export.material import Lobe
+    from brdfdb.export import Lobe
     from brdfdb.export.mitsuba import dict_to_element
 
     lobe = Lobe(kd=(0.3, 0.2, 0.1), ks=(0.95, 0.9, 0.8), alpha=0.15, distribution="ggx",

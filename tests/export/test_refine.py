@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from brdfdb.export.material import Lobe, schlick_as_conductor
+from brdfdb.export import Lobe
+from brdfdb.export.convert import schlick_as_conductor
 from brdfdb.export.refine import ETA_GRID, K_GRID, conductor_like
 
 

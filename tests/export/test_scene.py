@@ -156,8 +156,11 @@ def test_swap_is_reported(tmp_path: Path) -> None:
     more than the tolerance: refused with the reason (before: swapped silently); --force writes it
     and says so."""
     pygltflib = pytest.importorskip("pygltflib")
-    from brdfdb.export.material import Samples as _Samples
-    from brdfdb.export.material import build, diffuse_fit, finish, lobe_from_params
+    from brdfdb.export import build, get_target
+    from brdfdb.export.assemble import finish
+    from brdfdb.export.choose import diffuse_fit
+    from brdfdb.export.convert import lobe_from_params
+    from brdfdb.export.samples import Samples as _Samples
     from tests.export.conftest import record
     from tests.export.test_gate import GRAZING, MODEL, grazing_measurement
 
@@ -171,7 +174,7 @@ def test_swap_is_reported(tmp_path: Path) -> None:
         fitted = build(m, st.fits("grazing_paint"), "gltf", samples=samples)
         rec = diffuse_fit(samples)
         lobe, _ = lobe_from_params(rec["model"], rec["params"], 3)
-        diffuse = finish(m, rec, "gltf", lobe, [], None, samples)
+        diffuse = finish(m, rec, get_target("gltf"), lobe, [], None, samples)
         # a tolerance that admits the diffuse against the export, not against the fit itself
         lo = (diffuse.error - fitted.error) / samples.rms
         hi = (diffuse.error - fitted.source_error) / samples.rms

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.export import Lobe, Samples
 from brdfdb.export import export_material as _export_material
-from brdfdb.export.material import Lobe, Samples
 from brdfdb.export.pbrt import parse_named_materials
 
 #: The fixture's fits are hand-written, not all good ones; these tests are about what each target
@@ -64,7 +64,7 @@ def test_gltf_read_back(store, tmp_path: Path) -> None:
 def test_gltf_metal_glb(store, tmp_path: Path) -> None:
     """A metal's mapping (base colour = ks F0), and a .glb that holds what the material says."""
     pygltflib = pytest.importorskip("pygltflib")
-    from brdfdb.export.material import Lobe, pbr_from_lobe
+    from brdfdb.export.gltf_brdf import Lobe, pbr_from_lobe
 
     metal = Lobe(kd=(0.0,) * 3, ks=(1.0,) * 3, alpha=0.01, fresnel="schlick", f0=(0.9, 0.6, 0.1))
     p, _ = pbr_from_lobe(metal, "conductor")
@@ -96,7 +96,7 @@ def test_materialx_validates(store, tmp_path: Path) -> None:
     assert ss.getInputValue("specular_roughness") == pytest.approx(mat.pbr.roughness, rel=1e-5)
     assert op.getInputValue("specular_ior") == pytest.approx(mat.pbr.ior, rel=1e-5)
     assert "error under l2" in path.read_text()
-    from brdfdb.export.material import PbrParams
+    from brdfdb.export import PbrParams
 
     back = PbrParams(tuple(ss.getInputValue("base_color").asTuple()), ss.getInputValue("metalness"),
                      ss.getInputValue("specular_roughness"), ss.getInputValue("specular_IOR"),
@@ -161,7 +161,7 @@ def test_targets_carry_their_own_notes(store, tmp_path: Path) -> None:
 def test_gltf_stated_error_from_the_file(store, tmp_path: Path) -> None:
     """pygltflib reads the file; the glTF BRDF of the values read gives the stated error."""
     pygltflib = pytest.importorskip("pygltflib")
-    from brdfdb.export.material import PbrParams
+    from brdfdb.export import PbrParams
 
     _, (path,) = export_material(store, "garnet_red", "gltf", tmp_path / "g.gltf")
     (m,) = pygltflib.GLTF2().load(str(path)).materials

@@ -28,8 +28,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from brdfdb.export import target_module
-from brdfdb.export.material import build
+from brdfdb.export import build, get_target
 from brdfdb.sanitize import REPLACEMENT, xml_text
 from tests.conftest import make_measurement
 
@@ -78,7 +77,7 @@ def hostile(mat, name: str):
 def write(mat, target: str, folder: Path) -> Path:
     """A fresh file per call: USD caches layers by path, and hypothesis reuses ``tmp_path``."""
     path = Path(tempfile.mkdtemp(dir=folder)) / f"m{SUFFIX[target]}"
-    (path,) = target_module(target).write(mat, path)
+    (path,) = get_target(target).write(mat, path)
     return path
 
 

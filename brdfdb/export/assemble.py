@@ -1,0 +1,45 @@
+"""A lobe made into one target's exported material: realised, refined, its kind decided and its error
+measured."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from brdfdb.export.gltf_brdf import PbrParams
+from brdfdb.export.lobe import Lobe
+from brdfdb.export.material import ExportMaterial, fit_summary, provenance
+from brdfdb.export.refine import fit_own as fit_own_parameters
+from brdfdb.export.samples import Samples
+from brdfdb.export.targets import Target
+from brdfdb.measurement import Measurement
+
+
+def finish(m: Measurement, record: dict[str, Any], target: Target, lobe: Lobe, approx: list[str],
+           refit: dict[str, Any] | None, samples: Samples | None = None,
+           fit_own: bool = True) -> ExportMaterial:
+    """Realise a lobe for a target, fit the target's own parameters where the mapping is not
+    exact (``fit_own``; :mod:`brdfdb.export.refine`), decide its kind, and measure its error with
+    the target's own BRDF."""
+    realised, more, _ = target.realise(lobe)
+    samples = samples or Samples(m, max_theta_deg=record.get("max_theta_deg"))
+    scored = [(samples.error_of(obj.eval), obj, notes) for obj, notes in target.own(realised)]
+    error, obj, own_notes = min(scored, key=lambda t: t[0])
+    mapping = [*more, *own_notes]  # how the lobe was mapped onto the target's parameters
+    approximations = [*approx, *mapping]
+    if fit_own and target.space is not None and approximations:
+        obj, error, note = fit_own_parameters(target, [o for _, o, _ in scored], lobe, samples, obj, error)
+        if note:  # the fitted parameters replace the mapped ones: the mapping's notes no longer apply
+            approximations = [*approx, note]
+    kind, decision = target.kind(obj)
+    mat = ExportMaterial(
+        name=m.name, target=target.name, lobe=obj if isinstance(obj, Lobe) else realised, kind=kind,
+        decision=decision, source_model=record["model"], fit=fit_summary(record), provenance=provenance(m),
+        approximations=approximations, refit=refit, notes=[target.form_note(obj)], data_rms=samples.rms,
+        own=obj, reference=target.reference)
+    if isinstance(obj, PbrParams):
+        mat.pbr = obj
+    mat.notes.append(f"error evaluated with {target.reference}")
+    mat.error = error
+    mat.source_error = samples.source_error(record["model"], record["params"]) \
+        if record["model"] != "simplified" else mat.error
+    return mat

@@ -1,0 +1,57 @@
+"""What the export reads about a model, from the model classes (never from registry key strings).
+
+A model states its facts as class attributes (DESIGN.md, Models): ``distribution``
+(``beckmann``, ``ggx``, ``gaussian``), ``masking`` (``smith``: separable Smith, its G1 form in
+``g1``; ``v-groove``), ``fresnel`` (``conductor``, ``dielectric``, ``schlick``), ``published``
+(Cook-Torrance's pi-denominator normalisation), ``normalized`` and ``cosine`` (the cosine-power
+lobes: ``N.H`` Blinn-Phong, ``R.V`` Phong) and ``diffuse_only`` (Lambert). A model without one
+of them (the empirical model) simply lacks that fact.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.models import get_model
+from brdfdb.models.base import Model
+
+#: The Smith G1 form renderers use with each distribution (Mitsuba 3: the rational
+#: approximation for Beckmann, the exact form for GGX; TOOLCHAIN.md).
+RENDERER_G1: dict[str, str] = {"beckmann": "beckmann_rational", "ggx": "ggx"}
+
+
+def model_of(key: str) -> Model | None:
+    """The registered model of a fit record's key, or None when the registry does not know it."""
+    try:
+        return get_model(key)
+    except BrdfdbError:
+        return None
+
+
+def fact(model: Model | None, name: str) -> Any:
+    """A model's class attribute ``name``, or None when it does not state it."""
+    return getattr(model, name, None)
+
+
+def is_renderer_lobe(model: Model | None) -> bool:
+    """The Walter 2007 form renderers evaluate: separable Smith masking of Beckmann or GGX."""
+    return fact(model, "masking") == "smith" and fact(model, "distribution") in RENDERER_G1
+
+
+def walter_model(distribution: str, fresnel: str) -> Model:
+    """The walter2007 variant of ``distribution`` and ``fresnel`` with the renderers' masking."""
+    from brdfdb.models import walter2007
+
+    for cls in walter2007.VARIANTS:
+        if (cls.distribution, cls.g1, cls.fresnel) == (distribution, RENDERER_G1[distribution], fresnel):
+            return cls()
+    raise BrdfdbError(f"no walter2007 model of distribution {distribution!r} and Fresnel {fresnel!r}")
+
+
+def lambert_model() -> Model:
+    """The Lambertian model (every diffuse-only lobe)."""
+    from brdfdb.models import lambert1760
+
+    (cls,) = (c for c in lambert1760.VARIANTS if getattr(c, "diffuse_only", False))
+    return cls()

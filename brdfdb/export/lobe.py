@@ -1,0 +1,148 @@
+"""The renderer-neutral lobe: the BRDF an exported material evaluates, in our units.
+
+The lobe is the Walter 2007 form (eq. 20) that renderers implement,
+
+    f = kd / pi + ks F(wi.H) D(H) G(wi, wo) / (4 cos theta_i cos theta_o),
+
+with D Beckmann or GGX of roughness alpha (Beckmann's m = Mitsuba's ``alpha``), G separable
+Smith (Mitsuba: rational Beckmann G1, exact GGX G1) or height-correlated Smith
+(pbrt-v4 ``TrowbridgeReitzDistribution::G``: 1 / (1 + Lambda(wi) + Lambda(wo))), and F the
+conductor Fresnel of eta + i k, a dielectric's of a real ior, Schlick's of F0, or 1. It is
+evaluated through the registered model of the same form (:meth:`Lobe.model`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from brdfdb.export.facts import lambert_model, walter_model
+from brdfdb.fit.data import FitData
+from brdfdb.models.base import Model
+from brdfdb.models.fresnel import fresnel_conductor, fresnel_dielectric, fresnel_schlick
+from brdfdb.models.microfacet import ALPHA_MIN
+from brdfdb.safemath import COS_EPSILON, FloatArray
+
+#: Weights below this are no lobe at all (a fit at its lower bound of 0 returns about 1e-12).
+NEGLIGIBLE = 1e-6
+
+
+def as_tuple(x: ArrayLike, n: int | None = None) -> tuple[float, ...]:
+    a = np.atleast_1d(np.asarray(x, dtype=np.float64)).reshape(-1)
+    if n is not None and a.size == 1:
+        a = np.repeat(a, n)
+    return tuple(float(v) for v in a)
+
+
+@dataclass(frozen=True)
+class Lobe:
+    """kd/pi + ks F D G / (4 cos cos), per channel (see the module notes for each field)."""
+
+    kd: tuple[float, ...]
+    ks: tuple[float, ...]
+    alpha: float = 0.1
+    distribution: str = "ggx"  # "beckmann" | "ggx"
+    fresnel: str = "none"  # "conductor" (eta, k) | "dielectric" (ior) | "schlick" (f0) | "none" (F = 1)
+    eta: tuple[float, ...] = ()
+    k: tuple[float, ...] = ()
+    ior: float = 1.5
+    f0: tuple[float, ...] = ()
+    masking: str = "separable"  # "separable" (Mitsuba, glTF) | "height_correlated" (pbrt-v4)
+
+    @property
+    def channels(self) -> int:
+        return len(self.kd)
+
+    @property
+    def has_diffuse(self) -> bool:
+        return max(self.kd) > NEGLIGIBLE
+
+    @property
+    def has_specular(self) -> bool:
+        return max(self.ks) > NEGLIGIBLE
+
+    @property
+    def form(self) -> str:
+        """``diffuse``, ``specular`` or ``blend``: which construction a target needs."""
+        if not self.has_specular:
+            return "diffuse"
+        return "blend" if self.has_diffuse else "specular"
+
+    def model(self) -> Model:
+        """The registered model that evaluates this lobe (separable masking): Lambert for a
+        diffuse lobe, else the walter2007 variant of its distribution and Fresnel (F = 1 is
+        Schlick with F0 = 1)."""
+        if self.form == "diffuse":
+            return lambert_model()
+        dist = "beckmann" if self.distribution == "beckmann" else "ggx"
+        return walter_model(dist, {"none": "schlick"}.get(self.fresnel, self.fresnel))
+
+    def model_key(self) -> str:
+        """The registry key of :meth:`model`."""
+        return self.model().key
+
+    def model_params(self) -> dict[str, Any]:
+        """Parameters of :meth:`model` (F = 1 is Schlick with F0 = 1)."""
+        if self.form == "diffuse":
+            return {"kd": list(self.kd)}
+        p: dict[str, Any] = {"kd": list(self.kd), "ks": list(self.ks), "m": self.alpha}
+        if self.fresnel == "conductor":
+            p.update(eta=list(self.eta), kappa=list(self.k))
+        elif self.fresnel == "dielectric":
+            p["eta"] = self.ior
+        else:
+            p["F0"] = list(self.f0) if self.fresnel == "schlick" else [1.0] * self.channels
+        return p
+
+    def fresnel_at(self, cos_d: FloatArray) -> FloatArray:
+        """F (N, C) at cos(theta_d) (N,)."""
+        c = cos_d[:, None]
+        if self.fresnel == "conductor":
+            return fresnel_conductor(c, np.asarray(self.eta), np.asarray(self.k))
+        if self.fresnel == "dielectric":
+            return np.broadcast_to(fresnel_dielectric(c, self.ior), (c.shape[0], self.channels))
+        if self.fresnel == "schlick":
+            return fresnel_schlick(c, np.asarray(self.f0))
+        return np.ones((c.shape[0], self.channels))
+
+    def normal_reflectance(self) -> FloatArray:
+        """F at normal incidence per channel (F0)."""
+        return self.fresnel_at(np.ones(1))[0]
+
+    def eval(self, wi: ArrayLike, wo: ArrayLike) -> FloatArray:
+        """f (N, C) in sr^-1, 0 below the horizon: the registered model, pbrt-v4's masking applied."""
+        wi = np.asarray(wi, dtype=np.float64).reshape(-1, 3)
+        wo = np.asarray(wo, dtype=np.float64).reshape(-1, 3)
+        model = self.model()
+        return self._finish(model.eval(self.model_params(), wi, wo), wi, wo)
+
+    def eval_data(self, d: FitData) -> FloatArray:
+        """:meth:`eval` at a data set's samples, through its cached geometry (searches call this)."""
+        model = self.model()
+        return self._finish(model.eval_prepared(self.model_params(), d.geometry(model)),
+                            d.wi, d.wo)
+
+    def _finish(self, f: FloatArray, wi: FloatArray, wo: FloatArray) -> FloatArray:
+        f = np.broadcast_to(f, (wi.shape[0], self.channels)).copy()
+        if self.masking == "height_correlated" and self.has_specular:
+            diffuse = np.asarray(self.kd) / np.pi
+            f = diffuse + (f - diffuse) * _height_correlated_ratio(wi, wo, self.alpha)[:, None]
+            f = np.where(((wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON))[:, None], f, 0.0)
+        return f
+
+
+def _ggx_lambda(w: FloatArray, alpha: float) -> FloatArray:
+    """Smith Lambda of GGX, (sqrt(1 + alpha^2 tan^2) - 1) / 2 (pbrt-v4 ``TrowbridgeReitzDistribution``)."""
+    z2 = np.maximum(w[:, 2] ** 2, COS_EPSILON)
+    tan2 = (w[:, 0] ** 2 + w[:, 1] ** 2) / z2
+    return 0.5 * (np.sqrt(1.0 + alpha * alpha * tan2) - 1.0)
+
+
+def _height_correlated_ratio(wi: FloatArray, wo: FloatArray, alpha: float) -> FloatArray:
+    """G_pbrt / G_separable = (1 + Li)(1 + Lo) / (1 + Li + Lo) for GGX (G1 = 1 / (1 + Lambda))."""
+    a = max(alpha, ALPHA_MIN)
+    li, lo = _ggx_lambda(wi, a), _ggx_lambda(wo, a)
+    return (1.0 + li) * (1.0 + lo) / (1.0 + li + lo)
