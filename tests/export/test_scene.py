@@ -75,9 +75,36 @@ def test_mitsuba_scene_two_of_seven(store, scene: Path, tmp_path: Path) -> None:
 
 
 def test_zero_tolerance_keeps_the_best(store, scene: Path, tmp_path: Path) -> None:
+    """With no tolerance the candidate of lowest error is kept (the diffuse on a tie), and the
+    scene holds that one: the two candidates are remade here and compared with what was written."""
+    from brdfdb.export import build, get_target
+    from brdfdb.export.assemble import finish
+    from brdfdb.export.choose import diffuse_fit
+    from brdfdb.export.convert import lobe_from_params
+    from brdfdb.export.mitsuba import bsdf_dict
+    from brdfdb.export.samples import Samples
+
     result = fill_scene(store, scene, tmp_path / "out", tolerance=0.0)
-    for mat in result.materials.values():
-        assert mat.notes[-1].startswith("simplest of")
+    written = {el.get("id"): el for el in ET.fromstring(result.scene.read_text()) if el.tag == "bsdf"}
+    kept = {}
+    for ref, mat in result.materials.items():
+        m = store.load(ref)
+        samples = Samples(m)
+        rec = diffuse_fit(samples)
+        lobe, _ = lobe_from_params(rec["model"], rec["params"], 3)
+        diffuse = finish(m, rec, get_target("mitsuba"), lobe,
+                         ["closed-form Lambertian (the simplest candidate)"], None, samples)
+        fitted = build(m, store.fits(ref), "mitsuba", samples=samples)
+        best = min((diffuse, fitted), key=lambda c: c.error)  # min keeps the first (the diffuse) on a tie
+        kept[ref] = "diffuse" if best is diffuse else "fit"
+        assert (mat.source_model, mat.form, mat.approximations) == \
+            (best.source_model, best.form, best.approximations)
+        assert mat.error == pytest.approx(best.error, rel=1e-12)
+        assert mat.notes[-1] == (f"simplest of 2 candidates within tolerance 0 of the data RMS "
+                                 f"(best error {best.error:.6g})")
+        assert written[f"brdfdb:{ref}"].get("type") == bsdf_dict(best)["type"]
+    assert kept["vch_golden_yellow_rgb"] == "fit"  # the metal's fit is far better than any diffuse
+    assert result.choices["vch_golden_yellow_rgb"].startswith("the walter2007:")
 
 
 def test_unknown_reference_lists_closest(store, scene: Path, tmp_path: Path) -> None:
