@@ -31,6 +31,7 @@ NEGLIGIBLE = 1e-6
 
 
 def as_tuple(x: ArrayLike, n: int | None = None) -> tuple[float, ...]:
+    """A parameter as a tuple of floats (hashable, for frozen dataclasses); a scalar repeated to ``n``."""
     a = np.atleast_1d(np.asarray(x, dtype=np.float64)).reshape(-1)
     if n is not None and a.size == 1:
         a = np.repeat(a, n)

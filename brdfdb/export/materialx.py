@@ -6,7 +6,7 @@ Surface 1.x (``ND_open_pbr_surface_surfaceshader``): ``specular_roughness`` r gi
 ``specular``/``specular_weight`` and ``specular_color``; metals ``metalness`` /
 ``base_metalness`` 1 with ``base_color`` the reflectance at normal incidence (both shading
 models use an F82-style edge tint for metals; white edge tint here). The parameters come from
-the glTF metallic-roughness set (:class:`~brdfdb.export.material.PbrParams`) fitted to the
+the glTF metallic-roughness set (:class:`~brdfdb.export.gltf_brdf.PbrParams`) fitted to the
 measurement through the glTF 2.0 reference BRDF. Standard Surface and OpenPBR layer their
 dielectric specular over the diffuse base with energy compensation, which is not evaluated
 here (MaterialX ships shader generators, not a CPU evaluation), so the stated error is that of

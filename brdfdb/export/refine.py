@@ -101,7 +101,7 @@ def conductor_like(lobe: Any, wi: FloatArray, wo: FloatArray, w: FloatArray,
                    cos_i: FloatArray) -> Any:
     """The conductor lobe (same kd, alpha, distribution) nearest the source lobe (module notes).
 
-    ``lobe`` is a :class:`~brdfdb.export.material.Lobe`; ``w`` (N,) the sample weights.
+    ``lobe`` is a :class:`~brdfdb.export.lobe.Lobe`; ``w`` (N,) the sample weights.
     """
     bare = replace(lobe, kd=(0.0,) * lobe.channels, ks=(1.0,) * lobe.channels, fresnel="none",
                    eta=(), k=(), f0=())

@@ -13,6 +13,7 @@ material once. The cache lives as long as its session, never longer than the cal
 from __future__ import annotations
 
 import shlex
+from collections.abc import Callable
 from typing import Any
 
 from brdfdb.errors import BrdfdbError
@@ -89,7 +90,7 @@ class ExportSession:
         """Options that pass the gate, best first, as the command-line change that gives each."""
         found: list[tuple[float, str]] = []
 
-        def consider(label: str, make: Any) -> None:
+        def consider(label: str, make: Callable[[], ExportMaterial]) -> None:
             try:
                 cand = make()
             except BrdfdbError:
@@ -105,7 +106,9 @@ class ExportSession:
                 consider(f"--model {rec['model']}",
                          lambda rec=rec: self.build(m, [rec], target, seed=seed, samples=samples))
         diffuse = diffuse_fit(samples)
-        lobe, _ = lobe_from_params(diffuse["model"], diffuse["params"], len(diffuse["params"]["kd"]))
+        mapped = lobe_from_params(diffuse["model"], diffuse["params"], len(diffuse["params"]["kd"]))
+        assert mapped is not None  # a Lambertian maps one to one
+        lobe = mapped[0]
         # the two commands spelled out: 'fit' takes --models, 'export' takes --model
         consider(f"a Lambertian (run: brdfdb fit {shlex.quote(m.name)} --models lambert; then export with "
                  "--model lambert)",
