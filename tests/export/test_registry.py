@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -65,3 +66,13 @@ def test_export_never_parses_model_keys() -> None:
     for path in sorted((REPO / "brdfdb" / "export").glob("*.py")):
         hits = [line for line in path.read_text().splitlines() if KEY_PARSING.search(line)]
         assert not hits, f"{path.name}: {hits}"
+
+
+def test_scene_formats_come_from_the_declarations(tmp_path: Path) -> None:
+    from brdfdb.export.targets import scene_target
+
+    assert scene_target(tmp_path / "a.XML").name == "mitsuba"
+    assert scene_target(tmp_path / "a.glb").name == "gltf"
+    with pytest.raises(BrdfdbError, match=r"a\.usda: unknown scene format; expected Mitsuba \.xml or glTF "
+                                          r"\.gltf/\.glb$"):
+        scene_target(tmp_path / "a.usda")
