@@ -25,6 +25,10 @@ Accepted spellings:
   option). ``#`` lines anywhere are comments; blank lines are skipped.
 
 Negative, NaN and infinite values are invalid (masked), counted in ``brdfdb.masked_count``.
+
+Columns named ``predicted_<channel>``, ``predicted_sd_<channel>`` or ``noise_sd_<channel>`` are
+annotations, not channels: ``brdfdb plan`` writes them next to the value columns the lab fills
+(:mod:`brdfdb.plan.plan_csv`); they must hold numbers and are otherwise left out.
 """
 
 from __future__ import annotations
@@ -40,6 +44,7 @@ from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.io.astm import (
     MASKED_COUNT_KEY,
     QUOTE_CHARS,
+    ColumnPlan,
     RowLines,
     angles_in_radians,
     as_utf8,
@@ -70,6 +75,8 @@ _UNIT_KEYS = {"units", "unit", "angle_unit", "angle_units", "angles"}
 _VALUES_KEYS = {"values", "value"}
 _BRDF_COS = {"brdfcos", "brdfcostheta", "brdfcosthetao", "brdfcosthetar", "brdfcosthetas", "brdfxcos"}
 _DESCRIPTION_KEYS = ("description", "sample_name", "sample", "name")
+#: Column names that annotate a row (a plan's predictions) rather than hold a channel.
+ANNOTATION_COLUMN = re.compile(r"^(predicted_sd|predicted|noise_sd)[_ ]", re.IGNORECASE)
 
 
 @dataclass
@@ -216,6 +223,14 @@ def _description(meta: dict[str, str]) -> str:
     return next((lower[k].split("\n")[0] for k in _DESCRIPTION_KEYS if k in lower), "")
 
 
+def _plan_without_annotations(names: list[str], source: str, where: str) -> ColumnPlan:
+    """The column plan of the columns that are not annotations, in indices of all columns."""
+    keep = [j for j, n in enumerate(names) if not ANNOTATION_COLUMN.match(n.strip())]
+    sub = plan_columns([names[j] for j in keep], source, where)
+    return ColumnPlan([keep[j] for j in sub.angle_cols], [keep[j] for j in sub.channel_cols], sub.channels,
+                      sub.unit)
+
+
 def read(data: bytes, source: str, **options: object) -> Measurement:
     """Parse a goniometer CSV/TSV export (see the module docstring).
 
@@ -233,7 +248,7 @@ def read(data: bytes, source: str, **options: object) -> Measurement:
     encoding = text_encoding(data, source, "CSV")
     p = _scan_lines(data, encoding, source, delimiter, max_samples)
     where = f"line {p.header_line} (header)"
-    plan = plan_columns(p.names, source, where)
+    plan = _plan_without_annotations(p.names, source, where)
     check_samples(p.n_rows, len(plan.channels), max_samples, source, where)
     def rows() -> Iterator[tuple[int, list[str]]]:
         return _data_rows(data, encoding, p)
