@@ -147,10 +147,29 @@ def old_channel_names(kind: str, text: str, n: int, wavelengths: list[float] | N
     return [*pieces[: n - 1], ",".join(pieces[n - 1:])]
 
 
+# Batches appended to a measurement (``brdfdb ingest FILE --into NAME``, e.g. a filled plan of
+# ``brdfdb plan``): one row per batch, in order, with the file it came from, its sha256, the
+# rows of the measurement's arrays it holds and its provenance (the file's comments: the plan
+# and fit it came from) as JSON. The measurement's own row stays the first batch's: its source
+# file, sha256 and ingest time. A store without this table has no appended batches.
+_BATCHES = """
+CREATE TABLE batches (
+    measurement_id INTEGER NOT NULL REFERENCES measurements(id) ON DELETE CASCADE,
+    ord INTEGER NOT NULL,                -- 1, 2, ... in the order appended
+    first_sample INTEGER NOT NULL,       -- its first row in the measurement's sample arrays
+    n_samples INTEGER NOT NULL,
+    source_file TEXT NOT NULL,
+    sha256 TEXT NOT NULL,
+    appended_at TEXT NOT NULL,
+    record TEXT NOT NULL,                -- JSON: the file's comments (plan, fit, objective, lab notes)
+    PRIMARY KEY (measurement_id, ord)
+);
+"""
+
 Step = str | Callable[[sqlite3.Connection], None]
 
 #: migrations[k] takes a store from user_version k to k + 1.
-MIGRATIONS: tuple[Step, ...] = (_V1, _V2, _V3, _v4)
+MIGRATIONS: tuple[Step, ...] = (_V1, _V2, _V3, _v4, _BATCHES)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 #: ``PRAGMA application_id`` of a brdfdb store: "BRDF" in ASCII.
@@ -158,6 +177,8 @@ APPLICATION_ID = 0x42524446
 
 #: The first version whose arrays carry checksums and whose channel names are JSON.
 CHECKSUM_VERSION = 4
+#: The first version with the ``batches`` table (samples appended to a measurement).
+BATCHES_VERSION = MIGRATIONS.index(_BATCHES) + 1
 
 
 class NotAStoreError(Exception):

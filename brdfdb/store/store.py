@@ -75,6 +75,18 @@ class IngestOutcome:
 
 
 @dataclass(frozen=True)
+class AppendOutcome:
+    """What appending a batch did: its number (1 for the first batch appended), the samples it
+    added and the measurement now holds, and the fits of the earlier data that were deleted."""
+
+    name: str
+    batch: int
+    added: int
+    n_samples: int
+    fits_deleted: int
+
+
+@dataclass(frozen=True)
 class Identity:
     """Which stored measurement a name meant when it was loaded.
 
@@ -257,6 +269,78 @@ class Store:
             value = getattr(m, name)
             if value is not None:
                 _insert_array(conn, "sample_arrays", mid, name, value)
+
+    def append_samples(self, name: str, batch: Measurement, record: dict[str, Any]) -> AppendOutcome:
+        """Append ``batch``'s samples to measurement ``name`` in one transaction, with the batch's
+        provenance (``record``: JSON-ready, e.g. the plan it came from) in the ``batches`` table.
+
+        The fits of the earlier data are deleted with it (a fit is of the data it was made from,
+        as after ``ingest --replace``). Refused: a name not stored, a measurement on a regular
+        grid (solid-angle weights), other channels, and bytes appended (or ingested) already.
+        """
+        if self.version < schema.BATCHES_VERSION:
+            raise StoreError(f"{self.path}: the store was opened read-only at schema {self.version}; "
+                             "appending needs a writable store")
+        with self.transaction() as conn:
+            row = self._measurement_row(name)
+            mid = int(row["id"])
+            self._refuse_repeated_batch(conn, row, batch)
+            m = self.load(name)
+            if m.grid != "scattered" or m.weights is not None:
+                raise StoreError(f"{name}: is on the {m.grid} grid; samples can be appended only to a "
+                                 "measurement of scattered direction pairs")
+            if batch.channels != m.channels:
+                raise StoreError(f"{batch.source.file_name}: channels {batch.channels.describe()} are not "
+                                 f"those of {name} ({m.channels.describe()})")
+            first = m.n_samples
+            m.angles = np.concatenate([m.angles, batch.angles])
+            m.values = np.concatenate([m.values, batch.values])
+            m.valid = np.concatenate([m.valid, batch.valid])
+            conn.execute("DELETE FROM sample_arrays WHERE measurement_id = ?", (mid,))
+            for aname in ("angles", "values", "valid"):
+                _insert_array(conn, "sample_arrays", mid, aname, getattr(m, aname))
+            cat = _catalogue(m)
+            cols = ("n_samples", "n_masked", "theta_i_min_deg", "theta_i_max_deg", "theta_o_min_deg",
+                    "theta_o_max_deg", "n_masked_samples", "n_partly_masked")
+            conn.execute(f"UPDATE measurements SET {', '.join(f'{c} = ?' for c in cols)} WHERE id = ?",
+                         (*(cat[c] for c in cols), mid))
+            n_fits = conn.execute("DELETE FROM fits WHERE measurement_id = ?", (mid,)).rowcount
+            ord_ = int(conn.execute("SELECT COALESCE(MAX(ord), 0) + 1 FROM batches WHERE measurement_id = ?",
+                                    (mid,)).fetchone()[0])
+            conn.execute("INSERT INTO batches (measurement_id, ord, first_sample, n_samples, source_file,"
+                         " sha256, appended_at, record) VALUES (?,?,?,?,?,?,?,?)",
+                         (mid, ord_, first, batch.n_samples, batch.source.file_name, batch.source.sha256,
+                          _now(), json.dumps(record, allow_nan=False)))
+        return AppendOutcome(name, ord_, batch.n_samples, m.n_samples, int(n_fits))
+
+    def _refuse_repeated_batch(self, conn: sqlite3.Connection, row: sqlite3.Row, batch: Measurement) -> None:
+        sha = batch.source.sha256
+        if sha and sha == row["sha256"]:
+            raise StoreError(f"{batch.source.file_name}: these bytes are the file {row['name']!r} was "
+                             "ingested from; nothing appended")
+        dup = conn.execute("SELECT ord, appended_at FROM batches WHERE measurement_id = ? AND sha256 = ?",
+                           (row["id"], sha)).fetchone()
+        if dup is not None:
+            raise StoreError(f"{batch.source.file_name}: these bytes were appended to {row['name']!r} "
+                             f"already (batch {dup['ord']}, {dup['appended_at']}); nothing appended")
+
+    def batches(self, name: str) -> list[dict[str, Any]]:
+        """The batches appended to a measurement, in order (none before schema v5)."""
+        row = self._measurement_row(name)
+        if self.version < schema.BATCHES_VERSION:
+            return []
+        out = []
+        rows = self._conn.execute("SELECT * FROM batches WHERE measurement_id = ? ORDER BY ord", (row["id"],))
+        for r in rows.fetchall():
+            try:
+                record = json.loads(r["record"])
+            except (TypeError, ValueError):
+                what = f"measurement {name!r}: batch {r['ord']}"
+                raise self._damaged(what, "its record is not JSON") from None
+            out.append({"batch": r["ord"], "first_sample": r["first_sample"], "n_samples": r["n_samples"],
+                        "source_file": r["source_file"], "sha256": r["sha256"],
+                        "appended_at": r["appended_at"], "record": record})
+        return out
 
     def _measurement_row(self, name: str) -> sqlite3.Row:
         row = self._conn.execute("SELECT * FROM measurements WHERE name = ?", (name,)).fetchone()
