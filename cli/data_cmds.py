@@ -47,14 +47,23 @@ def register(group: click.Group) -> None:
               help="Sampling of formats evaluated at ingest (RGL .bsdf): the file's incidence angles "
                    "times a dense outgoing grid, or the MERL half/difference grid [default: native]")
 @click.option("--replace", is_flag=True, help="Overwrite a measurement of the same name.")
+@click.option("--into", default=None, metavar="NAME",
+              help="Append the files' samples to stored measurement NAME (goniometer CSV, e.g. a filled "
+              "`brdfdb plan` file; each file one batch, its provenance kept; NAME's fits are deleted).")
 @click.option("--max-samples", type=click.IntRange(min=1), default=DEFAULT_MAX_SAMPLES,
               help="Refuse a file that would give more samples (direction pairs) than this, before "
                    f"reading it whole; also allows {VALUES_PER_SAMPLE} values (samples x channels) "
                    f"and {BYTES_PER_SAMPLE} file bytes per sample.")
 @store_option
 def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None, replace: bool,
-           max_samples: int, store_path: str | None) -> None:
+           into: str | None, max_samples: int, store_path: str | None) -> None:
     """Read measurement files into the store (each file is one transaction)."""
+    if into is not None:
+        if name or replace or grid or fmt not in ("auto", "csv"):
+            raise BrdfdbError("--into appends goniometer CSV samples; it takes no --name, --replace, --grid "
+                              "or other --format")
+        _append(files, into, max_samples, store_path)
+        return
     if name and len(files) > 1:
         raise BrdfdbError("--name needs exactly one file")
     options: dict[str, object] = {"max_samples": max_samples}
@@ -69,6 +78,23 @@ def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None
             outcome = store.ingest(m, replace=replace)
             progress.advance(task)
             _report_ingest(progress, path, outcome, m)
+
+
+def _append(files: tuple[Path, ...], into: str, max_samples: int, store_path: str | None) -> None:
+    """Each file a batch appended to ``into``, in its own transaction."""
+    from brdfdb.plan.plan_csv import provenance, read_batch
+
+    with Store(existing_store_path(store_path)) as store:
+        for path in files:
+            batch = read_batch(path, store.load(into), max_samples=max_samples)
+            out = store.append_samples(into, batch, {"comments": provenance(batch),
+                                                     "format": batch.source.format})
+            name = safe_text(shorten(into, STATUS_PIECE))
+            fits = (f"; {_fits(out.fits_deleted)} of the earlier data deleted (brdfdb fit {name} fits it "
+                    "again)") if out.fits_deleted else ""
+            console.print(f"'{name}': {out.added:,} samples appended from "
+                          f"{safe_text(shorten(str(path), STATUS_PIECE))} (batch {out.batch}; "
+                          f"{out.n_samples:,} samples now){fits}")
 
 
 def _report_ingest(progress: Progress, path: Path, outcome, m) -> None:
@@ -225,7 +251,8 @@ def convert(name: str, target: str, output: Path, illuminant: str, space: str,
 
     with Store(existing_store_path(store_path), read_only=True) as store:
         m = store.load(name)
-        original = store.source_bytes(name)
+        # with batches appended, the source file holds only the first of them
+        original = None if store.batches(name) else store.source_bytes(name)
     result = convert_measurement(m, target, illuminant=illuminant, space=space, original=original)
     from brdfdb.safeio import write_file
 

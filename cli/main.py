@@ -13,7 +13,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.sanitize import shorten
 
 #: Modules in brdfdb.cli that each define ``register(group)``.
-_COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds")
+_COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds", "plan_cmds")
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "show_default": True, "max_content_width": 100}
 
