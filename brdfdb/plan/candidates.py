@@ -25,7 +25,7 @@ from brdfdb.io.astm import (
     text_encoding,
     unit_in_text,
 )
-from brdfdb.safemath import FloatArray
+from brdfdb.safemath import COS_EPSILON, FloatArray
 
 #: Default limits of the candidate grid (degrees): the fitter's angle cut is 80 degrees
 #: (Ngan et al. 2005), and a goniometer's grid is rarely finer than 5 degrees.
@@ -131,7 +131,7 @@ def read_reachable(path: Path, data: bytes) -> Candidates:
     labels = [f"column {cols[r] + 1} ({n})" for r, n in zip(ANGLE_ROLES, names, strict=True)]
     angles = angles_in_radians(raw, unit, lines, labels, source)
     wi, wo = angles_to_directions(angles)
-    above = (wi[:, 2] > 0.0) & (wo[:, 2] > 0.0)
+    above = (wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON)
     if not above.any():
         raise FormatError(source, f"line {lines[0]}", "every direction pair is at or below the horizon "
                           "(theta 90 degrees): no reachable direction above the surface")

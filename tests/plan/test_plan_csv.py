@@ -1,0 +1,79 @@
+"""The plan file through the project's own goniometer CSV reader, and a filled one read back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.io import gonio_csv
+from brdfdb.plan.candidates import hemisphere_grid
+from brdfdb.plan.plan_csv import read_batch, write_plan
+from brdfdb.plan.planner import plan
+from tests.plan.test_planner import posterior_of
+
+
+def filled(text: str, values: np.ndarray) -> str:
+    """The plan text with its value columns (after the 4 angles) set to ``values`` (K, C)."""
+    out, k = [], 0
+    for line in text.splitlines():
+        if line.startswith("#") or line.startswith("theta"):
+            out.append(line)
+            continue
+        f = line.split(",")
+        f[4:4 + values.shape[1]] = [repr(float(v)) for v in values[k]]
+        out.append(",".join(f))
+        k += 1
+    return "\n".join(out) + "\n"
+
+
+@pytest.fixture(scope="module")
+def planned(fitted_store: Path):
+    m, post = posterior_of(fitted_store, "paint", "cook-torrance")
+    p = plan(post, hemisphere_grid(80.0, 30.0, theta_step_deg=10.0), 5)
+    return m, p, write_plan(p, m, "paint")
+
+
+def test_round_trip_through_the_reader(planned) -> None:
+    m, p, data = planned
+    back = gonio_csv.read(data, "next.csv")
+    assert back.channels == m.channels  # the predicted_* columns are annotations, not channels
+    assert np.allclose(back.angles, p.chosen.angles, rtol=0, atol=1e-12)
+    assert not back.valid.any()  # nothing measured yet: every value reads as nan (masked)
+    assert back.metadata["plan_material"] == "paint"
+    assert back.metadata["plan_objective"] == "params"
+    # the annotations hold the predictions, to the digits written
+    rows = [r.split(",") for r in data.decode().splitlines() if r[:1].isdigit()]
+    pred = np.array([[float(r[7]), float(r[10]), float(r[13])] for r in rows])
+    assert np.allclose(pred, p.predicted, rtol=1e-11)
+
+
+def test_filled_plan_reads_as_a_batch(planned, tmp_path: Path) -> None:
+    m, p, data = planned
+    path = tmp_path / "filled.csv"
+    path.write_text(filled(data.decode(), p.predicted))
+    batch = read_batch(path, m)
+    assert batch.n_samples == 5 and batch.valid.all()
+    assert np.allclose(batch.values, p.predicted, rtol=1e-15)
+
+
+def test_unfilled_rows_are_refused_with_their_line(planned, tmp_path: Path) -> None:
+    m, p, data = planned
+    values = p.predicted.copy()
+    values[2] = np.nan
+    path = tmp_path / "partly.csv"
+    path.write_text(filled(data.decode(), values))
+    header = next(i for i, line in enumerate(data.decode().splitlines(), 1) if line.startswith("theta"))
+    with pytest.raises(BrdfdbError, match=f"partly.csv: line {header + 3}: no measured value in R,G,B"):
+        read_batch(path, m)
+
+
+def test_other_channels_are_refused(planned, tmp_path: Path) -> None:
+    m, p, data = planned
+    text = filled(data.decode(), p.predicted).replace("phi_o_deg,R,G,B", "phi_o_deg,X,Y,Z")
+    path = tmp_path / "xyz.csv"
+    path.write_text(text)
+    with pytest.raises(BrdfdbError, match=r"xyz\.csv: the header: channels X,Y,Z are not those of paint"):
+        read_batch(path, m)

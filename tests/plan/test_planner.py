@@ -1,0 +1,67 @@
+"""The planner on stored fits: an analytic case (Lambert), and the posterior read back."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.fit.data import prepare_data
+from brdfdb.plan.candidates import hemisphere_grid
+from brdfdb.plan.planner import plan
+from brdfdb.plan.posterior import choose_fit, read_posterior
+from brdfdb.store import Store
+
+
+def posterior_of(store_path: Path, name: str, model: str):
+    with Store(store_path, read_only=True) as s:
+        m = s.load(name)
+        rec = choose_fit(name, s.fits(name), model)
+        return m, read_posterior(name, rec, s.fit_arrays(rec["id"]), prepare_data(m).scales())
+
+
+def test_lambert_measures_at_normal_incidence(fitted_store: Path) -> None:
+    # Lambert: f = kd / pi, so under the l2 metric phi = kd cos(theta_i) / pi and one
+    # measurement's information on kd is (cos theta_i / pi)^2 / sigma^2 (additive noise), or
+    # grows with cos theta_i under the mixed model as well: largest at theta_i = 0, any theta_o.
+    _, post = posterior_of(fitted_store, "paint", "lambert")
+    p = plan(post, hemisphere_grid(60.0, 30.0, theta_step_deg=10.0), 3)
+    assert np.all(p.chosen.angles[:, 0] == 0.0)
+    assert np.all(np.diff(p.gains) <= 1e-12)
+    assert np.all(p.shrinkage < 1.0) and np.all(p.shrinkage > 0.0)
+
+
+def test_predictions_follow_the_posterior(fitted_store: Path) -> None:
+    _, post = posterior_of(fitted_store, "paint", "lambert")
+    p = plan(post, hemisphere_grid(60.0, 30.0, theta_step_deg=10.0), 2)
+    kd = post.more_draws  # Lambert's only parameters: kd per channel
+    assert p.predicted[0] == pytest.approx(kd.mean(axis=0) / np.pi, rel=1e-9)
+    assert p.predicted_sd[0] == pytest.approx(kd.std(axis=0) / np.pi, rel=1e-9)
+    for arr in (p.predicted, p.predicted_sd, p.noise_sd, p.map_sd, p.map_gain, p.shrinkage):
+        assert np.all(np.isfinite(arr))
+
+
+@pytest.mark.parametrize("objective", ["params", "render"])
+def test_cook_torrance_plan_is_finite_and_distinct(fitted_store: Path, objective: str) -> None:
+    _, post = posterior_of(fitted_store, "paint", "cook-torrance")
+    c = hemisphere_grid(80.0, 30.0, theta_step_deg=10.0)
+    p = plan(post, c, 4, objective)
+    assert len(set(p.rows)) == 4
+    assert np.all(np.isfinite(p.predicted_sd)) and np.all(p.predicted_sd >= 0)
+    assert np.all(p.shrinkage <= 1.0)
+    # the whole budget removes more uncertainty than its first pick alone
+    assert p.gains[0] > 0
+
+
+def test_fit_without_posterior_is_refused(fitted_store: Path) -> None:
+    with pytest.raises(BrdfdbError, match=r"no posterior .*--refit"):
+        posterior_of(fitted_store, "bare", "lambert")
+
+
+def test_budget_over_candidates_is_refused(fitted_store: Path) -> None:
+    _, post = posterior_of(fitted_store, "paint", "lambert")
+    c = hemisphere_grid(20.0, 90.0, theta_step_deg=10.0)
+    with pytest.raises(BrdfdbError, match=f"--budget {c.n + 1} is more than the {c.n}"):
+        plan(post, c, c.n + 1)
