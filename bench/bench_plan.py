@@ -74,14 +74,14 @@ def _print(truth, model, e_all: float, runs) -> None:
     need = {r.strategy: r.needed(TARGET * e_all) for r in runs}
     shown = {k: (str(v) if v is not None else f">{COUNTS[-1]}") for k, v in need.items()}
     print(f"{truth.name}, fit {model} ({truth.candidates.n:,} candidates; all-data error {e_all:.4g}): "
-          f"directions to within {TARGET:g}x: planned {shown['planned']}, random {shown['random']}, "
-          f"grid {shown['grid']}")
+          f"directions to within {TARGET:g}x: planned {shown['planned']}, planned (render objective) "
+          f"{shown['planned-render']}, random {shown['random']}, grid {shown['grid']}")
     for r in runs:
         errs = " ".join(f"{e / e_all:.3g}" for e in r.errors)
         cov = " ".join("-" if c is None else f"{c:.2f}" for c in r.coverage)
-        print(f"  {r.strategy:8s} error / all-data error at {list(r.counts)}: {errs}")
+        print(f"  {r.strategy:14s} error / all-data error at {list(r.counts)}: {errs}")
         if any(c is not None for c in r.coverage):
-            print(f"  {'':8s} 95% coverage of the true parameters: {cov}")
+            print(f"  {'':14s} 95% coverage of the true parameters: {cov}")
 
 
 def _figure(results, path: Path) -> None:
@@ -91,7 +91,8 @@ def _figure(results, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(results), figsize=(3.6 * len(results), 3.4), squeeze=False)
-    styles = {"planned": ("C0", "o"), "random": ("C1", "s"), "grid": ("C2", "^")}
+    styles = {"planned": ("C0", "o"), "planned-render": ("C3", "D"), "random": ("C1", "s"),
+              "grid": ("C2", "^")}
     for ax, (truth, _model, e_all, runs) in zip(axes[0], results, strict=True):
         for r in runs:
             colour, marker = styles[r.strategy]

@@ -106,16 +106,11 @@ def _candidates(reachable: Path | None, theta_max: float | None, phi_step: float
 
 
 def _posterior(store, name: str, model: str | None):
-    from brdfdb.fit.data import prepare_data
-    from brdfdb.plan.posterior import choose_fit, read_posterior
+    from brdfdb.plan.posterior import choose_fit, posterior_for
 
     m = store.load(name)
     record = choose_fit(name, store.fits(name), model)
-    arrays = store.fit_arrays(int(record["id"]))
-    bands = record.get("bands")
-    data = prepare_data(m, None if not bands else ",".join(f"{b:g}" for b in bands),
-                        float(record.get("max_theta_deg") or 80.0), str(record.get("weighting") or "auto"))
-    return m, read_posterior(name, record, arrays, data.scales())
+    return m, posterior_for(name, m, record, store.fit_arrays(int(record["id"])))
 
 
 def _print_plan(result) -> None:

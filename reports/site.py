@@ -32,7 +32,7 @@ from jinja2 import Environment, PackageLoader
 
 from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
-from brdfdb.reports import lobes, plots, renders
+from brdfdb.reports import lobes, planning, plots, renders
 from brdfdb.reports.data import RANK_METRIC, Material, load_material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
 from brdfdb.safeio import Manifest, OutputRoot
@@ -259,7 +259,8 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
         "metrics": _metric_columns(fits),
         "fit_rows": [_fit_row(f, k, best, kept) for k, f in enumerate(fits)],
         "uncertainty": [_uncertainty(f, k, folder, rel) for k, f in enumerate(fits)],
-        "renders": _renders(mat, folder, rel), "kept": kept, "kept_why": why, "best": best,
+        "renders": _renders(mat, folder, rel), "next": planning.next_measurements(mat, folder, rel),
+        "kept": kept, "kept_why": why, "best": best,
         "rank_metric": RANK_METRIC, "version": __version__,
     }
 

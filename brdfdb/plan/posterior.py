@@ -18,6 +18,7 @@ import numpy as np
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.layout import Layout
 from brdfdb.fit.metrics import Metric, Scales, get_metric
+from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
 from brdfdb.safemath import FloatArray
@@ -153,7 +154,7 @@ def read_posterior(name: str, record: dict[str, Any], arrays: dict[str, np.ndarr
     return PlanPosterior(
         fit_id=record.get("id"), record=record, model=model, layout=layout,
         metric=get_metric(str(record.get("metric") or "l2")), scales=scales, draws=x,
-        u=to_search(layout, x), sigma=np.maximum(flat[pick, -1], 1e-300), cov=cov,
+        u=to_search(layout, x), sigma=_sigma(flat[pick, -1], record), cov=cov,
         noise_kind=kind, noise_a=a, noise_b=b, more_draws=more)
 
 
@@ -165,9 +166,32 @@ def to_search(layout: Layout, x: FloatArray) -> FloatArray:
     return np.where(logs, np.log10(np.where(logs, clipped, 1.0)), x)
 
 
+def _sigma(s: FloatArray, record: dict[str, Any]) -> FloatArray:
+    """The draws' noise scales; one that is not a positive number (the sampler draws sigma as
+    10^u, so only a damaged or hand-made chain has one) is the fit's error, sigma's best fit."""
+    e = record.get("error")
+    fallback = float(e) if isinstance(e, int | float) and np.isfinite(e) and e > 0 else 1.0
+    return np.where(np.isfinite(s) & (s > 0), s, fallback)
+
+
 def _evenly(n: int, k: int) -> np.ndarray:
     """min(k, n) indices evenly spaced over range(n) (draws from the whole chain, not its end)."""
     return np.linspace(0, n - 1, min(k, n)).round().astype(int)
+
+
+def posterior_for(name: str, m: Measurement, record: dict[str, Any], arrays: dict[str, np.ndarray],
+                  draws: int = PLAN_DRAWS) -> PlanPosterior:
+    """:func:`read_posterior` with the data scales of the fit's own samples of ``m`` (its bands,
+    angle cut and weighting, as the record states them)."""
+    from brdfdb.fit.data import prepare_data
+
+    why = no_posterior_reason(name, record, arrays)
+    if why:  # before preparing the data: the reason is the answer
+        raise BrdfdbError(why)
+    bands = record.get("bands")
+    data = prepare_data(m, None if not bands else ",".join(f"{b:g}" for b in bands),
+                        float(record.get("max_theta_deg") or 80.0), str(record.get("weighting") or "auto"))
+    return read_posterior(name, record, arrays, data.scales(), draws)
 
 
 def _median(pct: dict[str, float] | None) -> float:

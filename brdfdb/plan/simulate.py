@@ -3,7 +3,8 @@
 A :class:`Truth` gives the value at any candidate pair (a known model with parameters, or a
 real measurement at its own directions) and a noise level; each strategy starts from the same
 8 pairs and grows to each count in ``COUNTS``: ``planned`` chooses the increment from the
-current fit's posterior (:func:`brdfdb.plan.planner.plan`), ``random`` adds uniformly random
+current fit's posterior (:func:`brdfdb.plan.planner.plan`; ``planned-render`` under the render
+objective), ``random`` adds uniformly random
 candidates (nested sets), ``grid`` takes the candidates nearest a regular theta_i x theta_o x
 phi grid of that count. At each count the fit's error is its metric error on *all* the data
 (every candidate measured), next to the error of the fit to all data; a strategy "needs" the
@@ -30,7 +31,8 @@ from brdfdb.plan.posterior import read_posterior
 from brdfdb.safemath import FloatArray
 
 COUNTS = (8, 12, 16, 24, 32, 48, 64, 96, 128)
-STRATEGIES = ("planned", "random", "grid")
+#: ``planned`` uses the default objective (params), ``planned-render`` the render objective.
+STRATEGIES = ("planned", "planned-render", "random", "grid")
 #: "Within 1.1x of the error of the fit to all data" (the issue's criterion).
 TARGET = 1.1
 #: The sampler's time limit per refit (s): small data converges in well under a second.
@@ -148,7 +150,7 @@ def _next_rows(truth: Truth, strategy: str, r: FitResult | None, current: Measur
     post = read_posterior(truth.name, rec, r.arrays(), prepare_data(current, _bands(truth)).scales())
     free = np.array([i for i in range(truth.candidates.n) if i not in taken])
     t = time.perf_counter()
-    p = plan(post, truth.candidates.take(free), k)
+    p = plan(post, truth.candidates.take(free), k, "render" if strategy == "planned-render" else "params")
     run.plan_s.append(time.perf_counter() - t)
     return [int(free[i]) for i in p.rows]
 
