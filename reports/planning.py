@@ -69,27 +69,35 @@ def figure(p: Plan, path: Path) -> None:
     uniq, inv = np.unique(keys, axis=0, return_inverse=True)
     sd = np.zeros(uniq.shape[0])
     np.maximum.at(sd, inv.ravel(), p.map_sd)
-    fig = plt.figure(figsize=(6.4, 4.2))
+    # isotropic data is symmetric in phi_o - phi_i -> -(phi_o - phi_i): draw both halves, so that
+    # the plane of incidence is a diameter and no planned pair sits on the frame
+    ang = np.concatenate([uniq[:, 1], 360.0 - uniq[:, 1]])
+    rad = np.concatenate([uniq[:, 0], uniq[:, 0]])
+    val = np.concatenate([sd, sd])
+    fig = plt.figure(figsize=(6.4, 5.6))
     ax = fig.add_subplot(1, 1, 1, projection="polar")
-    ax.set_thetamin(0)
-    ax.set_thetamax(180)
-    pos = sd > 0
-    norm = LogNorm(vmin=max(sd[pos].min(), sd.max() * 1e-4), vmax=sd.max()) if pos.any() else None
-    sc = ax.scatter(np.radians(uniq[:, 1]), uniq[:, 0], c=np.where(pos, sd, np.nan), s=90, marker="s",
-                    cmap="viridis", norm=norm, alpha=0.85, linewidths=0)
+    pos = val > 0
+    norm = LogNorm(vmin=max(val[pos].min(), val.max() * 1e-4), vmax=val.max()) if pos.any() else None
+    sc = ax.scatter(np.radians(ang), rad, c=np.where(pos, val, np.nan), s=28, marker="s", cmap="viridis",
+                    norm=norm, linewidths=0)
     fig.colorbar(sc, ax=ax, pad=0.1, shrink=0.8, label="predicted sd of f (sr⁻¹), largest over θi")
     chosen = np.degrees(p.chosen.angles)
     if chosen.size:
         cd = np.mod(chosen[:, 3] - chosen[:, 1], 360.0)
-        ax.scatter(np.radians(cd), chosen[:, 2], c=chosen[:, 0], cmap="plasma", vmin=0, vmax=90, s=70,
-                   edgecolors="white", linewidths=1.2, zorder=3)
+        pts = ax.scatter(np.radians(cd), chosen[:, 2], c=chosen[:, 0], cmap="plasma", vmin=0, vmax=90, s=60,
+                         marker="o", edgecolors="black", linewidths=0.8, zorder=3)
+        # pairs differing only in theta_i share a viewing direction: one label lists them all
+        spots: dict[tuple[float, float], list[str]] = {}
         for k, (a, r) in enumerate(zip(cd, chosen[:, 2], strict=True)):
-            ax.annotate(str(k + 1), (np.radians(a), r), textcoords="offset points", xytext=(6, 5),
-                        color="white", fontsize=8, weight="bold", zorder=4)
+            spots.setdefault((round(float(a), 6), round(float(r), 6)), []).append(str(k + 1))
+        for (a, r), ks in spots.items():
+            ax.annotate(",".join(ks), (np.radians(a), r), textcoords="offset points", xytext=(0, 7),
+                        ha="center", color="black", fontsize=7, weight="bold", zorder=4)
+        fig.colorbar(pts, ax=ax, pad=0.08, shrink=0.5, location="bottom", label="θi of a planned pair (°)")
     ax.set_rlim(0, 90)
     ax.set_rticks([30, 60, 90])
-    ax.set_title("planned pairs (numbered, colour θi) over the predicted uncertainty\n"
-                 "radius θo, angle φo − φi", fontsize=9)
+    ax.set_title("planned pairs, numbered in the order chosen\nradius θo, angle φo − φi (mirrored)",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, format="png")
     plt.close(fig)
