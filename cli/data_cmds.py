@@ -188,8 +188,9 @@ def show(name: str, as_json: bool, store_path: str | None) -> None:
         summary = _json_summary(store.summary(name))
         metadata = store.metadata(name)
         fits = store.fits(name)
+        batches = store.batches(name)
     if as_json:
-        print_json({"measurement": summary, "metadata": metadata, "fits": fits})
+        print_json({"measurement": summary, "metadata": metadata, "fits": fits, "batches": batches})
         return
     table = Table(show_header=False, title=safe_text(name))
     table.add_column("field", style="bold")
@@ -204,6 +205,10 @@ def show(name: str, as_json: bool, store_path: str | None) -> None:
     for key, value in metadata.items():
         meta.add_row(safe_text(key), safe_text(value))
     print_table(meta)
+    for b in batches:
+        console.print(f"batch {b['batch']}: {b['n_samples']:,} samples appended from "
+                      f"{safe_text(b['source_file'])} at {b['appended_at']} (rows from "
+                      f"{b['first_sample']:,})")
     for fit in fits:
         console.print(f"fit {fit['id']}: {fit['model']} {fit['metric']} error {fit.get('error')}")
 

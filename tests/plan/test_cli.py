@@ -51,6 +51,8 @@ def test_plan_fill_ingest_refit_plan(store: Path, tmp_path: Path, capsys: pytest
     assert np.allclose(after.angles[before.n_samples:], plan.angles, atol=1e-12)
     assert [b["batch"] for b in batches] == [1] and batches[0]["first_sample"] == before.n_samples
     assert batches[0]["record"]["comments"]["plan_model"] == "cook_torrance1982:beckmann_schlick"
+    assert main(["show", "paint", "--store", str(store)]) == 0
+    assert "batch 1: 4 samples appended from measured.csv" in capsys.readouterr().out
     # convert writes what is stored now, not the first file
     conv = tmp_path / "all.csv"
     assert main(["convert", "paint", "--store", str(store), "--to", "csv", "-o", str(conv)]) == 0
