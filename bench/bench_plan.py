@@ -7,7 +7,9 @@ set and its measured values as the truth (they carry the instrument's noise; non
 From 8 pairs to 128: the fit's l2 error on all the data at each count, the count each strategy
 needs to come within 1.1x of the error of the fit to all data, 95% interval coverage of the
 true parameters (synthetic), and the time of each planning step. ``--figure PATH`` also writes
-the curves (docs/planning-curves.png is made so).
+the curves (median over repeats); ``--repeats N`` repeats each material with new start pairs and
+noise (docs/planning-curves.png: ``python -m bench.bench_plan --repeats 3 --figure
+docs/planning-curves.png``).
 """
 
 from __future__ import annotations
@@ -55,13 +57,14 @@ def truths() -> list:
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     figure = Path(argv[argv.index("--figure") + 1]) if "--figure" in argv else None
+    repeats = int(argv[argv.index("--repeats") + 1]) if "--repeats" in argv else 1
     rng = np.random.default_rng(20261216)
     results = []
     for truth, model in truths():
-        e_all, runs = simulate(truth, model, rng)
-        results.append((truth, model, e_all, runs))
-        _print(truth, model, e_all, runs)
-    times = [t for *_, runs in results for r in runs for t in r.plan_s]
+        reps = [simulate(truth, model, rng) for _ in range(repeats)]
+        results.append((truth, model, reps))
+        _print(truth, model, reps)
+    times = [t for *_, reps in results for _, runs in reps for r in runs for t in r.plan_s]
     if times:
         print(f"planning step (Jacobians at 24 draws, greedy choice): median {np.median(times):.2f} s, "
               f"max {max(times):.2f} s over {len(times)} steps (target <= 1 s)")
@@ -70,18 +73,40 @@ def main(argv: list[str] | None = None) -> None:
         print(f"wrote {figure}")
 
 
-def _print(truth, model, e_all: float, runs) -> None:
-    need = {r.strategy: r.needed(TARGET * e_all) for r in runs}
-    shown = {k: (str(v) if v is not None else f">{COUNTS[-1]}") for k, v in need.items()}
-    print(f"{truth.name}, fit {model} ({truth.candidates.n:,} candidates; all-data error {e_all:.4g}): "
-          f"directions to within {TARGET:g}x: planned {shown['planned']}, planned (render objective) "
-          f"{shown['planned-render']}, random {shown['random']}, grid {shown['grid']}")
-    for r in runs:
-        errs = " ".join(f"{e / e_all:.3g}" for e in r.errors)
-        cov = " ".join("-" if c is None else f"{c:.2f}" for c in r.coverage)
-        print(f"  {r.strategy:14s} error / all-data error at {list(r.counts)}: {errs}")
-        if any(c is not None for c in r.coverage):
-            print(f"  {'':14s} 95% coverage of the true parameters: {cov}")
+def _needed(reps, strategy: str) -> list[int | None]:
+    return [next(r for r in runs if r.strategy == strategy).needed(TARGET * e) for e, runs in reps]
+
+
+def _shown(v: float | None) -> str:
+    return f">{COUNTS[-1]}" if v is None else f"{v:g}"
+
+
+def _median_needed(values: list[int | None]) -> str:
+    """Median over repeats, a repeat that never came within the target counted as above 128."""
+    x = sorted(np.inf if v is None else v for v in values)
+    m = float(np.median(x))
+    return _shown(None if not np.isfinite(m) else m)
+
+
+def _print(truth, model, reps) -> None:
+    strategies = [r.strategy for r in reps[0][1]]
+    e_all = [e for e, _ in reps]
+    print(f"{truth.name}, fit {model} ({truth.candidates.n:,} candidates; all-data error "
+          f"{', '.join(f'{e:.4g}' for e in e_all)}), directions to within {TARGET:g}x, median over "
+          f"{len(reps)} repeat(s) [each repeat]:")
+    for s in strategies:
+        need = _needed(reps, s)
+        print(f"  {s:14s} {_median_needed(need):>5s}  [{', '.join(_shown(v) for v in need)}]")
+    for s in strategies:
+        ratio = np.median([np.array(next(r for r in runs if r.strategy == s).errors) / e for e, runs in reps],
+                          axis=0)
+        shown = " ".join(f"{v:.3g}" for v in ratio)
+        print(f"  {s:14s} median error / all-data error at {list(COUNTS)}: {shown}")
+        cov = [next(r for r in runs if r.strategy == s).coverage for _, runs in reps]
+        if any(c is not None for row in cov for c in row):
+            mean = [np.mean([row[k] for row in cov if row[k] is not None]) for k in range(len(COUNTS))]
+            shown = " ".join(f"{c:.2f}" for c in mean)
+            print(f"  {'':14s} 95% coverage of the true parameters (mean): {shown}")
 
 
 def _figure(results, path: Path) -> None:
@@ -93,17 +118,17 @@ def _figure(results, path: Path) -> None:
     fig, axes = plt.subplots(1, len(results), figsize=(3.6 * len(results), 3.4), squeeze=False)
     styles = {"planned": ("C0", "o"), "planned-render": ("C3", "D"), "random": ("C1", "s"),
               "grid": ("C2", "^")}
-    for ax, (truth, _model, e_all, runs) in zip(axes[0], results, strict=True):
-        for r in runs:
-            colour, marker = styles[r.strategy]
-            ax.plot(r.counts, np.array(r.errors) / e_all, marker=marker, color=colour, label=r.strategy, ms=4)
+    for ax, (truth, _model, reps) in zip(axes[0], results, strict=True):
+        for s, (colour, marker) in styles.items():
+            curves = [np.array(next(r for r in runs if r.strategy == s).errors) / e for e, runs in reps]
+            ax.plot(COUNTS, np.median(curves, axis=0), marker=marker, color=colour, label=s, ms=4)
         ax.axhline(TARGET, color="0.4", ls="--", lw=1, label=f"{TARGET:g}x all-data fit")
         ax.set_xscale("log", base=2)
         ax.set_yscale("log")
         ax.set_xticks(list(COUNTS)[::2], [str(c) for c in COUNTS[::2]])
         ax.set_xlabel("directions measured")
         ax.set_title(truth.name, fontsize=9)
-    axes[0][0].set_ylabel("l2 error on all data / all-data fit's")
+    axes[0][0].set_ylabel("l2 error on all data / all-data fit's\n(median over repeats)")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
