@@ -29,9 +29,10 @@ def write_plan(plan: Plan, m: Measurement, material: str, rows: np.ndarray | Non
     """CSV text of the chosen pairs (or of ``rows`` of the candidates, e.g. the whole map)."""
     value_names = gonio_csv._channel_names(m)
     fit = plan.post.record
-    chans = list(plan.post.channels)
+    chans = [_column_safe(c) for c in plan.post.channels]
     head = [f"{r}_deg" for r in ("theta_i", "phi_i", "theta_o", "phi_o")] + value_names
     head += [f"{kind}_{c}" for c in chans for kind in ("predicted", "predicted_sd", "noise_sd")]
+    material = _one_line(material)
     lines = [
         f"# plan_material: {material}",
         f"# plan_fit: {fit.get('id')} ({fit.get('model')}, metric {fit.get('metric')}, "
@@ -59,6 +60,17 @@ def write_plan(plan: Plan, m: Measurement, material: str, rows: np.ndarray | Non
         fields = [_num(v) for v in deg[k]] + ["nan"] * len(value_names) + [_num(v) for v in ann]
         lines.append(",".join(fields))
     return ("\n".join(lines) + "\n").encode("utf-8")
+
+
+def _one_line(text: str) -> str:
+    """Text for a comment line: line breaks and other control characters become spaces (a name
+    with a line break must not end the comment and start a data row)."""
+    return " ".join("".join(ch if ch.isprintable() else " " for ch in str(text)).split())
+
+
+def _column_safe(name: str) -> str:
+    """A fitted channel's name for a column header: no delimiter, quote or comment mark in it."""
+    return "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in _one_line(name)) or "channel"
 
 
 def _num(v: float) -> str:

@@ -572,6 +572,7 @@ class Store:
             self._check_part(check, lambda n=name: self.load(n))
             if self._check_part(check, lambda n=name: self.source_bytes(n)) is not None:
                 check.sources += 1
+            self._check_part(check, lambda n=name: self.batches(n))
             for fit_id in [r[0] for r in self._conn.execute(
                     "SELECT f.id FROM fits f JOIN measurements m ON m.id = f.measurement_id WHERE m.name = ?",
                     (name,))]:

@@ -77,3 +77,11 @@ def test_other_channels_are_refused(planned, tmp_path: Path) -> None:
     path.write_text(text)
     with pytest.raises(BrdfdbError, match=r"xyz\.csv: the header: channels X,Y,Z are not those of paint"):
         read_batch(path, m)
+
+
+def test_a_name_with_a_line_break_stays_in_its_comment(planned) -> None:
+    m, p, _ = planned
+    data = write_plan(p, m, "pa\nint\r,1,2,3")
+    back = gonio_csv.read(data, "next.csv")
+    assert back.n_samples == 5  # no row injected through the comment
+    assert back.metadata["plan_material"] == "pa int ,1,2,3"
