@@ -139,7 +139,8 @@ def _print_map(result) -> None:
     bins = np.arange(0.0, 90.0, MAP_STEP_DEG)
     ti = np.digitize(deg[:, 0], bins) - 1
     to = np.digitize(deg[:, 2], bins) - 1
-    table = Table(title="predicted sd of f (sr^-1), largest over azimuth: rows θi, columns θo")
+    table = Table(title="predicted sd of f (sr^-1), largest over azimuth: rows θi, columns θo "
+                  "(10° bins, lower edge)")
     table.add_column("θi \\ θo", justify="right")
     used_o = sorted(set(to.tolist()))
     for j in used_o:
