@@ -50,14 +50,25 @@ class Design:
     cov_after: FloatArray
 
 
+#: Candidates re-scored per step by the lazy greedy choice (the rest keep their earlier score).
+LAZY_TOP = 256
+
+
 def greedy(Z: FloatArray, cov: FloatArray, k: int, objective: str = "params",
-           H: FloatArray | None = None, allowed: np.ndarray | None = None) -> Design:
+           H: FloatArray | None = None, allowed: np.ndarray | None = None, lazy: bool = True) -> Design:
     """Choose ``k`` of the N candidates of ``Z`` (S, N, C, P) against the prior covariance ``cov``
     ((P, P), or (S, P, P) one per draw); ``H`` (S, P, P) for the ``render`` objective; ``allowed``
-    (N,) bool leaves candidates out."""
+    (N,) bool leaves candidates out.
+
+    ``params`` is chosen lazily (Minoux, "Accelerated greedy algorithms for maximizing submodular
+    set functions", 1978): a candidate's gain can only fall as others are measured, so its last
+    score bounds its present one; each step re-scores the ``LAZY_TOP`` best bounds and takes the
+    best of them when it beats every other bound (else it scores all). The choice is the plain
+    greedy one. The render objective's variance reduction need not be submodular: scored whole.
+    """
     if objective not in OBJECTIVES:
         raise BrdfdbError(f"unknown objective {objective!r}; choose one of {', '.join(OBJECTIVES)}")
-    S, N, C, P = Z.shape
+    S, N, _, P = Z.shape
     free = np.ones(N, dtype=bool) if allowed is None else np.array(allowed, dtype=bool)
     if k > int(free.sum()):
         raise BrdfdbError(f"a budget of {k} is more than the {int(free.sum())} candidate direction pairs")
@@ -66,34 +77,102 @@ def greedy(Z: FloatArray, cov: FloatArray, k: int, objective: str = "params",
     sig = np.array(np.broadcast_to(cov, (S, P, P)), dtype=np.float64)
     order: list[int] = []
     gains: list[float] = []
-    Zf = Z.reshape(S, N * C, P)
+    bound: FloatArray | None = None
+    lazy = lazy and objective == "params"
     for _ in range(k):
-        score = _scores(Zf, sig, S, N, C, P, objective, H)
-        score = np.where(free & np.isfinite(score), score, -np.inf)
-        best = int(np.argmax(score))
+        best, score, bound = _pick(Z, sig, objective, H, free, bound if lazy else None)
         order.append(best)
-        gains.append(float(score[best]))
+        gains.append(score)
         free[best] = False
         sig = _update(sig, Z[:, best])
     return Design(order, gains, sig)
 
 
-def _scores(Zf: FloatArray, sig: FloatArray, S: int, N: int, C: int, P: int, objective: str,
-            H: FloatArray | None) -> FloatArray:
-    """The mean over draws of each candidate's criterion (N,)."""
-    B = np.matmul(Zf, sig).reshape(S, N, C, P)  # Z Sigma
-    Zr = Zf.reshape(S, N, C, P)
-    M = np.einsum("snip,snjp->snij", B, Zr)  # Z Sigma Z'
-    eye = np.eye(C)
+def _pick(Z: FloatArray, sig: FloatArray, objective: str, H: FloatArray | None, free: np.ndarray,
+          bound: FloatArray | None) -> tuple[int, float, FloatArray]:
+    """The best free candidate, its score, and every candidate's score or upper bound."""
+    if bound is not None:
+        idx = np.flatnonzero(free)
+        ranked = idx[np.argsort(-bound[idx], kind="stable")]
+        top = ranked[:LAZY_TOP]
+        fresh = _scores(Z[:, top], sig, objective, H)
+        bound = bound.copy()
+        bound[top] = np.where(np.isfinite(fresh), fresh, -np.inf)
+        j = int(np.argmax(bound[top]))
+        rest = bound[ranked[LAZY_TOP]] if ranked.size > LAZY_TOP else -np.inf
+        if bound[top[j]] >= rest:
+            return int(top[j]), float(bound[top[j]]), bound
+    score = _scores(Z, sig, objective, H)
+    score = np.where(free & np.isfinite(score), score, -np.inf)
+    best = int(np.argmax(score))
+    return best, float(score[best]), score
+
+
+def _scores(Z: FloatArray, sig: FloatArray, objective: str, H: FloatArray | None) -> FloatArray:
+    """The mean over draws of each candidate's criterion (N,) for Z (S, N, C, P)."""
+    S, N, C, P = Z.shape
+    B = np.matmul(Z.reshape(S, N * C, P), sig).reshape(S, N, C, P)  # Z Sigma
+    A = gram(B, Z) + np.eye(C)  # I + Z Sigma Z'
     if objective == "params":
-        sign, logdet = np.linalg.slogdet(eye + M)
-        val = np.where(sign > 0, logdet, -np.inf)
-        return val.mean(axis=0)
+        return small_logdet(A).mean(axis=0)
     assert H is not None
     BH = np.matmul(B.reshape(S, N * C, P), H).reshape(S, N, C, P)
-    W = np.einsum("snip,snjp->snij", BH, B)  # Z Sigma H Sigma Z'
-    red = np.trace(np.linalg.solve(eye + M, W), axis1=-2, axis2=-1)
-    return red.mean(axis=0)
+    W = gram(BH, B)  # Z Sigma H Sigma Z'
+    return np.einsum("snij,snji->sn", small_inverse(A), W).mean(axis=0)
+
+
+def gram(X: FloatArray, Y: FloatArray) -> FloatArray:
+    """X Y' over the last axis for stacks of (C, P) matrices: (..., C, C) (numpy's stacked matmul:
+    the fastest of einsum, products and sums, and matmul on this machine, 2-3x)."""
+    return np.matmul(X, np.swapaxes(Y, -1, -2))
+
+
+def small_logdet(A: FloatArray) -> FloatArray:
+    """log det of a stack of symmetric positive definite (C, C) matrices; closed form for C <= 3
+    (numpy's batched LU costs microseconds per 3 x 3 matrix); -inf where not positive."""
+    C = A.shape[-1]
+    if C == 1:
+        d = A[..., 0, 0]
+    elif C == 2:
+        d = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
+    elif C == 3:
+        d = _det3(A)
+    else:
+        sign, logdet = np.linalg.slogdet(A)
+        return np.where(sign > 0, logdet, -np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(d > 0, np.log(np.where(d > 0, d, 1.0)), -np.inf)
+
+
+def _det3(A: FloatArray) -> FloatArray:
+    a = A
+    return (a[..., 0, 0] * (a[..., 1, 1] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 1])
+            - a[..., 0, 1] * (a[..., 1, 0] * a[..., 2, 2] - a[..., 1, 2] * a[..., 2, 0])
+            + a[..., 0, 2] * (a[..., 1, 0] * a[..., 2, 1] - a[..., 1, 1] * a[..., 2, 0]))
+
+
+def small_inverse(A: FloatArray) -> FloatArray:
+    """Inverse of a stack of (C, C) matrices (I + a positive semidefinite one: never singular);
+    adjugate over determinant for C <= 3, numpy beyond."""
+    C = A.shape[-1]
+    if C == 1:
+        return 1.0 / A
+    if C > 3:
+        return np.linalg.inv(A)
+    adj = np.empty_like(A)
+    if C == 2:
+        adj[..., 0, 0], adj[..., 1, 1] = A[..., 1, 1], A[..., 0, 0]
+        adj[..., 0, 1], adj[..., 1, 0] = -A[..., 0, 1], -A[..., 1, 0]
+        det = A[..., 0, 0] * A[..., 1, 1] - A[..., 0, 1] * A[..., 1, 0]
+    else:
+        for i in range(3):
+            for j in range(3):
+                r = [k for k in range(3) if k != j]  # the cofactor of (j, i) gives adj[i, j]
+                c = [k for k in range(3) if k != i]
+                minor = A[..., r[0], c[0]] * A[..., r[1], c[1]] - A[..., r[0], c[1]] * A[..., r[1], c[0]]
+                adj[..., i, j] = minor if (i + j) % 2 == 0 else -minor
+        det = _det3(A)
+    return adj / det[..., None, None]
 
 
 def _update(sig: FloatArray, z: FloatArray) -> FloatArray:

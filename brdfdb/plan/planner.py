@@ -18,7 +18,7 @@ import numpy as np
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.plan.candidates import Candidates
-from brdfdb.plan.design import Design, greedy, shrinkage
+from brdfdb.plan.design import Design, gram, greedy, shrinkage, small_logdet
 from brdfdb.plan.posterior import PlanPosterior
 from brdfdb.safemath import FloatArray
 
@@ -180,6 +180,5 @@ def _single_gain(Z: FloatArray, cov: FloatArray) -> FloatArray:
     """Information (nats) of measuring each candidate alone, mean over draws: 0.5 log det(I + Z S Z')."""
     S, N, C, P = Z.shape
     B = np.matmul(Z.reshape(S, N * C, P), cov).reshape(S, N, C, P)
-    M = np.einsum("snip,snjp->snij", B, Z)
-    sign, logdet = np.linalg.slogdet(np.eye(C) + M)
-    return 0.5 * np.where(sign > 0, logdet, 0.0).mean(axis=0)
+    logdet = small_logdet(gram(B, Z) + np.eye(C))
+    return 0.5 * np.where(np.isfinite(logdet), logdet, 0.0).mean(axis=0)

@@ -74,3 +74,32 @@ def test_shrinkage_of_a_known_update() -> None:
 def test_budget_over_the_candidates_is_refused() -> None:
     with pytest.raises(BrdfdbError, match="budget of 22 is more than the 21"):
         greedy(polynomial_z(1), np.eye(2), 22)
+
+
+def test_closed_form_small_matrices_match_numpy(rng: np.random.Generator) -> None:
+    from brdfdb.plan.design import gram, small_inverse, small_logdet
+
+    for c in (1, 2, 3, 4):
+        X = rng.standard_normal((5, 7, c, 6))
+        A = gram(X, X) + np.eye(c)
+        assert np.allclose(A, X @ np.swapaxes(X, -1, -2) + np.eye(c), rtol=1e-13)
+        assert np.allclose(small_inverse(A), np.linalg.inv(A), rtol=1e-10, atol=1e-13)
+        assert np.allclose(small_logdet(A), np.linalg.slogdet(A)[1], rtol=1e-12)
+
+
+def test_lazy_choice_is_the_plain_greedy_choice(rng: np.random.Generator) -> None:
+    # the mean log det gain is submodular, so stale scores bound fresh ones and the lazy choice
+    # takes exactly what scoring every candidate at every step takes
+    from brdfdb.plan import design
+
+    Z = rng.standard_normal((3, 600, 2, 5)) * rng.uniform(0.1, 3.0, (1, 600, 1, 1))
+    cov = np.eye(5)
+    old = design.LAZY_TOP
+    try:
+        design.LAZY_TOP = 16  # few re-scored per step: the bound check is exercised
+        lazy = greedy(Z, cov, 25)
+    finally:
+        design.LAZY_TOP = old
+    full = greedy(Z, cov, 25, lazy=False)
+    assert lazy.order == full.order
+    assert np.allclose(lazy.gains, full.gains, rtol=1e-12)
