@@ -97,6 +97,36 @@ class Geometry:
         """R.V with R the mirror direction of wi (Phong 1975), without cancellation error."""
         return mirror_cosine(self.wi, self.wo)
 
+    @cached_property
+    def diffuse_basis(self) -> FloatArray:
+        """mask / pi as (N, 1): the basis kd multiplies in every model with a Lambertian term."""
+        return (self.mask / np.pi)[:, None]
+
+
+@dataclass(frozen=True)
+class UniqueLut:
+    """Distinct values of a per-pair quantity and the map back (``inverse`` None: the values are
+    the per-pair values themselves, kept when few repeat and a gather would cost more than it saves).
+
+    Models evaluate what depends on parameters (D, Fresnel, a cosine power) on ``values`` and
+    :meth:`expand` it back to the pairs; :class:`LinearForm` takes ``values`` and ``inverse`` as
+    its ``q`` and ``inverse``.
+    """
+
+    values: FloatArray
+    inverse: np.ndarray | None
+
+    @classmethod
+    def of(cls, x: FloatArray) -> UniqueLut:
+        uniq, inverse = np.unique(x, return_inverse=True)
+        if 2 * uniq.size > x.size:
+            return cls(x, None)
+        return cls(uniq, inverse.reshape(-1).astype(np.intp))
+
+    def expand(self, y: FloatArray) -> FloatArray:
+        """y evaluated on ``values`` (last axis) -> per pair."""
+        return y if self.inverse is None else np.take(y, self.inverse, axis=-1)
+
 
 @dataclass(frozen=True)
 class LinearForm:
@@ -139,6 +169,30 @@ def plain_coefficients(names: tuple[str, ...]) -> tuple[Callable, Callable]:
     return to_params, coefficients
 
 
+#: The values each fact attribute of :class:`Model` takes:
+#:
+#: * ``distribution``: the normalised microfacet D of :mod:`brdfdb.models.distributions`, or
+#:   "none" (not a microfacet model);
+#: * ``masking``: "smith" (exact separable Smith G1 G1, Walter 2007 eq. 23), "smith_rational"
+#:   (Smith with Walter's rational Beckmann G1, eq. 27, as in Mitsuba 3), "v_groove"
+#:   (Cook-Torrance 1982), "none";
+#: * ``fresnel``: the forms :func:`brdfdb.models.fresnel.reflectance` evaluates;
+#: * ``normalization``: "albedo" (kd is the albedo, energy-normalised by construction: Lambert),
+#:   "peak" (ks is the lobe's peak in sr^-1, not normalised: classic Phong and Blinn-Phong),
+#:   "lewis1994" (ks (n + 2)/(2 pi) (R.V)^n), "rtr_8pi" (ks (n + 8)/(8 pi) (N.H)^n, approximate),
+#:   "cook_torrance1982" (F D G / (pi cos cos), D integrating to pi: 4 x the Walter form),
+#:   "walter2007" (F D G / (4 cos cos), D normalised), "none" (a measurement);
+#: * ``specular_lobe``: "none" (diffuse only), "mirror_cosine" (a power of R.V: Phong),
+#:   "half_cosine" (a power of N.H: Blinn-Phong), "microfacet", "measured".
+FACTS: dict[str, tuple[str, ...]] = {
+    "distribution": ("beckmann", "gaussian", "ggx", "none"),
+    "masking": ("smith", "smith_rational", "v_groove", "none"),
+    "fresnel": ("conductor", "dielectric", "schlick", "none"),
+    "normalization": ("albedo", "peak", "lewis1994", "rtr_8pi", "cook_torrance1982", "walter2007", "none"),
+    "specular_lobe": ("none", "mirror_cosine", "half_cosine", "microfacet", "measured"),
+}
+
+
 class Model(ABC):
     """A reflectance model variant. Subclasses set the class attributes and :meth:`lobes`."""
 
@@ -148,6 +202,25 @@ class Model(ABC):
     category: ClassVar[str]  # "simplistic", "heuristic", "simulation", "renderer", "empirical"
     reference: ClassVar[str]  # paper and equation
     params: ClassVar[tuple[Param, ...]]
+
+    # The model's facts (DESIGN.md, Models; values in :data:`FACTS`), read by exporters and
+    # reports instead of the registry key.
+    #: Microfacet distribution D.
+    distribution: ClassVar[str] = "none"
+    #: Masking-shadowing G.
+    masking: ClassVar[str] = "none"
+    #: Fresnel form.
+    fresnel: ClassVar[str] = "none"
+    #: How the lobe is scaled.
+    normalization: ClassVar[str] = "none"
+    #: ks of this model times this is the ks of the Walter 2007 form (f = ks F D G / (4 cos cos),
+    #: D normalised) with the same BRDF; 4 for the published Cook-Torrance form; NaN where the
+    #: specular term is not a microfacet one.
+    ks_to_walter: ClassVar[float] = float("nan")
+    #: What the specular lobe is.
+    specular_lobe: ClassVar[str] = "none"
+    #: True: depends on phi_o - phi_i only.
+    isotropic: ClassVar[bool] = True
 
     @property
     def key(self) -> str:

@@ -41,23 +41,23 @@ from collections.abc import Sequence
 
 import mpmath
 
-from brdfdb.models.lambert1760 import KD
-from brdfdb.models.phong1975 import KS_ALBEDO, KS_PEAK, N_EXPONENT, CosinePowerLobe, LobeGeometry
+from brdfdb.models.cosine_lobe import KS_ALBEDO, KS_PEAK, N_EXPONENT, CosinePowerLobe, LobeGeometry
+from brdfdb.models.diffuse import KD
+from brdfdb.models.reference import half_cosine_mp
 from brdfdb.safemath import FloatArray
 
 
 class _BlinnPhong(CosinePowerLobe):
     name = "blinn1977"
     norm_k = 8
+    specular_lobe = "half_cosine"
 
     def lobe_cosine(self, geom: LobeGeometry) -> FloatArray:
         return geom.base_h
 
     def lobe_cosine_mp(self, wi: Sequence[float], wo: Sequence[float]) -> mpmath.mpf:
         """N.H with H = (wi + wo) / |wi + wo|; 0 for a zero half vector."""
-        h = [mpmath.mpf(float(a)) + mpmath.mpf(float(b)) for a, b in zip(wi, wo, strict=True)]
-        norm = mpmath.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2)
-        return h[2] / norm if norm > 0 else mpmath.mpf(0)
+        return half_cosine_mp(wi, wo)
 
 
 class BlinnPhongClassic(_BlinnPhong):
@@ -67,6 +67,7 @@ class BlinnPhongClassic(_BlinnPhong):
     title = "Blinn-Phong (classic)"
     reference = "Blinn, SIGGRAPH 1977, D1 = (N.H)^c; BRDF f = kd/pi + ks (N.H)^n"
     normalized = False
+    normalization = "peak"
     params = (KD, KS_PEAK, N_EXPONENT)
 
 
@@ -77,6 +78,7 @@ class BlinnPhongNormalized(_BlinnPhong):
     title = "Blinn-Phong (normalised, (n+8)/(8 pi))"
     reference = "Blinn, SIGGRAPH 1977; normalisation (n+8)/(8 pi), Akenine-Moller et al., RTR3 eq. 7.48"
     normalized = True
+    normalization = "rtr_8pi"
     params = (KD, KS_ALBEDO, N_EXPONENT)
 
 

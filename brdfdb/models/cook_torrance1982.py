@@ -11,7 +11,7 @@ B. Walter et al., "Microfacet Models for Refraction through Rough Surfaces", EGS
 the normalised form f = F D G / (4 (N.L)(N.V)) with int D cos(theta_h) d omega = 1.
 C. Schlick, Computer Graphics Forum 13(3), 1994, eq. (15) (the ``_schlick`` variants).
 
-Normalisation, side by side (a = theta_h, D_n the normalised D of :mod:`microfacet`):
+Normalisation, side by side (a = theta_h, D_n the normalised D of :mod:`brdfdb.models.distributions`):
 
 =================  ===========================================  ==============================
 variant prefix     specular term                                relation
@@ -25,7 +25,7 @@ The published Beckmann D has no pi, so it integrates (times cos a) to pi, not 1;
 the BRDF denominator this makes the published specular term F D_n G / ((N.L)(N.V)), four
 times the Walter 2007 term. The published Gaussian's c is left open by the paper; here it is
 fixed the same way (c = pi / (pi I(m)) published, 1 / (pi I(m)) ``walter_``, I(m) in closed
-form, :func:`microfacet.gaussian_norm`), so switching D never changes the overall scale. A
+form, :func:`brdfdb.models.distributions.gaussian_norm`), so switching D never changes the overall scale. A
 fit with the published form therefore gives ks about 1/4 of the ``walter_`` fit's ks.
 
 The diffuse term is kd/pi in both. G is the V-groove (parameter-free) form, not Smith.
@@ -59,19 +59,19 @@ import mpmath
 import numpy as np
 
 from brdfdb.models.base import Geometry, LinearForm, ParamValues
+from brdfdb.models.channel_values import shared
+from brdfdb.models.distributions import DISTRIBUTIONS
 from brdfdb.models.microfacet import (
-    DISTRIBUTIONS,
-    DISTRIBUTIONS_MP,
-    FRESNEL_PARAMS,
+    ETA_CONDUCTOR,
+    F0,
+    KAPPA,
     KD,
     KS,
     M,
     MicrofacetGeometry,
     MicrofacetModel,
-    MpGeometry,
-    shared_value,
-    vgroove_g_mp,
 )
+from brdfdb.models.reference import DISTRIBUTIONS_MP, MpGeometry, vgroove_g_mp
 from brdfdb.safemath import FloatArray
 
 
@@ -79,7 +79,7 @@ class _CookTorrance(MicrofacetModel):
     name = "cook_torrance1982"
     category = "simulation"
     reference = "Cook & Torrance, ACM TOG 1(1) 1982, specular term F D G / (pi (N.L)(N.V))"
-    distribution: ClassVar[str]  # "beckmann" or "gaussian"
+    masking = "v_groove"
     published: ClassVar[bool]  # True: pi denominator, D_ct = pi D_n; False: Walter 2007 form
 
     @property
@@ -88,7 +88,7 @@ class _CookTorrance(MicrofacetModel):
         return 1.0 if self.published else 0.25
 
     def specular(self, params: ParamValues, geom: MicrofacetGeometry) -> FloatArray:
-        m = shared_value(params, "m")
+        m = shared(params, "m")
         lut = geom.lut_h
         d = lut.expand(DISTRIBUTIONS[self.distribution](lut.values, m))
         spec = d * geom.vgroove_cc
@@ -112,7 +112,7 @@ class _CookTorrance(MicrofacetModel):
         dist = DISTRIBUTIONS[self.distribution]
 
         def shapes(params: ParamValues, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-            d = dist(q, shared_value(params, "m"))
+            d = dist(q, shared(params, "m"))
             return 1.0, d, d
 
         def to_params(a: np.ndarray) -> dict[str, np.ndarray]:
@@ -131,36 +131,124 @@ class _CookTorrance(MicrofacetModel):
                           rows=((0.0, 1.0, 1.0),), limits=(KS.upper,))
 
     def specular_mp(self, params: ParamValues, geo: MpGeometry) -> mpmath.mpf:
-        m = shared_value(params, "m")
+        m = shared(params, "m")
         d_n = DISTRIBUTIONS_MP[self.distribution](geo.tan2_h, m)
         if self.published:
             return mpmath.pi * d_n * vgroove_g_mp(geo) / (mpmath.pi * geo.cos_i * geo.cos_o)
         return d_n * vgroove_g_mp(geo) / (4 * geo.cos_i * geo.cos_o)
 
 
-def _variant(dist: str, fresnel: str, published: bool) -> type[_CookTorrance]:
-    prefix = "" if published else "walter_"
-    suffix = "_schlick" if fresnel == "schlick" else ""
-    form = "published, pi denominator" if published else "Walter 2007 normalisation"
-    f_name = "Schlick Fresnel" if fresnel == "schlick" else "complex-index Fresnel"
-    attrs = {
-        "variant": f"{prefix}{dist}{suffix}",
-        "title": f"Cook-Torrance ({dist.capitalize()} D, V-groove G, {f_name}; {form})",
-        "distribution": dist,
-        "fresnel": fresnel,
-        "published": published,
-        "params": (KD, KS, M, *FRESNEL_PARAMS[fresnel]),
-        "__doc__": f"Cook-Torrance 1982, {dist} D, {f_name}, {form} (see the module table).",
-        "__module__": __name__,
-    }
-    name = "CookTorrance" + "".join(s.capitalize() for s in (prefix + dist + suffix).split("_"))
-    return type(name, (_CookTorrance,), attrs)
+class _Published(_CookTorrance):
+    """The published form: ks F D_ct G / (pi (N.L)(N.V)), D_ct = pi D_n; 4 x the Walter form."""
+
+    published = True
+    normalization = "cook_torrance1982"
+    ks_to_walter = 4.0
 
 
-VARIANTS = tuple(
-    _variant(dist, fresnel, published)
-    for published in (True, False)
-    for dist in ("beckmann", "gaussian")
-    for fresnel in ("conductor", "schlick")
+class _WalterForm(_CookTorrance):
+    """The Walter 2007 normalisation: ks F D_n G / (4 (N.L)(N.V))."""
+
+    published = False
+    normalization = "walter2007"
+    ks_to_walter = 1.0
+
+
+class CookTorranceBeckmann(_Published):
+    """Cook-Torrance 1982, beckmann D, complex-index Fresnel,
+    published, pi denominator (see the module table)."""
+
+    variant = "beckmann"
+    title = "Cook-Torrance (Beckmann D, V-groove G, complex-index Fresnel; published, pi denominator)"
+    distribution = "beckmann"
+    fresnel = "conductor"
+    params = (KD, KS, M, ETA_CONDUCTOR, KAPPA)
+
+
+class CookTorranceBeckmannSchlick(_Published):
+    """Cook-Torrance 1982, beckmann D, Schlick Fresnel,
+    published, pi denominator (see the module table)."""
+
+    variant = "beckmann_schlick"
+    title = "Cook-Torrance (Beckmann D, V-groove G, Schlick Fresnel; published, pi denominator)"
+    distribution = "beckmann"
+    fresnel = "schlick"
+    params = (KD, KS, M, F0)
+
+
+class CookTorranceGaussian(_Published):
+    """Cook-Torrance 1982, gaussian D, complex-index Fresnel,
+    published, pi denominator (see the module table)."""
+
+    variant = "gaussian"
+    title = "Cook-Torrance (Gaussian D, V-groove G, complex-index Fresnel; published, pi denominator)"
+    distribution = "gaussian"
+    fresnel = "conductor"
+    params = (KD, KS, M, ETA_CONDUCTOR, KAPPA)
+
+
+class CookTorranceGaussianSchlick(_Published):
+    """Cook-Torrance 1982, gaussian D, Schlick Fresnel,
+    published, pi denominator (see the module table)."""
+
+    variant = "gaussian_schlick"
+    title = "Cook-Torrance (Gaussian D, V-groove G, Schlick Fresnel; published, pi denominator)"
+    distribution = "gaussian"
+    fresnel = "schlick"
+    params = (KD, KS, M, F0)
+
+
+class CookTorranceWalterBeckmann(_WalterForm):
+    """Cook-Torrance 1982, beckmann D, complex-index Fresnel,
+    Walter 2007 normalisation (see the module table)."""
+
+    variant = "walter_beckmann"
+    title = "Cook-Torrance (Beckmann D, V-groove G, complex-index Fresnel; Walter 2007 normalisation)"
+    distribution = "beckmann"
+    fresnel = "conductor"
+    params = (KD, KS, M, ETA_CONDUCTOR, KAPPA)
+
+
+class CookTorranceWalterBeckmannSchlick(_WalterForm):
+    """Cook-Torrance 1982, beckmann D, Schlick Fresnel,
+    Walter 2007 normalisation (see the module table)."""
+
+    variant = "walter_beckmann_schlick"
+    title = "Cook-Torrance (Beckmann D, V-groove G, Schlick Fresnel; Walter 2007 normalisation)"
+    distribution = "beckmann"
+    fresnel = "schlick"
+    params = (KD, KS, M, F0)
+
+
+class CookTorranceWalterGaussian(_WalterForm):
+    """Cook-Torrance 1982, gaussian D, complex-index Fresnel,
+    Walter 2007 normalisation (see the module table)."""
+
+    variant = "walter_gaussian"
+    title = "Cook-Torrance (Gaussian D, V-groove G, complex-index Fresnel; Walter 2007 normalisation)"
+    distribution = "gaussian"
+    fresnel = "conductor"
+    params = (KD, KS, M, ETA_CONDUCTOR, KAPPA)
+
+
+class CookTorranceWalterGaussianSchlick(_WalterForm):
+    """Cook-Torrance 1982, gaussian D, Schlick Fresnel,
+    Walter 2007 normalisation (see the module table)."""
+
+    variant = "walter_gaussian_schlick"
+    title = "Cook-Torrance (Gaussian D, V-groove G, Schlick Fresnel; Walter 2007 normalisation)"
+    distribution = "gaussian"
+    fresnel = "schlick"
+    params = (KD, KS, M, F0)
+
+
+VARIANTS = (
+    CookTorranceBeckmann,
+    CookTorranceBeckmannSchlick,
+    CookTorranceGaussian,
+    CookTorranceGaussianSchlick,
+    CookTorranceWalterBeckmann,
+    CookTorranceWalterBeckmannSchlick,
+    CookTorranceWalterGaussian,
+    CookTorranceWalterGaussianSchlick,
 )
-globals().update({cls.__name__: cls for cls in VARIANTS})  # importable by name (pickling)

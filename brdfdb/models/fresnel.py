@@ -28,11 +28,14 @@ the same quantity in the Moeller (1988) real form; the two agree to float32 roun
 
 from __future__ import annotations
 
-import mpmath
 import numpy as np
 from numpy.typing import ArrayLike
 
+from brdfdb.errors import BrdfdbError
 from brdfdb.safemath import FloatArray, clamp01, safe_acos, safe_asin, safe_div
+
+#: The Fresnel forms (the models' ``fresnel`` fact), in the order :func:`reflectance` takes them.
+FORMS: tuple[str, ...] = ("conductor", "dielectric", "schlick", "none")
 
 
 def fresnel_conductor(cos_theta: ArrayLike, eta: ArrayLike, kappa: ArrayLike) -> FloatArray:
@@ -94,6 +97,35 @@ def normal_incidence(eta: ArrayLike, kappa: ArrayLike = 0.0) -> FloatArray:
     eta = np.asarray(eta, dtype=np.float64)
     kappa = np.asarray(kappa, dtype=np.float64)
     return ((eta - 1.0) ** 2 + kappa**2) / ((eta + 1.0) ** 2 + kappa**2)
+
+
+def reflectance(form: str, cos_theta: ArrayLike, *, eta: ArrayLike = 1.0, kappa: ArrayLike = 0.0,
+                f0: ArrayLike = 0.0, one_minus_cos: ArrayLike | None = None) -> FloatArray:
+    """F of one of the :data:`FORMS`, broadcasting its arguments numpy-style.
+
+    ``conductor`` takes eta and kappa, ``dielectric`` eta, ``schlick`` F0 (and, where the caller
+    has it without cancellation, ``one_minus_cos`` = 1 - cos_theta, which it then uses instead);
+    ``none`` is 1.
+    """
+    if form == "conductor":
+        return fresnel_conductor(cos_theta, eta, kappa)
+    if form == "dielectric":
+        return fresnel_dielectric(cos_theta, eta)
+    if form == "schlick":
+        x = 1.0 - clamp01(cos_theta) if one_minus_cos is None else one_minus_cos
+        return fresnel_schlick_1mc(x, f0)
+    if form == "none":
+        return np.ones(np.broadcast_shapes(np.shape(cos_theta), np.shape(f0), np.shape(eta)))
+    raise BrdfdbError(f"unknown Fresnel form {form!r}; known: {', '.join(FORMS)}")
+
+
+def ior_from_f0(f0: ArrayLike) -> FloatArray:
+    """The real index eta >= 1 whose normal-incidence reflectance is F0: (1 + sqrt F0) / (1 - sqrt F0).
+
+    Inverse of :func:`normal_incidence` with kappa = 0 (F0 = ((eta - 1)/(eta + 1))^2); F0 < 1.
+    """
+    r = np.sqrt(np.asarray(f0, dtype=np.float64))
+    return (1.0 + r) / (1.0 - r)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -166,25 +198,3 @@ def arc_from_index(eta: ArrayLike, kappa: ArrayLike, eta_lo: float, eta_hi: floa
     span = phi_lo - phi_hi
     t = np.where(np.abs(span) > 0.0, (phi - phi_hi) / np.where(span == 0.0, 1.0, span), 0.0)
     return f0, np.clip(t, 0.0, 1.0)
-
-
-# ---------------------------------------------------------------------------------------------
-# mpmath references (textbook forms, evaluated at the caller's working precision)
-
-
-def fresnel_conductor_mp(cos_theta: mpmath.mpf, eta: mpmath.mpf, kappa: mpmath.mpf) -> mpmath.mpf:
-    """Textbook (R_s + R_p)/2 with complex index, u = sqrt(n^2 - sin^2 theta) (Born & Wolf)."""
-    c = min(max(mpmath.mpf(cos_theta), mpmath.mpf(0)), mpmath.mpf(1))
-    n = mpmath.mpc(eta, kappa)
-    if n == 1:
-        return mpmath.mpf(0)
-    u = mpmath.sqrt(n * n - (1 - c * c))
-    r_s = abs((c - u) / (c + u)) ** 2
-    r_p = abs((n * n * c - u) / (n * n * c + u)) ** 2
-    return (r_s + r_p) / 2
-
-
-def fresnel_schlick_mp(one_minus_cos: mpmath.mpf, f0: mpmath.mpf) -> mpmath.mpf:
-    """Schlick (1994) eq. (15), taking 1 - cos theta."""
-    x = min(max(mpmath.mpf(one_minus_cos), mpmath.mpf(0)), mpmath.mpf(1))
-    return f0 + (1 - f0) * x**5

@@ -1,26 +1,18 @@
-"""Microfacet building blocks: distributions D, masking G, and the shared evaluation machinery.
+"""The shared machinery of the microfacet models: cached geometry, parameters and evaluation.
 
 References
 ----------
-R. L. Cook, K. E. Torrance, "A Reflectance Model for Computer Graphics", ACM TOG 1(1), 1982,
-Sec. 4.1 (Beckmann and Gaussian D, V-groove G).
-P. Beckmann, A. Spizzichino, *The Scattering of Electromagnetic Waves from Rough Surfaces*, 1963.
+R. L. Cook, K. E. Torrance, "A Reflectance Model for Computer Graphics", ACM TOG 1(1), 1982.
 B. Walter, S. R. Marschner, H. Li, K. E. Torrance, "Microfacet Models for Refraction through
-Rough Surfaces", EGSR 2007: eq. (23) G = G1(i) G1(o); Beckmann D eq. (25), exact Smith G1
-eq. (25) (erf form), rational approximation eq. (27); GGX D eq. (33), G1 eq. (34).
+Rough Surfaces", EGSR 2007, eq. (20): f = F D G / (4 cos theta_i cos theta_o).
 
-Conventions
------------
-Every D here is *normalised*: the integral of D(h) cos(theta_h) over the hemisphere is 1
-(Walter 2007 eq. 4). Every D is written in tan^2(theta_h), computed from the *unnormalised*
-half vector h = wi + wo as (h_x^2 + h_y^2) / h_z^2: floating-point addition is correctly
-rounded, so this keeps full relative accuracy even at a sharp peak (m = 1e-4), where the
-cosine of the normalised half vector would lose it. For the same reason the masking terms take
-tan^2(theta) of the direction, (x^2 + y^2) / z^2.
-
-``m`` is the RMS slope of the microfacets (Beckmann's m = Walter's alpha_b = Mitsuba's
-``alpha``; for GGX alpha_g, the same scale parameter). It is floored at ``ALPHA_MIN`` = 1e-4
-(pbrt-v4 floors alpha likewise) so that no expression divides by zero.
+The pieces live in their own modules: D in :mod:`brdfdb.models.distributions`, G in
+:mod:`brdfdb.models.masking`, F in :mod:`brdfdb.models.fresnel`, the mpmath references in
+:mod:`brdfdb.models.reference`. Every D and G is written in tan^2(theta) formed from the
+*unnormalised* half vector h = wi + wo as (h_x^2 + h_y^2) / h_z^2 (and of each direction as
+(x^2 + y^2) / z^2): floating-point addition is correctly rounded, so this keeps full relative
+accuracy even at a sharp peak (m = 1e-4), where the cosine of the normalised half vector would
+lose it.
 
 Speed: the fitter evaluates about 1.5 million direction pairs per call. Everything that does
 not depend on parameters is cached in :class:`MicrofacetGeometry`; D is evaluated on the
@@ -30,201 +22,21 @@ grid has about 21,000 and 7,900 of them) and gathered back.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from collections.abc import Sequence
+from functools import cached_property
 from typing import ClassVar
 
 import mpmath
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import special
 
-from brdfdb.errors import BrdfdbError
-from brdfdb.models.base import Geometry, Model, Param, ParamValues
-from brdfdb.models.fresnel import (
-    fresnel_conductor,
-    fresnel_conductor_mp,
-    fresnel_dielectric,
-    fresnel_schlick_1mc,
-    fresnel_schlick_mp,
-)
-from brdfdb.safemath import COS_EPSILON, FloatArray
-
-#: Smallest roughness used in any expression (the declared lower bound of m).
-ALPHA_MIN = 1e-4
-#: Walter 2007 eq. (27): the rational Smith-Beckmann G1 is exactly 1 from a = 1.6 on.
-RATIONAL_G1_CUTOFF = 1.6
-_SQRT_PI = float(np.sqrt(np.pi))
-
-
-def _alpha(m: float) -> float:
-    return max(float(m), ALPHA_MIN)
-
-
-def _scaled(x: ArrayLike, k: float) -> FloatArray:
-    """x * k as a fresh array (0-d included), to be worked on in place."""
-    x = np.asarray(x, dtype=np.float64)
-    return np.multiply(x, k, out=np.empty(x.shape))
-
-
-# ---------------------------------------------------------------------------------------------
-# Distributions (normalised: integral of D cos(theta_h) d omega = 1)
-
-
-def beckmann_d(tan2_h: ArrayLike, m: float) -> FloatArray:
-    """Beckmann: exp(-tan^2/m^2) / (pi m^2 cos^4), Walter 2007 eq. (25); 0 where exp underflows."""
-    t = np.asarray(tan2_h, dtype=np.float64)
-    m2 = _alpha(m) ** 2
-    with np.errstate(under="ignore", over="ignore"):
-        return np.exp(-t / m2) * (1.0 + t) ** 2 / (np.pi * m2)  # 1/cos^4 = (1 + tan^2)^2
-
-
-def ggx_d(tan2_h: ArrayLike, m: float) -> FloatArray:
-    """GGX / Trowbridge-Reitz: m^2 / (pi cos^4 (m^2 + tan^2)^2), Walter 2007 eq. (33)."""
-    t = np.asarray(tan2_h, dtype=np.float64)
-    m2 = _alpha(m) ** 2
-    return m2 * ((1.0 + t) / (m2 + t)) ** 2 / np.pi
-
-
-def gaussian_integral(m: float) -> float:
-    """I(m) = int_0^{pi/2} exp(-(a/m)^2) sin(2a) da, in closed form.
-
-    Completing the square in exp(-a^2/m^2 + 2ia) gives the half-line part m F(m) (F: Dawson's
-    integral) minus the tail beyond pi/2, which is Im of -(sqrt(pi)/2) m exp(-pi^2/(4m^2))
-    w(m + i pi/(2m)) (w: Faddeeva function); the tail vanishes below m ~ 0.2.
-    """
-    m = _alpha(m)
-    y = np.pi / (2.0 * m)
-    with np.errstate(under="ignore"):
-        tail = 0.5 * _SQRT_PI * m * np.exp(-y * y) * np.imag(special.wofz(m + 1j * y))
-    return float(m * special.dawsn(m) + tail)
-
-
-def gaussian_norm(m: float) -> float:
-    """c such that the Gaussian D = c exp(-(theta_h/m)^2) has int D cos d omega = 1: 1/(pi I(m))."""
-    return 1.0 / (np.pi * gaussian_integral(m))
-
-
-def gaussian_d(tan2_h: ArrayLike, m: float) -> FloatArray:
-    """Cook-Torrance 1982 Gaussian D = c exp(-(theta_h/m)^2), c from :func:`gaussian_norm`."""
-    m = _alpha(m)
-    theta_h = np.arctan(np.sqrt(np.asarray(tan2_h, dtype=np.float64)))
-    with np.errstate(under="ignore"):
-        return gaussian_norm(m) * np.exp(-((theta_h / m) ** 2))
-
-
-# ---------------------------------------------------------------------------------------------
-# Masking-shadowing
-
-
-#: Beyond a = 6, erf(a) and exp(-a^2)/(a sqrt(pi)) are within 2.2e-17 of 1 and 0: the exact
-#: Smith-Beckmann G1 rounds to exactly 1 in float64 there.
-EXACT_G1_ONE = 6.0
-
-
-def _below_cutoff(a: FloatArray, cutoff: float, formula: Callable[[FloatArray], FloatArray]) -> FloatArray:
-    """formula(a) where a < cutoff, 1 elsewhere; when few directions are below the cut-off
-    (smooth surfaces) only those are computed."""
-    below = a < cutoff
-    count = int(np.count_nonzero(below))
-    if 4 * count > a.size:
-        out = np.asarray(formula(np.minimum(a, cutoff)))  # clamp keeps the unused branch finite (a = inf)
-        np.copyto(out, 1.0, where=~below)
-        return out
-    out = np.ones(a.shape)
-    if count:
-        idx = np.flatnonzero(below)
-        out.flat[idx] = formula(a.flat[idx])
-    return out
-
-
-def _exact_g1(a: FloatArray) -> FloatArray:
-    with np.errstate(under="ignore"):
-        return 2.0 / (1.0 + special.erf(a) + np.exp(-a * a) / (_SQRT_PI * a))
-
-
-def _rational_g1(a: FloatArray) -> FloatArray:
-    g = a * 2.181  # Horner, in place: this runs on every direction of every fit evaluation
-    g += 3.535
-    g *= a
-    den = a * 2.577
-    den += 2.276
-    den *= a
-    den += 1.0
-    g /= den
-    return g
-
-
-def smith_g1_beckmann(cot: ArrayLike, m: float) -> FloatArray:
-    """Exact Smith G1 for Beckmann, Walter 2007 eq. (25): 2 / (1 + erf(a) + exp(-a^2)/(a sqrt(pi))).
-
-    Takes cot(theta) of the direction (inf at the normal); a = cot / m is Walter's a.
-    """
-    return _below_cutoff(_scaled(cot, 1.0 / _alpha(m)), EXACT_G1_ONE, _exact_g1)
-
-
-def smith_g1_beckmann_rational(cot: ArrayLike, m: float) -> FloatArray:
-    """Walter 2007 eq. (27), as in Mitsuba 3: (3.535a + 2.181a^2)/(1 + 2.276a + 2.577a^2), 1 for a >= 1.6.
-
-    Takes cot(theta) (a = cot / m). Within 0.35 % of :func:`smith_g1_beckmann` (Walter's
-    claim; measured 0.31 %); the product G1(i) G1(o) differs by up to 0.63 %. The fit overshoots
-    1 slightly below the cut-off (at most 1.0000613, near a = 1.589); Mitsuba shares this.
-    """
-    return _below_cutoff(_scaled(cot, 1.0 / _alpha(m)), RATIONAL_G1_CUTOFF, _rational_g1)
-
-
-def smith_g1_ggx(tan2: ArrayLike, m: float) -> FloatArray:
-    """Exact Smith G1 for GGX, Walter 2007 eq. (34): 2 / (1 + sqrt(1 + m^2 tan^2))."""
-    g = _scaled(tan2, _alpha(m) ** 2)
-    g += 1.0
-    np.sqrt(g, out=g)
-    g += 1.0
-    return np.divide(2.0, g, out=g)
-
-
-def vgroove_g(cos_h: ArrayLike, cos_i: ArrayLike, cos_o: ArrayLike, cos_d: ArrayLike) -> FloatArray:
-    """Cook-Torrance 1982 (Torrance-Sparrow V-groove) G = min(1, 2 NH NV / VH, 2 NH NL / VH)."""
-    cos_h, cos_i, cos_o, cos_d = (np.asarray(a, dtype=np.float64) for a in (cos_h, cos_i, cos_o, cos_d))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = np.minimum(1.0, 2.0 * cos_h * np.minimum(cos_i, cos_o) / cos_d)
-    return np.where(cos_d > 0.0, np.maximum(g, 0.0), 0.0)
-
-
-DISTRIBUTIONS: dict[str, Callable[[ArrayLike, float], FloatArray]] = {
-    "beckmann": beckmann_d,
-    "ggx": ggx_d,
-    "gaussian": gaussian_d,
-}
-#: Smith G1 forms and the direction quantity each takes ("cot": cot(theta), "tan2": tan^2(theta)).
-SMITH_G1: dict[str, tuple[Callable[[ArrayLike, float], FloatArray], str]] = {
-    "beckmann": (smith_g1_beckmann, "cot"),
-    "beckmann_rational": (smith_g1_beckmann_rational, "cot"),
-    "ggx": (smith_g1_ggx, "tan2"),
-}
-
-
-# ---------------------------------------------------------------------------------------------
-# Cached geometry
-
-
-@dataclass(frozen=True)
-class UniqueLut:
-    """Distinct values of a per-pair quantity and the map back (None: the values themselves)."""
-
-    values: FloatArray
-    inverse: np.ndarray | None
-
-    @classmethod
-    def of(cls, x: FloatArray) -> UniqueLut:
-        uniq, inverse = np.unique(x, return_inverse=True)
-        if 2 * uniq.size > x.size:  # few repeats: a gather would cost more than it saves
-            return cls(x, None)
-        return cls(uniq, inverse.reshape(-1).astype(np.intp))
-
-    def expand(self, y: FloatArray) -> FloatArray:
-        """y evaluated on ``values`` (last axis) -> per pair."""
-        return y if self.inverse is None else np.take(y, self.inverse, axis=-1)
+from brdfdb.models.base import Geometry, Model, Param, ParamValues, UniqueLut
+from brdfdb.models.channel_values import per_channel, shared
+from brdfdb.models.diffuse import KD_SPECULAR
+from brdfdb.models.distributions import ALPHA_MIN
+from brdfdb.models.fresnel import reflectance
+from brdfdb.models.reference import MpGeometry, channels_mp, fresnel_conductor_mp, fresnel_schlick_mp
+from brdfdb.safemath import FloatArray
 
 
 def _tan2(w: FloatArray, valid: np.ndarray) -> FloatArray:
@@ -314,11 +126,6 @@ class MicrofacetGeometry(Geometry):
         return np.where(ok, np.maximum(g, 0.0), 0.0)
 
     @cached_property
-    def diffuse_basis(self) -> FloatArray:
-        """mask / pi as (N, 1): the basis of kd."""
-        return (self.mask / np.pi)[:, None]
-
-    @cached_property
     def lut_h(self) -> UniqueLut:
         return UniqueLut.of(self.tan2_h)
 
@@ -347,11 +154,11 @@ class MicrofacetGeometry(Geometry):
         return UniqueLut.of(self.cot_o)
 
 
+
 # ---------------------------------------------------------------------------------------------
 # Parameters shared by the microfacet models
 
-KD = Param("kd", "1", 0.0, 1.0, 0.0, per_channel=True, log_scale=False, linear=True,
-           guide="diffuse albedo, f_d = kd/pi; 0 for metals, 0.05-0.8 for plastics and paints")
+KD = KD_SPECULAR
 KS = Param("ks", "1", 0.0, 1.0, 1.0, per_channel=True, log_scale=False, linear=True,
            guide="specular weight multiplying F D G (Mitsuba specular_reflectance); 1 is physical")
 M = Param("m", "1", ALPHA_MIN, 1.0, 0.1, per_channel=False, log_scale=True, linear=False,
@@ -375,33 +182,19 @@ FRESNEL_PARAMS: dict[str, tuple[Param, ...]] = {
 }
 
 
-def channel_array(params: ParamValues, name: str) -> FloatArray:
-    """A per-channel parameter as a 1-d float array (length 1 broadcasts)."""
-    return np.atleast_1d(np.asarray(params[name], dtype=np.float64)).reshape(-1)
-
-
-def shared_value(params: ParamValues, name: str) -> float:
-    """A shared parameter as one float."""
-    value = np.asarray(params[name], dtype=np.float64)
-    if value.size != 1:
-        raise BrdfdbError(f"parameter {name!r} is shared across channels; give one value, got {value.size}")
-    return float(value.reshape(-1)[0])
-
-
 def fresnel_on(kind: str, params: ParamValues, x: FloatArray) -> FloatArray:
     """F of the given kind for per-channel parameters: shape (C, len(x)).
 
-    x is cos(theta_d), except for ``schlick``, which takes 1 - cos(theta_d).
+    x is cos(theta_d), except for ``schlick``, which takes 1 - cos(theta_d) (formed without
+    cancellation, :attr:`MicrofacetGeometry.one_minus_cos_d`).
     """
     c = x[None, :]
     if kind == "conductor":
-        return fresnel_conductor(c, channel_array(params, "eta")[:, None],
-                                 channel_array(params, "kappa")[:, None])
+        return reflectance(kind, c, eta=per_channel(params, "eta")[:, None],
+                           kappa=per_channel(params, "kappa")[:, None])
     if kind == "schlick":
-        return fresnel_schlick_1mc(c, channel_array(params, "F0")[:, None])
-    if kind == "dielectric":
-        return fresnel_dielectric(c, shared_value(params, "eta")) * np.ones((1, 1))
-    raise BrdfdbError(f"unknown Fresnel kind {kind!r}")
+        return reflectance(kind, c, one_minus_cos=c, f0=per_channel(params, "F0")[:, None])
+    return reflectance(kind, c, eta=shared(params, "eta")) * np.ones((1, 1))
 
 
 class MicrofacetModel(Model):
@@ -411,7 +204,7 @@ class MicrofacetModel(Model):
     """
 
     category: ClassVar[str] = "simulation"
-    fresnel: ClassVar[str]  # "conductor", "schlick" or "dielectric"
+    specular_lobe: ClassVar[str] = "microfacet"
 
     def prepare(self, wi: ArrayLike, wo: ArrayLike) -> MicrofacetGeometry:
         return MicrofacetGeometry(wi, wo)
@@ -445,8 +238,8 @@ class MicrofacetModel(Model):
         g = self._geom(geom)
         spec = self.specular(params, g)
         lut = self.fresnel_lut(g)
-        f_ks = fresnel_on(self.fresnel, params, lut.values) * channel_array(params, "ks")[:, None]
-        kd = channel_array(params, "kd")
+        f_ks = fresnel_on(self.fresnel, params, lut.values) * per_channel(params, "ks")[:, None]
+        kd = per_channel(params, "kd")
         count = max(f_ks.shape[0], kd.size)
         out = lut.expand(np.broadcast_to(f_ks, (count, f_ks.shape[1])))
         if out.base is not None or out is f_ks:  # no gather happened: own a writable copy
@@ -479,112 +272,8 @@ class MicrofacetModel(Model):
             elif self.fresnel == "schlick":
                 fres = fresnel_schlick_mp(geo.one_minus_cos_d, ch["F0"][c])
             else:
-                fres = fresnel_conductor_mp(geo.cos_d, mpmath.mpf(shared_value(params, "eta")), 0)
+                fres = fresnel_conductor_mp(geo.cos_d, mpmath.mpf(shared(params, "eta")), 0)
             out.append(ch["kd"][c] / mpmath.pi + ch["ks"][c] * fres * spec)
         return out
 
 
-# ---------------------------------------------------------------------------------------------
-# mpmath references
-
-
-def channels_mp(params: ParamValues, names: Sequence[str]) -> tuple[int, dict[str, list]]:
-    """Per-channel parameters as mpf lists broadcast to the common channel count."""
-    values = {k: [mpmath.mpf(float(v)) for v in channel_array(params, k)] for k in names}
-    count = max(len(v) for v in values.values())
-    return count, {k: (v * count if len(v) == 1 else v) for k, v in values.items()}
-
-
-@dataclass(frozen=True)
-class MpGeometry:
-    """Exact (mpmath) geometry of one pair of float directions."""
-
-    cos_i: mpmath.mpf
-    cos_o: mpmath.mpf
-    cos_h: mpmath.mpf
-    cos_d: mpmath.mpf
-    tan2_h: mpmath.mpf
-    tan2_i: mpmath.mpf
-    tan2_o: mpmath.mpf
-    one_minus_cos_d: mpmath.mpf
-
-    @classmethod
-    def of(cls, wi: Sequence[float], wo: Sequence[float]) -> MpGeometry | None:
-        """None below the shared horizon mask."""
-        if not (float(wi[2]) > COS_EPSILON and float(wo[2]) > COS_EPSILON):
-            return None
-        a = [mpmath.mpf(float(x)) for x in wi]
-        b = [mpmath.mpf(float(x)) for x in wo]
-        h = [x + y for x, y in zip(a, b, strict=True)]
-        norm = mpmath.sqrt(h[0] ** 2 + h[1] ** 2 + h[2] ** 2)
-        return cls(
-            cos_i=a[2], cos_o=b[2], cos_h=h[2] / norm,
-            cos_d=(a[0] * h[0] + a[1] * h[1] + a[2] * h[2]) / norm,
-            tan2_h=(h[0] ** 2 + h[1] ** 2) / h[2] ** 2,
-            tan2_i=(a[0] ** 2 + a[1] ** 2) / a[2] ** 2,
-            tan2_o=(b[0] ** 2 + b[1] ** 2) / b[2] ** 2,
-            # the float model's unit-vector identity, so both use one definition
-            one_minus_cos_d=sum((x - y) ** 2 for x, y in zip(a, b, strict=True)) / (2 * (2 + norm)),
-        )
-
-
-def beckmann_d_mp(tan2_h: mpmath.mpf, m: float) -> mpmath.mpf:
-    m2 = mpmath.mpf(_alpha(m)) ** 2
-    return mpmath.exp(-tan2_h / m2) * (1 + tan2_h) ** 2 / (mpmath.pi * m2)
-
-
-def ggx_d_mp(tan2_h: mpmath.mpf, m: float) -> mpmath.mpf:
-    m2 = mpmath.mpf(_alpha(m)) ** 2
-    cos2 = 1 / (1 + tan2_h)
-    return m2 / (mpmath.pi * cos2**2 * (m2 + tan2_h) ** 2)
-
-
-@lru_cache(maxsize=256)
-def _gaussian_norm_mp(m: float, dps: int) -> mpmath.mpf:
-    """1 / (2 pi int_0^{pi/2} exp(-(a/m)^2) cos a sin a da), by tanh-sinh quadrature."""
-    mm = mpmath.mpf(_alpha(m))
-    knots = [mpmath.mpf(0)] + [k * mm for k in (1, 3, 6, 10) if k * mm < mpmath.pi / 2] + [mpmath.pi / 2]
-    integral = mpmath.quad(lambda a: mpmath.exp(-((a / mm) ** 2)) * mpmath.cos(a) * mpmath.sin(a), knots)
-    return 1 / (2 * mpmath.pi * integral)
-
-
-def gaussian_norm_mp(m: float) -> mpmath.mpf:
-    return _gaussian_norm_mp(float(m), mpmath.mp.dps)
-
-
-def gaussian_d_mp(tan2_h: mpmath.mpf, m: float) -> mpmath.mpf:
-    theta = mpmath.atan(mpmath.sqrt(tan2_h))
-    return gaussian_norm_mp(m) * mpmath.exp(-((theta / mpmath.mpf(_alpha(m))) ** 2))
-
-
-def smith_g1_beckmann_mp(tan2: mpmath.mpf, m: float) -> mpmath.mpf:
-    if tan2 == 0:
-        return mpmath.mpf(1)
-    a = 1 / (mpmath.mpf(_alpha(m)) * mpmath.sqrt(tan2))
-    return 2 / (1 + mpmath.erf(a) + mpmath.exp(-a * a) / (a * mpmath.sqrt(mpmath.pi)))
-
-
-def smith_g1_beckmann_rational_mp(tan2: mpmath.mpf, m: float) -> mpmath.mpf:
-    if tan2 == 0:
-        return mpmath.mpf(1)
-    a = 1 / (mpmath.mpf(_alpha(m)) * mpmath.sqrt(tan2))
-    if a >= RATIONAL_G1_CUTOFF:
-        return mpmath.mpf(1)
-    c = [mpmath.mpf(s) for s in ("3.535", "2.181", "2.276", "2.577")]
-    return (c[0] * a + c[1] * a * a) / (1 + c[2] * a + c[3] * a * a)
-
-
-def smith_g1_ggx_mp(tan2: mpmath.mpf, m: float) -> mpmath.mpf:
-    return 2 / (1 + mpmath.sqrt(1 + mpmath.mpf(_alpha(m)) ** 2 * tan2))
-
-
-def vgroove_g_mp(geo: MpGeometry) -> mpmath.mpf:
-    return min(mpmath.mpf(1), 2 * geo.cos_h * geo.cos_o / geo.cos_d, 2 * geo.cos_h * geo.cos_i / geo.cos_d)
-
-
-DISTRIBUTIONS_MP = {"beckmann": beckmann_d_mp, "ggx": ggx_d_mp, "gaussian": gaussian_d_mp}
-SMITH_G1_MP = {
-    "beckmann": smith_g1_beckmann_mp,
-    "beckmann_rational": smith_g1_beckmann_rational_mp,
-    "ggx": smith_g1_ggx_mp,
-}

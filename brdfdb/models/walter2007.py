@@ -54,39 +54,34 @@ from typing import ClassVar
 import mpmath
 
 from brdfdb.models.base import ParamValues
+from brdfdb.models.channel_values import shared
+from brdfdb.models.distributions import DISTRIBUTIONS
+from brdfdb.models.masking import SMITH_G1
 from brdfdb.models.microfacet import (
-    DISTRIBUTIONS,
-    DISTRIBUTIONS_MP,
-    FRESNEL_PARAMS,
+    ETA_CONDUCTOR,
+    ETA_DIELECTRIC,
+    F0,
+    KAPPA,
     KD,
     KS,
-    SMITH_G1,
-    SMITH_G1_MP,
     M,
     MicrofacetGeometry,
     MicrofacetModel,
-    MpGeometry,
-    shared_value,
 )
+from brdfdb.models.reference import DISTRIBUTIONS_MP, SMITH_G1_MP, MpGeometry
 from brdfdb.safemath import FloatArray
-
-#: variant stem -> (distribution, Smith G1 form)
-SHAPES: dict[str, tuple[str, str]] = {
-    "ggx": ("ggx", "ggx"),
-    "beckmann": ("beckmann", "beckmann_rational"),
-    "beckmann_exact": ("beckmann", "beckmann"),
-}
 
 
 class _Walter(MicrofacetModel):
     name = "walter2007"
     category = "renderer"
     reference = "Walter et al., EGSR 2007, eq. (20) f = F D G / (4 cos_i cos_o), G = G1 G1 (eq. 23)"
-    distribution: ClassVar[str]
-    g1: ClassVar[str]
+    normalization = "walter2007"
+    ks_to_walter = 1.0
+    g1: ClassVar[str]  # the Smith G1 form (brdfdb.models.masking.SMITH_G1)
 
     def specular(self, params: ParamValues, geom: MicrofacetGeometry) -> FloatArray:
-        m = shared_value(params, "m")
+        m = shared(params, "m")
         g1, arg = SMITH_G1[self.g1]
         lut_h, lut_i, lut_o = geom.lut_h, geom.smith_arg(arg, "i"), geom.smith_arg(arg, "o")
         spec = lut_h.expand(DISTRIBUTIONS[self.distribution](lut_h.values, m))
@@ -96,30 +91,125 @@ class _Walter(MicrofacetModel):
         return spec
 
     def specular_mp(self, params: ParamValues, geo: MpGeometry) -> mpmath.mpf:
-        m = shared_value(params, "m")
+        m = shared(params, "m")
         g1 = SMITH_G1_MP[self.g1]
         d = DISTRIBUTIONS_MP[self.distribution](geo.tan2_h, m)
         return d * g1(geo.tan2_i, m) * g1(geo.tan2_o, m) / (4 * geo.cos_i * geo.cos_o)
 
 
-def _variant(stem: str, fresnel: str) -> type[_Walter]:
-    dist, g1 = SHAPES[stem]
-    masking = {"ggx": "exact Smith", "beckmann_rational": "rational Smith (Mitsuba)",
-               "beckmann": "exact erf Smith"}[g1]
-    attrs = {
-        "variant": f"{stem}_{fresnel}",
-        "title": f"Walter 2007 microfacet ({dist.upper() if dist == 'ggx' else 'Beckmann'} D, "
-                 f"{masking} G, {fresnel} Fresnel)",
-        "distribution": dist,
-        "g1": g1,
-        "fresnel": fresnel,
-        "params": (KD, KS, M, *FRESNEL_PARAMS[fresnel]),
-        "__doc__": f"Walter 2007, {dist} D with {masking} masking and {fresnel} Fresnel.",
-        "__module__": __name__,
-    }
-    name = "Walter" + "".join(s.capitalize() for s in f"{stem}_{fresnel}".split("_"))
-    return type(name, (_Walter,), attrs)
+class _Ggx(_Walter):
+    """GGX D with exact Smith G1 (Walter 2007 eq. 33, 34)."""
+
+    distribution = "ggx"
+    g1 = "ggx"
+    masking = "smith"
 
 
-VARIANTS = tuple(_variant(stem, fresnel) for stem in SHAPES for fresnel in FRESNEL_PARAMS)
-globals().update({cls.__name__: cls for cls in VARIANTS})  # importable by name (pickling)
+class _Beckmann(_Walter):
+    """Beckmann D with Walter's rational Smith G1 (eq. 25, 27), as Mitsuba 3."""
+
+    distribution = "beckmann"
+    g1 = "beckmann_rational"
+    masking = "smith_rational"
+
+
+class _BeckmannExact(_Walter):
+    """Beckmann D with the exact erf Smith G1 (eq. 25)."""
+
+    distribution = "beckmann"
+    g1 = "beckmann"
+    masking = "smith"
+
+
+class WalterGgxConductor(_Ggx):
+    """Walter 2007, ggx D with exact Smith masking and conductor Fresnel."""
+
+    variant = "ggx_conductor"
+    title = "Walter 2007 microfacet (GGX D, exact Smith G, conductor Fresnel)"
+    fresnel = "conductor"
+    params = (KD, KS, M, ETA_CONDUCTOR, KAPPA)
+
+
+class WalterGgxSchlick(_Ggx):
+    """Walter 2007, ggx D with exact Smith masking and schlick Fresnel."""
+
+    variant = "ggx_schlick"
+    title = "Walter 2007 microfacet (GGX D, exact Smith G, schlick Fresnel)"
+    fresnel = "schlick"
+    params = (KD, KS, M, F0)
+
+
+class WalterGgxDielectric(_Ggx):
+    """Walter 2007, ggx D with exact Smith masking and dielectric Fresnel."""
+
+    variant = "ggx_dielectric"
+    title = "Walter 2007 microfacet (GGX D, exact Smith G, dielectric Fresnel)"
+    fresnel = "dielectric"
+    params = (KD, KS, M, ETA_DIELECTRIC)
+
+
+class WalterBeckmannConductor(_Beckmann):
+    """Walter 2007, beckmann D with rational Smith (Mitsuba) masking and conductor Fresnel."""
+
+    variant = "beckmann_conductor"
+    title = "Walter 2007 microfacet (Beckmann D, rational Smith (Mitsuba) G, conductor Fresnel)"
+    fresnel = "conductor"
+    params = (KD, KS, M, ETA_CONDUCTOR, KAPPA)
+
+
+class WalterBeckmannSchlick(_Beckmann):
+    """Walter 2007, beckmann D with rational Smith (Mitsuba) masking and schlick Fresnel."""
+
+    variant = "beckmann_schlick"
+    title = "Walter 2007 microfacet (Beckmann D, rational Smith (Mitsuba) G, schlick Fresnel)"
+    fresnel = "schlick"
+    params = (KD, KS, M, F0)
+
+
+class WalterBeckmannDielectric(_Beckmann):
+    """Walter 2007, beckmann D with rational Smith (Mitsuba) masking and dielectric Fresnel."""
+
+    variant = "beckmann_dielectric"
+    title = "Walter 2007 microfacet (Beckmann D, rational Smith (Mitsuba) G, dielectric Fresnel)"
+    fresnel = "dielectric"
+    params = (KD, KS, M, ETA_DIELECTRIC)
+
+
+class WalterBeckmannExactConductor(_BeckmannExact):
+    """Walter 2007, beckmann D with exact erf Smith masking and conductor Fresnel."""
+
+    variant = "beckmann_exact_conductor"
+    title = "Walter 2007 microfacet (Beckmann D, exact erf Smith G, conductor Fresnel)"
+    fresnel = "conductor"
+    params = (KD, KS, M, ETA_CONDUCTOR, KAPPA)
+
+
+class WalterBeckmannExactSchlick(_BeckmannExact):
+    """Walter 2007, beckmann D with exact erf Smith masking and schlick Fresnel."""
+
+    variant = "beckmann_exact_schlick"
+    title = "Walter 2007 microfacet (Beckmann D, exact erf Smith G, schlick Fresnel)"
+    fresnel = "schlick"
+    params = (KD, KS, M, F0)
+
+
+class WalterBeckmannExactDielectric(_BeckmannExact):
+    """Walter 2007, beckmann D with exact erf Smith masking and dielectric Fresnel."""
+
+    variant = "beckmann_exact_dielectric"
+    title = "Walter 2007 microfacet (Beckmann D, exact erf Smith G, dielectric Fresnel)"
+    fresnel = "dielectric"
+    params = (KD, KS, M, ETA_DIELECTRIC)
+
+
+VARIANTS = (
+    WalterGgxConductor,
+    WalterGgxSchlick,
+    WalterGgxDielectric,
+    WalterBeckmannConductor,
+    WalterBeckmannSchlick,
+    WalterBeckmannDielectric,
+    WalterBeckmannExactConductor,
+    WalterBeckmannExactSchlick,
+    WalterBeckmannExactDielectric,
+)

@@ -16,8 +16,8 @@ import pytest
 from brdfdb.geometry import mirror, spherical_to_vector
 from brdfdb.models import get_model
 from brdfdb.models.cook_torrance1982 import VARIANTS
+from brdfdb.models.distributions import gaussian_norm
 from brdfdb.models.fresnel import normal_incidence
-from brdfdb.models.microfacet import gaussian_norm
 
 KEYS = [cls().key for cls in VARIANTS]
 CONDUCTOR = {"kd": [0.05, 0.1, 0.2], "ks": [1.0, 0.8, 0.6], "m": 0.25, "eta": [0.2, 1.5, 3.0],

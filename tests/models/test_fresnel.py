@@ -16,13 +16,13 @@ from brdfdb.models.fresnel import (
     arc_f0_max,
     arc_from_index,
     fresnel_conductor,
-    fresnel_conductor_mp,
     fresnel_dielectric,
     fresnel_schlick,
     fresnel_schlick_1mc,
     index_from_arc,
     normal_incidence,
 )
+from brdfdb.models.reference import fresnel_conductor_mp
 
 COS = np.array([0.0, 1e-12, 1e-8, 1e-3, 0.1, 0.3, 0.5, 1 / np.sqrt(2), 0.9, 0.999, 1.0])
 INDICES = [(1.0, 0.0), (1.0 + 1e-6, 0.0), (1.5, 0.0), (10.0, 0.0), (0.2, 3.0), (0.05, 4.2),

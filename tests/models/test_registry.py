@@ -74,3 +74,32 @@ def test_aliases_resolve_to_registered_keys() -> None:
     for alias, key in ALIASES.items():
         assert get_model(alias).key == key
         assert get_model(alias.upper()).key == key  # users type them in any case
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_facts_are_declared_and_agree_with_the_parameters(key: str) -> None:
+    """Exporters and reports read these attributes, never the key (DESIGN.md, Models)."""
+    from brdfdb.models.base import FACTS
+
+    m = get_model(key)
+    for attr, values in FACTS.items():
+        assert getattr(m, attr) in values, (key, attr)
+    names = {p.name for p in m.params}
+    fresnel = ("conductor" if {"eta", "kappa"} <= names else "schlick" if "F0" in names
+               else "dielectric" if "eta" in names else "none")
+    assert m.fresnel == fresnel
+    microfacet = m.specular_lobe == "microfacet"
+    assert microfacet == ("m" in names) == (m.distribution != "none") == (m.masking != "none")
+    assert microfacet == np.isfinite(m.ks_to_walter)
+    assert m.isotropic
+
+
+def test_variant_classes_are_written_out() -> None:
+    """Every variant class is a ``class`` statement in its module (grep finds it), none made by type()."""
+    import inspect
+
+    for mod_name in _MODULES:
+        mod = importlib.import_module(f"brdfdb.models.{mod_name}")
+        source = inspect.getsource(mod)
+        for cls in mod.VARIANTS:
+            assert f"\nclass {cls.__name__}(" in source and getattr(mod, cls.__name__) is cls

@@ -17,8 +17,8 @@ import pytest
 
 from brdfdb.geometry import mirror, spherical_to_vector
 from brdfdb.models import get_model
+from brdfdb.models.distributions import DISTRIBUTIONS
 from brdfdb.models.fresnel import normal_incidence
-from brdfdb.models.microfacet import DISTRIBUTIONS
 from brdfdb.models.walter2007 import VARIANTS
 
 KEYS = [cls().key for cls in VARIANTS]

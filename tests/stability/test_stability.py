@@ -15,8 +15,9 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.geometry import mirror
 from brdfdb.models import all_models, get_model
 from brdfdb.models.base import Model
+from brdfdb.models.cosine_lobe import LobeGeometry
 from brdfdb.models.lambert1760 import Lambert
-from brdfdb.models.phong1975 import LobeGeometry, PhongClassic
+from brdfdb.models.phong1975 import PhongClassic
 from brdfdb.safemath import spow
 from brdfdb.stability import (
     REL_TOL,
