@@ -94,6 +94,21 @@ def to_half_diff(wi: ArrayLike, wo: ArrayLike) -> tuple[FloatArray, FloatArray, 
     return theta_h, phi_h, theta_d, phi_d
 
 
+def isotropic_embedding(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
+    """(theta_h, theta_d, sin theta_h sin theta_d cos 2 phi_d) of direction pairs, (N, 3): the
+    half/difference embedding in which Euclidean distance suits isotropic BRDFs.
+
+    Reciprocity (phi_d ~ phi_d + pi) and bilateral symmetry (phi_d ~ -phi_d) make an isotropic
+    BRDF a function of cos 2 phi_d; and phi_d stops mattering both at theta_d = 0 (wi = wo) and at
+    theta_h = 0 (h on the normal: turning the pair about the normal changes nothing). The third
+    coordinate vanishes at both, so samples at another phi_d count as near there. Embedding
+    phi_d with theta_d alone kept it apart at theta_h = 0, which drew the highlight of sparse
+    scattered data as a star with a gap through it.
+    """
+    theta_h, _, theta_d, phi_d = to_half_diff(wi, wo)
+    return np.column_stack([theta_h, theta_d, np.sin(theta_h) * np.sin(theta_d) * np.cos(2 * phi_d)])
+
+
 def from_half_diff(
     theta_h: ArrayLike, phi_h: ArrayLike, theta_d: ArrayLike, phi_d: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:

@@ -43,13 +43,23 @@ def merl_directions() -> tuple[FloatArray, FloatArray]:
     return from_half_diff(theta_h, np.zeros_like(theta_h), theta_d, phi_d)
 
 
+def merl_position(wi: ArrayLike, wo: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Continuous MERL grid coordinates (theta_h, theta_d, phi_d) of direction pairs, in bins:
+    bin k spans [k, k + 1) on each axis (theta_h sqrt-spaced, phi_d folded into [0, pi) by
+    reciprocity); not clipped to the grid."""
+    theta_h, _, theta_d, phi_d = to_half_diff(wi, wo)
+    u = np.sqrt(theta_h / (np.pi / 2)) * MERL_THETA_H
+    v = theta_d / (np.pi / 2) * MERL_THETA_D
+    w = np.mod(phi_d, np.pi) / np.pi * MERL_PHI_D  # reciprocity: phi_d and phi_d + pi are the same sample
+    return u, v, w
+
+
 def merl_index(wi: ArrayLike, wo: ArrayLike) -> np.ndarray:
     """Flat MERL index of each direction pair (nearest lower bin, as in MERL's lookup code)."""
-    theta_h, _, theta_d, phi_d = to_half_diff(wi, wo)
-    ih = np.clip(np.floor(np.sqrt(theta_h / (np.pi / 2)) * MERL_THETA_H), 0, MERL_THETA_H - 1)
-    jd = np.clip(np.floor(theta_d / (np.pi / 2) * MERL_THETA_D), 0, MERL_THETA_D - 1)
-    phi_d = np.mod(phi_d, np.pi)  # reciprocity: phi_d and phi_d + pi are the same sample
-    kd = np.clip(np.floor(phi_d / np.pi * MERL_PHI_D), 0, MERL_PHI_D - 1)
+    u, v, w = merl_position(wi, wo)
+    ih = np.clip(np.floor(u), 0, MERL_THETA_H - 1)
+    jd = np.clip(np.floor(v), 0, MERL_THETA_D - 1)
+    kd = np.clip(np.floor(w), 0, MERL_PHI_D - 1)
     return (kd + MERL_PHI_D * (jd + MERL_THETA_D * ih)).astype(np.int64)
 
 

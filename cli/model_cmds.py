@@ -12,9 +12,10 @@ from rich.table import Table
 from brdfdb.cli.common import console, existing_store_path, json_option, print_json, print_table, store_option
 from brdfdb.errors import BrdfdbError
 from brdfdb.geometry import spherical_to_vector
-from brdfdb.models import all_models, get_model, listed_models
+from brdfdb.models import all_models
 from brdfdb.models.base import Model, Param
 from brdfdb.stability import REL_TOL, STAGES, StabilityReport, check_models, failures, validate_params
+from brdfdb.tabulated import Empirical, get_model, listed_models
 
 RGB_LABELS = ("r", "g", "b")
 
@@ -143,11 +144,13 @@ def _bind(model: Model, measurement: str | None, store_path: str | None) -> Mode
         return model
     if not measurement:
         raise BrdfdbError("the empirical model evaluates a stored measurement: give --measurement NAME")
-    from brdfdb.models.empirical import Empirical
+    from brdfdb.io import source_table
     from brdfdb.store import Store
 
     with Store(existing_store_path(store_path), read_only=True) as store:
-        return Empirical.from_measurement(store.load(measurement), store.source_bytes(measurement))
+        m = store.load(measurement)
+        table = source_table(m.source.format, store.source_bytes(measurement), m.source.file_name)
+        return Empirical.from_measurement(m, table)
 
 
 # --- check-stability --------------------------------------------------------------------------

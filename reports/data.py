@@ -2,7 +2,7 @@
 
 Every figure compares a fit with the measurement on the fit's own channels (RGB by default; the
 fitted spectral bands for ``--bands`` fits), through the empirical model
-(:class:`~brdfdb.models.empirical.Empirical`), so measurement and fits are evaluated the same way.
+(:class:`~brdfdb.tabulated.empirical.Empirical`), so measurement and fits are evaluated the same way.
 Scalar figures (lobes, polar cuts, residual maps) show luminance: Y of the linear RGB working
 space for colour channels, the mean over bands for band fits.
 """
@@ -19,9 +19,9 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
-from brdfdb.models.empirical import Empirical
 from brdfdb.safemath import FloatArray
 from brdfdb.store import Store
+from brdfdb.tabulated.empirical import Empirical
 
 #: Default error metric of the fitter; fits are ranked under it when their own metrics differ.
 RANK_METRIC = "l2"

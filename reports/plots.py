@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import Formatter, MaxNLocator
 
-from brdfdb.geometry import from_half_diff, spherical_to_vector
+from brdfdb.geometry import from_half_diff, isotropic_embedding, spherical_to_vector
 from brdfdb.reports.data import FitView, Material, luminance
 from brdfdb.reports.lobes import MODEL_COLOURS
 from brdfdb.safemath import FloatArray
@@ -236,14 +236,12 @@ def coverage_mask(mat: Material, wi: FloatArray, wo: FloatArray) -> np.ndarray:
     thinned below COVERAGE_MAX_SAMPLES: random thinning left holes, isolated no-data pixels."""
     from scipy.spatial import cKDTree
 
-    from brdfdb.models.empirical import _embed
-
     m = mat.measurement
     keep = m.valid.any(axis=1)
     mi, mo = m.directions()
-    pts = _embed(mi[keep], mo[keep])
+    pts = isotropic_embedding(mi[keep], mo[keep])
     idx = _thin(len(pts), COVERAGE_MAX_SAMPLES)
-    dist, _ = cKDTree(pts[idx]).query(_embed(wi, wo), k=1)
+    dist, _ = cKDTree(pts[idx]).query(isotropic_embedding(wi, wo), k=1)
     return (dist <= COVERAGE_RAD) & (wi[:, 2] > 0) & (wo[:, 2] > 0)
 
 

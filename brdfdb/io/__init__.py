@@ -5,7 +5,8 @@ Each reader module defines ``FORMAT`` (its name), ``EXTENSIONS``, ``sniff(head: 
 ``read(data: bytes, source: str, **options) -> Measurement`` (``source`` names the file in
 messages; every reader takes the ``max_samples`` option of :mod:`brdfdb.io.limits`) and may
 define ``check_head(head, size, source)`` (refuse a file from its first bytes and its size, before
-the rest is read) and ``TEXT = "<kind of text>"`` (a NUL byte anywhere means binary data, refused). Readers
+the rest is read), ``TEXT = "<kind of text>"`` (a NUL byte anywhere means binary data, refused)
+and ``table(data, source)`` (the file's own BRDF, evaluable anywhere: :func:`source_table`). Readers
 never see the file system, so the store hashes exactly the bytes parsed; only this module opens
 files, and only regular ones (:func:`read_file`).
 """
@@ -45,6 +46,13 @@ def reader(fmt: str) -> ModuleType:
     if fmt not in _READER_MODULES:
         raise BrdfdbError(f"unknown format {fmt!r}; known formats: {', '.join(FORMATS)}")
     return importlib.import_module(f"brdfdb.io.{_READER_MODULES[fmt]}")
+
+
+def source_table(fmt: str, data: bytes, source: str) -> object | None:
+    """The file's own continuous BRDF, for formats whose files define one (a reader's optional
+    ``table(data, source)``: RGL's warped tables), else None. ``source`` names the file in messages."""
+    make = getattr(reader(fmt), "table", None) if fmt in _READER_MODULES else None
+    return None if make is None else make(data, source)
 
 
 def detect_format(data: bytes, source: str) -> str:

@@ -1,33 +1,16 @@
 """Reader of the RGL material database ``.bsdf`` files (EPFL Realistic Graphics Lab).
 
+This module reads the file (the container, the fields and their checks) and resamples it onto a
+grid; the evaluation of its tables is :mod:`brdfdb.tabulated.rgl`.
+
 The files hold the adaptive parameterisation of Dupuy & Jakob, "An Adaptive Parameterization
-for Efficient Material Acquisition and Rendering", ACM TOG 37(6) (SIGGRAPH Asia 2018): the
-reflectance is tabulated not on an angular grid but on the unit square obtained by warping the
-microfacet normal through the inverse of the visible normal distribution (VNDF) of the incident
-direction (Sec. 4-5 of the paper). Evaluating f(wi, wo) therefore takes
-
-1. the half vector m = normalize(wi + wo) and the unit coordinates
-   u(theta) = sqrt(2 theta / pi), u(phi) = (phi + pi) / (2 pi) of m and of wi,
-2. the inverse of the VNDF warp (a piecewise-bilinear marginal/conditional 2D distribution,
-   ``Marginal2D::invert``), interpolated linearly over the incidence grid (phi_i, theta_i),
-3. a bilinear look-up of the ``rgb`` table at the warped point, and
-4. when the file's ``jacobian`` flag is set, the factor D(m) / (4 sigma(wi)) of the
-   microfacet model (``ndf`` and projected area ``sigma`` tables), which gives f * cos(theta_o)
-   (``powitacq_rgb.h``: "Evaluate f_r * cos"; Mitsuba's ``eval`` returns it as is), and
-5. a division by cos(theta_o), since this project stores BRDF values (DESIGN.md).
-
-Near grazing outgoing angles the tabulated f * cos does not always fall as fast as cos, so the
-BRDF there can be large (e.g. tens of sr^-1 at theta_o = 89.9 deg for white paper); that is the
-data's own interpolation, not a reader artefact.
-
-This is a vectorised numpy port of RGL's ``brdf-loader`` (``powitacq_rgb.inl``, ``BRDF::eval``)
-and of Mitsuba 3's ``measured`` plugin (``src/bsdfs/measured.cpp`` with
-``include/mitsuba/core/distr_2d.h``); it agrees with Mitsuba 3 ``scalar_rgb`` to float32
-round-off (see ``tests/io/test_rgl.py``). Negative values are kept as the file has them: the RGB
-tables go below 0 where a measured spectrum leaves the sRGB gamut (e.g. 3% of
-cc_ibiza_sunset's table entries, 4.5% of vch_golden_yellow's), and Mitsuba's ``measured`` returns
-them unclamped; the fit metrics decide what they can use (:mod:`brdfdb.fit.metrics`).
-``powitacq_rgb`` clamps at 0; this reader follows Mitsuba, the renderer the exports target.
+for Efficient Material Acquisition and Rendering", ACM TOG 37(6) (SIGGRAPH Asia 2018), evaluated
+as RGL's ``brdf-loader`` and Mitsuba 3's ``measured`` plugin do (:mod:`brdfdb.tabulated.rgl`).
+Negative values are kept as the file has them: the RGB tables go below 0 where a measured
+spectrum leaves the sRGB gamut (e.g. 3% of cc_ibiza_sunset's table entries, 4.5% of
+vch_golden_yellow's), and Mitsuba's ``measured`` returns them unclamped; the fit metrics decide
+what they can use (:mod:`brdfdb.fit.metrics`). ``powitacq_rgb`` clamps at 0; this reader follows
+Mitsuba, the renderer the exports target.
 
 Colour: the RGB files hold linear Rec.709/sRGB primaries, the working space of Mitsuba 3's RGB
 variants that render them.
@@ -50,12 +33,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from brdfdb.errors import BrdfdbError, FormatError
-from brdfdb.geometry import above_horizon, directions_to_angles, normalize, spherical_to_vector
+from brdfdb.geometry import above_horizon, directions_to_angles, spherical_to_vector
 from brdfdb.grids import MERL_SIZE, merl_directions, merl_solid_angle_weights
 from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import BRDF_COS_CONVERTED, Channels, Measurement, SourceInfo
-from brdfdb.safemath import FloatArray, safe_asin, safe_div
+from brdfdb.safemath import FloatArray
 from brdfdb.sanitize import shorten
+from brdfdb.tabulated.rgl import RGLTable
 
 FORMAT = "rgl"
 EXTENSIONS = (".bsdf",)
@@ -93,9 +77,6 @@ MIN_FIELD_HEADER_BYTES = 13
 
 #: Slack on theta_i beyond 90 degrees: the files store pi/2 in float32 (89.9999957 deg).
 THETA_I_TOL_RAD = 1e-5
-
-#: Pairs evaluated per block when resampling, to bound temporary memory (~200 MB).
-EVAL_CHUNK = 262_144
 
 
 # ---------------------------------------------------------------------------------------------
@@ -227,151 +208,21 @@ def _parse_field(cur: _Cursor, data: bytes, source: str) -> TensorField:
     return TensorField(name, code, int(offset), tuple(int(s) for s in shape), at, array)
 
 
-# ---------------------------------------------------------------------------------------------
-# Piecewise-bilinear 2D tables conditioned on the incidence grid (Marginal2D)
-# ---------------------------------------------------------------------------------------------
-
-def _axis_weights(values: FloatArray, x: FloatArray) -> list[tuple[np.ndarray, FloatArray]]:
-    """Linear interpolation over one parameter grid: [(index, weight), ...] per sample.
-
-    Same interval search as Mitsuba's ``math::find_interval`` (last node strictly below x,
-    clamped to [0, n-2]) and weight clamped to [0, 1], i.e. constant extrapolation.
-    """
-    n = values.size
-    if n == 1:
-        return [(np.zeros(x.shape, dtype=np.intp), np.ones_like(x))]
-    idx = np.clip(np.searchsorted(values, x, side="left") - 1, 0, n - 2)
-    p0, p1 = values[idx], values[idx + 1]
-    w1 = np.clip(safe_div(x - p0, p1 - p0), 0.0, 1.0)
-    return [(idx, 1.0 - w1), (idx + 1, w1)]
-
-
-def _slice_weights(phi_values: FloatArray, theta_values: FloatArray, phi: FloatArray,
-                   theta: FloatArray) -> list[tuple[np.ndarray, FloatArray]]:
-    """(flat slice index, weight) pairs over the (phi_i, theta_i) grid, phi-major as stored."""
-    n_theta = theta_values.size
-    return [(ip * n_theta + it, wp * wt)
-            for ip, wp in _axis_weights(phi_values, phi)
-            for it, wt in _axis_weights(theta_values, theta)]
-
-
-def _cell(u: FloatArray, size: int) -> tuple[np.ndarray, FloatArray]:
-    """Patch index and fractional position of unit coordinates on a grid of ``size`` nodes."""
-    s = np.clip(np.nan_to_num(u, nan=0.0), 0.0, 1.0) * (size - 1)  # a NaN must not become an index
-    i = np.minimum(s.astype(np.intp), size - 2)
-    return i, s - i
-
-
-class _Table2D:
-    """Values on a regular (H, W) node grid over [0,1]^2, one table per incidence slice.
-
-    ``x`` (the last, contiguous axis, W nodes) is the theta coordinate and ``y`` the phi
-    coordinate. With ``warp=True`` each slice is normalised to a density with unit integral
-    and the conditional (per-row) and marginal CDFs of the bilinear interpolant are built, as
-    in Mitsuba's ``Marginal2D<Float, D, true>``; they serve :meth:`invert`.
-    """
-
-    def __init__(self, data: np.ndarray, warp: bool) -> None:
-        d = np.asarray(data, dtype=np.float64)
-        self.h, self.w = d.shape[-2:]
-        d = d.reshape(-1, self.h, self.w)
-        if warp:
-            # Integral of the linear interpolant along x, then along y (trapezoid rule).
-            row_cdf = np.cumsum(0.5 * (d[:, :, 1:] + d[:, :, :-1]), axis=2) / (self.w - 1)
-            self.cond = np.concatenate([np.zeros((d.shape[0], self.h, 1)), row_cdf], axis=2)
-            rows = self.cond[:, :, -1]
-            marg = np.cumsum(0.5 * (rows[:, 1:] + rows[:, :-1]), axis=1) / (self.h - 1)
-            self.marg = np.concatenate([np.zeros((d.shape[0], 1)), marg], axis=1)
-            norm = safe_div(1.0, self.marg[:, -1])
-            d = d * norm[:, None, None]
-            self.cond *= norm[:, None, None]
-            self.marg *= norm[:, None]
-        self.data = d
-
-    def _corners(self, table: np.ndarray, slices: list[tuple[np.ndarray, FloatArray]],
-                 iy: np.ndarray, ix: np.ndarray) -> tuple[FloatArray, ...]:
-        """v00, v10, v01, v11 at cell (iy, ix), interpolated over the incidence slices."""
-        out = [np.zeros(ix.shape) for _ in range(4)]
-        for s, w in slices:
-            for k, (dy, dx) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
-                out[k] += w * table[s, iy + dy, ix + dx]
-        return tuple(out)
-
-    def eval(self, ux: FloatArray, uy: FloatArray,
-             slices: list[tuple[np.ndarray, FloatArray]]) -> FloatArray:
-        """Bilinear interpolation at (ux, uy) (Mitsuba ``Marginal2D::eval``)."""
-        ix, fx = _cell(ux, self.w)
-        iy, fy = _cell(uy, self.h)
-        v00, v10, v01, v11 = self._corners(self.data, slices, iy, ix)
-        return (1 - fy) * ((1 - fx) * v00 + fx * v10) + fy * ((1 - fx) * v01 + fx * v11)
-
-    def invert(self, ux: FloatArray, uy: FloatArray,
-               slices: list[tuple[np.ndarray, FloatArray]]) -> tuple[FloatArray, FloatArray]:
-        """Inverse of the marginal/conditional warp: the point of [0,1]^2 that maps to (ux, uy).
-
-        x: CDF of the bilinear density along x at fixed y, up to ux, over the row total;
-        y: marginal CDF up to uy (Mitsuba ``Marginal2D::invert_continuous``).
-        """
-        ix, fx = _cell(ux, self.w)
-        iy, fy = _cell(uy, self.h)
-        v00, v10, v01, v11 = self._corners(self.data, slices, iy, ix)
-        c0 = v00 + (v01 - v00) * fy
-        c1 = v10 + (v11 - v10) * fy
-        # Partial integral over the current patch, plus the CDF up to the patch's left edge.
-        sx = fx * (c0 + (c1 - c0) * 0.5 * fx) / (self.w - 1)
-        last = np.full_like(ix, self.w - 1)
-        cond0, cond1, r0, r1 = (np.zeros(ix.shape) for _ in range(4))
-        for s, w in slices:
-            cond0 += w * self.cond[s, iy, ix]
-            cond1 += w * self.cond[s, iy + 1, ix]
-            r0 += w * self.cond[s, iy, last]
-            r1 += w * self.cond[s, iy + 1, last]
-        sx = safe_div(sx + cond0 + (cond1 - cond0) * fy, r0 + (r1 - r0) * fy)
-        sy = fy * (r0 + (r1 - r0) * 0.5 * fy) / (self.h - 1)
-        for s, w in slices:
-            sy += w * self.marg[s, iy]
-        return sx, sy
-
-
-# ---------------------------------------------------------------------------------------------
-# The material
-# ---------------------------------------------------------------------------------------------
-
-def _theta2u(theta: FloatArray) -> FloatArray:
-    """Unit coordinate of an elevation, u = sqrt(2 theta / pi) (Dupuy & Jakob 2018, Sec. 5)."""
-    return np.sqrt(np.maximum(theta, 0.0) * (2.0 / np.pi))
-
-
-def _phi2u(phi: FloatArray) -> FloatArray:
-    """Unit coordinate of an azimuth in [-pi, pi]: (phi + pi) / (2 pi)."""
-    return (phi + np.pi) / (2.0 * np.pi)
-
-
-def _elevation(d: FloatArray) -> FloatArray:
-    """Polar angle of unit vectors, 2 asin(|d - z| / 2): accurate near the normal, unlike acos."""
-    dist = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + (d[..., 2] - 1.0) ** 2)
-    return 2.0 * safe_asin(0.5 * dist)
-
-
-def _mulsign_neg(a: FloatArray, b: FloatArray) -> FloatArray:
-    """a * -sign(b), with the sign bit of b deciding (dr::mulsign_neg, used for folding)."""
-    return np.where(np.signbit(b), a, -a)
-
-
 #: (ndim, dtype code) every field must have; shapes are cross-checked in RGLMaterial.
 _REQUIRED = {"description": (1, 1), "theta_i": (1, 10), "phi_i": (1, 10), "ndf": (2, 10),
              "sigma": (2, 10), "vndf": (4, 10), "luminance": (4, 10), "rgb": (5, 10),
              "jacobian": (1, 1)}
 
 
-class RGLMaterial:
-    """An RGL database material (RGB), evaluated at arbitrary direction pairs.
+class RGLMaterial(RGLTable):
+    """An RGL database material read from its file: the checked tables (:class:`RGLTable`,
+    which evaluates them) and what the file says about itself.
 
-    Attributes: ``description`` (the file's text), ``theta_i`` / ``phi_i`` (incidence grid,
-    radians), ``is_isotropic``, ``jacobian`` (whether D/(4 sigma) is applied), ``version``,
-    ``fields`` (the parsed :class:`TensorField` s), ``valid_bits`` (the file's packed ``valid``
-    mask unpacked to (phi_i, theta_i, H, W) over the rgb table, big-endian bit order, or None;
-    neither brdf-loader nor Mitsuba uses it in evaluation, so neither does :meth:`eval`).
+    Attributes: ``description`` (the file's text), ``version``, ``fields`` (the parsed
+    :class:`TensorField` s), ``valid_bits`` (the file's packed ``valid`` mask unpacked to
+    (phi_i, theta_i, H, W) over the rgb table, big-endian bit order, or None; neither
+    brdf-loader nor Mitsuba uses it in evaluation, so neither does :meth:`eval`), and the
+    table's ``theta_i`` / ``phi_i`` (radians), ``is_isotropic``, ``jacobian``, ``reduction``.
     """
 
     def __init__(self, tf: TensorFile, source: str) -> None:
@@ -380,22 +231,24 @@ class RGLMaterial:
         self.fields = tf.fields
         f = self._check_fields(tf, source)
         self.description = bytes(f["description"].array).decode("utf-8", "replace").rstrip("\x00")
-        self.theta_i = np.clip(f["theta_i"].array.astype(np.float64), 0.0, np.pi / 2)
-        self.phi_i = f["phi_i"].array.astype(np.float64)
-        self.is_isotropic = self.phi_i.size <= 2  # as in brdf-loader and Mitsuba
-        self.jacobian = bool(f["jacobian"].array[0])
-        self.reduction = 1
-        if not self.is_isotropic:
-            span = self.phi_i[-1] - self.phi_i[0]
-            self.reduction = int(np.rint(2 * np.pi / span)) if span > 0 else 0
-            if self.reduction not in (1, 2, 4):
-                raise FormatError(source, f"byte {f['phi_i'].header_at}",
-                                  f"phi_i spans {np.degrees(span):.3g} deg; expected 360, 180 or 90")
-        self._ndf = _Table2D(f["ndf"].array, warp=False)
-        self._sigma = _Table2D(f["sigma"].array, warp=False)
-        self._vndf = _Table2D(f["vndf"].array, warp=True)
-        self._rgb = _Table2D(f["rgb"].array, warp=False)  # slices ordered (phi_i, theta_i, channel)
+        phi_i = f["phi_i"].array.astype(np.float64)
+        super().__init__(theta_i=f["theta_i"].array.astype(np.float64), phi_i=phi_i,
+                         ndf=f["ndf"].array, sigma=f["sigma"].array, vndf=f["vndf"].array,
+                         rgb=f["rgb"].array, jacobian=bool(f["jacobian"].array[0]),
+                         reduction=self._reduction(phi_i, f["phi_i"], source))
         self.valid_bits = self._unpack_valid(tf, f["rgb"].shape)
+
+    @staticmethod
+    def _reduction(phi_i: FloatArray, field: TensorField, source: str) -> int:
+        """The azimuthal symmetry of an anisotropic table: 360 / (its phi_i span) degrees."""
+        if phi_i.size <= 2:  # isotropic (RGLTable.is_isotropic)
+            return 1
+        span = phi_i[-1] - phi_i[0]
+        reduction = int(np.rint(2 * np.pi / span)) if span > 0 else 0
+        if reduction not in (1, 2, 4):
+            raise FormatError(source, f"byte {field.header_at}",
+                              f"phi_i spans {np.degrees(span):.3g} deg; expected 360, 180 or 90")
+        return reduction
 
     @staticmethod
     def _check_fields(tf: TensorFile, source: str) -> dict[str, TensorField]:
@@ -456,57 +309,6 @@ class RGLMaterial:
         """``name:dtype[shape]`` of every field, comma separated, for metadata."""
         return ", ".join(f"{k}:{v.describe()}" for k, v in self.fields.items())
 
-    def _fold(self, wi: FloatArray, wo: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Map directions into the azimuth range the file covers (Mitsuba ``m_reduction``)."""
-        if self.reduction < 2:
-            return wi, wo
-        sy = wi[:, 1]
-        sx = wi[:, 0] if self.reduction == 4 else sy
-        wi = np.stack([_mulsign_neg(wi[:, 0], sx), _mulsign_neg(wi[:, 1], sy), wi[:, 2]], axis=-1)
-        wo = np.stack([_mulsign_neg(wo[:, 0], sx), _mulsign_neg(wo[:, 1], sy), wo[:, 2]], axis=-1)
-        return wi, wo
-
-    def eval(self, wi: ArrayLike, wo: ArrayLike) -> FloatArray:
-        """BRDF (N, 3) in sr^-1 (not times cos) for unit vectors wi (to light), wo (to viewer).
-
-        ``wi`` is the file's incidence direction (theta_i, phi_i); zero below the horizon.
-        """
-        wi = np.atleast_2d(np.asarray(wi, dtype=np.float64))
-        wo = np.atleast_2d(np.asarray(wo, dtype=np.float64))
-        out = np.zeros((wi.shape[0], 3))
-        for start in range(0, wi.shape[0], EVAL_CHUNK):
-            sl = slice(start, start + EVAL_CHUNK)
-            out[sl] = self._eval_block(wi[sl], wo[sl])
-        return out
-
-    def _eval_block(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
-        ok = above_horizon(wi, wo)
-        out = np.zeros((wi.shape[0], 3))
-        if not np.any(ok):
-            return out
-        wi, wo = self._fold(wi[ok], wo[ok])
-        m = normalize(wi + wo)
-        theta_i, phi_i = _elevation(wi), np.arctan2(wi[:, 1], wi[:, 0])
-        theta_m, phi_m = _elevation(m), np.arctan2(m[:, 1], m[:, 0])
-        ux_m = _theta2u(theta_m)
-        uy_m = _phi2u(phi_m - phi_i if self.is_isotropic else phi_m)
-        uy_m = uy_m - np.floor(uy_m)  # wrap the relative azimuth into [0, 1)
-        slices = _slice_weights(self.phi_i, self.theta_i, phi_i, theta_i)
-        sx, sy = self._vndf.invert(ux_m, uy_m, slices)
-        rgb = np.empty((wi.shape[0], 3))
-        for c in range(3):
-            rgb_slices = [(3 * s + c, w) for s, w in slices]
-            rgb[:, c] = self._rgb.eval(sx, sy, rgb_slices)
-        # The tables hold f * cos(theta_o) ("Evaluate f_r * cos", powitacq_rgb.h): divide it out.
-        rgb /= wo[:, 2:3]
-        if self.jacobian:
-            none = [(np.zeros(ux_m.shape, dtype=np.intp), np.ones_like(ux_m))]
-            ndf = self._ndf.eval(ux_m, uy_m, none)
-            sigma = self._sigma.eval(_theta2u(theta_i), _phi2u(phi_i), none)
-            rgb *= safe_div(ndf, 4.0 * sigma)[:, None]
-        out[ok] = rgb
-        return out
-
 
 # ---------------------------------------------------------------------------------------------
 # Reader contract
@@ -559,6 +361,11 @@ def _check_grid_size(tf: TensorFile, grid: str, max_samples: int, source: str) -
     check_samples(n_phi * n_theta * n_out, 3, max_samples, source, f"byte {tf.fields['theta_i'].header_at}",
                   f"{n_phi * n_theta:,} incidences ({n_phi:,} phi_i x {n_theta:,} theta_i) x {n_out:,} "
                   "outgoing directions on the native grid")
+
+
+def table(data: bytes, source: str) -> RGLMaterial:
+    """The file's own BRDF (its tables, evaluable at any direction pair): :func:`brdfdb.io.source_table`."""
+    return RGLMaterial.from_bytes(data, source)
 
 
 def read(data: bytes, source: str, grid: str = "native", max_samples: int | None = None,

@@ -3,7 +3,10 @@
 Adding a model is adding one module and one line in ``_MODULES``. Keys are ``name:variant``;
 a bare module name means its first variant, and :data:`ALIASES` holds the short names users
 type (``--models lambert,phong,blinn-phong,cook-torrance``). The empirical model (a stored
-measurement as a BRDF) is listed too, but needs a measurement before it can be evaluated.
+measurement as a BRDF) is not a formula and lives in :mod:`brdfdb.tabulated`, which lists it
+after these (``brdfdb.tabulated.listed_models``, ``get_model``).
+
+This package depends only on the ground floor (errors, safe maths, geometry).
 """
 
 from __future__ import annotations
@@ -28,10 +31,9 @@ ALIASES: dict[str, str] = {
     "cook-torrance": "cook_torrance1982:beckmann_schlick",
     "ggx": "walter2007:ggx_conductor",
     "beckmann": "walter2007:beckmann_conductor",
-    "empirical": "empirical:interpolated",
 }
 
-__all__ = ["ALIASES", "Geometry", "Model", "Param", "all_models", "get_model", "listed_models"]
+__all__ = ["ALIASES", "Geometry", "Model", "Param", "all_models", "get_model", "resolve_model"]
 
 
 def all_models() -> list[Model]:
@@ -45,19 +47,16 @@ def all_models() -> list[Model]:
     return out
 
 
-def listed_models() -> list[Model]:
-    """Every parametric model variant, then the empirical model (unbound), for listings."""
-    from brdfdb.models.empirical import Empirical
-
-    return [*all_models(), Empirical()]
-
-
 def get_model(key: str) -> Model:
-    """Resolve an alias, ``name:variant`` or ``name`` (its first variant)."""
-    key = ALIASES.get(key.strip().lower(), key.strip())
-    models = listed_models()
+    """Resolve an alias, ``name:variant`` or ``name`` (its first variant) among the parametric models."""
+    return resolve_model(key, all_models(), ALIASES)
+
+
+def resolve_model(key: str, models: list[Model], aliases: dict[str, str]) -> Model:
+    """``key`` (an alias, ``name:variant`` or ``name``) among ``models``; the error names them all."""
+    key = aliases.get(key.strip().lower(), key.strip())
     for m in models:
         if key in (m.key, m.name):
             return m
     known = ", ".join(m.key for m in models)
-    raise BrdfdbError(f"unknown model {key!r}; known models: {known}; aliases: {', '.join(ALIASES)}")
+    raise BrdfdbError(f"unknown model {key!r}; known models: {known}; aliases: {', '.join(aliases)}")

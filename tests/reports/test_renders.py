@@ -65,9 +65,9 @@ def test_interpolated_scattered_highlight_follows_the_model() -> None:
     """The measurement render of sparse data against the analytic render of the BRDF it sampled
     (Blinn-Phong n = 60): no star, no uncovered gap through the highlight."""
     from brdfdb.models import get_model
-    from brdfdb.models.empirical import Empirical
     from brdfdb.reports.data import Material
     from brdfdb.reports.plots import coverage_mask
+    from brdfdb.tabulated.empirical import Empirical
 
     model = get_model("blinn1977:classic")
     params = {"kd": np.array([0.2] * 3), "ks": np.array([2.0] * 3), "n": np.array(60.0)}

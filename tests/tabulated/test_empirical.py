@@ -10,8 +10,8 @@ from brdfdb.geometry import directions_to_angles, normalize, spherical_to_vector
 from brdfdb.grids import merl_directions
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.models.blinn1977 import VARIANTS as BLINN_VARIANTS
-from brdfdb.models.empirical import Empirical
 from brdfdb.models.lambert1760 import Lambert
+from brdfdb.tabulated.empirical import Empirical
 
 
 def measurement_from(model, params, wi, wo, grid="scattered") -> Measurement:
@@ -75,11 +75,13 @@ def test_below_horizon_is_zero_and_unbound_model_errors(rng):
 
 def test_rgl_source_is_evaluated_exactly(shared_data, rng):
     """With its source bytes, an RGL measurement evaluates through the file itself, off the grid."""
-    from brdfdb.io import read_measurement
+    from brdfdb.io import read_measurement, source_table
     from brdfdb.io.rgl import RGLMaterial
 
     path = shared_data / "rgl_epfl" / "paper_white_rgb.bsdf"
     m = read_measurement(path)
     wi, wo = random_upper(rng, 200), random_upper(rng, 200)
     expect = RGLMaterial.from_bytes(path.read_bytes(), path.name).eval(wi, wo)
-    np.testing.assert_array_equal(Empirical.from_measurement(m, m.source.data).eval({}, wi, wo), expect)
+    table = source_table("rgl", m.source.data, path.name)
+    np.testing.assert_array_equal(Empirical.from_measurement(m, table).eval({}, wi, wo), expect)
+    assert source_table("merl", b"", "x.binary") is None  # MERL files are tables of values only

@@ -15,8 +15,9 @@ features are aligned with the axes:
   no meaning (theta_d = 0, and theta_h = 0 for isotropic data). A sample point is reproduced
   exactly.
 
-A measurement read from an RGL ``.bsdf`` file, given its source bytes, is evaluated exactly
-through the file's own warped parameterisation (Dupuy & Jakob 2018) instead.
+A measurement whose file defines its own continuous BRDF (an RGL ``.bsdf`` file: the warped
+parameterisation of Dupuy & Jakob 2018) is evaluated exactly through that table instead, when
+the caller passes it (:func:`brdfdb.io.source_table` makes it from the store's source bytes).
 
 Invalid (masked) samples never contribute; where no valid neighbour exists the value is 0.
 Directions below the horizon evaluate to 0 through the shared mask.
@@ -24,14 +25,23 @@ Directions below the horizon evaluate to 0 through the shared mask.
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.geometry import angles_to_directions, to_half_diff
-from brdfdb.grids import MERL_PHI_D, MERL_SHAPE, MERL_THETA_D, MERL_THETA_H
+from brdfdb.geometry import angles_to_directions, isotropic_embedding
+from brdfdb.grids import MERL_PHI_D, MERL_SHAPE, MERL_THETA_D, MERL_THETA_H, merl_position
 from brdfdb.measurement import Measurement
 from brdfdb.models.base import Geometry, Model, ParamValues
 from brdfdb.safemath import FloatArray
+
+
+class Table(Protocol):
+    """A file's own BRDF (e.g. :class:`brdfdb.tabulated.rgl.RGLTable`)."""
+
+    def eval(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
+        """f(wi, wo), (N, C) in sr^-1, 0 below the horizon."""
 
 #: Neighbours used by inverse-distance weighting of scattered samples.
 NEIGHBOURS = 8
@@ -45,20 +55,6 @@ SAME_POINT = 1e-9
 LINEAR_MAX_SAMPLES = 50_000
 
 
-def _embed(wi: FloatArray, wo: FloatArray) -> FloatArray:
-    """(theta_h, theta_d, sin theta_h sin theta_d cos 2 phi_d): distances in which isotropy holds.
-
-    Reciprocity (phi_d ~ phi_d + pi) and bilateral symmetry (phi_d ~ -phi_d) make an isotropic
-    BRDF a function of cos 2 phi_d; and phi_d stops mattering both at theta_d = 0 (wi = wo) and at
-    theta_h = 0 (h on the normal: turning the pair about the normal changes nothing). The third
-    coordinate vanishes at both, so samples at another phi_d count as near there. Embedding
-    phi_d with theta_d alone kept it apart at theta_h = 0, which drew the highlight of sparse
-    scattered data as a star with a gap through it.
-    """
-    theta_h, _, theta_d, phi_d = to_half_diff(wi, wo)
-    return np.column_stack([theta_h, theta_d, np.sin(theta_h) * np.sin(theta_d) * np.cos(2 * phi_d)])
-
-
 class Empirical(Model):
     """A measurement as a BRDF (no parameters); build it with :meth:`from_measurement`."""
 
@@ -68,27 +64,25 @@ class Empirical(Model):
     category = "empirical"
     reference = "Rusinkiewicz 1998 half/difference coordinates; MERL grid of Matusik et al. 2003"
     params = ()
+    normalization = "none"
+    specular_lobe = "measured"
 
-    def __init__(self, measurement: Measurement | None = None, source_bytes: bytes | None = None) -> None:
+    def __init__(self, measurement: Measurement | None = None, table: Table | None = None) -> None:
         self.measurement = measurement
         self._tree = None
         self._linear = None  # False: not available for this measurement
-        self._rgl = None
-        if measurement is not None and source_bytes is not None and measurement.source.format == "rgl":
-            from brdfdb.io.rgl import RGLMaterial
-
-            self._rgl = RGLMaterial.from_bytes(source_bytes, measurement.source.file_name)
+        self._table = table
 
     @classmethod
-    def from_measurement(cls, m: Measurement, source_bytes: bytes | None = None) -> Empirical:
-        """The measurement as a BRDF; pass the store's source bytes to evaluate RGL files exactly."""
-        return cls(m, source_bytes)
+    def from_measurement(cls, m: Measurement, table: Table | None = None) -> Empirical:
+        """The measurement as a BRDF; with the file's own ``table`` (RGL), evaluated through it exactly."""
+        return cls(m, table)
 
     def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
         if self.measurement is None:
             raise BrdfdbError("the empirical model needs a measurement (Empirical.from_measurement)")
-        if self._rgl is not None:
-            return {None: self._rgl.eval(geom.wi, geom.wo)}
+        if self._table is not None:
+            return {None: self._table.eval(geom.wi, geom.wo)}
         if self.measurement.grid == "merl":
             return {None: self._merl_trilinear(geom.wi, geom.wo)}
         return {None: self._scattered(geom.wi, geom.wo)}
@@ -105,7 +99,8 @@ class Empirical(Model):
 
                 wi, wo = angles_to_directions(m.angles[ok])
                 try:
-                    self._linear = LinearNDInterpolator(_embed(wi, wo), m.values[ok], fill_value=np.nan)
+                    self._linear = LinearNDInterpolator(isotropic_embedding(wi, wo), m.values[ok],
+                                                        fill_value=np.nan)
                 except (QhullError, ValueError):  # degenerate (e.g. flat) sample sets: IDW alone
                     self._linear = False
         return self._linear or None
@@ -115,7 +110,7 @@ class Empirical(Model):
         out, at_sample = self._scattered_idw(wi, wo)
         linear = self._linear_interpolator()
         if linear is not None:
-            lin = linear(_embed(wi, wo))
+            lin = linear(isotropic_embedding(wi, wo))
             use = np.isfinite(lin).all(axis=1) & ~at_sample
             out[use] = lin[use]
         return out
@@ -124,11 +119,11 @@ class Empirical(Model):
         m = self.measurement
         values = m.values.reshape(*MERL_SHAPE, -1)
         valid = m.valid.reshape(*MERL_SHAPE, -1).astype(np.float64)
-        theta_h, _, theta_d, phi_d = to_half_diff(wi, wo)
+        u, v, w = merl_position(wi, wo)
         # continuous index coordinates, bin centres at integers
-        u = np.clip(np.sqrt(theta_h / (np.pi / 2)) * MERL_THETA_H - 0.5, 0, MERL_THETA_H - 1)
-        v = np.clip(theta_d / (np.pi / 2) * MERL_THETA_D - 0.5, 0, MERL_THETA_D - 1)
-        w = np.mod(phi_d, np.pi) / np.pi * MERL_PHI_D - 0.5
+        u = np.clip(u - 0.5, 0, MERL_THETA_H - 1)
+        v = np.clip(v - 0.5, 0, MERL_THETA_D - 1)
+        w = w - 0.5
         i0, j0, k0 = np.floor(u).astype(int), np.floor(v).astype(int), np.floor(w).astype(int)
         fu, fv, fw = u - i0, v - j0, w - k0
         i1, j1 = np.minimum(i0 + 1, MERL_THETA_H - 1), np.minimum(j0 + 1, MERL_THETA_D - 1)
@@ -149,9 +144,9 @@ class Empirical(Model):
 
         m = self.measurement
         if self._tree is None:
-            self._tree = cKDTree(_embed(*angles_to_directions(m.angles)))
+            self._tree = cKDTree(isotropic_embedding(*angles_to_directions(m.angles)))
         k = min(NEIGHBOURS, m.n_samples)
-        dist, idx = self._tree.query(_embed(wi, wo), k=k)
+        dist, idx = self._tree.query(isotropic_embedding(wi, wo), k=k)
         dist, idx = dist.reshape(len(wi), k), idx.reshape(len(wi), k)
         exact = dist < SAME_POINT
         weight = np.where(exact.any(axis=1, keepdims=True), exact.astype(float),
