@@ -160,7 +160,7 @@ def mirror_cosine(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
     Near R.V = 0 (e.g. theta_i = 30 deg, theta_o = 60 deg in one plane) the naive dot loses all
     its digits, which (R.V)^n with small n and kd = 0 exposes directly.
     """
-    r = np.asarray(wi, dtype=np.float64) * np.array([-1.0, -1.0, 1.0])
+    r = mirror(wi)
     wo = np.asarray(wo, dtype=np.float64)
     terms = r * wo
     dot = terms.sum(axis=1)

@@ -49,9 +49,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.geometry import mirror, spherical_to_vector
+from brdfdb.geometry import above_horizon, mirror, spherical_to_vector
 from brdfdb.models.base import Model, Param
-from brdfdb.safemath import COS_EPSILON, FloatArray
+from brdfdb.safemath import FloatArray
 
 #: Relative error allowed against the 50-digit reference.
 REL_TOL = 1e-9
@@ -219,7 +219,7 @@ class Directions:
     @property
     def below(self) -> np.ndarray:
         """Pairs with either direction at or below the horizon (the model must return 0)."""
-        return (self.wi[:, 2] <= COS_EPSILON) | (self.wo[:, 2] <= COS_EPSILON)
+        return ~above_horizon(self.wi, self.wo)
 
 
 _HORIZON = np.array([1.0, 0.0, 0.0])  # z exactly 0: spherical_to_vector(pi/2, .) gives z = 6e-17

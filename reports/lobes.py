@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.geometry import spherical_to_vector
+from brdfdb.geometry import mirror, spherical_to_vector
 from brdfdb.reports.data import Material, luminance
 from brdfdb.safemath import FloatArray
 
@@ -234,9 +234,8 @@ def _context_meshes(ti_deg: float):
     import pyvista as pv
 
     wi = spherical_to_vector(np.radians(ti_deg), 0.0)
-    mirror = wi * np.array([-1.0, -1.0, 1.0])
     disc = pv.Disc(inner=0.0, outer=1.1, c_res=48)
-    lines = pv.Line((0, 0, 0), tuple(1.3 * wi)) + pv.Line((0, 0, 0), tuple(1.3 * mirror))
+    lines = pv.Line((0, 0, 0), tuple(1.3 * wi)) + pv.Line((0, 0, 0), tuple(1.3 * mirror(wi)))
     return disc, lines
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import Formatter, MaxNLocator
 
-from brdfdb.geometry import from_half_diff, isotropic_embedding, spherical_to_vector
+from brdfdb.geometry import above_horizon, from_half_diff, isotropic_embedding, spherical_to_vector
 from brdfdb.reports.data import FitView, Material, luminance
 from brdfdb.reports.lobes import MODEL_COLOURS
 from brdfdb.safemath import FloatArray
@@ -242,7 +242,7 @@ def coverage_mask(mat: Material, wi: FloatArray, wo: FloatArray) -> np.ndarray:
     pts = isotropic_embedding(mi[keep], mo[keep])
     idx = _thin(len(pts), COVERAGE_MAX_SAMPLES)
     dist, _ = cKDTree(pts[idx]).query(isotropic_embedding(wi, wo), k=1)
-    return (dist <= COVERAGE_RAD) & (wi[:, 2] > 0) & (wo[:, 2] > 0)
+    return (dist <= COVERAGE_RAD) & above_horizon(wi, wo)
 
 
 def residual_maps(mat: Material, path: Path, n: int = 90) -> None:

@@ -42,10 +42,12 @@ from numpy.typing import ArrayLike
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.data import FitData, prepare_data
 from brdfdb.fit.metrics import DEFAULT_METRIC, get_metric, metric_error
+from brdfdb.geometry import above_horizon
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
-from brdfdb.models.fresnel import fresnel_conductor, fresnel_dielectric, fresnel_schlick, normal_incidence
+from brdfdb.models.fresnel import fresnel_schlick, ior_from_f0, normal_incidence, reflectance
+from brdfdb.models.masking import ggx_lambda
 from brdfdb.models.microfacet import ALPHA_MIN
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
@@ -142,13 +144,9 @@ class Lobe:
     def fresnel_at(self, cos_d: FloatArray) -> FloatArray:
         """F (N, C) at cos(theta_d) (N,)."""
         c = cos_d[:, None]
-        if self.fresnel == "conductor":
-            return fresnel_conductor(c, np.asarray(self.eta), np.asarray(self.k))
-        if self.fresnel == "dielectric":
-            return np.broadcast_to(fresnel_dielectric(c, self.ior), (c.shape[0], self.channels))
-        if self.fresnel == "schlick":
-            return fresnel_schlick(c, np.asarray(self.f0))
-        return np.ones((c.shape[0], self.channels))
+        eta = self.ior if self.fresnel == "dielectric" else np.asarray(self.eta)
+        f = reflectance(self.fresnel, c, eta=eta, kappa=np.asarray(self.k), f0=np.asarray(self.f0))
+        return np.broadcast_to(f, (c.shape[0], self.channels)) if f.shape[1] != self.channels else f
 
     def normal_reflectance(self) -> FloatArray:
         """F at normal incidence per channel (F0)."""
@@ -172,15 +170,14 @@ class Lobe:
         if self.masking == "height_correlated" and self.has_specular:
             diffuse = np.asarray(self.kd) / np.pi
             f = diffuse + (f - diffuse) * _height_correlated_ratio(wi, wo, self.alpha)[:, None]
-            f = np.where(((wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON))[:, None], f, 0.0)
+            f = np.where(above_horizon(wi, wo)[:, None], f, 0.0)
         return f
 
 
 def _ggx_lambda(w: FloatArray, alpha: float) -> FloatArray:
     """Smith Lambda of GGX, (sqrt(1 + alpha^2 tan^2) - 1) / 2 (pbrt-v4 ``TrowbridgeReitzDistribution``)."""
     z2 = np.maximum(w[:, 2] ** 2, COS_EPSILON)
-    tan2 = (w[:, 0] ** 2 + w[:, 1] ** 2) / z2
-    return 0.5 * (np.sqrt(1.0 + alpha * alpha * tan2) - 1.0)
+    return ggx_lambda((w[:, 0] ** 2 + w[:, 1] ** 2) / z2, alpha)
 
 
 def _height_correlated_ratio(wi: FloatArray, wo: FloatArray, alpha: float) -> FloatArray:
@@ -283,7 +280,7 @@ class PbrParams:
         c = np.clip(np.einsum("ij,ij->i", wo, h) / np.maximum(np.linalg.norm(h, axis=1), 1e-300), 0, 1)
         f0 = np.minimum(normal_incidence(self.ior) * np.asarray(self.specular_color), 1.0)
         fd = fresnel_schlick(c[:, None], f0)
-        ok = (wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON)
+        ok = above_horizon(wi, wo)
         w = self.specular
         dielectric = (1.0 - w * fd.max(axis=1, keepdims=True)) * base / np.pi + w * fd * s
         metal = fresnel_schlick(c[:, None], base) * s
@@ -315,7 +312,7 @@ def pbr_from_lobe(lobe: Lobe, kind: str) -> tuple[PbrParams, list[str]]:
     w = float(ks.max())
     f0c = np.clip(ks * f0 / w, 0.0, 0.9999) if w > 0 else np.full(3, 0.04)
     f0max = float(f0c.max())
-    ior = float((1.0 + np.sqrt(f0max)) / (1.0 - np.sqrt(f0max))) if f0max > 0 else 1.0
+    ior = float(ior_from_f0(f0max)) if f0max > 0 else 1.0
     spec_color = f0c / f0max if f0max > 0 else np.ones(3)
     if np.ptp(ks) > 1e-6:
         notes.append("dielectric: per-channel ks carried by the specular colour at normal incidence; "
@@ -637,7 +634,7 @@ def schlick_as_conductor(lobe: Lobe) -> tuple[Lobe, str]:
     """
     f0 = np.clip(np.asarray(lobe.f0 if lobe.fresnel == "schlick" else [1.0] * lobe.channels), 0.0, 0.9999)
     if float(f0.mean()) <= DIELECTRIC_F0_MAX:
-        eta, k = (1.0 + np.sqrt(f0)) / (1.0 - np.sqrt(f0)), np.zeros_like(f0)
+        eta, k = ior_from_f0(f0), np.zeros_like(f0)
     else:
         eta, k = np.ones_like(f0), 2.0 * np.sqrt(f0 / (1.0 - f0))
     out = replace(lobe, fresnel="conductor", eta=_tup(eta), k=_tup(k), f0=())

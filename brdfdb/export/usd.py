@@ -39,6 +39,7 @@ from brdfdb.export.material import (
     pbr_from_lobe,
 )
 from brdfdb.export.refine import Space
+from brdfdb.geometry import above_horizon
 from brdfdb.models.fresnel import fresnel_schlick, normal_incidence
 from brdfdb.models.microfacet import ALPHA_MIN
 from brdfdb.safemath import COS_EPSILON, FloatArray
@@ -74,8 +75,7 @@ class PreviewSurface:
         f = fresnel_schlick(c[:, None], np.asarray(self.specular_color))
         spec = f * (d * g / (4.0 * ci * co))[:, None]
         out = np.asarray(self.diffuse_color) / np.pi * (1.0 - f) + spec
-        ok = (wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON)
-        return np.where(ok[:, None], out, 0.0)
+        return np.where(above_horizon(wi, wo)[:, None], out, 0.0)
 
 
 def from_pbr(p: PbrParams) -> PreviewSurface:

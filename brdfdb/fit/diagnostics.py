@@ -21,6 +21,7 @@ from brdfdb.fit.data import FitData
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.projection import quad_cost, solve_constrained
 from brdfdb.fit.warnings import FitWarning
+from brdfdb.geometry import above_horizon, mirror, mirror_cosine
 from brdfdb.safemath import FloatArray
 
 #: Condition number of the equilibrated Hessian above which the optimum is called
@@ -249,8 +250,7 @@ def _smallest_distinct(values: FloatArray, k: int, pool: int = 4096) -> FloatArr
 def _scan_spacing(wi: FloatArray, out: FloatArray) -> float:
     """Median angle from the LOBE_NEAREST outgoing directions nearest wi's mirror to their nearest
     other outgoing direction, for one incidence ``wi`` (3,) and its outgoing directions (M, 3)."""
-    mirror = np.array([-wi[0], -wi[1], wi[2]])
-    near = out[np.argsort(_angle(out, mirror[None]))[:LOBE_NEAREST]]
+    near = out[np.argsort(_angle(out, mirror(wi)[None]))[:LOBE_NEAREST]]
     gaps = _angle(near[:, None, :], out[None, :, :])
     gaps[gaps <= 1e-9] = np.inf  # the sample itself (and exact duplicates)
     return float(np.median(gaps.min(axis=1)))
@@ -260,11 +260,11 @@ def _sampling(d: FitData) -> tuple[np.ndarray, FloatArray, FloatArray, float]:
     """What the lobe checks need of a data set, whatever the model (cached per data set): which
     samples count (a valid channel, above the horizon), their theta_i and angle to the mirror
     direction, and the sample spacing near the specular direction."""
-    keep = d.valid.any(axis=1) & (d.wi[:, 2] > 0) & (d.wo[:, 2] > 0)
+    keep = d.valid.any(axis=1) & above_horizon(d.wi, d.wo)
     wi, wo = (d.wi, d.wo) if keep.all() else (d.wi[keep], d.wo[keep])  # no copies when all count
     theta_i = np.arccos(np.clip(wi[:, 2], -1.0, 1.0))
     # arccos is exact enough here: its error near 0 is about 1.5e-8 rad, far below any width tested
-    cos_mirror = wo[:, 2] * wi[:, 2] - wo[:, 0] * wi[:, 0] - wo[:, 1] * wi[:, 1]  # wo . mirror(wi)
+    cos_mirror = mirror_cosine(wi, wo)
     offset = np.arccos(np.clip(cos_mirror, -1.0, 1.0))
     return keep, theta_i, offset, specular_spacing(wi, wo) if keep.any() else float("nan")
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from brdfdb.geometry import directions_to_angles, normalize, spherical_to_vector
+from brdfdb.geometry import directions_to_angles, mirror, normalize, spherical_to_vector
 from brdfdb.grids import merl_directions, merl_solid_angle_weights
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.models.base import Model, ParamValues
@@ -34,10 +34,10 @@ def random_directions(n: int, rng: np.random.Generator, specular_share: float = 
     wo = uniform(n)
     k = round(specular_share * n)
     if k:
-        mirror = wi[:k] * np.array([-1.0, -1.0, 1.0])
+        peak = mirror(wi[:k])
         offset = 10.0 ** rng.uniform(-4, np.log10(0.5), k)
-        perp = normalize(np.cross(mirror, rng.standard_normal((k, 3))))
-        cand = normalize(mirror * np.cos(offset)[:, None] + perp * np.sin(offset)[:, None])
+        perp = normalize(np.cross(peak, rng.standard_normal((k, 3))))
+        cand = normalize(peak * np.cos(offset)[:, None] + perp * np.sin(offset)[:, None])
         ok = cand[:, 2] >= cmin
         wo[:k][ok] = cand[ok]
     return wi, wo

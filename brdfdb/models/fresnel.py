@@ -105,7 +105,7 @@ def reflectance(form: str, cos_theta: ArrayLike, *, eta: ArrayLike = 1.0, kappa:
 
     ``conductor`` takes eta and kappa, ``dielectric`` eta, ``schlick`` F0 (and, where the caller
     has it without cancellation, ``one_minus_cos`` = 1 - cos_theta, which it then uses instead);
-    ``none`` is 1.
+    ``none`` is 1, shaped as cos_theta. Arguments a form does not use are ignored.
     """
     if form == "conductor":
         return fresnel_conductor(cos_theta, eta, kappa)
@@ -115,7 +115,7 @@ def reflectance(form: str, cos_theta: ArrayLike, *, eta: ArrayLike = 1.0, kappa:
         x = 1.0 - clamp01(cos_theta) if one_minus_cos is None else one_minus_cos
         return fresnel_schlick_1mc(x, f0)
     if form == "none":
-        return np.ones(np.broadcast_shapes(np.shape(cos_theta), np.shape(f0), np.shape(eta)))
+        return np.ones(np.shape(cos_theta))
     raise BrdfdbError(f"unknown Fresnel form {form!r}; known: {', '.join(FORMS)}")
 
 
