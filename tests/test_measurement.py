@@ -10,13 +10,22 @@ from __future__ import annotations
 import itertools
 import math
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.io import astm, gonio_csv
-from brdfdb.measurement import MAX_WAVELENGTH_NM, MIN_WAVELENGTH_NM, Channels
+from brdfdb.measurement import (
+    MAX_WAVELENGTH_NM,
+    MIN_WAVELENGTH_NM,
+    Channels,
+    Measurement,
+    SourceInfo,
+    mask_invalid,
+    masked_sample_counts,
+)
 from tests.conftest import make_measurement
 
 SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -144,3 +153,60 @@ def test_no_colour_from_bands_outside_the_visible() -> None:
     m = make_measurement(n=30, channels=Channels.spectral([1000, 1010, 1020]))
     with pytest.raises(BrdfdbError, match="360-830 nm"):
         to_rgb(m)
+
+
+# --- the Measurement type itself --------------------------------------------------------------
+
+def _small(valid: list[list[bool]], angles: list[list[float]] | None = None):
+    valid_a = np.array(valid, dtype=bool)
+    n, c = valid_a.shape
+    ang = np.array(angles if angles is not None else [[0.1 * k, 0.0, 0.2, 3.0] for k in range(n)])
+    names = tuple(f"c{k}" for k in range(c))
+    return Measurement(name="m", angles=ang, values=np.where(valid_a, 0.5, 0.0), valid=valid_a,
+                       channels=Channels(names=names), source=SourceInfo("m.csv", "csv"))
+
+
+def test_masked_counts_count_samples_and_values() -> None:
+    """A direction pair masked in every channel is one masked sample, not C of them."""
+    m = _small([[True, True, True], [False, False, False], [True, False, True], [False, False, False]])
+    assert m.n_samples == 4
+    assert m.n_masked == 7  # (sample, channel) values
+    assert (m.n_masked_samples, m.n_partly_masked) == (2, 1)
+    assert masked_sample_counts([True, False, False]) == (2, 0)  # one channel, 1-d mask
+
+
+def test_shapes_are_checked_naming_the_file() -> None:
+    ok = {"channels": Channels.rgb(), "source": SourceInfo("f.astm", "astm")}
+    with pytest.raises(BrdfdbError, match=r"f\.astm: angles must be \(N, 4\)"):
+        Measurement("m", np.zeros((3, 3)), np.zeros((3, 3)), np.ones((3, 3), bool), **ok)
+    with pytest.raises(BrdfdbError, match=r"f\.astm: values \(3, 2\) and mask \(3, 2\) do not match 3"):
+        Measurement("m", np.zeros((3, 4)), np.zeros((3, 2)), np.ones((3, 2), bool), **ok)
+    m = Measurement("m", np.zeros((3, 4), np.float32), [[1, 2, 3]] * 3, np.ones((3, 3), int), **ok)
+    assert m.angles.dtype == np.float64 and m.values.dtype == np.float64 and m.valid.dtype == bool
+
+
+def test_directions_and_theta_range_use_valid_samples() -> None:
+    m = _small([[True], [False], [True]], [[0.1, 0.0, 0.3, 0.0], [1.5, 0.0, 1.5, 0.0], [0.5, 1.0, 0.2, 2.0]])
+    wi, wo = m.directions()
+    np.testing.assert_allclose(wi[:, 2], np.cos([0.1, 1.5, 0.5]), rtol=1e-15)
+    np.testing.assert_allclose(wo[:, 2], np.cos([0.3, 1.5, 0.2]), rtol=1e-15)
+    np.testing.assert_allclose(m.theta_range_deg(), np.degrees([0.1, 0.5, 0.2, 0.3]), rtol=1e-14)
+    none = _small([[False], [False]])
+    assert none.theta_range_deg()[1] == pytest.approx(np.degrees(0.1))  # no valid sample: all of them
+
+
+def test_mask_invalid_keeps_nothing_non_finite() -> None:
+    clean, valid = mask_invalid([[1.0, np.nan], [-0.5, np.inf], [0.0, 2.0]])
+    np.testing.assert_array_equal(valid, [[True, False], [False, False], [True, True]])
+    np.testing.assert_array_equal(clean, [[1.0, 0.0], [0.0, 0.0], [0.0, 2.0]])
+
+
+def test_channel_descriptions() -> None:
+    rgb, one, bands, named = (Channels.rgb(), Channels.spectral([550]), Channels.spectral([400, 500, 700]),
+                              Channels(names=("a", "b")))
+    assert [c.kind for c in (rgb, one, bands, named)] == ["rgb", "spectral", "spectral", "named"]
+    assert rgb.describe() == "RGB (sRGB, linear)" and len(rgb) == 3
+    assert one.describe() == "550 nm" and bands.describe() == "3 bands 400-700 nm"
+    assert named.describe() == "a,b" and bands.names == ("400nm", "500nm", "700nm")
+    assert bands.to_dict() == {"names": ["400nm", "500nm", "700nm"], "wavelengths_nm": [400.0, 500.0, 700.0],
+                               "rgb_space": None}

@@ -3,6 +3,8 @@
 References: the published form (Cook & Torrance, ACM TOG 1(1) 1982) and Walter 2007 eq. (20);
 analytic values hand-derived in each test; frozen values from the 50-digit mpmath reference
 (``reference_mp``) over the shared 20-angle sweep (regenerate: ``BRDFDB_REGEN_REFERENCE=1``).
+The frozen values and every variant are also checked against the paper's equations written
+independently in ``tests/models/paper_forms.py``.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import warnings
 
 import mpmath
 import numpy as np
+import paper_forms
 import pytest
 
 from brdfdb.geometry import mirror, spherical_to_vector
@@ -187,3 +190,47 @@ def test_frozen_values_over_angle_sweep(key: str, physics) -> None:
     with mpmath.workdps(50):
         ref = [[float(x) for x in model.reference_mp(CONDUCTOR, wi[i], wo[i])] for i in range(len(wi))]
     np.testing.assert_allclose(ref, FROZEN[key], rtol=1e-15)
+
+
+def _paper(key: str, p: dict, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
+    """Cook & Torrance 1982 from the paper's equations (tests/models/paper_forms.py), per channel."""
+    model = get_model(key)
+    cols = []
+    for c in range(3):
+        fres = (("schlick", p["F0"][c], 0.0) if model.fresnel == "schlick"
+                else ("conductor", p["eta"][c], p["kappa"][c]))
+        cols.append(paper_forms.cook_torrance(wi, wo, kd=p["kd"][c], ks=p["ks"][c], m=p["m"],
+                                              dist=model.distribution, fresnel=fres,
+                                              published=model.normalization == "cook_torrance1982"))
+    return np.column_stack(cols)
+
+
+@pytest.mark.parametrize("key", sorted(FROZEN))
+def test_frozen_values_match_the_paper(key: str, physics) -> None:
+    """The frozen table (from the project's mpmath code) against the paper's equations, written
+    independently: angles by arccos, the published D without 1/pi, the Gaussian's c by quadrature."""
+    wi, wo = physics.sweep_directions()
+    above = (wi[:, 2] > 1e-12) & (wo[:, 2] > 1e-12)
+    np.testing.assert_allclose(_paper(key, CONDUCTOR, wi[above], wo[above]), np.array(FROZEN[key])[above],
+                               rtol=1e-9)
+    assert np.all(np.array(FROZEN[key])[~above] == 0.0)
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_every_variant_matches_the_paper(key: str, physics, rng) -> None:
+    """Random pairs, a rough and a smooth surface, both Fresnel forms, both normalisations."""
+    wi, wo = physics.hemisphere(rng, 400), physics.hemisphere(rng, 400)
+    for m in (0.08, 0.25, 0.6):
+        p = {**_params(key), "m": m}
+        np.testing.assert_allclose(get_model(key).eval(p, wi, wo), _paper(key, p, wi, wo), rtol=1e-9)
+
+
+def test_conductor_fresnel_at_real_index_is_the_papers() -> None:
+    """kappa = 0: the complex-index Fresnel of the model is Cook & Torrance's real-index formula
+    (to 1e-9: the paper's form cancels as n -> 1, the model's does not, see models/fresnel.py)."""
+    from brdfdb.models.fresnel import fresnel_conductor
+
+    c = np.linspace(0.0, 1.0, 101)
+    for n in (1.0001, 1.33, 1.5, 2.4, 9.0):
+        np.testing.assert_allclose(fresnel_conductor(c, n, 0.0), paper_forms.fresnel_cook_torrance(c, n),
+                                   rtol=1e-9, atol=1e-300)

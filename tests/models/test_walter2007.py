@@ -4,7 +4,8 @@ References: Walter et al., EGSR 2007, eq. (20), (23), (25), (27), (33), (34); an
 hand-derived in each test; energy by importance-sampled Monte Carlo (h drawn from D cos theta_h,
 the inverse CDFs of Walter eq. 28 and 35); frozen values from the 50-digit mpmath reference over
 the shared 20-angle sweep (regenerate: ``BRDFDB_REGEN_REFERENCE=1``). The Mitsuba 3 comparison is
-in test_mitsuba_crosscheck.py.
+in test_mitsuba_crosscheck.py; the frozen values and every variant are also checked against the
+paper's equations written independently in ``tests/models/paper_forms.py``.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import warnings
 
 import mpmath
 import numpy as np
+import paper_forms
 import pytest
 
 from brdfdb.geometry import mirror, spherical_to_vector
@@ -267,3 +269,38 @@ def test_frozen_values_over_angle_sweep(key: str, fresnel: str, physics) -> None
     with mpmath.workdps(50):
         ref = [[float(x) for x in model.reference_mp(p, wi[i], wo[i])] for i in range(len(wi))]
     np.testing.assert_allclose(ref, FROZEN[key, fresnel], rtol=1e-15)
+
+
+def _paper(key: str, p: dict, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
+    """Walter et al. 2007 from the paper's equations (tests/models/paper_forms.py), per channel."""
+    model = get_model(key)
+    cols = []
+    for c in range(3):
+        if model.fresnel == "schlick":
+            fres = ("schlick", p["F0"][c], 0.0)
+        elif model.fresnel == "dielectric":
+            fres = ("dielectric", p["eta"], 0.0)
+        else:
+            fres = ("conductor", p["eta"][c], p["kappa"][c])
+        cols.append(paper_forms.walter(wi, wo, kd=p["kd"][c], ks=p["ks"][c], m=p["m"],
+                                       dist=model.distribution, g1=model.g1, fresnel=fres))
+    return np.column_stack(cols)
+
+
+@pytest.mark.parametrize(("key", "fresnel"), sorted(FROZEN))
+def test_frozen_values_match_the_paper(key: str, fresnel: str, physics) -> None:
+    """The frozen table (from the project's mpmath code) against Walter 2007's equations written
+    independently (angles by arccos, tan of the angle, the textbook Fresnel)."""
+    p = DIELECTRIC if fresnel == "dielectric" else CONDUCTOR
+    wi, wo = physics.sweep_directions()
+    above = (wi[:, 2] > 1e-12) & (wo[:, 2] > 1e-12)
+    np.testing.assert_allclose(_paper(key, p, wi[above], wo[above]), np.array(FROZEN[key, fresnel])[above],
+                               rtol=1e-9)
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_every_variant_matches_the_paper(key: str, physics, rng) -> None:
+    wi, wo = physics.hemisphere(rng, 400), physics.hemisphere(rng, 400)
+    for m in (0.08, 0.25, 0.6):
+        p = {**_params(key), "m": m}
+        np.testing.assert_allclose(get_model(key).eval(p, wi, wo), _paper(key, p, wi, wo), rtol=1e-9)
