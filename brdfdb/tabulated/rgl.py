@@ -24,7 +24,7 @@ data's own interpolation, not an evaluation artefact.
 This is a vectorised numpy port of RGL's ``brdf-loader`` (``powitacq_rgb.inl``, ``BRDF::eval``)
 and of Mitsuba 3's ``measured`` plugin (``src/bsdfs/measured.cpp`` with
 ``include/mitsuba/core/distr_2d.h``); it agrees with Mitsuba 3 ``scalar_rgb`` to float32
-round-off (see ``tests/io/test_rgl.py``). Negative values are kept as the tables have them
+round-off (see ``tests/tabulated/test_rgl.py``). Negative values are kept as the tables have them
 (out-of-gamut spectra), as Mitsuba's ``measured`` returns them.
 """
 
