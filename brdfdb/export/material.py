@@ -46,9 +46,9 @@ from brdfdb.geometry import above_horizon
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
+from brdfdb.models.distributions import ALPHA_MIN
 from brdfdb.models.fresnel import fresnel_schlick, ior_from_f0, normal_incidence, reflectance
 from brdfdb.models.masking import ggx_lambda
-from brdfdb.models.microfacet import ALPHA_MIN
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
 #: A conductor fit whose extinction stays below this in every channel (and eta >= 1) is a

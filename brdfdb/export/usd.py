@@ -40,8 +40,8 @@ from brdfdb.export.material import (
 )
 from brdfdb.export.refine import Space
 from brdfdb.geometry import above_horizon
+from brdfdb.models.distributions import ALPHA_MIN
 from brdfdb.models.fresnel import fresnel_schlick, normal_incidence
-from brdfdb.models.microfacet import ALPHA_MIN
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
 realise = _gltf_realise

@@ -103,3 +103,23 @@ def test_variant_classes_are_written_out() -> None:
         source = inspect.getsource(mod)
         for cls in mod.VARIANTS:
             assert f"\nclass {cls.__name__}(" in source and getattr(mod, cls.__name__) is cls
+
+
+def test_models_depend_only_on_the_ground_floor() -> None:
+    """brdfdb/models imports only itself, errors, safemath and geometry; no model module imports
+    another model module (shared pieces have modules of their own)."""
+    import ast
+    from pathlib import Path
+
+    import brdfdb.models
+
+    allowed = ("brdfdb.models", "brdfdb.errors", "brdfdb.safemath", "brdfdb.geometry")
+    for path in Path(brdfdb.models.__file__).parent.glob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("brdfdb"):
+                assert node.module.startswith(allowed), (path.name, node.module)
+                assert node.module.rpartition(".")[2] not in _MODULES or path.stem == "__init__", (
+                    path.name, node.module)
+            if isinstance(node, ast.Import):
+                assert not any(a.name.startswith("brdfdb") and not a.name.startswith(allowed)
+                               for a in node.names), path.name
