@@ -68,6 +68,14 @@ def mirror(w: ArrayLike) -> FloatArray:
     return w * np.array([-1.0, -1.0, 1.0])
 
 
+def reflect(w: ArrayLike, n: ArrayLike) -> FloatArray:
+    """w mirrored about the unit vector n, 2 (w.n) n - w (the specular direction of w about a
+    microfacet normal n; :func:`mirror` is the case n = +z, formed exactly)."""
+    w = np.asarray(w, dtype=np.float64)
+    n = np.asarray(n, dtype=np.float64)
+    return 2.0 * np.sum(w * n, axis=-1, keepdims=True) * n - w
+
+
 def _rot_z(v: FloatArray, angle: FloatArray) -> FloatArray:
     c, s = np.cos(angle), np.sin(angle)
     return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]], axis=-1)
@@ -118,8 +126,7 @@ def from_half_diff(
     d = spherical_to_vector(theta_d, phi_d)
     h = spherical_to_vector(theta_h, phi_h)
     wi = _rot_z(_rot_y(d, theta_h), phi_h)
-    wo = 2.0 * np.sum(wi * h, axis=-1, keepdims=True) * h - wi
-    return wi, normalize(wo)
+    return wi, normalize(reflect(wi, h))
 
 
 def cos_theta(w: ArrayLike) -> FloatArray:

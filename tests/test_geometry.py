@@ -71,3 +71,30 @@ def test_mirror_cosine_keeps_its_digits_where_the_terms_cancel(rng):
         x, y = (list(map(mpmath.mpf, map(float, v))) for v in (wi[k], wo[k]))
         ref = -x[0] * y[0] - x[1] * y[1] + x[2] * y[2]
         assert abs(got[k] - ref) <= 2 * abs(ref) * 2.0**-52
+
+
+def test_reflect_and_mirror_agree_and_keep_the_angle() -> None:
+    """reflect(w, +z) is mirror(w); reflecting about a unit n keeps the angle to n and is an involution."""
+    from brdfdb.geometry import mirror, normalize, reflect
+
+    rng = np.random.default_rng(5)
+    w = normalize(rng.normal(size=(200, 3)))
+    n = normalize(rng.normal(size=(200, 3)))
+    np.testing.assert_allclose(reflect(w, np.array([0.0, 0.0, 1.0])), mirror(w), atol=1e-15)
+    r = reflect(w, n)
+    np.testing.assert_allclose(np.sum(r * n, axis=1), np.sum(w * n, axis=1), atol=1e-14)
+    np.testing.assert_allclose(reflect(r, n), w, atol=1e-14)
+
+
+def test_isotropic_embedding_is_symmetric_and_ignores_phi_d_where_it_has_no_meaning() -> None:
+    """Reciprocity (swapping wi and wo) and bilateral symmetry (phi -> -phi) leave the embedding
+    unchanged; at theta_h = 0 the third coordinate is 0 whatever phi_d (Rusinkiewicz 1998)."""
+    from brdfdb.geometry import from_half_diff, isotropic_embedding
+
+    th, td, pd = np.array([0.3, 0.0, 1.1]), np.array([0.4, 0.7, 0.2]), np.array([0.5, 2.0, 3.0])
+    wi, wo = from_half_diff(th, 0.0, td, pd)
+    e = isotropic_embedding(wi, wo)
+    np.testing.assert_allclose(isotropic_embedding(wo, wi), e, atol=1e-12)
+    flip = np.array([1.0, -1.0, 1.0])
+    np.testing.assert_allclose(isotropic_embedding(wi * flip, wo * flip), e, atol=1e-12)
+    assert abs(e[1, 2]) < 1e-15 and np.allclose(e[:, :2], np.column_stack([th, td]), atol=1e-12)

@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from brdfdb.errors import BrdfdbError, FormatError
-from brdfdb.geometry import above_horizon, directions_to_angles, spherical_to_vector
+from brdfdb.geometry import above_horizon, directions_to_angles, reflect, spherical_to_vector
 from brdfdb.grids import MERL_SIZE, merl_directions, merl_solid_angle_weights
 from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import BRDF_COS_CONVERTED, Channels, Measurement, SourceInfo
@@ -461,7 +461,7 @@ def tabulate(brdf: Callable[[FloatArray, FloatArray], ArrayLike], theta_i_deg: A
     rgb = np.zeros((1, theta_i.size, 3, nodes, nodes), dtype=np.float32)
     for t, theta in enumerate(theta_i.astype(np.float64)):
         wi = np.broadcast_to(spherical_to_vector(theta, 0.0), wm.shape)
-        wo = 2.0 * np.sum(wi * wm, axis=1, keepdims=True) * wm - wi
+        wo = reflect(wi, wm)
         f_cos = np.asarray(brdf(wi, wo), dtype=np.float64) * np.maximum(wo[:, 2:3], 0.0)
         rgb[0, t] = np.where(above_horizon(wi, wo)[:, None], f_cos, 0.0).T.reshape(3, nodes, nodes)
     luminance = np.tensordot(np.array([0.2126, 0.7152, 0.0722], np.float32), rgb, axes=([0], [2]))
