@@ -35,7 +35,7 @@ from brdfdb.models.channel_values import per_channel, shared
 from brdfdb.models.diffuse import KD_SPECULAR
 from brdfdb.models.distributions import ALPHA_MIN
 from brdfdb.models.fresnel import reflectance
-from brdfdb.models.reference import MpGeometry, channels_mp, fresnel_conductor_mp, fresnel_schlick_mp
+from brdfdb.models.reference import MpGeometry, channels_mp, reflectance_mp
 from brdfdb.safemath import FloatArray
 
 
@@ -268,11 +268,11 @@ class MicrofacetModel(Model):
         out = []
         for c in range(count):
             if self.fresnel == "conductor":
-                fres = fresnel_conductor_mp(geo.cos_d, ch["eta"][c], ch["kappa"][c])
-            elif self.fresnel == "schlick":
-                fres = fresnel_schlick_mp(geo.one_minus_cos_d, ch["F0"][c])
+                fres = reflectance_mp("conductor", geo, eta=ch["eta"][c], kappa=ch["kappa"][c])
+            elif self.fresnel == "dielectric":
+                fres = reflectance_mp("dielectric", geo, eta=shared(params, "eta"))
             else:
-                fres = fresnel_conductor_mp(geo.cos_d, mpmath.mpf(shared(params, "eta")), 0)
+                fres = reflectance_mp(self.fresnel, geo, f0=ch["F0"][c])
             out.append(ch["kd"][c] / mpmath.pi + ch["ks"][c] * fres * spec)
         return out
 

@@ -184,3 +184,16 @@ def fresnel_schlick_mp(one_minus_cos: mpmath.mpf, f0: mpmath.mpf) -> mpmath.mpf:
     """Schlick (1994) eq. (15), taking 1 - cos theta."""
     x = min(max(mpmath.mpf(one_minus_cos), mpmath.mpf(0)), mpmath.mpf(1))
     return f0 + (1 - f0) * x**5
+
+
+def reflectance_mp(form: str, geo: MpGeometry, eta: mpmath.mpf = 1, kappa: mpmath.mpf = 0,
+                   f0: mpmath.mpf = 0) -> mpmath.mpf:
+    """F of one of the Fresnel forms at the pair's cos(theta_d) (the twin of
+    :func:`brdfdb.models.fresnel.reflectance`; a dielectric is a conductor with kappa = 0)."""
+    if form == "conductor":
+        return fresnel_conductor_mp(geo.cos_d, eta, kappa)
+    if form == "dielectric":
+        return fresnel_conductor_mp(geo.cos_d, mpmath.mpf(eta), 0)
+    if form == "schlick":
+        return fresnel_schlick_mp(geo.one_minus_cos_d, f0)
+    return mpmath.mpf(1)
