@@ -15,7 +15,8 @@ from brdfdb.geometry import spherical_to_vector
 from brdfdb.models import all_models
 from brdfdb.models.base import Model, Param
 from brdfdb.stability import REL_TOL, STAGES, StabilityReport, check_models, failures, validate_params
-from brdfdb.tabulated import Empirical, get_model, listed_models
+from brdfdb.tabulated.empirical import Empirical
+from brdfdb.tabulated.listing import get_model, listed_models
 
 RGB_LABELS = ("r", "g", "b")
 

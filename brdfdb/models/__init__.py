@@ -3,8 +3,8 @@
 Adding a model is adding one module and one line in ``_MODULES``. Keys are ``name:variant``;
 a bare module name means its first variant, and :data:`ALIASES` holds the short names users
 type (``--models lambert,phong,blinn-phong,cook-torrance``). The empirical model (a stored
-measurement as a BRDF) is not a formula and lives in :mod:`brdfdb.tabulated`, which lists it
-after these (``brdfdb.tabulated.listed_models``, ``get_model``).
+measurement as a BRDF) is not a formula and lives in :mod:`brdfdb.tabulated`;
+:mod:`brdfdb.tabulated.listing` lists it after these.
 
 This package depends only on the ground floor (errors, safe maths, geometry).
 """
