@@ -169,3 +169,15 @@ def test_values_are_recorded_as_converted_from_brdf_cos(shared_data):
 
     m = rgl.read((shared_data / "rgl_epfl" / "paper_white_rgb.bsdf").read_bytes(), "paper_white_rgb.bsdf")
     assert m.source.value_semantics == BRDF_COS_CONVERTED
+
+
+def test_the_reader_knows_no_model() -> None:
+    """DESIGN.md: a reader never knows a model. The RGL reader evaluates its tables through
+    brdfdb.tabulated.rgl, which loads nothing of brdfdb.models."""
+    import subprocess
+    import sys
+
+    code = ("import sys, brdfdb.io, brdfdb.io.rgl; "
+            "print(sorted(m for m in sys.modules if m.startswith(('brdfdb.models', 'brdfdb.tabulated.'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['brdfdb.tabulated.rgl']"
