@@ -68,6 +68,14 @@ def mirror(w: ArrayLike) -> FloatArray:
     return w * np.array([-1.0, -1.0, 1.0])
 
 
+def reflect(w: ArrayLike, n: ArrayLike) -> FloatArray:
+    """w mirrored about the unit vector n, 2 (w.n) n - w (the specular direction of w about a
+    microfacet normal n; :func:`mirror` is the case n = +z, formed exactly)."""
+    w = np.asarray(w, dtype=np.float64)
+    n = np.asarray(n, dtype=np.float64)
+    return 2.0 * np.sum(w * n, axis=-1, keepdims=True) * n - w
+
+
 def _rot_z(v: FloatArray, angle: FloatArray) -> FloatArray:
     c, s = np.cos(angle), np.sin(angle)
     return np.stack([c * v[..., 0] - s * v[..., 1], s * v[..., 0] + c * v[..., 1], v[..., 2]], axis=-1)
@@ -94,6 +102,21 @@ def to_half_diff(wi: ArrayLike, wo: ArrayLike) -> tuple[FloatArray, FloatArray, 
     return theta_h, phi_h, theta_d, phi_d
 
 
+def isotropic_embedding(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
+    """(theta_h, theta_d, sin theta_h sin theta_d cos 2 phi_d) of direction pairs, (N, 3): the
+    half/difference embedding in which Euclidean distance suits isotropic BRDFs.
+
+    Reciprocity (phi_d ~ phi_d + pi) and bilateral symmetry (phi_d ~ -phi_d) make an isotropic
+    BRDF a function of cos 2 phi_d; and phi_d stops mattering both at theta_d = 0 (wi = wo) and at
+    theta_h = 0 (h on the normal: turning the pair about the normal changes nothing). The third
+    coordinate vanishes at both, so samples at another phi_d count as near there. Embedding
+    phi_d with theta_d alone kept it apart at theta_h = 0, which drew the highlight of sparse
+    scattered data as a star with a gap through it.
+    """
+    theta_h, _, theta_d, phi_d = to_half_diff(wi, wo)
+    return np.column_stack([theta_h, theta_d, np.sin(theta_h) * np.sin(theta_d) * np.cos(2 * phi_d)])
+
+
 def from_half_diff(
     theta_h: ArrayLike, phi_h: ArrayLike, theta_d: ArrayLike, phi_d: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
@@ -103,8 +126,7 @@ def from_half_diff(
     d = spherical_to_vector(theta_d, phi_d)
     h = spherical_to_vector(theta_h, phi_h)
     wi = _rot_z(_rot_y(d, theta_h), phi_h)
-    wo = 2.0 * np.sum(wi * h, axis=-1, keepdims=True) * h - wi
-    return wi, normalize(wo)
+    return wi, normalize(reflect(wi, h))
 
 
 def cos_theta(w: ArrayLike) -> FloatArray:
@@ -145,7 +167,7 @@ def mirror_cosine(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
     Near R.V = 0 (e.g. theta_i = 30 deg, theta_o = 60 deg in one plane) the naive dot loses all
     its digits, which (R.V)^n with small n and kd = 0 exposes directly.
     """
-    r = np.asarray(wi, dtype=np.float64) * np.array([-1.0, -1.0, 1.0])
+    r = mirror(wi)
     wo = np.asarray(wo, dtype=np.float64)
     terms = r * wo
     dot = terms.sum(axis=1)

@@ -21,13 +21,14 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.export.facts import RENDERER_G1, fact, is_renderer_lobe, model_of
 from brdfdb.export.kind import DIELECTRIC_F0_MAX
 from brdfdb.export.lobe import Lobe, as_tuple
+from brdfdb.models.fresnel import ior_from_f0
 
 
 def lobe_from_params(model: str, params: dict[str, Any], channels: int) -> tuple[Lobe, list[str]] | None:
     """The lobe of a fit whose model maps one to one (renderer form, Lambertian), else None."""
     cls = model_of(model)
     kd = as_tuple(params.get("kd", 0.0), channels)
-    if fact(cls, "diffuse_only"):
+    if fact(cls, "specular_lobe") == "none":
         return Lobe(kd=kd, ks=(0.0,) * channels), []
     if not is_renderer_lobe(cls):
         return None
@@ -56,9 +57,9 @@ def lobe_direct(model: str, params: dict[str, Any], channels: int) -> tuple[Lobe
     if mapped is not None:
         return mapped
     cls = model_of(model)
-    if fact(cls, "cosine") in ("N.H", "R.V"):
+    if fact(cls, "specular_lobe") in ("half_cosine", "mirror_cosine"):
         return _from_cosine_power(cls, params, channels)
-    if fact(cls, "masking") == "v-groove":
+    if fact(cls, "masking") == "v_groove":
         return _from_cook_torrance(cls, params, channels)
     raise BrdfdbError(f"no direct map from model {model!r} to a renderer lobe; export without --direct "
                       "(refits a walter2007 lobe)")
@@ -69,7 +70,7 @@ def _from_cosine_power(cls: Any, params: dict[str, Any], channels: int) -> tuple
     kd, ks = as_tuple(params.get("kd", 0.0), channels), np.asarray(as_tuple(params.get("ks", 0.0), channels))
     n = float(params["n"])
     approx = []
-    if fact(cls, "cosine") == "R.V":
+    if fact(cls, "specular_lobe") == "mirror_cosine":
         n, approx = 4.0 * n, ["Phong (R.V)^n read as Blinn-Phong (N.H)^(4n) (same highlight width)"]
     alpha = float(np.sqrt(2.0 / (n + 2.0)))
     # D_Beckmann(alpha) ~ (n + 2)/(2 pi) (N.H)^n; matched at normal incidence, where 4 cos cos = 4
@@ -102,7 +103,7 @@ def schlick_as_conductor(lobe: Lobe) -> tuple[Lobe, str]:
     """
     f0 = np.clip(np.asarray(lobe.f0 if lobe.fresnel == "schlick" else [1.0] * lobe.channels), 0.0, 0.9999)
     if float(f0.mean()) <= DIELECTRIC_F0_MAX:
-        eta, k = (1.0 + np.sqrt(f0)) / (1.0 - np.sqrt(f0)), np.zeros_like(f0)
+        eta, k = ior_from_f0(f0), np.zeros_like(f0)
     else:
         eta, k = np.ones_like(f0), 2.0 * np.sqrt(f0 / (1.0 - f0))
     out = replace(lobe, fresnel="conductor", eta=as_tuple(eta), k=as_tuple(k), f0=())

@@ -1,11 +1,11 @@
 """What the export reads about a model, from the model classes (never from registry key strings).
 
-A model states its facts as class attributes (DESIGN.md, Models): ``distribution``
-(``beckmann``, ``ggx``, ``gaussian``), ``masking`` (``smith``: separable Smith, its G1 form in
-``g1``; ``v-groove``), ``fresnel`` (``conductor``, ``dielectric``, ``schlick``), ``published``
-(Cook-Torrance's pi-denominator normalisation), ``normalized`` and ``cosine`` (the cosine-power
-lobes: ``N.H`` Blinn-Phong, ``R.V`` Phong) and ``diffuse_only`` (Lambert). A model without one
-of them (the empirical model) simply lacks that fact.
+A model states its facts as class attributes (:data:`brdfdb.models.base.FACTS`, docs/models.md):
+``distribution`` (``beckmann``, ``ggx``, ``gaussian``), ``masking`` (``smith`` and
+``smith_rational``: separable Smith, its G1 form in ``g1``; ``v_groove``), ``fresnel``
+(``conductor``, ``dielectric``, ``schlick``), ``specular_lobe`` (``none`` for Lambert,
+``half_cosine`` Blinn-Phong, ``mirror_cosine`` Phong), ``published`` (Cook-Torrance's
+pi-denominator normalisation) and ``normalized`` (the cosine-power lobes).
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ def fact(model: Model | None, name: str) -> Any:
 
 def is_renderer_lobe(model: Model | None) -> bool:
     """The Walter 2007 form renderers evaluate: separable Smith masking of Beckmann or GGX."""
-    return fact(model, "masking") == "smith" and fact(model, "distribution") in RENDERER_G1
+    smith = fact(model, "masking") in ("smith", "smith_rational")
+    return smith and fact(model, "distribution") in RENDERER_G1
 
 
 def walter_model(distribution: str, fresnel: str) -> Model:
@@ -53,5 +54,5 @@ def lambert_model() -> Model:
     """The Lambertian model (every diffuse-only lobe)."""
     from brdfdb.models import lambert1760
 
-    (cls,) = (c for c in lambert1760.VARIANTS if getattr(c, "diffuse_only", False))
+    (cls,) = (c for c in lambert1760.VARIANTS if c.specular_lobe == "none")
     return cls()

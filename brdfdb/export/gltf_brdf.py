@@ -10,9 +10,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from brdfdb.export.lobe import Lobe, as_tuple
-from brdfdb.models.fresnel import fresnel_schlick, normal_incidence
-from brdfdb.models.microfacet import ALPHA_MIN
-from brdfdb.safemath import COS_EPSILON, FloatArray
+from brdfdb.geometry import above_horizon
+from brdfdb.models.distributions import ALPHA_MIN
+from brdfdb.models.fresnel import fresnel_schlick, ior_from_f0, normal_incidence
+from brdfdb.safemath import FloatArray
 
 
 @dataclass(frozen=True)
@@ -49,7 +50,7 @@ class PbrParams:
         c = np.clip(np.einsum("ij,ij->i", wo, h) / np.maximum(np.linalg.norm(h, axis=1), 1e-300), 0, 1)
         f0 = np.minimum(normal_incidence(self.ior) * np.asarray(self.specular_color), 1.0)
         fd = fresnel_schlick(c[:, None], f0)
-        ok = (wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON)
+        ok = above_horizon(wi, wo)
         w = self.specular
         dielectric = (1.0 - w * fd.max(axis=1, keepdims=True)) * base / np.pi + w * fd * s
         metal = fresnel_schlick(c[:, None], base) * s
@@ -81,7 +82,7 @@ def pbr_from_lobe(lobe: Lobe, kind: str) -> tuple[PbrParams, list[str]]:
     w = float(ks.max())
     f0c = np.clip(ks * f0 / w, 0.0, 0.9999) if w > 0 else np.full(3, 0.04)
     f0max = float(f0c.max())
-    ior = float((1.0 + np.sqrt(f0max)) / (1.0 - np.sqrt(f0max))) if f0max > 0 else 1.0
+    ior = float(ior_from_f0(f0max)) if f0max > 0 else 1.0
     spec_color = f0c / f0max if f0max > 0 else np.ones(3)
     if np.ptp(ks) > 1e-6:
         notes.append("dielectric: per-channel ks carried by the specular colour at normal incidence; "

@@ -21,9 +21,11 @@ from numpy.typing import ArrayLike
 
 from brdfdb.export.facts import lambert_model, walter_model
 from brdfdb.fit.data import FitData
+from brdfdb.geometry import above_horizon
 from brdfdb.models.base import Model
-from brdfdb.models.fresnel import fresnel_conductor, fresnel_dielectric, fresnel_schlick
-from brdfdb.models.microfacet import ALPHA_MIN
+from brdfdb.models.distributions import ALPHA_MIN
+from brdfdb.models.fresnel import reflectance
+from brdfdb.models.masking import ggx_lambda
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
 #: Weights below this are no lobe at all (a fit at its lower bound of 0 returns about 1e-12).
@@ -101,13 +103,9 @@ class Lobe:
     def fresnel_at(self, cos_d: FloatArray) -> FloatArray:
         """F (N, C) at cos(theta_d) (N,)."""
         c = cos_d[:, None]
-        if self.fresnel == "conductor":
-            return fresnel_conductor(c, np.asarray(self.eta), np.asarray(self.k))
-        if self.fresnel == "dielectric":
-            return np.broadcast_to(fresnel_dielectric(c, self.ior), (c.shape[0], self.channels))
-        if self.fresnel == "schlick":
-            return fresnel_schlick(c, np.asarray(self.f0))
-        return np.ones((c.shape[0], self.channels))
+        eta = self.ior if self.fresnel == "dielectric" else np.asarray(self.eta)
+        f = reflectance(self.fresnel, c, eta=eta, kappa=np.asarray(self.k), f0=np.asarray(self.f0))
+        return np.broadcast_to(f, (c.shape[0], self.channels)) if f.shape[1] != self.channels else f
 
     def normal_reflectance(self) -> FloatArray:
         """F at normal incidence per channel (F0)."""
@@ -131,15 +129,14 @@ class Lobe:
         if self.masking == "height_correlated" and self.has_specular:
             diffuse = np.asarray(self.kd) / np.pi
             f = diffuse + (f - diffuse) * _height_correlated_ratio(wi, wo, self.alpha)[:, None]
-            f = np.where(((wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON))[:, None], f, 0.0)
+            f = np.where(above_horizon(wi, wo)[:, None], f, 0.0)
         return f
 
 
 def _ggx_lambda(w: FloatArray, alpha: float) -> FloatArray:
     """Smith Lambda of GGX, (sqrt(1 + alpha^2 tan^2) - 1) / 2 (pbrt-v4 ``TrowbridgeReitzDistribution``)."""
     z2 = np.maximum(w[:, 2] ** 2, COS_EPSILON)
-    tan2 = (w[:, 0] ** 2 + w[:, 1] ** 2) / z2
-    return 0.5 * (np.sqrt(1.0 + alpha * alpha * tan2) - 1.0)
+    return ggx_lambda((w[:, 0] ** 2 + w[:, 1] ** 2) / z2, alpha)
 
 
 def _height_correlated_ratio(wi: FloatArray, wo: FloatArray, alpha: float) -> FloatArray:

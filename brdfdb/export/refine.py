@@ -27,8 +27,8 @@ from scipy.optimize import least_squares
 
 from brdfdb.export.convert import schlick_as_conductor
 from brdfdb.export.lobe import Lobe, as_tuple
+from brdfdb.models.distributions import ALPHA_MIN
 from brdfdb.models.fresnel import fresnel_conductor
-from brdfdb.models.microfacet import ALPHA_MIN
 from brdfdb.safemath import FloatArray
 
 if TYPE_CHECKING:

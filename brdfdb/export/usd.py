@@ -36,8 +36,9 @@ from brdfdb.export.lobe import Lobe
 from brdfdb.export.material import ExportMaterial
 from brdfdb.export.refine import Space
 from brdfdb.export.targets import Target
+from brdfdb.geometry import above_horizon
+from brdfdb.models.distributions import ALPHA_MIN
 from brdfdb.models.fresnel import fresnel_schlick, normal_incidence
-from brdfdb.models.microfacet import ALPHA_MIN
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
 realise = _gltf_realise
@@ -71,8 +72,7 @@ class PreviewSurface:
         f = fresnel_schlick(c[:, None], np.asarray(self.specular_color))
         spec = f * (d * g / (4.0 * ci * co))[:, None]
         out = np.asarray(self.diffuse_color) / np.pi * (1.0 - f) + spec
-        ok = (wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON)
-        return np.where(ok[:, None], out, 0.0)
+        return np.where(above_horizon(wi, wo)[:, None], out, 0.0)
 
 
 def from_pbr(p: PbrParams) -> PreviewSurface:
