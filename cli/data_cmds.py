@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import click
@@ -23,6 +22,7 @@ from brdfdb.cli.common import (
 )
 from brdfdb.errors import BrdfdbError
 from brdfdb.io.limits import BYTES_PER_SAMPLE, DEFAULT_MAX_SAMPLES, VALUES_PER_SAMPLE
+from brdfdb.records import CatalogueEntry
 from brdfdb.sanitize import shorten
 from brdfdb.store import Store
 
@@ -108,18 +108,18 @@ def _progress() -> Progress:
                     console=console, transient=True, disable=not console.is_terminal)
 
 
-def _coverage(s: dict) -> str:
-    return (f"θi {s['theta_i_min_deg']:.0f}–{s['theta_i_max_deg']:.0f}° "
-            f"θo {s['theta_o_min_deg']:.0f}–{s['theta_o_max_deg']:.0f}°")
+def _coverage(s: CatalogueEntry) -> str:
+    return (f"θi {s.theta_i_min_deg:.0f}–{s.theta_i_max_deg:.0f}° "
+            f"θo {s.theta_o_min_deg:.0f}–{s.theta_o_max_deg:.0f}°")
 
 
-def _channels_text(s: dict) -> str:
-    if s["channel_kind"] == "spectral":
-        wl = json.loads(s["wavelengths_nm"])
+def _channels_text(s: CatalogueEntry) -> str:
+    if s.channel_kind == "spectral" and s.wavelengths_nm:
+        wl = s.wavelengths_nm
         return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm" if len(wl) > 1 else f"{wl[0]:g} nm"
-    if s["channel_kind"] == "rgb":
-        return f"RGB ({s['rgb_space']}, linear)"
-    return ", ".join(s["channel_names"])
+    if s.channel_kind == "rgb":
+        return f"RGB ({s.rgb_space}, linear)"
+    return ", ".join(s.channel_names)
 
 
 @click.command()
@@ -130,26 +130,18 @@ def ls(as_json: bool, store_path: str | None) -> None:
     with Store(existing_store_path(store_path), read_only=True) as store:
         rows = store.summaries()
     if as_json:
-        print_json([_json_summary(r) for r in rows])
+        print_json([r.to_json() for r in rows])
         return
     table = Table(title=f"{len(rows)} measurements", caption="masked: samples with no valid channel "
                   "(below the horizon or no data); +N partly: samples with some channels invalid")
     for col in ("name", "format", "channels", "samples", "masked", "grid", "coverage", "fits"):
         table.add_column(col, justify="right" if col in ("samples", "masked", "fits") else "left")
     for r in rows:
-        partly = f" +{r['n_partly_masked']:,} partly" if r["n_partly_masked"] else ""
-        masked = f"{r['n_masked_samples']:,}{partly}"
-        table.add_row(safe_text(r["name"]), r["format"], _channels_text(r), f"{r['n_samples']:,}",
-                      masked, r["grid"], _coverage(r), str(r["n_fits"]))
+        partly = f" +{r.n_partly_masked:,} partly" if r.n_partly_masked else ""
+        masked = f"{r.n_masked_samples:,}{partly}"
+        table.add_row(safe_text(r.name), r.format, _channels_text(r), f"{r.n_samples:,}",
+                      masked, r.grid, _coverage(r), str(r.n_fits))
     print_table(table)
-
-
-def _json_summary(row: dict) -> dict:
-    """A catalogue row for JSON: lists as lists (the SQL columns hold them as text), no row id."""
-    out = {k: v for k, v in row.items() if k != "id"}
-    if row.get("wavelengths_nm") is not None:
-        out["wavelengths_nm"] = json.loads(row["wavelengths_nm"])
-    return out
 
 
 @click.command()
@@ -159,11 +151,12 @@ def _json_summary(row: dict) -> dict:
 def show(name: str, as_json: bool, store_path: str | None) -> None:
     """Show one measurement: catalogue entry, source metadata and fits."""
     with Store(existing_store_path(store_path), read_only=True) as store:
-        summary = _json_summary(store.summary(name))
+        summary = store.summary(name).to_json()
         metadata = store.metadata(name)
         fits = store.fits(name)
     if as_json:
-        print_json({"measurement": summary, "metadata": metadata, "fits": fits})
+        print_json({"measurement": summary, "metadata": metadata,
+                    "fits": [{"id": f.id, **f.to_json()} for f in fits]})
         return
     table = Table(show_header=False, title=safe_text(name))
     table.add_column("field", style="bold")
@@ -179,7 +172,7 @@ def show(name: str, as_json: bool, store_path: str | None) -> None:
         meta.add_row(safe_text(key), safe_text(value))
     print_table(meta)
     for fit in fits:
-        console.print(f"fit {fit['id']}: {fit['model']} {fit['metric']} error {fit.get('error')}")
+        console.print(f"fit {fit.id}: {fit.model} {fit.metric} error {fit.error}")
 
 
 def _show_order(summary: dict) -> list[tuple[str, object]]:

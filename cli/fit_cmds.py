@@ -21,7 +21,7 @@ from brdfdb.fit.fitter import FitOptions
 from brdfdb.fit.likelihood import DEFAULT_NOISE, NOISE_MODELS
 from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS
 from brdfdb.fit.select import DEFAULT_TOLERANCE
-from brdfdb.fit.warnings import load_warnings
+from brdfdb.records import FitRecord
 
 METRIC_NAMES = tuple(METRICS)
 
@@ -117,33 +117,41 @@ def _print_report(report: BatchReport) -> None:
         for line in warning_lines(report.rows):
             console.print(line, highlight=False)
     for material, sel in report.selections.items():
-        console.print(f"{safe_text(material)}: selected {sel['chosen']}: {safe_text(sel['reason'])}")
+        console.print(f"{safe_text(material)}: selected {sel.chosen}: {safe_text(sel.reason)}")
 
 
-def _table(rows: list[dict]) -> Table:
+def _order(r: FitRecord) -> tuple[str, float]:
+    return r.material, (float("inf") if r.error is None else r.error)
+
+
+def _table(rows: list[FitRecord]) -> Table:
     """Error against run time, per material and model."""
     table = Table(title="fits: error under each metric against run time")
     for col in ("material", "model", *METRIC_NAMES, "fit s", "ns/sample", "MCMC s", "warnings"):
         table.add_column(col, justify="left" if col in ("material", "model") else "right")
     previous = None
-    for r in sorted(rows, key=lambda r: (r["material"], r["error"])):
-        errs = [_num(r["errors"].get(m)) for m in METRIC_NAMES]
-        mcmc = f"{r.get('uncertainty_time_s') or 0:.2f}"
-        material = "" if r["material"] == previous else safe_text(r["material"])  # once per material
-        previous = r["material"]
-        table.add_row(material, r["model"], *errs, f"{r['wall_time_s']:.3f}",
-                      f"{r['ns_per_sample']:.1f}", mcmc, str(r["warnings"]))
+    for r in sorted(rows, key=_order):
+        errs = [_num(r.errors.get(m)) for m in METRIC_NAMES]
+        mcmc = f"{r.uncertainty_time_s or 0:.2f}"
+        material = "" if r.material == previous else safe_text(r.material)  # once per material
+        previous = r.material
+        table.add_row(material, r.model, *errs, _fixed(r.wall_time_s, 3), _fixed(r.ns_per_sample, 1), mcmc,
+                      str(len(r.warnings)))
     return table
 
 
-def warning_lines(rows: list[dict]) -> list[str]:
+def _fixed(v: float | None, digits: int) -> str:
+    return "-" if v is None else f"{v:.{digits}f}"
+
+
+def warning_lines(rows: list[FitRecord]) -> list[str]:
     """One line per warning of each fit, code first; degenerate ones (the fitted shape is not to be
     trusted) also say what to do."""
     out = []
-    for r in sorted(rows, key=lambda r: (r["material"], r["error"])):
-        for w in load_warnings(r.get("warning_list")):
+    for r in sorted(rows, key=_order):
+        for w in r.warnings:
             tail = f" — {w.advice}" if w.degenerate and w.advice else ""
-            out.append(safe_text(f"{r['material']} {r['model']}: [{w.code}] {w.text}{tail}"))
+            out.append(safe_text(f"{r.material} {r.model}: [{w.code}] {w.text}{tail}"))
     if out:
         out.append("(brdfdb fits NAME lists them again; the report explains each in plain words)")
     return out
@@ -164,7 +172,7 @@ def fits_cmd(name: str, as_json: bool, store_path: str | None) -> None:
     with Store(existing_store_path(store_path), read_only=True) as store:
         records = store.fits(name)
     if as_json:
-        print_json(records)
+        print_json([{"id": r.id, **r.to_json()} for r in records])
         return
     if not records:
         console.print(f"{safe_text(name)}: no fits (run brdfdb fit {safe_text(name)})")
@@ -173,12 +181,12 @@ def fits_cmd(name: str, as_json: bool, store_path: str | None) -> None:
     for col in ("fit", "model", "metric", "bands", "error", "params", "fit s", "warnings"):
         table.add_column(col)
     for r in records:
-        params = "  ".join(f"{k}={_fmt(v)}" for k, v in (r.get("params") or {}).items())
-        bands = ",".join(f"{b:g}" for b in r.get("bands") or []) or "colour"
-        sel = " (selected)" if (r.get("selection") or {}).get("selected") else ""
-        table.add_row(str(r["id"]), r["model"] + sel, r["metric"], bands, _num(r.get("error")), params,
-                      f"{r.get('wall_time_s') or 0:.3f}",
-                      safe_text("; ".join(f"[{w.code}] {w.text}" for w in load_warnings(r.get("warnings")))))
+        params = "  ".join(f"{k}={_fmt(v)}" for k, v in r.params.items())
+        bands = ",".join(f"{b:g}" for b in r.bands or []) or "colour"
+        sel = " (selected)" if r.selected else ""
+        table.add_row(str(r.id), r.model + sel, r.metric, bands, _num(r.error), params,
+                      f"{r.wall_time_s or 0:.3f}",
+                      safe_text("; ".join(f"[{w.code}] {w.text}" for w in r.warnings)))
     print_table(table)
 
 

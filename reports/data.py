@@ -11,22 +11,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any
 
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.fit.select import DEFAULT_TOLERANCE, RANK_METRIC, Candidate, rank, rank_error, select
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
 from brdfdb.models.empirical import Empirical
+from brdfdb.records import CatalogueEntry, FitRecord
 from brdfdb.safemath import FloatArray
 from brdfdb.store import Store
 
-#: Default error metric of the fitter; fits are ranked under it when their own metrics differ.
-RANK_METRIC = "l2"
-#: Tolerance of the "simplest model within x of the best" rule, used when no --select is stored.
-SELECT_TOLERANCE = 0.05
+__all__ = ["RANK_METRIC", "FitView", "Material", "incidence_angles", "load_material", "luminance",
+           "luminance_weights", "to_display_rgb"]
 #: Most incidence angles a page shows (lobes, polar cuts); the measured ones, spread evenly.
 MAX_INCIDENCE = 4
 #: Incidence angles beyond this are grazing (the fitter leaves them out by default), degrees.
@@ -40,14 +39,14 @@ class FitView:
     """One stored fit, ready to evaluate."""
 
     id: int
-    record: dict[str, Any]
+    record: FitRecord
     model: Model
     trace: FloatArray | None = None
     chain: np.ndarray | None = None
 
     @property
     def key(self) -> str:
-        return str(self.record["model"])
+        return self.record.model
 
     @property
     def title(self) -> str:
@@ -70,20 +69,20 @@ class FitView:
 
     @property
     def bands(self) -> tuple[float, ...] | None:
-        b = self.record.get("bands")
-        return None if not b else tuple(float(x) for x in b)
+        return self.record.bands
 
     @property
     def error(self) -> float | None:
-        return _rank_error(self.record)
+        """The error fits are ranked by (:func:`brdfdb.fit.select.rank_error`)."""
+        return rank_error(self.record)
 
     @property
     def n_params(self) -> int:
-        return len(self.record.get("estimates") or []) or len(self.model.params)
+        return self.record.n_params or len(self.model.params)
 
     def eval(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
         """f (N, C) in sr^-1 on the fit's channels."""
-        params = {k: np.asarray(v, dtype=np.float64) for k, v in self.record["params"].items()}
+        params = {k: np.asarray(v, dtype=np.float64) for k, v in self.record.params.items()}
         return np.asarray(self.model.eval(params, wi, wo), dtype=np.float64)
 
 
@@ -92,7 +91,7 @@ class Material:
     """A measurement and its fits, as one page shows them."""
 
     name: str
-    summary: dict[str, Any]
+    summary: CatalogueEntry
     metadata: dict[str, str]
     measurement: Measurement
     fits: list[FitView] = field(default_factory=list)
@@ -129,30 +128,27 @@ class Material:
 
     @property
     def best(self) -> FitView | None:
-        ranked = [f for f in self.fits if f.error is not None]
-        return min(ranked, key=lambda f: f.error) if ranked else None
+        """The fit with the lowest error under RANK_METRIC (:func:`brdfdb.fit.select.rank`)."""
+        ranked = rank(f.record for f in self.fits)
+        return self._view(ranked[0]) if ranked else None
 
     @property
     def kept(self) -> tuple[FitView | None, str]:
-        """The fit --select kept and why (or the 5% rule when no selection is stored)."""
+        """The fit --select kept and why (or the same rule, :func:`brdfdb.fit.select.select`, under
+        RANK_METRIC when no selection is stored)."""
         for f in self.fits:  # brdfdb fit --select stores its choice in every record it compared
-            sel = f.record.get("selection") or {}
-            if sel.get("selected"):
-                return f, f"brdfdb fit --select: {sel.get('reason') or 'kept'}"
-        best = self.best
-        if best is None:
+            if f.record.selected:
+                return f, f"brdfdb fit --select: {f.record.selection.reason or 'kept'}"
+        ranked = [f for f in self.fits if f.error is not None]
+        if not ranked:
             return None, "no fits"
-        limit = best.error * (1 + SELECT_TOLERANCE)
-        ok = [f for f in self.fits if f.error is not None and f.error <= limit]
-        pick = min(ok, key=lambda f: (f.n_params, f.error))
-        return pick, (f"simplest model within {SELECT_TOLERANCE:.0%} of the best {RANK_METRIC} error "
+        choice = select([Candidate.from_record(f.record, RANK_METRIC) for f in ranked], DEFAULT_TOLERANCE)
+        pick = next(f for f in ranked if f.key == choice.chosen)
+        return pick, (f"simplest model within {DEFAULT_TOLERANCE:.0%} of the best {RANK_METRIC} error "
                       "(no --select result stored)")
 
-
-def _rank_error(record: dict[str, Any]) -> float | None:
-    errs = record.get("errors") or {}
-    value = errs.get(RANK_METRIC, record.get("error"))
-    return None if value is None else float(value)
+    def _view(self, record: FitRecord) -> FitView:
+        return next(f for f in self.fits if f.record is record)
 
 
 def incidence_angles(m: Measurement, limit: int = MAX_INCIDENCE) -> list[float]:
@@ -211,11 +207,11 @@ def load_material(store: Store, name: str) -> Material:
     fits = []
     for rec in store.fits(name):
         try:
-            model = get_model(rec["model"])
+            model = get_model(rec.model)
         except BrdfdbError:  # a model removed from the registry: nothing to evaluate
             continue
-        arrays = store.fit_arrays(int(rec["id"]))
-        fits.append(FitView(id=int(rec["id"]), record=rec, model=model,
+        arrays = store.fit_arrays(int(rec.id))
+        fits.append(FitView(id=int(rec.id), record=rec, model=model,
                             trace=arrays.get("trace"), chain=arrays.get("chain")))
     return Material(name=name, summary=store.summary(name), metadata=store.metadata(name),
                     measurement=store.load(name), fits=fits)

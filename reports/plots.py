@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import Formatter, MaxNLocator
 
 from brdfdb.geometry import from_half_diff, spherical_to_vector
+from brdfdb.records import ParamEstimate
 from brdfdb.reports.data import FitView, Material, luminance
 from brdfdb.reports.lobes import MODEL_COLOURS
 from brdfdb.safemath import FloatArray
@@ -308,7 +309,7 @@ def convergence_figure(fits: list[FitView]) -> Figure:
         t = np.maximum(tr[:, 0], 1e-4)
         ax.step(t, tr[:, 2], where="post", color=colour(k), lw=1.5, label=f.short,
                 marker="o" if len(tr) < 3 else None, ms=4)
-        metrics.add(f.record.get("metric", "?"))
+        metrics.add(f.record.metric)
     ax.set_xlabel("elapsed wall time (s)")
     if not metrics:  # no fit recorded a trace: say so rather than draw empty log axes
         ax.text(0.5, 0.5, "no convergence trace recorded", ha="center", va="center", transform=ax.transAxes)
@@ -343,11 +344,10 @@ def cost_figure(fits: list[FitView], metric: str) -> Figure:
     """Final error against fit time and against evaluation cost (ns per sample), log axes."""
     fig, axes = plt.subplots(1, 2, figsize=(7.6, 4.0), sharey=True)
     for k, f in enumerate(fits):
-        err = (f.record.get("errors") or {}).get(metric, f.record.get("error"))
+        err = f.record.errors.get(metric, f.record.error)
         if err is None or err <= 0:
             continue
-        for ax, key in zip(axes, ("wall_time_s", "ns_per_sample"), strict=True):
-            x = f.record.get(key)
+        for ax, x in zip(axes, (f.record.wall_time_s, f.record.ns_per_sample), strict=True):
             if x:
                 ax.scatter([x], [err], s=46, color=colour(k), label=f.short, edgecolor="black", lw=0.5)
     axes[0].set_xlabel("fit wall time (s)")
@@ -365,14 +365,14 @@ def cost_figure(fits: list[FitView], metric: str) -> Figure:
     return fig
 
 
-def _corner_columns(estimates: list[dict]) -> list[int]:
+def _corner_columns(estimates: list[ParamEstimate]) -> list[int]:
     """Shared (shape) parameters first, then one channel's colour parameters, at most CORNER_MAX."""
     if len(estimates) <= CORNER_MAX:
         return list(range(len(estimates)))
-    channels = [e.get("channel") for e in estimates if e.get("channel") is not None]
+    channels = [e.channel for e in estimates if e.channel is not None]
     middle = channels[len(channels) // 2] if channels else None  # G of RGB, a mid band of spectra
-    shared = [i for i, e in enumerate(estimates) if e.get("channel") is None]
-    one = [i for i, e in enumerate(estimates) if e.get("channel") == middle]
+    shared = [i for i, e in enumerate(estimates) if e.channel is None]
+    one = [i for i, e in enumerate(estimates) if e.channel == middle]
     return sorted((one + shared)[-CORNER_MAX:])
 
 
@@ -385,15 +385,15 @@ def corner(fit: FitView, path: Path) -> bool:
     return True
 
 
-def _axis_label(estimate: dict, column: FloatArray) -> str:
+def _axis_label(estimate: ParamEstimate, column: FloatArray) -> str:
     """The parameter's label and unit, saying log10 only if the chain column holds log10 values.
 
     The chain's coordinates are decided from the numbers: a column whose median matches the
     recorded median (plain units) is plain; one that matches its log10 is log10.
     """
-    label, unit = estimate.get("label", "?"), estimate.get("unit", "")
+    label, unit = estimate.label, estimate.unit
     unit_text = "" if unit in ("", "1", None) else f" ({unit.replace('sr^-1', 'sr⁻¹')})"
-    p50 = (estimate.get("percentiles") or {}).get("50", estimate.get("value"))
+    p50 = (estimate.percentiles or {}).get("50", estimate.value)
     med = float(np.median(column))
     plain = p50 is None or float(p50) <= 0 or np.isclose(med, float(p50), rtol=0.5)
     if not plain and np.isclose(med, np.log10(float(p50)), rtol=0.05, atol=0.05):
@@ -439,7 +439,7 @@ def _corner_ticks(axis) -> None:
 def corner_figure(fit: FitView) -> Figure | None:
     """Corner plot of a fit's chain (marginals and pair scatter); None when there is no chain."""
     chain = fit.chain
-    estimates = fit.record.get("estimates") or []
+    estimates = fit.record.estimates
     if chain is None or chain.size == 0 or not estimates:
         return None
     flat = np.asarray(chain, dtype=np.float64).reshape(-1, chain.shape[-1])[:, : len(estimates)]

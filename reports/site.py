@@ -32,8 +32,10 @@ from jinja2 import Environment, PackageLoader
 
 from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
+from brdfdb.fit.select import RANK_METRIC
+from brdfdb.records import CatalogueEntry
 from brdfdb.reports import lobes, plots, renders
-from brdfdb.reports.data import RANK_METRIC, Material, load_material, to_display_rgb
+from brdfdb.reports.data import Material, load_material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
 from brdfdb.safeio import Manifest, OutputRoot
 from brdfdb.sanitize import page_text, safe_filename, safe_join
@@ -194,20 +196,20 @@ def _index_row(mat: Material) -> dict[str, Any]:
     s = mat.summary
     return {"name": mat.name, "page": f"materials/{mat.page}",
             "thumb": f"materials/{Path(mat.page).stem}/render-measured.png",
-            "format": s["format"], "channels": _channels_text(s), "samples": s["n_samples"],
+            "format": s.format, "channels": _channels_text(s), "samples": s.n_samples,
             "best": best.short if best else "", "best_error": best.error if best else None,
             "kept": kept.short if kept else "", "kept_why": why,
             "kept_error": kept.error if kept else None,
-            "fit_time": sum(float(f.record.get("wall_time_s") or 0) for f in mat.fits) or None,
+            "fit_time": sum(float(f.record.wall_time_s or 0) for f in mat.fits) or None,
             "n_fits": len(mat.fits)}
 
 
-def _channels_text(s: dict[str, Any]) -> str:
-    if s["channel_kind"] == "spectral":
-        wl = json.loads(s["wavelengths_nm"])
+def _channels_text(s: CatalogueEntry) -> str:
+    if s.channel_kind == "spectral" and s.wavelengths_nm:
+        wl = s.wavelengths_nm
         return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm"
-    if s["channel_kind"] == "rgb":
-        return f"RGB ({s['rgb_space']}, linear)"
+    if s.channel_kind == "rgb":
+        return f"RGB ({s.rgb_space}, linear)"
     return ", ".join(s["channel_names"])
 
 
@@ -299,38 +301,36 @@ def _static_fits(mat: Material) -> list:
 
 
 def _metric_columns(fits: list) -> list[str]:
-    seen = {m for f in fits for m in (f.record.get("errors") or {})}
+    seen = {m for f in fits for m in f.record.errors}
     return [m for m in METRIC_ORDER if m in seen] + sorted(seen - set(METRIC_ORDER))
 
 
 def _fit_row(f, k: int, best, kept) -> dict[str, Any]:
     r = f.record
     return {"id": f.id, "title": f.title, "short": f.short, "key": f.key, "colour": plots.colour(k),
-            "metric": r.get("metric"),
-            "errors": r.get("errors") or {}, "wall_time_s": r.get("wall_time_s"),
-            "ns_per_sample": r.get("ns_per_sample"), "n_evals": r.get("n_evals"),
-            "optimizer": r.get("optimizer"), "seed": r.get("seed"), "n_params": f.n_params,
+            "metric": r.metric, "errors": r.errors, "wall_time_s": r.wall_time_s,
+            "ns_per_sample": r.ns_per_sample, "n_evals": r.n_evals,
+            "optimizer": r.optimizer, "seed": r.seed, "n_params": f.n_params,
             "is_best": best is not None and f.id == best.id, "is_kept": kept is not None and f.id == kept.id,
-            "warnings": [(w, explain(w)) for w in r.get("warnings") or []],
+            "warnings": [(w, explain(w)) for w in r.warnings],
             "export_json": _export_json(f)}
 
 
 def _export_json(f) -> str:
     r = f.record
-    snippet = {"model": r.get("model"), "metric": r.get("metric"), "error": r.get("error"),
-               "params": r.get("params"),
-               "units": {p.name: p.unit for p in f.model.params}, "channels": r.get("channels"),
-               "bands_nm": r.get("bands")}
+    snippet = {"model": r.model, "metric": r.metric, "error": r.error, "params": r.params,
+               "units": {p.name: p.unit for p in f.model.params}, "channels": list(r.channels),
+               "bands_nm": None if r.bands is None else list(r.bands)}
     return json.dumps(snippet, indent=2)
 
 
 def _uncertainty(f, k: int, folder: Path, rel: str) -> dict[str, Any]:
     log_params = {p.name for p in f.model.params if p.log_scale}
     corner = plots.corner(f, folder / f"corner-{f.id}.png")
-    mc = _mcmc_text(f.record.get("mcmc") or {})
+    mc = _mcmc_text(f.record.mcmc or {})
     return {"id": f.id, "title": f.title, "colour": plots.colour(k), "rows": param_rows(f.record, log_params),
             "corner": f"{rel}corner-{f.id}.png" if corner else None, "mcmc": mc,
-            "warnings": [(w, explain(w)) for w in f.record.get("warnings") or []]}
+            "warnings": [(w, explain(w)) for w in f.record.warnings]}
 
 
 #: MCMC summary fields shown, with their labels.

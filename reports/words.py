@@ -1,9 +1,9 @@
 """Plain words for what a fit recorded: warnings explained, parameter intervals judged.
 
-A fit's warnings are typed (:class:`brdfdb.fit.warnings.FitWarning`: code, parameters, text);
+A fit's warnings are typed (:class:`brdfdb.records.warnings.FitWarning`: code, parameters, text);
 their plain-words explanation and advice are looked up by code in the registry beside the code
-that raises them (:data:`brdfdb.fit.warnings.KINDS`), never guessed from the text. Warnings of
-records written before codes existed are read by :func:`brdfdb.fit.warnings.from_legacy`.
+that raises them (:data:`brdfdb.records.warnings.KINDS`), never guessed from the text. Warnings of
+records written before codes existed are read by :func:`brdfdb.records.warnings.from_legacy`.
 Parameter intervals are called *unresolved* when the data does not narrow them much beyond the
 parameter's allowed range, and never *resolved* when a warning says the data does not
 determine the parameter or that the fit is degenerate.
@@ -15,7 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from brdfdb.fit.warnings import FitWarning, as_warning, load_warnings
+from brdfdb.records import FitRecord, ParamEstimate
+from brdfdb.records.warnings import FitWarning, as_warning
 
 #: A 95% interval wider than this share of the allowed range (in the search coordinate: decades
 #: for log-scale parameters) is "unresolved": the data hardly constrains the parameter.
@@ -62,25 +63,23 @@ def _span(lo: float, hi: float, log: bool) -> float:
     return hi - lo
 
 
-def param_rows(record: dict[str, Any], log_params: set[str]) -> list[ParamRow]:
+def param_rows(record: FitRecord, log_params: set[str]) -> list[ParamRow]:
     """Table rows for a fit's estimates, with a note saying what the interval means."""
-    warnings = load_warnings(record.get("warnings"))
-    mcmc = record.get("mcmc") or {}
+    mcmc = record.mcmc or {}
     # a chain that did not converge gives rough intervals however narrow they look
     unconverged = mcmc.get("converged") is False and mcmc.get("method") != "laplace"
     rows = []
-    for e in record.get("estimates") or []:
-        pct = e.get("percentiles") or {}
+    for e in record.estimates:
+        pct = e.percentiles or {}
 
         def get(k: str, pct: dict = pct) -> float | None:
             return None if pct.get(k) is None else float(pct[k])
 
         lo95, hi95 = get("2.5"), get("97.5")
-        rows.append(ParamRow(label=e.get("label", "?"), unit=e.get("unit", ""),
-                             value=float(e.get("value", 0.0)), median=get("50"), lo68=get("16"),
-                             hi68=get("84"), lo95=lo95, hi95=hi95, tau=e.get("tau"), ess=e.get("ess"),
-                             note=_judged(_note(e, lo95, hi95, e.get("name") in log_params, unconverged),
-                                          _flagged(e.get("label", "?"), warnings))))
+        note = _note(e, lo95, hi95, e.name in log_params, unconverged)
+        rows.append(ParamRow(label=e.label, unit=e.unit, value=e.value, median=get("50"), lo68=get("16"),
+                             hi68=get("84"), lo95=lo95, hi95=hi95, tau=e.tau, ess=e.ess,
+                             note=_judged(note, _flagged(e.label, record.warnings))))
     return rows
 
 
@@ -111,18 +110,17 @@ def _flagged(label: str, warnings: list[FitWarning]) -> str:
     return ""
 
 
-def _note(e: dict[str, Any], lo95: float | None, hi95: float | None, log: bool,
+def _note(e: ParamEstimate, lo95: float | None, hi95: float | None, log: bool,
           unconverged: bool = False) -> str:
     if lo95 is None or hi95 is None:
         return "not sampled (fit run without uncertainty): best-fit value only"
-    lower, upper = float(e.get("lower", 0.0)), float(e.get("upper", 0.0))
+    lower, upper = float(e.lower), float(e.upper)
     allowed = _span(lower, upper, log)
     width = _span(max(lo95, 1e-300) if log else lo95, hi95, log)
     if allowed > 0 and width >= UNRESOLVED_SHARE * allowed:
         return (f"unresolved: the 95% interval covers {width / allowed:.0%} of the allowed range "
                 "— the data does not determine this parameter")
-    tau = e.get("tau")
-    if tau is not None and e.get("ess") is not None and e["ess"] < MIN_TAU_MULTIPLE:
+    if e.tau is not None and e.ess is not None and e.ess < MIN_TAU_MULTIPLE:
         return "few effective samples: treat the interval as rough"
     if unconverged:
         return "rough: the sampler's chain did not converge (see the warnings)"

@@ -32,6 +32,8 @@ from brdfdb.export.material import (
     gate_problem,
     lobe_from_params,
 )
+from brdfdb.fit.select import rank
+from brdfdb.records import FitRecord
 from brdfdb.sanitize import display_text
 
 #: target name -> module in brdfdb.export
@@ -104,7 +106,7 @@ def check_output(path: str | Path) -> None:
     root.check(root.path / Path(path).name)
 
 
-def better_options(m, records: list[dict], target: str, mat: ExportMaterial, model: str | None,
+def better_options(m, records: list[FitRecord], target: str, mat: ExportMaterial, model: str | None,
                    direct: bool, seed: int, samples: Samples) -> list[str]:
     """Options that pass the gate, best first, as the command-line change that gives each."""
     found: list[tuple[float, str]] = []
@@ -120,9 +122,9 @@ def better_options(m, records: list[dict], target: str, mat: ExportMaterial, mod
     if direct:
         consider("export without --direct (a refit)",
                  lambda: build(m, records, target, model=model, seed=seed, samples=samples))
-    for rec in sorted(records, key=lambda r: (r.get("errors") or {}).get("l2", float("inf")))[:4]:
-        if rec["model"] != mat.source_model:
-            consider(f"--model {rec['model']}",
+    for rec in rank(records)[:4]:
+        if rec.model != mat.source_model:
+            consider(f"--model {rec.model}",
                      lambda rec=rec: build(m, [rec], target, seed=seed, samples=samples))
     diffuse = diffuse_fit(samples)
     lobe, _ = lobe_from_params(diffuse["model"], diffuse["params"], len(diffuse["params"]["kd"]))

@@ -47,6 +47,7 @@ from brdfdb.models import get_model
 from brdfdb.models.base import Model
 from brdfdb.models.fresnel import fresnel_conductor, fresnel_dielectric, fresnel_schlick, normal_incidence
 from brdfdb.models.microfacet import ALPHA_MIN
+from brdfdb.records import FitRecord
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
 #: A conductor fit whose extinction stays below this in every channel (and eta >= 1) is a
@@ -492,10 +493,13 @@ def resolve_model(key: str) -> Model:
 # The export of one stored fit
 
 
-def choose_fit(records: list[dict[str, Any]], name: str, model: str | None) -> dict[str, Any]:
-    """The fit to export: of ``model`` (an alias, key or model name, as ``fit --models`` takes),
-    else the lowest default-metric error among the fits an RGB target can take (colour fits), so
-    that errors are only compared between fits on the same channels."""
+def choose_fit(records: list[FitRecord], name: str, model: str | None) -> dict[str, Any]:
+    """The fit to export (as its JSON record, with its id): of ``model`` (an alias, key or model
+    name, as ``fit --models`` takes), else the first by :func:`brdfdb.fit.select.rank` (the
+    default metric) among the fits an RGB target can take (colour fits), so that errors are only
+    compared between fits on the same channels."""
+    from brdfdb.fit.select import rank
+
     if not records:
         raise BrdfdbError(f"{name!r} has no fits; run 'brdfdb fit {name} --models MODEL' first")
     if model is not None:
@@ -503,16 +507,22 @@ def choose_fit(records: list[dict[str, Any]], name: str, model: str | None) -> d
         if not hits:
             import difflib
 
-            have = sorted({r["model"] for r in records})
+            have = sorted({r.model for r in records})
             close = difflib.get_close_matches(model, have, n=3, cutoff=0.3)
             hint = f" (closest: {', '.join(close)})" if close else ""
             raise BrdfdbError(f"{name!r} has no fit of model {model!r}{_resolved(model)}{hint}; "
                               f"its fits: {', '.join(have)}")
         records = hits
-    usable = [r for r in records if _exportable(r)]
+    usable = [r for r in records if _exportable(record_dict(r))]
     if not usable:
-        fit_channels(records[0], name)  # raises the reason (spectral bands or channel count)
-    return min(usable, key=_default_error)
+        fit_channels(record_dict(records[0]), name)  # raises the reason (spectral bands or channel count)
+    ranked = rank(usable, DEFAULT_METRIC)
+    return record_dict(ranked[0] if ranked else usable[0])
+
+
+def record_dict(record: FitRecord) -> dict[str, Any]:
+    """A stored fit as the exporter reads it: its JSON record, with its id."""
+    return {"id": record.id, **record.to_json()}
 
 
 def _resolved(model: str) -> str:
@@ -526,19 +536,19 @@ def _resolved(model: str) -> str:
     return f" ({', '.join(keys)})" if keys != [model.strip()] else ""
 
 
-def _fits_of(records: list[dict[str, Any]], model: str) -> list[dict[str, Any]]:
+def _fits_of(records: list[FitRecord], model: str) -> list[FitRecord]:
     """Records of a model given as a module name (every variant) or anything the registry's
     resolver takes (:func:`brdfdb.fit.batch.resolve_models`: aliases and keys)."""
     from brdfdb.fit.batch import resolve_models
 
-    by_name = [r for r in records if model.strip() == r["model"].partition(":")[0]]
+    by_name = [r for r in records if model.strip() == r.model.partition(":")[0]]
     if by_name:
         return by_name
     try:
         keys = set(resolve_models(model))
     except BrdfdbError:
         keys = {model.strip()}
-    return [r for r in records if r["model"] in keys]
+    return [r for r in records if r.model in keys]
 
 
 def _exportable(record: dict[str, Any]) -> bool:
@@ -548,13 +558,6 @@ def _exportable(record: dict[str, Any]) -> bool:
     except BrdfdbError:
         return False
     return True
-
-
-def _default_error(record: dict[str, Any]) -> float:
-    err = (record.get("errors") or {}).get(DEFAULT_METRIC)
-    if err is None and record.get("metric") == DEFAULT_METRIC:
-        err = record.get("error")
-    return float("inf") if err is None else float(err)
 
 
 def fit_channels(record: dict[str, Any], name: str) -> int:
@@ -621,7 +624,7 @@ def _refit(m: Measurement, record: dict[str, Any], dist: str, seed: int,
                       max_theta_deg=float(record.get("max_theta_deg") or 80.0))
     cache_key = (m.source.sha256, m.grid, m.n_samples, key, opts)
     if cache_key not in _REFITS:
-        _REFITS[cache_key] = fit(m, resolve_model(key), opts).to_record()
+        _REFITS[cache_key] = fit(m, resolve_model(key), opts).to_record().to_json()
     rec = _REFITS[cache_key]
     lobe, approx = lobe_from_params(key, rec["params"], len(rec["channels"]))  # type: ignore[misc]
     approx.insert(0, f"{key} lobe refitted to the stored samples through the fitter (seed {seed}) in place "
@@ -645,7 +648,7 @@ def schlick_as_conductor(lobe: Lobe) -> tuple[Lobe, str]:
                  "(equal at normal incidence, close elsewhere)")
 
 
-def build(m: Measurement, records: list[dict[str, Any]], target: str, model: str | None = None,
+def build(m: Measurement, records: list[FitRecord], target: str, model: str | None = None,
           direct: bool = False, seed: int = 0, samples: Samples | None = None) -> ExportMaterial:
     """The ExportMaterial of measurement ``m`` for ``target`` from its stored fits."""
     if target not in TARGET_DISTRIBUTIONS:

@@ -98,7 +98,7 @@ def resolve_reference(store: Any, ref: str, source: Path) -> str:
         return ref
     low = ref.lower()
     if len(low) >= MIN_SHA_PREFIX and all(c in "0123456789abcdef" for c in low):
-        hits = [s["name"] for s in store.summaries() if str(s["sha256"]).startswith(low)]
+        hits = [s.name for s in store.summaries() if s.sha256.startswith(low)]
         if len(hits) == 1:
             return hits[0]
     close = difflib.get_close_matches(ref, names, n=3, cutoff=0.3) or names[:3]

@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import itertools
-import json
 import multiprocessing
 import os
 import signal
@@ -28,8 +27,9 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.fit.data import parse_band
 from brdfdb.fit.fitter import FitOptions, fit
 from brdfdb.fit.likelihood import DEFAULT_NOISE
-from brdfdb.fit.result import FitResult
-from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, annotate, select_model
+from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, annotate
+from brdfdb.fit.select import select as select_among
+from brdfdb.records import CatalogueEntry, FitRecord, Selection
 
 #: The registry's aliases (brdfdb.models.ALIASES) or keys ("name:variant") are accepted.
 DEFAULT_MODELS = "lambert,phong,blinn-phong,cook-torrance"
@@ -57,10 +57,10 @@ class Job:
 
 @dataclass
 class BatchReport:
-    rows: list[dict[str, Any]] = field(default_factory=list)  # one per saved fit
+    rows: list[FitRecord] = field(default_factory=list)  # one per saved fit, its id set
     failures: list[tuple[str, str]] = field(default_factory=list)  # (material, message)
     skipped: list[tuple[str, str]] = field(default_factory=list)  # (material, model)
-    selections: dict[str, dict[str, Any]] = field(default_factory=dict)
+    selections: dict[str, Selection] = field(default_factory=dict)
     interrupted: bool = False
     terminated: bool = False  # the interrupt was a SIGTERM (exit 143), not a Ctrl-C (130)
     saved_before_interrupt: int = 0  # fits this run saved, counted in the store (interrupted runs)
@@ -96,7 +96,7 @@ def check_options(store_path: str, names: list[str], options: FitOptions, jobs: 
     refused: dict[str, str] = {}
     first: BrdfdbError | None = None
     with Store(store_path) as store:
-        summaries = {s["name"]: s for s in store.summaries()}
+        summaries = {s.name: s for s in store.summaries()}
         for name in names:
             if name not in summaries:
                 store.summary(name)  # raises "no measurement named ...", with suggestions
@@ -113,28 +113,28 @@ def check_options(store_path: str, names: list[str], options: FitOptions, jobs: 
     return refused
 
 
-def _check_colour(name: str, summary: dict[str, Any]) -> None:
+def _check_colour(name: str, summary: CatalogueEntry) -> None:
     """Without --bands a spectral measurement is fitted in colour: it needs bands enough for one."""
     from brdfdb.spectral import require_colour
 
-    if summary["wavelengths_nm"] is None:
+    if summary.wavelengths_nm is None:
         return
     try:
-        require_colour(tuple(json.loads(summary["wavelengths_nm"])))
+        require_colour(summary.wavelengths_nm)
     except BrdfdbError as exc:
         raise BrdfdbError(f"{name}: {exc}") from None
 
 
-def _check_bands(name: str, summary: dict[str, Any], bands: str) -> None:
+def _check_bands(name: str, summary: CatalogueEntry, bands: str) -> None:
     from brdfdb.fit.data import BAND_TOL_NM
 
-    if summary["wavelengths_nm"] is None:
+    if summary.wavelengths_nm is None:
         raise BrdfdbError(f"{name}: --bands needs spectral data; its channels are "
-                          f"{', '.join(summary['channel_names'])} (fit it without --bands: "
+                          f"{', '.join(summary.channel_names)} (fit it without --bands: "
                           "--bands picks bands of spectral measurements only)")
     if bands.strip().lower() == "all":
         return
-    stored = json.loads(summary["wavelengths_nm"])
+    stored = list(summary.wavelengths_nm)
     chosen: set[int] = set()
     for text in bands.split(","):
         want = parse_band(text)
@@ -154,18 +154,10 @@ def _band_list(wl: list[float]) -> str:
     return ", ".join(f"{w:g}" for w in wl) + " nm"
 
 
-def summary_row(material: str, record: dict[str, Any], fit_id: int) -> dict[str, Any]:
-    return {"material": material, "model": record["model"], "fit_id": fit_id, "error": record["error"],
-            "errors": record["errors"], "wall_time_s": record["wall_time_s"],
-            "ns_per_sample": record["ns_per_sample"], "n_evals": record["n_evals"],
-            "warnings": len(record["warnings"]), "warning_list": list(record["warnings"]),
-            "uncertainty_time_s": record.get("uncertainty_time_s", 0.0)}
-
-
 def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
-            tolerance: float) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
+            tolerance: float) -> tuple[list[FitRecord], Selection | None]:
     """Worker: fit one material with the job's models, saving each fit as soon as it is done (an
-    interrupt loses only the fit in flight); returns the summary rows and the selection.
+    interrupt loses only the fit in flight); returns the saved records (ids set) and the selection.
 
     The data is prepared once for all the job's models (angle cut, weights, colour conversion,
     and the geometry the models share). Under ``select`` the choice is made over the new fits and
@@ -179,34 +171,25 @@ def run_job(store_path: str, job: Job, options: FitOptions, select: bool,
         t = time.perf_counter()
         data = prepare_data(m, options.bands, options.max_theta_deg, options.weighting)
         prepare_s = time.perf_counter() - t
-        saved: list[tuple[dict[str, Any], int, dict[str, Any] | None]] = []  # record, id, arrays
-        rows = []
+        saved: list[tuple[FitRecord, dict[str, Any] | None]] = []  # record (id set), arrays
         for key in job.models:
             r = fit(data, key, options)
             r.prepare_s = prepare_s
-            record, arrays = _record(r, options), r.arrays()
+            record, arrays = r.to_record(), r.arrays()
             fit_id = store.save_fit(job.material, record, arrays, replace=True, fitted=fitted)
-            saved.append((record, fit_id, arrays))
-            rows.append(summary_row(job.material, record, fit_id))
+            saved.append((record.with_id(fit_id), arrays))
         if not select:
-            return rows, None
-        earlier = [f for f in store.fits(job.material) if f["model"] in job.reuse and _same_run(f, options)]
-        saved += [(f, int(f["id"]), None) for f in earlier]
-        selection = select_model([Candidate.from_record(rec) for rec, _, _ in saved], tolerance)
+            return [rec for rec, _ in saved], None
+        earlier = [f for f in store.fits(job.material) if f.model in job.reuse and _same_run(f, options)]
+        saved += [(f, None) for f in earlier]
+        selection = select_among([Candidate.from_record(rec) for rec, _ in saved], tolerance)
         rows = []
-        for rec, fit_id, arrays in saved:
+        for rec, arrays in saved:
             rec = annotate(rec, selection)
-            fit_id = store.save_fit(job.material, rec, store.fit_arrays(fit_id) if arrays is None else arrays,
+            fit_id = store.save_fit(job.material, rec, store.fit_arrays(rec.id) if arrays is None else arrays,
                                     replace=True, fitted=fitted)
-            rows.append(summary_row(job.material, rec, fit_id))
+            rows.append(rec.with_id(fit_id))
     return rows, selection
-
-
-def _record(r: FitResult, options: FitOptions) -> dict[str, Any]:
-    rec = r.to_record()
-    rec["bands_option"] = options.bands
-    rec["noise_option"] = options.noise
-    return rec
 
 
 #: prctl(2) option: the signal the kernel sends this process when its parent dies (Linux).
@@ -285,7 +268,7 @@ def plan(store_path: str, names: list[str], models: list[str], options: FitOptio
         for name in names:
             if name not in known:
                 store.load(name)  # raises the store's "not found" error, with suggestions
-            done = set() if refit else {f["model"] for f in store.fits(name) if _same_run(f, options)}
+            done = set() if refit else {f.model for f in store.fits(name) if _same_run(f, options)}
             todo = [k for k in models if k not in done]
             skipped += [(name, k) for k in models if k in done]
             if select and todo:
@@ -295,10 +278,10 @@ def plan(store_path: str, names: list[str], models: list[str], options: FitOptio
     return jobs, skipped
 
 
-def _same_run(record: dict[str, Any], options: FitOptions) -> bool:
+def _same_run(record: FitRecord, options: FitOptions) -> bool:
     # another --noise is another posterior (records from before the option count as the default)
-    return (record.get("metric") == options.metric and record.get("bands_option") == options.bands
-            and record.get("noise_option", DEFAULT_NOISE) == options.noise)
+    return (record.metric == options.metric and record.bands_option == options.bands
+            and (record.noise_option or DEFAULT_NOISE) == options.noise)
 
 
 def run_batch(store_path: str | Path, names: list[str], models: list[str], options: FitOptions,
@@ -332,7 +315,7 @@ def _fit_ids(store_path: str, names: list[str]) -> set[int]:
     from brdfdb.store import Store
 
     with Store(store_path) as store:
-        return {int(f["id"]) for name in names for f in store.fits(name)}
+        return {int(f.id) for name in names for f in store.fits(name) if f.id is not None}
 
 
 def _run(store_path: str, todo: list[Job], options: FitOptions, jobs: int, select: bool, tolerance: float,

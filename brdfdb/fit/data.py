@@ -15,9 +15,9 @@ import numpy as np
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.metrics import Metric, Scales, data_scale
-from brdfdb.fit.warnings import FitWarning, gross_outliers, negative_values
 from brdfdb.grids import MERL_SIZE, merl_solid_angle_weights
 from brdfdb.measurement import Measurement
+from brdfdb.records.warnings import FitWarning, gross_outliers, negative_values
 from brdfdb.safemath import FloatArray
 from brdfdb.spectral import to_rgb
 

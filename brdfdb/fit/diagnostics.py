@@ -1,8 +1,8 @@
 """Checks that say when a fit cannot be trusted (STYLE.md 6): bounds, mask, conditioning, a
 specular lobe the sampling cannot see, and parameters the data does not determine.
 
-Each check returns :class:`~brdfdb.fit.warnings.FitWarning` values (codes and plain-words
-explanations in :mod:`brdfdb.fit.warnings`); :func:`fit_checks` runs them all for the fitter.
+Each check returns :class:`~brdfdb.records.warnings.FitWarning` values (codes and plain-words
+explanations in :mod:`brdfdb.records.warnings`); :func:`fit_checks` runs them all for the fitter.
 
 The conditioning check uses the Gauss-Newton Hessian J'J of the metric's residuals with respect
 to the search coordinates, its columns scaled to unit norm (Jacobi equilibration), so that its
@@ -16,11 +16,11 @@ from collections.abc import Callable
 
 import numpy as np
 
-from brdfdb.fit import warnings as W  # noqa: N812 (short: the module of warning builders)
 from brdfdb.fit.data import FitData
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.projection import quad_cost, solve_constrained
-from brdfdb.fit.warnings import FitWarning
+from brdfdb.records import warnings as W  # noqa: N812 (short: the module of warning builders)
+from brdfdb.records.warnings import FitWarning
 from brdfdb.safemath import FloatArray
 
 #: Condition number of the equilibrated Hessian above which the optimum is called

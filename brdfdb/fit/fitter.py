@@ -31,10 +31,10 @@ from brdfdb.fit.optimize import (
 )
 from brdfdb.fit.result import FitResult, ParamEstimate
 from brdfdb.fit.threads import single_threaded_blas
-from brdfdb.fit.warnings import mcmc_failed
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
+from brdfdb.records.warnings import mcmc_failed
 from brdfdb.safemath import FloatArray
 
 #: Distinct values of a LinearForm up to which the search runs on all data (a trial then costs
@@ -117,6 +117,7 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
         stages=stages, hessian_condition=cond, warnings=warnings, trace=problem.trace_array(),
         ns_per_sample=eval_ns_per_sample(model, problem.layout.to_params(x), data),
         n_negative=data.n_negative, n_metric_masked=data.n_unusable(metric),
+        bands_option=opts.bands, noise_option=opts.noise,
     )
     if opts.uncertainty and problem.layout.size:
         from brdfdb.fit.uncertainty import sample_posterior

@@ -1,4 +1,4 @@
-"""A fit's outcome, and its form in the store (a JSON record plus named arrays)."""
+"""A fit's outcome, and its form in the store (a :class:`~brdfdb.records.FitRecord` plus named arrays)."""
 
 from __future__ import annotations
 
@@ -8,37 +8,20 @@ from typing import Any
 
 import numpy as np
 
-from brdfdb.fit.warnings import FitWarning, as_warning
+from brdfdb.records.fit import FitRecord, ParamEstimate, finite
+from brdfdb.records.warnings import FitWarning, as_warning
 from brdfdb.safemath import FloatArray
+
+__all__ = ["PERCENTILES", "FitResult", "ParamEstimate", "versions"]
 
 #: Percentiles reported for every parameter (1 and 2 sigma of a normal distribution).
 PERCENTILES = (2.5, 16.0, 50.0, 84.0, 97.5)
 
 
 @dataclass
-class ParamEstimate:
-    """One scalar parameter: best-fit value, and the posterior summary when sampled."""
-
-    label: str  # e.g. "kd[550nm]" or "n"
-    name: str
-    channel: str | None
-    unit: str
-    value: float
-    lower: float
-    upper: float
-    percentiles: dict[str, float] | None = None  # "2.5", "16", "50", "84", "97.5"
-    tau: float | None = None  # integrated autocorrelation time (steps)
-    ess: float | None = None  # effective sample size
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"label": self.label, "name": self.name, "channel": self.channel, "unit": self.unit,
-                "value": self.value, "lower": self.lower, "upper": self.upper,
-                "percentiles": self.percentiles, "tau": self.tau, "ess": self.ess}
-
-
-@dataclass
 class FitResult:
-    """Everything a fit produced; :meth:`to_record` and :meth:`arrays` are what the store keeps."""
+    """Everything a fit produced; :meth:`to_record` and :meth:`arrays` are what the store keeps,
+    :meth:`from_record` their inverse."""
 
     material: str
     model: str  # "name:variant"
@@ -73,26 +56,32 @@ class FitResult:
     #: (log and cbrt need non-negative values; :meth:`brdfdb.fit.metrics.Metric.usable`).
     n_negative: int = 0
     n_metric_masked: int = 0
+    #: The options the fit ran with that tell one batch run from another (FitOptions.bands, .noise).
+    bands_option: str | None = None
+    noise_option: str | None = None
 
-    def to_record(self) -> dict[str, Any]:
-        """JSON-ready record: every float finite (non-finite ones become None)."""
-        rec = {
-            "material": self.material, "model": self.model, "metric": self.metric,
-            "optimizer": self.optimizer, "seed": self.seed, "channels": list(self.channels),
-            "bands": None if self.bands is None else list(self.bands),
-            "params": self.params, "estimates": [e.to_dict() for e in self.estimates],
-            "error": self.error, "errors": self.errors, "wall_time_s": self.wall_time_s,
-            "ns_per_sample": self.ns_per_sample, "prepare_s": self.prepare_s, "n_evals": self.n_evals,
-            "n_samples": self.n_samples,
-            "n_masked": self.n_masked, "n_negative": self.n_negative,
-            "n_metric_masked": self.n_metric_masked, "n_angle_cut": self.n_angle_cut,
-            "weighting": self.weighting,
-            "max_theta_deg": self.max_theta_deg, "stages": self.stages,
-            "hessian_condition": self.hessian_condition,
-            "warnings": [as_warning(w).to_dict() for w in self.warnings],
-            "mcmc": self.mcmc, "uncertainty_time_s": self.uncertainty_time_s, "versions": versions(),
-        }
-        return _finite(rec)
+    def to_record(self) -> FitRecord:
+        """The record the store keeps (with :meth:`arrays`): every float finite, non-finite ones
+        None (JSON has no NaN; the store refuses it), numpy values as plain Python ones."""
+        same = {name: getattr(self, name) for name in _SHARED}
+        record = FitRecord(**same, channels=tuple(self.channels),
+                           bands=None if self.bands is None else tuple(self.bands),
+                           estimates=list(self.estimates), errors=dict(self.errors), stages=list(self.stages),
+                           warnings=[as_warning(w) for w in self.warnings], versions=versions())
+        return FitRecord.from_json(finite(record.to_json()))
+
+    @classmethod
+    def from_record(cls, record: FitRecord, arrays: dict[str, np.ndarray] | None = None) -> FitResult:
+        """The result a stored record (and its arrays, :meth:`arrays`' form) came from; a float
+        stored as null (it was not finite) reads NaN."""
+        arrays = arrays or {}
+        same = {name: getattr(record, name) for name in _SHARED}
+        same.update({name: _nan(same[name]) for name in _NULLABLE})
+        return cls(**same, channels=tuple(record.channels), bands=record.bands,
+                   estimates=list(record.estimates), errors={k: _nan(v) for k, v in record.errors.items()},
+                   stages=list(record.stages), warnings=list(record.warnings),
+                   trace=np.asarray(arrays.get("trace", np.zeros((0, 3))), dtype=np.float64),
+                   chain=arrays.get("chain"))
 
     def arrays(self) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {"trace": np.asarray(self.trace, dtype=np.float64)}
@@ -101,21 +90,17 @@ class FitResult:
         return out
 
 
-def _finite(obj: Any) -> Any:
-    """Replace non-finite floats by None, recursively (JSON has no NaN; the store refuses it)."""
-    if isinstance(obj, dict):
-        return {str(k): _finite(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_finite(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _finite(obj.tolist())
-    if isinstance(obj, bool | np.bool_):
-        return bool(obj)
-    if isinstance(obj, int | np.integer):
-        return int(obj)
-    if isinstance(obj, float | np.floating):
-        return float(obj) if np.isfinite(obj) else None
-    return obj
+#: Fields a FitResult and its FitRecord hold alike.
+_SHARED = ("material", "model", "metric", "optimizer", "seed", "params", "error", "wall_time_s", "n_evals",
+           "n_samples", "n_masked", "n_angle_cut", "weighting", "max_theta_deg", "hessian_condition", "mcmc",
+           "uncertainty_time_s", "ns_per_sample", "prepare_s", "n_negative", "n_metric_masked",
+           "bands_option", "noise_option")
+#: Floats of a record that are None when they were not finite.
+_NULLABLE = ("error", "wall_time_s", "max_theta_deg", "hessian_condition", "ns_per_sample")
+
+
+def _nan(value: float | None) -> float:
+    return float("nan") if value is None else float(value)
 
 
 def versions() -> dict[str, str]:

@@ -1,6 +1,11 @@
-"""Model selection: the simplest model whose error is within a tolerance of the best, with BIC.
+"""Ranking and model selection: the one place that orders fits by error and chooses among them.
 
-Rule: among the fits of one material (same metric and channels), keep those whose error is at
+:func:`rank` orders fits by their error under one metric (the report's "best fit", the export's
+default fit); :func:`select` is ``brdfdb fit --select`` and the report's choice where no selection
+is stored. Both break ties the same way: among equal errors the model with fewer parameters
+(the simpler one, as the selection rule prefers), then the model key (a stable order).
+
+Selection rule: among the fits of one material (same metric and channels), keep those whose error is at
 most (1 + tolerance) times the best error; choose the one with the fewest parameters, ties
 broken by the lower BIC. The Bayesian information criterion (Schwarz, Ann. Stat. 6(2), 1978)
 under the fitter's normal likelihood with the noise scale profiled out is
@@ -21,15 +26,20 @@ agree to 5 digits); with more, the extra ones do nothing (``no-better-than-simpl
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from collections.abc import Iterable
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.warnings import KINDS, FitWarning, identical_errors, load_warnings, no_better_than_simpler
+from brdfdb.fit.metrics import DEFAULT_METRIC
+from brdfdb.records.fit import FitRecord
+from brdfdb.records.selection import Selection
+from brdfdb.records.warnings import KINDS, FitWarning, identical_errors, no_better_than_simpler
 
 DEFAULT_TOLERANCE = 0.05
+#: Fits of different metrics are ranked under this one (every fit records its error under each).
+RANK_METRIC = DEFAULT_METRIC
 #: Relative error difference under which two models' fits count as identical: far below what
 #: two different model shapes give on real data (Phong and Blinn-Phong differ by 1e-3 to 1e-2
 #: where they fit), far above the optimisers' tolerance.
@@ -49,10 +59,12 @@ class Candidate:
     codes: tuple[str, ...] = ()  # the fit's warning codes
 
     @classmethod
-    def from_record(cls, rec: dict[str, Any]) -> Candidate:
-        codes = tuple(w.code for w in load_warnings(rec.get("warnings")) if w.code not in SELECTION_CODES)
-        return cls(rec["model"], rec["error"], len(rec["estimates"]),
-                   rec["n_samples"] * len(rec["channels"]) - rec["n_masked"], codes)
+    def from_record(cls, rec: FitRecord, metric: str | None = None) -> Candidate:
+        """A fit as a candidate, its error under ``metric`` (None: the fit's own); the warnings of an
+        earlier selection are left out (the comparison recomputes them)."""
+        codes = tuple(w.code for w in rec.warnings if w.code not in SELECTION_CODES)
+        error = rec.error_under(metric or rec.metric)
+        return cls(rec.model, float("nan") if error is None else error, rec.n_params, rec.n_entries, codes)
 
     def degenerate(self, extra: tuple[str, ...] = ()) -> tuple[str, ...]:
         """The codes of this fit (and ``extra`` ones) that mark it degenerate."""
@@ -87,19 +99,32 @@ def identical_error_warnings(cands: list[Candidate]) -> dict[str, list[FitWarnin
     return out
 
 
-def select_model(cands: list[Candidate], tolerance: float = DEFAULT_TOLERANCE) -> dict[str, Any]:
-    """{"chosen", "reason", "best", "tolerance", "bic": {model: value}, "bic_choice",
-    "degenerate": {model: [codes]}, "warnings": {model: [warning dicts]}}."""
+def rank_error(record: FitRecord, metric: str = RANK_METRIC) -> float | None:
+    """The error a fit is ranked by: under ``metric``, None when it has none (not finite)."""
+    return record.error_under(metric)
+
+
+def rank(records: Iterable[FitRecord], metric: str = RANK_METRIC) -> list[FitRecord]:
+    """The fits with an error under ``metric``, lowest first; equal errors: fewer parameters first,
+    then by model key."""
+    scored = [(e, r) for r in records if (e := rank_error(r, metric)) is not None]
+    scored.sort(key=lambda t: (t[0], t[1].n_params, t[1].model))
+    return [r for _, r in scored]
+
+
+def select(cands: list[Candidate], tolerance: float = DEFAULT_TOLERANCE) -> Selection:
+    """The simplest model within ``tolerance`` of the best error (module docstring): fewest
+    parameters, ties by the lower BIC, then the lower error, then the model key."""
     if not cands:
         raise BrdfdbError("model selection needs at least one fit")
     if tolerance < 0:
         raise BrdfdbError(f"--tolerance must be >= 0, got {tolerance:g}")
     same = identical_error_warnings(cands)
     flags = {c.model: c.degenerate(tuple(w.code for w in same[c.model])) for c in cands}
-    best = min(cands, key=lambda c: c.error)
+    best = min(cands, key=lambda c: (c.error, c.n_params, c.model))
     within = [c for c in cands if c.error <= best.error * (1.0 + tolerance)]
     sound = [c for c in within if not flags[c.model]]
-    chosen = min(sound or within, key=lambda c: (c.n_params, c.bic))
+    chosen = min(sound or within, key=lambda c: (c.n_params, c.bic, c.error, c.model))
     by_bic = min(cands, key=lambda c: c.bic)
     pool = sound or within
     reason = (f"{chosen.model} has the fewest parameters ({chosen.n_params}) among the {len(pool)} "
@@ -107,10 +132,10 @@ def select_model(cands: list[Candidate], tolerance: float = DEFAULT_TOLERANCE) -
               f"within {100 * tolerance:g}% of the best error ({best.model}: {best.error:.5g}); "
               f"its error is {chosen.error:.5g}. BIC prefers {by_bic.model}"
               + (" too." if by_bic.model == chosen.model else ".") + _degenerate_note(chosen, within, flags))
-    return {"chosen": chosen.model, "reason": reason, "best": best.model, "tolerance": tolerance,
-            "bic": {c.model: c.bic for c in cands}, "bic_choice": by_bic.model,
-            "degenerate": {m: list(v) for m, v in flags.items() if v},
-            "warnings": {m: [w.to_dict() for w in ws] for m, ws in same.items() if ws}}
+    return Selection(chosen=chosen.model, reason=reason, best=best.model, tolerance=tolerance,
+                     bic={c.model: c.bic for c in cands}, bic_choice=by_bic.model,
+                     degenerate={m: list(v) for m, v in flags.items() if v},
+                     warnings={m: list(ws) for m, ws in same.items() if ws})
 
 
 def _degenerate_note(chosen: Candidate, within: list[Candidate], flags: dict[str, tuple[str, ...]]) -> str:
@@ -125,11 +150,9 @@ def _degenerate_note(chosen: Candidate, within: list[Candidate], flags: dict[str
     return ""
 
 
-def annotate(record: dict[str, Any], selection: dict[str, Any]) -> dict[str, Any]:
-    """The record with the selection written in (``selection``, ``selected``) and its selection-time
-    warnings (identical errors) replacing any from an earlier selection."""
-    rec = {k: v for k, v in record.items() if k != "id"}
-    kept = [w.to_dict() for w in load_warnings(rec.get("warnings")) if w.code not in SELECTION_CODES]
-    rec["warnings"] = kept + list((selection.get("warnings") or {}).get(rec["model"], []))
-    rec["selection"] = dict(selection, selected=selection["chosen"] == rec["model"])
-    return rec
+def annotate(record: FitRecord, selection: Selection) -> FitRecord:
+    """The record with the selection written in (``selected`` when it is the chosen fit) and its
+    selection-time warnings (identical errors) replacing any from an earlier selection."""
+    kept = [w for w in record.warnings if w.code not in SELECTION_CODES]
+    return replace(record, warnings=kept + list(selection.warnings.get(record.model, [])),
+                   selection=selection.for_model(record.model))

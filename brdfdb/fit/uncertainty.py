@@ -29,12 +29,12 @@ from collections.abc import Callable
 import emcee
 import numpy as np
 
-from brdfdb.fit import warnings as W  # noqa: N812
 from brdfdb.fit.diagnostics import jacobian
 from brdfdb.fit.likelihood import DEFAULT_NOISE, NoiseModel, Posterior, fit_noise
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.optimize import POLISH_EVALS_PER_DIM, parse_optimizer, polish_all, search_shape
 from brdfdb.fit.result import PERCENTILES, FitResult
+from brdfdb.records import warnings as W  # noqa: N812
 from brdfdb.safemath import FloatArray
 
 #: Chain length after burn-in, in integrated autocorrelation times (emcee documentation).

@@ -23,7 +23,7 @@ import random
 import shutil
 import sqlite3
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -32,8 +32,9 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from brdfdb.errors import NotFoundError, StoreError
+from brdfdb.errors import BrdfdbError, NotFoundError, StoreError
 from brdfdb.measurement import Channels, Measurement, SourceInfo, masked_sample_counts
+from brdfdb.records import CatalogueEntry, FitRecord
 from brdfdb.store import arrays, schema
 
 #: How long one attempt waits for another writer inside SQLite (ms).
@@ -371,18 +372,16 @@ class Store:
     def names(self) -> list[str]:
         return [r[0] for r in self._conn.execute("SELECT name FROM measurements ORDER BY name")]
 
-    def summaries(self) -> list[dict[str, Any]]:
-        """One catalogue row per measurement, with its fit count, for listings; channel names
-        as a list."""
+    def summaries(self) -> list[CatalogueEntry]:
+        """One catalogue entry per measurement, with its fit count, for listings."""
         rows = self._conn.execute(
             "SELECT m.*, (SELECT COUNT(*) FROM fits f WHERE f.measurement_id = m.id) AS n_fits"
             " FROM measurements m ORDER BY m.name")
-        return [self._catalogue_row(dict(r)) for r in rows]
+        return [self._catalogue_entry(dict(r)) for r in rows]
 
-    def _catalogue_row(self, row: dict[str, Any]) -> dict[str, Any]:
+    def _catalogue_entry(self, row: dict[str, Any]) -> CatalogueEntry:
         """A row written before schema v3 (or opened read-only before migrating) gets its masked
         sample counts from the stored validity mask."""
-        row["channel_names"] = self._channel_names(row)
         if row.get("n_masked_samples") is None or row.get("n_partly_masked") is None:
             r = self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ? AND name = 'valid'",
                                    (row["id"],)).fetchone()
@@ -390,11 +389,12 @@ class Store:
                 raise self._damaged(f"measurement {row['name']!r}", "its array 'valid' is missing")
             valid = self._decode(r, f"measurement {row['name']!r}: array 'valid'")
             row["n_masked_samples"], row["n_partly_masked"] = masked_sample_counts(valid)
-        return row
+        wl = row["wavelengths_nm"]
+        return CatalogueEntry.from_row(row, self._channel_names(row), None if wl is None else json.loads(wl))
 
-    def summary(self, name: str) -> dict[str, Any]:
+    def summary(self, name: str) -> CatalogueEntry:
         for s in self.summaries():
-            if s["name"] == name:
+            if s.name == name:
                 return s
         raise self._not_found(name)
 
@@ -406,31 +406,35 @@ class Store:
             _drop_orphan_sources(conn)
 
     # -- fits ---------------------------------------------------------------------------------
-    def save_fit(self, name: str, record: dict[str, Any], fit_arrays: dict[str, np.ndarray],
+    def save_fit(self, name: str, record: FitRecord | Mapping[str, Any], fit_arrays: dict[str, np.ndarray],
                  *, replace: bool = True, fitted: Identity | None = None) -> int:
-        """Store one fit result and its arrays in one transaction; returns the fit id.
+        """Store one fit record and its arrays in one transaction; returns the fit id.
 
+        A record given in its JSON form (a mapping, as :meth:`FitRecord.to_json` writes it) is read
+        with :meth:`FitRecord.from_json` first, so the store holds only records it can read back.
         ``fitted`` is the identity of the measurement the fit was made from (from
         :meth:`load_identified`): if ``name`` is another measurement now (replaced, or removed
         and ingested again), or gone, the fit is refused.
         """
-        text = json.dumps(record, allow_nan=False)  # a NaN parameter is never stored
-        bands = ",".join(str(b) for b in record.get("bands") or [])
+        if not isinstance(record, FitRecord):
+            record = FitRecord.from_json(record)
+        text = json.dumps(record.to_json(), allow_nan=False)  # a NaN parameter is never stored
+        bands = ",".join(str(b) for b in record.bands or [])
         with self.transaction() as conn:
             mid = self._fit_target(name, fitted)
-            key = (mid, record["model"], record["metric"], bands)
+            key = (mid, record.model, record.metric, bands)
             old = conn.execute(
                 "SELECT id FROM fits WHERE measurement_id=? AND model=? AND metric=? AND bands=?", key,
             ).fetchone()
             if old is not None and not replace:
-                raise StoreError(f"{self.path}: {name!r} has a {record['model']} fit already (use --refit)")
+                raise StoreError(f"{self.path}: {name!r} has a {record.model} fit already (use --refit)")
             if old is not None:
                 conn.execute("DELETE FROM fits WHERE id = ?", (old[0],))
             cur = conn.execute(
                 "INSERT INTO fits (measurement_id, model, metric, bands, error, wall_time_s, ns_per_sample,"
                 " n_evals, created_at, record) VALUES (?,?,?,?,?,?,?,?,?,?)",
-                (*key, record.get("error"), record.get("wall_time_s"), record.get("ns_per_sample"),
-                 record.get("n_evals"), _now(), text))
+                (*key, _finite_or_none(record.error), _finite_or_none(record.wall_time_s),
+                 _finite_or_none(record.ns_per_sample), record.n_evals, _now(), text))
             fit_id = int(cur.lastrowid)
             for aname, value in fit_arrays.items():
                 _insert_array(conn, "fit_arrays", fit_id, aname, value)
@@ -450,20 +454,24 @@ class Store:
                              "the fit (it is of the data read before the replace)")
         return fitted.id
 
-    def fits(self, name: str) -> list[dict[str, Any]]:
+    def fits(self, name: str) -> list[FitRecord]:
         """The fit records of a measurement (each with its ``id``), oldest first."""
         mid = self._measurement_row(name)["id"]
         rows = self._conn.execute("SELECT id, record FROM fits WHERE measurement_id = ? ORDER BY id", (mid,))
-        return [{"id": r["id"], **self._record(r["id"], r["record"], name)} for r in rows]
+        return [self._record(r["id"], r["record"], name) for r in rows]
 
-    def _record(self, fit_id: int, text: str, name: str) -> dict[str, Any]:
+    def _record(self, fit_id: int, text: str, name: str) -> FitRecord:
+        what = f"fit {fit_id} of {name!r}"
         try:
             record = json.loads(text)
         except (TypeError, ValueError):
             record = None
         if not isinstance(record, dict):
-            raise self._damaged(f"fit {fit_id} of {name!r}", "its record is not a JSON object")
-        return record
+            raise self._damaged(what, "its record is not a JSON object")
+        try:
+            return FitRecord.from_json(record, fit_id=int(fit_id))
+        except (BrdfdbError, TypeError, ValueError, AttributeError) as exc:
+            raise self._damaged(what, f"its record cannot be read ({exc})") from None
 
     def fit_arrays(self, fit_id: int) -> dict[str, np.ndarray]:
         """The arrays of one fit (chains, samples), checked against their checksums."""
@@ -515,7 +523,7 @@ class Store:
             check.problems.append(str(exc).removeprefix(f"{self.path}: ").split("; ")[0])
         return None
 
-    def _fit_record(self, fit_id: int, name: str) -> dict[str, Any]:
+    def _fit_record(self, fit_id: int, name: str) -> FitRecord:
         row = self._conn.execute("SELECT record FROM fits WHERE id = ?", (fit_id,)).fetchone()
         return self._record(fit_id, row["record"], name)
 
@@ -720,6 +728,11 @@ def _check_shapes(blobs: dict[str, np.ndarray], n: int, c: int, damaged: Callabl
     for name, (shape, kind) in want.items():
         if name in blobs and (blobs[name].shape != shape or blobs[name].dtype.kind != kind):
             raise damaged(f"its array {name!r} is {blobs[name].dtype} {blobs[name].shape}, expected {shape}")
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    """A catalogue column's value: SQL has no NaN (sqlite stores it as NULL anyway)."""
+    return None if value is None or not np.isfinite(value) else float(value)
 
 
 def _mb(n: int) -> str:

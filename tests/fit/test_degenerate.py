@@ -24,11 +24,11 @@ from brdfdb.fit.metrics import get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.select import Candidate, select_model
 from brdfdb.fit.synthetic import synthetic_measurement
-from brdfdb.fit.warnings import KINDS, FitWarning, load_warnings
 from brdfdb.geometry import angles_to_directions
 from brdfdb.io import read_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
+from brdfdb.records.warnings import KINDS, FitWarning, load_warnings
 
 REPO = Path(__file__).resolve().parents[2]
 CORNELL = REPO.parent / "shared" / "data" / "cornell_astm"

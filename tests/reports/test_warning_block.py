@@ -11,7 +11,7 @@ import html as html_lib
 import re
 from pathlib import Path
 
-from brdfdb.fit.warnings import KINDS
+from brdfdb.records.warnings import KINDS
 
 
 def _stability(built_site: Path) -> str:

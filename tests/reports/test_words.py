@@ -2,7 +2,14 @@
 
 from __future__ import annotations
 
-from brdfdb.reports.words import explain, param_rows
+from brdfdb.records import FitRecord
+from brdfdb.reports.words import ParamRow, explain, param_rows
+
+
+def _rows(record: dict, log_params: set[str]) -> list[ParamRow]:
+    """param_rows of a record given by its JSON fields (model and metric filled in)."""
+    full = {"model": "blinn1977:classic", "metric": "l2", **record}
+    return param_rows(FitRecord.from_json(full), log_params)
 
 
 def _estimate(**kw):
@@ -14,7 +21,7 @@ def _estimate(**kw):
 def test_unresolved_interval_is_said_in_words() -> None:
     wide = {"2.5": 1e-3, "16": 1.0, "50": 50.0, "84": 1e4, "97.5": 9e5}
     narrow = {"2.5": 45.0, "16": 48.0, "50": 50.0, "84": 52.0, "97.5": 55.0}
-    rows = param_rows({"estimates": [_estimate(percentiles=wide), _estimate(percentiles=narrow),
+    rows = _rows({"estimates": [_estimate(percentiles=wide), _estimate(percentiles=narrow),
                                      _estimate(percentiles=None)]}, log_params={"n"})
     assert rows[0].note.startswith("unresolved")
     assert rows[1].note == "resolved"
@@ -24,11 +31,11 @@ def test_unresolved_interval_is_said_in_words() -> None:
 def test_linear_parameter_interval() -> None:
     e = _estimate(name="kd", label="kd[R]", lower=0.0, upper=1.0, value=0.5,
                   percentiles={"2.5": 0.05, "16": 0.3, "50": 0.5, "84": 0.7, "97.5": 0.95})
-    assert param_rows({"estimates": [e]}, log_params=set())[0].note.startswith("unresolved")
+    assert _rows({"estimates": [e]}, log_params=set())[0].note.startswith("unresolved")
 
 
 def test_warnings_are_explained_by_code() -> None:
-    from brdfdb.fit import warnings as fw
+    from brdfdb.records import warnings as fw
 
     assert "edge of its allowed range" in explain(fw.at_bound("kd[R]", "lower", 0.0))
     assert "trade off" in explain(fw.ill_conditioned(3e9, "m", "F0[R]").to_dict())
@@ -40,7 +47,7 @@ def test_warnings_are_explained_by_code() -> None:
 def test_regex_misreadings_are_gone() -> None:
     """The regex table explained "did not move in some walkers' kept chain" as a too-short chain
     and "channel R has no valid samples" as a parameter without effect; by code each gets its own."""
-    from brdfdb.fit import warnings as fw
+    from brdfdb.records import warnings as fw
 
     frozen = explain(fw.mcmc_frozen(["n"], 3, 16))
     assert "did not move" in frozen and "too short" not in frozen
@@ -59,20 +66,20 @@ def test_unknown_old_sentences_are_legacy_not_guessed() -> None:
 def test_flagged_parameter_is_never_called_resolved() -> None:
     """An interval that looks narrow is not "resolved" when a warning says the data does not
     determine the parameter (the Cornell needles had narrow posteriors for n)."""
-    from brdfdb.fit import warnings as fw
+    from brdfdb.records import warnings as fw
 
     narrow = {"2.5": 45.0, "16": 48.0, "50": 50.0, "84": 52.0, "97.5": 55.0}
     rec = {"estimates": [_estimate(percentiles=narrow)],
            "warnings": [fw.undetermined(["n"], [50.0], 1e-3, 1e6, 1.0, 0.03, 0.02).to_dict()]}
-    assert param_rows(rec, log_params={"n"})[0].note.startswith("not determined")
+    assert _rows(rec, log_params={"n"})[0].note.startswith("not determined")
     rec["warnings"] = [fw.lobe_narrow("n", 50.0, 1.0, 5.0, 2, 1000).to_dict()]
-    assert param_rows(rec, log_params={"n"})[0].note.startswith("degenerate")
+    assert _rows(rec, log_params={"n"})[0].note.startswith("degenerate")
 
 
 def test_a_parameter_on_its_bound_is_read_as_a_limit() -> None:
     """kd[R] = 0 on its lower bound: the posterior is cut by the bound, so a narrow interval next
     to 0 is a limit ("at most"), not a resolved measurement (blue_plastic's fits showed it so)."""
-    from brdfdb.fit import warnings as fw
+    from brdfdb.records import warnings as fw
 
     e = _estimate(name="kd", label="kd[R]", lower=0.0, upper=1.0, value=0.0,
                   percentiles={"2.5": 3e-7, "16": 2e-6, "50": 7e-6, "84": 2e-5, "97.5": 4e-5})
@@ -80,7 +87,7 @@ def test_a_parameter_on_its_bound_is_read_as_a_limit() -> None:
                                          percentiles={"2.5": 0.139, "16": 0.14, "50": 0.14, "84": 0.141,
                                                       "97.5": 0.142})],
               "warnings": [fw.at_bound("kd[R]", "lower", 0.0).to_dict()]}
-    rows = param_rows(record, log_params=set())
+    rows = _rows(record, log_params=set())
     assert rows[0].note == "at its lower bound: read as a limit, not a measurement"
     assert rows[1].note == "resolved"
 
@@ -89,7 +96,7 @@ def test_an_unconverged_chain_is_never_resolved() -> None:
     """A narrow interval from a chain that did not converge is rough, whatever its width."""
     narrow = {"2.5": 45.0, "16": 48.0, "50": 50.0, "84": 52.0, "97.5": 55.0}
     record = {"estimates": [_estimate(percentiles=narrow)], "mcmc": {"converged": False, "method": "emcee"}}
-    note = param_rows(record, log_params={"n"})[0].note
+    note = _rows(record, log_params={"n"})[0].note
     assert note.startswith("rough: the sampler's chain did not converge")
     record["mcmc"]["converged"] = True
-    assert param_rows(record, log_params={"n"})[0].note == "resolved"
+    assert _rows(record, log_params={"n"})[0].note == "resolved"

@@ -101,10 +101,10 @@ def test_fits_round_trip_and_cascade_on_remove(store):
     trace = np.array([[0.0, 1, 1.0], [0.1, 10, 0.5]])
     fit_id = store.save_fit("a", record, {"trace": trace})
     (fit,) = store.fits("a")
-    assert fit["id"] == fit_id and fit["params"] == {"kd": [0.1]}
+    assert fit.id == fit_id and fit.params == {"kd": [0.1]}
     np.testing.assert_array_equal(store.fit_arrays(fit_id)["trace"], trace)
     store.save_fit("a", dict(record, error=0.4), {})  # same model+metric: replaced, not added
-    assert [f["error"] for f in store.fits("a")] == [0.4]
+    assert [f.error for f in store.fits("a")] == [0.4]
     store.remove("a")
     conn = sqlite3.connect(store.path)
     assert conn.execute("SELECT COUNT(*) FROM fits").fetchone()[0] == 0
