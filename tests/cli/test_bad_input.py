@@ -86,6 +86,6 @@ def test_negative_and_nan_values_are_masked_and_counted(tmp_path, capsys):
 
     with Store(store) as s:
         m = s.load("neg")
-        assert s.summary("neg")["n_masked"] == 2
+        assert s.summary("neg").n_masked == 2
     assert m.valid[:, 0].tolist() == [False, False, True]
     assert np.isfinite(m.values).all() and (m.values >= 0).all()

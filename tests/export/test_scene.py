@@ -88,7 +88,7 @@ def test_unknown_reference_lists_closest(store, scene: Path, tmp_path: Path) -> 
 
 
 def test_reference_by_sha256(store, scene: Path, tmp_path: Path) -> None:
-    sha = store.summary("paper_white_rgb")["sha256"][:12]
+    sha = store.summary("paper_white_rgb").sha256[:12]
     scene.write_text(SCENE.replace("brdfdb:paper_white_rgb", f"brdfdb:{sha}"))
     result = fill_scene(store, scene, tmp_path / "out")
     assert result.materials[sha].name == "paper_white_rgb"

@@ -22,7 +22,7 @@ from brdfdb.fit.data import prepare_data
 from brdfdb.fit.diagnostics import lobe_hwhm, lobe_warnings, specular_spacing
 from brdfdb.fit.metrics import get_metric
 from brdfdb.fit.objective import Problem
-from brdfdb.fit.select import Candidate, select_model
+from brdfdb.fit.select import Candidate, select
 from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.geometry import angles_to_directions
 from brdfdb.io import read_measurement
@@ -125,33 +125,33 @@ def test_schlick_f0_that_only_near_normal_data_sees_is_undetermined() -> None:
 
 
 def test_identical_errors_and_extra_parameters_doing_nothing() -> None:
-    same = select_model([Candidate("phong1975:classic", 2.827561, 7, 4000),
+    same = select([Candidate("phong1975:classic", 2.827561, 7, 4000),
                          Candidate("blinn1977:classic", 2.827570, 7, 4000),
                          Candidate("cook_torrance1982:beckmann_schlick", 0.1648, 10, 4000)])
-    assert {w["code"] for w in same["warnings"]["phong1975:classic"]} == {"identical-errors"}
-    assert {w["code"] for w in same["warnings"]["blinn1977:classic"]} == {"identical-errors"}
-    assert "cook_torrance1982:beckmann_schlick" not in same["warnings"]
+    assert {w.code for w in same.warnings["phong1975:classic"]} == {"identical-errors"}
+    assert {w.code for w in same.warnings["blinn1977:classic"]} == {"identical-errors"}
+    assert "cook_torrance1982:beckmann_schlick" not in same.warnings
     # a lobe model no better than Lambert: only the lobe model is flagged, Lambert is chosen
-    dull = select_model([Candidate("lambert1760:default", 0.0019549, 3, 4000),
+    dull = select([Candidate("lambert1760:default", 0.0019549, 3, 4000),
                          Candidate("blinn1977:classic", 0.0019549, 7, 4000)])
-    assert dull["chosen"] == "lambert1760:default"
-    assert [w["code"] for w in dull["warnings"]["blinn1977:classic"]] == ["no-better-than-simpler"]
-    assert "lambert1760:default" not in dull["warnings"]
+    assert dull.chosen == "lambert1760:default"
+    assert [w.code for w in dull.warnings["blinn1977:classic"]] == ["no-better-than-simpler"]
+    assert "lambert1760:default" not in dull.warnings
     # variants of one model may be reparameterisations of each other: not compared
-    variants = select_model([Candidate("blinn1977:classic", 0.5, 7, 100),
+    variants = select([Candidate("blinn1977:classic", 0.5, 7, 100),
                              Candidate("blinn1977:normalized", 0.5, 7, 100)])
-    assert variants["warnings"] == {}
+    assert variants.warnings == {}
 
 
 def test_selection_passes_over_degenerate_fits_and_says_so() -> None:
     cands = [Candidate("phong1975:classic", 0.100, 7, 4000, ("lobe-narrower-than-spacing",)),
              Candidate("cook_torrance1982:beckmann_schlick", 0.099, 10, 4000)]
-    sel = select_model(cands)
-    assert sel["chosen"] == "cook_torrance1982:beckmann_schlick"
-    assert "Passed over as degenerate: phong1975:classic (lobe-narrower-than-spacing)" in sel["reason"]
-    alone = select_model(cands[:1])
-    assert alone["chosen"] == "phong1975:classic" and "WARNING" in alone["reason"]
-    assert alone["degenerate"] == {"phong1975:classic": ["lobe-narrower-than-spacing"]}
+    sel = select(cands)
+    assert sel.chosen == "cook_torrance1982:beckmann_schlick"
+    assert "Passed over as degenerate: phong1975:classic (lobe-narrower-than-spacing)" in sel.reason
+    alone = select(cands[:1])
+    assert alone.chosen == "phong1975:classic" and "WARNING" in alone.reason
+    assert alone.degenerate == {"phong1975:classic": ["lobe-narrower-than-spacing"]}
 
 
 # -- and not on a well-posed fit -------------------------------------------------------------------
@@ -186,9 +186,9 @@ def test_cornell_needles_are_flagged(cayman) -> None:
     ct = fits["cook_torrance1982:beckmann_schlick"]
     assert "lobe-narrower-than-spacing" in codes(ct)
     assert any(w.code == "at-bound" and w.params["label"].startswith("F0") for w in ct.warnings)
-    sel = select_model([Candidate.from_record(r.to_record()) for r in fits.values()])
-    assert {w["code"] for w in sel["warnings"]["phong1975:classic"]} == {"identical-errors"}
-    assert "WARNING" in sel["reason"]  # every model within the tolerance is degenerate: said
+    sel = select([Candidate.from_record(r.to_record()) for r in fits.values()])
+    assert {w.code for w in sel.warnings["phong1975:classic"]} == {"identical-errors"}
+    assert "WARNING" in sel.reason  # every model within the tolerance is degenerate: said
 
 
 def test_fit_cli_lists_the_warnings_with_codes(tmp_path, capsys) -> None:
@@ -233,16 +233,20 @@ def test_advice_names_only_options_the_cli_has() -> None:
 
 def test_records_with_string_warnings_still_load_and_show(tmp_path, capsys) -> None:
     """A store written before warnings had codes: its sentences show, with codes where known."""
+    import sqlite3
+
     from brdfdb.cli.main import main
     from brdfdb.store import Store
 
     m = read_measurement(SAMPLES / "matte_clay.astm")
-    record = fit(m, "lambert", NO_MCMC).to_record()
+    record = fit(m, "lambert", NO_MCMC).to_record().to_json()
     record["warnings"] = ["kd[R] at its lower bound 0", "a sentence from a future version"]
     path = tmp_path / "old.sqlite"
     with Store(path) as store:
         store.ingest(m)
-        store.save_fit(m.name, record, {})
+        fit_id = store.save_fit(m.name, record, {})
+    with sqlite3.connect(path) as conn:  # the record as such a store holds it: plain sentences
+        conn.execute("UPDATE fits SET record = ? WHERE id = ?", (json.dumps(record), fit_id))
     assert main(["fits", m.name, "--store", str(path)]) == 0
     out = " ".join(capsys.readouterr().out.split())
     assert "[at-bound]" in out and "[legacy]" in out

@@ -25,6 +25,7 @@ import pytest
 from brdfdb.fit.synthetic import random_directions, synthetic_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
+from brdfdb.records import FitRecord
 from brdfdb.store import Store
 
 REPO = Path(__file__).resolve().parents[2]
@@ -45,9 +46,9 @@ def _fit_args(store: Path, jobs: int) -> list[str]:
             "--jobs", str(jobs), "--store", str(store)]
 
 
-def _fits(store: Path) -> dict[tuple[str, str], dict]:
+def _fits(store: Path) -> dict[tuple[str, str], FitRecord]:
     with Store(store, read_only=True) as s:
-        return {(name, f["model"]): f for name in s.names() for f in s.fits(name)}
+        return {(name, f.model): f for name in s.names() for f in s.fits(name)}
 
 
 @pytest.fixture
@@ -131,11 +132,11 @@ def test_sigint_keeps_completed_fits_and_rerun_finishes(store: Path, jobs: int) 
     assert "Run the same command again to resume" in err
     assert proc.returncode == 130  # the shell's code for a process ended by SIGINT
     for rec in kept.values():  # complete records, none half-written
-        assert rec["errors"].keys() == {"l2", "log", "cbrt", "rel"} and rec["mcmc"] is not None
+        assert rec.errors.keys() == {"l2", "log", "cbrt", "rel"} and rec.mcmc is not None
     with Store(store, read_only=True) as s:
         assert s.integrity_check() == "ok"
         for rec in kept.values():
-            assert "chain" in s.fit_arrays(rec["id"])
+            assert "chain" in s.fit_arrays(rec.id)
 
     again = subprocess.run(_fit_args(store, jobs), capture_output=True, text=True, env=_env(),
                            timeout=HANG_S)
@@ -144,7 +145,7 @@ def test_sigint_keeps_completed_fits_and_rerun_finishes(store: Path, jobs: int) 
     done = _fits(store)
     assert len(done) == total
     for key, rec in kept.items():
-        assert done[key]["id"] == rec["id"]
+        assert done[key].id == rec.id
 
 
 @pytest.mark.parametrize(("jobs", "target"), [(1, "parent"), (2, "parent"), (2, "group")])

@@ -134,7 +134,7 @@ def test_fit_record_counts_and_warns_about_negative_values(metric: str, left_out
 
     r = fit(_negative_measurement(), "lambert1760:default", FitOptions(metric=metric, uncertainty=False))
     rec = r.to_record()
-    assert rec["n_negative"] == 1 and rec["n_metric_masked"] == left_out
+    assert rec.n_negative == 1 and rec.n_metric_masked == left_out
     text = [w.text for w in r.warnings if w.code == "negative-values"]
     assert len(text) == 1 and "1 of 4 valid values" in text[0]
     assert ("leave them out" in text[0]) and (("cannot use them" in text[0]) == bool(left_out))

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
-from brdfdb.fit.select import Candidate, select_model
+from brdfdb.fit.select import Candidate, select
 from brdfdb.fit.synthetic import random_directions, synthetic_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
@@ -18,15 +18,15 @@ from brdfdb.models import get_model
 def test_simplest_model_within_tolerance_is_chosen() -> None:
     cands = [Candidate("lambert", 0.103, 1, 500), Candidate("blinn", 0.100, 3, 500),
              Candidate("ct", 0.099, 4, 500)]
-    sel = select_model(cands, 0.05)
-    assert sel["chosen"] == "lambert" and "within 5%" in sel["reason"]
-    assert select_model(cands, 0.02)["chosen"] == "blinn"
-    assert set(sel["bic"]) == {"lambert", "blinn", "ct"}
+    sel = select(cands, 0.05)
+    assert sel.chosen == "lambert" and "within 5%" in sel.reason
+    assert select(cands, 0.02).chosen == "blinn"
+    assert set(sel.bic) == {"lambert", "blinn", "ct"}
 
 
 def test_bic_prefers_the_better_model_when_errors_differ_a_lot() -> None:
-    sel = select_model([Candidate("a", 1.0, 1, 1000), Candidate("b", 0.1, 4, 1000)])
-    assert sel["chosen"] == "b" and sel["bic_choice"] == "b"
+    sel = select([Candidate("a", 1.0, 1, 1000), Candidate("b", 0.1, 4, 1000)])
+    assert sel.chosen == "b" and sel.bic_choice == "b"
 
 
 @pytest.fixture

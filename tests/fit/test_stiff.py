@@ -106,7 +106,7 @@ def test_all_zero_data_keeps_the_fit_when_the_sampler_cannot_run() -> None:
                               channels=Channels(names=("v",)))
     with np.errstate(all="ignore"):
         r = fit(m, model, FitOptions(seed=0))
-    assert r.error == 0.0 and np.all(np.isfinite(r.to_record()["errors"]["l2"]))
+    assert r.error == 0.0 and np.all(np.isfinite(r.to_record().errors["l2"]))
     # emcee refuses the degenerate posterior (linearly dependent walkers): the fit is kept and says so
     assert r.mcmc is None and any(w.code == "mcmc-failed" for w in r.warnings), r.warnings
     assert all(e.percentiles is None for e in r.estimates)

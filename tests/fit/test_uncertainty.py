@@ -153,7 +153,7 @@ def test_the_record_holds_the_noise_model_and_its_a_and_b() -> None:
     assert b["2.5"] <= 0.05 <= b["97.5"] and b["2.5"] < noise["b"] < b["97.5"]
     assert noise["a_percentiles"]["50"] < 0.2 * 0.05 * noise["g_rms"]  # no additive part was put in
     rec = r.to_record()
-    assert rec["mcmc"]["noise"]["model"] == "mixed"
+    assert rec.mcmc["noise"]["model"] == "mixed"
     a = fit(m, model, FitOptions(seed=4, noise="additive"))
     assert a.mcmc is not None and a.mcmc["noise"]["model"] == "additive" and a.mcmc["noise"]["b"] == 0.0
 

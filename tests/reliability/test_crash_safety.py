@@ -134,7 +134,7 @@ def _check_finished(path: Path, committed: dict[int, tuple]) -> None:
     with Store(path, read_only=True) as s:
         for name in s.names():
             for rec in s.fits(name):
-                arrays = s.fit_arrays(rec["id"])
+                arrays = s.fit_arrays(rec.id)
                 assert all(np.all(np.isfinite(a)) for a in arrays.values() if a.dtype.kind == "f")
 
 

@@ -23,6 +23,7 @@ import brdfdb.fit.batch as batch
 from brdfdb.cli.main import main
 from brdfdb.errors import StoreError
 from brdfdb.fit.fitter import FitOptions
+from brdfdb.records import FitRecord
 from brdfdb.store import Store
 from tests.conftest import make_measurement
 from tests.reliability import procs
@@ -130,7 +131,7 @@ def test_fit_is_saved_only_onto_the_data_it_was_made_from(store_path: Path, monk
         assert not report.failures and len(report.rows) == 1
 
 
-def _fits(path: Path, name: str) -> list[dict]:
+def _fits(path: Path, name: str) -> list[FitRecord]:
     with Store(path, read_only=True) as s:
         return s.fits(name)
 
@@ -173,7 +174,7 @@ def test_cli_replace_during_cli_fit(tmp_path: Path, monkeypatch, capsys) -> None
     assert main(["fit", "x", "--models", "lambert", "--no-uncertainty", "--store", str(store)]) == 0
     with Store(store, read_only=True) as s:
         (rec,) = s.fits("x")
-        assert rec["n_samples"] <= s.summary("x")["n_samples"]
+        assert rec.n_samples <= s.summary("x").n_samples
 
 
 # -- ingest --replace and the fits of the measurement it replaces -------------------------------

@@ -15,6 +15,7 @@ import pytest
 
 from brdfdb.cli.main import main
 from brdfdb.measurement import Channels, Measurement, SourceInfo
+from brdfdb.records import FitRecord
 from brdfdb.store import Store
 from tests.reliability import procs
 
@@ -72,14 +73,14 @@ def _fit(path, name: str, capsys, *extra: str) -> tuple[int, str, str]:
     return status, out.out, out.err
 
 
-def _stored_numbers_are_finite(path, name: str) -> list[dict]:
+def _stored_numbers_are_finite(path, name: str) -> list[FitRecord]:
     with Store(path, read_only=True) as s:
         records = s.fits(name)
         for rec in records:
-            json.dumps(rec, allow_nan=False)  # raises on NaN or inf anywhere in the record
-            for a in s.fit_arrays(rec["id"]).values():
+            json.dumps(rec.to_json(), allow_nan=False)  # raises on NaN or inf anywhere in the record
+            for a in s.fit_arrays(rec.id).values():
                 if a.dtype.kind == "f":
-                    assert np.all(np.isfinite(a)), f"non-finite array stored for {rec['model']}"
+                    assert np.all(np.isfinite(a)), f"non-finite array stored for {rec.model}"
     return records
 
 
@@ -99,20 +100,20 @@ def test_fit_warns_or_refuses_clearly(hostile_store, name, capsys):
     assert status == 0, err
     assert len(records) == len(MODELS.split(","))
     for rec in records:
-        assert all(np.all(np.isfinite(v)) for v in rec["params"].values())
-        assert np.isfinite(rec["error"])
+        assert all(np.all(np.isfinite(v)) for v in rec.params.values())
+        assert np.isfinite(rec.error)
         if name == "all_zero":
-            assert rec["warnings"], f"{rec['model']}: no warning for all-zero data"
+            assert rec.warnings, f"{rec.model}: no warning for all-zero data"
 
 
 def test_fit_to_fewer_values_than_parameters_says_so(hostile_store, capsys):
     status, _, err = _fit(hostile_store, "one_sample", capsys, "--no-uncertainty")
     assert status == 0, err
     for rec in _stored_numbers_are_finite(hostile_store, "one_sample"):
-        n_params = len(rec["estimates"])
+        n_params = len(rec.estimates)
         if n_params > 3:
-            said = any("determined" in w["text"] or "samples" in w["text"] for w in rec["warnings"])
-            assert said, (rec["model"], rec["warnings"])
+            said = any("determined" in w.text or "samples" in w.text for w in rec.warnings)
+            assert said, (rec.model, rec.warnings)
 
 
 @pytest.mark.slow

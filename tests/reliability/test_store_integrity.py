@@ -223,7 +223,7 @@ def test_any_channel_names_round_trip(tmp_path, names):
         s.ingest(make_measurement(n=20, name="m", channels=Channels(names=tuple(names))))
     with Store(path, read_only=True) as s:
         assert s.load("m").channels.names == tuple(names)
-        assert s.summaries()[0]["channel_names"] == names
+        assert s.summaries()[0].channel_names == tuple(names)
 
 
 def test_channel_named_a_comma_b_through_the_cli(tmp_path, capsys):

@@ -93,9 +93,9 @@ def test_issue_case_every_model_keeps_kd(tmp_path, capsys) -> None:
         fits = s.fits("spike")
     assert len(fits) == 4
     for rec in fits:
-        kd = rec["params"]["kd"]
-        assert min(kd) > 0.5 * math.pi * 0.3, (rec["model"], kd)  # the diffuse level is found
-        assert any(w["code"] == "gross-outliers" and "sample 8" in w["text"] for w in rec["warnings"])
+        kd = rec.params["kd"]
+        assert min(kd) > 0.5 * math.pi * 0.3, (rec.model, kd)  # the diffuse level is found
+        assert any(w.code == "gross-outliers" and "sample 8" in w.text for w in rec.warnings)
 
 
 @SETTINGS
@@ -148,7 +148,7 @@ def test_batch_counts_unfittable_values_as_failed_and_saves_nothing(tmp_path) ->
     assert report.failed_materials == ["huge"] and len(report.failures) == 2
     with Store(path) as s:
         assert s.fits("huge") == [] and len(s.fits("fine")) == 2
-        assert all(math.isfinite(f["error"]) and f["error"] < 1e-6 for f in s.fits("fine"))
+        assert all(math.isfinite(f.error) and f.error < 1e-6 for f in s.fits("fine"))
 
 
 # -- --bands -------------------------------------------------------------------------------------

@@ -9,6 +9,7 @@ import pytest
 
 from brdfdb.fit import FitOptions, fit
 from brdfdb.io import read_measurement
+from brdfdb.records import FitRecord, FitWarning
 from brdfdb.store import Store
 from tests.conftest import SHARED_DATA
 
@@ -17,19 +18,22 @@ FILES = ("cornell_astm/garnet_red.astm", "rgl_epfl/paper_white_rgb.bsdf")
 MODELS = ("lambert1760:default", "blinn1977:classic")
 
 
-def _with_posterior(record: dict, arrays: dict, rng: np.random.Generator) -> None:
+def _with_posterior(record: FitRecord, arrays: dict, rng: np.random.Generator) -> None:
     """Give a fit posterior numbers, as the sampler would, so intervals and corner plots show."""
-    est = record["estimates"]
-    chain = np.stack([e["value"] + 0.01 * (1 + abs(e["value"])) * rng.standard_normal((60, 8)) for e in est]
+    est = record.estimates
+    chain = np.stack([e.value + 0.01 * (1 + abs(e.value)) * rng.standard_normal((60, 8)) for e in est]
                      + [rng.standard_normal((60, 8))], axis=-1).astype(np.float32)
     for k, e in enumerate(est):
         q = np.percentile(chain[..., k], [2.5, 16, 50, 84, 97.5])
-        e["percentiles"] = {"2.5": q[0], "16": q[1], "50": q[2], "84": q[3], "97.5": q[4]}
-        e["tau"], e["ess"] = 12.0, 40.0
-    est[-1]["percentiles"] = {"2.5": est[-1]["lower"], "16": 1.0, "50": 10.0, "84": 1e5,
-                              "97.5": est[-1]["upper"]}  # the exponent: deliberately unresolved
-    record["mcmc"] = {"walkers": 8, "steps": 60, "acceptance": 0.4, "converged": False}
-    record["warnings"] = [*record["warnings"], "chain shorter than 50 autocorrelation times: not converged"]
+        e.percentiles = {"2.5": float(q[0]), "16": float(q[1]), "50": float(q[2]), "84": float(q[3]),
+                         "97.5": float(q[4])}
+        e.tau, e.ess = 12.0, 40.0
+    est[-1].percentiles = {"2.5": est[-1].lower, "16": 1.0, "50": 10.0, "84": 1e5,
+                           "97.5": est[-1].upper}  # the exponent: deliberately unresolved
+    record.mcmc = {"walkers": 8, "steps": 60, "acceptance": 0.4, "converged": False}
+    # a sentence of an older record (no code)
+    record.warnings = [*record.warnings,
+                       FitWarning.from_dict("chain shorter than 50 autocorrelation times: not converged")]
     arrays["chain"] = chain
 
 

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from brdfdb.models import get_model
+from brdfdb.records import FitRecord
 from brdfdb.reports import plots
 from brdfdb.reports.data import FitView, Material, load_material
 from brdfdb.store import Store
@@ -85,7 +86,7 @@ def test_convergence_and_cost_plot_the_records(materials: list[Material]) -> Non
         fig = plots.cost_figure(mat.fits, "l2")
         _assert_clean(fig, f"cost of {mat.name}")
         points = np.concatenate([c.get_offsets() for c in fig.axes[0].collections])
-        expected = [(f.record["wall_time_s"], f.record["errors"]["l2"]) for f in mat.fits]
+        expected = [(f.record.wall_time_s, f.record.errors["l2"]) for f in mat.fits]
         np.testing.assert_allclose(np.sort(points, axis=0), np.sort(np.array(expected), axis=0))
 
 
@@ -94,14 +95,15 @@ def _fit_with_chain(key: str, estimates: list[dict], columns: list[np.ndarray], 
         q = np.percentile(col, [2.5, 16, 50, 84, 97.5])
         e["percentiles"] = dict(zip(("2.5", "16", "50", "84", "97.5"), q.tolist(), strict=True))
     chain = np.stack([*columns, np.zeros_like(columns[0])], axis=-1).reshape(200, 10, -1)
-    record = {"model": key, "estimates": estimates, "params": {}, "bands": bands}
+    record = FitRecord.from_json({"model": key, "metric": "l2", "estimates": estimates, "params": {},
+                                  "bands": bands})
     return FitView(id=1, record=record, model=get_model(key), chain=chain)
 
 
 def _corner_checks(fit: FitView) -> None:
     fig = plots.corner_figure(fit)
     _assert_clean(fig, f"corner plot of {fit.short}")
-    est = fit.record["estimates"]
+    est = [e.to_dict() for e in fit.record.estimates]
     p = len(est)
     grid = np.array(fig.axes).reshape(p, p)
     for j, e in enumerate(est):
@@ -150,8 +152,8 @@ def test_polar_cut_shows_a_needle_lobe_at_its_peak() -> None:
 
     m = make_measurement(n=600)
     rec = {"model": "phong1975:classic", "params": {"kd": [0.1] * 3, "ks": [50.0] * 3, "n": [1e5]},
-           "estimates": [], "warnings": [], "error": 0.1, "errors": {"l2": 0.1}}
-    fit = FitView(id=3, record=rec, model=get_model("phong1975:classic"))
+           "estimates": [], "warnings": [], "error": 0.1, "errors": {"l2": 0.1}, "metric": "l2"}
+    fit = FitView(id=3, record=FitRecord.from_json(rec), model=get_model("phong1975:classic"))
     mat = Material(name="x", summary={}, metadata={}, measurement=m, fits=[fit])
     fig = plots.polar_figure(mat)
     for row, ti in enumerate(mat.incidence_deg):

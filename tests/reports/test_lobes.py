@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from brdfdb.models import get_model
+from brdfdb.records import FitRecord
 from brdfdb.reports import lobes
 from brdfdb.reports.data import FitView, Material, incidence_angles
 from tests.conftest import make_measurement
@@ -14,7 +15,7 @@ def _material() -> Material:
     m = make_measurement(n=600)
     rec = {"model": "lambert1760:default", "metric": "l2", "error": 0.1, "errors": {"l2": 0.1},
            "params": {"kd": [0.5, 0.4, 0.3]}, "estimates": [], "warnings": []}
-    fit = FitView(id=7, record=rec, model=get_model("lambert1760:default"))
+    fit = FitView(id=7, record=FitRecord.from_json(rec), model=get_model("lambert1760:default"))
     return Material(name=m.name, summary={}, metadata=m.metadata, measurement=m, fits=[fit], page="x.html")
 
 
@@ -52,7 +53,7 @@ def _needle_material(key: str, params: dict) -> Material:
     m = make_measurement(n=600)
     rec = {"model": key, "metric": "l2", "error": 0.1, "errors": {"l2": 0.1}, "params": params,
            "estimates": [], "warnings": []}
-    fit = FitView(id=3, record=rec, model=get_model(key))
+    fit = FitView(id=3, record=FitRecord.from_json(rec), model=get_model(key))
     return Material(name=m.name, summary={}, metadata=m.metadata, measurement=m, fits=[fit], page="x.html")
 
 
