@@ -12,6 +12,7 @@ bound).
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -289,5 +290,5 @@ def test_a_best_fit_outside_its_own_interval_is_flagged() -> None:
     est.percentiles = {k: v * 1.1 for k, v in inside.items()}  # centred 10% above the optimum
     (w,) = [w for w in posterior_warnings(prob, r.estimates) if w.code == "optimum-outside-interval"]
     assert w.names(est.label) and "outside the 95% interval" in w.text
-    record = {"estimates": [e.to_dict() for e in r.estimates], "warnings": [w.to_dict()]}
+    record = replace(r.to_record(), estimates=list(r.estimates), warnings=[w])
     assert param_rows(record, log_params=set())[0].note.startswith("the best fit lies outside")
