@@ -122,7 +122,7 @@ def better_options(m, records: list[FitRecord], target: str, mat: ExportMaterial
     if direct:
         consider("export without --direct (a refit)",
                  lambda: build(m, records, target, model=model, seed=seed, samples=samples))
-    for rec in rank(records)[:4]:
+    for rec in rank(FitRecord.of(r) for r in records)[:4]:
         if rec.model != mat.source_model:
             consider(f"--model {rec.model}",
                      lambda rec=rec: build(m, [rec], target, seed=seed, samples=samples))

@@ -493,13 +493,15 @@ def resolve_model(key: str) -> Model:
 # The export of one stored fit
 
 
-def choose_fit(records: list[FitRecord], name: str, model: str | None) -> dict[str, Any]:
+def choose_fit(records: list[FitRecord] | list[dict[str, Any]], name: str,
+               model: str | None) -> dict[str, Any]:
     """The fit to export (as its JSON record, with its id): of ``model`` (an alias, key or model
     name, as ``fit --models`` takes), else the first by :func:`brdfdb.fit.select.rank` (the
     default metric) among the fits an RGB target can take (colour fits), so that errors are only
-    compared between fits on the same channels."""
+    compared between fits on the same channels. Records may be given in their JSON form."""
     from brdfdb.fit.select import rank
 
+    records = [FitRecord.of(r) for r in records]
     if not records:
         raise BrdfdbError(f"{name!r} has no fits; run 'brdfdb fit {name} --models MODEL' first")
     if model is not None:

@@ -17,7 +17,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.fit.metrics import Metric, Scales, data_scale
 from brdfdb.grids import MERL_SIZE, merl_solid_angle_weights
 from brdfdb.measurement import Measurement
-from brdfdb.records.warnings import FitWarning, gross_outliers, negative_values
+from brdfdb.records.warnings import FitWarning, WarningKind, register
 from brdfdb.safemath import FloatArray
 from brdfdb.spectral import to_rgb
 
@@ -312,3 +312,52 @@ def negative_value_warnings(data: FitData, metric: Metric) -> list[FitWarning]:
         return []
     return [negative_values(data.n_negative, int(np.count_nonzero(data.valid)), metric.name,
                             metric.nonnegative)]
+
+
+# -- the warnings raised here: each code's plain words, and the function that builds it ---------
+
+_K = WarningKind
+register(
+    _K("gross-outliers",
+       "{n_outliers} of {n_valid} valid data values ({samples}; the largest {largest:.3g} sr^-1) are "
+       "beyond anything a measured reflectance can be: above {bound:g} sr^-1, or more than {multiple:g} "
+       "times their channel's median. They are almost surely damaged or mis-scaled entries of the file, "
+       "and were left out of this fit: kept in, one such value outweighs all the others and the fit "
+       "collapses (every coefficient at 0).",
+       "Check the file at those samples (brdfdb show NAME); if it is wrong there, correct it and ingest "
+       "it again (brdfdb ingest FILE --name NAME --replace)."),
+    _K("negative-values",
+       "Negative values are not light: they come from a colour outside the RGB working space "
+       "(a saturated spectrum converted to RGB gives a negative channel) or from noise around 0. "
+       "{use}",
+       "{advice}"),
+)
+
+
+def gross_outliers(n_outliers: int, n_valid: int, samples: list[int], largest: float, bound: float,
+                   multiple: float) -> FitWarning:
+    """Values left out of a fit as gross outliers; ``samples`` are 0-based sample indices."""
+    shown = ", ".join(str(k + 1) for k in samples[:5]) + (", ..." if len(samples) > 5 else "")
+    where = f"sample{'s' if len(samples) > 1 else ''} {shown}"
+    return FitWarning("gross-outliers",
+                      {"n_outliers": n_outliers, "n_valid": n_valid, "samples": where, "largest": largest,
+                       "bound": bound, "multiple": multiple},
+                      f"{n_outliers} gross outlier value(s) left out of the fit ({where}, the largest "
+                      f"{largest:.3g} sr^-1): above {bound:g} sr^-1 or {multiple:g} times the channel median")
+
+
+def negative_values(n_negative: int, n_valid: int, metric: str, masks_them: bool) -> FitWarning:
+    share = n_negative / max(n_valid, 1)
+    head = (f"{n_negative:,} of {n_valid:,} valid values ({100.0 * share:.1f}%) are negative "
+            "(out-of-gamut colour, or noise around 0)")
+    if masks_them:
+        use = (f"The {metric} metric cannot use them, so this fit and its {metric} error leave them out.")
+        advice = "Fit with --metric l2 or --metric rel to use every value."
+        text = (f"{head}: the {metric} metric cannot use them, so this fit and its {metric} error "
+                "leave them out; fit with --metric l2 or rel to use them")
+    else:
+        use = f"This {metric} fit uses them as they are; the log and cbrt errors leave them out."
+        advice = ""
+        text = f"{head}: this {metric} fit uses them as they are; the log and cbrt errors leave them out"
+    return FitWarning("negative-values", {"n_negative": n_negative, "n_valid": n_valid, "share": share,
+                                          "metric": metric, "use": use, "advice": advice}, text)

@@ -1,8 +1,9 @@
 """Checks that say when a fit cannot be trusted (STYLE.md 6): bounds, mask, conditioning, a
 specular lobe the sampling cannot see, and parameters the data does not determine.
 
-Each check returns :class:`~brdfdb.records.warnings.FitWarning` values (codes and plain-words
-explanations in :mod:`brdfdb.records.warnings`); :func:`fit_checks` runs them all for the fitter.
+Each check returns :class:`~brdfdb.records.warnings.FitWarning` values, built by the functions
+at the end of this module, where each code's plain-words explanation and advice are declared
+(:func:`brdfdb.records.warnings.register`); :func:`fit_checks` runs them all for the fitter.
 
 The conditioning check uses the Gauss-Newton Hessian J'J of the metric's residuals with respect
 to the search coordinates, its columns scaled to unit norm (Jacobi equilibration), so that its
@@ -19,8 +20,7 @@ import numpy as np
 from brdfdb.fit.data import FitData
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.projection import quad_cost, solve_constrained
-from brdfdb.records import warnings as W  # noqa: N812 (short: the module of warning builders)
-from brdfdb.records.warnings import FitWarning
+from brdfdb.records.warnings import FitWarning, WarningKind, register
 from brdfdb.safemath import FloatArray
 
 #: Condition number of the equilibrated Hessian above which the optimum is called
@@ -45,9 +45,9 @@ def bound_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
         tol = AT_BOUND_REL * scale
         lo_nat, hi_nat = e.bounds
         if u[i] - lo <= tol:
-            out.append(W.at_bound(e.label, "lower", lo_nat))
+            out.append(at_bound(e.label, "lower", lo_nat))
         elif hi - u[i] <= tol:
-            out.append(W.at_bound(e.label, "upper", hi_nat))
+            out.append(at_bound(e.label, "upper", hi_nat))
     return out
 
 
@@ -83,7 +83,7 @@ def conditioning(problem: Problem, x: FloatArray) -> tuple[float, list[FitWarnin
     norms = np.linalg.norm(J, axis=0)
     dead = [labels[i] for i in np.flatnonzero(norms <= 1e-300)]
     if dead:
-        return float("inf"), [W.no_effect(dead)]
+        return float("inf"), [no_effect(dead)]
     Jn = J / norms
     H = Jn.T @ Jn
     sv = np.linalg.svd(H, compute_uv=False)
@@ -92,7 +92,7 @@ def conditioning(problem: Problem, x: FloatArray) -> tuple[float, list[FitWarnin
         return cond, []
     corr = np.abs(H - np.eye(H.shape[0]))
     i, j = np.unravel_index(np.argmax(corr), corr.shape)
-    return cond, [W.ill_conditioned(cond, labels[i], labels[j])]
+    return cond, [ill_conditioned(cond, labels[i], labels[j])]
 
 
 def data_warnings(problem: Problem) -> list[FitWarning]:
@@ -101,12 +101,12 @@ def data_warnings(problem: Problem) -> list[FitWarning]:
     out = []
     n_values, n_params = int(np.count_nonzero(d.w_valid > 0)), problem.layout.size
     if n_values < n_params:
-        out.append(W.too_few_values(n_values, n_params))
+        out.append(too_few_values(n_values, n_params))
     if d.n_masked:
-        out.append(W.masked(int(d.n_masked)))
+        out.append(masked(int(d.n_masked)))
     for c, name in enumerate(d.channels):
         if not d.valid[:, c].any():
-            out.append(W.empty_channel(name))
+            out.append(empty_channel(name))
     return out
 
 
@@ -293,14 +293,14 @@ def lobe_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
     typical = float(np.median(widths[ok]))
     out = []
     if np.isfinite(spacing) and 2.0 * typical < NARROW_FWHM_PER_SPACING * spacing:
-        out.append(W.lobe_narrow(shape[0], shape[1], float(np.degrees(typical)), float(np.degrees(spacing)),
+        out.append(lobe_narrow(shape[0], shape[1], float(np.degrees(typical)), float(np.degrees(spacing)),
                                  lit, int(keep.sum())))
     if lit == 0:
         k = int(np.argmin(offset - hwhm))
         reason = (f"the sample nearest the mirror direction, relative to the lobe's half-width, is "
                   f"{np.degrees(offset[k]):.3g} deg from it, the half-width there "
                   f"{np.degrees(hwhm[k]):.3g} deg")
-        out.append(W.lobe_unlit(shape[0], shape[1], reason))
+        out.append(lobe_unlit(shape[0], shape[1], reason))
     return out
 
 
@@ -396,7 +396,7 @@ def profile_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
             a, b = min((h[1] for h in hits), key=lambda w: w[1] - w[0])
             lo_n, hi_n = (10.0 ** a, 10.0 ** b) if lay.entries[idx[0]].log else (a, b)
             labels = [lay.entries[i].label for i, _, _ in hits]
-            out.append(W.undetermined(labels, [float(x[i]) for i, _, _ in hits], lo_n, hi_n,
+            out.append(undetermined(labels, [float(x[i]) for i, _, _ in hits], lo_n, hi_n,
                                       (b - a) / (hi - lo), PROFILE_REL, max(h[2] for h in hits)))
     return out
 
@@ -430,7 +430,7 @@ def fit_checks(problem: Problem, diagnostic: Problem, x: FloatArray,
     cond, cond_warn = conditioning(diagnostic, x)
     warnings = data_warnings(problem) + bound_warnings(problem, x) + cond_warn
     if error >= BAD_ERROR:
-        return cond, [*warnings, W.not_finite()]
+        return cond, [*warnings, not_finite()]
     return cond, warnings + lobe_warnings(problem, x) + profile_warnings(diagnostic, x)
 
 
@@ -451,12 +451,158 @@ def posterior_warnings(problem: Problem, estimates: list) -> list[FitWarning]:
         if pct.get("2.5") is None or pct.get("97.5") is None:
             continue
         if not pct["2.5"] <= est.value <= pct["97.5"]:
-            out.append(W.optimum_outside_interval(e.label, float(est.value), float(pct["2.5"]),
+            out.append(optimum_outside_interval(e.label, float(est.value), float(pct["2.5"]),
                                                   float(pct["97.5"])))
         lo, hi = e.search_bounds
         lo95, hi95 = (np.clip([pct["2.5"], pct["97.5"]], *e.bounds))
         a, b = (np.log10(lo95), np.log10(hi95)) if e.log else (lo95, hi95)
         share = float((b - a) / (hi - lo)) if hi > lo else 0.0
         if share >= UNRESOLVED_SHARE:
-            out.append(W.unresolved(e.label, float(pct["2.5"]), float(pct["97.5"]), share))
+            out.append(unresolved(e.label, float(pct["2.5"]), float(pct["97.5"]), share))
     return out
+
+
+# -- the warnings raised here: each code's plain words, and the function that builds it ---------
+
+_K = WarningKind
+register(
+    _K("at-bound",
+       "The best value of {label} sits on the edge of its allowed range: the true optimum may lie "
+       "beyond it, or this term is not needed by the data (a colour coefficient at 0 means that "
+       "part of the model is unused).",
+       "Read {label} as 'at least' or 'at most' this value, not as a measurement of it; if the model "
+       "needs it beyond the edge, compare another model (brdfdb fit NAME --models ...)."),
+    _K("ill-conditioned",
+       "Some parameters trade off against each other ({a} and {b}): many combinations fit almost "
+       "equally well, so their individual values are not determined even if the curve is.",
+       "Use the fitted curve, not the individual values of {a} and {b}."),
+    _K("no-effect",
+       "Changing {labels} does not change the fitted values at all: the value means nothing here.",
+       "Ignore the value of {labels}; a simpler model without it fits the same."),
+    _K("too-few-values",
+       "There are fewer valid data values ({n_values}) than parameters ({n_params}): the "
+       "parameters cannot all be determined.",
+       "Fit a model with fewer parameters (brdfdb fit NAME --models lambert) or fewer channels "
+       "(--bands 550)."),
+    _K("masked",
+       "Some (sample, channel) entries were invalid (negative, NaN or flagged by the file) and "
+       "never entered the fit.",
+       ""),
+    _K("empty-channel",
+       "Channel {channel} has no valid samples at all: its colour parameters are arbitrary "
+       "(they stay at their defaults) and say nothing about the material.",
+       "Ignore channel {channel}'s parameters, or fit only the channels with data (--bands)."),
+    _K("not-finite",
+       "The model produced no usable values anywhere the search went: the fit is not usable.",
+       "Ignore this fit."),
+    _K("lobe-narrower-than-spacing",
+       "The fitted highlight is narrower than the gaps between the measured directions near the "
+       "mirror direction (half-width {hwhm_deg:.3g} deg, sample spacing {spacing_deg:.3g} deg): its "
+       "{shape} is set by the few samples that happen to fall inside it ({n_lit} of {n_samples}), "
+       "not by the highlight's shape, and any narrower lobe would fit about as well.",
+       "Do not use {shape} as the material's glossiness; compare the models with a Fresnel term "
+       "(brdfdb fits NAME), and prefer data measured with finer steps near the mirror direction (an "
+       "RGL file: ingest it again with --grid merl --replace, finer there).",
+       degenerate=True),
+    _K("lobe-unlit",
+       "No measured sample lies within the fitted highlight's width of its peak ({reason}): the "
+       "highlight's size and shape are not seen by the data at all.",
+       "Ignore the specular parameters of this fit; use a model the data can see "
+       "(brdfdb fits NAME lists the others).",
+       degenerate=True),
+    _K("undetermined",
+       "The data does not determine {label}: moving it from {lo:.3g} to {hi:.3g} ({share:.0%} of "
+       "its allowed range or more, the other shape parameters held) changes the error by less than "
+       "{rel:.0%}. Its fitted value ({value}) is one of many that fit equally well.",
+       "Do not read {label} as a property of the material: report it as unknown, or compare a model "
+       "without it (brdfdb fit NAME --models ...)."),
+    _K("unresolved",
+       "The uncertainty sampler's 95% interval for {label} ({lo95:.3g} to {hi95:.3g}) covers {share:.0%} "
+       "of its allowed range: the data hardly narrows it down.",
+       "Read {label} as unknown within that interval, not as the best-fit value."),
+    _K("optimum-outside-interval",
+       "The best-fit value of {label} ({value:.4g}) lies outside its own 95% interval ({lo95:.4g} to "
+       "{hi95:.4g}): the fit minimises the error metric with the data's own weights, while the "
+       "uncertainty sampler weighs each sample by its noise model (with --noise auto, noise that "
+       "grows with the signal) and, for a model that does not describe the data exactly, settles "
+       "on another compromise. The interval is that other fit's uncertainty, not this value's.",
+       "Quote the best-fit value without this interval, or refit with --refit --noise additive for "
+       "intervals around the metric's optimum; a better-fitting model removes the gap."),
+)
+
+
+def at_bound(label: str, side: str, bound: float) -> FitWarning:
+    return FitWarning("at-bound", {"label": label, "side": side, "bound": bound},
+                      f"{label} at its {side} bound {bound:g}")
+
+
+def ill_conditioned(cond: float, a: str, b: str) -> FitWarning:
+    return FitWarning("ill-conditioned", {"cond": cond, "a": a, "b": b},
+                      f"ill-conditioned optimum (Hessian condition number {cond:.2g}): {a} and {b} trade off")
+
+
+def no_effect(labels: list[str]) -> FitWarning:
+    return FitWarning("no-effect", {"labels": labels},
+                      f"{', '.join(labels)} do(es) not change the fit: not determined by the data")
+
+
+def too_few_values(n_values: int, n_params: int) -> FitWarning:
+    return FitWarning("too-few-values", {"n_values": n_values, "n_params": n_params},
+                      f"only {n_values} valid data values for {n_params} parameters: the parameters are "
+                      "not determined by the data")
+
+
+def masked(n_masked: int) -> FitWarning:
+    return FitWarning("masked", {"n_masked": n_masked},
+                      f"{n_masked} masked (sample, channel) entries left out of the fit")
+
+
+def empty_channel(channel: str) -> FitWarning:
+    return FitWarning("empty-channel", {"channel": channel},
+                      f"channel {channel} has no valid samples: its colour parameters are not determined")
+
+
+def not_finite() -> FitWarning:
+    return FitWarning("not-finite", {}, "the model is not finite anywhere the search went: no usable fit")
+
+
+def lobe_narrow(shape: str, value: float, hwhm_deg: float, spacing_deg: float, n_lit: int,
+                n_samples: int) -> FitWarning:
+    return FitWarning("lobe-narrower-than-spacing",
+                      {"shape": shape, "value": value, "hwhm_deg": hwhm_deg, "spacing_deg": spacing_deg,
+                       "n_lit": n_lit, "n_samples": n_samples},
+                      f"specular lobe ({shape} = {value:.4g}) is narrower than the sample spacing: "
+                      f"half-width {hwhm_deg:.3g} deg against {spacing_deg:.3g} deg between samples near "
+                      f"the mirror direction; {n_lit} of {n_samples} samples lie inside it")
+
+
+def lobe_unlit(shape: str, value: float, reason: str) -> FitWarning:
+    return FitWarning("lobe-unlit", {"shape": shape, "value": value, "reason": reason},
+                      f"specular lobe ({shape} = {value:.4g}) lit by no sample: {reason}")
+
+
+def undetermined(labels: list[str], values: list[float], lo: float, hi: float, share: float, rel: float,
+                 change: float) -> FitWarning:
+    """Parameter entries (one, or the channels of one per-channel parameter) the data does not
+    determine; lo, hi, share and change are the narrowest stretch and the largest change found."""
+    name = labels[0].split("[")[0]
+    label = ", ".join(labels) if len(labels) <= 4 else f"{name} in {len(labels)} channels"
+    shown = ", ".join(f"{v:.4g}" for v in values[:4]) + (", ..." if len(values) > 4 else "")
+    verb = "is" if len(labels) == 1 else "are"
+    return FitWarning("undetermined",
+                      {"label": label, "labels": list(labels), "value": shown, "lo": lo, "hi": hi,
+                       "share": share, "rel": rel, "change": change},
+                      f"{label} = {shown} {verb} not determined by the data: from {lo:.3g} to {hi:.3g} "
+                      f"({share:.0%} of the range) the error changes by at most {100 * change:.2g}%")
+
+
+def unresolved(label: str, lo95: float, hi95: float, share: float) -> FitWarning:
+    return FitWarning("unresolved", {"label": label, "lo95": lo95, "hi95": hi95, "share": share},
+                      f"{label}: the 95% interval {lo95:.3g} to {hi95:.3g} covers {share:.0%} of its range")
+
+
+def optimum_outside_interval(label: str, value: float, lo95: float, hi95: float) -> FitWarning:
+    params = {"label": label, "value": value, "lo95": lo95, "hi95": hi95}
+    return FitWarning("optimum-outside-interval", params,
+                      f"{label}: the best fit {value:.4g} lies outside the 95% interval {lo95:.4g} to "
+                      f"{hi95:.4g} (the sampler's noise model weighs the data differently)")

@@ -34,7 +34,7 @@ from brdfdb.fit.threads import single_threaded_blas
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
-from brdfdb.records.warnings import mcmc_failed
+from brdfdb.records.warnings import FitWarning, WarningKind, register
 from brdfdb.safemath import FloatArray
 
 #: Distinct values of a LinearForm up to which the search runs on all data (a trial then costs
@@ -201,3 +201,18 @@ def _estimates(problem: Problem, x: FloatArray) -> list[ParamEstimate]:
                           channel=None if e.channel is None else lay.channels[e.channel], unit=e.param.unit,
                           value=float(x[i]), lower=e.param.lower, upper=e.param.upper)
             for i, e in enumerate(lay.entries)]
+
+
+# -- the warnings raised here: each code's plain words, and the function that builds it ---------
+
+_K = WarningKind
+register(
+    _K("mcmc-failed",
+       "The uncertainty sampler could not run ({message}): the fit has no intervals.",
+       "Use the best-fit values only; the fit itself stands."),
+)
+
+
+def mcmc_failed(message: str) -> FitWarning:
+    message = " ".join(message.split())
+    return FitWarning("mcmc-failed", {"message": message}, f"MCMC not run, no intervals: {message}")

@@ -35,7 +35,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.fit.metrics import DEFAULT_METRIC
 from brdfdb.records.fit import FitRecord
 from brdfdb.records.selection import Selection
-from brdfdb.records.warnings import KINDS, FitWarning, identical_errors, no_better_than_simpler
+from brdfdb.records.warnings import FitWarning, WarningKind, kind, register
 
 DEFAULT_TOLERANCE = 0.05
 #: Fits of different metrics are ranked under this one (every fit records its error under each).
@@ -68,7 +68,7 @@ class Candidate:
 
     def degenerate(self, extra: tuple[str, ...] = ()) -> tuple[str, ...]:
         """The codes of this fit (and ``extra`` ones) that mark it degenerate."""
-        return tuple(dict.fromkeys(c for c in (*self.codes, *extra) if c in KINDS and KINDS[c].degenerate))
+        return tuple(dict.fromkeys(c for c in (*self.codes, *extra) if kind(c).degenerate))
 
     @property
     def bic(self) -> float:
@@ -156,3 +156,37 @@ def annotate(record: FitRecord, selection: Selection) -> FitRecord:
     kept = [w for w in record.warnings if w.code not in SELECTION_CODES]
     return replace(record, warnings=kept + list(selection.warnings.get(record.model, [])),
                    selection=selection.for_model(record.model))
+
+
+# -- the warnings raised here: each code's plain words, and the function that builds it ---------
+
+_K = WarningKind
+register(
+    _K("identical-errors",
+       "This fit and {other} have the same error to {rel:.1g} relative ({error:.6g} and "
+       "{other_error:.6g}): both most likely collapsed to the same degenerate solution (for example "
+       "a needle lobe on a few samples), which neither model's parameters describe.",
+       "Do not choose between these two by their error; check their other warnings and compare "
+       "with a third model (brdfdb fit NAME --models cook-torrance).",
+       degenerate=True),
+    _K("no-better-than-simpler",
+       "This fit's error equals that of {other}, a model with fewer parameters, to {rel:.1g} relative "
+       "({error:.6g} and {other_error:.6g}): the extra parameters do nothing for this data (for example "
+       "a specular lobe switched off or fitted to no sample), so their values mean nothing.",
+       "Use {other} for this material (brdfdb export NAME --model ... takes the same aliases).",
+       degenerate=True),
+)
+
+
+def identical_errors(other: str, error: float, other_error: float, rel: float) -> FitWarning:
+    return FitWarning("identical-errors",
+                      {"other": other, "error": error, "other_error": other_error, "rel": rel},
+                      f"error {error:.6g} identical to {other}'s ({other_error:.6g}) within {rel:.1g} "
+                      "relative: both fits likely degenerate")
+
+
+def no_better_than_simpler(other: str, error: float, other_error: float, rel: float) -> FitWarning:
+    return FitWarning("no-better-than-simpler",
+                      {"other": other, "error": error, "other_error": other_error, "rel": rel},
+                      f"error {error:.6g} no better than the simpler {other}'s ({other_error:.6g}) within "
+                      f"{rel:.1g} relative: the extra parameters do nothing")

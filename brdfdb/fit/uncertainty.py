@@ -34,7 +34,7 @@ from brdfdb.fit.likelihood import DEFAULT_NOISE, NoiseModel, Posterior, fit_nois
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.optimize import POLISH_EVALS_PER_DIM, parse_optimizer, polish_all, search_shape
 from brdfdb.fit.result import PERCENTILES, FitResult
-from brdfdb.records import warnings as W  # noqa: N812
+from brdfdb.records.warnings import FitWarning, WarningKind, register
 from brdfdb.safemath import FloatArray
 
 #: Chain length after burn-in, in integrated autocorrelation times (emcee documentation).
@@ -278,7 +278,7 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     _noise_summary(result, noise_model, post, 10.0 ** sampler.get_chain(discard=burn)[..., -1].ravel())
     result.mcmc.update({"stopped_by": stopped, "max_time_s": max_time_s, "max_steps": limit})
     if stopped == "time limit":
-        result.warnings.append(W.mcmc_time_limit(max_time_s, done_steps + sampler.iteration))
+        result.warnings.append(mcmc_time_limit(max_time_s, done_steps + sampler.iteration))
         result.mcmc["time_s"] = result.uncertainty_time_s = clock() - t0
 
 
@@ -354,7 +354,7 @@ def _laplace_only(problem: Problem, result: FitResult, post: Posterior, mu: Floa
     result.chain = None
     result.uncertainty_time_s = seconds
     _noise_summary(result, noise, post, pct[:, -1])
-    result.warnings.append(W.mcmc_laplace(step_s, MIN_CHAIN_STEPS, max_time_s))
+    result.warnings.append(mcmc_laplace(step_s, MIN_CHAIN_STEPS, max_time_s))
 
 
 def _noise_summary(result: FitResult, noise: NoiseModel, post: Posterior, s: FloatArray) -> None:
@@ -440,8 +440,71 @@ def _summarise(problem: Problem, result: FitResult, post: Posterior, sampler: em
     frozen = [labels[i] for i in np.flatnonzero(stuck)]
     if frozen:
         still = int(np.sum(np.all(np.ptp(chain, axis=0) == 0.0, axis=1)))
-        result.warnings.append(W.mcmc_frozen(frozen, still, nw))
+        result.warnings.append(mcmc_frozen(frozen, still, nw))
     if not converged:
-        result.warnings.append(W.mcmc_short(steps, TAU_MULTIPLE, float(tau.max())))
+        result.warnings.append(mcmc_short(steps, TAU_MULTIPLE, float(tau.max())))
     if acceptance < LOW_ACCEPTANCE:
-        result.warnings.append(W.mcmc_low_acceptance(acceptance))
+        result.warnings.append(mcmc_low_acceptance(acceptance))
+
+
+# -- the warnings raised here: each code's plain words, and the function that builds it ---------
+
+_K = WarningKind
+register(
+    _K("mcmc-frozen",
+       "The uncertainty sampler's walkers did not move along {labels}: there are no intervals for "
+       "these parameters.",
+       "Read the best-fit values only; the posterior of {labels} is degenerate (often a parameter "
+       "against a bound or with no effect; see the other warnings)."),
+    _K("mcmc-time-limit",
+       "The uncertainty sampler stopped at its {max_time_s:g} s time limit after {steps} steps: the "
+       "chain may be too short a sample to trust (see the chain-length warning).",
+       "Rerun with a longer limit (brdfdb fit NAME --refit --mcmc-time 60), or fit fewer parameters "
+       "(--bands 550)."),
+    _K("mcmc-laplace",
+       "One step of the uncertainty sampler would take about {step_s:.2g} s, too long for "
+       "{min_steps} steps in the {max_time_s:g} s time limit: the intervals are the Laplace (normal) "
+       "approximation at the optimum, not sampled.",
+       "Treat the intervals as approximate, or rerun with a longer limit (brdfdb fit NAME --refit "
+       "--mcmc-time 600) or on a coarser grid (an RGL file: ingest it with --grid merl)."),
+    _K("mcmc-short",
+       "The uncertainty sampler's chain ({steps} steps) is shorter than {multiple:g} "
+       "autocorrelation times (tau = {tau:.3g} steps): the intervals are approximate.",
+       "Treat the intervals as rough, or rerun with a longer chain (brdfdb fit NAME --refit "
+       "--mcmc-steps 20000 --mcmc-time 120); fewer parameters converge faster (--bands 550)."),
+    _K("mcmc-low-acceptance",
+       "The uncertainty sampler accepted only {acceptance:.0%} of its moves: the posterior is far "
+       "from normal or badly scaled, and the intervals are rough.",
+       "Treat the intervals as rough; look for parameters at a bound or undetermined."),
+)
+
+
+def mcmc_time_limit(max_time_s: float, steps: int) -> FitWarning:
+    return FitWarning("mcmc-time-limit", {"max_time_s": max_time_s, "steps": steps},
+                      f"MCMC stopped by its {max_time_s:g} s time limit after {steps} steps: intervals "
+                      "may be too short a sample to trust (see the chain-length warning)")
+
+
+def mcmc_laplace(step_s: float, min_steps: int, max_time_s: float) -> FitWarning:
+    return FitWarning("mcmc-laplace", {"step_s": step_s, "min_steps": min_steps, "max_time_s": max_time_s},
+                      f"MCMC not run: one step of the chain would take about {step_s:.2g} s, too long "
+                      f"for {min_steps} steps in the {max_time_s:g} s time limit; intervals are the "
+                      "Laplace (normal) approximation at the optimum, not sampled")
+
+
+def mcmc_frozen(labels: list[str], still: int, walkers: int) -> FitWarning:
+    return FitWarning("mcmc-frozen", {"labels": labels, "still": still, "walkers": walkers},
+                      f"MCMC: {', '.join(labels)} did not move in some walkers' kept chain "
+                      f"({still} of {walkers} walkers never moved at all): intervals not sampled")
+
+
+def mcmc_short(steps: int, multiple: float, tau: float) -> FitWarning:
+    return FitWarning("mcmc-short", {"steps": steps, "multiple": multiple, "tau": tau},
+                      f"MCMC chain of {steps} steps is shorter than {multiple:g} tau "
+                      f"(tau = {tau:.3g} steps): intervals are approximate")
+
+
+def mcmc_low_acceptance(acceptance: float) -> FitWarning:
+    return FitWarning("mcmc-low-acceptance", {"acceptance": acceptance},
+                      f"MCMC acceptance fraction {acceptance:.2f} is low: the posterior is "
+                      "far from normal or badly scaled")

@@ -125,6 +125,11 @@ class FitRecord:
             value = self.error
         return None if value is None else float(value)
 
+    @classmethod
+    def of(cls, record: FitRecord | Mapping[str, Any]) -> FitRecord:
+        """``record`` itself, or the record its JSON form (a mapping) describes."""
+        return record if isinstance(record, FitRecord) else cls.from_json(record, record.get("id"))
+
     def with_id(self, fit_id: int | None) -> FitRecord:
         return replace(self, id=fit_id)
 

@@ -416,8 +416,7 @@ class Store:
         :meth:`load_identified`): if ``name`` is another measurement now (replaced, or removed
         and ingested again), or gone, the fit is refused.
         """
-        if not isinstance(record, FitRecord):
-            record = FitRecord.from_json(record)
+        record = FitRecord.of(record)
         text = json.dumps(record.to_json(), allow_nan=False)  # a NaN parameter is never stored
         bands = ",".join(str(b) for b in record.bands or [])
         with self.transaction() as conn:

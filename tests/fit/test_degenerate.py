@@ -29,7 +29,7 @@ from brdfdb.geometry import angles_to_directions
 from brdfdb.io import read_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
-from brdfdb.records.warnings import KINDS, FitWarning, load_warnings
+from brdfdb.records.warnings import FitWarning, kinds, load_warnings
 
 REPO = Path(__file__).resolve().parents[2]
 CORNELL = REPO.parent / "shared" / "data" / "cornell_astm"
@@ -227,7 +227,7 @@ def test_advice_names_only_options_the_cli_has() -> None:
     from brdfdb.cli.main import cli
 
     options = {opt for cmd in cli.commands.values() for p in cmd.params for opt in getattr(p, "opts", [])}
-    for kind in KINDS.values():
+    for kind in kinds().values():
         for opt in re.findall(r"--[a-z][a-z-]*", kind.advice):
             assert opt in options, (kind.code, opt)
 

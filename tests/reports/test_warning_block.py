@@ -11,7 +11,7 @@ import html as html_lib
 import re
 from pathlib import Path
 
-from brdfdb.records.warnings import KINDS
+from brdfdb.records.warnings import kind
 
 
 def _stability(built_site: Path) -> str:
@@ -30,5 +30,5 @@ def test_degenerate_lobe_is_in_the_report_with_code_and_advice(built_site: Path)
 def test_old_records_warning_reads_as_legacy(built_site: Path) -> None:
     text = _stability(built_site)
     assert "chain shorter than 50 autocorrelation times: not converged" in text
-    assert KINDS["legacy"].explain.split(":")[0] in text
+    assert kind("legacy").explain.split(":")[0] in text
     assert "{'code'" not in text  # a dict is never printed as such
