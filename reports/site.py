@@ -210,7 +210,7 @@ def _channels_text(s: CatalogueEntry) -> str:
         return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm"
     if s.channel_kind == "rgb":
         return f"RGB ({s.rgb_space}, linear)"
-    return ", ".join(s["channel_names"])
+    return ", ".join(s.channel_names)
 
 
 def build_material(env: Environment, mat: Material, out: Path,

@@ -495,31 +495,35 @@ def resolve_model(key: str) -> Model:
 
 def choose_fit(records: list[FitRecord] | list[dict[str, Any]], name: str,
                model: str | None) -> dict[str, Any]:
-    """The fit to export (as its JSON record, with its id): of ``model`` (an alias, key or model
-    name, as ``fit --models`` takes), else the first by :func:`brdfdb.fit.select.rank` (the
-    default metric) among the fits an RGB target can take (colour fits), so that errors are only
-    compared between fits on the same channels. Records may be given in their JSON form."""
+    """The fit to export: of ``model`` (an alias, key or model name, as ``fit --models`` takes),
+    else the first by :func:`brdfdb.fit.select.rank` (the default metric) among the fits an RGB
+    target can take (colour fits), so that errors are only compared between fits on the same
+    channels. Records may be given in their JSON form: the chosen one is returned as given, a
+    FitRecord as its JSON form with its id (:func:`record_dict`)."""
     from brdfdb.fit.select import rank
 
-    records = [FitRecord.of(r) for r in records]
-    if not records:
+    typed = [FitRecord.of(r) for r in records]
+    given = {id(t): r for t, r in zip(typed, records, strict=True)}
+    if not typed:
         raise BrdfdbError(f"{name!r} has no fits; run 'brdfdb fit {name} --models MODEL' first")
     if model is not None:
-        hits = _fits_of(records, model)
+        hits = _fits_of(typed, model)
         if not hits:
             import difflib
 
-            have = sorted({r.model for r in records})
+            have = sorted({r.model for r in typed})
             close = difflib.get_close_matches(model, have, n=3, cutoff=0.3)
             hint = f" (closest: {', '.join(close)})" if close else ""
             raise BrdfdbError(f"{name!r} has no fit of model {model!r}{_resolved(model)}{hint}; "
                               f"its fits: {', '.join(have)}")
-        records = hits
-    usable = [r for r in records if _exportable(record_dict(r))]
+        typed = hits
+    usable = [r for r in typed if _exportable(record_dict(r))]
     if not usable:
-        fit_channels(record_dict(records[0]), name)  # raises the reason (spectral bands or channel count)
+        fit_channels(record_dict(typed[0]), name)  # raises the reason (spectral bands or channel count)
     ranked = rank(usable, DEFAULT_METRIC)
-    return record_dict(ranked[0] if ranked else usable[0])
+    chosen = ranked[0] if ranked else usable[0]
+    original = given[id(chosen)]
+    return record_dict(chosen) if isinstance(original, FitRecord) else original
 
 
 def record_dict(record: FitRecord) -> dict[str, Any]:

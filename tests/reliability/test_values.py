@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import sqlite3
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -188,7 +189,7 @@ def test_bands_strings(text: str) -> None:
     if text.strip().lower() == "all":
         return
     m = _flat(n=20, channels=Channels.spectral(WAVELENGTHS))
-    summary = {"wavelengths_nm": json.dumps(list(WAVELENGTHS)), "channel_names": ",".join(m.channels.names)}
+    summary = SimpleNamespace(wavelengths_nm=tuple(WAVELENGTHS), channel_names=m.channels.names)
     want = _expected(text)
     if want is None:
         for call in (lambda: select_channels(m, text), lambda: _check_bands("flat", summary, text)):
