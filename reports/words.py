@@ -1,8 +1,8 @@
 """Plain words for what a fit recorded: warnings explained, parameter intervals judged.
 
 A fit's warnings are typed (:class:`brdfdb.records.warnings.FitWarning`: code, parameters, text);
-their plain-words explanation and advice are looked up by code in the registry beside the code
-that raises them (:data:`brdfdb.records.warnings.KINDS`), never guessed from the text. Warnings of
+their plain-words explanation and advice are looked up by code (:func:`brdfdb.records.warnings.kind`)
+as the module that raises each declared them, never guessed from the text. Warnings of
 records written before codes existed are read by :func:`brdfdb.records.warnings.from_legacy`.
 Parameter intervals are called *unresolved* when the data does not narrow them much beyond the
 parameter's allowed range, and never *resolved* when a warning says the data does not
