@@ -29,6 +29,23 @@ def test_bic_prefers_the_better_model_when_errors_differ_a_lot() -> None:
     assert sel.chosen == "b" and sel.bic_choice == "b"
 
 
+def test_rank_orders_by_error_and_breaks_ties_by_the_simpler_model() -> None:
+    """One rank for the report's best fit and the export's default: lowest error under the metric;
+    an exact tie goes to the model with fewer parameters (the selection rule's preference)."""
+    from brdfdb.fit.select import rank
+    from brdfdb.records import FitRecord, ParamEstimate
+
+    def rec(model: str, l2: float | None, n_params: int, metric: str = "l2") -> FitRecord:
+        est = [ParamEstimate(f"p{i}", f"p{i}", None, "1", 0.5, 0.0, 1.0) for i in range(n_params)]
+        return FitRecord(model=model, metric=metric, error=l2, errors={} if l2 is None else {"l2": l2},
+                         estimates=est)
+
+    fits = [rec("c:x", 0.2, 7), rec("b:x", 0.1, 7), rec("a:x", 0.1, 3), rec("none:x", None, 1)]
+    assert [r.model for r in rank(fits)] == ["a:x", "b:x", "c:x"]  # no error under l2: not ranked
+    log_fit = FitRecord(model="d:x", metric="log", error=0.01, errors={"log": 0.01, "l2": 0.3})
+    assert rank([log_fit, *fits])[-1] is log_fit  # ranked by its l2 error, not its own metric's
+
+
 @pytest.fixture
 def store_path(tmp_path):
     from brdfdb.store import Store
