@@ -41,8 +41,8 @@ def next_measurements(mat: Material, folder: Path, rel: str) -> dict[str, Any] |
     if f is None:
         return None
     try:
-        post = posterior_for(mat.name, mat.measurement, {**f.record, "id": f.id}, {"chain": f.chain},
-                             REPORT_DRAWS)
+        record = {**f.record.to_json(), "id": f.id}
+        post = posterior_for(mat.name, mat.measurement, record, {"chain": f.chain}, REPORT_DRAWS)
         p = plan(post, hemisphere_grid(80.0, GRID_PHI_STEP, 0.0, GRID_THETA_STEP), REPORT_BUDGET)
     except BrdfdbError as exc:
         return {"title": f.title, "error": str(exc)}

@@ -9,32 +9,48 @@ import numpy as np
 from brdfdb.errors import BrdfdbError
 from brdfdb.export.facts import fact, lambert_model, model_of
 from brdfdb.fit.metrics import DEFAULT_METRIC
+from brdfdb.records import FitRecord
 
 if TYPE_CHECKING:
     from brdfdb.export.samples import Samples
 
 
-def choose_fit(records: list[dict[str, Any]], name: str, model: str | None) -> dict[str, Any]:
+def choose_fit(records: list[FitRecord] | list[dict[str, Any]], name: str,
+               model: str | None) -> dict[str, Any]:
     """The fit to export: of ``model`` (an alias, key or model name, as ``fit --models`` takes),
-    else the lowest default-metric error among the fits an RGB target can take (colour fits), so
-    that errors are only compared between fits on the same channels."""
-    if not records:
+    else the first by :func:`brdfdb.fit.select.rank` (the default metric) among the fits an RGB
+    target can take (colour fits), so that errors are only compared between fits on the same
+    channels. Records may be given in their JSON form: the chosen one is returned as given, a
+    FitRecord as its JSON form with its id (:func:`record_dict`)."""
+    from brdfdb.fit.select import rank
+
+    typed = [FitRecord.of(r) for r in records]
+    given = {id(t): r for t, r in zip(typed, records, strict=True)}
+    if not typed:
         raise BrdfdbError(f"{name!r} has no fits; run 'brdfdb fit {name} --models MODEL' first")
     if model is not None:
-        hits = _fits_of(records, model)
+        hits = _fits_of(typed, model)
         if not hits:
             import difflib
 
-            have = sorted({r["model"] for r in records})
+            have = sorted({r.model for r in typed})
             close = difflib.get_close_matches(model, have, n=3, cutoff=0.3)
             hint = f" (closest: {', '.join(close)})" if close else ""
             raise BrdfdbError(f"{name!r} has no fit of model {model!r}{_resolved(model)}{hint}; "
                               f"its fits: {', '.join(have)}")
-        records = hits
-    usable = [r for r in records if _exportable(r)]
+        typed = hits
+    usable = [r for r in typed if _exportable(record_dict(r))]
     if not usable:
-        fit_channels(records[0], name)  # raises the reason (spectral bands or channel count)
-    return min(usable, key=_default_error)
+        fit_channels(record_dict(typed[0]), name)  # raises the reason (spectral bands or channel count)
+    ranked = rank(usable, DEFAULT_METRIC)
+    chosen = ranked[0] if ranked else usable[0]
+    original = given[id(chosen)]
+    return record_dict(chosen) if isinstance(original, FitRecord) else original
+
+
+def record_dict(record: FitRecord) -> dict[str, Any]:
+    """A stored fit as the exporter reads it: its JSON record, with its id."""
+    return {"id": record.id, **record.to_json()}
 
 
 def _resolved(model: str) -> str:
@@ -48,19 +64,19 @@ def _resolved(model: str) -> str:
     return f" ({', '.join(keys)})" if keys != [model.strip()] else ""
 
 
-def _fits_of(records: list[dict[str, Any]], model: str) -> list[dict[str, Any]]:
+def _fits_of(records: list[FitRecord], model: str) -> list[FitRecord]:
     """Records of a model given as a module name (every variant) or anything the registry's
     resolver takes (:func:`brdfdb.fit.batch.resolve_models`: aliases and keys)."""
     from brdfdb.fit.batch import resolve_models
 
-    by_name = [r for r in records if model.strip() == fact(model_of(r["model"]), "name")]
+    by_name = [r for r in records if model.strip() == fact(model_of(r.model), "name")]
     if by_name:
         return by_name
     try:
         keys = set(resolve_models(model))
     except BrdfdbError:
         keys = {model.strip()}
-    return [r for r in records if r["model"] in keys]
+    return [r for r in records if r.model in keys]
 
 
 def _exportable(record: dict[str, Any]) -> bool:
@@ -70,13 +86,6 @@ def _exportable(record: dict[str, Any]) -> bool:
     except BrdfdbError:
         return False
     return True
-
-
-def _default_error(record: dict[str, Any]) -> float:
-    err = (record.get("errors") or {}).get(DEFAULT_METRIC)
-    if err is None and record.get("metric") == DEFAULT_METRIC:
-        err = record.get("error")
-    return float("inf") if err is None else float(err)
 
 
 def fit_channels(record: dict[str, Any], name: str) -> int:

@@ -27,7 +27,9 @@ from brdfdb.export.material import ExportMaterial
 from brdfdb.export.samples import Samples
 from brdfdb.export.targets import Target, get_target
 from brdfdb.fit.metrics import DEFAULT_METRIC
+from brdfdb.fit.select import rank
 from brdfdb.measurement import Measurement
+from brdfdb.records import FitRecord
 
 #: Targets tried as alternatives when an export fails the gate (renderers, most expressive first).
 ALTERNATIVE_TARGETS = ("mitsuba", "pbrt", "gltf")
@@ -78,7 +80,7 @@ class ExportSession:
                           max_theta_deg=float(record.get("max_theta_deg") or 80.0))
         cache_key = (m.source.sha256, m.grid, m.n_samples, model.key, opts)
         if cache_key not in self._refits:
-            self._refits[cache_key] = fit(m, model, opts).to_record()
+            self._refits[cache_key] = fit(m, model, opts).to_record().to_json()
         rec = self._refits[cache_key]
         lobe, approx = lobe_from_params(model.key, rec["params"], len(rec["channels"]))  # type: ignore[misc]
         approx.insert(0, f"{model.key} lobe refitted to the stored samples through the fitter (seed {seed}) "
@@ -101,9 +103,9 @@ class ExportSession:
         if direct:
             consider("export without --direct (a refit)",
                      lambda: self.build(m, records, target, model=model, seed=seed, samples=samples))
-        for rec in sorted(records, key=lambda r: (r.get("errors") or {}).get("l2", float("inf")))[:4]:
-            if rec["model"] != mat.source_model:
-                consider(f"--model {rec['model']}",
+        for rec in rank(FitRecord.of(r) for r in records)[:4]:
+            if rec.model != mat.source_model:
+                consider(f"--model {rec.model}",
                          lambda rec=rec: self.build(m, [rec], target, seed=seed, samples=samples))
         diffuse = diffuse_fit(samples)
         mapped = lobe_from_params(diffuse["model"], diffuse["params"], len(diffuse["params"]["kd"]))

@@ -10,6 +10,7 @@ multiplies every determinant by the same factor at a given parameter value).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,6 +22,7 @@ from brdfdb.fit.metrics import Metric, Scales, get_metric
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
+from brdfdb.records import FitRecord
 from brdfdb.safemath import FloatArray
 
 #: Posterior draws the expected information is averaged over (evenly spaced through the chain).
@@ -80,9 +82,10 @@ class PlanPosterior:
         return hi - lo
 
 
-def choose_fit(name: str, records: list[dict[str, Any]], model: str | None) -> dict[str, Any]:
-    """The fit to plan from: of ``model`` when given (alias, key or module name), else the
-    selected fit, else the lowest error; among fits with a posterior chain first."""
+def choose_fit(name: str, records: Sequence[FitRecord | dict[str, Any]], model: str | None) -> dict[str, Any]:
+    """The fit to plan from (its JSON record with its id): of ``model`` when given (alias, key or
+    module name), else the selected fit, else the lowest error; among fits with a chain first."""
+    records = [r if isinstance(r, dict) else {"id": r.id, **r.to_json()} for r in records]
     fits = records
     if model is not None:
         key = get_model(model).key

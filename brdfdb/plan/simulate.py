@@ -146,7 +146,7 @@ def _next_rows(truth: Truth, strategy: str, r: FitResult | None, current: Measur
     taken = set(rows)
     if strategy == "random" or r is None or r.chain is None:
         return [int(i) for i in order if int(i) not in taken][:k]
-    rec = {**r.to_record(), "id": None}
+    rec = {**r.to_record().to_json(), "id": None}
     post = read_posterior(truth.name, rec, r.arrays(), prepare_data(current, _bands(truth)).scales())
     free = np.array([i for i in range(truth.candidates.n) if i not in taken])
     t = time.perf_counter()
