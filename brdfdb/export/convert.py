@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.export.facts import RENDERER_G1, fact, is_renderer_lobe, model_of
+from brdfdb.export.facts import RENDERER_G1, fact, is_diffuse_only, is_renderer_lobe, model_of
 from brdfdb.export.kind import DIELECTRIC_F0_MAX
 from brdfdb.export.lobe import Lobe, as_tuple
 from brdfdb.models.fresnel import ior_from_f0
@@ -28,7 +28,7 @@ def lobe_from_params(model: str, params: dict[str, Any], channels: int) -> tuple
     """The lobe of a fit whose model maps one to one (renderer form, Lambertian), else None."""
     cls = model_of(model)
     kd = as_tuple(params.get("kd", 0.0), channels)
-    if fact(cls, "specular_lobe") == "none":
+    if is_diffuse_only(cls):
         return Lobe(kd=kd, ks=(0.0,) * channels), []
     if not is_renderer_lobe(cls):
         return None

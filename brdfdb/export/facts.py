@@ -30,8 +30,15 @@ def model_of(key: str) -> Model | None:
 
 
 def fact(model: Model | None, name: str) -> Any:
-    """A model's class attribute ``name``, or None when it does not state it."""
-    return getattr(model, name, None)
+    """A model's class attribute ``name``, or None when it does not state it or states "none"
+    (a model without a microfacet distribution, a Fresnel term, ...)."""
+    value = getattr(model, name, None)
+    return None if value == "none" else value
+
+
+def is_diffuse_only(model: Model | None) -> bool:
+    """A registered model with no specular term (Lambert)."""
+    return model is not None and getattr(model, "specular_lobe", None) == "none"
 
 
 def is_renderer_lobe(model: Model | None) -> bool:
