@@ -32,10 +32,16 @@ test: $(STAMP)
 	$(BIN)/python samples/generate.py --if-missing
 	$(BIN)/python -m pytest -q
 
-# The long reader fuzz run (make test runs 2,000 inputs per reader); FUZZ_INPUTS per reader.
+# The long fuzz run: the reader fuzz (make test runs 2,000 inputs per reader; FUZZ_INPUTS per
+# reader here), then every property test of the reliability classes with FUZZ_SCALE times the
+# examples make test gives it (tests/reliability/budget.py).
 FUZZ_INPUTS ?= 50000
+FUZZ_SCALE ?= 20
+FUZZ_PROPERTY_TESTS := tests/reliability tests/export/test_scene_uris.py tests/test_measurement.py
 fuzz: $(STAMP)
 	$(BIN)/python -m tests.reliability.fuzz_long --inputs $(FUZZ_INPUTS)
+	BRDFDB_FUZZ_SCALE=$(FUZZ_SCALE) $(BIN)/python -m pytest -q -p no:cacheprovider \
+		-m hypothesis --hypothesis-show-statistics $(FUZZ_PROPERTY_TESTS)
 
 bench: $(STAMP)
 	$(BIN)/python -m bench

@@ -18,8 +18,9 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.io import astm, gonio_csv
 from brdfdb.measurement import MAX_WAVELENGTH_NM, MIN_WAVELENGTH_NM, Channels
 from tests.conftest import make_measurement
+from tests.reliability.budget import examples
 
-SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(150), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 #: Wavelengths of every kind the issue names: NaN, infinities, negative, 0, tiny, huge, plus
 #: plausible ones (so that duplicates and unsorted lists of good values are drawn too).

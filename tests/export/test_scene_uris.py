@@ -22,6 +22,7 @@ from hypothesis import strategies as st
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.export.scene import _embed_buffers, fill_scene, scene_file
+from tests.reliability.budget import examples
 
 pygltflib = pytest.importorskip("pygltflib")
 
@@ -82,13 +83,15 @@ def _check_uri(layout: Path, uri: str) -> None:
     assert path.read_bytes() == INSIDE, uri
 
 
-@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(400), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_buffer_uris_never_leave_the_scene_folder(layout: Path, data) -> None:
     _check_uri(layout, data.draw(uris(layout)))
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(200), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(text=st.text(st.characters(codec="utf-8"), max_size=40))
 def test_arbitrary_uri_text_never_leaves_the_scene_folder(layout: Path, text: str) -> None:
     _check_uri(layout, text)

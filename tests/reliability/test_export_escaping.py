@@ -32,6 +32,7 @@ from brdfdb.export import target_module
 from brdfdb.export.material import build
 from brdfdb.sanitize import REPLACEMENT, xml_text
 from tests.conftest import make_measurement
+from tests.reliability.budget import examples
 
 #: Characters and sequences each format treats specially somewhere.
 SPECIAL = ["\x00", "\x01", "\x08", "\x0b", "\x0c", "\x1b", "\x7f", "\x85", "\x9f", '"', "'", "\\", "<",
@@ -54,8 +55,9 @@ FIT = {"model": "walter2007:ggx_conductor", "metric": "l2", "error": 0.5, "error
 
 SUFFIX = {"mitsuba": ".xml", "pbrt": ".pbrt", "gltf": ".gltf", "materialx": ".mtlx", "usd": ".usda",
           "json": ".json"}
-#: Names per target and run (``EXPORT_NAMES=500`` for a longer run); MaterialX and USD, slower, half.
-EXAMPLES = int(os.environ.get("EXPORT_NAMES", "25"))
+#: Names per target and run: 25 times the fuzz scale (``EXPORT_NAMES=500`` sets it outright);
+#: MaterialX and USD, slower, half.
+EXAMPLES = int(os.environ.get("EXPORT_NAMES", "0")) or examples(25)
 SETTINGS = settings(max_examples=EXAMPLES, deadline=None,
                     suppress_health_check=[HealthCheck.function_scoped_fixture])
 SLOW = settings(SETTINGS, max_examples=max(EXAMPLES // 2, 1))

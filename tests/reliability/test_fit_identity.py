@@ -26,6 +26,7 @@ from brdfdb.fit.fitter import FitOptions
 from brdfdb.store import Store
 from tests.conftest import make_measurement
 from tests.reliability import procs
+from tests.reliability.budget import examples
 
 OPTIONS = FitOptions(uncertainty=False)
 MODEL = "lambert1760:default"
@@ -228,7 +229,8 @@ _OPS = st.lists(st.tuples(st.sampled_from(["replace_x", "replace_x_scaled", "rm_
                                            "rm_y"]), st.integers(1, 3)), max_size=4)
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(60), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(ops=_OPS)
 def test_save_after_any_changes_lands_only_on_the_loaded_data(tmp_path_factory, ops) -> None:
     path = tmp_path_factory.mktemp("ops") / "s.sqlite"

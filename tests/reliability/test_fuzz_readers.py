@@ -18,6 +18,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.io import astm, gonio_csv, merl, rgl
 from tests.conftest import SHARED_DATA
 from tests.reliability import fuzzing
+from tests.reliability.budget import examples
 
 #: Mutated inputs per reader in ``make test`` (the issue asks for at least 2,000).
 N_INPUTS = 2000
@@ -87,7 +88,7 @@ def test_any_reader_given_another_formats_mutants(targets):
             pass
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=examples(150), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.binary(max_size=3000), fmt=st.sampled_from(["astm", "csv", "rgl", "merl"]))
 def test_arbitrary_bytes(data, fmt):
     tally = fuzzing.Tally(fmt)
@@ -127,7 +128,7 @@ def _as_csv(names, rows, header) -> bytes:
     return "\n".join(lines).encode("utf-8", "surrogatepass")
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200), deadline=None)
 @given(table=text_tables(), as_csv=st.booleans())
 def test_structured_text_tables(table, as_csv):
     data = (_as_csv if as_csv else _as_astm)(*table)
@@ -141,7 +142,7 @@ def test_structured_text_tables(table, as_csv):
     fuzzing.check_measurement(m)
 
 
-@settings(max_examples=100, deadline=None)
+@settings(max_examples=examples(100), deadline=None)
 @given(values=st.lists(st.floats(allow_nan=True, allow_infinity=True), min_size=3, max_size=3),
        theta=st.floats(0, 90), phi=st.floats(-180, 180))
 def test_well_formed_rows_read_back_with_invalid_values_masked(values, theta, phi):

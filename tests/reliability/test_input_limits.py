@@ -41,6 +41,7 @@ from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.io import astm, gonio_csv, limits, merl, rgl
 from brdfdb.sanitize import MAX_LINE, shorten
 from tests.conftest import SHARED_DATA
+from tests.reliability.budget import examples
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -53,7 +54,7 @@ LONGEST_LINE = len("brdfdb: ") + MAX_LINE
 #: Two gigabytes, the size of the issue's sparse file.
 SPARSE_BYTES = 2 << 30
 
-HYPOTHESIS = settings(max_examples=40, deadline=None, derandomize=True,
+HYPOTHESIS = settings(max_examples=examples(40), deadline=None, derandomize=True,
                       suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 
 

@@ -23,6 +23,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.safeio import FILE_MODE, MANIFEST, OutputRoot, write_file
 from brdfdb.store import Store
 from tests.conftest import make_measurement
+from tests.reliability.budget import examples
 
 KINDS = ("file", "folder", "dangling")
 SECRET = b"victim: must stay exactly as it is\n"
@@ -290,7 +291,8 @@ def test_report_rebuild_keeps_the_users_files(tmp_path: Path, monkeypatch) -> No
 PARTS = ["a", "b", "..", ".", "materials", "x.png", ".x.png.tmp"]
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(200), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(parts=st.lists(st.sampled_from(PARTS), min_size=1, max_size=4),
        links=st.lists(st.tuples(st.integers(0, 3), st.sampled_from(KINDS)), max_size=3))
 def test_random_paths_and_links(tmp_path_factory: pytest.TempPathFactory, parts: list[str],

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.sanitize import EMPTY_STEM, MAX_STEM, safe_filename, safe_join
+from tests.reliability.budget import examples
 
 PORTABLE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
@@ -51,7 +52,7 @@ def test_collisions_are_resolved_deterministically():
     assert [safe_filename(n, again, ".json") for n in names] == out
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.lists(st.text(max_size=120), min_size=1, max_size=12))
 def test_any_names_map_to_distinct_safe_names_inside_root(tmp_path_factory, names):
     root = tmp_path_factory.mktemp("out")

@@ -25,6 +25,7 @@ from brdfdb.errors import StoreError
 from brdfdb.measurement import Channels
 from brdfdb.store import Store, arrays, schema
 from tests.conftest import make_measurement
+from tests.reliability.budget import examples
 
 #: Records of the fit the store holds (the form ``save_fit`` takes).
 FIT_RECORD = {"model": "lambert1760:default", "metric": "l2", "params": {"kd": [0.5, 0.5, 0.5]}, "error": 0.1}
@@ -174,7 +175,8 @@ def test_sqlite_alone_does_not_see_damaged_blob_bytes(pristine, tmp_path, capsys
     assert "the stored source file of measurement 'noisy'" in out and "sha256" in out
 
 
-@settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(120), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(blob=st.integers(0, 100), where=st.floats(0, 1), length=st.integers(1, 2000),
        pattern=st.binary(min_size=1, max_size=8))
 def test_every_damaged_blob_byte_is_found_or_harmless(pristine, tmp_path, blob, where, length, pattern):
@@ -213,7 +215,8 @@ def test_a_damaged_zlib_blob_is_one_line_in_convert_and_report(tmp_path, capsys)
     conn.close()
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=examples(60), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(names=st.lists(st.text(min_size=1, max_size=6), min_size=1, max_size=4, unique=True))
 def test_any_channel_names_round_trip(tmp_path, names):
     """Commas, quotes, brackets, spaces, any Unicode: the names come back as they went in."""

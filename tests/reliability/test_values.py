@@ -34,9 +34,10 @@ from brdfdb.fit.data import (
 )
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.store import Store
+from tests.reliability.budget import examples
 
 NO_MCMC = FitOptions(uncertainty=False)
-SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(25), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 N = 300
 LEVEL = 0.2  # sr^-1; kd = pi * LEVEL fits it exactly
 
@@ -180,7 +181,7 @@ def _expected(text: str) -> list[int] | None:
     return cols if len(set(cols)) == len(cols) else None
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.lists(BAND_ITEM, min_size=1, max_size=4).map(",".join))
 def test_bands_strings(text: str) -> None:
     from brdfdb.fit.batch import _check_bands
