@@ -31,6 +31,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path, PurePosixPath
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.sanitize import display_text
 
 #: File, in a folder brdfdb writes, that lists the files brdfdb wrote there (relative paths).
 MANIFEST = ".brdfdb-files.json"
@@ -50,7 +51,7 @@ FILE_MODE = 0o666 & ~_umask()
 
 def shown(path: str | os.PathLike) -> str:
     """A path for an error line: printable, one line, bounded."""
-    text = "".join(ch if ch.isprintable() else "?" for ch in os.fspath(path))
+    text = display_text(os.fspath(path))  # a byte that is not UTF-8 shown as \xff, like the CLI
     return text if len(text) <= MAX_SHOWN else text[:MAX_SHOWN] + "…"
 
 

@@ -166,6 +166,8 @@ def valid_unicode(text: str) -> str:
 
 def _escape_char(ch: str) -> str:
     c = ord(ch)
+    if 0xDC80 <= c <= 0xDCFF:  # a byte that is not UTF-8 (a path or argv, os.fsdecode): the byte
+        return f"\\x{c - 0xDC00:02x}"
     return f"\\x{c:02x}" if c < 0x100 else f"\\u{c:04x}" if c < 0x10000 else f"\\U{c:08x}"
 
 

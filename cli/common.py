@@ -15,7 +15,7 @@ from rich.table import Table
 from rich.text import Text
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.sanitize import display_text
+from brdfdb.sanitize import display_text, shorten
 
 DEFAULT_STORE = "brdfdb.sqlite"
 STORE_ENV = "BRDFDB_STORE"
@@ -59,6 +59,35 @@ def store_option(func: Callable[..., Any]) -> Callable[..., Any]:
         "--store", "store_path", type=click.Path(), default=None,  # a folder: the store's own one-line error
         help=f"SQLite store file [default: brdfdb --store, else ${STORE_ENV}, else ./{DEFAULT_STORE}]",
     )(func)
+
+
+def stored_text(value: str, what: str) -> str:
+    """``value`` from the command line, which must be text a store can hold (UTF-8).
+
+    A command line is bytes; Python gives bytes that are not UTF-8 as lone surrogates, which
+    SQLite cannot take (``UnicodeEncodeError`` at the query). A name or a key is refused here,
+    in one line, before any store is opened.
+    """
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        raw = os.fsencode(value)
+        bad = " ".join(f"0x{b:02x}" for b in dict.fromkeys(b for b in raw if b >= 0x80))
+        raise BrdfdbError(f"{what} '{shorten(printable(value), 200)}' is not UTF-8 text (the command "
+                          f"line gave the bytes {shorten(bad, 100)}); names in a store are UTF-8: "
+                          "give it in UTF-8") from None
+    return value
+
+
+def text_callback(what: str) -> Callable[[click.Context, click.Parameter, Any], Any]:
+    """A click callback that checks an argument or option (one value or several) with
+    :func:`stored_text`."""
+    def check(ctx: click.Context, param: click.Parameter, value: Any) -> Any:
+        for v in value if isinstance(value, tuple) else (value,):
+            if isinstance(v, str):
+                stored_text(v, what)
+        return value
+    return check
 
 
 def json_option(func: Callable[..., Any]) -> Callable[..., Any]:

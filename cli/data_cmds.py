@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import stat
 from pathlib import Path
 
 import click
@@ -20,6 +23,7 @@ from brdfdb.cli.common import (
     resolve_store_path,
     safe_text,
     store_option,
+    text_callback,
 )
 from brdfdb.errors import BrdfdbError
 from brdfdb.io.limits import BYTES_PER_SAMPLE, DEFAULT_MAX_SAMPLES, VALUES_PER_SAMPLE
@@ -40,7 +44,8 @@ def register(group: click.Group) -> None:
 
 @click.command()
 @click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--name", help="Name in the store (one file only) [default: the file name's stem]")
+@click.option("--name", callback=text_callback("--name"),
+              help="Name in the store (one file only) [default: the file name's stem]")
 @click.option("--format", "fmt", type=click.Choice(["auto", *bio.FORMATS]), default="auto",
               help="File format; auto detects from the content, then the extension.")
 @click.option("--grid", type=click.Choice(GRIDS), default=None,
@@ -60,15 +65,57 @@ def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None
     options: dict[str, object] = {"max_samples": max_samples}
     if grid is not None:
         options["grid"] = grid
-    with Store(resolve_store_path(store_path)) as store, _progress() as progress:
+    target = resolve_store_path(store_path)
+    new_store = not os.path.lexists(target)
+    stored = False
+    with contextlib.ExitStack() as stack, _progress() as progress:
+        store: Store | None = None
         task = progress.add_task("ingest", total=len(files))
-        for path in files:
-            progress.update(task, description=f"reading {safe_text(path.name)}")
-            m = bio.read_measurement(path, fmt, name, **options)
-            progress.update(task, description=f"storing {safe_text(m.name)}")
-            outcome = store.ingest(m, replace=replace)
-            progress.advance(task)
-            _report_ingest(progress, path, outcome, m)
+        try:
+            for path in files:
+                progress.update(task, description=f"reading {safe_text(path.name)}")
+                m = _utf8_names(bio.read_measurement(path, fmt, name, **options), path)
+                if store is None:  # opened (created) only once a file has been read
+                    store = stack.enter_context(Store(target))
+                progress.update(task, description=f"storing {safe_text(m.name)}")
+                outcome = store.ingest(m, replace=replace)
+                stored = True
+                progress.advance(task)
+                _report_ingest(progress, path, outcome, m)
+        except BaseException:
+            if new_store and not stored:
+                stack.close()
+                _discard_new_store(target)
+            raise
+
+
+def _discard_new_store(path: Path) -> None:
+    """Remove a store this ingest created and left empty (a refused first file): a refused ingest
+    leaves no new file behind. Only a regular file that is an empty store is removed."""
+    with contextlib.suppress(OSError, BrdfdbError):
+        if not stat.S_ISREG(os.lstat(path).st_mode):
+            return
+        with Store(path, read_only=True) as store:
+            if store.names():
+                return
+        for suffix in ("-wal", "-shm", "-journal", ""):
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(f"{path}{suffix}")
+
+
+def _utf8_names(m, path: Path):
+    """The measurement with text a store can hold: a file name in bytes that are not UTF-8 is
+    kept as it is shown (``b\\xff.astm``); a name taken from such a file name is refused."""
+    try:
+        m.source.file_name.encode("utf-8")
+    except UnicodeEncodeError:
+        m.source.file_name = printable(m.source.file_name)
+    try:
+        m.name.encode("utf-8")
+    except UnicodeEncodeError:
+        raise BrdfdbError(f"{printable(path)}: the file name is not UTF-8 text, so it cannot be the "
+                          "measurement's name; give one with --name") from None
+    return m
 
 
 def _report_ingest(progress: Progress, path: Path, outcome, m) -> None:
@@ -153,7 +200,7 @@ def _json_summary(row: dict) -> dict:
 
 
 @click.command()
-@click.argument("name")
+@click.argument("name", callback=text_callback("measurement name"))
 @json_option
 @store_option
 def show(name: str, as_json: bool, store_path: str | None) -> None:
@@ -200,7 +247,7 @@ def _short(v: object) -> str:
 
 
 @click.command()
-@click.argument("names", nargs=-1, required=True)
+@click.argument("names", nargs=-1, required=True, callback=text_callback("measurement name"))
 @store_option
 def rm(names: tuple[str, ...], store_path: str | None) -> None:
     """Remove measurements (and their fits) from the store."""
@@ -211,7 +258,7 @@ def rm(names: tuple[str, ...], store_path: str | None) -> None:
 
 
 @click.command()
-@click.argument("name")
+@click.argument("name", callback=text_callback("measurement name"))
 @click.option("--to", "target", type=click.Choice(CONVERT_TARGETS), required=True, help="Output format.")
 @click.option("-o", "--output", type=click.Path(path_type=Path), required=True,
               help="Output file.")

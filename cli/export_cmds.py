@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from brdfdb.cli.common import console, printable, resolve_store_path, safe_text, store_option
+from brdfdb.cli.common import console, printable, resolve_store_path, safe_text, store_option, text_callback
 from brdfdb.errors import BrdfdbError
 from brdfdb.export import TARGETS, export_material, library_warnings
 from brdfdb.export.material import GATE_FACTOR
@@ -19,12 +19,13 @@ def register(group: click.Group) -> None:
 
 
 @click.command()
-@click.argument("name", required=False)
+@click.argument("name", required=False, callback=text_callback("measurement name"))
 @click.option("--to", "target", type=click.Choice(list(TARGETS)), help="Target renderer or format.")
 @click.option("-o", "--output", "output", required=True, type=click.Path(path_type=Path),
               help="Output file (one material) or folder (--scene).")
-@click.option("--model", help="Fit to export: what 'fit --models' takes (lambert, cook-torrance, a key or "
-                             "a model name) [default: the lowest-error colour fit]")
+@click.option("--model", callback=text_callback("--model"),
+              help="Fit to export: what 'fit --models' takes (lambert, cook-torrance, a key or "
+                   "a model name) [default: the lowest-error colour fit]")
 @click.option("--direct", is_flag=True,
               help="Map by formula (e.g. Blinn-Phong n -> Beckmann alpha) instead of refitting.")
 @click.option("--scene", type=click.Path(dir_okay=False, path_type=Path),

@@ -14,6 +14,7 @@ from brdfdb.cli.common import (
     print_table,
     safe_text,
     store_option,
+    text_callback,
 )
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.batch import DEFAULT_MODELS, BatchReport, resolve_models, run_batch
@@ -32,7 +33,7 @@ def register(group: click.Group) -> None:
 
 
 @click.command("fit")
-@click.argument("names", nargs=-1)
+@click.argument("names", nargs=-1, callback=text_callback("measurement name"))
 @click.option("--all", "all_", is_flag=True, help="Fit every measurement in the store.")
 @click.option("--models", default=DEFAULT_MODELS,
               help="Comma-separated aliases (lambert, phong, blinn-phong, cook-torrance) or registry keys.")
@@ -154,7 +155,7 @@ def _num(v: float | None) -> str:
 
 
 @click.command("fits")
-@click.argument("name")
+@click.argument("name", callback=text_callback("measurement name"))
 @json_option
 @store_option
 def fits_cmd(name: str, as_json: bool, store_path: str | None) -> None:

@@ -9,7 +9,15 @@ import numpy as np
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from brdfdb.cli.common import console, existing_store_path, json_option, print_json, print_table, store_option
+from brdfdb.cli.common import (
+    console,
+    existing_store_path,
+    json_option,
+    print_json,
+    print_table,
+    store_option,
+    text_callback,
+)
 from brdfdb.errors import BrdfdbError
 from brdfdb.geometry import spherical_to_vector
 from brdfdb.models import all_models, get_model, listed_models
@@ -91,7 +99,8 @@ def _angle(name: str, degrees: float) -> float:
 @click.option("--theta-o", type=float, required=True, help="Viewer polar angle from the normal, degrees.")
 @click.option("--phi-o", type=float, required=True, help="Viewer azimuth, degrees.")
 @click.option("--phi-i", type=float, default=0.0, help="Light azimuth, degrees.")
-@click.option("--measurement", help="Stored measurement to evaluate (the empirical model only).")
+@click.option("--measurement", callback=text_callback("--measurement"),
+              help="Stored measurement to evaluate (the empirical model only).")
 @store_option
 @json_option
 def eval_model(model_key: str, param_texts: tuple[str, ...], theta_i: float, theta_o: float, phi_o: float,

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from brdfdb.cli.common import console, resolve_store_path, safe_text, store_option
+from brdfdb.cli.common import console, resolve_store_path, safe_text, store_option, text_callback
 from brdfdb.errors import BrdfdbError
 from brdfdb.store import Store
 
@@ -37,7 +37,7 @@ def register(group: click.Group) -> None:
 
 
 @click.command()
-@click.argument("names", nargs=-1)
+@click.argument("names", nargs=-1, callback=text_callback("measurement name"))
 @click.option("--all", "all_", is_flag=True, help="Report every measurement in the store.")
 @click.option("-o", "--output", "output", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Folder to write the site into (created; report files in it are replaced).")

@@ -10,6 +10,7 @@ per material, so measurement, fits and differences are comparable on the page.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Callable
 from pathlib import Path
 
@@ -114,14 +115,16 @@ def write_exr(path: Path, img: FloatArray) -> None:
 
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     rgb = np.ascontiguousarray(img, dtype=np.float32)
+    buf = io.BytesIO()  # OpenEXR takes only str paths: a folder named in non-UTF-8 bytes fails
     with OpenEXR.File(header, {"RGB": rgb}) as f:
-        f.write(str(path))
+        f.write(buf)
+    Path(path).write_bytes(buf.getvalue())
 
 
 def read_exr(path: Path) -> FloatArray:
     import OpenEXR
 
-    with OpenEXR.File(str(path)) as f:
+    with OpenEXR.File(io.BytesIO(Path(path).read_bytes())) as f:
         return np.asarray(f.channels()["RGB"].pixels, dtype=np.float32)
 
 

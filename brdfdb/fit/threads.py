@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import os
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -36,7 +37,8 @@ def _loaded_openblas() -> list[tuple[ctypes._CFuncPtr, ctypes._CFuncPtr]]:
     maps = Path("/proc/self/maps")
     if not maps.exists():
         return []
-    paths = sorted({line.split()[-1] for line in maps.read_text().splitlines()
+    # file names as the file system gives them: a mapped file (a store's -shm) may not be UTF-8
+    paths = sorted({line.split()[-1] for line in os.fsdecode(maps.read_bytes()).splitlines()
                     if "openblas" in line.lower() and ".so" in line})
     out = []
     for path in paths:
