@@ -69,7 +69,10 @@ def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None
     new_store = not os.path.lexists(target)
     stored = False
     with contextlib.ExitStack() as stack, _progress() as progress:
-        store: Store | None = None
+        # an existing store is opened (and checked) first; a new one only once a file is read
+        store = None if new_store else stack.enter_context(Store(target))
+        if new_store:
+            Store.check_new_path(target)
         task = progress.add_task("ingest", total=len(files))
         try:
             for path in files:

@@ -11,6 +11,7 @@ compressed BLOBs in their own tables (see :mod:`brdfdb.store.arrays`).
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import sqlite3
 from collections.abc import Callable
@@ -147,10 +148,56 @@ def old_channel_names(kind: str, text: str, n: int, wavelengths: list[float] | N
     return [*pieces[: n - 1], ",".join(pieces[n - 1:])]
 
 
+# v5: a checksum of each measurement's catalogue entry (its row and its metadata rows: name,
+# description, source details, channels, counts; see row_checksum), checked on every load and
+# by check-store; arrays had one since v4, this text had none. Rows written before v5 get the
+# checksum of what they hold now.
+_V5 = """
+ALTER TABLE measurements ADD COLUMN row_sha256 TEXT;
+"""
+
+#: The columns of a measurements row that its checksum covers (all but the checksum itself).
+ROW_COLUMNS = ("id", "name", "description", "source_file", "format", "sha256", "grid", "ingested_at",
+               "n_samples", "n_channels", "n_masked", "channel_kind", "channel_names", "rgb_space",
+               "wavelengths_nm", "value_semantics", "angle_unit", "angle_unit_stated", "theta_i_min_deg",
+               "theta_i_max_deg", "theta_o_min_deg", "theta_o_max_deg", "n_masked_samples",
+               "n_partly_masked")
+
+
+def row_checksum(row: sqlite3.Row | dict, metadata: list[tuple[int, str, str]]) -> str:
+    """sha256 of a measurement's catalogue row (:data:`ROW_COLUMNS`) and its metadata rows
+    (ord, key, value), as canonical ASCII JSON: floats in their exact shortest form."""
+    doc = [[c, row[c]] for c in ROW_COLUMNS] + [["metadata", [list(m) for m in metadata]]]
+    text = json.dumps(doc, ensure_ascii=True, separators=(",", ":"), allow_nan=True)
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+def metadata_rows(conn: sqlite3.Connection, measurement_id: int) -> list[tuple[int, str, str]]:
+    return [tuple(r) for r in conn.execute("SELECT ord, key, value FROM metadata WHERE measurement_id = ?"
+                                           " ORDER BY ord", (measurement_id,)).fetchall()]
+
+
+def stamp_row(conn: sqlite3.Connection, measurement_id: int) -> None:
+    """Store the checksum of a measurement's catalogue entry as it is now (in the caller's
+    transaction)."""
+    cur = conn.execute(f"SELECT {', '.join(ROW_COLUMNS)} FROM measurements WHERE id = ?", (measurement_id,))
+    values = cur.fetchone()
+    row = dict(zip(ROW_COLUMNS, tuple(values), strict=True))
+    conn.execute("UPDATE measurements SET row_sha256 = ? WHERE id = ?",
+                 (row_checksum(row, metadata_rows(conn, measurement_id)), measurement_id))
+
+
+def _v5(conn: sqlite3.Connection) -> None:
+    for statement in _statements(_V5):
+        conn.execute(statement)
+    for (mid,) in conn.execute("SELECT id FROM measurements").fetchall():
+        stamp_row(conn, mid)
+
+
 Step = str | Callable[[sqlite3.Connection], None]
 
 #: migrations[k] takes a store from user_version k to k + 1.
-MIGRATIONS: tuple[Step, ...] = (_V1, _V2, _V3, _v4)
+MIGRATIONS: tuple[Step, ...] = (_V1, _V2, _V3, _v4, _v5)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 #: ``PRAGMA application_id`` of a brdfdb store: "BRDF" in ASCII.
@@ -158,6 +205,8 @@ APPLICATION_ID = 0x42524446
 
 #: The first version whose arrays carry checksums and whose channel names are JSON.
 CHECKSUM_VERSION = 4
+#: The first version whose catalogue rows carry checksums.
+ROW_CHECKSUM_VERSION = 5
 
 
 class NotAStoreError(Exception):

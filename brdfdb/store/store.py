@@ -141,6 +141,13 @@ class Store:
             raise StoreError(f"{self.path}: not a usable brdfdb store ({exc})") from None
         self._conn.store_path = self.path  # from now on a damaged file is reported as such
 
+    @staticmethod
+    def check_new_path(path: str | Path) -> None:
+        """Raise the error opening a store at ``path`` would raise for its place (a folder, a
+        missing folder), without creating anything: a command can read its input first and
+        create the store only when it has something to put in it."""
+        _check_path(Path(path), read_only=False)
+
     # -- lifetime -----------------------------------------------------------------------------
     def close(self) -> None:
         self._conn.close()
@@ -249,6 +256,7 @@ class Store:
         mid = cur.lastrowid
         conn.executemany("INSERT INTO metadata (measurement_id, ord, key, value) VALUES (?,?,?,?)",
                          [(mid, i, k, str(v)) for i, (k, v) in enumerate(m.metadata.items())])
+        schema.stamp_row(conn, mid)
         if m.source.data is not None:
             codec, blob = arrays.pack(m.source.data)
             conn.execute("INSERT OR IGNORE INTO sources (sha256, size, codec, data) VALUES (?,?,?,?)",
@@ -264,6 +272,20 @@ class Store:
             raise self._not_found(name)
         return row
 
+    def _checked_row(self, name: str) -> sqlite3.Row:
+        """The measurement's row, its catalogue entry (row and metadata) checked against its
+        checksum (stores of schema v5 on)."""
+        row = self._measurement_row(name)
+        if self.version < schema.ROW_CHECKSUM_VERSION:
+            return row
+        stored = row["row_sha256"]
+        if stored is None:
+            raise self._damaged(f"measurement {name!r}", "its catalogue entry has no checksum")
+        if stored != schema.row_checksum(row, schema.metadata_rows(self._conn, int(row["id"]))):
+            raise self._damaged(f"measurement {name!r}", "its catalogue entry (name, description, "
+                                "metadata, source file details or counts) does not match its checksum")
+        return row
+
     def _not_found(self, name: str) -> NotFoundError:
         return NotFoundError(f"{self.path}: no measurement named {name!r}{_suggest(name, self.names())}")
 
@@ -275,7 +297,7 @@ class Store:
         """The stored measurement and its identity, read from one snapshot of the store (a
         concurrent replace is seen whole or not at all); :meth:`save_fit` takes the identity."""
         with self._snapshot():
-            row = self._measurement_row(name)
+            row = self._checked_row(name)
             array_rows = self._array_rows(int(row["id"]))
             what = f"measurement {name!r}"
             blobs = {r["name"]: self._decode(r, f"{what}: array {r['name']!r}") for r in array_rows}
@@ -346,7 +368,7 @@ class Store:
         return names
 
     def metadata(self, name: str) -> dict[str, str]:
-        row = self._measurement_row(name)
+        row = self._checked_row(name)
         return {r["key"]: r["value"] for r in self._conn.execute(
             "SELECT key, value FROM metadata WHERE measurement_id = ? ORDER BY ord", (row["id"],))}
 
@@ -382,6 +404,7 @@ class Store:
     def _catalogue_row(self, row: dict[str, Any]) -> dict[str, Any]:
         """A row written before schema v3 (or opened read-only before migrating) gets its masked
         sample counts from the stored validity mask."""
+        row.pop("row_sha256", None)  # the store's own check, not catalogue text
         row["channel_names"] = self._channel_names(row)
         if row.get("n_masked_samples") is None or row.get("n_partly_masked") is None:
             r = self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ? AND name = 'valid'",
