@@ -58,7 +58,7 @@ from brdfdb.export.material import (
     lobe_from_params,
 )
 from brdfdb.safeio import OutputRoot, shown
-from brdfdb.sanitize import safe_filename, safe_join
+from brdfdb.sanitize import safe_filename, safe_join, xml_text
 
 #: Prefix that marks a reference to a database material.
 PREFIX = "brdfdb:"
@@ -233,7 +233,7 @@ def _fill_mitsuba(scene: Path, out: Path, mats: dict[str, ExportMaterial], root:
     pos = 0
     for ref in (r for r in mats if PREFIX + r not in defined):
         pos = _insert(root, pos, mats[ref], PREFIX + ref)  # each block after the previous one
-    _absolute_filenames(root, scene.parent)
+    _absolute_filenames(root, scene)
     ET.indent(root)
     output.write_text(out, ET.tostring(root, encoding="unicode") + "\n")
     return SceneResult(out, materials=mats)
@@ -247,14 +247,32 @@ def _insert(parent: ET.Element, index: int, mat: ExportMaterial, obj_id: str) ->
     return index + len(block)
 
 
-def _absolute_filenames(root: ET.Element, base: Path) -> None:
-    """Relative file references made absolute (the output lives elsewhere); none is read here."""
+def _absolute_filenames(root: ET.Element, scene: Path) -> None:
+    """Relative file references made absolute (the output lives elsewhere); none is read here.
+
+    The value as written stays as it is (it is Mitsuba's text already: a ``$param`` in it is the
+    scene's own); the scene's folder put before it is written as Mitsuba reads it: each ``$`` as
+    ``\\$`` (its parser substitutes ``$name`` in every attribute, ``\\$`` is a literal ``$``, other
+    backslashes are kept; checked with ``mitsuba.load_file``)."""
+    folder: str | None = None
     for el in root.iter():
         attr = "value" if el.tag == "string" and el.get("name") == "filename" else \
             "filename" if el.tag == "include" else None
         value = el.get(attr, "") if attr else ""
         if value and not Path(value).is_absolute():
-            el.set(attr, str((base / value).resolve()))
+            folder = folder or _mitsuba_folder(scene)
+            el.set(attr, f"{folder}/{value}")
+
+
+def _mitsuba_folder(scene: Path) -> str:
+    """The scene's resolved folder as Mitsuba attribute text; one that XML cannot hold is refused."""
+    folder = str(scene.parent.resolve())
+    if xml_text(folder) != folder:  # control characters, or bytes that are not UTF-8
+        raise BrdfdbError(f"{shown(scene)}: the path of its folder ({shown(folder)}) cannot be written in "
+                          "a Mitsuba scene (XML 1.0 holds no control characters and the file is UTF-8), "
+                          "so its relative file names cannot be made absolute; move the scene and its "
+                          "files to a folder with a plain name")
+    return mitsuba.attribute_text(folder)
 
 
 # ---------------------------------------------------------------------------------------------

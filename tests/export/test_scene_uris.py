@@ -179,3 +179,44 @@ def test_mitsuba_external_entity_is_not_read(store, layout: Path, tmp_path: Path
         assert "\n" not in str(exc)
         return
     assert SECRET.decode().splitlines()[0] not in result.scene.read_text()
+
+
+#: Folder-name pieces special to Mitsuba's attribute substitution ($name, \$) or to paths.
+FOLDER_PIECES = st.sampled_from(["$", "$$", "${x}", "$x", "\\", "\\$", "\\\\", "a", " ", "{", "}", "é",
+                                 "\U0001f600", "%", "&", "'", '"', "<", ">", "#", ";"])
+OBJ = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+PART = '<scene version="3.0.0"><shape type="sphere"/></scene>'
+
+
+@settings(max_examples=examples(25), deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(pieces=st.lists(FOLDER_PIECES, min_size=1, max_size=6))
+def test_mitsuba_scene_in_any_folder_loads_in_mitsuba(store, tmp_path_factory, pieces: list[str]) -> None:
+    """A scene in a folder named with ``$`` (Mitsuba substitutes ``$name`` in attributes), ``\\$``
+    or backslashes: the filled scene, written elsewhere, loads in Mitsuba 3 itself with its mesh
+    and its included file found (before the fix a ``$`` in the folder gave "undefined parameter")."""
+    mi = pytest.importorskip("mitsuba")
+    mi.set_variant("scalar_rgb")
+    base = tmp_path_factory.mktemp("mi")
+    folder = base / "".join(pieces).replace("/", "_")
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "mesh.obj").write_text(OBJ)
+    (folder / "sub").mkdir(exist_ok=True)
+    (folder / "sub" / "part.xml").write_text(PART)
+    scene = folder / "m.xml"
+    scene.write_text('<scene version="3.0.0"><include filename="sub/part.xml"/>'
+                     '<shape type="obj"><string name="filename" value="mesh.obj"/>'
+                     '<ref id="brdfdb:paper_white_rgb"/></shape></scene>')
+    result = fill_scene(store, scene, base / "out")
+    loaded = mi.load_file(str(result.scene))
+    assert len(loaded.shapes()) == 2  # the mesh and the included sphere
+
+
+def test_mitsuba_scene_in_a_folder_xml_cannot_name_is_one_line(store, tmp_path: Path) -> None:
+    folder = tmp_path / "a\x01b"
+    folder.mkdir()
+    scene = folder / "m.xml"
+    scene.write_text('<scene version="3.0.0"><shape type="obj"><string name="filename" value="mesh.obj"/>'
+                     '<ref id="brdfdb:paper_white_rgb"/></shape></scene>')
+    with pytest.raises(BrdfdbError, match="cannot be written in a Mitsuba scene"):
+        fill_scene(store, scene, tmp_path / "out")
