@@ -22,11 +22,14 @@ The user-named root itself may be a link (the user chose it); nothing below it m
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import json
 import os
+import re
 import shutil
 import stat
 import tempfile
+import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path, PurePosixPath
 
@@ -219,13 +222,24 @@ class OutputRoot:
     @contextlib.contextmanager
     def stage_folder(self, folder: str | os.PathLike) -> Iterator[Path]:
         """A private fresh folder (``mkdtemp``, mode 0700) inside ``folder`` for libraries that write
-        many files by name; removed at the end (move what is kept out with :meth:`install`)."""
+        many files by name; removed at the end (move what is kept out with :meth:`install`).
+
+        While it lives this process holds an exclusive ``flock`` on it, which the kernel drops when
+        the process ends however it ends: a later run tells a stage left by a killed run (no
+        lock) from a live one (:func:`remove_stale_stages`). A SIGTERM handler removes the live
+        stages of its process (:func:`remove_live_stages`).
+        """
         folder = self.check(folder)
-        stage = Path(tempfile.mkdtemp(dir=folder, prefix=".brdfdb-stage-"))
+        stage = Path(tempfile.mkdtemp(dir=folder, prefix=STAGE_PREFIX))
+        fd = os.open(stage, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        _LIVE_STAGES.add(stage)
         try:
             yield stage
         finally:
             shutil.rmtree(stage, ignore_errors=True)
+            _LIVE_STAGES.discard(stage)
+            os.close(fd)
 
     def remove(self, path: str | os.PathLike) -> bool:
         """Delete a regular file below the root (never a link, never a folder); False if absent."""
@@ -243,6 +257,69 @@ class OutputRoot:
     def _refuse_folder(path: Path) -> None:
         if path.is_dir():
             raise BrdfdbError(f"{shown(path)}: is a folder; give the output file's path")
+
+
+# ---------------------------------------------------------------------------------------------
+# Staging folders left by a run that was killed
+
+#: Name prefix of the private staging folders (:meth:`OutputRoot.stage_folder`).
+STAGE_PREFIX = ".brdfdb-stage-"
+#: A stage younger than this is never removed by another run: between ``mkdtemp`` and the lock
+#: its creator takes at once, it is unlocked (s).
+STAGE_MIN_AGE_S = 5.0
+#: A stage's name as ``mkdtemp`` makes it (8 random characters after the prefix).
+_STAGE_NAME = re.compile(re.escape(STAGE_PREFIX) + r"[a-z0-9_]{8}")
+#: The stages this process has open (removed by :func:`remove_live_stages` on SIGTERM).
+_LIVE_STAGES: set[Path] = set()
+
+
+def remove_live_stages() -> None:
+    """Remove the staging folders this process has open (a SIGTERM handler's clean-up)."""
+    for stage in list(_LIVE_STAGES):
+        shutil.rmtree(stage, ignore_errors=True)
+        _LIVE_STAGES.discard(stage)
+
+
+def remove_stale_stages(root: OutputRoot, top: Path, now: float | None = None) -> list[Path]:
+    """Remove the staging folders a killed run left below ``top`` (inside ``root``); returns them.
+
+    Only brdfdb's own: a real folder (never a link, never through one) named as
+    :meth:`OutputRoot.stage_folder` names them, owned by this user, older than
+    :data:`STAGE_MIN_AGE_S`, and on which no process holds the lock its creator keeps while it
+    lives (so never a live run's).
+    """
+    top = root.check(top)
+    now = time.time() if now is None else now
+    removed = []
+    for folder, dirs, _ in os.walk(top, followlinks=False):
+        for name in [d for d in dirs if _STAGE_NAME.fullmatch(d)]:
+            dirs.remove(name)  # never looked into
+            stage = Path(folder, name)
+            if _stale(stage, now):
+                removed.append(stage)
+    return removed
+
+
+def _stale(stage: Path, now: float) -> bool:
+    """Whether ``stage`` was left by a process that ended; removed (under its lock) if so."""
+    try:
+        fd = os.open(stage, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW)
+    except OSError:  # a link, not a folder, or gone
+        return False
+    try:
+        st = os.fstat(fd)
+        if st.st_uid != os.getuid() or now - st.st_mtime < STAGE_MIN_AGE_S:
+            return False
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:  # its run is alive
+            return False
+        if os.path.samestat(st, os.lstat(stage)):  # still the folder opened (not swapped for a link)
+            shutil.rmtree(stage, ignore_errors=True)  # removes links inside, never follows them
+            return True
+        return False
+    finally:
+        os.close(fd)
 
 
 def for_file(path: str | os.PathLike) -> OutputRoot:

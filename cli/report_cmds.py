@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import click
@@ -32,6 +36,26 @@ def _build_with_progress(store: Store, names: list[str], output: Path, jobs: int
         return build_site(store, names, output, jobs=jobs, exports=exports, progress=update)
 
 
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[list[int]]:
+    """SIGTERM (``kill``, a service manager) stops the report like Ctrl-C: the workers are
+    stopped and their staging folders removed; the list yielded is non-empty once one came."""
+    seen: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield seen  # signal handlers can only be set from the main thread
+        return
+
+    def on_term(signum: int, frame: object) -> None:
+        seen.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield seen
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def register(group: click.Group) -> None:
     group.add_command(report)
 
@@ -51,11 +75,25 @@ def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, e
     """Write a static HTML report (index + one page per material) that opens from file://."""
     if all_ == bool(names):
         raise BrdfdbError("give measurement NAMES or --all (not both)")
-    with Store(resolve_store_path(store_path), read_only=True) as store:
+    with Store(resolve_store_path(store_path), read_only=True) as store, _sigterm_as_interrupt() as term:
         chosen = store.names() if all_ else list(names)
         for name in chosen:
             store.summary(name)  # an unknown name fails before any file is written
-        result = _build_with_progress(store, chosen, output, jobs, exports)
+        try:
+            result = _build_with_progress(store, chosen, output, jobs, exports)
+        except KeyboardInterrupt:
+            how = " (SIGTERM)" if term else ""
+            click.echo(f"brdfdb: interrupted{how}; the pages written so far are kept, the index is not "
+                       "updated; run the same command again", err=True)
+            raise click.exceptions.Exit(143 if term else 130) from None
+    if result.index is None:  # not one page: nothing new is left (an earlier report stays as it was)
+        if len(result.failed) == 1:
+            name, reason = result.failed[0]
+            raise BrdfdbError(f"{name}: no page: {reason}; nothing was written")
+        for name, reason in result.failed:
+            console.print(f"[red]{safe_text(name)}: no page: {safe_text(reason)}[/red]")
+        raise BrdfdbError(f"none of the {len(chosen)} materials has a page (the reasons are above); "
+                          "nothing was written")
     console.print(f"wrote {len(result.pages)} material pages; open {safe_text(result.index.resolve())}")
     if len(result.failed) == 1:  # the reason itself is the error line
         name, reason = result.failed[0]

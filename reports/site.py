@@ -19,8 +19,11 @@ there; a rebuild removes only those, so a user's own files in it survive.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import signal
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
@@ -35,9 +38,10 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.reports import lobes, plots, renders
 from brdfdb.reports.data import RANK_METRIC, Material, load_material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
-from brdfdb.safeio import Manifest, OutputRoot
+from brdfdb.safeio import Manifest, OutputRoot, remove_live_stages, remove_stale_stages
 from brdfdb.sanitize import page_text, safe_filename, safe_join
 from brdfdb.store import Store
+from brdfdb.workers import die_with_parent
 
 #: Static files copied from the templates folder into assets/.
 _ASSETS = ("report.css", "report.js")
@@ -50,7 +54,7 @@ METRIC_ORDER = ("l2", "log", "cbrt", "rel")
 
 @dataclass
 class SiteResult:
-    index: Path
+    index: Path | None  # None: no page was built, so no index was written
     pages: list[Path]
     failed: list[tuple[str, str]] = field(default_factory=list)  # (material, reason): no page
 
@@ -93,8 +97,11 @@ def build_site(store: Store, names: list[str], out: Path,
     """
     if not names:
         raise BrdfdbError(f"{store.path}: no measurements to report")
+    new_site = not os.path.lexists(out)
     root = OutputRoot(out)
     root.refuse_links(out / "index.html", out / "assets", out / "materials")  # before any work
+    if os.path.isdir(out / "materials"):
+        remove_stale_stages(root, out / "materials")  # left by a run that was killed
     _write_assets(root, out / "assets")
     root.mkdir(out / "materials")
     taken: set[str] = set()
@@ -113,10 +120,30 @@ def build_site(store: Store, names: list[str], out: Path,
     # one material that cannot be shown (bad stored data, a bug) costs its page, not the site
     rows = [r for r in results if isinstance(r, dict)]
     failed = [(task[1], r) for task, r in zip(tasks, results, strict=True) if isinstance(r, str)]
+    if not rows:  # no page: an earlier index stays, and a site this run created goes
+        if new_site:
+            _remove_new_site(out)
+        return SiteResult(index=None, pages=[], failed=failed)
     index = root.write_text(safe_join(out, "index.html"), environment().get_template("index.html").render(
         rows=rows, version=__version__, rank_metric=RANK_METRIC))
     built = [p for p, r in zip(pages, results, strict=True) if isinstance(r, dict)]
     return SiteResult(index=index, pages=[safe_join(out / "materials", p) for p in built], failed=failed)
+
+
+def _remove_new_site(out: Path) -> None:
+    """Remove the site folder this run created and left without a page: its regular files and
+    folders, never a link or what one points to (nothing else can be in a folder this new)."""
+    for folder, dirs, files in os.walk(out, topdown=False, followlinks=False):
+        for name in files:
+            path = os.path.join(folder, name)
+            if stat.S_ISREG(os.lstat(path).st_mode):
+                os.unlink(path)
+        for name in dirs:
+            with contextlib.suppress(OSError):  # a link, or not empty: left
+                if not os.path.islink(os.path.join(folder, name)):
+                    os.rmdir(os.path.join(folder, name))
+    with contextlib.suppress(OSError):
+        os.rmdir(out)
 
 
 def _build_parallel(tasks: list[tuple[str, str, str, str, bool]], jobs: int,
@@ -124,16 +151,55 @@ def _build_parallel(tasks: list[tuple[str, str, str, str, bool]], jobs: int,
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    # spawn: a forked VTK/OpenGL or matplotlib state is not safe to reuse in a child
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+    # spawn: a forked VTK/OpenGL or matplotlib state is not safe to reuse in a child; each
+    # spawned worker is this process's child, and dies with it (_worker_init)
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
+                               initializer=_worker_init, initargs=(os.getpid(),))
+    rows: list[dict[str, Any] | str | None] = [None] * len(tasks)
+    try:
         futures = {pool.submit(_build_guarded, *task): k for k, task in enumerate(tasks)}
-        rows: list[dict[str, Any] | str | None] = [None] * len(tasks)
         for done, fut in enumerate(as_completed(futures), start=1):  # in finishing order
             k = futures[fut]
             rows[k] = fut.result()
             if progress:
                 progress(done, len(tasks), tasks[k][1])
+    except BaseException:  # Ctrl-C, SIGTERM (as KeyboardInterrupt), a broken pool
+        _stop_workers(pool)
+        raise
+    pool.shutdown()
     return [r if r is not None else "not built" for r in rows]
+
+
+def _worker_init(parent: int) -> None:
+    """A page worker: Ctrl-C is the parent's to handle; SIGTERM (from the parent stopping it, or
+    from the kernel when the parent dies) removes its staging folders and ends it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _worker_terminated)
+    die_with_parent(parent, signal.SIGTERM)
+
+
+def _worker_terminated(signum: int, frame: object) -> None:
+    remove_live_stages()
+    os._exit(128 + signum)
+
+
+#: How long stopped workers get to remove their staging folders before they are killed (s).
+STOP_GRACE_S = 30.0
+
+
+def _stop_workers(pool: Any) -> None:
+    """End the workers now: SIGTERM (each removes its staging folders), SIGKILL after a grace."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # no public API for this
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(STOP_GRACE_S)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
 
 
 def _build_guarded(store_path: str, name: str, page: str, out: str,

@@ -10,7 +10,6 @@ skipped unless ``refit``.
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import itertools
 import json
 import multiprocessing
@@ -30,6 +29,8 @@ from brdfdb.fit.fitter import FitOptions, fit
 from brdfdb.fit.likelihood import DEFAULT_NOISE
 from brdfdb.fit.result import FitResult
 from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, annotate, select_model
+from brdfdb.workers import die_with_parent as _die_with_parent  # one parent-death rule for every pool
+from brdfdb.workers import watch_parent as _watch_parent  # noqa: F401 (tests run it alone)
 
 #: The registry's aliases (brdfdb.models.ALIASES) or keys ("name:variant") are accepted.
 DEFAULT_MODELS = "lambert,phong,blinn-phong,cook-torrance"
@@ -209,12 +210,6 @@ def _record(r: FitResult, options: FitOptions) -> dict[str, Any]:
     return rec
 
 
-#: prctl(2) option: the signal the kernel sends this process when its parent dies (Linux).
-PR_SET_PDEATHSIG = 1
-#: How often a worker looks whether its parent is still there, where prctl is missing (s).
-PARENT_POLL_S = 0.5
-
-
 def _worker_init(parent: int | None) -> None:
     """Worker initialiser: the worker dies with its parent (:func:`_die_with_parent`); Ctrl-C and
     SIGTERM are the parent's to handle (it stops the workers); and the imports every fit needs
@@ -229,30 +224,6 @@ def _worker_init(parent: int | None) -> None:
     for name in ("brdfdb.fit.uncertainty", "brdfdb.models", "brdfdb.store", "colour"):
         with contextlib.suppress(ImportError):
             importlib.import_module(name)
-
-
-def _die_with_parent(parent: int | None) -> None:
-    """End this worker when the parent process ends, however it ends (SIGKILL included): an
-    orphaned worker would go on fitting and saving, then wait forever for the next job.
-
-    Linux: the kernel sends SIGKILL on the parent's death (prctl PR_SET_PDEATHSIG; a fit in
-    flight is lost whole, its transaction never committed). Elsewhere, and in case prctl fails,
-    a thread ends the worker once its parent process id changes (the orphan is adopted).
-    ``parent`` is the forking process's id: if the parent is gone already, prctl came too late.
-    """
-    with contextlib.suppress(OSError, AttributeError, TypeError):  # no libc prctl: the thread only
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    start = os.getppid()
-    if parent is not None and start != parent:
-        os._exit(1)
-    threading.Thread(target=_watch_parent, args=(start,), name="brdfdb-parent-watch", daemon=True).start()
-
-
-def _watch_parent(start: int) -> None:
-    while os.getppid() == start:
-        time.sleep(PARENT_POLL_S)
-    os._exit(1)
 
 
 @contextlib.contextmanager

@@ -1,0 +1,50 @@
+"""Worker processes that end with the process that started them, however it ends.
+
+An orphaned worker (its parent SIGKILLed, or crashed) would go on with its job (fitting and
+saving, writing report pages), then wait forever for the next one. Used by ``fit --jobs`` and
+``report --jobs``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import threading
+import time
+
+#: prctl(2) option: the signal the kernel sends this process when its parent dies (Linux).
+PR_SET_PDEATHSIG = 1
+#: How often a worker looks whether its parent is still there, where prctl is missing (s).
+PARENT_POLL_S = 0.5
+
+
+def die_with_parent(parent: int | None, signum: int = signal.SIGKILL) -> None:
+    """End this worker when the parent process ends, however it ends (SIGKILL included).
+
+    Linux: the kernel sends ``signum`` on the parent's death (prctl PR_SET_PDEATHSIG): SIGKILL
+    ends it at once; SIGTERM lets a handler the worker set clean up first. Elsewhere, and in case
+    prctl fails, a thread sends the same signal once its parent process id changes (the orphan is
+    adopted). ``parent`` is the starting process's id: if the parent is gone already, prctl came
+    too late.
+    """
+    with contextlib.suppress(OSError, AttributeError, TypeError):  # no libc prctl: the thread only
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, int(signum), 0, 0, 0)
+    start = os.getppid()
+    if parent is not None and start != parent:
+        os._exit(1)
+    threading.Thread(target=watch_parent, args=(start, signum), name="brdfdb-parent-watch",
+                     daemon=True).start()
+
+
+def watch_parent(start: int, signum: int = signal.SIGKILL) -> None:
+    """Wait until this process's parent is no longer ``start``, then end this process with
+    ``signum`` (its handler, if any, runs), and for certain shortly after."""
+    while os.getppid() == start:
+        time.sleep(PARENT_POLL_S)
+    with contextlib.suppress(OSError):
+        os.kill(os.getpid(), signum)
+    time.sleep(10 * PARENT_POLL_S)  # a handler's clean-up; then no handler keeps the orphan
+    os._exit(1)
