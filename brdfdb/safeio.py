@@ -72,6 +72,8 @@ class OutputRoot:
 
     def __init__(self, root: str | os.PathLike, create: bool = True) -> None:
         self.path = Path(root)
+        if os.path.exists(self.path) and not self.path.is_dir():
+            raise BrdfdbError(f"{shown(self.path)}: is a file, not a folder; name a folder for the output")
         if create and not self.path.is_dir():
             try:
                 self.path.mkdir(parents=True, exist_ok=True)

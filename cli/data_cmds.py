@@ -60,6 +60,8 @@ def register(group: click.Group) -> None:
 def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None, replace: bool,
            max_samples: int, store_path: str | None) -> None:
     """Read measurement files into the store (each file is one transaction)."""
+    if name is not None and not name.strip():
+        raise BrdfdbError(f"--name {name!r}: a name needs a character other than spaces")
     if name and len(files) > 1:
         raise BrdfdbError("--name needs exactly one file")
     options: dict[str, object] = {"max_samples": max_samples}

@@ -63,7 +63,7 @@ def register(group: click.Group) -> None:
 @click.command()
 @click.argument("names", nargs=-1, callback=text_callback("measurement name"))
 @click.option("--all", "all_", is_flag=True, help="Report every measurement in the store.")
-@click.option("-o", "--output", "output", type=click.Path(file_okay=False, path_type=Path), required=True,
+@click.option("-o", "--output", "output", type=click.Path(path_type=Path), required=True,
               help="Folder to write the site into (created; report files in it are replaced).")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes building pages [default: one per core]")

@@ -22,6 +22,7 @@ import os
 import random
 import shutil
 import sqlite3
+import stat
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -589,6 +590,14 @@ def _check_path(path: Path, read_only: bool) -> None:
     if path.is_dir():
         raise StoreError(f"{path}: is a directory, expected a store file "
                          f"(for example {path / 'brdfdb.sqlite'})")
+    try:
+        mode = path.stat().st_mode  # what the name leads to: a link the user named is followed
+    except OSError:
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):  # a FIFO hangs SQLite's open; devices lie
+        kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else
+                "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file")
+        raise StoreError(f"{path}: is {kind}, not a store file; nothing was read or written")
     if read_only and not path.exists():
         raise StoreError(f"{path}: no such store")
     if not read_only and not path.parent.exists():
