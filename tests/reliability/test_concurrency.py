@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from brdfdb.store import Store
+from brdfdb.store import Store, schema
 from tests.conftest import make_measurement
 from tests.reliability import procs
 
@@ -73,6 +73,7 @@ def test_a_writer_waits_out_a_lock_held_past_the_busy_timeout(base_store):
     blocker = sqlite3.connect(base_store, isolation_level=None, check_same_thread=False)
     blocker.execute("BEGIN IMMEDIATE")
     blocker.execute("INSERT INTO metadata (measurement_id, ord, key, value) VALUES (1, 999, 'k', 'v')")
+    schema.stamp_row(blocker, 1)  # a writer that keeps the catalogue checksum, as brdfdb does
     release = threading.Timer(1.0, lambda: blocker.execute("COMMIT"))
     with Store(base_store) as s:
         s._conn.execute("PRAGMA busy_timeout = 20")  # SQLite alone would give up after 20 ms

@@ -196,6 +196,8 @@ FORMATTED_SQL_ALLOWED = {
     ("brdfdb/store/store.py", "PRAGMA integrity_check("),  # an int constant
     # the measurement row: column names are the constant keys of store._catalogue, values bound
     ("brdfdb/store/store.py", "INSERT INTO measurements ({"),
+    # the catalogue checksum reads the constant column list schema.ROW_COLUMNS
+    ("brdfdb/store/schema.py", "FROM measurements WHERE id = ?"),
 }
 
 

@@ -33,7 +33,7 @@ from brdfdb.fit.data import (
     select_channels,
 )
 from brdfdb.measurement import Channels, Measurement, SourceInfo
-from brdfdb.store import Store
+from brdfdb.store import Store, schema
 from tests.reliability.budget import examples
 
 NO_MCMC = FitOptions(uncertainty=False)
@@ -227,6 +227,8 @@ def test_report_all_writes_the_index_and_names_the_bad_material(tmp_path, capsys
     con = sqlite3.connect(path)
     with con:
         con.execute("UPDATE measurements SET wavelengths_nm = ? WHERE name = 'old'", (json.dumps([0, 1, 2]),))
+        # as the v5 migration would have stamped that old row: its checksum is of what it holds
+        schema.stamp_row(con, con.execute("SELECT id FROM measurements WHERE name = 'old'").fetchone()[0])
     con.close()
     out = tmp_path / "site"
     code = main(["report", "--store", str(path), "--all", "-o", str(out), "--jobs", "1"])
