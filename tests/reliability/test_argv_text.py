@@ -29,7 +29,8 @@ ASTM = SHARED_DATA / "cornell_astm" / "acryl_blue.astm"
 #: Bytes that are not UTF-8 anywhere in a name: a lone continuation byte, a lead byte without
 #: its continuation, an overlong form, a surrogate's UTF-8 form, 0xfe/0xff.
 BAD = st.builds(lambda pre, bad, post: pre + bad + post,
-                st.binary(max_size=6).filter(lambda b: b.isascii()),
+                # not starting with "-": click would take it for an option (as any CLI would)
+                st.binary(max_size=6).filter(lambda b: b.isascii() and not b.startswith(b"-")),
                 st.sampled_from([b"\xff", b"\xfe", b"\x80", b"\xc3", b"\xe2\x82", b"\xc0\xaf",
                                  b"\xed\xa0\x80", b"\xf4\x90\x80\x80", b"\xff\xfe"]),
                 st.binary(max_size=6))
