@@ -598,6 +598,12 @@ def _check_path(path: Path, read_only: bool) -> None:
         kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else
                 "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file")
         raise StoreError(f"{path}: is {kind}, not a store file; nothing was read or written")
+    for suffix in ("-wal", "-shm", "-journal"):  # SQLite would write these through a planted link
+        side = path.with_name(path.name + suffix)
+        if side.is_symlink():
+            raise StoreError(f"{side}: is a symbolic link; a store's log files are its own, and brdfdb "
+                             "opens no store through a linked one; remove the link (nothing was read or "
+                             "written)")
     if read_only and not path.exists():
         raise StoreError(f"{path}: no such store")
     if not read_only and not path.parent.exists():

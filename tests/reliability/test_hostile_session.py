@@ -88,3 +88,28 @@ def test_report_into_a_file_is_one_line(tmp_path, capsys) -> None:
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "is a file, not a folder" in err, err
     assert target.read_bytes() == b"mine"
+
+
+@pytest.mark.parametrize("suffix", ["-wal", "-shm", "-journal"])
+@pytest.mark.parametrize("target", ["victim", "dangling"])
+@pytest.mark.parametrize("command", [["ls"], ["check-store"], ["ingest", "{tmp}/m.csv"], ["rm", "m"]],
+                         ids=lambda c: c[0])
+def test_a_linked_log_beside_a_store_is_refused(tmp_path, capsys, suffix: str, target: str,
+                                                command: list[str]) -> None:
+    """A link planted at the store's ``-wal``/``-shm``/``-journal``: SQLite would open (and a
+    writer write) the file it points to. Before: "cannot be read here: its write-ahead log ...
+    its folder cannot be written" (a wrong reason); now the link is named, nothing touched."""
+    _csv(tmp_path)
+    store = tmp_path / "s.db"
+    with Store(store) as s:
+        s.ingest(make_measurement(100, name="m"))
+    victim = tmp_path / "victim.txt"
+    if target == "victim":
+        victim.write_bytes(b"victim")
+    os.symlink(victim, tmp_path / f"s.db{suffix}")
+    before = store.read_bytes()
+    assert main(_args(command, str(store), tmp_path)) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"s.db{suffix}: is a symbolic link" in err, err
+    assert store.read_bytes() == before
+    assert (victim.read_bytes() == b"victim") if target == "victim" else not victim.exists()
