@@ -22,6 +22,7 @@ import os
 import random
 import shutil
 import sqlite3
+import stat
 import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
@@ -154,6 +155,13 @@ class Store:
             raise StoreError(f"{self.path}: not a usable brdfdb store ({exc})") from None
         self._conn.store_path = self.path  # from now on a damaged file is reported as such
 
+    @staticmethod
+    def check_new_path(path: str | Path) -> None:
+        """Raise the error opening a store at ``path`` would raise for its place (a folder, a
+        missing folder), without creating anything: a command can read its input first and
+        create the store only when it has something to put in it."""
+        _check_path(Path(path), read_only=False)
+
     # -- lifetime -----------------------------------------------------------------------------
     def close(self) -> None:
         self._conn.close()
@@ -262,6 +270,7 @@ class Store:
         mid = cur.lastrowid
         conn.executemany("INSERT INTO metadata (measurement_id, ord, key, value) VALUES (?,?,?,?)",
                          [(mid, i, k, str(v)) for i, (k, v) in enumerate(m.metadata.items())])
+        schema.stamp_row(conn, mid)
         if m.source.data is not None:
             codec, blob = arrays.pack(m.source.data)
             conn.execute("INSERT OR IGNORE INTO sources (sha256, size, codec, data) VALUES (?,?,?,?)",
@@ -305,6 +314,7 @@ class Store:
                     "theta_o_max_deg", "n_masked_samples", "n_partly_masked")
             conn.execute(f"UPDATE measurements SET {', '.join(f'{c} = ?' for c in cols)} WHERE id = ?",
                          (*(cat[c] for c in cols), mid))
+            schema.stamp_row(conn, mid)  # the catalogue entry changed: its checksum follows
             n_fits = conn.execute("DELETE FROM fits WHERE measurement_id = ?", (mid,)).rowcount
             ord_ = int(conn.execute("SELECT COALESCE(MAX(ord), 0) + 1 FROM batches WHERE measurement_id = ?",
                                     (mid,)).fetchone()[0])
@@ -349,6 +359,20 @@ class Store:
             raise self._not_found(name)
         return row
 
+    def _checked_row(self, name: str) -> sqlite3.Row:
+        """The measurement's row, its catalogue entry (row and metadata) checked against its
+        checksum (stores of schema v5 on)."""
+        row = self._measurement_row(name)
+        if self.version < schema.ROW_CHECKSUM_VERSION:
+            return row
+        stored = row["row_sha256"]
+        if stored is None:
+            raise self._damaged(f"measurement {name!r}", "its catalogue entry has no checksum")
+        if stored != schema.row_checksum(row, schema.metadata_rows(self._conn, int(row["id"]))):
+            raise self._damaged(f"measurement {name!r}", "its catalogue entry (name, description, "
+                                "metadata, source file details or counts) does not match its checksum")
+        return row
+
     def _not_found(self, name: str) -> NotFoundError:
         return NotFoundError(f"{self.path}: no measurement named {name!r}{_suggest(name, self.names())}")
 
@@ -360,7 +384,7 @@ class Store:
         """The stored measurement and its identity, read from one snapshot of the store (a
         concurrent replace is seen whole or not at all); :meth:`save_fit` takes the identity."""
         with self._snapshot():
-            row = self._measurement_row(name)
+            row = self._checked_row(name)
             array_rows = self._array_rows(int(row["id"]))
             what = f"measurement {name!r}"
             blobs = {r["name"]: self._decode(r, f"{what}: array {r['name']!r}") for r in array_rows}
@@ -431,7 +455,7 @@ class Store:
         return names
 
     def metadata(self, name: str) -> dict[str, str]:
-        row = self._measurement_row(name)
+        row = self._checked_row(name)
         return {r["key"]: r["value"] for r in self._conn.execute(
             "SELECT key, value FROM metadata WHERE measurement_id = ? ORDER BY ord", (row["id"],))}
 
@@ -658,6 +682,20 @@ def _check_path(path: Path, read_only: bool) -> None:
     if path.is_dir():
         raise StoreError(f"{path}: is a directory, expected a store file "
                          f"(for example {path / 'brdfdb.sqlite'})")
+    try:
+        mode = path.stat().st_mode  # what the name leads to: a link the user named is followed
+    except OSError:
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):  # a FIFO hangs SQLite's open; devices lie
+        kind = ("a FIFO" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else
+                "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else "not a regular file")
+        raise StoreError(f"{path}: is {kind}, not a store file; nothing was read or written")
+    for suffix in ("-wal", "-shm", "-journal"):  # SQLite would write these through a planted link
+        side = path.with_name(path.name + suffix)
+        if side.is_symlink():
+            raise StoreError(f"{side}: is a symbolic link; a store's log files are its own, and brdfdb "
+                             "opens no store through a linked one; remove the link (nothing was read or "
+                             "written)")
     if read_only and not path.exists():
         raise StoreError(f"{path}: no such store")
     if not read_only and not path.parent.exists():

@@ -34,10 +34,11 @@ from brdfdb.fit.data import (
     select_channels,
 )
 from brdfdb.measurement import Channels, Measurement, SourceInfo
-from brdfdb.store import Store
+from brdfdb.store import Store, schema
+from tests.reliability.budget import examples
 
 NO_MCMC = FitOptions(uncertainty=False)
-SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=examples(25), deadline=None, suppress_health_check=[HealthCheck.too_slow])
 N = 300
 LEVEL = 0.2  # sr^-1; kd = pi * LEVEL fits it exactly
 
@@ -181,7 +182,7 @@ def _expected(text: str) -> list[int] | None:
     return cols if len(set(cols)) == len(cols) else None
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=examples(300), deadline=None)
 @given(st.lists(BAND_ITEM, min_size=1, max_size=4).map(",".join))
 def test_bands_strings(text: str) -> None:
     from brdfdb.fit.batch import _check_bands
@@ -227,6 +228,8 @@ def test_report_all_writes_the_index_and_names_the_bad_material(tmp_path, capsys
     con = sqlite3.connect(path)
     with con:
         con.execute("UPDATE measurements SET wavelengths_nm = ? WHERE name = 'old'", (json.dumps([0, 1, 2]),))
+        # as the v5 migration would have stamped that old row: its checksum is of what it holds
+        schema.stamp_row(con, con.execute("SELECT id FROM measurements WHERE name = 'old'").fetchone()[0])
     con.close()
     out = tmp_path / "site"
     code = main(["report", "--store", str(path), "--all", "-o", str(out), "--jobs", "1"])
