@@ -310,10 +310,10 @@ class Store:
             for aname in ("angles", "values", "valid"):
                 _insert_array(conn, "sample_arrays", mid, aname, getattr(m, aname))
             cat = _catalogue(m)
-            cols = ("n_samples", "n_masked", "theta_i_min_deg", "theta_i_max_deg", "theta_o_min_deg",
-                    "theta_o_max_deg", "n_masked_samples", "n_partly_masked")
-            conn.execute(f"UPDATE measurements SET {', '.join(f'{c} = ?' for c in cols)} WHERE id = ?",
-                         (*(cat[c] for c in cols), mid))
+            conn.execute("UPDATE measurements SET n_samples = ?, n_masked = ?, theta_i_min_deg = ?, "
+                         "theta_i_max_deg = ?, theta_o_min_deg = ?, theta_o_max_deg = ?, "
+                         "n_masked_samples = ?, n_partly_masked = ? WHERE id = ?",
+                         (*(cat[c] for c in _APPENDED_COLUMNS), mid))
             schema.stamp_row(conn, mid)  # the catalogue entry changed: its checksum follows
             n_fits = conn.execute("DELETE FROM fits WHERE measurement_id = ?", (mid,)).rowcount
             ord_ = int(conn.execute("SELECT COALESCE(MAX(ord), 0) + 1 FROM batches WHERE measurement_id = ?",
@@ -894,6 +894,11 @@ def _store_error(path: Path, exc: sqlite3.Error) -> StoreError:
         return StoreError(f"{path}: cannot write the store (disk I/O error: disk full, over quota or "
                           "failing); nothing was changed")
     return StoreError(f"{path}: store error: {text}; nothing was changed")
+
+
+#: The catalogue columns an appended batch changes (in the order of append_samples' UPDATE).
+_APPENDED_COLUMNS = ("n_samples", "n_masked", "theta_i_min_deg", "theta_i_max_deg", "theta_o_min_deg",
+                     "theta_o_max_deg", "n_masked_samples", "n_partly_masked")
 
 
 def _digest(array_rows: list[sqlite3.Row]) -> str:

@@ -33,7 +33,15 @@ BAD = st.builds(lambda pre, bad, post: pre + bad + post,
                 st.binary(max_size=6).filter(lambda b: b.isascii() and not b.startswith(b"-")),
                 st.sampled_from([b"\xff", b"\xfe", b"\x80", b"\xc3", b"\xe2\x82", b"\xc0\xaf",
                                  b"\xed\xa0\x80", b"\xf4\x90\x80\x80", b"\xff\xfe"]),
-                st.binary(max_size=6))
+                st.binary(max_size=6)).filter(lambda b: not _is_utf8(b))  # b"\xc3" + b"\x80" is "À"
+
+
+def _is_utf8(raw: bytes) -> bool:
+    try:
+        raw.decode("utf-8")
+    except UnicodeDecodeError:
+        return False
+    return True
 
 
 def fit_record() -> dict:
@@ -100,7 +108,7 @@ def test_paths_that_are_not_utf8_work(tmp_path, capsys) -> None:
     assert not store.exists()  # a refused ingest leaves no store behind
     assert main(["ingest", str(src), "--store", str(store), "--name", "m"]) == 0
     with Store(store, read_only=True) as s:
-        assert s.summary("m")["source_file"] == "m\\xfe.astm"
+        assert s.summary("m").source_file == "m\\xfe.astm"
     assert main(["fit", "m", "--models", "lambert", "--store", str(store)]) == 0
     capsys.readouterr()
     for target, suffix in (("json", ".json"), ("mitsuba", ".xml"), ("gltf", ".gltf"), ("pbrt", ".pbrt")):

@@ -110,10 +110,11 @@ def test_show_and_check_store_name_a_damaged_description(pristine, tmp_path, cap
 
 
 def _v4_store(pristine: Path, path: Path) -> Path:
-    """The same store as schema v4 wrote it: no row checksums, user_version 4."""
+    """The same store as schema v4 wrote it: no row checksums, no batches table, user_version 4."""
     _copy(pristine, path)
     conn = sqlite3.connect(path)
     conn.execute("ALTER TABLE measurements DROP COLUMN row_sha256")
+    conn.execute("DROP TABLE batches")
     conn.execute("PRAGMA user_version = 4")
     conn.commit()
     conn.close()
