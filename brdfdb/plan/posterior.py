@@ -30,10 +30,16 @@ PLAN_DRAWS = 24
 #: Draws behind each predicted value and standard deviation written to the plan (model values only:
 #: cheap next to the Jacobians).
 PREDICT_DRAWS = 400
-#: Ridge added to the posterior covariance, relative to each parameter's search span squared:
-#: keeps a parameter whose chain never moved (variance 0) invertible without claiming it known
-#: to better than a millionth of its range.
+#: Ridge added to the posterior covariance's diagonal, relative to each parameter's own posterior
+#: variance: against round-off only, so it never widens the prior the plan is measured against.
+#: (Relative to the search span it was not harmless: Blinn-Phong's ks spans 1e6 sr^-1, so a ridge
+#: of 1e-12 span^2 gave ks a prior sd of 1 sr^-1 against a chain's 7e-4, and every plan a
+#: predicted 99.9% shrinkage of ks.)
 COV_RIDGE = 1e-12
+#: Standard deviation assumed for a parameter whose chain never moved (variance 0), relative to
+#: its search span: the chain says nothing about it, so it is not claimed known to better than a
+#: millionth of its range.
+FROZEN_SD_REL = 1e-6
 
 
 @dataclass
@@ -143,9 +149,7 @@ def read_posterior(name: str, record: dict[str, Any], arrays: dict[str, np.ndarr
         raise BrdfdbError(f"{name}: the {model.key} fit's chain holds no finite draws; fit it again with "
                           "--refit")
     u_all = to_search(layout, flat[:, :-1])
-    cov = np.atleast_2d(np.cov(u_all, rowvar=False))
-    lo, hi = layout.search_bounds()
-    cov = cov + np.diag(COV_RIDGE * (hi - lo) ** 2 + 1e-300)
+    cov = prior_covariance(layout, u_all)
     lo_n, hi_n = (np.array(b) for b in zip(*[e.bounds for e in layout.entries], strict=True))
     pick = _evenly(flat.shape[0], draws)
     x = np.clip(flat[pick, :-1], lo_n, hi_n)
@@ -159,6 +163,19 @@ def read_posterior(name: str, record: dict[str, Any], arrays: dict[str, np.ndarr
         metric=get_metric(str(record.get("metric") or "l2")), scales=scales, draws=x,
         u=to_search(layout, x), sigma=_sigma(flat[pick, -1], record), cov=cov,
         noise_kind=kind, noise_a=a, noise_b=b, more_draws=more)
+
+
+def prior_covariance(layout: Layout, u: FloatArray) -> FloatArray:
+    """The chain's covariance (P, P) in search coordinates from its draws ``u`` (M, P), with a
+    ridge relative to each variance (a frozen parameter: FROZEN_SD_REL of its span)."""
+    cov = np.atleast_2d(np.cov(u, rowvar=False))
+    lo, hi = layout.search_bounds()
+    var = np.diagonal(cov).copy()
+    frozen = ~(var > 0)
+    var[frozen] = (FROZEN_SD_REL * (hi - lo)[frozen]) ** 2
+    cov[frozen, :] = 0.0
+    cov[:, frozen] = 0.0
+    return cov + np.diag(np.where(frozen, var, COV_RIDGE * var) + 1e-300)
 
 
 def to_search(layout: Layout, x: FloatArray) -> FloatArray:
