@@ -1,13 +1,14 @@
 """Calibration of the planner's predictions on a material with known truth and known noise.
 
 A Blinn-Phong (classic) material is made by :func:`brdfdb.fit.synthetic.synthetic_measurement`
-(normal noise of sd SIGMA on f cos(theta_i): the fitter's additive l2 likelihood exactly) and
-fitted with emcee. The planner's predicted posterior sd after K planned pairs is compared with
+(normal noise of sd SIGMA on f cos(theta_i): the fitter's additive l2 likelihood exactly; and
+again with REL of f added, fitted with the ``mixed`` noise model) and fitted with emcee. The
+planner's predicted posterior sd after K planned pairs is compared with
 
 * the linear-Gaussian update (Sigma^-1 + J' J / sigma^2)^-1, computed here independently: Sigma
   the chain's own covariance in search coordinates (log10 n), J the analytic Jacobian of
-  phi = f cos(theta_i), f = kd / pi + ks (N.H)^n, at the posterior mean, sigma the chain's median
-  noise scale;
+  phi = f cos(theta_i), f = kd / pi + ks (N.H)^n, at the posterior mean, sigma the noise sd
+  (additive: the chain's median sigma; mixed: sqrt(a^2 + (b f cos(theta_i))^2), the record's a, b);
 * the posterior actually obtained by refitting with emcee after adding those K pairs, measured
   from the truth with the same noise (same seed every run).
 
@@ -45,15 +46,19 @@ BUDGET = 12
 REFIT_FACTOR = 1.5
 
 
-def _measure(wi: FloatArray, wo: FloatArray, rng: np.random.Generator, name: str) -> Measurement:
-    return synthetic_measurement(get_model(MODEL), TRUTH, wi, wo, SIGMA, rng, name=name)
+#: Relative noise on f of the ``mixed`` case (sd^2 = SIGMA^2 + (REL f cos(theta_i))^2 on phi).
+REL = {"additive": 0.0, "mixed": 0.03}
 
 
-def _fit(store: Path, m: Measurement, root: Path) -> None:
+def _measure(wi: FloatArray, wo: FloatArray, rng: np.random.Generator, name: str, noise: str) -> Measurement:
+    return synthetic_measurement(get_model(MODEL), TRUTH, wi, wo, SIGMA, rng, name=name, rel_sigma=REL[noise])
+
+
+def _fit(store: Path, m: Measurement, root: Path, noise: str) -> None:
     src = root / f"{m.name}.csv"
     src.write_bytes(gonio_csv.write(m))
     assert main(["ingest", "--store", str(store), str(src)]) == 0
-    assert main(["fit", "--store", str(store), m.name, "--models", MODEL, "--noise", "additive",
+    assert main(["fit", "--store", str(store), m.name, "--models", MODEL, "--noise", noise,
                  "--mcmc-time", "4", "--seed", "1"]) == 0
 
 
@@ -69,22 +74,25 @@ def _posterior(store: Path, name: str) -> tuple[PlanPosterior, FloatArray]:
     return post, flat
 
 
-@pytest.fixture(scope="module")
-def calibration(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
-    root = tmp_path_factory.mktemp("calibration")
+@pytest.fixture(scope="module", params=["additive", "mixed"])
+def calibration(request: pytest.FixtureRequest,
+                tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+    noise = request.param
+    root = tmp_path_factory.mktemp(f"calibration-{noise}")
     store = root / "s.sqlite"
     rng = np.random.default_rng(11)
     wi, wo = random_directions(SAMPLES, rng, specular_share=0.3)
-    first = _measure(wi, wo, rng, "cal")
-    _fit(store, first, root)
+    first = _measure(wi, wo, rng, "cal", noise)
+    _fit(store, first, root, noise)
     post, chain = _posterior(store, "cal")
     candidates = hemisphere_grid(60.0, 30.0, theta_step_deg=10.0)
     p = plan(post, candidates, BUDGET)
     cwi, cwo = p.chosen.directions()
-    more = _measure(np.concatenate([wi, cwi]), np.concatenate([wo, cwo]), rng, "cal_more")
+    more = _measure(np.concatenate([wi, cwi]), np.concatenate([wo, cwo]), rng, "cal_more", noise)
     more.values[:SAMPLES] = first.values  # the first samples as they were; new noise on the K new
-    _fit(store, more, root)
+    _fit(store, more, root, noise)
     _, refit = _posterior(store, "cal_more")
+    assert post.noise_kind == noise
     return {"post": post, "chain": chain, "plan": p, "refit": refit, "candidates": candidates}
 
 
@@ -104,24 +112,37 @@ def phi_jacobian(x: FloatArray, wi: FloatArray, wo: FloatArray) -> FloatArray:
     return J
 
 
-def _chain_prior(chain: FloatArray) -> tuple[FloatArray, FloatArray, float]:
-    """Mean, covariance in search coordinates, and median sigma of a chain."""
+def _chain_prior(chain: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Mean (natural units) and covariance in search coordinates of a chain."""
     u = chain[:, :-1]
     mean = u.mean(axis=0)
     mean[-1] = 10.0 ** mean[-1]  # natural n for the Jacobian
-    return mean, np.cov(u, rowvar=False), float(np.median(chain[:, -1]))
+    return mean, np.cov(u, rowvar=False)
+
+
+def noise_sd(cal: dict, x: FloatArray, wi: FloatArray, wo: FloatArray) -> FloatArray:
+    """Noise sd (N, 3) of phi: the chain's median sigma (additive), or sqrt(a^2 + (b f cos)^2)
+    with the record's median a and b (mixed; docs/fitting.md), f the model at x."""
+    post: PlanPosterior = cal["post"]
+    if post.noise_kind == "additive":
+        return np.full((wi.shape[0], 3), float(np.median(cal["chain"][:, -1])))
+    noise = post.record["mcmc"]["noise"]
+    a, b = noise["a_percentiles"]["50"], noise["b_percentiles"]["50"]
+    f = get_model(MODEL).eval({"kd": x[:3], "ks": x[3:6], "n": float(x[6])}, wi, wo)
+    return np.sqrt(a**2 + (b * f * wi[:, 2:3]) ** 2)
 
 
 def test_predicted_shrinkage_is_the_linear_gaussian_update(calibration: dict) -> None:
     p: Plan = calibration["plan"]
-    x, cov, sigma = _chain_prior(calibration["chain"])
+    x, cov = _chain_prior(calibration["chain"])
     wi, wo = p.chosen.directions()
-    J = phi_jacobian(x, wi, wo).reshape(-1, 7)
-    after = np.linalg.inv(np.linalg.inv(cov) + J.T @ J / sigma**2)
+    J = (phi_jacobian(x, wi, wo) / noise_sd(calibration, x, wi, wo)[..., None]).reshape(-1, 7)
+    after = np.linalg.inv(np.linalg.inv(cov) + J.T @ J)
     expected = np.sqrt(np.diag(after) / np.diag(cov))
     assert p.shrinkage == pytest.approx(expected, rel=0.05, abs=0.01)
-    # ks near the mirror is what the plan measures: its interval must narrow, though not 1000x
-    assert np.all(p.shrinkage[3:6] < 0.95) and np.all(p.shrinkage[3:6] > 0.3)
+    # ks near the mirror is measured: its interval narrows, though not 1000x (under mixed noise
+    # only a few per cent: 3% of f dominates the noise at the highlight)
+    assert np.all(p.shrinkage[3:6] < 0.99) and np.all(p.shrinkage[3:6] > 0.3)
 
 
 def test_predicted_sd_matches_the_refit(calibration: dict) -> None:
@@ -139,10 +160,11 @@ def test_uncertainty_map_matches_the_linear_gaussian_answer(calibration: dict) -
     post: PlanPosterior = calibration["post"]
     c: Candidates = calibration["candidates"]
     p = plan(post, c, 0)
-    x, cov, sigma = _chain_prior(calibration["chain"])
+    x, cov = _chain_prior(calibration["chain"])
     wi, wo = c.directions()
     J = phi_jacobian(x, wi, wo)
-    A = np.eye(3) + J @ cov @ np.swapaxes(J, 1, 2) / sigma**2
+    Z = J / noise_sd(calibration, x, wi, wo)[..., None]
+    A = np.eye(3) + Z @ cov @ np.swapaxes(Z, 1, 2)
     gain = 0.5 * np.linalg.slogdet(A)[1]
     informative = gain > 0.01
     assert informative.sum() > 10
