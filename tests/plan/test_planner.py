@@ -65,3 +65,21 @@ def test_budget_over_candidates_is_refused(fitted_store: Path) -> None:
     c = hemisphere_grid(20.0, 90.0, theta_step_deg=10.0)
     with pytest.raises(BrdfdbError, match=f"--budget {c.n + 1} is more than the {c.n}"):
         plan(post, c, c.n + 1)
+
+
+def test_prior_covariance_is_the_chains_own() -> None:
+    # classic Blinn-Phong's ks spans [0, 1e6] sr^-1: the prior must still be the chain's sd of
+    # 1e-3, not a ridge of the span's size; a frozen n gets 1e-6 of its span and no correlation
+    from brdfdb.fit.layout import Layout
+    from brdfdb.models import get_model
+    from brdfdb.plan.posterior import FROZEN_SD_REL, prior_covariance
+
+    lay = Layout(get_model("blinn1977:classic"), ("c",))
+    rng = np.random.default_rng(0)
+    u = np.column_stack([0.2 + 1e-3 * rng.standard_normal(500), 2.0 + 1e-3 * rng.standard_normal(500),
+                         np.full(500, 2.0)])
+    cov = prior_covariance(lay, u)
+    assert np.diag(cov)[:2] == pytest.approx(np.var(u[:, :2], axis=0, ddof=1), rel=1e-9)
+    lo, hi = lay.search_bounds()
+    assert cov[2, 2] == pytest.approx((FROZEN_SD_REL * (hi[2] - lo[2])) ** 2)
+    assert np.all(cov[2, :2] == 0.0) and np.all(cov[:2, 2] == 0.0)
