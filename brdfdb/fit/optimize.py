@@ -82,13 +82,6 @@ def parse_optimizer(text: str | None) -> OptimizerSpec:
     return OptimizerSpec(global_alg=glob, local_alg=loc)
 
 
-@dataclass
-class SearchOutcome:
-    x: FloatArray  # full parameter vector, natural units
-    error: float
-    stages: list[str]
-
-
 def importance_subsample(data: FitData, rows: int, rng: np.random.Generator) -> FitData:
     """A subsample whose weighted sums estimate the full ones without bias.
 

@@ -496,11 +496,6 @@ def masked_values(raw: FloatArray) -> tuple[FloatArray, np.ndarray, int]:
     return values, valid, int(valid.size - np.count_nonzero(valid))
 
 
-def fmt_float(x: float) -> str:
-    """Shortest text that reads back to exactly the same float64 (Python repr)."""
-    return repr(float(x))
-
-
 # ---------------------------------------------------------------------------------------------
 # ASTM reader
 
