@@ -13,6 +13,7 @@ import os
 import signal
 import threading
 import time
+from typing import Any
 
 #: prctl(2) option: the signal the kernel sends this process when its parent dies (Linux).
 PR_SET_PDEATHSIG = 1
@@ -48,3 +49,25 @@ def watch_parent(start: int, signum: int = signal.SIGKILL) -> None:
         os.kill(os.getpid(), signum)
     time.sleep(10 * PARENT_POLL_S)  # a handler's clean-up; then no handler keeps the orphan
     os._exit(1)
+
+
+def stop_pool(pool: Any, grace_s: float | None = None) -> None:
+    """Cancel a process pool's queued jobs and end its workers now, waiting until each is gone.
+
+    ``grace_s`` None: SIGKILL at once (workers that ignore SIGTERM). Else SIGTERM first, so each
+    worker can clean up, and SIGKILL for any still alive after ``grace_s`` seconds.
+    """
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # no public API for this
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            if grace_s is None:
+                proc.kill()
+            else:
+                proc.terminate()
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(grace_s)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()  # bounded: SIGKILL cannot be caught or ignored

@@ -43,7 +43,7 @@ from brdfdb.reports.words import explain, param_rows
 from brdfdb.safeio import Manifest, OutputRoot, remove_live_stages, remove_stale_stages
 from brdfdb.sanitize import page_text, safe_filename, safe_join
 from brdfdb.store import Store
-from brdfdb.workers import die_with_parent
+from brdfdb.workers import die_with_parent, stop_pool
 
 #: Static files copied from the templates folder into assets/.
 _ASSETS = ("report.css", "report.js")
@@ -191,17 +191,7 @@ STOP_GRACE_S = 30.0
 
 def _stop_workers(pool: Any) -> None:
     """End the workers now: SIGTERM (each removes its staging folders), SIGKILL after a grace."""
-    processes = list((getattr(pool, "_processes", None) or {}).values())  # no public API for this
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
-        with contextlib.suppress(Exception):
-            proc.terminate()
-    for proc in processes:
-        with contextlib.suppress(Exception):
-            proc.join(STOP_GRACE_S)
-            if proc.is_alive():
-                proc.kill()
-                proc.join()
+    stop_pool(pool, STOP_GRACE_S)
 
 
 def _build_guarded(store_path: str, name: str, page: str, out: str,

@@ -30,6 +30,7 @@ from brdfdb.fit.select import DEFAULT_TOLERANCE, Candidate, annotate
 from brdfdb.fit.select import select as select_among
 from brdfdb.records import CatalogueEntry, FitRecord, Selection
 from brdfdb.workers import die_with_parent as _die_with_parent  # one parent-death rule for every pool
+from brdfdb.workers import stop_pool
 from brdfdb.workers import watch_parent as _watch_parent  # noqa: F401 (tests run it alone)
 
 #: The registry's aliases (brdfdb.models.ALIASES) or keys ("name:variant") are accepted.
@@ -326,14 +327,7 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
     SIGKILL (the workers ignore SIGTERM, which is the parent's), and a wait until each is gone:
     the count of saved fits is taken after, so no worker commits behind it.
     """
-    processes = list(getattr(pool, "_processes", {}).values())  # no public API for this
-    pool.shutdown(wait=False, cancel_futures=True)
-    for proc in processes:
-        with contextlib.suppress(Exception):
-            proc.kill()
-    for proc in processes:
-        with contextlib.suppress(Exception):
-            proc.join()  # bounded: SIGKILL cannot be caught or ignored
+    stop_pool(pool)
 
 
 def _run_serial(store_path: str, todo: list[Job], options: FitOptions, select: bool, tolerance: float,
