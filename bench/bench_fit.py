@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from brdfdb.evaluation.data import prepare_data
+from brdfdb.evaluation.metrics import METRICS
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.data import prepare_data
-from brdfdb.fit.metrics import METRICS
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.synthetic import merl_measurement
 from brdfdb.fit.threads import blas_threads, single_threaded_blas

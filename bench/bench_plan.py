@@ -44,7 +44,7 @@ def truths() -> list:
            for name, t, p, fit_key in SYNTHETIC]
     path = SHARED / "cornell_astm" / "acryl_blue.astm"
     if path.is_file():
-        from brdfdb.fit.data import select_channels
+        from brdfdb.evaluation.data import select_channels
         from brdfdb.io import read_measurement
 
         m, _ = select_channels(read_measurement(path), "550")

@@ -1,7 +1,7 @@
 """Report build time: 10 materials x 4 fitted models (the issue's budget is 60 s on this machine).
 
 The 7 real measurements of ../shared/data (3 of them again under other names, to make 10), each
-fitted with 4 models (no uncertainty: fitting is not what is timed), then ``build_site`` timed.
+fitted with 4 models (no uncertainty: fitting is not what is timed), then ``build_report`` timed.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ def _materials() -> list:
 
 
 def main() -> None:
-    from brdfdb.reports.site import build_site
+    from brdfdb.jobs.report import build_report
 
     if not SHARED.is_dir():
         print(f"bench_report: {SHARED} not present; skipped")
@@ -48,7 +48,7 @@ def main() -> None:
         with Store(store_path, read_only=True) as store:
             names = store.names()
             t0 = time.perf_counter()
-            result = build_site(store, names, Path(tmp) / "site")
+            result = build_report(store.path, names, Path(tmp) / "site")
             t_report = time.perf_counter() - t0
         size = sum(p.stat().st_size for p in (Path(tmp) / "site").rglob("*") if p.is_file())
         print(f"report: {len(result.pages)} materials x {len(MODELS)} models built in {t_report:.1f} s "

@@ -123,7 +123,7 @@ class Measurement:
     ``values`` is (N, C) BRDF in sr^-1; ``valid`` is (N, C) bool. Invalid entries (NaN, flagged
     by the source, negative where the format means "no data") hold 0 in ``values`` and are never
     used by a fit. Negative values that are data (RGL's out-of-gamut RGB) stay valid; the fit
-    metrics decide whether they can use them (:mod:`brdfdb.fit.metrics`).
+    metrics decide whether they can use them (:mod:`brdfdb.evaluation.metrics`).
     ``grid`` is ``scattered`` for free samples, or the name of a regular grid (``merl``,
     ``native``) whose samples carry solid-angle ``weights``.
     """

@@ -26,9 +26,9 @@ from brdfdb.cli.common import (
 )
 from brdfdb.errors import BrdfdbError
 from brdfdb.io.limits import BYTES_PER_SAMPLE, DEFAULT_MAX_SAMPLES, VALUES_PER_SAMPLE
+from brdfdb.jobs.stores import check_new_store, open_store
 from brdfdb.records import CatalogueEntry
 from brdfdb.sanitize import shorten
-from brdfdb.store import Store
 
 GRIDS = ("native", "merl")
 
@@ -81,16 +81,16 @@ def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None
     stored = False
     with contextlib.ExitStack() as stack, _progress() as progress:
         # an existing store is opened (and checked) first; a new one only once a file is read
-        store = None if new_store else stack.enter_context(Store(target))
+        store = None if new_store else stack.enter_context(open_store(target))
         if new_store:
-            Store.check_new_path(target)
+            check_new_store(target)
         task = progress.add_task("ingest", total=len(files))
         try:
             for path in files:
                 progress.update(task, description=f"reading {safe_text(path.name)}")
                 m = _utf8_names(bio.read_measurement(path, fmt, name, **options), path)
                 if store is None:  # opened (created) only once a file has been read
-                    store = stack.enter_context(Store(target))
+                    store = stack.enter_context(open_store(target))
                 progress.update(task, description=f"storing {safe_text(m.name)}")
                 outcome = store.ingest(m, replace=replace)
                 stored = True
@@ -109,7 +109,7 @@ def _discard_new_store(path: Path) -> None:
     with contextlib.suppress(OSError, BrdfdbError):
         if not stat.S_ISREG(os.lstat(path).st_mode):
             return
-        with Store(path, read_only=True) as store:
+        with open_store(path, read_only=True) as store:
             if store.names():
                 return
         for suffix in ("-wal", "-shm", "-journal", ""):
@@ -136,7 +136,7 @@ def _append(files: tuple[Path, ...], into: str, max_samples: int, store_path: st
     """Each file a batch appended to ``into``, in its own transaction."""
     from brdfdb.plan.plan_csv import provenance, read_batch
 
-    with Store(existing_store_path(store_path)) as store:
+    with open_store(existing_store_path(store_path)) as store:
         for path in files:
             batch = read_batch(path, store.load(into), max_samples=max_samples)
             out = store.append_samples(into, batch, {"comments": provenance(batch),
@@ -205,7 +205,7 @@ def _channels_text(s: CatalogueEntry) -> str:
 @store_option
 def ls(as_json: bool, store_path: str | None) -> None:
     """List the stored measurements."""
-    with Store(existing_store_path(store_path), read_only=True) as store:
+    with open_store(existing_store_path(store_path), read_only=True) as store:
         rows = store.summaries()
     if as_json:
         print_json([r.to_json() for r in rows])
@@ -228,7 +228,7 @@ def ls(as_json: bool, store_path: str | None) -> None:
 @store_option
 def show(name: str, as_json: bool, store_path: str | None) -> None:
     """Show one measurement: catalogue entry, source metadata and fits."""
-    with Store(existing_store_path(store_path), read_only=True) as store:
+    with open_store(existing_store_path(store_path), read_only=True) as store:
         summary = store.summary(name).to_json()
         metadata = store.metadata(name)
         fits = store.fits(name)
@@ -280,7 +280,7 @@ def _short(v: object) -> str:
 @store_option
 def rm(names: tuple[str, ...], store_path: str | None) -> None:
     """Remove measurements (and their fits) from the store."""
-    with Store(existing_store_path(store_path)) as store:
+    with open_store(existing_store_path(store_path)) as store:
         for name in names:
             store.remove(name)
             console.print(f"removed '{safe_text(name)}'")
@@ -299,7 +299,7 @@ def convert(name: str, target: str, output: Path, illuminant: str, space: str,
     """Write a stored measurement as a MERL .binary (resampled to its grid) or a goniometer CSV."""
     from brdfdb.convert import convert_measurement
 
-    with Store(existing_store_path(store_path), read_only=True) as store:
+    with open_store(existing_store_path(store_path), read_only=True) as store:
         m = store.load(name)
         # with batches appended, the source file holds only the first of them
         original = None if store.batches(name) else store.source_bytes(name)
@@ -318,7 +318,7 @@ def check_store(store_path: str | None) -> None:
     """Read the whole store and name every damaged part: SQLite's own checks, every array against
     its checksum, every source file against its sha256, every fit record (nothing is written)."""
     path = existing_store_path(store_path)
-    with Store(path, read_only=True) as store:
+    with open_store(path, read_only=True) as store:
         check = store.verify()
     for problem in check.problems:
         console.print(f"damaged: {safe_text(problem)}")

@@ -10,7 +10,7 @@ from brdfdb.cli.common import console, printable, resolve_store_path, safe_text,
 from brdfdb.errors import BrdfdbError
 from brdfdb.export import GATE_FACTOR, TARGETS, export_material, library_warnings
 from brdfdb.export.scene import DEFAULT_TOLERANCE, fill_scene, parse_tolerance
-from brdfdb.store import Store
+from brdfdb.jobs.stores import open_store
 
 
 def register(group: click.Group) -> None:
@@ -47,7 +47,7 @@ def export(name: str | None, target: str | None, output: Path, model: str | None
 
 def _export(name: str | None, target: str | None, output: Path, model: str | None, direct: bool,
             scene: Path | None, tolerance: str, seed: int, force: bool, store_path: str | None) -> None:
-    with Store(resolve_store_path(store_path), read_only=True) as store:
+    with open_store(resolve_store_path(store_path), read_only=True) as store:
         if scene is not None:
             if name or target or model or direct:
                 raise BrdfdbError("--scene takes no NAME, --to, --model or --direct (the scene decides)")

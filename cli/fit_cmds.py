@@ -17,11 +17,14 @@ from brdfdb.cli.common import (
     text_callback,
 )
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.batch import DEFAULT_MODELS, BatchReport, resolve_models, run_batch
+from brdfdb.evaluation.metrics import DEFAULT_METRIC, METRICS
+from brdfdb.evaluation.select import DEFAULT_TOLERANCE
 from brdfdb.fit.fitter import FitOptions
 from brdfdb.fit.likelihood import DEFAULT_NOISE, NOISE_MODELS
-from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS
-from brdfdb.fit.select import DEFAULT_TOLERANCE
+from brdfdb.jobs.executors import EXECUTORS
+from brdfdb.jobs.fit_batch import DEFAULT_MODELS, BatchReport, run_batch
+from brdfdb.jobs.stores import open_store
+from brdfdb.models import resolve_models
 from brdfdb.records import FitRecord
 
 METRIC_NAMES = tuple(METRICS)
@@ -45,7 +48,12 @@ def register(group: click.Group) -> None:
 @click.option("--optimizer", default=None, help="GLOBAL+LOCAL nlopt stages, e.g. direct+bobyqa, crs2+lbfgs, "
               "mlsl+bobyqa, none+bobyqa [default: direct+bobyqa]")
 @click.option("--seed", type=int, default=0, help="Seed of every random choice (fits are deterministic).")
-@click.option("--jobs", type=int, default=1, help="Worker processes.")
+@click.option("--jobs", type=int, default=1, help="Worker processes (--executor dask without --scheduler: "
+              "LocalCluster workers, default one per core).")
+@click.option("--executor", type=click.Choice(EXECUTORS), default="local", show_default=True,
+              help="Where the fits run: local (a process pool) or dask (a dask.distributed cluster).")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:8786",
+              help="--executor dask: the address of a running Dask scheduler [default: start a LocalCluster]")
 @click.option("--no-uncertainty", is_flag=True, help="Skip the emcee posterior (faster).")
 @click.option("--noise", type=click.Choice(NOISE_MODELS), default=DEFAULT_NOISE, show_default=True,
               help="Noise model of the posterior: additive (equal everywhere), mixed (a^2 + (b f)^2, "
@@ -62,19 +70,18 @@ def register(group: click.Group) -> None:
               help="Relative error tolerance of --select.")
 @store_option
 def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands: str | None,
-            optimizer: str | None, seed: int, jobs: int, no_uncertainty: bool, noise: str,
+            optimizer: str | None, seed: int, jobs: int, executor: str, scheduler: str | None,
+            no_uncertainty: bool, noise: str,
             mcmc_steps: int | None, mcmc_time: float | None, refit: bool,
             select_: bool, tolerance: float, store_path: str | None) -> None:
     """Fit models to stored measurements and save the fits (resumable; Ctrl-C keeps finished fits)."""
-    from brdfdb.store import Store
-
     if all_ and names:
         raise BrdfdbError("give measurement names or --all, not both")
     if not all_ and not names:
         raise BrdfdbError("name the measurements to fit, or pass --all")
     path = existing_store_path(store_path)
     if all_:
-        with Store(path) as store:
+        with open_store(path) as store:
             names = tuple(store.names())
         if not names:
             raise BrdfdbError(f"{path}: the store holds no measurements; nothing to fit "
@@ -93,7 +100,8 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
 
         report = run_batch(path, list(names), keys, options, jobs=jobs, refit=refit, select=select_,
                            tolerance=tolerance, on_done=on_done,
-                           on_plan=lambda total: progress.update(task, total=total))
+                           on_plan=lambda total: progress.update(task, total=total),
+                           executor=_executor(executor, scheduler, jobs))
     _print_report(report)
     if report.interrupted:
         n = report.saved_before_interrupt
@@ -106,6 +114,22 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
         named = ", ".join(failed[:5]) + (f" and {len(failed) - 5} more" if len(failed) > 5 else "")
         raise BrdfdbError(f"{len(report.failures)} fit(s) of {len(failed)} material(s) failed ({named}); "
                           "the reasons are above, the other fits are saved")
+
+
+def _executor(kind: str, scheduler: str | None, jobs: int):
+    """None (the local pool of run_batch) or a maker of the Dask executor."""
+    if kind == "local":
+        if scheduler is not None:
+            raise BrdfdbError("--scheduler needs --executor dask")
+        return None
+
+    def make(n_tasks: int):
+        from brdfdb.jobs.dask_executor import DaskExecutor
+
+        return DaskExecutor(scheduler, workers=jobs if jobs > 1 else None,
+                            announce=lambda text: console.print(safe_text(text)))
+
+    return make
 
 
 def _print_report(report: BatchReport) -> None:
@@ -168,9 +192,7 @@ def _num(v: float | None) -> str:
 @store_option
 def fits_cmd(name: str, as_json: bool, store_path: str | None) -> None:
     """The fits stored for one measurement."""
-    from brdfdb.store import Store
-
-    with Store(existing_store_path(store_path), read_only=True) as store:
+    with open_store(existing_store_path(store_path), read_only=True) as store:
         records = store.fits(name)
     if as_json:
         print_json([{"id": r.id, **r.to_json()} for r in records])

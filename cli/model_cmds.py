@@ -155,9 +155,9 @@ def _bind(model: Model, measurement: str | None, store_path: str | None) -> Mode
     if not measurement:
         raise BrdfdbError("the empirical model evaluates a stored measurement: give --measurement NAME")
     from brdfdb.io import source_table
-    from brdfdb.store import Store
+    from brdfdb.jobs.stores import open_store
 
-    with Store(existing_store_path(store_path), read_only=True) as store:
+    with open_store(existing_store_path(store_path), read_only=True) as store:
         m = store.load(measurement)
         table = source_table(m.source.format, store.source_bytes(measurement), m.source.file_name)
         return Empirical.from_measurement(m, table)

@@ -58,15 +58,15 @@ def plan_cmd(name: str, model: str | None, budget: int, output: Path | None, obj
              min_separation: float, store_path: str | None) -> None:
     """Choose the next direction pairs to measure from a fit's posterior (greedy expected
     information); budget 0 prints where the model is least constrained."""
+    from brdfdb.jobs.stores import open_store
     from brdfdb.plan.plan_csv import write_plan
     from brdfdb.plan.planner import plan
-    from brdfdb.store import Store
 
     if budget < 0:
         raise BrdfdbError(f"--budget {budget}: expected 0 (the uncertainty map) or a number of direction "
                           "pairs")
     candidates = _candidates(reachable, theta_max, phi_step, theta_step, min_separation)
-    with Store(existing_store_path(store_path), read_only=True) as store:
+    with open_store(existing_store_path(store_path), read_only=True) as store:
         m, post = _posterior(store, name, model)
     result = plan(post, candidates, budget, objective)
     console.print(f"{safe_text(name)}: planning from fit {post.fit_id} ({post.model.key}, "

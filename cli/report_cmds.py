@@ -2,30 +2,27 @@
 
 from __future__ import annotations
 
-import contextlib
-import signal
-import threading
-from collections.abc import Iterator
 from pathlib import Path
 
 import click
 
 from brdfdb.cli.common import console, resolve_store_path, safe_text, store_option, text_callback
 from brdfdb.errors import BrdfdbError
-from brdfdb.store import Store
+from brdfdb.jobs.interrupts import sigterm_as_interrupt
+from brdfdb.jobs.stores import open_store
 
 
-def _build_with_progress(store: Store, names: list[str], output: Path, jobs: int | None, exports: bool):
-    """build_site with materials done / total: a bar on a terminal, one line per page otherwise."""
+def _build_with_progress(location: Path, names: list[str], output: Path, jobs: int | None, exports: bool):
+    """build_report with materials done / total: a bar on a terminal, one line per page otherwise."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from brdfdb.reports.site import build_site
+    from brdfdb.jobs.report import build_report
 
     if not console.is_terminal:
         def line(done: int, total: int, name: str) -> None:
             console.print(f"written {done}/{total}: {safe_text(name)}")
 
-        return build_site(store, names, output, jobs=jobs, exports=exports, progress=line)
+        return build_report(location, names, output, jobs=jobs, exports=exports, progress=line)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=console, transient=True) as bar:
         task = bar.add_task("writing report pages", total=len(names))
@@ -33,27 +30,7 @@ def _build_with_progress(store: Store, names: list[str], output: Path, jobs: int
         def update(done: int, total: int, name: str) -> None:
             bar.update(task, completed=done, description=f"written: {safe_text(name)}")
 
-        return build_site(store, names, output, jobs=jobs, exports=exports, progress=update)
-
-
-@contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[list[int]]:
-    """SIGTERM (``kill``, a service manager) stops the report like Ctrl-C: the workers are
-    stopped and their staging folders removed; the list yielded is non-empty once one came."""
-    seen: list[int] = []
-    if threading.current_thread() is not threading.main_thread():
-        yield seen  # signal handlers can only be set from the main thread
-        return
-
-    def on_term(signum: int, frame: object) -> None:
-        seen.append(signum)
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, on_term)
-    try:
-        yield seen
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+        return build_report(location, names, output, jobs=jobs, exports=exports, progress=update)
 
 
 def register(group: click.Group) -> None:
@@ -75,12 +52,14 @@ def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, e
     """Write a static HTML report (index + one page per material) that opens from file://."""
     if all_ == bool(names):
         raise BrdfdbError("give measurement NAMES or --all (not both)")
-    with Store(resolve_store_path(store_path), read_only=True) as store, _sigterm_as_interrupt() as term:
+    location = resolve_store_path(store_path)
+    with open_store(location, read_only=True) as store:
         chosen = store.names() if all_ else list(names)
         for name in chosen:
             store.summary(name)  # an unknown name fails before any file is written
+    with sigterm_as_interrupt() as term:
         try:
-            result = _build_with_progress(store, chosen, output, jobs, exports)
+            result = _build_with_progress(location, chosen, output, jobs, exports)
         except KeyboardInterrupt:
             how = " (SIGTERM)" if term else ""
             click.echo(f"brdfdb: interrupted{how}; the pages written so far are kept, the index is not "

@@ -14,17 +14,14 @@ from functools import cached_property
 
 import numpy as np
 
-from brdfdb.errors import BrdfdbError
-from brdfdb.fit.select import DEFAULT_TOLERANCE, RANK_METRIC, Candidate, rank, rank_error, select
+from brdfdb.evaluation.select import DEFAULT_TOLERANCE, RANK_METRIC, Candidate, rank, rank_error, select
 from brdfdb.measurement import Measurement
-from brdfdb.models import get_model
 from brdfdb.models.base import Model
 from brdfdb.records import CatalogueEntry, FitRecord
 from brdfdb.safemath import FloatArray
-from brdfdb.store import Store
 from brdfdb.tabulated.empirical import Empirical
 
-__all__ = ["RANK_METRIC", "FitView", "Material", "incidence_angles", "load_material", "luminance",
+__all__ = ["RANK_METRIC", "FitView", "Material", "incidence_angles", "luminance",
            "luminance_weights", "to_display_rgb"]
 #: Most incidence angles a page shows (lobes, polar cuts); the measured ones, spread evenly.
 MAX_INCIDENCE = 4
@@ -73,7 +70,7 @@ class FitView:
 
     @property
     def error(self) -> float | None:
-        """The error fits are ranked by (:func:`brdfdb.fit.select.rank_error`)."""
+        """The error fits are ranked by (:func:`brdfdb.evaluation.select.rank_error`)."""
         return rank_error(self.record)
 
     @property
@@ -114,7 +111,7 @@ class Material:
     def _on_bands(self, bands: tuple[float, ...] | None) -> Measurement:
         if bands is None:
             return self.colour
-        from brdfdb.fit.data import select_channels
+        from brdfdb.evaluation.data import select_channels
 
         return select_channels(self.measurement, ",".join(f"{b:g}" for b in bands))[0]
 
@@ -128,13 +125,13 @@ class Material:
 
     @property
     def best(self) -> FitView | None:
-        """The fit with the lowest error under RANK_METRIC (:func:`brdfdb.fit.select.rank`)."""
+        """The fit with the lowest error under RANK_METRIC (:func:`brdfdb.evaluation.select.rank`)."""
         ranked = rank(f.record for f in self.fits)
         return self._view(ranked[0]) if ranked else None
 
     @property
     def kept(self) -> tuple[FitView | None, str]:
-        """The fit --select kept and why (or the same rule, :func:`brdfdb.fit.select.select`, under
+        """The fit --select kept and why (or the same rule, :func:`brdfdb.evaluation.select.select`, under
         RANK_METRIC when no selection is stored)."""
         for f in self.fits:  # brdfdb fit --select stores its choice in every record it compared
             if f.record.selected:
@@ -200,18 +197,3 @@ def to_display_rgb(values: FloatArray, bands: tuple[float, ...] | None,
         return values @ spectral_to_rgb_matrix(tuple(bands))
     grey = values.mean(axis=-1, keepdims=True)
     return np.repeat(grey, 3, axis=-1)
-
-
-def load_material(store: Store, name: str) -> Material:
-    """A material with its fits (arrays decoded); fits of unknown models are skipped."""
-    fits = []
-    for rec in store.fits(name):
-        try:
-            model = get_model(rec.model)
-        except BrdfdbError:  # a model removed from the registry: nothing to evaluate
-            continue
-        arrays = store.fit_arrays(int(rec.id))
-        fits.append(FitView(id=int(rec.id), record=rec, model=model,
-                            trace=arrays.get("trace"), chain=arrays.get("chain")))
-    return Material(name=name, summary=store.summary(name), metadata=store.metadata(name),
-                    measurement=store.load(name), fits=fits)

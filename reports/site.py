@@ -7,7 +7,9 @@ Layout of the output folder::
     materials/<m>.html
     materials/<m>/ figures (PNG), renders (PNG shown, linear OpenEXR linked)
 
-Every page opens from ``file://`` with no network: figures are files beside the page, the 3D
+The pages are built by :mod:`brdfdb.jobs.report`, which loads each material and runs the
+workers; this module only writes files from values. Every page opens from ``file://`` with no
+network: figures are files beside the page, the 3D
 scene is embedded in its page, and the scripts are the site's own. File names come from
 :func:`brdfdb.sanitize.safe_filename`, so no material name can write outside the folder.
 
@@ -35,15 +37,14 @@ from jinja2 import Environment, PackageLoader
 
 from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.select import RANK_METRIC
+from brdfdb.evaluation.select import RANK_METRIC
 from brdfdb.records import CatalogueEntry
 from brdfdb.reports import lobes, planning, plots, renders
-from brdfdb.reports.data import Material, load_material, to_display_rgb
+from brdfdb.reports.data import Material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
 from brdfdb.safeio import Manifest, OutputRoot, remove_live_stages, remove_stale_stages
 from brdfdb.sanitize import page_text, safe_filename, safe_join
-from brdfdb.store import Store
-from brdfdb.workers import die_with_parent, stop_pool
+from brdfdb.workers import die_with_parent
 
 #: Static files copied from the templates folder into assets/.
 _ASSETS = ("report.css", "report.js")
@@ -83,22 +84,22 @@ def _num(value: Any, digits: int = 4) -> str:
     return f"{v:.{digits}g}"
 
 
-#: ``progress(done, total, name)``: called as each material page is finished.
-Progress = Callable[[int, int, str], None]
+@dataclass
+class SiteBuild:
+    """A site being built: its output root, the page file of each material, whether it is new."""
+
+    out: Path
+    names: list[str]
+    pages: list[str]
+    new_site: bool
 
 
-def build_site(store: Store, names: list[str], out: Path,
-               progress: Progress | None = None, jobs: int | None = None,
-               exports: bool = False) -> SiteResult:
-    """Write the report for ``names`` into ``out`` (created; existing report files replaced).
+def start_site(names: list[str], out: Path, what: str) -> SiteBuild:
+    """Prepare ``out`` for the pages of ``names`` (created; links refused; the assets written).
 
-    Material pages are independent, so they are built by ``jobs`` worker processes (default:
-    one per core, at most one per material); each worker reads the store itself (WAL readers
-    never block a writer). ``exports`` also writes every renderer export of each material
-    (``brdfdb.export``; slow where a target needs a GGX refit) and links them from its page.
-    """
+    ``what`` names the source in the error for no names (the store's location)."""
     if not names:
-        raise BrdfdbError(f"{store.path}: no measurements to report")
+        raise BrdfdbError(f"{what}: no measurements to report")
     new_site = not os.path.lexists(out)
     root = OutputRoot(out)
     root.refuse_links(out / "index.html", out / "assets", out / "materials")  # before any work
@@ -108,27 +109,23 @@ def build_site(store: Store, names: list[str], out: Path,
     root.mkdir(out / "materials")
     taken: set[str] = set()
     pages = [safe_filename(name, taken, ".html") for name in names]
-    jobs = max(1, min(jobs or os.cpu_count() or 1, len(names)))
-    tasks = [(str(store.path), name, page, str(out), exports)
-             for name, page in zip(names, pages, strict=True)]
-    if jobs == 1:
-        results = []
-        for task in tasks:
-            results.append(_build_guarded(*task))
-            if progress:
-                progress(len(results), len(tasks), task[1])
-    else:
-        results = _build_parallel(tasks, jobs, progress)
+    return SiteBuild(out, list(names), pages, new_site)
+
+
+def finish_site(site: SiteBuild, results: list[dict[str, Any] | str]) -> SiteResult:
+    """The index over the pages built (each result an index row, or why the page failed)."""
+    out = site.out
     # one material that cannot be shown (bad stored data, a bug) costs its page, not the site
     rows = [r for r in results if isinstance(r, dict)]
-    failed = [(task[1], r) for task, r in zip(tasks, results, strict=True) if isinstance(r, str)]
+    failed = [(name, r) for name, r in zip(site.names, results, strict=True) if isinstance(r, str)]
     if not rows:  # no page: an earlier index stays, and a site this run created goes
-        if new_site:
+        if site.new_site:
             _remove_new_site(out)
         return SiteResult(index=None, pages=[], failed=failed)
+    root = OutputRoot(out, create=False)
     index = root.write_text(safe_join(out, "index.html"), environment().get_template("index.html").render(
         rows=rows, version=__version__, rank_metric=RANK_METRIC))
-    built = [p for p, r in zip(pages, results, strict=True) if isinstance(r, dict)]
+    built = [p for p, r in zip(site.pages, results, strict=True) if isinstance(r, dict)]
     return SiteResult(index=index, pages=[safe_join(out / "materials", p) for p in built], failed=failed)
 
 
@@ -148,31 +145,7 @@ def _remove_new_site(out: Path) -> None:
         os.rmdir(out)
 
 
-def _build_parallel(tasks: list[tuple[str, str, str, str, bool]], jobs: int,
-                    progress: Progress | None) -> list[dict[str, Any] | str]:
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    # spawn: a forked VTK/OpenGL or matplotlib state is not safe to reuse in a child; each
-    # spawned worker is this process's child, and dies with it (_worker_init)
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
-                               initializer=_worker_init, initargs=(os.getpid(),))
-    rows: list[dict[str, Any] | str | None] = [None] * len(tasks)
-    try:
-        futures = {pool.submit(_build_guarded, *task): k for k, task in enumerate(tasks)}
-        for done, fut in enumerate(as_completed(futures), start=1):  # in finishing order
-            k = futures[fut]
-            rows[k] = fut.result()
-            if progress:
-                progress(done, len(tasks), tasks[k][1])
-    except BaseException:  # Ctrl-C, SIGTERM (as KeyboardInterrupt), a broken pool
-        _stop_workers(pool)
-        raise
-    pool.shutdown()
-    return [r if r is not None else "not built" for r in rows]
-
-
-def _worker_init(parent: int) -> None:
+def worker_init(parent: int | None) -> None:
     """A page worker: Ctrl-C is the parent's to handle; SIGTERM (from the parent stopping it, or
     from the kernel when the parent dies) removes its staging folders and ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -188,50 +161,34 @@ def _worker_terminated(signum: int, frame: object) -> None:
 #: How long stopped workers get to remove their staging folders before they are killed (s).
 STOP_GRACE_S = 30.0
 
-
-def _stop_workers(pool: Any) -> None:
-    """End the workers now: SIGTERM (each removes its staging folders), SIGKILL after a grace."""
-    stop_pool(pool, STOP_GRACE_S)
+#: ``exporter(mat, folder, stem) -> [(target, paths or None, error)]``: a material's exports.
+Exporter = Callable[[Material, Path, str], list[tuple[str, list[Path], str]]]
 
 
-def _build_guarded(store_path: str, name: str, page: str, out: str,
-                   exports: bool = False) -> dict[str, Any] | str:
-    """_build_one's index row, or the one-line reason the material's page could not be built."""
-    try:
-        return _build_one(store_path, name, page, out, exports)
-    except BrdfdbError as exc:
-        return " ".join(str(exc).split())
-    except Exception as exc:  # a bug shown for one material must not stop the others' pages
-        return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+def build_page(mat: Material, page: str, out: str | Path, exporter: Exporter | None = None) -> dict[str, Any]:
+    """One material page (in a worker process or in this one); returns its index row.
 
-
-def _build_one(store_path: str, name: str, page: str, out: str, exports: bool = False) -> dict[str, Any]:
-    """One material page (in a worker process or in this one); returns its index row."""
+    ``exporter`` writes the material's renderer exports (the jobs layer's, which has the store);
+    the page links them."""
     root = OutputRoot(out, create=False)
     folder = root.mkdir(safe_join(root.path / "materials", Path(page).stem))
     manifest = Manifest(root, folder)
-    with Store(store_path, read_only=True) as store:
-        mat = load_material(store, name)
-        mat.page = page
-        links = _write_exports(store, mat, root, manifest) if exports and mat.fits else None
+    mat.page = page
+    links = _write_exports(exporter, mat, root, manifest) if exporter is not None and mat.fits else None
     build_material(environment(), mat, root.path, links, manifest)
     manifest.finish()  # files of an earlier run that this one did not write; nothing else
     return _index_row(mat)
 
 
-def _write_exports(store: Store, mat: Material, root: OutputRoot, manifest: Manifest) -> list[dict[str, str]]:
+def _write_exports(exporter: Exporter, mat: Material, root: OutputRoot,
+                   manifest: Manifest) -> list[dict[str, Any]]:
     """Every export target of the material's default fit, under materials/<m>/export/."""
-    from brdfdb.export import ExportSession, export_material
-
-    session = ExportSession()  # the GGX refits of one material serve all its targets
     stem = Path(mat.page).stem
     folder = root.mkdir(safe_join(root.path / "materials", f"{stem}/export"))
     links = []
-    for target, suffix in EXPORT_SUFFIX.items():
-        try:
-            _, paths = export_material(store, mat.name, target, folder / f"{stem}{suffix}", session=session)
-        except BrdfdbError as exc:  # a target that cannot express this fit says why on the page
-            links.append({"target": target, "error": str(exc), "files": []})
+    for target, paths, error in exporter(mat, folder, stem):
+        if error:  # a target that cannot express this fit says why on the page
+            links.append({"target": target, "error": error, "files": []})
             continue
         manifest.add(paths)
         files = [f"{stem}/export/{p.relative_to(folder).as_posix()}" for p in paths]

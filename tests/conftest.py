@@ -32,8 +32,11 @@ def shared_data() -> Path:
 
 
 def make_measurement(n: int = 500, channels: Channels | None = None, name: str = "synthetic",
-                     seed: int = 1, sha: str | None = None) -> Measurement:
-    """A small random but valid measurement, for store and CLI tests that need no reader."""
+                     seed: int = 1, data: bytes | None = None) -> Measurement:
+    """A small random but valid measurement, for store and CLI tests that need no reader.
+
+    ``data``: the source bytes it was "read" from; without them the store identifies it by its
+    samples. Either way the store derives its sha256 (no test states one)."""
     gen = np.random.default_rng(seed)
     channels = channels or Channels.rgb()
     angles = np.column_stack([gen.uniform(0, 1.4, n), np.zeros(n), gen.uniform(0, 1.4, n),
@@ -41,7 +44,7 @@ def make_measurement(n: int = 500, channels: Channels | None = None, name: str =
     values = gen.uniform(0, 2, (n, len(channels)))
     valid = gen.random((n, len(channels))) > 0.05
     values[~valid] = 0.0
-    source = SourceInfo(file_name=f"{name}.csv", format="csv", sha256=sha or f"{seed:064x}")
+    source = SourceInfo(file_name=f"{name}.csv", format="csv", data=data)
     return Measurement(name=name, angles=angles, values=values, valid=valid, channels=channels,
                        source=source, metadata={"SAMPLE_NAME": name, "NOTE": "made by a test"})
 

@@ -7,8 +7,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.evaluation.metrics import DEFAULT_METRIC
 from brdfdb.export.facts import fact, lambert_model, model_of
-from brdfdb.fit.metrics import DEFAULT_METRIC
 from brdfdb.records import FitRecord
 
 if TYPE_CHECKING:
@@ -18,11 +18,11 @@ if TYPE_CHECKING:
 def choose_fit(records: list[FitRecord] | list[dict[str, Any]], name: str,
                model: str | None) -> dict[str, Any]:
     """The fit to export: of ``model`` (an alias, key or model name, as ``fit --models`` takes),
-    else the first by :func:`brdfdb.fit.select.rank` (the default metric) among the fits an RGB
+    else the first by :func:`brdfdb.evaluation.select.rank` (the default metric) among the fits an RGB
     target can take (colour fits), so that errors are only compared between fits on the same
     channels. Records may be given in their JSON form: the chosen one is returned as given, a
     FitRecord as its JSON form with its id (:func:`record_dict`)."""
-    from brdfdb.fit.select import rank
+    from brdfdb.evaluation.select import rank
 
     typed = [FitRecord.of(r) for r in records]
     given = {id(t): r for t, r in zip(typed, records, strict=True)}
@@ -55,7 +55,7 @@ def record_dict(record: FitRecord) -> dict[str, Any]:
 
 def _resolved(model: str) -> str:
     """`` (key)`` when the registry resolves an alias to another key, else empty."""
-    from brdfdb.fit.batch import resolve_models
+    from brdfdb.models import resolve_models
 
     try:
         keys = resolve_models(model)
@@ -66,8 +66,8 @@ def _resolved(model: str) -> str:
 
 def _fits_of(records: list[FitRecord], model: str) -> list[FitRecord]:
     """Records of a model given as a module name (every variant) or anything the registry's
-    resolver takes (:func:`brdfdb.fit.batch.resolve_models`: aliases and keys)."""
-    from brdfdb.fit.batch import resolve_models
+    resolver takes (:func:`brdfdb.models.resolve_models`: aliases and keys)."""
+    from brdfdb.models import resolve_models
 
     by_name = [r for r in records if model.strip() == fact(model_of(r.model), "name")]
     if by_name:

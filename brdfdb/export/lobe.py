@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from brdfdb.evaluation.data import FitData
 from brdfdb.export.facts import lambert_model, walter_model
-from brdfdb.fit.data import FitData
 from brdfdb.geometry import above_horizon
 from brdfdb.models.base import Model
 from brdfdb.models.distributions import ALPHA_MIN

@@ -6,7 +6,7 @@ evaluates, in our units), what the target itself evaluates (``own``: the lobe, g
 it is (diffuse, conductor or dielectric, decided and stated), the provenance (measurement, fit,
 model, metric), every approximation made on the way, and the error of the exported material
 against the measurement under the default metric (Ngan et al. 2005 cosine-weighted L2,
-:mod:`brdfdb.fit.metrics`), next to the source fit's own error on the same samples, so a user
+:mod:`brdfdb.evaluation.metrics`), next to the source fit's own error on the same samples, so a user
 can see what the conversion cost.
 """
 
@@ -15,9 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from brdfdb.evaluation.metrics import DEFAULT_METRIC
 from brdfdb.export.gltf_brdf import PbrParams
 from brdfdb.export.lobe import Lobe
-from brdfdb.fit.metrics import DEFAULT_METRIC
 from brdfdb.measurement import Measurement
 
 

@@ -1,6 +1,6 @@
 """Errors of exported materials against the measurement, under one metric, at the fitter's samples.
 
-The default metric is Ngan et al. 2005's cosine-weighted L2 (:mod:`brdfdb.fit.metrics`); the
+The default metric is Ngan et al. 2005's cosine-weighted L2 (:mod:`brdfdb.evaluation.metrics`); the
 samples are the fitter's (its angle cut and weights), so an exported material's error and the
 source fit's are comparable.
 """
@@ -12,8 +12,8 @@ from typing import Any
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.data import FitData, prepare_data
-from brdfdb.fit.metrics import DEFAULT_METRIC, get_metric, metric_error
+from brdfdb.evaluation.data import FitData, prepare_data
+from brdfdb.evaluation.metrics import DEFAULT_METRIC, get_metric, metric_error
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.safemath import FloatArray

@@ -17,6 +17,8 @@ from collections.abc import Callable
 from typing import Any
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.evaluation.metrics import DEFAULT_METRIC
+from brdfdb.evaluation.select import rank
 from brdfdb.export.assemble import finish
 from brdfdb.export.choose import choose_fit, diffuse_fit, fit_channels
 from brdfdb.export.convert import lobe_direct, lobe_from_params
@@ -26,8 +28,6 @@ from brdfdb.export.lobe import Lobe
 from brdfdb.export.material import ExportMaterial
 from brdfdb.export.samples import Samples
 from brdfdb.export.targets import Target, get_target
-from brdfdb.fit.metrics import DEFAULT_METRIC
-from brdfdb.fit.select import rank
 from brdfdb.measurement import Measurement
 from brdfdb.records import FitRecord
 

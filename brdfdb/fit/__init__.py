@@ -1,4 +1,8 @@
-"""Fitting reflectance models to measurements: metrics, variable projection, nlopt, emcee.
+"""Fitting reflectance models to measurements: variable projection, nlopt, emcee.
+
+Pure computation: nothing here opens a store, a file or a process pool (``brdfdb.jobs`` does,
+and hands prepared data in). The data preparation and the metrics it shares with export and the
+reports are in :mod:`brdfdb.evaluation`.
 
 Public API::
 
@@ -9,10 +13,7 @@ Public API::
 
 from __future__ import annotations
 
-from brdfdb.fit.data import FitData, prepare_data
 from brdfdb.fit.fitter import FitOptions, fit
-from brdfdb.fit.metrics import METRICS, get_metric
 from brdfdb.fit.result import FitResult, ParamEstimate
 
-__all__ = ["METRICS", "FitData", "FitOptions", "FitResult", "ParamEstimate", "fit", "get_metric",
-           "prepare_data"]
+__all__ = ["FitOptions", "FitResult", "ParamEstimate", "fit"]

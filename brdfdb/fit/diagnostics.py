@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from brdfdb.fit.data import FitData
+from brdfdb.evaluation.data import FitData
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.projection import quad_cost, solve_constrained
 from brdfdb.geometry import above_horizon, mirror, mirror_cosine

@@ -9,16 +9,16 @@ import nlopt
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.data import (
+from brdfdb.evaluation.data import (
     DEFAULT_MAX_THETA_DEG,
     FitData,
     check_usable,
     prepare_data,
     value_warnings,
 )
+from brdfdb.evaluation.metrics import DEFAULT_METRIC, METRICS, Metric, get_metric
 from brdfdb.fit.diagnostics import fit_checks, posterior_warnings
 from brdfdb.fit.likelihood import DEFAULT_NOISE, check_noise
-from brdfdb.fit.metrics import DEFAULT_METRIC, METRICS, Metric, get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.optimize import (
     SUBSAMPLE_ABOVE,

@@ -1,6 +1,6 @@
 """The posterior the sampler explores, vectorised over walkers.
 
-Residuals of the metric (phi(f_fit) - phi(f), :mod:`brdfdb.fit.metrics`) are modelled as
+Residuals of the metric (phi(f_fit) - phi(f), :mod:`brdfdb.evaluation.metrics`) are modelled as
 independent normal with variance sigma_nc^2 / w~_nc, w~ the sample weights scaled to mean 1 over
 the n valid entries. Two noise models (:func:`fit_noise`):
 

@@ -1,6 +1,6 @@
 """The fit objective: one model, one data set, one metric; counted, traced and never NaN.
 
-Two views of the same error (see :mod:`brdfdb.fit.metrics`):
+Two views of the same error (see :mod:`brdfdb.evaluation.metrics`):
 
 * :meth:`Problem.projected` takes the searched (shape) parameters only and solves the linear
   colour parameters in closed form (:mod:`brdfdb.fit.projection`). For quadratic metrics this
@@ -26,9 +26,9 @@ import time
 
 import numpy as np
 
-from brdfdb.fit.data import FitData
+from brdfdb.evaluation.data import FitData
+from brdfdb.evaluation.metrics import Metric, metric_error
 from brdfdb.fit.layout import Layout
-from brdfdb.fit.metrics import Metric, metric_error
 from brdfdb.fit.projection import GramSums, gram_sums, quad_cost, solve_constrained
 from brdfdb.models.base import LinearForm, Model
 from brdfdb.safemath import FloatArray

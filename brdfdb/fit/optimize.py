@@ -25,7 +25,7 @@ import nlopt
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.data import FitData
+from brdfdb.evaluation.data import FitData
 from brdfdb.fit.fresnel_scan import refine_conductor
 from brdfdb.fit.objective import Problem
 from brdfdb.safemath import FloatArray

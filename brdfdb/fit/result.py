@@ -53,7 +53,7 @@ class FitResult:
     ns_per_sample: float = float("nan")
     prepare_s: float = 0.0  # preparing the data (angle cut, weights, colour conversion), not fit time
     #: Valid entries below 0 (kept as the file has them), and those the fit's metric left out
-    #: (log and cbrt need non-negative values; :meth:`brdfdb.fit.metrics.Metric.usable`).
+    #: (log and cbrt need non-negative values; :meth:`brdfdb.evaluation.metrics.Metric.usable`).
     n_negative: int = 0
     n_metric_masked: int = 0
     #: The options the fit ran with that tell one batch run from another (FitOptions.bands, .noise).

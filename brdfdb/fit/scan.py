@@ -31,8 +31,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.data import FitData
-from brdfdb.fit.metrics import get_metric
+from brdfdb.evaluation.data import FitData
+from brdfdb.evaluation.metrics import get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.projection import quad_cost, solve_constrained
 from brdfdb.models import get_model

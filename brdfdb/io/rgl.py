@@ -9,7 +9,7 @@ as RGL's ``brdf-loader`` and Mitsuba 3's ``measured`` plugin do (:mod:`brdfdb.ta
 Negative values are kept as the file has them: the RGB tables go below 0 where a measured
 spectrum leaves the sRGB gamut (e.g. 3% of cc_ibiza_sunset's table entries, 4.5% of
 vch_golden_yellow's), and Mitsuba's ``measured`` returns them unclamped; the fit metrics decide
-what they can use (:mod:`brdfdb.fit.metrics`). ``powitacq_rgb`` clamps at 0; this reader follows
+what they can use (:mod:`brdfdb.evaluation.metrics`). ``powitacq_rgb`` clamps at 0; this reader follows
 Mitsuba, the renderer the exports target.
 
 Colour: the RGB files hold linear Rec.709/sRGB primaries, the working space of Mitsuba 3's RGB

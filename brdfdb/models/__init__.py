@@ -33,7 +33,8 @@ ALIASES: dict[str, str] = {
     "beckmann": "walter2007:beckmann_conductor",
 }
 
-__all__ = ["ALIASES", "Geometry", "Model", "Param", "all_models", "get_model", "resolve_model"]
+__all__ = ["ALIASES", "Geometry", "Model", "Param", "all_models", "get_model", "resolve_model",
+           "resolve_models"]
 
 
 def all_models() -> list[Model]:
@@ -50,6 +51,14 @@ def all_models() -> list[Model]:
 def get_model(key: str) -> Model:
     """Resolve an alias, ``name:variant`` or ``name`` (its first variant) among the parametric models."""
     return resolve_model(key, all_models(), ALIASES)
+
+
+def resolve_models(text: str) -> list[str]:
+    """Registry keys of a comma-separated list of aliases or keys (``fit --models``, ``export --model``)."""
+    keys = [get_model(item).key for item in (t.strip() for t in text.split(",")) if item]
+    if not keys:
+        raise BrdfdbError("--models: no model given")
+    return keys
 
 
 def resolve_model(key: str, models: list[Model], aliases: dict[str, str]) -> Model:

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
+from brdfdb.evaluation.metrics import Metric, Scales, get_metric
 from brdfdb.fit.layout import Layout
-from brdfdb.fit.metrics import Metric, Scales, get_metric
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
 from brdfdb.models.base import Model
@@ -132,7 +132,7 @@ def read_posterior(name: str, record: dict[str, Any], arrays: dict[str, np.ndarr
                    draws: int = PLAN_DRAWS) -> PlanPosterior:
     """The posterior of a stored fit (record and its arrays from :meth:`brdfdb.store.Store.fits`
     and :meth:`~brdfdb.store.Store.fit_arrays`); ``scales`` are the data's (the ``rel`` and
-    ``cbrt`` metrics need them: :meth:`brdfdb.fit.data.FitData.scales`)."""
+    ``cbrt`` metrics need them: :meth:`brdfdb.evaluation.data.FitData.scales`)."""
     why = no_posterior_reason(name, record, arrays)
     if why:
         raise BrdfdbError(why)
@@ -203,7 +203,7 @@ def posterior_for(name: str, m: Measurement, record: dict[str, Any], arrays: dic
                   draws: int = PLAN_DRAWS) -> PlanPosterior:
     """:func:`read_posterior` with the data scales of the fit's own samples of ``m`` (its bands,
     angle cut and weighting, as the record states them)."""
-    from brdfdb.fit.data import prepare_data
+    from brdfdb.evaluation.data import prepare_data
 
     why = no_posterior_reason(name, record, arrays)
     if why:  # before preparing the data: the reason is the answer

@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from brdfdb.evaluation.data import prepare_data
+from brdfdb.evaluation.metrics import get_metric, metric_error
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.data import prepare_data
-from brdfdb.fit.metrics import get_metric, metric_error
 from brdfdb.fit.result import FitResult
 from brdfdb.geometry import angles_to_directions
 from brdfdb.measurement import Channels, Measurement, SourceInfo

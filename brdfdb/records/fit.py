@@ -130,6 +130,11 @@ class FitRecord:
         """``record`` itself, or the record its JSON form (a mapping) describes."""
         return record if isinstance(record, FitRecord) else cls.from_json(record, record.get("id"))
 
+    @property
+    def options_hash(self) -> str:
+        """The options part of the fit's natural key (:func:`options_hash`)."""
+        return options_hash(self.to_json())
+
     def with_id(self, fit_id: int | None) -> FitRecord:
         return replace(self, id=fit_id)
 
@@ -171,6 +176,23 @@ _KEY_ORDER = ("material", "model", "metric", "optimizer", "seed", "channels", "b
               "bands_option", "noise_option", "selection")
 #: Fields written only when set, as version 1 records had them (``--select`` added it).
 _OMITTED_WHEN_NONE = ("selection",)
+
+
+#: The record fields that, with the model, metric and bands, make a fit this fit and no other:
+#: the options that change its result (the search, the data it saw, the posterior's noise
+#: model, whether it has one). A fit saved again under the same natural key is the same fit.
+NATURAL_OPTIONS = ("optimizer", "seed", "weighting", "max_theta_deg", "bands_option", "noise_option")
+
+
+def options_hash(record_json: Mapping[str, Any]) -> str:
+    """sha256 of a record's :data:`NATURAL_OPTIONS` (and whether it has a posterior), from its
+    JSON form, so the store and its migrations compute it from what they hold."""
+    import hashlib
+    import json
+
+    picked = {k: record_json.get(k) for k in NATURAL_OPTIONS}
+    picked["uncertainty"] = record_json.get("mcmc") is not None
+    return hashlib.sha256(json.dumps(picked, sort_keys=True).encode()).hexdigest()
 
 
 def _json_value(name: str, value: Any) -> Any:

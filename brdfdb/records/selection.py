@@ -1,6 +1,6 @@
 """A model selection (``brdfdb fit --select``): which fit of a material was kept, and why.
 
-Made by :func:`brdfdb.fit.select.select`, written into every fit record it compared (each with
+Made by :func:`brdfdb.evaluation.select.select`, written into every fit record it compared (each with
 ``selected`` saying whether that fit is the chosen one), read back by the report and the CLI.
 The JSON keys are the field names (version 1 records hold the same object).
 """

@@ -27,8 +27,8 @@ from typing import Any
 LEGACY = "legacy"
 #: The modules that raise warnings, each declaring its codes (:func:`register`) beside the code
 #: that raises them. A new producer adds itself here.
-PRODUCERS = ("brdfdb.fit.data", "brdfdb.fit.diagnostics", "brdfdb.fit.fitter", "brdfdb.fit.select",
-             "brdfdb.fit.uncertainty")
+PRODUCERS = ("brdfdb.evaluation.data", "brdfdb.evaluation.select", "brdfdb.fit.diagnostics",
+             "brdfdb.fit.fitter", "brdfdb.fit.uncertainty")
 
 
 @dataclass(frozen=True)

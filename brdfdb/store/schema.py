@@ -213,10 +213,30 @@ CREATE TABLE batches (
 );
 """
 
+# v7: the options part of a fit's natural key (material, model, metric, bands, options hash;
+# brdfdb.records.fit.options_hash), so that a fit saved again (a retried task, a second batch)
+# is recognised as the same fit. The slot stays UNIQUE (measurement_id, model, metric, bands).
+# Rows whose record cannot be read keep '' (no options known: never the same as a new fit).
+_V7 = "ALTER TABLE fits ADD COLUMN options_hash TEXT NOT NULL DEFAULT ''"
+
+
+def _v7(conn: sqlite3.Connection) -> None:
+    from brdfdb.records.fit import options_hash
+
+    conn.execute(_V7)
+    for fit_id, text in conn.execute("SELECT id, record FROM fits").fetchall():
+        try:
+            record = json.loads(text)
+        except (TypeError, ValueError):
+            continue
+        if isinstance(record, dict):
+            conn.execute("UPDATE fits SET options_hash = ? WHERE id = ?", (options_hash(record), fit_id))
+
+
 Step = str | Callable[[sqlite3.Connection], None]
 
 #: migrations[k] takes a store from user_version k to k + 1.
-MIGRATIONS: tuple[Step, ...] = (_V1, _V2, _V3, _v4, _v5, _BATCHES)
+MIGRATIONS: tuple[Step, ...] = (_V1, _V2, _V3, _v4, _v5, _BATCHES, _v7)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 #: ``PRAGMA application_id`` of a brdfdb store: "BRDF" in ASCII.
@@ -228,6 +248,8 @@ CHECKSUM_VERSION = 4
 BATCHES_VERSION = MIGRATIONS.index(_BATCHES) + 1
 #: The first version whose catalogue rows carry checksums.
 ROW_CHECKSUM_VERSION = 5
+#: The first version whose fits carry the options hash of their natural key.
+NATURAL_KEY_VERSION = 7
 
 
 class NotAStoreError(Exception):

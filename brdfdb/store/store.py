@@ -36,7 +36,9 @@ import numpy as np
 from brdfdb.errors import BrdfdbError, NotFoundError, StoreError
 from brdfdb.measurement import Channels, Measurement, SourceInfo, masked_sample_counts
 from brdfdb.records import CatalogueEntry, FitRecord
+from brdfdb.records.fit import options_hash
 from brdfdb.store import arrays, schema
+from brdfdb.store.digest import identified
 
 #: How long one attempt waits for another writer inside SQLite (ms).
 BUSY_TIMEOUT_MS = 60_000
@@ -220,8 +222,9 @@ class Store:
 
         ``replace`` with the same bytes, read the same, changes nothing and keeps the fits
         (``unchanged``); otherwise the old measurement goes with its fits, and the outcome
-        counts them.
+        counts them. The sha256 is the store's own (:func:`brdfdb.store.digest.identified`).
         """
+        m = identified(m)
         with self.transaction() as conn:
             dup = conn.execute("SELECT name FROM measurements WHERE sha256 = ? AND grid = ?",
                                (m.source.sha256, m.grid)).fetchone()
@@ -291,6 +294,7 @@ class Store:
         if self.version < schema.BATCHES_VERSION:
             raise StoreError(f"{self.path}: the store was opened read-only at schema {self.version}; "
                              "appending needs a writable store")
+        batch = identified(batch)
         with self.transaction() as conn:
             row = self._measurement_row(name)
             mid = int(row["id"])
@@ -515,8 +519,15 @@ class Store:
 
     # -- fits ---------------------------------------------------------------------------------
     def save_fit(self, name: str, record: FitRecord | Mapping[str, Any], fit_arrays: dict[str, np.ndarray],
-                 *, replace: bool = True, fitted: Identity | None = None) -> int:
+                 *, replace: bool = True, keep_same: bool = False, fitted: Identity | None = None) -> int:
         """Store one fit record and its arrays in one transaction; returns the fit id.
+
+        A measurement holds one fit per model, metric and bands. A fit's natural key adds its
+        options hash (:func:`brdfdb.records.fit.options_hash`). Saving the very record stored
+        already is a no-op (its id is returned, nothing written), and so is saving any fit whose
+        natural key is stored already when ``keep_same`` (a retried task, a second batch: the
+        first one saved is kept). Otherwise a stored fit in the slot is replaced (``replace``)
+        or refused.
 
         A record given in its JSON form (a mapping, as :meth:`FitRecord.to_json` writes it) is read
         with :meth:`FitRecord.from_json` first, so the store holds only records it can read back.
@@ -525,23 +536,27 @@ class Store:
         and ingested again), or gone, the fit is refused.
         """
         record = FitRecord.of(record)
-        text = json.dumps(record.to_json(), allow_nan=False)  # a NaN parameter is never stored
+        as_json = record.to_json()
+        text = json.dumps(as_json, allow_nan=False)  # a NaN parameter is never stored
         bands = ",".join(str(b) for b in record.bands or [])
+        options = options_hash(as_json)
         with self.transaction() as conn:
             mid = self._fit_target(name, fitted)
             key = (mid, record.model, record.metric, bands)
             old = conn.execute(
-                "SELECT id FROM fits WHERE measurement_id=? AND model=? AND metric=? AND bands=?", key,
+                "SELECT * FROM fits WHERE measurement_id=? AND model=? AND metric=? AND bands=?", key,
             ).fetchone()
+            if old is not None and (old["record"] == text or (keep_same and old["options_hash"] == options)):
+                return int(old["id"])  # the same fit: saved once
             if old is not None and not replace:
                 raise StoreError(f"{self.path}: {name!r} has a {record.model} fit already (use --refit)")
             if old is not None:
                 conn.execute("DELETE FROM fits WHERE id = ?", (old[0],))
             cur = conn.execute(
                 "INSERT INTO fits (measurement_id, model, metric, bands, error, wall_time_s, ns_per_sample,"
-                " n_evals, created_at, record) VALUES (?,?,?,?,?,?,?,?,?,?)",
+                " n_evals, created_at, record, options_hash) VALUES (?,?,?,?,?,?,?,?,?,?,?)",
                 (*key, _finite_or_none(record.error), _finite_or_none(record.wall_time_s),
-                 _finite_or_none(record.ns_per_sample), record.n_evals, _now(), text))
+                 _finite_or_none(record.ns_per_sample), record.n_evals, _now(), text, options))
             fit_id = int(cur.lastrowid)
             for aname, value in fit_arrays.items():
                 _insert_array(conn, "fit_arrays", fit_id, aname, value)

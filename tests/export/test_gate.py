@@ -31,7 +31,7 @@ def grazing_measurement(name: str = "grazing_paint") -> Measurement:
     ti, to, po = np.meshgrid(np.radians([10, 30, 50, 65, 75, 80]), np.radians(np.arange(2, 81, 3)),
                              np.radians([180, 170, 150, 120, 90, 0]), indexing="ij")
     angles = np.column_stack([ti.ravel(), np.zeros(ti.size), to.ravel(), po.ravel()])
-    source = SourceInfo(file_name=f"{name}.astm", format="astm", sha256="ab" * 32)
+    source = SourceInfo(file_name=f"{name}.astm", format="astm")
     m = Measurement(name=name, angles=angles, values=np.zeros((ti.size, 3)),
                     valid=np.ones((ti.size, 3), bool),
                     channels=Channels.rgb(), source=source, metadata={"SAMPLE_NAME": name})

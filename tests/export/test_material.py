@@ -96,7 +96,7 @@ def test_rank_only_fits_the_target_can_take() -> None:
 
 
 def test_model_aliases_are_the_fit_commands() -> None:
-    """--model takes what 'fit --models' takes (brdfdb.fit.batch.resolve_models)."""
+    """--model takes what 'fit --models' takes (brdfdb.models.resolve_models)."""
     lam = record("lambert1760:default", {"kd": [0.5] * 3})
     ct = record("cook_torrance1982:beckmann_schlick",
                 {"kd": [0.1] * 3, "ks": [0.1] * 3, "m": 0.1, "F0": [0.04] * 3})

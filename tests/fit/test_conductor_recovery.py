@@ -28,9 +28,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from brdfdb.evaluation.data import prepare_data
+from brdfdb.evaluation.metrics import get_metric
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.data import prepare_data
-from brdfdb.fit.metrics import get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.geometry import directions_to_angles, spherical_to_vector
 from brdfdb.measurement import Channels, Measurement, SourceInfo

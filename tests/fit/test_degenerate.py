@@ -18,12 +18,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from brdfdb.evaluation.data import prepare_data
+from brdfdb.evaluation.metrics import get_metric
+from brdfdb.evaluation.select import Candidate, select
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.data import prepare_data
 from brdfdb.fit.diagnostics import lobe_hwhm, lobe_warnings, specular_spacing
-from brdfdb.fit.metrics import get_metric
 from brdfdb.fit.objective import Problem
-from brdfdb.fit.select import Candidate, select
 from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.geometry import angles_to_directions
 from brdfdb.io import read_measurement

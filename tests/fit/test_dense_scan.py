@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from brdfdb.evaluation.data import FitData, prepare_data
+from brdfdb.evaluation.metrics import get_metric
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.data import FitData, prepare_data
-from brdfdb.fit.metrics import get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.scan import dense_scan
 from brdfdb.io import read_measurement

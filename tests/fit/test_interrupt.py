@@ -16,7 +16,6 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -61,8 +60,7 @@ def store(tmp_path: Path) -> Path:
             wi, wo = random_directions(400, rng)
             m = synthetic_measurement(model, {"kd": [0.3], "ks": [1.0 + i], "n": 50.0 * (i + 1)}, wi, wo,
                                       0.01, rng, name=f"m{i}", channels=Channels(names=("v",)))
-            # distinct identities: the store keys measurements by the sha256 of their source
-            assert s.ingest(replace(m, source=replace(m.source, sha256=f"synthetic-m{i}"))).status == "added"
+            assert s.ingest(m).status == "added"  # other samples: another identity
     return path
 
 
@@ -194,17 +192,17 @@ def test_workers_die_with_a_killed_parent(store: Path) -> None:
 
 
 def test_parent_watch_ends_an_orphan_without_prctl(tmp_path: Path) -> None:
-    """The portable fallback alone (no prctl): a process running ``_watch_parent`` ends once its
+    """The portable fallback alone (no prctl): a process running ``watch_parent`` ends once its
     parent is SIGKILLed and it is adopted."""
     pid_file = tmp_path / "child.pid"
     script = (
         "import os, sys, time\n"
-        "from brdfdb.fit.batch import _watch_parent\n"
+        "from brdfdb.workers import watch_parent\n"
         "if os.fork() == 0:\n"
         "    start = os.getppid()\n"
         f"    open({str(pid_file)!r} + '.tmp', 'w').write(str(os.getpid()))\n"
         f"    os.rename({str(pid_file)!r} + '.tmp', {str(pid_file)!r})\n"
-        "    _watch_parent(start)\n"
+        "    watch_parent(start)\n"
         "    os._exit(0)\n"
         "time.sleep(3600)\n"
     )

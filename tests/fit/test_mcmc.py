@@ -8,9 +8,9 @@ import warnings
 import emcee
 import numpy as np
 
+from brdfdb.evaluation.data import prepare_data
+from brdfdb.evaluation.metrics import get_metric
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.data import prepare_data
-from brdfdb.fit.metrics import get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.synthetic import random_directions, synthetic_measurement
 from brdfdb.fit.uncertainty import (

@@ -15,8 +15,8 @@ import nlopt
 import numpy as np
 import pytest
 
+from brdfdb.evaluation.data import prepare_data
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.data import prepare_data
 from brdfdb.fit.optimize import NLOPT_STOPS, _nlopt_minimize
 from brdfdb.io import read_measurement
 

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
-from brdfdb.fit.select import Candidate, select
+from brdfdb.evaluation.select import Candidate, select
 from brdfdb.fit.synthetic import random_directions, synthetic_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
@@ -32,7 +31,7 @@ def test_bic_prefers_the_better_model_when_errors_differ_a_lot() -> None:
 def test_rank_orders_by_error_and_breaks_ties_by_the_simpler_model() -> None:
     """One rank for the report's best fit and the export's default: lowest error under the metric;
     an exact tie goes to the model with fewer parameters (the selection rule's preference)."""
-    from brdfdb.fit.select import rank
+    from brdfdb.evaluation.select import rank
     from brdfdb.records import FitRecord, ParamEstimate
 
     def rec(model: str, l2: float | None, n_params: int, metric: str = "l2") -> FitRecord:
@@ -58,9 +57,7 @@ def store_path(tmp_path):
         for name, ks in (("shiny", 5.0), ("dull", 0.0)):
             m = synthetic_measurement(model, {"kd": [0.3], "ks": [ks], "n": 200.0}, wi, wo, 0.01, rng,
                                       name=name, channels=Channels(names=("v",)))
-            # distinct identities (the store keys measurements by the sha256 of their source)
-            m = replace(m, source=replace(m.source, sha256=f"synthetic-{name}"))
-            assert store.ingest(m).status == "added"
+            assert store.ingest(m).status == "added"  # other samples: another identity
     return path
 
 

@@ -115,9 +115,9 @@ def _noisy(seed: int, n: int, sigma: float, rel: float, key: str = "blinn1977:cl
 
 
 def _noise_at_optimum(model, m, choice: str):
-    from brdfdb.fit.data import prepare_data
+    from brdfdb.evaluation.data import prepare_data
+    from brdfdb.evaluation.metrics import get_metric
     from brdfdb.fit.likelihood import fit_noise
-    from brdfdb.fit.metrics import get_metric
     from brdfdb.fit.objective import Problem
 
     r = fit(m, model, FitOptions(uncertainty=False))

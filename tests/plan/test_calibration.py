@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
-from brdfdb.fit.data import prepare_data
+from brdfdb.evaluation.data import prepare_data
 from brdfdb.fit.synthetic import random_directions, synthetic_measurement
 from brdfdb.io import gonio_csv
 from brdfdb.measurement import Measurement

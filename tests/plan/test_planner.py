@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.data import prepare_data
+from brdfdb.evaluation.data import prepare_data
 from brdfdb.plan.candidates import hemisphere_grid
 from brdfdb.plan.planner import plan
 from brdfdb.plan.posterior import choose_fit, read_posterior

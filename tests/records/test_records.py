@@ -123,7 +123,7 @@ def test_non_finite_values_are_null_in_the_record_and_refused_raw(tmp_path) -> N
 
 
 def test_selection_round_trip() -> None:
-    from brdfdb.fit.select import Candidate, select
+    from brdfdb.evaluation.select import Candidate, select
 
     sel = select([Candidate("a:x", 1.0, 1, 100), Candidate("b:y", 1.0, 3, 100)])
     assert sel.for_model("a:x").selected and not sel.for_model("b:y").selected

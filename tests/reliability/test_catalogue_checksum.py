@@ -110,9 +110,11 @@ def test_show_and_check_store_name_a_damaged_description(pristine, tmp_path, cap
 
 
 def _v4_store(pristine: Path, path: Path) -> Path:
-    """The same store as schema v4 wrote it: no row checksums, no batches table, user_version 4."""
+    """The same store as schema v4 wrote it: no row checksums, no batches table, no fit options
+    hash, user_version 4."""
     _copy(pristine, path)
     conn = sqlite3.connect(path)
+    conn.execute("ALTER TABLE fits DROP COLUMN options_hash")
     conn.execute("ALTER TABLE measurements DROP COLUMN row_sha256")
     conn.execute("DROP TABLE batches")
     conn.execute("PRAGMA user_version = 4")
@@ -129,7 +131,7 @@ def test_a_v4_store_is_read_without_writing_then_migrated(pristine, tmp_path) ->
         assert s.load("m").name == "m" and s.verify().problems == []
     assert path.read_bytes() == before  # a read-only open changed nothing
     with Store(path) as s:
-        assert s.version == schema.SCHEMA_VERSION == 6
+        assert s.version == schema.SCHEMA_VERSION == 7
         assert s.verify().problems == []
     conn = sqlite3.connect(path)
     assert conn.execute("SELECT COUNT(*) FROM measurements WHERE row_sha256 IS NULL").fetchone()[0] == 0

@@ -19,10 +19,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import brdfdb.fit.batch as batch
+import brdfdb.jobs.fit_batch as batch
 from brdfdb.cli.main import main
 from brdfdb.errors import StoreError
 from brdfdb.fit.fitter import FitOptions
+from brdfdb.measurement import Measurement
 from brdfdb.records import FitRecord
 from brdfdb.store import Store
 from tests.conftest import make_measurement
@@ -57,7 +58,15 @@ def _during_fit(monkeypatch: pytest.MonkeyPatch, action: Callable[[], None]) -> 
     monkeypatch.setattr(batch, "fit", fit_then_act)
 
 
-# Each change another process may make to "x" while it is fitted (x is make_measurement seed 1).
+# Each change another process may make to "x" while it is fitted (x is make_measurement seed 1,
+# read from the bytes X_FILE).
+X_FILE = b"the file x was read from"
+
+
+def _x() -> Measurement:
+    return make_measurement(n=200, name="x", seed=1, data=X_FILE)
+
+
 def _replace_other(s: Store) -> None:
     s.ingest(make_measurement(n=260, name="x", seed=2), replace=True)
 
@@ -67,11 +76,11 @@ def _replace_same_count(s: Store) -> None:  # same sample count, other values an
 
 
 def _replace_same_bytes(s: Store) -> None:  # identical: nothing changes, the fit is right
-    assert s.ingest(make_measurement(n=200, name="x", seed=1), replace=True).status == "unchanged"
+    assert s.ingest(_x(), replace=True).status == "unchanged"
 
 
 def _replace_same_bytes_read_otherwise(s: Store) -> None:  # same sha256, other arrays (new reader)
-    m = make_measurement(n=200, name="x", seed=1)
+    m = _x()
     assert s.ingest(replace(m, values=m.values * 2), replace=True).status == "replaced"
 
 
@@ -86,7 +95,7 @@ def _remove_and_add_other(s: Store) -> None:  # SQLite hands the freed id out ag
 
 def _remove_and_add_same(s: Store) -> None:
     s.remove("x")
-    s.ingest(make_measurement(n=200, name="x", seed=1))
+    s.ingest(_x())
 
 
 #: Where the fit is kept: the name still holds the same stored measurement. Removed and added
@@ -102,7 +111,7 @@ def store_path(tmp_path: Path) -> Path:
     path = tmp_path / "s.sqlite"
     with Store(path) as s:
         s.ingest(make_measurement(n=150, name="y", seed=9))
-        s.ingest(make_measurement(n=200, name="x", seed=1))  # the last id: SQLite may reuse it
+        s.ingest(_x())  # the last id: SQLite may reuse it
     return path
 
 
@@ -275,7 +284,7 @@ def _apply(s: Store, op: str, seed: int) -> bool:
             return False
         return True
     if op == "add_y" and "y" not in names:
-        s.ingest(make_measurement(n=30, name="y", seed=seed + 10, sha=f"y{seed}"))
+        s.ingest(make_measurement(n=30, name="y", seed=seed + 10))
     if op == "rm_y" and "y" in names:
         s.remove("y")
     return True

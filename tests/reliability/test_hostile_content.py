@@ -224,14 +224,14 @@ def test_all_sql_is_parameterised():
 
 @pytest.mark.slow
 def test_report_of_hostile_names_stays_inside_its_folder(tmp_path):
-    from brdfdb.reports.site import build_site
+    from brdfdb.jobs.report import build_report
 
     names = ["../../escape", "/tmp/abs<script>alert(1)</script>"]
     path = tmp_path / "h.sqlite"
     _hostile_store(path, names)
     out = tmp_path / "site" / "out"
     with Store(path, read_only=True) as s:
-        result = build_site(s, names, out, jobs=1)
+        result = build_report(s.path, names, out, jobs=1)
     written = [p for p in tmp_path.rglob("*") if p.is_file() and not p.name.startswith("h.sqlite")]
     assert written and all(out.resolve() in p.resolve().parents for p in written)
     assert len({p.name.lower() for p in result.pages}) == len(names)

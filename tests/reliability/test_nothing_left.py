@@ -98,7 +98,7 @@ FIT = {"model": "lambert1760:default", "metric": "l2", "error": 0.5, "errors": {
 def _damaged_store(path: Path, names: list[str], damage: str) -> Path:
     with Store(path) as s:
         for i, name in enumerate(names):
-            s.ingest(make_measurement(200, name=name, seed=i + 1, sha=f"sha-{name}"))
+            s.ingest(make_measurement(200, name=name, seed=i + 1))
             s.save_fit(name, dict(FIT), {"trace": np.zeros((1, 3))})
     conn = sqlite3.connect(path)
     if damage == "array":
@@ -126,7 +126,7 @@ def test_a_report_with_no_page_creates_nothing(tmp_path, capsys, damage: str, na
 def test_a_report_with_no_page_keeps_an_earlier_site(tmp_path, capsys) -> None:
     good = tmp_path / "good.db"
     with Store(good) as s:
-        s.ingest(make_measurement(200, name="a", sha="sha-a"))
+        s.ingest(make_measurement(200, name="a"))
         s.save_fit("a", dict(FIT), {"trace": np.zeros((1, 3))})
     site = tmp_path / "site"
     assert main(["report", "a", "-o", str(site), "--store", str(good), "--jobs", "1"]) == 0

@@ -30,7 +30,7 @@ def _measurement(name: str, angles: np.ndarray, values: np.ndarray) -> Measureme
     valid = np.isfinite(values) & (values >= 0)
     return Measurement(name=name, angles=angles, values=np.where(valid, values, 0.0), valid=valid,
                        channels=Channels.rgb(), source=SourceInfo(file_name=f"{name}.csv", format="csv",
-                                                                  sha256=name.encode().hex().ljust(64, "0")))
+                                                                  data=f"{name}.csv".encode()))
 
 
 def _cases() -> dict[str, Measurement]:

@@ -41,7 +41,7 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("rp") / "s.sqlite"
     with Store(path) as s:
         for i in range(MATERIALS):
-            s.ingest(make_measurement(300, name=f"m{i}", seed=i + 1, sha=f"sha-{i}"))
+            s.ingest(make_measurement(300, name=f"m{i}", seed=i + 1))
             s.save_fit(f"m{i}", dict(FIT), {"trace": np.zeros((1, 3))})
     return path
 

@@ -22,9 +22,7 @@ from hypothesis import strategies as st
 
 from brdfdb.cli.main import main
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.batch import run_batch
-from brdfdb.fit.data import (
+from brdfdb.evaluation.data import (
     BAND_TOL_NM,
     OUTLIER_MAX_SR,
     OUTLIER_MEDIAN_MULTIPLE,
@@ -33,6 +31,8 @@ from brdfdb.fit.data import (
     prepare_data,
     select_channels,
 )
+from brdfdb.fit import FitOptions, fit
+from brdfdb.jobs.fit_batch import run_batch
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.store import Store, schema
 from tests.reliability.budget import examples
@@ -51,7 +51,7 @@ def _flat(n: int = N, channels: Channels | None = None, name: str = "flat",
     values = np.full((n, len(channels)), level)
     return Measurement(name=name, angles=angles, values=values, valid=np.ones_like(values, dtype=bool),
                        channels=channels,
-                       source=SourceInfo(f"{name}.csv", "csv", sha256=name.encode().hex().ljust(64, "0")))
+                       source=SourceInfo(f"{name}.csv", "csv", data=f"{name}.csv".encode()))
 
 
 def _codes(result) -> list[str]:
@@ -185,7 +185,7 @@ def _expected(text: str) -> list[int] | None:
 @settings(max_examples=examples(300), deadline=None)
 @given(st.lists(BAND_ITEM, min_size=1, max_size=4).map(",".join))
 def test_bands_strings(text: str) -> None:
-    from brdfdb.fit.batch import _check_bands
+    from brdfdb.jobs.fit_batch import _check_bands
 
     if text.strip().lower() == "all":
         return

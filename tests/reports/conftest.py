@@ -58,9 +58,9 @@ def report_store(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def built_site(report_store: Path, tmp_path_factory) -> Path:
-    from brdfdb.reports.site import build_site
+    from brdfdb.jobs.report import build_report
 
     out = tmp_path_factory.mktemp("site")
     with Store(report_store, read_only=True) as store:
-        build_site(store, store.names(), out)
+        build_report(store.path, store.names(), out)
     return out

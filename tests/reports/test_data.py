@@ -21,7 +21,7 @@ def _material(*fits: FitView) -> Material:
 
 
 def test_kept_without_a_stored_selection_follows_the_select_rule() -> None:
-    """No --select stored: the report applies brdfdb.fit.select.select, so a degenerate fit within
+    """No --select stored: the report applies brdfdb.evaluation.select.select, so a degenerate fit within
     the tolerance is passed over as --select would."""
     from brdfdb.fit.diagnostics import lobe_narrow
 

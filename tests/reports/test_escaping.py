@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from brdfdb.reports.site import build_site
+from brdfdb.jobs.report import build_report
 from brdfdb.store import Store
 from tests.conftest import make_measurement
 
@@ -18,7 +18,7 @@ def test_script_in_name_and_metadata_is_escaped(tmp_path: Path) -> None:
     with Store(tmp_path / "s.sqlite") as store:
         store.ingest(m)
         out = tmp_path / "site"
-        result = build_site(store, store.names(), out)
+        result = build_report(store.path, store.names(), out)
     for page in [result.index, *result.pages]:
         assert page.resolve().is_relative_to(out.resolve())
         html = page.read_text(encoding="utf-8")

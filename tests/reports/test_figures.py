@@ -14,10 +14,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
+from brdfdb.jobs.report import load_material
 from brdfdb.models import get_model
 from brdfdb.records import FitRecord
 from brdfdb.reports import plots
-from brdfdb.reports.data import FitView, Material, load_material
+from brdfdb.reports.data import FitView, Material
 from brdfdb.store import Store
 from tests.reports import figcheck
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import matplotlib.image as mpimg
 import numpy as np
 
-from brdfdb.reports.data import load_material
+from brdfdb.jobs.report import load_material
 from brdfdb.reports.planning import REPORT_BUDGET, next_measurements
 from brdfdb.store import Store
 

@@ -88,7 +88,7 @@ def band_site(tmp_path_factory) -> Path:
     """garnet_red with a colour Lambert fit and a --bands 550 one, as a one-page site."""
     from brdfdb.fit import FitOptions, fit
     from brdfdb.io import read_measurement
-    from brdfdb.reports.site import build_site
+    from brdfdb.jobs.report import build_report
     from brdfdb.store import Store
     from tests.conftest import SHARED_DATA
 
@@ -102,7 +102,7 @@ def band_site(tmp_path_factory) -> Path:
         for bands in (None, "550"):
             result = fit(m, "lambert1760:default", FitOptions(uncertainty=False, seed=1, bands=bands))
             store.save_fit(m.name, result.to_record(), result.arrays())
-        build_site(store, [m.name], folder / "site", jobs=1)
+        build_report(store.path, [m.name], folder / "site", jobs=1)
     return folder / "site"
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import sqlite3
 
 import numpy as np
@@ -11,6 +10,7 @@ import pytest
 from brdfdb.errors import NotFoundError, StoreError
 from brdfdb.measurement import Channels
 from brdfdb.store import Store, arrays
+from brdfdb.store.digest import sample_sha256
 from brdfdb.store.schema import SCHEMA_VERSION
 from tests.conftest import make_measurement, store_state
 
@@ -42,7 +42,7 @@ def test_round_trip_is_exact(store):
     np.testing.assert_array_equal(back.valid, m.valid)
     assert back.channels == m.channels
     assert back.metadata == m.metadata
-    assert back.source.sha256 == m.source.sha256
+    assert back.source.sha256 == sample_sha256(m)  # derived by the store: no source bytes
 
 
 def test_catalogue_is_plain_sql(store):
@@ -56,8 +56,8 @@ def test_catalogue_is_plain_sql(store):
 
 
 def test_same_bytes_twice_is_a_duplicate_not_a_copy(store):
-    store.ingest(make_measurement(name="a", sha="ab" * 32))
-    outcome = store.ingest(make_measurement(name="b", sha="ab" * 32))
+    store.ingest(make_measurement(name="a", data=b"one file"))
+    outcome = store.ingest(make_measurement(name="b", data=b"one file"))
     assert outcome.status == "duplicate" and outcome.existing_name == "a"
     assert store.names() == ["a"]
 
@@ -67,7 +67,7 @@ def test_name_clash_is_an_error_unless_replace(store):
     with pytest.raises(StoreError, match="exists already"):
         store.ingest(make_measurement(name="a", seed=2))
     assert store.ingest(make_measurement(name="a", seed=2), replace=True).status == "replaced"
-    assert store.load("a").source.sha256 == f"{2:064x}"
+    assert store.load("a").source.sha256 == sample_sha256(make_measurement(name="a", seed=2))
 
 
 def test_failed_ingest_leaves_store_unchanged(store, monkeypatch):
@@ -150,12 +150,11 @@ def test_array_codec_compresses_only_where_it_pays(rng):
 
 def test_source_bytes_kept_once_and_dropped_with_last_user(store):
     data = b"the file as it was read"
-    m = make_measurement(name="a", sha=hashlib.sha256(data).hexdigest())
-    m.source.data = data
+    m = make_measurement(name="a", data=data)
     store.ingest(m)
     assert store.source_bytes("a") == m.source.data
-    twin = make_measurement(name="b", sha=m.source.sha256)
-    twin.grid, twin.source.data = "merl", m.source.data  # same file, other grid: one copy
+    twin = make_measurement(name="b", data=data)
+    twin.grid = "merl"  # same file, other grid: one copy
     store.ingest(twin)
     conn = sqlite3.connect(store.path)
     assert conn.execute("SELECT COUNT(*) FROM sources").fetchone()[0] == 1
@@ -180,4 +179,4 @@ def test_version_1_store_is_migrated(tmp_path):
         s.ingest(make_measurement(name="after"))
         assert s.names() == ["after"]
     conn = sqlite3.connect(path)
-    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 6
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 7

@@ -34,7 +34,7 @@ leaves the sRGB gamut; Mitsuba's ``measured`` plugin returns them as they are). 
 decides what it can use (:meth:`Metric.usable`): ``l2`` and ``rel`` are linear in f and use every
 valid entry; ``log`` and ``cbrt`` are compressions of a non-negative signal (log(1 + x) is
 undefined below x = -1, and a perceptual cube root of a negative reflectance has no meaning),
-so they leave negative entries out, and the fit says how many (:mod:`brdfdb.fit.data`).
+so they leave negative entries out, and the fit says how many (:mod:`brdfdb.evaluation.data`).
 """
 
 from __future__ import annotations

@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.metrics import DEFAULT_METRIC
+from brdfdb.evaluation.metrics import DEFAULT_METRIC
 from brdfdb.records.fit import FitRecord
 from brdfdb.records.selection import Selection
 from brdfdb.records.warnings import FitWarning, WarningKind, kind, register

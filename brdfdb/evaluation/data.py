@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.metrics import Metric, Scales, data_scale
+from brdfdb.evaluation.metrics import Metric, Scales, data_scale
 from brdfdb.grids import MERL_SIZE, merl_solid_angle_weights
 from brdfdb.measurement import Measurement
 from brdfdb.records.warnings import FitWarning, WarningKind, register
@@ -56,7 +56,7 @@ class FitData:
     samples; ``cos_i`` (N,); ``noise_w`` (N, C) relative inverse noise variances of a
     heteroscedastic noise model (:mod:`brdfdb.fit.likelihood`), None when the noise is equal.
     A metric that needs non-negative values leaves the negative entries out
-    (:meth:`~brdfdb.fit.metrics.Metric.usable`): ``w_usable`` and ``metric_arrays`` are per metric.
+    (:meth:`~brdfdb.evaluation.metrics.Metric.usable`): ``w_usable`` and ``metric_arrays`` are per metric.
     """
 
     name: str

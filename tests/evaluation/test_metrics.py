@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.fit.data import prepare_data
-from brdfdb.fit.metrics import METRICS, Scales, get_metric, metric_error
+from brdfdb.evaluation.data import prepare_data
+from brdfdb.evaluation.metrics import METRICS, Scales, get_metric, metric_error
 from brdfdb.geometry import directions_to_angles, spherical_to_vector
 from brdfdb.grids import MERL_SIZE
 from brdfdb.measurement import Channels, Measurement, SourceInfo
