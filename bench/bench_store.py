@@ -19,7 +19,7 @@ def merl_sized_measurement() -> Measurement:
     rng = np.random.default_rng(0)
     values, valid = mask_invalid(np.abs(rng.normal(0.2, 0.1, (wi.shape[0], 3))) * (wi[:, 2:3] > 0))
     return Measurement(name="merl_sized", angles=directions_to_angles(wi, wo), values=values, valid=valid,
-                       channels=Channels.rgb(), source=SourceInfo("bench.binary", "merl", sha256="0" * 64),
+                       channels=Channels.rgb(), source=SourceInfo("bench.binary", "merl"),
                        grid="merl", weights=merl_solid_angle_weights())
 
 

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import os
-import stat
 from pathlib import Path
 
 import click
@@ -26,7 +23,8 @@ from brdfdb.cli.common import (
 )
 from brdfdb.errors import BrdfdbError
 from brdfdb.io.limits import BYTES_PER_SAMPLE, DEFAULT_MAX_SAMPLES, VALUES_PER_SAMPLE
-from brdfdb.jobs.stores import check_new_store, open_store
+from brdfdb.jobs.ingest import append_files, ingest_files
+from brdfdb.jobs.stores import open_store
 from brdfdb.records import CatalogueEntry
 from brdfdb.sanitize import shorten
 
@@ -76,45 +74,20 @@ def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None
     options: dict[str, object] = {"max_samples": max_samples}
     if grid is not None:
         options["grid"] = grid
-    target = resolve_store_path(store_path)
-    new_store = not os.path.lexists(target)
-    stored = False
-    with contextlib.ExitStack() as stack, _progress() as progress:
-        # an existing store is opened (and checked) first; a new one only once a file is read
-        store = None if new_store else stack.enter_context(open_store(target))
-        if new_store:
-            check_new_store(target)
+    with _progress() as progress:
         task = progress.add_task("ingest", total=len(files))
-        try:
-            for path in files:
-                progress.update(task, description=f"reading {safe_text(path.name)}")
-                m = _utf8_names(bio.read_measurement(path, fmt, name, **options), path)
-                if store is None:  # opened (created) only once a file has been read
-                    store = stack.enter_context(open_store(target))
-                progress.update(task, description=f"storing {safe_text(m.name)}")
-                outcome = store.ingest(m, replace=replace)
-                stored = True
-                progress.advance(task)
-                _report_ingest(progress, path, outcome, m)
-        except BaseException:
-            if new_store and not stored:
-                stack.close()
-                _discard_new_store(target)
-            raise
 
+        def read(path: Path):
+            return _utf8_names(bio.read_measurement(path, fmt, name, **options), path)
 
-def _discard_new_store(path: Path) -> None:
-    """Remove a store this ingest created and left empty (a refused first file): a refused ingest
-    leaves no new file behind. Only a regular file that is an empty store is removed."""
-    with contextlib.suppress(OSError, BrdfdbError):
-        if not stat.S_ISREG(os.lstat(path).st_mode):
-            return
-        with open_store(path, read_only=True) as store:
-            if store.names():
-                return
-        for suffix in ("-wal", "-shm", "-journal", ""):
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(f"{path}{suffix}")
+        def reading(path: Path) -> None:
+            progress.update(task, description=f"reading {safe_text(path.name)}")
+
+        def stored(path: Path, outcome, m) -> None:
+            progress.advance(task)
+            _report_ingest(progress, path, outcome, m)
+
+        ingest_files(resolve_store_path(store_path), files, read, replace, on_read=reading, on_stored=stored)
 
 
 def _utf8_names(m, path: Path):
@@ -134,19 +107,15 @@ def _utf8_names(m, path: Path):
 
 def _append(files: tuple[Path, ...], into: str, max_samples: int, store_path: str | None) -> None:
     """Each file a batch appended to ``into``, in its own transaction."""
-    from brdfdb.plan.plan_csv import provenance, read_batch
+    def appended(path: Path, out) -> None:
+        name = safe_text(shorten(into, STATUS_PIECE))
+        fits = (f"; {_fits(out.fits_deleted)} of the earlier data deleted (brdfdb fit {name} fits it "
+                "again)") if out.fits_deleted else ""
+        console.print(f"'{name}': {out.added:,} samples appended from "
+                      f"{safe_text(shorten(str(path), STATUS_PIECE))} (batch {out.batch}; "
+                      f"{out.n_samples:,} samples now){fits}")
 
-    with open_store(existing_store_path(store_path)) as store:
-        for path in files:
-            batch = read_batch(path, store.load(into), max_samples=max_samples)
-            out = store.append_samples(into, batch, {"comments": provenance(batch),
-                                                     "format": batch.source.format})
-            name = safe_text(shorten(into, STATUS_PIECE))
-            fits = (f"; {_fits(out.fits_deleted)} of the earlier data deleted (brdfdb fit {name} fits it "
-                    "again)") if out.fits_deleted else ""
-            console.print(f"'{name}': {out.added:,} samples appended from "
-                          f"{safe_text(shorten(str(path), STATUS_PIECE))} (batch {out.batch}; "
-                          f"{out.n_samples:,} samples now){fits}")
+    append_files(existing_store_path(store_path), files, into, max_samples, appended)
 
 
 def _report_ingest(progress: Progress, path: Path, outcome, m) -> None:

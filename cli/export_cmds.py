@@ -8,9 +8,10 @@ import click
 
 from brdfdb.cli.common import console, printable, resolve_store_path, safe_text, store_option, text_callback
 from brdfdb.errors import BrdfdbError
-from brdfdb.export import GATE_FACTOR, TARGETS, export_material, library_warnings
-from brdfdb.export.scene import DEFAULT_TOLERANCE, fill_scene, parse_tolerance
-from brdfdb.jobs.stores import open_store
+from brdfdb.export import GATE_FACTOR, TARGETS, library_warnings
+from brdfdb.export.scene import DEFAULT_TOLERANCE, parse_tolerance
+from brdfdb.jobs.export import export_one, fill_scene_from
+from brdfdb.jobs.stores import check_readable
 
 
 def register(group: click.Group) -> None:
@@ -47,25 +48,26 @@ def export(name: str | None, target: str | None, output: Path, model: str | None
 
 def _export(name: str | None, target: str | None, output: Path, model: str | None, direct: bool,
             scene: Path | None, tolerance: str, seed: int, force: bool, store_path: str | None) -> None:
-    with open_store(resolve_store_path(store_path), read_only=True) as store:
-        if scene is not None:
-            if name or target or model or direct:
-                raise BrdfdbError("--scene takes no NAME, --to, --model or --direct (the scene decides)")
-            result = fill_scene(store, scene, output, parse_tolerance(tolerance), seed, force=force)
-            for ref, mat in result.materials.items():
-                console.print(f"{safe_text(ref)}: {mat.form} ({mat.kind}), {safe_text(result.choices[ref])}; "
-                              f"error {mat.error:.4g} (source fit {mat.source_error:.4g}, data RMS "
-                              f"{mat.data_rms:.4g})")
-            console.print(f"wrote {safe_text(result.scene)} and {len(result.records)} material records")
-            for problem in result.problems:
-                click.echo(f"brdfdb: warning: {printable(problem)}", err=True)
-            return
-        if not name or not target:
-            raise BrdfdbError("give NAME and --to TARGET (or --scene SCENE)")
-        mat, paths = export_material(store, name, target, output, model=model, direct=direct, seed=seed,
-                                     force=force)
-        for line in mat.summary_lines():
-            console.print(safe_text(line))
-        console.print(f"wrote {', '.join(safe_text(p) for p in paths)}")
-        for warning in mat.warnings:
-            click.echo(f"brdfdb: warning: {printable(warning)}", err=True)
+    location = resolve_store_path(store_path)
+    check_readable(location)  # the store's error first, as before any argument check
+    if scene is not None:
+        if name or target or model or direct:
+            raise BrdfdbError("--scene takes no NAME, --to, --model or --direct (the scene decides)")
+        result = fill_scene_from(location, scene, output, parse_tolerance(tolerance), seed, force=force)
+        for ref, mat in result.materials.items():
+            console.print(f"{safe_text(ref)}: {mat.form} ({mat.kind}), {safe_text(result.choices[ref])}; "
+                          f"error {mat.error:.4g} (source fit {mat.source_error:.4g}, data RMS "
+                          f"{mat.data_rms:.4g})")
+        console.print(f"wrote {safe_text(result.scene)} and {len(result.records)} material records")
+        for problem in result.problems:
+            click.echo(f"brdfdb: warning: {printable(problem)}", err=True)
+        return
+    if not name or not target:
+        raise BrdfdbError("give NAME and --to TARGET (or --scene SCENE)")
+    mat, paths = export_one(location, name, target, output, model=model, direct=direct, seed=seed,
+                            force=force)
+    for line in mat.summary_lines():
+        console.print(safe_text(line))
+    console.print(f"wrote {', '.join(safe_text(p) for p in paths)}")
+    for warning in mat.warnings:
+        click.echo(f"brdfdb: warning: {printable(warning)}", err=True)

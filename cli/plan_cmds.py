@@ -58,7 +58,7 @@ def plan_cmd(name: str, model: str | None, budget: int, output: Path | None, obj
              min_separation: float, store_path: str | None) -> None:
     """Choose the next direction pairs to measure from a fit's posterior (greedy expected
     information); budget 0 prints where the model is least constrained."""
-    from brdfdb.jobs.stores import open_store
+    from brdfdb.jobs.plan import load_posterior
     from brdfdb.plan.plan_csv import write_plan
     from brdfdb.plan.planner import plan
 
@@ -66,8 +66,7 @@ def plan_cmd(name: str, model: str | None, budget: int, output: Path | None, obj
         raise BrdfdbError(f"--budget {budget}: expected 0 (the uncertainty map) or a number of direction "
                           "pairs")
     candidates = _candidates(reachable, theta_max, phi_step, theta_step, min_separation)
-    with open_store(existing_store_path(store_path), read_only=True) as store:
-        m, post = _posterior(store, name, model)
+    m, post = load_posterior(existing_store_path(store_path), name, model)
     result = plan(post, candidates, budget, objective)
     console.print(f"{safe_text(name)}: planning from fit {post.fit_id} ({post.model.key}, "
                   f"{post.draws.shape[0]} posterior draws), {candidates.n:,} candidate pairs "
@@ -103,14 +102,6 @@ def _candidates(reachable: Path | None, theta_max: float | None, phi_step: float
     if c.n == 0:
         raise BrdfdbError(f"{reachable}: no direction pair is left after --theta-max and --min-separation")
     return c
-
-
-def _posterior(store, name: str, model: str | None):
-    from brdfdb.plan.posterior import choose_fit, posterior_for
-
-    m = store.load(name)
-    record = choose_fit(name, store.fits(name), model)
-    return m, posterior_for(name, m, record, store.fit_arrays(int(record["id"])))
 
 
 def _print_plan(result) -> None:

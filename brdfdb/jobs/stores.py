@@ -19,3 +19,10 @@ def open_store(location: str | Path, *, read_only: bool = False) -> Store:
 def check_new_store(location: str | Path) -> None:
     """Refuse, before any work, a location where no store can be created."""
     Store.check_new_path(Path(location))
+
+
+def check_readable(location: str | Path) -> None:
+    """Open the store read-only and close it: a missing or unusable store is the first error,
+    before a command's own argument checks."""
+    with open_store(location, read_only=True):
+        pass

@@ -3,7 +3,9 @@
 With the source file's bytes (every reader keeps them) it is the sha256 of those bytes; a stated
 one that differs is refused. A measurement made in code has no file: its sha256 is that of its
 samples and channels (the arrays' dtype, shape and bytes, and the channel description), so that
-the same samples made twice are one measurement, as the same file read twice is.
+the same samples made twice are one measurement, as the same file read twice is. A measurement
+loaded from a store carries the sha256 of its file there but not the bytes (a store loads them
+only on request): without bytes, a stated sha256 is kept, as the identity of that file.
 """
 
 from __future__ import annotations
@@ -39,12 +41,13 @@ def sample_sha256(m: Measurement) -> str:
 def identified(m: Measurement) -> Measurement:
     """``m`` with the sha256 the store derives for it; a stated one that differs is refused."""
     data = m.source.data
-    derived = hashlib.sha256(data).hexdigest() if data is not None else sample_sha256(m)
     stated = m.source.sha256
+    if data is None and stated:
+        return m  # loaded from a store: the sha256 of the file it was read from there
+    derived = hashlib.sha256(data).hexdigest() if data is not None else sample_sha256(m)
     if stated and stated != derived:
-        what = "its bytes" if data is not None else "its samples (it has no source bytes)"
         raise StoreError(f"{m.source.file_name or m.name}: the stated sha256 {stated[:16]}... is not the "
-                         f"sha256 of {what}; nothing was stored")
+                         "sha256 of its bytes; nothing was stored")
     if stated == derived:
         return m
     return dataclasses.replace(m, source=dataclasses.replace(m.source, sha256=derived))

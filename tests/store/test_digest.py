@@ -45,15 +45,27 @@ def test_samples_digest_sees_every_array_and_the_channels() -> None:
     assert sample_sha256(replace(m, name="other")) == base  # the name is not the data
 
 
-@pytest.mark.parametrize("data", [b"the bytes", None])
-def test_a_stated_sha256_that_differs_is_refused_and_nothing_stored(store, data) -> None:
+def test_a_stated_sha256_that_differs_from_the_bytes_is_refused_and_nothing_stored(store) -> None:
     store.ingest(make_measurement(name="kept", seed=9))
     before = store_state(store.path)
-    m = make_measurement(name="a", data=data)
+    m = make_measurement(name="a", data=b"the bytes")
     m = replace(m, source=replace(m.source, sha256="ab" * 32))
-    with pytest.raises(StoreError, match=r"a\.csv: the stated sha256 abababab.* is not the sha256 of its"):
+    with pytest.raises(StoreError, match=r"a\.csv: the stated sha256 abababab.* is not the sha256 of its bytes"):
         store.ingest(m)
     assert store_state(store.path) == before
+
+
+def test_a_measurement_loaded_from_a_store_keeps_its_identity(store, tmp_path) -> None:
+    """Loaded, it carries its file's sha256 but not the bytes: another store keeps that sha256,
+    so the same file ingested there later is a duplicate of it."""
+    data = b"a file as read"
+    store.ingest(make_measurement(name="a", data=data))
+    loaded = store.load("a")
+    assert loaded.source.data is None
+    with Store(tmp_path / "other.sqlite") as other:
+        assert other.ingest(loaded).status == "added"
+        assert other.load("a").source.sha256 == hashlib.sha256(data).hexdigest()
+        assert other.ingest(make_measurement(name="b", data=data)).status == "duplicate"
 
 
 def test_a_stated_sha256_that_is_right_is_kept(store) -> None:
