@@ -16,6 +16,7 @@ from brdfdb.cli.common import (
     store_option,
     text_callback,
 )
+from brdfdb.cli.executor_options import dask_maker
 from brdfdb.errors import BrdfdbError
 from brdfdb.evaluation.metrics import DEFAULT_METRIC, METRICS
 from brdfdb.evaluation.select import DEFAULT_TOLERANCE
@@ -101,7 +102,7 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
         report = run_batch(path, list(names), keys, options, jobs=jobs, refit=refit, select=select_,
                            tolerance=tolerance, on_done=on_done,
                            on_plan=lambda total: progress.update(task, total=total),
-                           executor=_executor(executor, scheduler, jobs))
+                           executor=dask_maker(executor, scheduler, jobs))
     _print_report(report)
     if report.interrupted:
         n = report.saved_before_interrupt
@@ -114,22 +115,6 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
         named = ", ".join(failed[:5]) + (f" and {len(failed) - 5} more" if len(failed) > 5 else "")
         raise BrdfdbError(f"{len(report.failures)} fit(s) of {len(failed)} material(s) failed ({named}); "
                           "the reasons are above, the other fits are saved")
-
-
-def _executor(kind: str, scheduler: str | None, jobs: int):
-    """None (the local pool of run_batch) or a maker of the Dask executor."""
-    if kind == "local":
-        if scheduler is not None:
-            raise BrdfdbError("--scheduler needs --executor dask")
-        return None
-
-    def make(n_tasks: int):
-        from brdfdb.jobs.dask_executor import DaskExecutor
-
-        return DaskExecutor(scheduler, workers=jobs if jobs > 1 else None,
-                            announce=lambda text: console.print(safe_text(text)))
-
-    return make
 
 
 def _print_report(report: BatchReport) -> None:

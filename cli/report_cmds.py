@@ -7,12 +7,15 @@ from pathlib import Path
 import click
 
 from brdfdb.cli.common import console, resolve_store_path, safe_text, store_option, text_callback
+from brdfdb.cli.executor_options import dask_maker
 from brdfdb.errors import BrdfdbError
+from brdfdb.jobs.executors import EXECUTORS
 from brdfdb.jobs.interrupts import sigterm_as_interrupt
 from brdfdb.jobs.stores import open_store
 
 
-def _build_with_progress(location: Path, names: list[str], output: Path, jobs: int | None, exports: bool):
+def _build_with_progress(location: Path, names: list[str], output: Path, jobs: int | None, exports: bool,
+                         executor):
     """build_report with materials done / total: a bar on a terminal, one line per page otherwise."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -22,7 +25,8 @@ def _build_with_progress(location: Path, names: list[str], output: Path, jobs: i
         def line(done: int, total: int, name: str) -> None:
             console.print(f"written {done}/{total}: {safe_text(name)}")
 
-        return build_report(location, names, output, jobs=jobs, exports=exports, progress=line)
+        return build_report(location, names, output, jobs=jobs, exports=exports, progress=line,
+                            executor=executor)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=console, transient=True) as bar:
         task = bar.add_task("writing report pages", total=len(names))
@@ -30,7 +34,8 @@ def _build_with_progress(location: Path, names: list[str], output: Path, jobs: i
         def update(done: int, total: int, name: str) -> None:
             bar.update(task, completed=done, description=f"written: {safe_text(name)}")
 
-        return build_report(location, names, output, jobs=jobs, exports=exports, progress=update)
+        return build_report(location, names, output, jobs=jobs, exports=exports, progress=update,
+                            executor=executor)
 
 
 def register(group: click.Group) -> None:
@@ -44,14 +49,20 @@ def register(group: click.Group) -> None:
               help="Folder to write the site into (created; report files in it are replaced).")
 @click.option("--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes building pages [default: one per core]")
+@click.option("--executor", type=click.Choice(EXECUTORS), default="local", show_default=True,
+              help="Where the pages are built: local (a process pool) or dask (a dask.distributed cluster "
+                   "whose workers can write into the output folder).")
+@click.option("--scheduler", default=None, metavar="tcp://HOST:8786",
+              help="--executor dask: the address of a running Dask scheduler [default: start a LocalCluster]")
 @click.option("--exports", is_flag=True,
               help="Also write every renderer export of each material and link it (slow: GGX refits).")
 @store_option
-def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, exports: bool,
-           store_path: str | None) -> None:
+def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, executor: str,
+           scheduler: str | None, exports: bool, store_path: str | None) -> None:
     """Write a static HTML report (index + one page per material) that opens from file://."""
     if all_ == bool(names):
         raise BrdfdbError("give measurement NAMES or --all (not both)")
+    make = dask_maker(executor, scheduler, jobs)
     location = resolve_store_path(store_path)
     with open_store(location, read_only=True) as store:
         chosen = store.names() if all_ else list(names)
@@ -59,7 +70,7 @@ def report(names: tuple[str, ...], all_: bool, output: Path, jobs: int | None, e
             store.summary(name)  # an unknown name fails before any file is written
     with sigterm_as_interrupt() as term:
         try:
-            result = _build_with_progress(location, chosen, output, jobs, exports)
+            result = _build_with_progress(location, chosen, output, jobs, exports, make)
         except KeyboardInterrupt:
             how = " (SIGTERM)" if term else ""
             click.echo(f"brdfdb: interrupted{how}; the pages written so far are kept, the index is not "

@@ -36,6 +36,11 @@ class Executor(ABC):
     def completed(self, handles: Iterable[Any]) -> Iterator[tuple[Any, Any, BaseException | None]]:
         """(handle, result, None) or (handle, None, exception) as each task ends, in finishing order."""
 
+    def put(self, value: Any) -> Any:
+        """``value`` made ready to pass to tasks: itself here (it travels pickled with each task);
+        an executor with its own data movement (Dask's scatter) sends it to the workers once."""
+        return value
+
     @abstractmethod
     def cancel(self) -> None:
         """Drop queued tasks and stop running ones now (on Ctrl-C, SIGTERM)."""

@@ -36,6 +36,8 @@ from brdfdb.records import CatalogueEntry, FitRecord, Selection
 from brdfdb.store import Identity, Store
 from brdfdb.workers import die_with_parent
 
+#: How a task gets its measurement: read by the worker from the store, or sent by this process.
+TRANSFERS = ("load", "send")
 #: The registry's aliases (brdfdb.models.ALIASES) or keys ("name:variant") are accepted.
 DEFAULT_MODELS = "lambert,phong,blinn-phong,cook-torrance"
 
@@ -267,18 +269,23 @@ def run_batch(location: str | Path, names: list[str], models: list[str], options
               tolerance: float = DEFAULT_TOLERANCE,
               on_done: Callable[[Job, int], None] | None = None,
               on_plan: Callable[[int], None] | None = None,
-              executor: Callable[[int], Executor] | None = None) -> BatchReport:
+              executor: Callable[[int], Executor] | None = None,
+              transfer: str = "load") -> BatchReport:
     """Run the fits; ``on_plan(total_jobs)`` once the jobs (materials) are known and
     ``on_done(job, total_jobs)`` as each ends (for a progress bar).
 
     ``executor(n_jobs)`` makes the executor (default: :func:`local_executor` with ``jobs``
-    processes, at most one per job and per core). The options are checked first. An
-    interrupted run (Ctrl-C or SIGTERM) reports how many fits it saved: each is kept, and
-    running the same batch again skips them.
+    processes, at most one per job and per core). ``transfer``: how a task gets its measurement:
+    ``load`` (the worker reads it from the store, read-only) or ``send`` (this process reads it
+    and hands it to the executor, :meth:`Executor.put`: Dask scatters it to a worker once).
+    The options are checked first. An interrupted run (Ctrl-C or SIGTERM) reports how many fits
+    it saved: each is kept, and running the same batch again skips them.
     """
     import os
 
     location = str(location)
+    if transfer not in TRANSFERS:
+        raise BrdfdbError(f"transfer {transfer!r}: expected one of {', '.join(TRANSFERS)}")
     if jobs < 1:
         raise BrdfdbError(f"--jobs must be at least 1, got {jobs}")
     with open_store(location) as store:
@@ -295,7 +302,7 @@ def run_batch(location: str | Path, names: list[str], models: list[str], options
             try:
                 if todo:  # no executor (no cluster) for nothing to do
                     _run(store, location, make(len(todo)), todo, options, select, tolerance, refit,
-                         report, on_done)
+                         report, on_done, transfer)
             except KeyboardInterrupt:
                 report.interrupted = True
         report.terminated = bool(term)
@@ -306,9 +313,14 @@ def run_batch(location: str | Path, names: list[str], models: list[str], options
 
 def _run(store: Store, location: str, executor: Executor, todo: list[Job], options: FitOptions,
          select: bool, tolerance: float, refit: bool, report: BatchReport,
-         on_done: Callable[[Job, int], None] | None) -> None:
+         on_done: Callable[[Job, int], None] | None, transfer: str = "load") -> None:
     with executor:
-        handles = {executor.submit(fit_task, location, job, options): job for job in todo}
+        handles = {}
+        for job in todo:
+            try:
+                handles[_submit(executor, store, location, job, options, transfer)] = job
+            except BrdfdbError as exc:  # read here (transfer "send") and unreadable: its failure
+                report.failures += [(job.material, str(exc)) for _ in job.models]
         for handle, result, exc in executor.completed(list(handles)):
             job = handles[handle]
             if exc is not None:  # the task failed whole: each of its fits is a failure
@@ -319,6 +331,14 @@ def _run(store: Store, location: str, executor: Executor, todo: list[Job], optio
                     report.failures.append((job.material, str(problem)))
             if on_done:
                 on_done(job, len(todo))
+
+
+def _submit(executor: Executor, store: Store, location: str, job: Job, options: FitOptions,
+            transfer: str) -> Any:
+    if transfer == "load":
+        return executor.submit(fit_task, location, job, options)
+    m, fitted = store.load_identified(job.material)
+    return executor.submit(fit_models, executor.put(m), fitted, job, options)
 
 
 def _message(exc: BaseException) -> str:

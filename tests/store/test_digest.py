@@ -50,7 +50,7 @@ def test_a_stated_sha256_that_differs_from_the_bytes_is_refused_and_nothing_stor
     before = store_state(store.path)
     m = make_measurement(name="a", data=b"the bytes")
     m = replace(m, source=replace(m.source, sha256="ab" * 32))
-    with pytest.raises(StoreError, match=r"a\.csv: the stated sha256 abababab.* is not the sha256 of its bytes"):
+    with pytest.raises(StoreError, match=r"a\.csv: the stated sha256 abab.* is not the sha256 of its bytes"):
         store.ingest(m)
     assert store_state(store.path) == before
 

@@ -1,0 +1,145 @@
+"""Corpus fit time on the executors, side by side: local 1 and 2 processes, Dask LocalCluster 1
+and 2 workers (the measurement loaded on the worker, and sent by scatter), the parallel
+efficiency on 2 workers, the scheduler's overhead per task and the bytes a task moves.
+
+The corpus is synthetic (``brdfdb.fit.synthetic``): Cornell-sized materials (1,672 scattered
+RGB pairs, as the ASTM files), each fitted with Lambert and Blinn-Phong without the posterior,
+so that a task (one material and its model set) takes about a second. ``BENCH_SCALING_MATERIALS``
+sets the corpus size (default 24). Each configuration starts from a copy of the same store;
+cluster start-up is timed apart from the fits.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from brdfdb.fit.fitter import FitOptions
+from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.jobs.fit_batch import Job, fit_task, run_batch
+from brdfdb.models import get_model
+from brdfdb.store import Store
+
+MATERIALS = int(os.environ.get("BENCH_SCALING_MATERIALS", "24"))
+#: Pairs of a Cornell ASTM file.
+PAIRS = 1672
+MODELS = ["lambert1760:default", "blinn1977:classic"]
+OPTIONS = FitOptions(uncertainty=False)
+#: No-op tasks timed for the per-task overhead.
+OVERHEAD_TASKS = 400
+
+
+def _corpus(path: Path) -> list[str]:
+    rng = np.random.default_rng(2026)
+    model = get_model("blinn1977:classic")
+    names = []
+    with Store(path) as s:
+        for i in range(MATERIALS):
+            wi, wo = random_directions(PAIRS, rng)
+            kd = list(rng.uniform(0.05, 0.5, 3))
+            ks = list(rng.uniform(0.2, 3.0, 3))
+            m = synthetic_measurement(model, {"kd": kd, "ks": ks, "n": float(rng.uniform(5, 400))}, wi, wo,
+                                      0.01, rng, name=f"c{i:03d}")
+            s.ingest(m)
+            names.append(m.name)
+    return names
+
+
+def _timed(template: Path, tmp: Path, tag: str, names: list[str], **batch) -> float:
+    path = tmp / f"{tag}.sqlite"
+    shutil.copy(template, path)
+    t = time.perf_counter()
+    report = run_batch(path, names, MODELS, OPTIONS, **batch)
+    elapsed = time.perf_counter() - t
+    assert not report.failures and len(report.rows) == len(names) * len(MODELS), report.failures
+    return elapsed
+
+
+def _noop(k: int) -> int:
+    return k
+
+
+def _overhead_dask(client) -> float:
+    """Seconds per task of a no-op task's round trip (submit, run, result back)."""
+    t = time.perf_counter()
+    futures = [client.submit(_noop, k, pure=False) for k in range(OVERHEAD_TASKS)]
+    client.gather(futures)
+    return (time.perf_counter() - t) / OVERHEAD_TASKS
+
+
+def _overhead_local() -> float:
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2) as pool:
+        list(pool.map(_noop, range(8)))  # started
+        t = time.perf_counter()
+        list(pool.map(_noop, range(OVERHEAD_TASKS)))
+        return (time.perf_counter() - t) / OVERHEAD_TASKS
+
+
+def _task_bytes(template: Path, name: str) -> tuple[int, int, int]:
+    """Pickled bytes of one task's arguments (load), of its measurement (send) and of its result."""
+    job = Job(name, tuple(MODELS))
+    args = len(pickle.dumps((str(template), job, OPTIONS)))
+    with Store(template, read_only=True) as s:
+        m = s.load(name)
+    result = len(pickle.dumps(fit_task(str(template), job, OPTIONS)))
+    return args, len(pickle.dumps(m)), result
+
+
+def _dask_maker(address: str) -> Callable:
+    from brdfdb.jobs.dask_executor import DaskExecutor
+
+    return lambda n: DaskExecutor(address)
+
+
+def main() -> None:
+    from dask.distributed import Client, LocalCluster
+
+    with tempfile.TemporaryDirectory() as tmp_name:
+        tmp = Path(tmp_name)
+        template = tmp / "corpus.sqlite"
+        names = _corpus(template)
+        rows: dict[str, float] = {}
+        rows["local, 1 process"] = _timed(template, tmp, "l1", names, jobs=1)
+        rows["local, 2 processes"] = _timed(template, tmp, "l2", names, jobs=2)
+        startup = {}
+        for n in (1, 2):
+            t = time.perf_counter()
+            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                              silence_logs=40) as cluster, Client(cluster) as client:
+                startup[n] = time.perf_counter() - t
+                client.run(lambda: __import__("brdfdb.jobs.fit_batch"))  # imports, as the pool's initializer
+                rows[f"dask, {n} worker{'s' * (n > 1)}, load on worker"] = _timed(
+                    template, tmp, f"d{n}", names, executor=_dask_maker(cluster.scheduler_address))
+                if n == 2:
+                    rows["dask, 2 workers, scatter"] = _timed(template, tmp, "d2s", names, transfer="send",
+                                                              executor=_dask_maker(cluster.scheduler_address))
+                    dask_overhead = _overhead_dask(client)
+        local_overhead = _overhead_local()
+        args, measurement, result = _task_bytes(template, names[0])
+    print(f"scaling: {MATERIALS} Cornell-sized materials ({PAIRS:,} RGB pairs) x {len(MODELS)} models, "
+          f"no posterior; one task = one material")
+    for label, seconds in rows.items():
+        print(f"  {label:34s} {seconds:7.2f} s  ({seconds / MATERIALS * 1e3:6.0f} ms per material)")
+    for kind, one, two in (("local", "local, 1 process", "local, 2 processes"),
+                           ("dask", "dask, 1 worker, load on worker", "dask, 2 workers, load on worker")):
+        print(f"  parallel efficiency on 2 {kind} workers: {rows[one] / (2 * rows[two]):.0%} "
+              f"(speed-up {rows[one] / rows[two]:.2f}x)")
+    print(f"  LocalCluster start-up: 1 worker {startup[1]:.1f} s, 2 workers {startup[2]:.1f} s "
+          "(not in the times)")
+    print(f"  overhead per task (no-op round trip): dask {dask_overhead * 1e3:.2f} ms, "
+          f"local pool {local_overhead * 1e3:.2f} ms")
+    print(f"  bytes per task: arguments {args:,} B (load on worker), measurement {measurement:,} B "
+          f"(scatter), result {result:,} B (records and arrays back to the writer)")
+
+
+if __name__ == "__main__":
+    main()

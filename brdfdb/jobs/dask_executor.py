@@ -1,0 +1,89 @@
+"""The ``dask`` executor: batch tasks on a ``dask.distributed`` cluster, behind the same
+interface as the local pool (:class:`brdfdb.jobs.executors.Executor`).
+
+``scheduler`` given (``tcp://HOST:8786``): an existing cluster is used and left running. None:
+a ``LocalCluster`` of worker processes sized to this machine is started, its dashboard address
+announced, and closed with the executor. Each task is submitted with ``retries=1`` (a task lost
+with its worker runs once more on another) and ``pure=False`` (two tasks with equal arguments
+are two runs). Results come back to this process, where the one writer stores them, so a task
+that ran twice is still saved once (the store's natural key).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from brdfdb.errors import BrdfdbError
+from brdfdb.jobs.executors import Executor
+
+#: Retries of a task whose worker was lost (or that raised): once, on another worker.
+RETRIES = 1
+
+
+class DaskExecutor(Executor):
+    """Tasks on a Dask cluster: an existing scheduler, or a LocalCluster started here."""
+
+    def __init__(self, scheduler: str | None = None, workers: int | None = None,
+                 announce: Callable[[str], None] | None = None) -> None:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError:  # pragma: no cover - dask is a dependency
+            raise BrdfdbError("--executor dask needs the dask and distributed packages") from None
+        self._cluster = None
+        try:
+            if scheduler is None:
+                n = workers or os.cpu_count() or 1
+                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                             dashboard_address=":0", silence_logs=40)
+                self._client = Client(self._cluster)
+            else:
+                self._client = Client(scheduler, timeout="10s")
+        except OSError as exc:
+            self._close_cluster()
+            raise BrdfdbError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})") from None
+        self.workers = max(1, len(self._client.scheduler_info().get("workers", {})))
+        self.dashboard = self._client.dashboard_link
+        if announce is not None:
+            announce(f"Dask dashboard: {self.dashboard} ({self.workers} workers)")
+
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
+        return self._client.submit(fn, *args, pure=False, retries=RETRIES)
+
+    def put(self, value: Any) -> Any:
+        """``value`` scattered to one worker (moved on if a task elsewhere needs it); pass the
+        returned future as a task argument, which the worker turns back into the value."""
+        return self._client.scatter(value, broadcast=False, hash=False)
+
+    def completed(self, handles: Iterable[Any]) -> Iterator[tuple[Any, Any, BaseException | None]]:
+        from dask.distributed import as_completed
+
+        for fut in as_completed(list(handles)):
+            try:
+                result = fut.result()
+            except Exception as exc:  # the task's failure (after its retry) is its result
+                yield fut, None, exc
+                continue
+            yield fut, result, None
+
+    def cancel(self) -> None:
+        """Drop every task of this client; an own LocalCluster is closed, its workers with it."""
+        try:
+            self._client.cancel(list(self._client.futures.values()), force=True)
+        finally:
+            self._close()
+
+    def shutdown(self) -> None:
+        self._close()
+
+    def _close(self) -> None:
+        try:
+            self._client.close()
+        finally:
+            self._close_cluster()
+
+    def _close_cluster(self) -> None:
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None

@@ -1,0 +1,99 @@
+"""The Dask executor on a real LocalCluster (2 worker processes): the same fits as the local
+pool, and a worker SIGKILLed in the middle of a corpus fit costs nothing (its task runs again on
+the other worker; every fit saved once)."""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdfdb.fit.fitter import FitOptions
+from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.jobs.fit_batch import run_batch
+from brdfdb.measurement import Channels
+from brdfdb.models import get_model
+from brdfdb.store import Store
+
+distributed = pytest.importorskip("distributed")
+
+MATERIALS = 6
+MODELS = ["lambert1760:default", "blinn1977:classic"]
+OPTIONS = FitOptions(uncertainty=False)
+
+
+def _corpus(path: Path) -> Path:
+    rng = np.random.default_rng(5)
+    model = get_model("blinn1977:classic")
+    with Store(path) as s:
+        for i in range(MATERIALS):
+            wi, wo = random_directions(300, rng)
+            m = synthetic_measurement(model, {"kd": [0.2 + 0.05 * i], "ks": [1.0 + i], "n": 30.0 * (i + 1)},
+                                      wi, wo, 0.01, rng, name=f"m{i}", channels=Channels(names=("v",)))
+            s.ingest(m)
+    return path
+
+
+def _fits(path: Path) -> dict[tuple[str, str], tuple]:
+    with Store(path, read_only=True) as s:
+        out = {}
+        for name in s.names():
+            for f in s.fits(name):
+                assert (name, f.model) not in out, "a fit saved twice"
+                out[(name, f.model)] = (f.error, {k: np.round(np.asarray(v, float), 10).tolist()
+                                                  for k, v in f.params.items()})
+        return out
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                      silence_logs=40) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def sequential(tmp_path_factory) -> dict:
+    path = _corpus(tmp_path_factory.mktemp("seq") / "s.sqlite")
+    report = run_batch(path, [f"m{i}" for i in range(MATERIALS)], MODELS, OPTIONS, jobs=1)
+    assert not report.failures
+    return _fits(path)
+
+
+def _dask(cluster):
+    from brdfdb.jobs.dask_executor import DaskExecutor
+
+    return lambda n: DaskExecutor(cluster.scheduler_address)
+
+
+def test_dask_gives_the_fits_of_a_sequential_run(cluster, sequential, tmp_path) -> None:
+    path = _corpus(tmp_path / "d.sqlite")
+    done = []
+    report = run_batch(path, [f"m{i}" for i in range(MATERIALS)], MODELS, OPTIONS,
+                       executor=_dask(cluster), on_done=lambda job, total: done.append((job.material, total)))
+    assert not report.failures and len(report.rows) == MATERIALS * len(MODELS)
+    assert sorted(done) == [(f"m{i}", MATERIALS) for i in range(MATERIALS)]  # materials done / total
+    assert _fits(path) == sequential
+
+
+def test_a_killed_worker_costs_no_fit(cluster, sequential, tmp_path) -> None:
+    path = _corpus(tmp_path / "k.sqlite")
+    with distributed.Client(cluster) as client:
+        pids = list(client.run(os.getpid).values())
+    killed = []
+
+    def kill_one_once_started(job, total: int) -> None:
+        if not killed:  # one material done: the others are in flight on both workers
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+
+    report = run_batch(path, [f"m{i}" for i in range(MATERIALS)], MODELS, OPTIONS,
+                       executor=_dask(cluster), on_done=kill_one_once_started)
+    assert killed, "no worker was killed"
+    assert not report.failures, report.failures
+    assert _fits(path) == sequential  # same fits, none missing, none twice
