@@ -15,6 +15,8 @@ import os
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+from distributed.diagnostics.plugin import WorkerPlugin
+
 from brdfdb.errors import BrdfdbError
 from brdfdb.jobs.executors import Executor
 
@@ -22,15 +24,30 @@ from brdfdb.jobs.executors import Executor
 RETRIES = 1
 
 
+class OwnWorkers(WorkerPlugin):
+    """Worker plugin of the LocalCluster this process starts: its worker processes are this
+    process's children, so, as the local pool's, they leave Ctrl-C to this process (a terminal
+    sends it to the whole process group) and die with it, however it ends."""
+
+    name = "brdfdb-own-workers"
+
+    def setup(self, worker: Any) -> None:
+        import contextlib
+        import signal
+
+        from brdfdb.workers import die_with_parent
+
+        with contextlib.suppress(ValueError):  # not the process's main thread: Ctrl-C stays as it was
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        die_with_parent(None)
+
+
 class DaskExecutor(Executor):
     """Tasks on a Dask cluster: an existing scheduler, or a LocalCluster started here."""
 
     def __init__(self, scheduler: str | None = None, workers: int | None = None,
                  announce: Callable[[str], None] | None = None) -> None:
-        try:
-            from dask.distributed import Client, LocalCluster
-        except ImportError:  # pragma: no cover - dask is a dependency
-            raise BrdfdbError("--executor dask needs the dask and distributed packages") from None
+        from dask.distributed import Client, LocalCluster
         self._cluster = None
         try:
             if scheduler is None:
@@ -38,6 +55,7 @@ class DaskExecutor(Executor):
                 self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                              dashboard_address=":0", silence_logs=40)
                 self._client = Client(self._cluster)
+                self._client.register_plugin(OwnWorkers())
             else:
                 self._client = Client(scheduler, timeout="10s")
         except OSError as exc:
