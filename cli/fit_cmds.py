@@ -23,7 +23,7 @@ from brdfdb.evaluation.select import DEFAULT_TOLERANCE
 from brdfdb.fit.fitter import FitOptions
 from brdfdb.fit.likelihood import DEFAULT_NOISE, NOISE_MODELS
 from brdfdb.jobs.executors import EXECUTORS
-from brdfdb.jobs.fit_batch import DEFAULT_MODELS, BatchReport, run_batch
+from brdfdb.jobs.fit_batch import DEFAULT_MODELS, TRANSFERS, BatchReport, run_batch
 from brdfdb.jobs.stores import open_store
 from brdfdb.models import resolve_models
 from brdfdb.records import FitRecord
@@ -55,6 +55,10 @@ def register(group: click.Group) -> None:
               help="Where the fits run: local (a process pool) or dask (a dask.distributed cluster).")
 @click.option("--scheduler", default=None, metavar="tcp://HOST:8786",
               help="--executor dask: the address of a running Dask scheduler [default: start a LocalCluster]")
+@click.option("--transfer", type=click.Choice(["auto", *TRANSFERS]), default="auto", show_default=True,
+              help="How a task gets its measurement: load (each worker reads the store) or send (this "
+                   "command reads it and sends it to a worker: workers need no access to the store); auto: "
+                   "send with --scheduler, else load.")
 @click.option("--no-uncertainty", is_flag=True, help="Skip the emcee posterior (faster).")
 @click.option("--noise", type=click.Choice(NOISE_MODELS), default=DEFAULT_NOISE, show_default=True,
               help="Noise model of the posterior: additive (equal everywhere), mixed (a^2 + (b f)^2, "
@@ -72,7 +76,7 @@ def register(group: click.Group) -> None:
 @store_option
 def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands: str | None,
             optimizer: str | None, seed: int, jobs: int, executor: str, scheduler: str | None,
-            no_uncertainty: bool, noise: str,
+            transfer: str, no_uncertainty: bool, noise: str,
             mcmc_steps: int | None, mcmc_time: float | None, refit: bool,
             select_: bool, tolerance: float, store_path: str | None) -> None:
     """Fit models to stored measurements and save the fits (resumable; Ctrl-C keeps finished fits)."""
@@ -102,7 +106,8 @@ def fit_cmd(names: tuple[str, ...], all_: bool, models: str, metric: str, bands:
         report = run_batch(path, list(names), keys, options, jobs=jobs, refit=refit, select=select_,
                            tolerance=tolerance, on_done=on_done,
                            on_plan=lambda total: progress.update(task, total=total),
-                           executor=dask_maker(executor, scheduler, jobs))
+                           executor=dask_maker(executor, scheduler, jobs),
+                           transfer=("send" if scheduler else "load") if transfer == "auto" else transfer)
     _print_report(report)
     if report.interrupted:
         n = report.saved_before_interrupt

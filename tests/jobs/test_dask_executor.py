@@ -71,10 +71,12 @@ def _dask(cluster):
     return lambda n: DaskExecutor(cluster.scheduler_address)
 
 
-def test_dask_gives_the_fits_of_a_sequential_run(cluster, sequential, tmp_path) -> None:
+@pytest.mark.parametrize("transfer", ["load", "send"])
+def test_dask_gives_the_fits_of_a_sequential_run(cluster, sequential, tmp_path, transfer: str) -> None:
+    """Loaded on the worker or scattered to it, the same fits as one process fitting in turn."""
     path = _corpus(tmp_path / "d.sqlite")
     done = []
-    report = run_batch(path, [f"m{i}" for i in range(MATERIALS)], MODELS, OPTIONS,
+    report = run_batch(path, [f"m{i}" for i in range(MATERIALS)], MODELS, OPTIONS, transfer=transfer,
                        executor=_dask(cluster), on_done=lambda job, total: done.append((job.material, total)))
     assert not report.failures and len(report.rows) == MATERIALS * len(MODELS)
     assert sorted(done) == [(f"m{i}", MATERIALS) for i in range(MATERIALS)]  # materials done / total
