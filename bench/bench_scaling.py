@@ -52,14 +52,21 @@ def _corpus(path: Path) -> list[str]:
     return names
 
 
+#: Runs of each configuration; the best is reported (the machine is shared: the others are noise).
+REPEATS = 2
+
+
 def _timed(template: Path, tmp: Path, tag: str, names: list[str], **batch) -> float:
-    path = tmp / f"{tag}.sqlite"
-    shutil.copy(template, path)
-    t = time.perf_counter()
-    report = run_batch(path, names, MODELS, OPTIONS, **batch)
-    elapsed = time.perf_counter() - t
-    assert not report.failures and len(report.rows) == len(names) * len(MODELS), report.failures
-    return elapsed
+    """Best of REPEATS corpus fits, each from a fresh copy of the store."""
+    best = float("inf")
+    for k in range(REPEATS):
+        path = tmp / f"{tag}-{k}.sqlite"
+        shutil.copy(template, path)
+        t = time.perf_counter()
+        report = run_batch(path, names, MODELS, OPTIONS, **batch)
+        best = min(best, time.perf_counter() - t)
+        assert not report.failures and len(report.rows) == len(names) * len(MODELS), report.failures
+    return best
 
 
 def _noop(k: int) -> int:
@@ -82,6 +89,17 @@ def _overhead_local() -> float:
         t = time.perf_counter()
         list(pool.map(_noop, range(OVERHEAD_TASKS)))
         return (time.perf_counter() - t) / OVERHEAD_TASKS
+
+
+def _pool_startup() -> float:
+    """Seconds to start a 2-process local pool (its initializer's imports) and run a no-op on each."""
+    from brdfdb.jobs.executors import LocalExecutor
+    from brdfdb.jobs.fit_batch import worker_init
+
+    t = time.perf_counter()
+    with LocalExecutor(2, initializer=worker_init) as ex:
+        list(ex.completed([ex.submit(_noop, 0), ex.submit(_noop, 1)]))
+    return time.perf_counter() - t
 
 
 def _task_bytes(template: Path, name: str) -> tuple[int, int, int]:
@@ -108,6 +126,7 @@ def main() -> None:
         template = tmp / "corpus.sqlite"
         names = _corpus(template)
         rows: dict[str, float] = {}
+        _timed(template, tmp, "warm", names[:2], jobs=1)  # this process's first fits: imports, caches
         rows["local, 1 process"] = _timed(template, tmp, "l1", names, jobs=1)
         rows["local, 2 processes"] = _timed(template, tmp, "l2", names, jobs=2)
         startup = {}
@@ -116,7 +135,8 @@ def main() -> None:
             with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                               silence_logs=40) as cluster, Client(cluster) as client:
                 startup[n] = time.perf_counter() - t
-                client.run(lambda: __import__("brdfdb.jobs.fit_batch"))  # imports, as the pool's initializer
+                _timed(template, tmp, f"warm{n}", names[:2 * n],  # each worker's first fits: imports
+                       executor=_dask_maker(cluster.scheduler_address))
                 rows[f"dask, {n} worker{'s' * (n > 1)}, load on worker"] = _timed(
                     template, tmp, f"d{n}", names, executor=_dask_maker(cluster.scheduler_address))
                 if n == 2:
@@ -124,7 +144,10 @@ def main() -> None:
                                                               executor=_dask_maker(cluster.scheduler_address))
                     dask_overhead = _overhead_dask(client)
         local_overhead = _overhead_local()
+        pool_start = _pool_startup()
         args, measurement, result = _task_bytes(template, names[0])
+    print(f"scaling: load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end; best of "
+          f"{REPEATS} runs each; the local pool's times include starting its workers")
     print(f"scaling: {MATERIALS} Cornell-sized materials ({PAIRS:,} RGB pairs) x {len(MODELS)} models, "
           f"no posterior; one task = one material")
     for label, seconds in rows.items():
@@ -133,6 +156,9 @@ def main() -> None:
                            ("dask", "dask, 1 worker, load on worker", "dask, 2 workers, load on worker")):
         print(f"  parallel efficiency on 2 {kind} workers: {rows[one] / (2 * rows[two]):.0%} "
               f"(speed-up {rows[one] / rows[two]:.2f}x)")
+    fits_only = rows["local, 2 processes"] - pool_start
+    print(f"  local, 2 processes without the pool's start-up ({pool_start:.1f} s): {fits_only:.2f} s, "
+          f"efficiency {rows['local, 1 process'] / (2 * fits_only):.0%}")
     print(f"  LocalCluster start-up: 1 worker {startup[1]:.1f} s, 2 workers {startup[2]:.1f} s "
           "(not in the times)")
     print(f"  overhead per task (no-op round trip): dask {dask_overhead * 1e3:.2f} ms, "
