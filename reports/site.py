@@ -24,7 +24,6 @@ from __future__ import annotations
 import contextlib
 import json
 import os
-import signal
 import stat
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -42,9 +41,8 @@ from brdfdb.records import CatalogueEntry
 from brdfdb.reports import lobes, planning, plots, renders
 from brdfdb.reports.data import Material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
-from brdfdb.safeio import Manifest, OutputRoot, remove_live_stages, remove_stale_stages
+from brdfdb.safeio import Manifest, OutputRoot, remove_stale_stages
 from brdfdb.sanitize import page_text, safe_filename, safe_join
-from brdfdb.workers import die_with_parent
 
 #: Static files copied from the templates folder into assets/.
 _ASSETS = ("report.css", "report.js")
@@ -144,22 +142,6 @@ def _remove_new_site(out: Path) -> None:
     with contextlib.suppress(OSError):
         os.rmdir(out)
 
-
-def worker_init(parent: int | None) -> None:
-    """A page worker: Ctrl-C is the parent's to handle; SIGTERM (from the parent stopping it, or
-    from the kernel when the parent dies) removes its staging folders and ends it."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _worker_terminated)
-    die_with_parent(parent, signal.SIGTERM)
-
-
-def _worker_terminated(signum: int, frame: object) -> None:
-    remove_live_stages()
-    os._exit(128 + signum)
-
-
-#: How long stopped workers get to remove their staging folders before they are killed (s).
-STOP_GRACE_S = 30.0
 
 #: ``exporter(mat, folder, stem) -> [(target, paths or None, error)]``: a material's exports.
 Exporter = Callable[[Material, Path, str], list[tuple[str, list[Path], str]]]

@@ -38,8 +38,14 @@ FORBIDDEN = {
 }
 
 
+FORBIDDEN["../reports"] = ("brdfdb.store", "brdfdb.jobs", "brdfdb.cli", "brdfdb.workers", "multiprocessing",
+                           "concurrent.futures", "sqlite3", "dask")
+
+
 @pytest.mark.parametrize("layer", sorted(FORBIDDEN))
 def test_layer_imports_nothing_above_it(layer: str) -> None:
+    """fit and evaluation as the docstring says; the reports write pages from values: no store,
+    no pool, no process management (the jobs layer runs their workers)."""
     found = _imports(ROOT / layer)
     assert found, layer  # the walk saw the layer's imports
     bad = [(f, m) for f, m in found if m.startswith(FORBIDDEN[layer])]

@@ -58,9 +58,10 @@ class DaskExecutor(Executor):
                 self._client.register_plugin(OwnWorkers())
             else:
                 self._client = Client(scheduler, timeout="10s")
-        except OSError as exc:
+        except (OSError, ValueError, TypeError) as exc:  # unreachable, or not an address
             self._close_cluster()
-            raise BrdfdbError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc})") from None
+            raise BrdfdbError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({exc}); "
+                              "expected tcp://HOST:PORT of a running 'dask scheduler'") from None
         self.workers = max(1, len(self._client.scheduler_info().get("workers", {})))
         self.dashboard = self._client.dashboard_link
         if announce is not None:

@@ -10,6 +10,7 @@ gets a name and a page file; :mod:`brdfdb.reports.site` gets the loaded values a
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -19,20 +20,30 @@ from brdfdb.jobs.executors import Executor, local_executor
 from brdfdb.jobs.stores import open_store
 from brdfdb.models import get_model
 from brdfdb.reports.data import FitView, Material
-from brdfdb.reports.site import (
-    EXPORT_SUFFIX,
-    STOP_GRACE_S,
-    SiteResult,
-    build_page,
-    finish_site,
-    start_site,
-    worker_init,
-)
+from brdfdb.reports.site import EXPORT_SUFFIX, SiteResult, build_page, finish_site, start_site
+from brdfdb.safeio import remove_live_stages
 from brdfdb.store import Store
+from brdfdb.workers import die_with_parent
 
 #: ``progress(done, total, name)``: called as each material page is finished.
 Progress = Callable[[int, int, str], None]
 
+
+def worker_init(parent: int | None) -> None:
+    """A page worker: Ctrl-C is the parent's to handle; SIGTERM (from the parent stopping it, or
+    from the kernel when the parent dies) removes its staging folders and ends it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _worker_terminated)
+    die_with_parent(parent, signal.SIGTERM)
+
+
+def _worker_terminated(signum: int, frame: object) -> None:
+    remove_live_stages()
+    os._exit(128 + signum)
+
+
+#: How long stopped workers get to remove their staging folders before they are killed (s).
+STOP_GRACE_S = 30.0
 
 def load_material(store: Store, name: str) -> Material:
     """A material with its fits (arrays decoded); fits of unknown models are skipped."""

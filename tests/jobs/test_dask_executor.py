@@ -99,3 +99,21 @@ def test_a_killed_worker_costs_no_fit(cluster, sequential, tmp_path) -> None:
     assert killed, "no worker was killed"
     assert not report.failures, report.failures
     assert _fits(path) == sequential  # same fits, none missing, none twice
+
+
+def test_a_bad_scheduler_is_one_line_and_changes_nothing(tmp_path, capsys) -> None:
+    from brdfdb.cli.main import main
+    from tests.conftest import store_state
+
+    path = _corpus(tmp_path / "b.sqlite")
+    before = store_state(path)
+    cases = {
+        ("--executor", "dask", "--scheduler", "not-an-address"): "--scheduler not-an-address: cannot reach",
+        ("--scheduler", "tcp://127.0.0.1:8786"): "--scheduler needs --executor dask",
+    }
+    for args, words in cases.items():
+        code = main(["fit", "--all", "--no-uncertainty", *args, "--store", str(path)])
+        err = capsys.readouterr().err
+        assert code == 1 and err.startswith("brdfdb: ") and err.count("\n") == 1, err
+        assert words in err
+    assert store_state(path) == before
