@@ -35,18 +35,28 @@ if not console.is_terminal and not os.environ.get("COLUMNS", "").isdigit():  # $
     console = Console(highlight=False, width=PIPE_WIDTH)
 
 
-def resolve_store_path(option: str | None) -> Path:
-    """The command's --store, then ``brdfdb --store`` (before the command), $BRDFDB_STORE, ./brdfdb.sqlite."""
-    if option:
-        return Path(option)
-    ctx = click.get_current_context(silent=True)
-    given = ctx.find_root().meta.get(STORE_META) if ctx is not None else None
-    return Path(given or os.environ.get(STORE_ENV) or DEFAULT_STORE)
+def resolve_store_path(option: str | None) -> Path | str:
+    """The command's --store, then ``brdfdb --store`` (before the command), $BRDFDB_STORE, ./brdfdb.sqlite.
+
+    A ``postgresql://`` URL stays a string (a Path would fold its ``//``)."""
+    from brdfdb.store.postgres import is_url
+
+    if not option:
+        ctx = click.get_current_context(silent=True)
+        given = ctx.find_root().meta.get(STORE_META) if ctx is not None else None
+        option = given or os.environ.get(STORE_ENV) or DEFAULT_STORE
+    return option if is_url(option) else Path(option)
 
 
-def existing_store_path(option: str | None) -> Path:
-    """:func:`resolve_store_path`, which must exist: only ``ingest`` creates a store."""
+def existing_store_path(option: str | None) -> Path | str:
+    """:func:`resolve_store_path`, which must exist: only ``ingest`` creates a store (a database
+    URL must reach a server and hold a store)."""
     path = resolve_store_path(option)
+    if isinstance(path, str):
+        from brdfdb.store import open_store
+
+        open_store(path, read_only=True).close()  # "cannot connect ..." or "an empty database ..."
+        return path
     if not path.exists():
         raise BrdfdbError(f"{path}: no such store (brdfdb ingest FILES --store {path} creates one; "
                           f"--store or ${STORE_ENV} chooses another)")
@@ -57,7 +67,8 @@ def store_option(func: Callable[..., Any]) -> Callable[..., Any]:
     """``--store PATH`` for a command."""
     return click.option(
         "--store", "store_path", type=click.Path(), default=None,  # a folder: the store's own one-line error
-        help=f"SQLite store file [default: brdfdb --store, else ${STORE_ENV}, else ./{DEFAULT_STORE}]",
+        help=f"SQLite store file or postgresql://USER@HOST/DB [default: brdfdb --store, else ${STORE_ENV}, "
+             f"else ./{DEFAULT_STORE}]",
     )(func)
 
 

@@ -77,7 +77,7 @@ def ingest(files: tuple[Path, ...], name: str | None, fmt: str, grid: str | None
     if grid is not None:
         options["grid"] = grid
     target = resolve_store_path(store_path)
-    new_store = not os.path.lexists(target)
+    new_store = isinstance(target, Path) and not os.path.lexists(target)  # a database URL: opened first
     stored = False
     with contextlib.ExitStack() as stack, _progress() as progress:
         # an existing store is opened (and checked) first; a new one only once a file is read

@@ -11,9 +11,11 @@ from brdfdb import __version__
 from brdfdb.cli.common import DEFAULT_STORE, STORE_ENV, STORE_META, printable
 from brdfdb.errors import BrdfdbError
 from brdfdb.sanitize import shorten
+from brdfdb.store.postgres import redact_passwords
 
 #: Modules in brdfdb.cli that each define ``register(group)``.
-_COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds", "plan_cmds")
+_COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds", "plan_cmds",
+                    "store_cmds")
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "show_default": True, "max_content_width": 100}
 
@@ -21,7 +23,7 @@ CONTEXT = {"help_option_names": ["-h", "--help"], "show_default": True, "max_con
 @click.group(context_settings=CONTEXT)
 @click.version_option(__version__, prog_name="brdfdb")
 @click.option("--store", "store_path", type=click.Path(), default=None,
-              help=f"SQLite store file for the command (its own --store wins) "
+              help=f"SQLite store file or postgresql://USER@HOST/DB for the command (its own --store wins) "
                    f"[default: ${STORE_ENV}, else ./{DEFAULT_STORE}]")
 @click.pass_context
 def cli(ctx: click.Context, store_path: str | None) -> None:
@@ -38,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         status = cli.main(args=argv, prog_name="brdfdb", standalone_mode=False)
     except BrdfdbError as exc:
-        click.echo(f"brdfdb: {shorten(printable(' '.join(str(exc).split())))}", err=True)
+        click.echo(f"brdfdb: {shorten(printable(' '.join(redact_passwords(str(exc)).split())))}", err=True)
         return 1
     except click.exceptions.Abort:
         click.echo("brdfdb: aborted", err=True)

@@ -1,5 +1,20 @@
-"""The embedded SQLite store (DESIGN.md, Store)."""
+"""The store of measurements and fits (DESIGN.md, Store): an SQLite file (the embedded default)
+or a PostgreSQL database (``postgresql://USER@HOST/DB``), the same schema and semantics."""
+
+from __future__ import annotations
+
+from pathlib import Path
 
 from brdfdb.store.store import Identity, IngestOutcome, Store
 
-__all__ = ["Identity", "IngestOutcome", "Store"]
+
+def open_store(location: str | Path, read_only: bool = False) -> Store:
+    """The store at ``location``: a ``postgresql://`` URL or an SQLite file's path."""
+    from brdfdb.store import postgres
+
+    if postgres.is_url(location):
+        return postgres.PostgresStore(str(location), read_only=read_only)
+    return Store(location, read_only=read_only)
+
+
+__all__ = ["Identity", "IngestOutcome", "Store", "open_store"]

@@ -272,9 +272,11 @@ def _looks_like(tables: dict[str, set[str]], expected: dict[str, set[str]]) -> b
     return all(name in tables and cols <= tables[name] for name, cols in expected.items())
 
 
-def missing_parts(conn: sqlite3.Connection, version: int) -> list[str]:
-    """Tables and columns that a store of ``version`` must have and this one lacks."""
-    tables = table_columns(conn)
+def missing_parts(conn: sqlite3.Connection, version: int,
+                  tables: dict[str, set[str]] | None = None) -> list[str]:
+    """Tables and columns that a store of ``version`` must have and this one lacks (``tables``:
+    the store's tables and columns, if not read from an SQLite ``conn``)."""
+    tables = table_columns(conn) if tables is None else tables
     out = []
     for name, cols in expected_columns(version).items():
         if name not in tables:

@@ -133,7 +133,22 @@ class StoreCheck:
 
 
 class Store:
-    """A brdfdb store in one SQLite file (created on first use)."""
+    """A brdfdb store in one SQLite file (created on first use).
+
+    ``Store(URL)`` with a ``postgresql://`` URL is a :class:`brdfdb.store.postgres.PostgresStore`
+    (the same queries on a server; :func:`brdfdb.store.open_store` is the named way to ask).
+    """
+
+    #: The prefix of the name a replaced measurement holds inside its ingest transaction (a
+    #: name no user can give; PostgreSQL text cannot hold NUL, so its backend has another).
+    _TEMP_NAME_PREFIX = "\x00"
+
+    def __new__(cls, path: str | Path, *, read_only: bool = False) -> Store:
+        from brdfdb.store import postgres
+
+        if cls is Store and postgres.is_url(path):
+            return super().__new__(postgres.PostgresStore)
+        return super().__new__(cls)
 
     def __init__(self, path: str | Path, *, read_only: bool = False) -> None:
         self.path = Path(path)
@@ -160,6 +175,11 @@ class Store:
         """Raise the error opening a store at ``path`` would raise for its place (a folder, a
         missing folder), without creating anything: a command can read its input first and
         create the store only when it has something to put in it."""
+        from brdfdb.store import postgres
+
+        if postgres.is_url(path):
+            postgres.check_reachable(str(path))
+            return
         _check_path(Path(path), read_only=False)
 
     # -- lifetime -----------------------------------------------------------------------------
@@ -240,7 +260,7 @@ class Store:
                 return IngestOutcome("unchanged", m.name, fits=n_fits)
             # The new row first, under a free name, so that its id is not the old one's (SQLite
             # reuses the largest id once it is deleted): a fit of the old data is refused.
-            tag = f"\x00replaced {clash['id']}"
+            tag = f"{self._TEMP_NAME_PREFIX}replaced {clash['id']}"
             conn.execute("UPDATE measurements SET name = ?, grid = ? WHERE id = ?", (tag, tag, clash["id"]))
             self._insert_measurement(conn, m)
             conn.execute("DELETE FROM measurements WHERE id = ?", (clash["id"],))
@@ -265,15 +285,16 @@ class Store:
 
     def _insert_measurement(self, conn: sqlite3.Connection, m: Measurement) -> None:
         row = {**_catalogue(m), "ingested_at": _now()}
-        cur = conn.execute(f"INSERT INTO measurements ({', '.join(row)}) VALUES ({','.join('?' * len(row))})",
-                           tuple(row.values()))
-        mid = cur.lastrowid
+        cols, marks = ", ".join(row), ",".join("?" * len(row))
+        mid = int(conn.execute(f"INSERT INTO measurements ({cols}) VALUES ({marks}) RETURNING id",
+                               tuple(row.values())).fetchone()[0])
         conn.executemany("INSERT INTO metadata (measurement_id, ord, key, value) VALUES (?,?,?,?)",
                          [(mid, i, k, str(v)) for i, (k, v) in enumerate(m.metadata.items())])
         schema.stamp_row(conn, mid)
         if m.source.data is not None:
             codec, blob = arrays.pack(m.source.data)
-            conn.execute("INSERT OR IGNORE INTO sources (sha256, size, codec, data) VALUES (?,?,?,?)",
+            conn.execute("INSERT INTO sources (sha256, size, codec, data) VALUES (?,?,?,?)"
+                         " ON CONFLICT DO NOTHING",
                          (m.source.sha256, len(m.source.data), codec, blob))
         for name in _SAMPLE_ARRAYS:
             value = getattr(m, name)
@@ -539,10 +560,10 @@ class Store:
                 conn.execute("DELETE FROM fits WHERE id = ?", (old[0],))
             cur = conn.execute(
                 "INSERT INTO fits (measurement_id, model, metric, bands, error, wall_time_s, ns_per_sample,"
-                " n_evals, created_at, record) VALUES (?,?,?,?,?,?,?,?,?,?)",
+                " n_evals, created_at, record) VALUES (?,?,?,?,?,?,?,?,?,?) RETURNING id",
                 (*key, _finite_or_none(record.error), _finite_or_none(record.wall_time_s),
                  _finite_or_none(record.ns_per_sample), record.n_evals, _now(), text))
-            fit_id = int(cur.lastrowid)
+            fit_id = int(cur.fetchone()[0])
             for aname, value in fit_arrays.items():
                 _insert_array(conn, "fit_arrays", fit_id, aname, value)
         return fit_id
