@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 from brdfdb.measurement import Channels, Measurement, SourceInfo
+from brdfdb.store.postgres import is_url
+from tests.store.backends import pg_cluster, pg_server, pg_state, pg_url, store_location  # noqa: F401 (fixtures)
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
@@ -47,7 +49,9 @@ def make_measurement(n: int = 500, channels: Channels | None = None, name: str =
 
 
 def store_state(path: Path | str) -> list:
-    """Every row of every table: the whole observable state of a store file."""
+    """Every row of every table: the whole observable state of a store file (or database URL)."""
+    if is_url(path):
+        return pg_state(str(path))
     conn = sqlite3.connect(path)
     tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type='table' ORDER BY name")]
     state = [(t, sorted(conn.execute(f"SELECT * FROM {t}").fetchall())) for t in tables]

@@ -1,4 +1,5 @@
-"""The SQLite store: schema, round trips, transactions, duplicates, fits."""
+"""The store on both backends (SQLite, PostgreSQL): schema, round trips, transactions, duplicates,
+fits; the SQLite file's own parts (WAL, application id, migrations of old files) at the end."""
 
 from __future__ import annotations
 
@@ -10,14 +11,15 @@ import pytest
 
 from brdfdb.errors import NotFoundError, StoreError
 from brdfdb.measurement import Channels
-from brdfdb.store import Store, arrays
+from brdfdb.store import Store, arrays, open_store
 from brdfdb.store.schema import SCHEMA_VERSION
 from tests.conftest import make_measurement, store_state
+from tests.store.backends import location_of, sql
 
 
 @pytest.fixture
-def store(tmp_path):
-    with Store(tmp_path / "s.sqlite") as s:
+def store(store_location):
+    with open_store(store_location) as s:
         yield s
 
 
@@ -48,10 +50,9 @@ def test_round_trip_is_exact(store):
 def test_catalogue_is_plain_sql(store):
     m = make_measurement()
     store.ingest(m)
-    conn = sqlite3.connect(store.path)
-    row = conn.execute("SELECT name, format, channel_kind, rgb_space, n_samples, n_masked FROM measurements")
-    assert row.fetchone() == (m.name, "csv", "rgb", "sRGB", m.n_samples, m.n_masked)
-    meta = conn.execute("SELECT key, value FROM metadata ORDER BY ord").fetchall()
+    row = sql(store, "SELECT name, format, channel_kind, rgb_space, n_samples, n_masked FROM measurements")
+    assert row[0] == (m.name, "csv", "rgb", "sRGB", m.n_samples, m.n_masked)
+    meta = sql(store, "SELECT key, value FROM metadata ORDER BY ord")
     assert meta == list(m.metadata.items())
 
 
@@ -72,7 +73,7 @@ def test_name_clash_is_an_error_unless_replace(store):
 
 def test_failed_ingest_leaves_store_unchanged(store, monkeypatch):
     store.ingest(make_measurement(name="kept", seed=1))
-    before = store_state(store.path)
+    before = store_state(location_of(store))
     calls = {"n": 0}
     real_encode = arrays.encode
 
@@ -85,7 +86,7 @@ def test_failed_ingest_leaves_store_unchanged(store, monkeypatch):
     monkeypatch.setattr(arrays, "encode", failing_encode)
     with pytest.raises(OSError):
         store.ingest(make_measurement(name="broken", seed=2))
-    assert store_state(store.path) == before
+    assert store_state(location_of(store)) == before
 
 
 def test_missing_name_suggests_close_ones(store):
@@ -106,9 +107,8 @@ def test_fits_round_trip_and_cascade_on_remove(store):
     store.save_fit("a", dict(record, error=0.4), {})  # same model+metric: replaced, not added
     assert [f.error for f in store.fits("a")] == [0.4]
     store.remove("a")
-    conn = sqlite3.connect(store.path)
-    assert conn.execute("SELECT COUNT(*) FROM fits").fetchone()[0] == 0
-    assert conn.execute("SELECT COUNT(*) FROM fit_arrays").fetchone()[0] == 0
+    assert sql(store, "SELECT COUNT(*) FROM fits")[0][0] == 0
+    assert sql(store, "SELECT COUNT(*) FROM fit_arrays")[0][0] == 0
 
 
 def test_nan_parameters_are_never_stored(store):
@@ -118,12 +118,12 @@ def test_nan_parameters_are_never_stored(store):
     assert store.fits("a") == []
 
 
-def test_read_only_store_fails_cleanly(tmp_path):
-    path = tmp_path / "s.sqlite"
-    with Store(path) as s:
+def test_read_only_store_fails_cleanly(store_location):
+    path = store_location
+    with open_store(path) as s:
         s.ingest(make_measurement(name="a"))
     before = store_state(path)
-    with Store(path, read_only=True) as ro:
+    with open_store(path, read_only=True) as ro:
         assert ro.names() == ["a"]
         with pytest.raises(StoreError, match="read-only"):
             ro.ingest(make_measurement(name="b", seed=5))
@@ -157,12 +157,11 @@ def test_source_bytes_kept_once_and_dropped_with_last_user(store):
     twin = make_measurement(name="b", sha=m.source.sha256)
     twin.grid, twin.source.data = "merl", m.source.data  # same file, other grid: one copy
     store.ingest(twin)
-    conn = sqlite3.connect(store.path)
-    assert conn.execute("SELECT COUNT(*) FROM sources").fetchone()[0] == 1
+    assert sql(store, "SELECT COUNT(*) FROM sources")[0][0] == 1
     store.remove("a")
     assert store.source_bytes("b") == m.source.data
     store.remove("b")
-    assert conn.execute("SELECT COUNT(*) FROM sources").fetchone()[0] == 0
+    assert sql(store, "SELECT COUNT(*) FROM sources")[0][0] == 0
 
 
 def test_version_1_store_is_migrated(tmp_path):
