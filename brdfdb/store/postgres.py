@@ -190,8 +190,11 @@ class Connection:
 
     def __init__(self, url: str, read_only: bool) -> None:
         self.url, self.shown, self.read_only = url, shown(url), read_only
-        self._pg = _connect(url, read_only)
         self._in_transaction = False
+        if self.shown in _reached:  # reached before: a failure now is a restart, waited for
+            self._reopen()
+        else:
+            self._pg = _connect(url, read_only)
 
     @property
     def in_transaction(self) -> bool:
