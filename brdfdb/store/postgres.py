@@ -249,7 +249,7 @@ class Connection:
 
         if not self._in_transaction and self._pg.closed:
             self._reopen()
-        cur = self._pg.cursor()
+        cur = self._pg.cursor(binary=True)  # bytea as bytes on the wire, not hex text
         try:
             op(cur)
             return cur
@@ -259,7 +259,7 @@ class Connection:
         except psycopg.Error as exc:
             raise self._error(exc) from None
         self._reopen()  # lost outside a transaction: the statement is run again
-        cur = self._pg.cursor()
+        cur = self._pg.cursor(binary=True)  # bytea as bytes on the wire, not hex text
         try:
             op(cur)
         except psycopg.Error as exc:

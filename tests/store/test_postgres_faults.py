@@ -137,3 +137,20 @@ def test_two_batches_at_once_equal_one_sequential_run(pg_server):
     assert len(one) == 6 * 2  # none missing
     assert together == one  # the same fits (deterministic), none twice
     _whole(shared)
+
+
+def test_a_server_that_does_not_come_back_stops_the_command_in_one_line(pg_cluster, monkeypatch):
+    from brdfdb.store import postgres
+
+    url = new_database(pg_cluster)
+    _ingest(url, 1)
+    monkeypatch.setattr(postgres, "SERVER_WAIT_S", 1.0)
+    with open_store(url) as s:
+        pg_cluster.stop()
+        try:
+            with pytest.raises(StoreError, match=r"^cannot connect to postgresql://.*\(the server went away "
+                                                 r"and did not come back within 1 s\)$") as err:
+                s.names()
+            assert "\n" not in str(err.value)
+        finally:
+            pg_cluster.start()
