@@ -56,6 +56,17 @@ def test_sqlite_to_postgresql_and_back_is_exact(tmp_path, pg_url):
         assert s.load("a").channels == Channels.spectral([400, 410.5, 420])
 
 
+def test_postgresql_to_sqlite_and_back_is_exact(tmp_path, pg_server):
+    from tests.store.backends import new_database
+
+    src, again, mid = new_database(pg_server), new_database(pg_server), tmp_path / "mid.sqlite"
+    _fill(src)  # written by the PostgreSQL backend itself
+    _copy(src, mid)
+    _copy(mid, again)
+    assert _digests(src) == _digests(mid) == _digests(again)
+    assert store_state(again) == store_state(src)
+
+
 def test_non_empty_destination_is_refused_unless_overwrite(tmp_path, store_location):
     src = tmp_path / "src.sqlite"
     _fill(src)
