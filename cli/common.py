@@ -39,7 +39,7 @@ def resolve_store_path(option: str | None) -> Path | str:
     """The command's --store, then ``brdfdb --store`` (before the command), $BRDFDB_STORE, ./brdfdb.sqlite.
 
     A ``postgresql://`` URL stays a string (a Path would fold its ``//``)."""
-    from brdfdb.store.postgres import is_url
+    from brdfdb.store.urls import is_url
 
     if not option:
         ctx = click.get_current_context(silent=True)

@@ -332,4 +332,4 @@ def check_store(store_path: str | None) -> None:
     unchecked = (f"; {check.unchecked_arrays:,} arrays were stored before checksums (the next command "
                  "that writes to the store, such as ingest, fit or rm, adds them)"
                  if check.unchecked_arrays else "")
-    console.print(f"{safe_text(path)}: ok: {read} read and checked{unchecked}")
+    console.print(f"{safe_text(store.path)}: ok: {read} read and checked{unchecked}")  # no password

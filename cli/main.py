@@ -11,7 +11,7 @@ from brdfdb import __version__
 from brdfdb.cli.common import DEFAULT_STORE, STORE_ENV, STORE_META, printable
 from brdfdb.errors import BrdfdbError
 from brdfdb.sanitize import shorten
-from brdfdb.store.postgres import redact_passwords
+from brdfdb.store.urls import redact_passwords
 
 #: Modules in brdfdb.cli that each define ``register(group)``.
 _COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds", "plan_cmds",

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from brdfdb.measurement import Channels, Measurement, SourceInfo
-from brdfdb.store.postgres import is_url
+from brdfdb.store.urls import is_url
 from tests.store.backends import pg_cluster, pg_server, pg_state, pg_url, store_location  # noqa: F401 (fixtures)
 
 REPO = Path(__file__).resolve().parents[1]

@@ -5,15 +5,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from brdfdb.store import urls
 from brdfdb.store.store import Identity, IngestOutcome, Store
 
 
 def open_store(location: str | Path, read_only: bool = False) -> Store:
     """The store at ``location``: a ``postgresql://`` URL or an SQLite file's path."""
-    from brdfdb.store import postgres
+    if urls.is_url(location):
+        from brdfdb.store.postgres import PostgresStore
 
-    if postgres.is_url(location):
-        return postgres.PostgresStore(str(location), read_only=read_only)
+        return PostgresStore(str(location), read_only=read_only)
     return Store(location, read_only=read_only)
 
 

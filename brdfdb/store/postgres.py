@@ -26,7 +26,6 @@ import math
 import os
 import re
 import time
-import urllib.parse
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, TypeVar
@@ -34,8 +33,9 @@ from typing import Any, TypeVar
 from brdfdb.errors import StoreError
 from brdfdb.store import schema
 from brdfdb.store.store import Store, StoreCheck
+from brdfdb.store.urls import is_url, password, redact_passwords, shown
 
-URL_SCHEMES = ("postgresql://", "postgres://")
+__all__ = ["PostgresStore", "check_reachable", "is_url", "redact_passwords", "shown"]
 
 #: How long a statement waits for a server that was reachable and went away (a restart), s.
 SERVER_WAIT_S = 120.0
@@ -61,39 +61,6 @@ _T = TypeVar("_T")
 #: URLs this process has connected to: a later failure to reach one is a restart, waited for
 #: (a fresh command fails at once on a typo). Forked workers inherit it.
 _reached: set[str] = set()
-
-
-def is_url(location: object) -> bool:
-    return isinstance(location, str) and location.startswith(URL_SCHEMES)
-
-
-def shown(url: str) -> str:
-    """The URL without its password (in the user part or a ``password=`` parameter)."""
-    parts = urllib.parse.urlsplit(url)
-    netloc = parts.netloc
-    if parts.password is not None:
-        user, _, host = netloc.rpartition("@")
-        netloc = f"{user.split(':', 1)[0]}@{host}"
-    query = urllib.parse.urlencode([(k, v) for k, v in urllib.parse.parse_qsl(parts.query)
-                                    if k.lower() != "password"], safe="/")
-    # urlunsplit would drop the "//" of an empty host (postgresql:///db?host=/socket)
-    return f"{parts.scheme}://{netloc}{parts.path}" + (f"?{query}" if query else "")
-
-
-#: The password part of a database URL anywhere in a text.
-_URL_PASSWORD = re.compile(r"(postgres(?:ql)?://[^:/@\s]*):[^@\s]*@")
-
-
-def redact_passwords(text: str) -> str:
-    """``text`` with the password of any database URL in it removed (a message's last guard)."""
-    return _URL_PASSWORD.sub(r"\1@", text)
-
-
-def _password(url: str) -> str | None:
-    parts = urllib.parse.urlsplit(url)
-    if parts.password is not None:
-        return urllib.parse.unquote(parts.password)
-    return dict(urllib.parse.parse_qsl(parts.query)).get("password")
 
 
 def check_reachable(url: str) -> None:
@@ -155,7 +122,7 @@ def _params(params: Sequence[Any]) -> tuple[Any, ...]:
 def _reason(exc: BaseException, url: str) -> str:
     """psycopg's message on one line, without its prefix (and never a password)."""
     text = " ".join(str(exc).split()).removeprefix("connection failed: ")
-    secret = _password(url)
+    secret = password(url)
     return text.replace(secret, "***") if secret else text
 
 
@@ -173,7 +140,7 @@ def _connect(url: str, read_only: bool) -> Any:
         raise StoreError(f"cannot connect to {shown(url)}: {_reason(exc, url)}") from None
     except ValueError as exc:  # psycopg's own check of the URL (an unknown parameter)
         raise StoreError(f"cannot connect to {shown(url)}: {exc}") from None
-    secret = _password(url)
+    secret = password(url)
     if secret:  # workers open the store by its shown URL: they take the password from libpq's variable
         os.environ.setdefault("PGPASSWORD", secret)
     _reached.add(shown(url))

@@ -36,7 +36,7 @@ import numpy as np
 from brdfdb.errors import BrdfdbError, NotFoundError, StoreError
 from brdfdb.measurement import Channels, Measurement, SourceInfo, masked_sample_counts
 from brdfdb.records import CatalogueEntry, FitRecord
-from brdfdb.store import arrays, schema
+from brdfdb.store import arrays, schema, urls
 
 #: How long one attempt waits for another writer inside SQLite (ms).
 BUSY_TIMEOUT_MS = 60_000
@@ -144,10 +144,10 @@ class Store:
     _TEMP_NAME_PREFIX = "\x00"
 
     def __new__(cls, path: str | Path, *, read_only: bool = False) -> Store:
-        from brdfdb.store import postgres
+        if cls is Store and urls.is_url(path):
+            from brdfdb.store.postgres import PostgresStore
 
-        if cls is Store and postgres.is_url(path):
-            return super().__new__(postgres.PostgresStore)
+            return super().__new__(PostgresStore)
         return super().__new__(cls)
 
     def __init__(self, path: str | Path, *, read_only: bool = False) -> None:
@@ -175,10 +175,10 @@ class Store:
         """Raise the error opening a store at ``path`` would raise for its place (a folder, a
         missing folder), without creating anything: a command can read its input first and
         create the store only when it has something to put in it."""
-        from brdfdb.store import postgres
+        if urls.is_url(path):
+            from brdfdb.store.postgres import check_reachable
 
-        if postgres.is_url(path):
-            postgres.check_reachable(str(path))
+            check_reachable(str(path))
             return
         _check_path(Path(path), read_only=False)
 

@@ -20,7 +20,7 @@ from typing import Any
 import pytest
 
 from brdfdb.store.pg_cluster import ClusterUnavailableError, LocalCluster
-from brdfdb.store.postgres import is_url
+from brdfdb.store.urls import is_url
 
 SERVER_ENV = "BRDFDB_TEST_POSTGRES"
 BACKENDS = ("sqlite", "postgresql")

@@ -1,5 +1,5 @@
 """The PostgreSQL backend's own parts: the version row, recognition, migrations, the write lock,
-URLs and their passwords, one-line connection errors."""
+passwords kept out of messages, one-line connection errors."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 
 from brdfdb.errors import StoreError
 from brdfdb.store import Store, open_store, schema
-from brdfdb.store.postgres import PostgresStore, ddl, redact_passwords, shown
+from brdfdb.store.postgres import PostgresStore, ddl
 from tests.conftest import make_measurement, store_state
 from tests.store.backends import sql
 
@@ -96,13 +96,6 @@ def test_ids_are_never_handed_out_again(pg_url):
         s.remove("a")
         s.ingest(make_measurement(name="a", seed=3))
         assert s.summary("a").id == first + 2
-
-
-def test_shown_urls_have_no_password():
-    assert shown("postgresql://bob:s3cr%40t@db.lab:5432/brdf") == "postgresql://bob@db.lab:5432/brdf"
-    assert shown("postgresql://bob@h/db?password=zz&sslmode=require") == "postgresql://bob@h/db?sslmode=require"
-    assert shown("postgresql:///db?host=/run/pg") == "postgresql:///db?host=/run/pg"
-    assert redact_passwords("at postgresql://bob:pw@h/db: x") == "at postgresql://bob@h/db: x"
 
 
 def test_store_path_and_errors_never_hold_the_password(pg_cluster, pg_url):
