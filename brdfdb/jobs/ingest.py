@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.jobs.stores import check_new_store, open_store
+from brdfdb.jobs.stores import check_new_store, is_new_store, open_store
 from brdfdb.measurement import Measurement
 from brdfdb.store import Store
 from brdfdb.store.store import AppendOutcome, IngestOutcome
@@ -28,7 +28,7 @@ def ingest_files(location: str | Path, files: Iterable[Path], read: Reader, repl
     """Read each file and store it (one transaction each); ``on_read(path)`` before each file
     is read, ``on_stored(path, outcome, m)`` after it is stored. An existing store is opened
     (and checked) first; a new one only once a file has been read."""
-    new_store = not os.path.lexists(location)
+    new_store = is_new_store(location)
     stored = False
     with contextlib.ExitStack() as stack:
         store: Store | None = None if new_store else stack.enter_context(open_store(location))
