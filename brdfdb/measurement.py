@@ -43,6 +43,15 @@ def check_wavelengths(wavelengths_nm: tuple[float, ...]) -> None:
             raise BrdfdbError(f"wavelength {_nm(b)} nm {what}: wavelengths must be unique and increasing")
 
 
+def band_name(wavelength_nm: float) -> str:
+    """A spectral channel's name, e.g. ``550nm``: how Channels.spectral names its bands and how the
+    writers head their value columns (their readers take the wavelength back from it, so the
+    number is exact: ``:g`` where it reads back the same, else repr's shortest exact form; ``:g``
+    alone made 1000.625 and 1000.621 one name, 1000.62nm)."""
+    text = f"{wavelength_nm:g}"
+    return f"{text if float(text) == wavelength_nm else repr(float(wavelength_nm))}nm"
+
+
 def _nm(w: float) -> str:
     """A wavelength for a message, short even for a 400-digit one."""
     return f"{w:.6g}"
@@ -71,7 +80,7 @@ class Channels:
     @classmethod
     def spectral(cls, wavelengths_nm: list[float] | tuple[float, ...]) -> Channels:
         wl = tuple(float(w) for w in wavelengths_nm)
-        return cls(names=tuple(f"{w:g}nm" for w in wl), wavelengths_nm=wl)
+        return cls(names=tuple(band_name(w) for w in wl), wavelengths_nm=wl)
 
     @property
     def kind(self) -> str:
@@ -84,22 +93,19 @@ class Channels:
 
     def describe(self) -> str:
         """One short human description, e.g. ``RGB (sRGB, linear)`` or ``31 bands 400-700 nm``."""
-        if self.wavelengths_nm is not None:
-            wl = self.wavelengths_nm
+        return self.text(self.names, self.wavelengths_nm, self.rgb_space)
+
+    @staticmethod
+    def text(names: tuple[str, ...], wavelengths_nm: tuple[float, ...] | None, rgb_space: str | None) -> str:
+        """The description of channels given by their parts, unchecked: the one form that the CLI,
+        the reports, the exports and messages show (a catalogue entry describes its channels
+        without building a Channels, so that a listing never refuses an old store's row)."""
+        if wavelengths_nm:
+            wl = wavelengths_nm
             return f"{len(wl)} bands {wl[0]:g}-{wl[-1]:g} nm" if len(wl) > 1 else f"{wl[0]:g} nm"
-        if self.rgb_space is not None:
-            return f"RGB ({self.rgb_space}, linear)"
-        return ",".join(self.names)
-
-    def to_dict(self) -> dict:
-        return {"names": list(self.names), "wavelengths_nm": None if self.wavelengths_nm is None
-                else list(self.wavelengths_nm), "rgb_space": self.rgb_space}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> Channels:
-        wl = d.get("wavelengths_nm")
-        return cls(names=tuple(d["names"]), wavelengths_nm=None if wl is None else tuple(wl),
-                   rgb_space=d.get("rgb_space"))
+        if rgb_space is not None:
+            return f"RGB ({rgb_space}, linear)"
+        return ",".join(names)
 
 
 @dataclass

@@ -191,15 +191,6 @@ def _coverage(s: CatalogueEntry) -> str:
             f"θo {s.theta_o_min_deg:.0f}–{s.theta_o_max_deg:.0f}°")
 
 
-def _channels_text(s: CatalogueEntry) -> str:
-    if s.channel_kind == "spectral" and s.wavelengths_nm:
-        wl = s.wavelengths_nm
-        return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm" if len(wl) > 1 else f"{wl[0]:g} nm"
-    if s.channel_kind == "rgb":
-        return f"RGB ({s.rgb_space}, linear)"
-    return ", ".join(s.channel_names)
-
-
 @click.command()
 @json_option
 @store_option
@@ -217,7 +208,7 @@ def ls(as_json: bool, store_path: str | None) -> None:
     for r in rows:
         partly = f" +{r.n_partly_masked:,} partly" if r.n_partly_masked else ""
         masked = f"{r.n_masked_samples:,}{partly}"
-        table.add_row(safe_text(r.name), r.format, _channels_text(r), f"{r.n_samples:,}",
+        table.add_row(safe_text(r.name), r.format, safe_text(r.describe_channels()), f"{r.n_samples:,}",
                       masked, r.grid, _coverage(r), str(r.n_fits))
     print_table(table)
 

@@ -36,7 +36,6 @@ from jinja2 import Environment, PackageLoader
 from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.select import RANK_METRIC
-from brdfdb.records import CatalogueEntry
 from brdfdb.reports import lobes, planning, plots, renders
 from brdfdb.reports.data import Material, load_material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
@@ -253,21 +252,12 @@ def _index_row(mat: Material) -> dict[str, Any]:
     s = mat.summary
     return {"name": mat.name, "page": f"materials/{mat.page}",
             "thumb": f"materials/{Path(mat.page).stem}/render-measured.png",
-            "format": s.format, "channels": _channels_text(s), "samples": s.n_samples,
+            "format": s.format, "channels": s.describe_channels(), "samples": s.n_samples,
             "best": best.short if best else "", "best_error": best.error if best else None,
             "kept": kept.short if kept else "", "kept_why": why,
             "kept_error": kept.error if kept else None,
             "fit_time": sum(float(f.record.wall_time_s or 0) for f in mat.fits) or None,
             "n_fits": len(mat.fits)}
-
-
-def _channels_text(s: CatalogueEntry) -> str:
-    if s.channel_kind == "spectral" and s.wavelengths_nm:
-        wl = s.wavelengths_nm
-        return f"{len(wl)} bands {wl[0]:g}–{wl[-1]:g} nm"
-    if s.channel_kind == "rgb":
-        return f"RGB ({s.rgb_space}, linear)"
-    return ", ".join(s.channel_names)
 
 
 def build_material(env: Environment, mat: Material, out: Path,
@@ -306,7 +296,7 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
     has_fits = bool(fits)
     best, (kept, why) = mat.best, mat.kept
     return {
-        "mat": mat, "s": mat.summary, "channels": _channels_text(mat.summary), "rel": rel,
+        "mat": mat, "s": mat.summary, "channels": mat.summary.describe_channels(), "rel": rel,
         "masked_samples": plots.masked_samples(mat),
         "metadata": list(mat.metadata.items()), "models": models, "has_fits": has_fits,
         "scene_b64": lobes.scene_base64(scene),

@@ -23,6 +23,7 @@ from brdfdb.measurement import (
     Channels,
     Measurement,
     SourceInfo,
+    band_name,
     mask_invalid,
     masked_sample_counts,
 )
@@ -52,7 +53,8 @@ def test_channels_keep_only_finite_plausible_increasing_wavelengths(wl: list[flo
     if ok:
         ch = Channels.spectral(wl)
         assert ch.wavelengths_nm == tuple(wl) and len(ch) == len(wl)
-        assert Channels.from_dict(ch.to_dict()) == ch
+        written = astm.write(make_measurement(n=2, channels=ch))  # band names a reader takes back
+        assert astm.read(written, "w.astm").channels == ch
     else:
         with pytest.raises(BrdfdbError) as exc:
             Channels.spectral(wl)
@@ -209,5 +211,18 @@ def test_channel_descriptions() -> None:
     assert rgb.describe() == "RGB (sRGB, linear)" and len(rgb) == 3
     assert one.describe() == "550 nm" and bands.describe() == "3 bands 400-700 nm"
     assert named.describe() == "a,b" and bands.names == ("400nm", "500nm", "700nm")
-    assert bands.to_dict() == {"names": ["400nm", "500nm", "700nm"], "wavelengths_nm": [400.0, 500.0, 700.0],
-                               "rgb_space": None}
+    assert band_name(412.5) == "412.5nm" and band_name(400.0) == "400nm"
+    assert band_name(1000.625) == "1000.625nm"  # beyond :g's 6 digits: exact, not 1000.62nm
+
+
+@pytest.mark.parametrize("channels", [Channels.rgb(), Channels.rgb("ACEScg"), Channels.spectral([550]),
+                                      Channels.spectral([400.5, 500, 700]), Channels(names=("X", "Y", "Z"))])
+def test_channels_round_trip_through_the_store_and_its_catalogue(tmp_path, channels: Channels) -> None:
+    """The store keeps every kind of channels whole, and its catalogue entry describes them as the
+    measurement does (the one description ``ls``, ``show`` and the reports print)."""
+    from brdfdb.store import Store
+
+    with Store(tmp_path / "s.sqlite") as store:
+        store.ingest(make_measurement(n=20, channels=channels, name="m"))
+        assert store.load("m").channels == channels
+        assert store.summary("m").describe_channels() == channels.describe()

@@ -47,7 +47,7 @@ import numpy as np
 
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.io.limits import check_channels, check_max_samples, check_samples
-from brdfdb.measurement import Channels, Measurement, SourceInfo, mask_invalid
+from brdfdb.measurement import Channels, Measurement, SourceInfo, band_name, mask_invalid
 from brdfdb.safemath import FloatArray
 from brdfdb.sanitize import shorten
 
@@ -685,7 +685,7 @@ def _header_lines(m: Measurement) -> list[str]:
 
 def _channel_names(ch: Channels) -> list[str]:
     if ch.wavelengths_nm is not None:
-        return [f"{w:g}nm" for w in ch.wavelengths_nm]
+        return [band_name(w) for w in ch.wavelengths_nm]
     bad = [n for n in ch.names if not n or re.search(r"[\s,]", n)]
     if bad:
         raise BrdfdbError(f"cannot write channel name {bad[0]!r} to ASTM (no commas or spaces allowed)")

@@ -63,7 +63,7 @@ from brdfdb.io.astm import (
     unit_in_text,
 )
 from brdfdb.io.limits import check_max_samples, check_samples
-from brdfdb.measurement import BRDF, BRDF_COS_CONVERTED, Measurement, SourceInfo
+from brdfdb.measurement import BRDF, BRDF_COS_CONVERTED, Measurement, SourceInfo, band_name
 from brdfdb.safemath import COS_EPSILON
 from brdfdb.sanitize import shorten
 
@@ -301,7 +301,7 @@ def _comment_lines(m: Measurement) -> list[str]:
 def _channel_names(m: Measurement) -> list[str]:
     ch = m.channels
     if ch.wavelengths_nm is not None:
-        return [f"{w:g}nm" for w in ch.wavelengths_nm]
+        return [band_name(w) for w in ch.wavelengths_nm]
     bad = [n for n in ch.names if not n or "," in n or n.startswith("#")]
     if bad:
         raise BrdfdbError(f"{m.name}: cannot write channel name {bad[0]!r} to CSV")

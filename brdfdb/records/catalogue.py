@@ -10,6 +10,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
 
+from brdfdb.measurement import Channels
+
 
 @dataclass(frozen=True)
 class CatalogueEntry:
@@ -40,6 +42,10 @@ class CatalogueEntry:
     n_masked_samples: int  # direction pairs with no valid channel
     n_partly_masked: int  # direction pairs with some channels invalid
     n_fits: int = 0
+
+    def describe_channels(self) -> str:
+        """The channels as :meth:`Channels.describe` shows them (``ls``, the report's index)."""
+        return Channels.text(self.channel_names, self.wavelengths_nm, self.rgb_space)
 
     def to_json(self) -> dict[str, Any]:
         """Every field but the row id, in the catalogue's column order, lists as JSON lists

@@ -17,6 +17,8 @@ import sqlite3
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from brdfdb.measurement import band_name
+
 _V1 = """
 CREATE TABLE measurements (
     id INTEGER PRIMARY KEY,
@@ -142,7 +144,7 @@ def old_channel_names(kind: str, text: str, n: int, wavelengths: list[float] | N
     if len(pieces) == n or n < 1:
         return pieces
     if kind == "spectral" and wavelengths is not None and len(wavelengths) == n:
-        return [f"{float(w):g}nm" for w in wavelengths]
+        return [band_name(float(w)) for w in wavelengths]
     if n == 1:
         return [text]
     return [*pieces[: n - 1], ",".join(pieces[n - 1:])]

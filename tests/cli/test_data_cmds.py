@@ -250,3 +250,14 @@ def test_convert_of_a_full_merl_grid_does_not_warn(tmp_path):
     m = merl.read(path.read_bytes(), str(path))
     result = convert_measurement(m, "merl")
     assert result.warnings == [] and any("(100.0%)" in note for note in result.notes)
+
+
+def test_ingest_and_ls_describe_channels_as_the_measurement_does(tmp_path, capsys, astm_files):
+    """One description of a measurement's channels (Channels.describe) in every listing."""
+    from brdfdb.io import read_measurement
+
+    store = str(tmp_path / "s.sqlite")
+    described = read_measurement(astm_files[1]).channels.describe()
+    assert described.endswith(" nm") and " bands " in described
+    assert described in run(capsys, "ingest", "--store", store, str(astm_files[1]))[1]
+    assert described in run(capsys, "ls", "--store", store)[1]
