@@ -81,7 +81,8 @@ def main() -> None:
             total += r.wall_time_s
             best[key] = min(best.get(key, np.inf), r.wall_time_s)
         best["total"] = min(best.get("total", np.inf), total)
-    print(f"  {data.n} kept pairs x {data.n_channels} channels ({m.n_samples} stored, theta <= 80 deg)")
+    print(f"  {data.n} kept pairs x {data.n_channels} channels "
+          f"({m.n_samples} stored, theta <= {data.max_theta_deg:g} deg)")
     for key in MODELS:
         r = results[key]
         print(f"  {key:38s} error {r.error:.6g}  {best[key]:6.2f} s  {r.n_evals:5d} evals  "

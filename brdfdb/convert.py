@@ -13,6 +13,8 @@ from brdfdb.spectral import to_rgb
 #: Below this share of the MERL bins above the horizon holding data, convert warns on stderr:
 #: a MERL file is a dense table, and a reader sees "no data" (-1) in every other bin.
 SPARSE_MERL_COVERAGE = 0.10
+#: The formats a stored measurement can be written in.
+TARGETS = ("merl", "csv")
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,7 @@ def convert_measurement(m: Measurement, target: str, *, illuminant: str = "D65",
         from brdfdb.io import gonio_csv
 
         return Conversion(gonio_csv.write(m))
-    raise BrdfdbError(f"unknown conversion target {target!r}; choose merl or csv")
+    raise BrdfdbError(f"unknown conversion target {target!r}; choose one of {', '.join(TARGETS)}")
 
 
 def _to_merl(m: Measurement, illuminant: str, space: str) -> Conversion:

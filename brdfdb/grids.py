@@ -21,6 +21,10 @@ MERL_PHI_D = 180
 MERL_SHAPE = (MERL_THETA_H, MERL_THETA_D, MERL_PHI_D)
 MERL_SIZE = MERL_THETA_H * MERL_THETA_D * MERL_PHI_D  # 1,458,000
 
+#: The grids a tabulated file (RGL ``.bsdf``) can be evaluated on at ingest: ``native`` (the file's
+#: incidence angles times a dense outgoing grid, :mod:`brdfdb.io.rgl`) or ``merl`` (above).
+GRIDS = ("native", "merl")
+
 
 def merl_bin_centres() -> tuple[FloatArray, FloatArray, FloatArray]:
     """The (theta_h, theta_d, phi_d) at the centre of every bin, each shaped MERL_SHAPE.

@@ -24,17 +24,16 @@ from brdfdb.cli.common import (
     store_option,
     text_callback,
 )
+from brdfdb.convert import TARGETS as CONVERT_TARGETS
 from brdfdb.errors import BrdfdbError
+from brdfdb.grids import GRIDS
 from brdfdb.io.limits import BYTES_PER_SAMPLE, DEFAULT_MAX_SAMPLES, VALUES_PER_SAMPLE
 from brdfdb.records import CatalogueEntry
 from brdfdb.sanitize import shorten
 from brdfdb.store import Store
 
-GRIDS = ("native", "merl")
-
 #: Longest piece of file-given text (a name, a channel list) in an ingest status line.
 STATUS_PIECE = 200
-CONVERT_TARGETS = ("merl", "csv")
 
 
 def register(group: click.Group) -> None:

@@ -9,11 +9,11 @@ import numpy as np
 from rich.table import Table
 
 from brdfdb.cli.common import console, existing_store_path, print_table, safe_text, store_option
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError
 from brdfdb.plan.candidates import (
     DEFAULT_MIN_SEPARATION_DEG,
     DEFAULT_PHI_STEP_DEG,
-    DEFAULT_THETA_MAX_DEG,
     DEFAULT_THETA_STEP_DEG,
 )
 from brdfdb.plan.design import OBJECTIVES
@@ -43,7 +43,7 @@ def register(group: click.Group) -> None:
 @click.option("--reachable", type=click.Path(path_type=Path), default=None,
               help="CSV of the direction pairs the instrument can reach (theta_i, phi_i, theta_o, phi_o).")
 @click.option("--theta-max", type=float, default=None,
-              help=f"Largest theta_i and theta_o, degrees [default: {DEFAULT_THETA_MAX_DEG:g} for the grid; "
+              help=f"Largest theta_i and theta_o, degrees [default: {MAX_THETA_DEG:g} for the grid; "
               "a --reachable set is kept whole unless given]")
 @click.option("--phi-step", type=float, default=DEFAULT_PHI_STEP_DEG,
               help="Azimuth step of the grid, degrees.")
@@ -93,7 +93,7 @@ def _candidates(reachable: Path | None, theta_max: float | None, phi_step: float
     from brdfdb.plan import candidates as cand
 
     if reachable is None:
-        return cand.hemisphere_grid(DEFAULT_THETA_MAX_DEG if theta_max is None else theta_max, phi_step,
+        return cand.hemisphere_grid(MAX_THETA_DEG if theta_max is None else theta_max, phi_step,
                                     min_separation, theta_step)
     data, _ = bio.read_file(reachable, "csv")
     c = cand.read_reachable(reachable, data)

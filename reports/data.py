@@ -14,6 +14,7 @@ from functools import cached_property
 
 import numpy as np
 
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.select import DEFAULT_TOLERANCE, RANK_METRIC, Candidate, rank, rank_error, select
 from brdfdb.measurement import Measurement
@@ -28,8 +29,6 @@ __all__ = ["RANK_METRIC", "FitView", "Material", "incidence_angles", "load_mater
            "luminance_weights", "to_display_rgb"]
 #: Most incidence angles a page shows (lobes, polar cuts); the measured ones, spread evenly.
 MAX_INCIDENCE = 4
-#: Incidence angles beyond this are grazing (the fitter leaves them out by default), degrees.
-MAX_INCIDENCE_DEG = 80.0
 #: Two measured theta_i closer than this are the same nominal angle, degrees.
 ANGLE_ROUND_DEG = 0.5
 
@@ -152,9 +151,10 @@ class Material:
 
 
 def incidence_angles(m: Measurement, limit: int = MAX_INCIDENCE) -> list[float]:
-    """Distinct measured theta_i (degrees) up to MAX_INCIDENCE_DEG, thinned evenly to ``limit``."""
+    """Distinct measured theta_i (degrees) up to the fitter's angle cut (MAX_THETA_DEG: beyond
+    it they are grazing), thinned evenly to ``limit``."""
     ti = np.degrees(m.angles[:, 0])
-    ti = ti[ti <= MAX_INCIDENCE_DEG + 1e-3]
+    ti = ti[ti <= MAX_THETA_DEG + 1e-3]
     if ti.size == 0:
         return [0.0, 30.0, 60.0][:limit]
     uniq = np.unique(np.round(ti / ANGLE_ROUND_DEG) * ANGLE_ROUND_DEG)

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError
 from brdfdb.plan.candidates import hemisphere_grid
 from brdfdb.plan.planner import Plan, plan
@@ -43,7 +44,7 @@ def next_measurements(mat: Material, folder: Path, rel: str) -> dict[str, Any] |
     try:
         record = {**f.record.to_json(), "id": f.id}
         post = posterior_for(mat.name, mat.measurement, record, {"chain": f.chain}, REPORT_DRAWS)
-        p = plan(post, hemisphere_grid(80.0, GRID_PHI_STEP, 0.0, GRID_THETA_STEP), REPORT_BUDGET)
+        p = plan(post, hemisphere_grid(MAX_THETA_DEG, GRID_PHI_STEP, 0.0, GRID_THETA_STEP), REPORT_BUDGET)
     except BrdfdbError as exc:
         return {"title": f.title, "error": str(exc)}
     figure(p, folder / "plan.png")

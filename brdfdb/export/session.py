@@ -16,6 +16,7 @@ import shlex
 from collections.abc import Callable
 from typing import Any
 
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError
 from brdfdb.export.assemble import finish
 from brdfdb.export.choose import choose_fit, diffuse_fit, fit_channels
@@ -77,7 +78,7 @@ class ExportSession:
         source = record["model"]
         model = walter_model(dist, fres or fact(model_of(source), "fresnel") or "conductor")
         opts = FitOptions(metric=DEFAULT_METRIC, uncertainty=False, seed=seed,
-                          max_theta_deg=float(record.get("max_theta_deg") or 80.0))
+                          max_theta_deg=float(record.get("max_theta_deg") or MAX_THETA_DEG))
         cache_key = (m.source.sha256, m.grid, m.n_samples, model.key, opts)
         if cache_key not in self._refits:
             self._refits[cache_key] = fit(m, model, opts).to_record().to_json()

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.metrics import Metric, Scales, data_scale
 from brdfdb.grids import MERL_SIZE, merl_solid_angle_weights
@@ -24,8 +25,6 @@ from brdfdb.spectral import to_rgb
 if TYPE_CHECKING:
     from brdfdb.models.base import Geometry, Model
 
-#: Default angle cut (degrees) on both theta_i and theta_o (Ngan et al. 2005).
-DEFAULT_MAX_THETA_DEG = 80.0
 #: Tolerance of the angle cut: instruments round, e.g. Cornell's 80-degree rows read 79.99998
 #: and another file could read 80.00002 for the same nominal angle.
 ANGLE_TOL_DEG = 1e-3
@@ -247,7 +246,7 @@ def sample_weights(m: Measurement, weighting: str) -> tuple[FloatArray, str]:
     return np.ones(m.n_samples), "unit"
 
 
-def prepare_data(m: Measurement, bands: str | None = None, max_theta_deg: float = DEFAULT_MAX_THETA_DEG,
+def prepare_data(m: Measurement, bands: str | None = None, max_theta_deg: float = MAX_THETA_DEG,
                  weighting: str = "auto") -> FitData:
     """FitData of a measurement: channels chosen, angle cut applied, weights attached."""
     sub, bands_nm = select_channels(m, bands)

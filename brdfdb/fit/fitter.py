@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import nlopt
 import numpy as np
 
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.data import (
-    DEFAULT_MAX_THETA_DEG,
     FitData,
     check_usable,
     prepare_data,
@@ -53,7 +53,7 @@ class FitOptions:
 
     metric: str = DEFAULT_METRIC
     bands: str | None = None  # None: colour channels; "all"; "550" or "450,550,650"
-    max_theta_deg: float = DEFAULT_MAX_THETA_DEG
+    max_theta_deg: float = MAX_THETA_DEG
     weighting: str = "auto"
     optimizer: str | None = None  # "GLOBAL+LOCAL", e.g. "direct+bobyqa"; None: default
     seed: int = 0

@@ -11,18 +11,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.geometry import directions_to_angles, mirror, normalize, spherical_to_vector
 from brdfdb.grids import merl_directions, merl_solid_angle_weights
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.models.base import Model, ParamValues
 from brdfdb.safemath import FloatArray
 
-#: Largest polar angle of generated directions (degrees): inside the fitter's default 80 cut.
-MAX_THETA_DEG = 79.0
+#: Largest polar angle of generated directions (degrees): inside the fitter's default cut.
+SYNTHETIC_MAX_THETA_DEG = MAX_THETA_DEG - 1.0
 
 
 def random_directions(n: int, rng: np.random.Generator, specular_share: float = 0.5,
-                      max_theta_deg: float = MAX_THETA_DEG) -> tuple[FloatArray, FloatArray]:
+                      max_theta_deg: float = SYNTHETIC_MAX_THETA_DEG) -> tuple[FloatArray, FloatArray]:
     """n direction pairs: wi uniform in solid angle up to max_theta; a share of wo placed close
     to the mirror direction (offsets log-uniform from 1e-4 to 0.5 rad) so sharp lobes are seen.
     """

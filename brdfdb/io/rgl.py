@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike
 
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import above_horizon, directions_to_angles, reflect, spherical_to_vector
-from brdfdb.grids import MERL_SIZE, merl_directions, merl_solid_angle_weights
+from brdfdb.grids import GRIDS, MERL_SIZE, merl_directions, merl_solid_angle_weights
 from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import BRDF_COS_CONVERTED, Channels, Measurement, SourceInfo
 from brdfdb.safemath import FloatArray
@@ -45,7 +45,6 @@ FORMAT = "rgl"
 EXTENSIONS = (".bsdf",)
 MAGIC = b"tensor_file\x00"
 SUPPORTED_VERSION = (1, 0)
-GRIDS = ("native", "merl")
 
 #: dtype codes of the tensor_file format (``Tensor::Type`` in brdf-loader); all little-endian.
 DTYPES: dict[int, np.dtype] = {

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import angles_to_directions
 from brdfdb.io.astm import (
@@ -27,9 +28,8 @@ from brdfdb.io.astm import (
 )
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
-#: Default limits of the candidate grid (degrees): the fitter's angle cut is 80 degrees
-#: (Ngan et al. 2005), and a goniometer's grid is rarely finer than 5 degrees.
-DEFAULT_THETA_MAX_DEG = 80.0
+#: Default limits of the candidate grid (degrees): up to the fitter's angle cut
+#: (brdfdb.defaults.MAX_THETA_DEG), and a goniometer's grid is rarely finer than 5 degrees.
 DEFAULT_THETA_STEP_DEG = 5.0
 DEFAULT_PHI_STEP_DEG = 10.0
 DEFAULT_MIN_SEPARATION_DEG = 0.0
@@ -58,7 +58,7 @@ class Candidates:
         return Candidates(self.angles[rows], self.source)
 
 
-def hemisphere_grid(theta_max_deg: float = DEFAULT_THETA_MAX_DEG, phi_step_deg: float = DEFAULT_PHI_STEP_DEG,
+def hemisphere_grid(theta_max_deg: float = MAX_THETA_DEG, phi_step_deg: float = DEFAULT_PHI_STEP_DEG,
                     min_separation_deg: float = DEFAULT_MIN_SEPARATION_DEG,
                     theta_step_deg: float = DEFAULT_THETA_STEP_DEG) -> Candidates:
     """theta_i, theta_o every ``theta_step_deg`` up to ``theta_max_deg``, phi_i = 0 and phi_o every

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError
 from brdfdb.fit.layout import Layout
 from brdfdb.fit.metrics import Metric, Scales, get_metric
@@ -209,8 +210,9 @@ def posterior_for(name: str, m: Measurement, record: dict[str, Any], arrays: dic
     if why:  # before preparing the data: the reason is the answer
         raise BrdfdbError(why)
     bands = record.get("bands")
+    cut = float(record.get("max_theta_deg") or MAX_THETA_DEG)
     data = prepare_data(m, None if not bands else ",".join(f"{b:g}" for b in bands),
-                        float(record.get("max_theta_deg") or 80.0), str(record.get("weighting") or "auto"))
+                        cut, str(record.get("weighting") or "auto"))
     return read_posterior(name, record, arrays, data.scales(), draws)
 
 
