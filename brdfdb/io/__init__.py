@@ -22,6 +22,7 @@ from types import ModuleType
 
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.io.limits import BYTES_PER_SAMPLE, check_max_samples, max_file_bytes
+from brdfdb.io.text import text_codec
 from brdfdb.measurement import Measurement
 
 #: format name -> module in brdfdb.io; auto-detection tries them in this order.
@@ -139,8 +140,6 @@ def _read_exactly(fd: int, offset: int, n: int) -> bytes:
 
 def _wide_text(head: bytes) -> bool:
     """Whether a file's first bytes are UTF-16/UTF-32 text (the text readers' own test)."""
-    from brdfdb.io.astm import text_codec  # the text readers' shared helpers live there
-
     return text_codec(head) is not None
 
 

@@ -16,7 +16,7 @@ Accepted spellings:
 - Units in a column name: ``theta_i_deg``, ``theta_i deg``, ``theta_i [deg]``, ``theta_i (rad)``
   with ``deg``/``degree(s)``/``rad``/``radian(s)``; or a comment ``# units: degrees`` (also keys
   ``angle_unit(s)``, ``angles``). Names and comment must agree. Without either, the unit is
-  decided from the values (:func:`brdfdb.io.astm.decide_angle_unit`) and recorded as not stated.
+  decided from the values (:func:`brdfdb.io.table.decide_angle_unit`) and recorded as not stated.
 - Value columns: wavelengths (``550nm``, ``550 nm``, ``550``) -> spectral; ``R,G,B`` or
   ``red,green,blue`` -> linear RGB; other names -> named channels.
 - ``# values:`` ``brdf`` (the default) or ``brdf_cos`` (also ``brdf*cos``, ``brdf·cos``,
@@ -41,28 +41,21 @@ from pathlib import Path
 import numpy as np
 
 from brdfdb.errors import BrdfdbError, FormatError
-from brdfdb.io.astm import (
-    MASKED_COUNT_KEY,
-    QUOTE_CHARS,
+from brdfdb.io.common import MASKED_COUNT_KEY, QUOTE_CHARS, check_options, mask_in_place
+from brdfdb.io.limits import check_max_samples, check_samples
+from brdfdb.io.table import (
     ColumnPlan,
     RowLines,
     angles_in_radians,
-    as_utf8,
     check_angle_unit_option,
-    check_options,
-    check_text_head,
     column_labels,
     decide_angle_unit,
     fill_table,
-    iter_lines,
-    mask_in_place,
     parse_angle_name,
     plan_columns,
-    sniff_text,
-    text_encoding,
     unit_in_text,
 )
-from brdfdb.io.limits import check_max_samples, check_samples
+from brdfdb.io.text import as_utf8, check_text_head, iter_lines, sniff_text, text_encoding
 from brdfdb.measurement import BRDF, BRDF_COS_CONVERTED, Measurement, SourceInfo, band_name
 from brdfdb.safemath import COS_EPSILON
 from brdfdb.sanitize import shorten

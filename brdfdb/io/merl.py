@@ -26,7 +26,7 @@ import numpy as np
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import above_horizon, directions_to_angles
 from brdfdb.grids import MERL_SHAPE, MERL_SIZE, merl_directions, merl_index, merl_solid_angle_weights
-from brdfdb.io.astm import MASKED_COUNT_KEY, check_options, masked_values
+from brdfdb.io.common import MASKED_COUNT_KEY, check_options, masked_values
 from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.safemath import FloatArray

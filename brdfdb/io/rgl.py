@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import above_horizon, directions_to_angles, reflect, spherical_to_vector
 from brdfdb.grids import GRIDS, MERL_SIZE, merl_directions, merl_solid_angle_weights
+from brdfdb.io.common import QUOTE_CHARS, check_options
 from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import BRDF_COS_CONVERTED, Channels, Measurement, SourceInfo
 from brdfdb.safemath import FloatArray
@@ -61,9 +62,6 @@ NATIVE_PHI_O_STEP_DEG = 2.0
 
 #: Most dimensions a field may claim (the format needs 5; numpy allows 64).
 MAX_NDIM = 16
-
-#: Longest field name quoted in a message.
-QUOTE_CHARS = 60
 
 #: Longest list of field names quoted in a message.
 FIELD_LIST_CHARS = 200
@@ -375,8 +373,7 @@ def read(data: bytes, source: str, grid: str = "native", max_samples: int | None
     they are and valid; pairs below the horizon (e.g. the files' grazing 90-degree incidence)
     and non-finite values are marked invalid.
     """
-    if options:
-        raise BrdfdbError(f"{source}: unknown option(s) for RGL files: {', '.join(sorted(options))}")
+    check_options(options, {"grid", "max_samples"}, source)
     if grid not in GRIDS:
         raise BrdfdbError(f"{source}: unknown grid {grid!r} for RGL files; choose one of {', '.join(GRIDS)}")
     max_samples = check_max_samples(max_samples, source)

@@ -16,16 +16,15 @@ import numpy as np
 from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import angles_to_directions
-from brdfdb.io.astm import (
+from brdfdb.io.table import (
     ANGLE_ROLES,
     angles_in_radians,
     decide_angle_unit,
-    iter_lines,
     parse_angle_name,
     parse_number_rows,
-    text_encoding,
     unit_in_text,
 )
+from brdfdb.io.text import iter_lines, text_encoding
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
 #: Default limits of the candidate grid (degrees): up to the fitter's angle cut

@@ -70,7 +70,7 @@ def test_read_rejects_unknown_grid_and_options(shared_data: Path) -> None:
     data = path.read_bytes()
     with pytest.raises(BrdfdbError, match=r"paper_white_rgb\.bsdf: unknown grid 'polar'"):
         rgl.read(data, str(path), grid="polar")
-    with pytest.raises(BrdfdbError, match="unknown option"):
+    with pytest.raises(BrdfdbError, match=r"unknown reader option\(s\) spectral; known: grid, max_samples"):
         rgl.read(data, str(path), spectral=True)
 
 

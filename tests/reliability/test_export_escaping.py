@@ -421,7 +421,7 @@ def test_broken_utf16_says_save_as_utf8() -> None:
 def test_split_lines_breaks_only_at_line_feeds(text: str) -> None:
     """Reference: the text split at '\\n' with one '\\r' before it dropped (what a reader of
     the file in a text editor with Unix or Windows line ends counts)."""
-    from brdfdb.io.astm import split_lines
+    from brdfdb.io.text import split_lines
 
     if "\n" not in text and "\r" in text:
         return  # a classic-Mac file: its own rule
