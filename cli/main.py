@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import sys
 
 import click
@@ -10,10 +9,12 @@ import click
 from brdfdb import __version__
 from brdfdb.cli.common import DEFAULT_STORE, STORE_ENV, STORE_META, printable
 from brdfdb.errors import BrdfdbError
+from brdfdb.registry import ModuleRegistry
 from brdfdb.sanitize import shorten
 
 #: Modules in brdfdb.cli that each define ``register(group)``.
-_COMMAND_MODULES = ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds", "plan_cmds")
+COMMANDS = ModuleRegistry("brdfdb.cli", ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds",
+                                         "plan_cmds"), "command module")
 
 CONTEXT = {"help_option_names": ["-h", "--help"], "show_default": True, "max_content_width": 100}
 
@@ -29,8 +30,8 @@ def cli(ctx: click.Context, store_path: str | None) -> None:
     ctx.meta[STORE_META] = store_path
 
 
-for _name in _COMMAND_MODULES:
-    importlib.import_module(f"brdfdb.cli.{_name}").register(cli)
+for _module in COMMANDS.load_all():
+    _module.register(cli)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,7 +10,6 @@ scene. Adding a target is one new module and one line in :data:`TARGETS`.
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 from brdfdb.errors import BrdfdbError
 from brdfdb.export.kind import decide_kind
 from brdfdb.export.lobe import Lobe
+from brdfdb.registry import ModuleRegistry
 
 if TYPE_CHECKING:
     from brdfdb.export.material import ExportMaterial
@@ -26,10 +26,10 @@ if TYPE_CHECKING:
     from brdfdb.safeio import OutputRoot
 
 #: target name -> its module in brdfdb.export (the registry: one line per target).
-TARGETS: dict[str, str] = {
+TARGETS = ModuleRegistry("brdfdb.export", {
     "mitsuba": "mitsuba", "pbrt": "pbrt", "gltf": "gltf", "materialx": "materialx", "usd": "usd",
     "json": "json_export",
-}
+}, "export target")
 #: Every Fresnel form a lobe can have (:class:`~brdfdb.export.lobe.Lobe`).
 FRESNELS = ("conductor", "dielectric", "schlick", "none")
 
@@ -77,9 +77,7 @@ class Target:
 
 def get_target(name: str) -> Target:
     """The declaration of a registered target (its module is imported on first use)."""
-    if name not in TARGETS:
-        raise BrdfdbError(f"unknown export target {name!r}; known: {', '.join(TARGETS)}")
-    target: Target = importlib.import_module(f"brdfdb.export.{TARGETS[name]}").TARGET
+    target: Target = TARGETS.load(name).TARGET
     return target
 
 

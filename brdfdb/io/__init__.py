@@ -14,7 +14,6 @@ files, and only regular ones (:func:`read_file`).
 from __future__ import annotations
 
 import hashlib
-import importlib
 import os
 import stat
 from pathlib import Path
@@ -24,16 +23,17 @@ from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.io.limits import BYTES_PER_SAMPLE, check_max_samples, max_file_bytes
 from brdfdb.io.text import text_codec
 from brdfdb.measurement import Measurement
+from brdfdb.registry import ModuleRegistry
 
 #: format name -> module in brdfdb.io; auto-detection tries them in this order.
-_READER_MODULES: dict[str, str] = {
+READERS = ModuleRegistry("brdfdb.io", {
     "rgl": "rgl",
     "merl": "merl",
     "astm": "astm",
     "csv": "gonio_csv",
-}
+}, "format")
 
-FORMATS: tuple[str, ...] = tuple(_READER_MODULES)
+FORMATS: tuple[str, ...] = READERS.names
 
 #: Bytes read for sniffing (and for each reader's ``check_head``) before the rest of a file.
 SNIFF_BYTES = 4096
@@ -44,15 +44,13 @@ READ_CHUNK = 1 << 20
 
 def reader(fmt: str) -> ModuleType:
     """The reader module for a format name."""
-    if fmt not in _READER_MODULES:
-        raise BrdfdbError(f"unknown format {fmt!r}; known formats: {', '.join(FORMATS)}")
-    return importlib.import_module(f"brdfdb.io.{_READER_MODULES[fmt]}")
+    return READERS.load(fmt)
 
 
 def source_table(fmt: str, data: bytes, source: str) -> object | None:
     """The file's own continuous BRDF, for formats whose files define one (a reader's optional
     ``table(data, source)``: RGL's warped tables), else None. ``source`` names the file in messages."""
-    make = getattr(reader(fmt), "table", None) if fmt in _READER_MODULES else None
+    make = getattr(reader(fmt), "table", None) if fmt in READERS else None
     return None if make is None else make(data, source)
 
 

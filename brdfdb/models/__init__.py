@@ -1,26 +1,28 @@
 """The model registry that the CLI, fitter, report and exporters all read (DESIGN.md, Models).
 
-Adding a model is adding one module and one line in ``_MODULES``. Keys are ``name:variant``;
+Adding a model is adding one module and one line in :data:`MODULES`. Keys are ``name:variant``;
 a bare module name means its first variant, and :data:`ALIASES` holds the short names users
 type (``--models lambert,phong,blinn-phong,cook-torrance``). The empirical model (a stored
 measurement as a BRDF) is not a formula and lives in :mod:`brdfdb.tabulated`;
 :mod:`brdfdb.tabulated.listing` lists it after these.
 
-This package depends only on the ground floor (errors, safe maths, geometry).
+This package depends only on the ground floor (errors, safe maths, geometry, the registry).
 """
 
 from __future__ import annotations
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.models.base import Geometry, Model, Param
+from brdfdb.registry import ModuleRegistry
 
-_MODULES: tuple[str, ...] = (
+#: The model modules, each with its ``VARIANTS`` (the registry: one line per model).
+MODULES = ModuleRegistry("brdfdb.models", (
     "lambert1760",
     "phong1975",
     "blinn1977",
     "cook_torrance1982",
     "walter2007",
-)
+), "model module")
 
 #: Short names for the classic forms (resolved by :func:`get_model` only).
 ALIASES: dict[str, str] = {
@@ -33,18 +35,12 @@ ALIASES: dict[str, str] = {
     "beckmann": "walter2007:beckmann_conductor",
 }
 
-__all__ = ["ALIASES", "Geometry", "Model", "Param", "all_models", "get_model", "resolve_model"]
+__all__ = ["ALIASES", "MODULES", "Geometry", "Model", "Param", "all_models", "get_model", "resolve_model"]
 
 
 def all_models() -> list[Model]:
     """Every registered model variant."""
-    import importlib
-
-    out: list[Model] = []
-    for mod_name in _MODULES:
-        mod = importlib.import_module(f"brdfdb.models.{mod_name}")
-        out.extend(cls() for cls in mod.VARIANTS)
-    return out
+    return [cls() for mod in MODULES.load_all() for cls in mod.VARIANTS]
 
 
 def get_model(key: str) -> Model:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from brdfdb.errors import BrdfdbError
-from brdfdb.models import _MODULES, all_models, get_model
+from brdfdb.models import MODULES, all_models, get_model
 
 MODELS = all_models()
 KEYS = [m.key for m in MODELS]
@@ -22,7 +22,7 @@ def test_keys_unique_and_ours_present() -> None:
             "blinn1977:classic", "blinn1977:normalized"} <= set(KEYS)
 
 
-@pytest.mark.parametrize("mod_name", _MODULES)
+@pytest.mark.parametrize("mod_name", MODULES)
 def test_module_named_by_author_and_year_with_parameter_table(mod_name: str) -> None:
     assert re.fullmatch(r"[a-z_]+\d{4}", mod_name)
     mod = importlib.import_module(f"brdfdb.models.{mod_name}")
@@ -98,7 +98,7 @@ def test_variant_classes_are_written_out() -> None:
     """Every variant class is a ``class`` statement in its module (grep finds it), none made by type()."""
     import inspect
 
-    for mod_name in _MODULES:
+    for mod_name in MODULES:
         mod = importlib.import_module(f"brdfdb.models.{mod_name}")
         source = inspect.getsource(mod)
         for cls in mod.VARIANTS:
@@ -106,19 +106,20 @@ def test_variant_classes_are_written_out() -> None:
 
 
 def test_models_depend_only_on_the_ground_floor() -> None:
-    """brdfdb/models imports only itself, errors, safemath and geometry; no model module imports
-    another model module (shared pieces have modules of their own)."""
+    """brdfdb/models imports only itself, errors, safemath, geometry and the registry helper (which
+    imports only errors: tests/test_registry.py); no model module imports another model module
+    (shared pieces have modules of their own)."""
     import ast
     from pathlib import Path
 
     import brdfdb.models
 
-    allowed = ("brdfdb.models", "brdfdb.errors", "brdfdb.safemath", "brdfdb.geometry")
+    allowed = ("brdfdb.models", "brdfdb.errors", "brdfdb.safemath", "brdfdb.geometry", "brdfdb.registry")
     for path in Path(brdfdb.models.__file__).parent.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("brdfdb"):
                 assert node.module.startswith(allowed), (path.name, node.module)
-                assert node.module.rpartition(".")[2] not in _MODULES or path.stem == "__init__", (
+                assert node.module.rpartition(".")[2] not in MODULES or path.stem == "__init__", (
                     path.name, node.module)
             if isinstance(node, ast.Import):
                 assert not any(a.name.startswith("brdfdb") and not a.name.startswith(allowed)
