@@ -10,7 +10,7 @@ characters. Reports and exporters turn them into file names only through this mo
 - :func:`safe_join` joins a name under an output folder and refuses any result outside it.
 
 Text written into files or shown to people goes through the second half of this module:
-:func:`xml_text` (what XML 1.0 can hold), :func:`valid_unicode` (what UTF-8 can hold),
+:func:`xml_text` (what XML 1.0 can hold),
 :func:`display_text` (terminal lines: every unprintable character as an escape) and
 :func:`neutralise_bidi` (report pages: bidirectional controls as escapes).
 
@@ -152,16 +152,6 @@ def xml_text(text: str) -> str:
     if all(_xml_char_ok(ch) for ch in text):
         return text
     return "".join(ch if _xml_char_ok(ch) else REPLACEMENT for ch in text)
-
-
-def valid_unicode(text: str) -> str:
-    """``text`` with lone surrogates (undecodable bytes kept by ``surrogateescape``) replaced by
-    :data:`REPLACEMENT`, so that it encodes as UTF-8."""
-    try:
-        text.encode("utf-8")
-    except UnicodeEncodeError:
-        return "".join(REPLACEMENT if 0xD800 <= ord(ch) <= 0xDFFF else ch for ch in text)
-    return text
 
 
 def _escape_char(ch: str) -> str:

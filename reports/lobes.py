@@ -9,7 +9,7 @@ surfaces coloured by log2(f_fit / f_measured) and the measurement is a grey wire
 The interactive view is one vtk.js scene serialised from the pyvista plotter (trame-vtk's exporter)
 holding every (incidence, radius mode, colouring, model) actor; the page's script shows one
 combination at a time, so a single WebGL context serves a page. The vtk.js runtime is the one
-trame-vtk ships for pyvista's ``export_html``, written once per site (:func:`write_runtime`).
+trame-vtk ships for pyvista's ``export_html``, written once per site (:func:`runtime_js`).
 """
 
 from __future__ import annotations
@@ -470,8 +470,3 @@ def runtime_js() -> str:
     return ("window.global = window.global || {};\n(async function () {\n\"use strict\";\n" + body
             + "\n})();\n")
 
-
-def write_runtime(folder: Path) -> Path:
-    path = folder / "vtk-viewer.js"
-    path.write_text(runtime_js(), encoding="utf-8")
-    return path

@@ -121,13 +121,6 @@ def write_exr(path: Path, img: FloatArray) -> None:
     Path(path).write_bytes(buf.getvalue())
 
 
-def read_exr(path: Path) -> FloatArray:
-    import OpenEXR
-
-    with OpenEXR.File(io.BytesIO(Path(path).read_bytes())) as f:
-        return np.asarray(f.channels()["RGB"].pixels, dtype=np.float32)
-
-
 def write_png(path: Path, rgb8: np.ndarray) -> None:
     from matplotlib import image
 

@@ -34,11 +34,6 @@ def explain(warning: FitWarning | dict[str, Any] | str) -> str:
     return w.explanation + (f" What to do: {advice}" if advice else "")
 
 
-def warning_text(warning: FitWarning | dict[str, Any] | str) -> str:
-    """The warning's own sentence (records hold dicts; older ones strings)."""
-    return as_warning(warning).text
-
-
 @dataclass
 class ParamRow:
     """One row of a parameter table."""

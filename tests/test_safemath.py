@@ -1,7 +1,7 @@
 """brdfdb.safemath: each guard against its plain numpy counterpart, special values, no warnings.
 
 References: the definitions in the module docstrings (pbrt-v4 ``SafeSqrt``/``SafeACos``,
-colour's ``spow`` and ``sdiv``); expected values hand-derived in each test.
+colour's ``sdiv``); expected values hand-derived in each test.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 import pytest
 
-from brdfdb.safemath import COS_EPSILON, clamp01, safe_acos, safe_asin, safe_div, safe_sqrt, spow
+from brdfdb.safemath import COS_EPSILON, clamp01, safe_acos, safe_asin, safe_div, safe_sqrt
 
 SPECIAL = np.array([-np.inf, -1.0, -1e-300, -0.0, 0.0, 1e-300, 1.0, 2.0, np.inf, np.nan])
 
@@ -37,16 +37,6 @@ def test_safe_div_fills_where_the_quotient_is_not_finite() -> None:
     assert safe_div(np.nan, 1.0) == 0.0
 
 
-def test_spow_conventions() -> None:
-    """0^0 = 1, a negative base counts as 0, a huge exponent underflows to 0, inf stays finite."""
-    assert spow(0.0, 0.0) == 1.0 and spow(-3.0, 0.0) == 1.0
-    assert spow(-0.5, 2.0) == 0.0 and spow(0.0, 5.0) == 0.0
-    assert spow(0.999, 1e12) == 0.0
-    assert spow(np.inf, 2.0) == np.finfo(np.float64).max
-    assert spow(2.0, 1e6) == np.finfo(np.float64).max
-    np.testing.assert_allclose(spow([0.25, 0.5, 1.0], 0.5), [0.5, np.sqrt(0.5), 1.0], rtol=1e-15)
-
-
 def test_clamp01() -> None:
     np.testing.assert_array_equal(clamp01([-np.inf, -0.5, 0.0, 0.3, 1.0, 7.0, np.inf]),
                                   [0.0, 0.0, 0.0, 0.3, 1.0, 1.0, 1.0])
@@ -55,18 +45,17 @@ def test_clamp01() -> None:
 @pytest.mark.parametrize("shape", [(), (3,), (6, 3), (2, 3, 3)])
 def test_shapes_are_kept(shape: tuple[int, ...]) -> None:
     x = np.full(shape, 0.25)
-    for out in (safe_sqrt(x), safe_acos(x), safe_asin(x), safe_div(x, x), spow(x, 2.0), clamp01(x)):
+    for out in (safe_sqrt(x), safe_acos(x), safe_asin(x), safe_div(x, x), clamp01(x)):
         assert np.shape(out) == shape
 
 
 def test_special_values_never_warn_and_the_results_are_what_each_guard_promises() -> None:
-    """Every pair of [-inf, -1, ±0, tiny, 1, 2, inf, nan]: no warning, no exception; safe_div and
-    spow are finite everywhere, sqrt/acos/asin are NaN only for a NaN input."""
+    """Every pair of [-inf, -1, ±0, tiny, 1, 2, inf, nan]: no warning, no exception; safe_div is
+    finite everywhere, sqrt/acos/asin are NaN only for a NaN input."""
     a, b = (np.array(v) for v in zip(*itertools.product(SPECIAL, SPECIAL), strict=True))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert np.all(np.isfinite(safe_div(a, b)))
-        assert np.all(np.isfinite(spow(a, np.abs(b))))
         for f in (safe_sqrt, safe_acos, safe_asin):
             out = f(a)
             assert np.array_equal(np.isnan(out), np.isnan(a))

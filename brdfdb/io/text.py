@@ -48,13 +48,6 @@ def text_codec(data: bytes) -> tuple[str, str] | None:
     return None
 
 
-def decode_text(data: bytes, source: str, what: str) -> str:
-    """Bytes -> str: UTF-16/UTF-32 (:func:`text_codec`), else UTF-8, else Latin-1; a NUL byte in
-    anything else means a binary file, refused."""
-    data = as_utf8(data, source, what)
-    return data.decode(text_encoding(data, source, what))
-
-
 def as_utf8(data: bytes, source: str, what: str) -> bytes:
     """UTF-16/UTF-32 text (:func:`text_codec`) re-encoded as UTF-8, so that the chunked line reader
     (:func:`iter_lines`) never cuts a code unit; any other bytes as they are."""

@@ -12,7 +12,7 @@ eq. (7.48): (n + 8) / (8 pi).
 A model names its cosine (:meth:`CosinePowerLobe.lobe_cosine`, and its mpmath twin) and k of
 the normalisation (n + k) / (k pi); everything else (the prepared geometry, the fitter's linear
 form, the evaluation without (N, C) temporaries, the mpmath reference) is here. At n = 0 the
-lobe is 1 over the whole upper hemisphere (0^0 = 1, as in ``spow``).
+lobe is 1 over the whole upper hemisphere (0^0 = 1, as numpy's power gives).
 """
 
 from __future__ import annotations

@@ -113,14 +113,6 @@ def smith_g1_ggx(tan2: ArrayLike, m: float) -> FloatArray:
     return np.divide(2.0, g, out=g)
 
 
-def vgroove_g(cos_h: ArrayLike, cos_i: ArrayLike, cos_o: ArrayLike, cos_d: ArrayLike) -> FloatArray:
-    """Cook-Torrance 1982 (Torrance-Sparrow V-groove) G = min(1, 2 NH NV / VH, 2 NH NL / VH)."""
-    cos_h, cos_i, cos_o, cos_d = (np.asarray(a, dtype=np.float64) for a in (cos_h, cos_i, cos_o, cos_d))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        g = np.minimum(1.0, 2.0 * cos_h * np.minimum(cos_i, cos_o) / cos_d)
-    return np.where(cos_d > 0.0, np.maximum(g, 0.0), 0.0)
-
-
 #: Smith G1 forms and the direction quantity each takes ("cot": cot(theta), "tan2": tan^2(theta)).
 SMITH_G1: dict[str, tuple[Callable[[ArrayLike, float], FloatArray], str]] = {
     "beckmann": (smith_g1_beckmann, "cot"),

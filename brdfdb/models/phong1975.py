@@ -22,7 +22,7 @@ the horizon cuts the lobe), so kd + ks <= 1 conserves energy. Phong's ambient te
 stand-in for indirect light, a property of the scene and not of the surface: it has no place in
 a BRDF and is left out. Phong's W(i) (constant in practice) becomes the constant ks.
 
-At n = 0 the lobe is 1 over the whole upper hemisphere (0^0 = 1, as in ``spow``), also where
+At n = 0 the lobe is 1 over the whole upper hemisphere (0^0 = 1, as numpy's power gives), also where
 R.V <= 0; for any n > 0 it is 0 there. R.V is computed without cancellation error
 (:func:`brdfdb.geometry.mirror_cosine`), so the lobe keeps full relative accuracy even where R.V is near 0.
 The lobe machinery shared with Blinn-Phong is :mod:`brdfdb.models.cosine_lobe`.

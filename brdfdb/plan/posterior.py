@@ -83,11 +83,6 @@ class PlanPosterior:
     def natural(self, u: FloatArray) -> FloatArray:
         return self.layout.from_search(u)
 
-    @property
-    def search_span(self) -> FloatArray:
-        lo, hi = self.layout.search_bounds()
-        return hi - lo
-
 
 def choose_fit(name: str, records: Sequence[FitRecord | dict[str, Any]], model: str | None) -> dict[str, Any]:
     """The fit to plan from (its JSON record with its id): of ``model`` when given (alias, key or

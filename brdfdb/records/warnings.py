@@ -127,16 +127,6 @@ def load_warnings(entries: Iterable[Any] | None) -> list[FitWarning]:
     return [as_warning(w) for w in entries or []]
 
 
-def merge(existing: Iterable[Any], new: Iterable[Any]) -> list[dict[str, Any]]:
-    """Record warnings plus new ones, as dicts, without repeating a (code, text) pair."""
-    out, seen = [], set()
-    for w in (*load_warnings(existing), *load_warnings(new)):
-        if (w.code, w.text) not in seen:
-            seen.add((w.code, w.text))
-            out.append(w.to_dict())
-    return out
-
-
 class _Blank(dict):
     def __missing__(self, key: str) -> str:
         return "?"

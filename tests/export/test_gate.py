@@ -134,7 +134,7 @@ def test_pbrt_file_gives_its_stated_error(grazing_store: Path, tmp_path: Path) -
     """The pbrt-v4 statements parsed back (mix amount, diffuse reflectance, conductor) and evaluated
     with pbrt-v4's height-correlated masking give the error the file states."""
     from brdfdb.export import Lobe
-    from brdfdb.export.pbrt import parse_named_materials
+    from tests.export.pbrt_reader import parse_named_materials
 
     with Store(grazing_store, read_only=True) as store:
         # GGX cannot be the Beckmann lobe exactly: 3 % of the RMS above a perfect fit fails the gate

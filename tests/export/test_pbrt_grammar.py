@@ -21,8 +21,9 @@ from pathlib import Path
 import pytest
 
 from brdfdb.export import build, export_material
-from brdfdb.export.pbrt import parse_named_materials, to_text
+from brdfdb.export.pbrt import to_text
 from tests.export.conftest import record
+from tests.export.pbrt_reader import parse_named_materials
 
 #: One token: a quoted string (escapes kept), a bracket, or a bare word; comments and blanks skipped.
 TOKEN = re.compile(r'\s+|#[^\n]*|"(?:[^"\\\n]|\\.)*"|\[|\]|[^\s\[\]"#]+')

@@ -12,7 +12,7 @@ import pytest
 from brdfdb.errors import BrdfdbError
 from brdfdb.export import Lobe, Samples
 from brdfdb.export import export_material as _export_material
-from brdfdb.export.pbrt import parse_named_materials
+from tests.export.pbrt_reader import parse_named_materials
 
 #: The fixture's fits are hand-written, not all good ones; these tests are about what each target
 #: writes and evaluates, so they write past the export gate (tests/export/test_gate.py tests it).

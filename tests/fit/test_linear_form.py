@@ -11,10 +11,11 @@ from scipy.optimize import minimize
 from brdfdb.fit import FitOptions, fit
 from brdfdb.fit.objective import GroupedSums
 from brdfdb.fit.projection import gram_sums, quad_cost, solve_constrained
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.fit.uncertainty import independence_move
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
+from tests.directions import random_directions
 
 FORMS = {
     "lambert1760:default": {"kd": [0.3, 0.5]},

@@ -12,7 +12,7 @@ from brdfdb.fit import FitOptions, fit
 from brdfdb.fit.data import prepare_data
 from brdfdb.fit.metrics import get_metric
 from brdfdb.fit.objective import Problem
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.fit.uncertainty import (
     MIN_ESS,
     TAU_WALKERS,
@@ -23,6 +23,7 @@ from brdfdb.fit.uncertainty import (
 )
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
+from tests.directions import random_directions
 
 
 def _ar1(steps: int, walkers: int, dims: int, phi: float, seed: int) -> np.ndarray:

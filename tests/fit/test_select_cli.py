@@ -10,9 +10,10 @@ import pytest
 
 from brdfdb.cli.main import main
 from brdfdb.fit.select import Candidate, select
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
+from tests.directions import random_directions
 
 
 def test_simplest_model_within_tolerance_is_chosen() -> None:

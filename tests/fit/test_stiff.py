@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
+from tests.directions import random_directions
 
 ONE = Channels(names=("v",))
 

@@ -7,10 +7,11 @@ import pytest
 
 from brdfdb.fit import FitOptions, fit
 from brdfdb.fit import fitter as fitter_module
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.fit.threads import blas_threads, single_threaded_blas
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
+from tests.directions import random_directions
 
 
 def test_single_threaded_inside_and_restored_after_even_on_error() -> None:

@@ -17,8 +17,8 @@ from brdfdb.models.masking import (
     smith_g1_beckmann,
     smith_g1_beckmann_rational,
     smith_g1_ggx,
-    vgroove_g,
 )
+from brdfdb.models.microfacet import MicrofacetGeometry
 from brdfdb.models.reference import (
     smith_g1_beckmann_mp,
     smith_g1_beckmann_rational_mp,
@@ -80,16 +80,25 @@ def test_rational_g1_differs_from_exact_by_measured_amount() -> None:
     assert np.all(rel[a >= 1.6] >= -1e-15)  # beyond the cut-off the approximation is 1 >= exact
 
 
+def _vgroove_g(wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
+    """The models' V-groove G (MicrofacetGeometry.vgroove_cc holds G / (cos_i cos_o))."""
+    g = MicrofacetGeometry(wi, wo)
+    return g.vgroove_cc * g.cos_i * g.cos_o
+
+
 def test_vgroove_g() -> None:
-    """Hand values: normal pair gives 1; grazing light gives 2 NH NL / VH; G symmetric in L, V."""
-    assert vgroove_g(1.0, 1.0, 1.0, 1.0) == 1.0
+    """Hand values: normal pair gives 1; grazing light gives 2 NH NL / VH; G symmetric in L, V;
+    below the horizon 0."""
+    up = np.array([[0.0, 0.0, 1.0]])
+    assert _vgroove_g(up, up)[0] == 1.0
     wi, wo = spherical_to_vector(np.radians(85.0), 0.0), spherical_to_vector(np.radians(10.0), np.pi)
     h = (wi + wo) / np.linalg.norm(wi + wo)
     expected = min(1.0, 2 * h[2] * wo[2] / (wi @ h), 2 * h[2] * wi[2] / (wi @ h))
     assert expected < 1.0
-    assert vgroove_g(h[2], wi[2], wo[2], wi @ h) == pytest.approx(expected, rel=1e-15)
-    assert vgroove_g(h[2], wo[2], wi[2], wo @ h) == pytest.approx(expected, rel=1e-14)
-    assert vgroove_g(0.5, 0.5, 0.5, 0.0) == 0.0
+    assert _vgroove_g(wi[None], wo[None])[0] == pytest.approx(expected, rel=1e-14)
+    assert _vgroove_g(wo[None], wi[None])[0] == pytest.approx(expected, rel=1e-14)
+    below = spherical_to_vector(np.radians(100.0), 0.0)
+    assert _vgroove_g(below[None], wo[None])[0] == 0.0
 
 
 def test_exact_g1_cutoff_is_exact() -> None:

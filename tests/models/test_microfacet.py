@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import mpmath
 import numpy as np
+import paper_forms
 
 from brdfdb.geometry import spherical_to_vector
 from brdfdb.models.base import UniqueLut
-from brdfdb.models.masking import vgroove_g
 from brdfdb.models.microfacet import MicrofacetGeometry
 from brdfdb.models.reference import MpGeometry
 
@@ -23,7 +23,7 @@ def test_geometry_caches_agree_with_direct_formulas(physics, rng) -> None:
     np.testing.assert_allclose(g.tan2_h, (1 - h[:, 2] ** 2) / h[:, 2] ** 2, rtol=1e-9)
     np.testing.assert_allclose(g.cot_i, wi[:, 2] / np.hypot(wi[:, 0], wi[:, 1]), rtol=1e-14)
     np.testing.assert_allclose(g.one_minus_cos_d, 1 - np.einsum("ij,ij->i", wi, h), rtol=1e-8, atol=1e-15)
-    vg = vgroove_g(h[:, 2], wi[:, 2], wo[:, 2], np.einsum("ij,ij->i", wi, h))
+    vg = paper_forms.vgroove(paper_forms.angles(wi, wo))  # Cook & Torrance's G, from the paper
     np.testing.assert_allclose(g.vgroove_cc, vg / (wi[:, 2] * wo[:, 2]), rtol=1e-13)
     np.testing.assert_allclose(g.inv_4cc, 0.25 / (wi[:, 2] * wo[:, 2]), rtol=1e-15)
 

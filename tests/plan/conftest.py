@@ -8,9 +8,10 @@ import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.io import gonio_csv
 from brdfdb.models import get_model
+from tests.directions import random_directions
 
 #: Ground truth of the test material: a Cook-Torrance paint (Beckmann D, Schlick F).
 TRUTH = {"kd": [0.2, 0.1, 0.05], "ks": [0.6, 0.6, 0.6], "m": 0.25, "F0": [0.05, 0.05, 0.05]}

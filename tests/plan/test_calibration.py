@@ -25,7 +25,7 @@ import pytest
 
 from brdfdb.cli.main import main
 from brdfdb.fit.data import prepare_data
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.io import gonio_csv
 from brdfdb.measurement import Measurement
 from brdfdb.models import get_model
@@ -34,6 +34,7 @@ from brdfdb.plan.planner import Plan, plan
 from brdfdb.plan.posterior import PlanPosterior, choose_fit, read_posterior
 from brdfdb.safemath import FloatArray
 from brdfdb.store import Store
+from tests.directions import random_directions
 
 MODEL = "blinn1977:classic"
 TRUTH = {"kd": [0.3, 0.2, 0.1], "ks": [2.0, 2.0, 2.0], "n": 100.0}

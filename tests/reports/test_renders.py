@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from brdfdb.reports import renders
+from tests.reports.exr import read_exr
 
 
 def test_lambert_sphere_is_albedo_times_cosine() -> None:
@@ -24,7 +25,7 @@ def test_lambert_sphere_is_albedo_times_cosine() -> None:
 def test_exr_round_trip_is_exact(tmp_path: Path) -> None:
     img = np.random.default_rng(3).random((16, 16, 3)).astype(np.float32) * 50
     renders.write_exr(tmp_path / "a.exr", img)
-    np.testing.assert_array_equal(renders.read_exr(tmp_path / "a.exr"), img)
+    np.testing.assert_array_equal(read_exr(tmp_path / "a.exr"), img)
 
 
 def test_tone_map_is_monotone_and_keeps_background() -> None:

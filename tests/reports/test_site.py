@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from brdfdb.reports import renders
+from tests.reports.exr import read_exr
 
 
 class _Refs(HTMLParser):
@@ -75,7 +76,7 @@ def test_material_page_has_every_section(built_site: Path) -> None:
 
 def test_renders_are_linear_exr_matching_the_png(built_site: Path) -> None:
     folder = built_site / "materials" / "paper_white_rgb"
-    exr = renders.read_exr(folder / "render-measured.exr")
+    exr = read_exr(folder / "render-measured.exr")
     assert exr.shape == (renders.SIZE, renders.SIZE, 3) and exr.dtype == np.float32
     assert np.all(np.isfinite(exr)) and exr.max() > 0
     assert (folder / "render-measured.png").stat().st_size > 1000
@@ -114,8 +115,8 @@ def test_a_band_fit_is_rendered_beside_the_measurement_on_its_band(band_site: Pa
     assert "Measurement @550 nm in grey (one band has no colour)" in html
     assert "Lambert @550 nm (against the measurement @550 nm)" in html
     folder = built_site / "materials" / "garnet_red"
-    grey = renders.read_exr(folder / "render-measured-550.exr")
+    grey = read_exr(folder / "render-measured-550.exr")
     lit = grey.max(axis=-1) > 0
     assert lit.any() and np.allclose(grey[lit][:, 0], grey[lit][:, 2])  # grey: R = G = B
-    colour = renders.read_exr(folder / "render-measured.exr")
+    colour = read_exr(folder / "render-measured.exr")
     assert not np.allclose(colour[lit][:, 0], colour[lit][:, 2], rtol=0.05)  # garnet red is red

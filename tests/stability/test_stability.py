@@ -18,7 +18,6 @@ from brdfdb.models.base import Model
 from brdfdb.models.cosine_lobe import LobeGeometry
 from brdfdb.models.lambert1760 import Lambert
 from brdfdb.models.phong1975 import PhongClassic
-from brdfdb.safemath import spow
 from brdfdb.stability import (
     REL_TOL,
     StabilityReport,
@@ -169,7 +168,8 @@ class _FlooredLobe(PhongClassic):
 
     def lobes(self, params, geom):
         lobes = super().lobes(params, geom)
-        floored = np.maximum(spow(geom.cos_r, float(params["n"])), 1e-250)
+        with np.errstate(under="ignore"):
+            floored = np.maximum(np.maximum(geom.cos_r, 0.0) ** float(params["n"]), 1e-250)
         lobes["ks"] = np.where(geom.mask, floored, 0.0)[:, None]
         return lobes
 
