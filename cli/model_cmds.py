@@ -42,21 +42,34 @@ def _param_dict(p: Param) -> dict[str, object]:
             "per_channel": p.per_channel, "log_scale": p.log_scale, "linear": p.linear, "guide": p.guide}
 
 
+def _facts_dict(m: Model) -> dict[str, object]:
+    """The model's facts for JSON: a NaN (no microfacet ks to convert) as null."""
+    return {k: None if isinstance(v, float) and math.isnan(v) else v for k, v in m.facts().items()}
+
+
+def _facts_text(m: Model) -> str:
+    """The facts in one line, those a model does not have ("none", NaN) left out."""
+    shown = [f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in _facts_dict(m).items()
+             if v not in ("none", None) and not isinstance(v, bool)]
+    return "; ".join([*shown, "isotropic" if m.isotropic else "anisotropic"])
+
+
 def _model_dict(m: Model) -> dict[str, object]:
     return {"key": m.key, "name": m.name, "variant": m.variant, "title": m.title, "category": m.category,
-            "reference": m.reference, "params": [_param_dict(p) for p in m.params]}
+            "reference": m.reference, "facts": _facts_dict(m), "params": [_param_dict(p) for p in m.params]}
 
 
 @click.command()
 @json_option
 def models(as_json: bool) -> None:
-    """List every model variant with its parameters (unit, bounds, default, how it is fitted)."""
+    """List every model variant with its facts and parameters (unit, bounds, default, how it is fitted)."""
     registered = listed_models()
     if as_json:
         print_json([_model_dict(m) for m in registered])
         return
     for m in registered:
-        table = Table(title=f"{m.key}: {m.title} ({m.category})", caption=m.reference, title_justify="left")
+        table = Table(title=f"{m.key}: {m.title} ({m.category})", caption=f"{_facts_text(m)}\n{m.reference}",
+                      title_justify="left")
         for col in ("param", "unit", "bounds", "default", "channels", "search", "guide"):
             table.add_column(col, overflow="fold")
         if not m.params:

@@ -191,6 +191,10 @@ FACTS: dict[str, tuple[str, ...]] = {
     "normalization": ("albedo", "peak", "lewis1994", "rtr_8pi", "cook_torrance1982", "walter2007", "none"),
     "specular_lobe": ("none", "mirror_cosine", "half_cosine", "microfacet", "measured"),
 }
+#: Every fact a model states, in listing order: the named forms of :data:`FACTS`, then
+#: ``ks_to_walter`` (a number; NaN where the specular term is not a microfacet one) and
+#: ``isotropic`` (True: depends on phi_o - phi_i only).
+FACT_NAMES: tuple[str, ...] = (*FACTS, "ks_to_walter", "isotropic")
 
 
 class Model(ABC):
@@ -225,6 +229,10 @@ class Model(ABC):
     @property
     def key(self) -> str:
         return f"{self.name}:{self.variant}"
+
+    def facts(self) -> dict[str, str | float | bool]:
+        """The facts the class states, by name in :data:`FACT_NAMES` order."""
+        return {name: getattr(self, name) for name in FACT_NAMES}
 
     def param(self, name: str) -> Param:
         for p in self.params:

@@ -27,6 +27,52 @@ def test_models_json_lists_every_variant_and_param(capsys) -> None:
                  "log_scale": True, "linear": False, "guide": n["guide"]} and n["guide"]
 
 
+#: Facts as the papers and DESIGN.md state them, written out here (not read from the classes):
+#: Walter et al. 2007's GGX with the exact separable Smith G; Mitsuba 3's Beckmann with Walter's
+#: rational G1 (eq. 27); Cook & Torrance 1982's published form, pi in the denominator, 4 x the
+#: Walter form; Blinn's classic half-vector lobe scaled by its peak; Lambert without a lobe.
+EXPECTED_FACTS = {
+    "walter2007:ggx_conductor": ("ggx", "smith", "conductor", "walter2007", "microfacet", 1.0, True),
+    "walter2007:beckmann_conductor": ("beckmann", "smith_rational", "conductor", "walter2007", "microfacet",
+                                      1.0, True),
+    "cook_torrance1982:beckmann_schlick": ("beckmann", "v_groove", "schlick", "cook_torrance1982",
+                                           "microfacet", 4.0, True),
+    "blinn1977:classic": ("none", "none", "none", "peak", "half_cosine", None, True),
+    "lambert1760:default": ("none", "none", "none", "albedo", "none", None, True),
+    "empirical:interpolated": ("none", "none", "none", "none", "measured", None, True),
+}
+
+
+def test_models_json_states_each_model_s_facts(capsys) -> None:
+    """Every model's facts beside its parameters, named as Model.facts() names them; a model
+    without a microfacet specular term has no ks conversion (null, not NaN: valid JSON)."""
+    from brdfdb.models.base import FACT_NAMES, FACTS
+
+    code, out, _ = run(capsys, "models", "--json")
+    assert code == 0 and "NaN" not in out
+    listed = {m["key"]: m for m in json.loads(out)}
+    for key, expected in EXPECTED_FACTS.items():
+        assert tuple(listed[key]["facts"].values()) == expected, key
+    for m in listed.values():
+        facts = m["facts"]
+        assert tuple(facts) == FACT_NAMES == (*FACTS, "ks_to_walter", "isotropic")
+        assert all(facts[name] in values for name, values in FACTS.items())
+        assert isinstance(facts["isotropic"], bool)
+        assert facts["ks_to_walter"] is None or facts["ks_to_walter"] > 0
+
+
+def test_models_table_shows_the_facts_compactly(capsys) -> None:
+    """One line of facts under each table, without the ones a model does not have."""
+    code, out, _ = run(capsys, "models")
+    assert code == 0
+    text = " ".join(out.split())  # a caption wider than the terminal wraps
+    assert "distribution ggx; masking smith; fresnel conductor; normalization walter2007; " \
+           "specular_lobe microfacet; ks_to_walter 1; isotropic Walter" in text
+    assert "distribution beckmann; masking v_groove; fresnel schlick; normalization cook_torrance1982; " \
+           "specular_lobe microfacet; ks_to_walter 4; isotropic Cook" in text
+    assert "normalization albedo; isotropic Lambert, Photometria" in text
+
+
 def test_models_table_names_each_model(capsys) -> None:
     code, out, _ = run(capsys, "models")
     assert code == 0
