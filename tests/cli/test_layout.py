@@ -26,8 +26,8 @@ from rich.table import Table
 
 from brdfdb.cli import common
 from brdfdb.cli.main import main
+from tests import procs
 from tests.conftest import REPO
-from tests.reliability import procs
 
 WIDTHS = (80, 100)
 

@@ -4,18 +4,15 @@ does the rest; and the worker processes of ``--jobs`` never outlive the parent, 
 The CLI runs as a subprocess in its own session; SIGINT goes to the whole process group (as a
 terminal's Ctrl-C does: parent and worker processes) once some fits are in the store, SIGTERM
 to the parent alone (``kill PID``) or to the group. Every wait is on a condition (fits in the
-store, processes in /proc), bounded only by HANG_S, which a working run never comes near: no
-step is assumed to take less than some time.
+store, processes in /proc), bounded only by ``procs.HANG_S`` (tests/procs.py).
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import subprocess
 import sys
-import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -27,19 +24,11 @@ from brdfdb.measurement import Channels
 from brdfdb.models import get_model
 from brdfdb.records import FitRecord
 from brdfdb.store import Store
+from tests import procs
 from tests.directions import random_directions
 
-REPO = Path(__file__).resolve().parents[2]
 MATERIALS = 6
 MODELS = ("lambert1760:default", "blinn1977:classic", "cook_torrance1982:beckmann_schlick")
-#: Reaching this bound on any wait is a hang, and fails the test; it is no speed requirement.
-HANG_S = 900
-
-
-def _env() -> dict[str, str]:
-    e = dict(os.environ, PYTHONPATH=str(REPO), NO_COLOR="1", TERM="dumb")
-    e.pop("BRDFDB_STORE", None)
-    return e
 
 
 def _fit_args(store: Path, jobs: int) -> list[str]:
@@ -69,60 +58,19 @@ def store(tmp_path: Path) -> Path:
 
 def _start(store: Path, jobs: int) -> subprocess.Popen:
     return subprocess.Popen(_fit_args(store, jobs), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=_env(), start_new_session=True)
-
-
-def _wait_until(condition, proc: subprocess.Popen | None = None) -> bool:
-    """Poll ``condition()`` until it holds (True), ``proc`` ends or HANG_S pass (False)."""
-    deadline = time.monotonic() + HANG_S
-    while not condition():
-        if (proc is not None and proc.poll() is not None) or time.monotonic() > deadline:
-            return condition()
-        time.sleep(0.02)
-    return True
-
-
-def _children(pid: int) -> set[int]:
-    """Live processes whose parent is ``pid`` (Linux /proc)."""
-    out = set()
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:  # ended meanwhile
-            continue
-        if int(fields[1]) == pid and fields[0] != "Z":
-            out.add(int(stat.parent.name))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    """Running, not a zombie (an orphan's zombie waits for an init that may not reap it)."""
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
-def _end(proc: subprocess.Popen) -> None:
-    """Whatever the test found, nothing of the run is left behind (its whole session)."""
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(proc.pid, signal.SIGKILL)
+                            text=True, env=procs.env(), start_new_session=True)
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_sigint_keeps_completed_fits_and_rerun_finishes(store: Path, jobs: int) -> None:
     proc = _start(store, jobs)
     try:
-        _wait_until(lambda: len(_fits(store)) >= 2, proc)
+        procs.wait_until(lambda: len(_fits(store)) >= 2, proc)
         assert proc.poll() is None, "the batch ended before it could be interrupted"
         os.killpg(proc.pid, signal.SIGINT)
-        _, err = proc.communicate(timeout=HANG_S)
+        _, err = proc.communicate(timeout=procs.HANG_S)
     finally:
-        _end(proc)
+        procs.end(proc)
     assert proc.returncode != 0  # interrupted, not finished
     assert "Traceback" not in err, err
     kept = _fits(store)
@@ -139,8 +87,8 @@ def test_sigint_keeps_completed_fits_and_rerun_finishes(store: Path, jobs: int) 
         for rec in kept.values():
             assert "chain" in s.fit_arrays(rec.id)
 
-    again = subprocess.run(_fit_args(store, jobs), capture_output=True, text=True, env=_env(),
-                           timeout=HANG_S)
+    again = subprocess.run(_fit_args(store, jobs), capture_output=True, text=True, env=procs.env(),
+                           timeout=procs.HANG_S)
     assert again.returncode == 0, again.stderr
     assert again.stdout.count("fitted already") == len(kept)  # the kept fits are not redone
     done = _fits(store)
@@ -155,15 +103,15 @@ def test_sigterm_is_handled_like_ctrl_c(store: Path, jobs: int, target: str) -> 
     are kept and counted as after Ctrl-C, exit status 143 (128 + SIGTERM), no worker left."""
     proc = _start(store, jobs)
     try:
-        _wait_until(lambda: len(_fits(store)) >= 1 and len(_children(proc.pid)) >= jobs - 1, proc)
+        procs.wait_until(lambda: len(_fits(store)) >= 1 and len(procs.children(proc.pid)) >= jobs - 1, proc)
         assert proc.poll() is None, "the batch ended before it could be terminated"
-        workers = _children(proc.pid)
+        workers = procs.children(proc.pid)
         assert len(workers) == (2 if jobs == 2 else 0)
         (os.kill if target == "parent" else os.killpg)(proc.pid, signal.SIGTERM)
-        _, err = proc.communicate(timeout=HANG_S)
-        assert _wait_until(lambda: not any(map(_alive, workers))), "a worker outlived the run"
+        _, err = proc.communicate(timeout=procs.HANG_S)
+        assert procs.wait_until(lambda: not any(map(procs.alive, workers))), "a worker outlived the run"
     finally:
-        _end(proc)
+        procs.end(proc)
     assert "Traceback" not in err, err
     kept = _fits(store)
     assert 1 <= len(kept) < MATERIALS * len(MODELS)
@@ -180,16 +128,16 @@ def test_workers_die_with_a_killed_parent(store: Path) -> None:
     left behind adopted by init to finish their fits and then wait for jobs forever."""
     proc = _start(store, 2)
     try:
-        _wait_until(lambda: len(_fits(store)) >= 1 and len(_children(proc.pid)) >= 2, proc)
+        procs.wait_until(lambda: len(_fits(store)) >= 1 and len(procs.children(proc.pid)) >= 2, proc)
         assert proc.poll() is None, "the batch ended before it could be killed"
-        workers = _children(proc.pid)
+        workers = procs.children(proc.pid)
         assert len(workers) == 2
         os.kill(proc.pid, signal.SIGKILL)  # the parent only: its workers are not signalled
         proc.wait()
-        assert _wait_until(lambda: not any(map(_alive, workers))), \
-            f"workers {sorted(w for w in workers if _alive(w))} outlived their killed parent"
+        assert procs.wait_until(lambda: not any(map(procs.alive, workers))), \
+            f"workers {sorted(w for w in workers if procs.alive(w))} outlived their killed parent"
     finally:
-        _end(proc)
+        procs.end(proc)
     with Store(store, read_only=True) as s:
         assert s.integrity_check() == "ok"
 
@@ -209,13 +157,13 @@ def test_parent_watch_ends_an_orphan_without_prctl(tmp_path: Path) -> None:
         "    os._exit(0)\n"
         "time.sleep(3600)\n"
     )
-    proc = subprocess.Popen([sys.executable, "-c", script], env=_env(), start_new_session=True)
+    proc = subprocess.Popen([sys.executable, "-c", script], env=procs.env(), start_new_session=True)
     try:
-        assert _wait_until(pid_file.exists, proc), "the child did not start"
+        assert procs.wait_until(pid_file.exists, proc), "the child did not start"
         child = int(pid_file.read_text())
-        assert _alive(child)
+        assert procs.alive(child)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        assert _wait_until(lambda: not _alive(child)), "the orphan kept running"
+        assert procs.wait_until(lambda: not procs.alive(child)), "the orphan kept running"
     finally:
-        _end(proc)
+        procs.end(proc)

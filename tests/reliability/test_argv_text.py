@@ -14,15 +14,15 @@ import os
 import shutil
 from pathlib import Path
 
-import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from brdfdb.cli.main import main
 from brdfdb.store import Store
-from tests.conftest import SHARED_DATA, make_measurement, store_state
+from tests.conftest import SHARED_DATA, store_state
 from tests.reliability.budget import examples
+from tests.stores import one_material_store
 
 ASTM = SHARED_DATA / "cornell_astm" / "acryl_blue.astm"
 
@@ -44,19 +44,9 @@ def _is_utf8(raw: bytes) -> bool:
     return True
 
 
-def fit_record() -> dict:
-    return {"model": "lambert1760:default", "metric": "l2", "error": 0.5, "errors": {"l2": 0.5},
-            "params": {"kd": [0.5, 0.5, 0.5]}, "channels": ["R", "G", "B"], "bands": None,
-            "max_theta_deg": 80.0, "warnings": []}
-
-
 @pytest.fixture(scope="module")
 def store_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("argv") / "s.sqlite"
-    with Store(path) as s:
-        s.ingest(make_measurement(200, name="mat"))
-        s.save_fit("mat", fit_record(), {"trace": np.zeros((1, 3))})
-    return path
+    return one_material_store(tmp_path_factory.mktemp("argv") / "s.sqlite", 200)
 
 
 def commands(name: str, store: str, tmp: Path) -> list[list[str]]:

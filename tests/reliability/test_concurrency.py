@@ -16,8 +16,8 @@ from pathlib import Path
 import pytest
 
 from brdfdb.store import Store, schema
+from tests import procs
 from tests.conftest import make_measurement
-from tests.reliability import procs
 
 MODELS = "lambert,phong"
 

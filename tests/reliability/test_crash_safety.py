@@ -17,8 +17,8 @@ import pytest
 
 from brdfdb import io as bio
 from brdfdb.store import Store
+from tests import procs
 from tests.conftest import make_measurement
-from tests.reliability import procs
 from tests.reliability.fuzzing import merl_seeds
 
 KILLED = -signal.SIGKILL

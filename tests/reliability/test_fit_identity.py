@@ -25,8 +25,8 @@ from brdfdb.errors import StoreError
 from brdfdb.fit.fitter import FitOptions
 from brdfdb.records import FitRecord
 from brdfdb.store import Store
+from tests import procs
 from tests.conftest import make_measurement
-from tests.reliability import procs
 from tests.reliability.budget import examples
 
 OPTIONS = FitOptions(uncertainty=False)

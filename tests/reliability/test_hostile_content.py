@@ -17,8 +17,8 @@ import pytest
 
 from brdfdb.io import astm
 from brdfdb.store import Store
+from tests import procs
 from tests.conftest import make_measurement
-from tests.reliability import procs
 
 #: Terminal sequences that must never reach a terminal from data: clear screen, set the window
 #: title (OSC), ask the terminal to type back (device status report), bell, C1 CSI.
@@ -93,7 +93,7 @@ def test_hostile_header_fields_survive_ingest_exactly(tmp_path):
 def run_in_terminal(args: list[str], timeout: float = procs.RUN_TIMEOUT_S) -> tuple[int, str]:
     """Exit status and everything the command wrote to its terminal (stdout and stderr)."""
     master, slave = pty.openpty()
-    env = dict(procs.env(), TERM="xterm-256color", COLUMNS="250", LINES="50")
+    env = dict(procs.killpoint_env(), TERM="xterm-256color", COLUMNS="250", LINES="50")
     env.pop("NO_COLOR", None)
     proc = subprocess.Popen(procs.cli_args(args), stdin=slave, stdout=slave, stderr=slave, env=env,
                             start_new_session=True)

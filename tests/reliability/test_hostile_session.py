@@ -12,17 +12,14 @@ import os
 import socket
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
 from brdfdb.store import Store
+from tests import procs
 from tests.conftest import make_measurement
-from tests.reliability import procs
+from tests.stores import add_material
 
-FIT = {"model": "lambert1760:default", "metric": "l2", "error": 0.5, "errors": {"l2": 0.5},
-       "params": {"kd": [0.5, 0.5, 0.5]}, "channels": ["R", "G", "B"], "bands": None,
-       "max_theta_deg": 80.0, "warnings": []}
 COMMANDS = (["ls"], ["show", "m"], ["fits", "m"], ["check-store"], ["rm", "m"],
             ["report", "m", "-o", "{tmp}/site"], ["export", "m", "--to", "json", "-o", "{tmp}/m.json"],
             ["ingest", "{tmp}/m.csv"])
@@ -80,8 +77,7 @@ def test_a_blank_name_is_refused(tmp_path, capsys, name: str) -> None:
 def test_report_into_a_file_is_one_line(tmp_path, capsys) -> None:
     store = tmp_path / "s.db"
     with Store(store) as s:
-        s.ingest(make_measurement(100, name="m"))
-        s.save_fit("m", dict(FIT), {"trace": np.zeros((1, 3))})
+        add_material(s, "m", 100)
     target = tmp_path / "afile"
     target.write_bytes(b"mine")
     assert main(["report", "m", "-o", str(target), "--store", str(store)]) == 1

@@ -13,12 +13,12 @@ import shutil
 import sqlite3
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from brdfdb.cli.main import main
 from brdfdb.store import Store
 from tests.conftest import SHARED_DATA, make_measurement
+from tests.stores import add_material
 
 ASTM = SHARED_DATA / "cornell_astm" / "acryl_blue.astm"
 
@@ -90,16 +90,12 @@ def test_a_refused_name_through_store_checks_first(tmp_path, capsys) -> None:
     assert other.read_bytes() == before
 
 
-FIT = {"model": "lambert1760:default", "metric": "l2", "error": 0.5, "errors": {"l2": 0.5},
-       "params": {"kd": [0.5, 0.5, 0.5]}, "channels": ["R", "G", "B"], "bands": None,
-       "max_theta_deg": 80.0, "warnings": []}
 
 
 def _damaged_store(path: Path, names: list[str], damage: str) -> Path:
     with Store(path) as s:
         for i, name in enumerate(names):
-            s.ingest(make_measurement(200, name=name, seed=i + 1, sha=f"sha-{name}"))
-            s.save_fit(name, dict(FIT), {"trace": np.zeros((1, 3))})
+            add_material(s, name, 200, seed=i + 1, sha=f"sha-{name}")
     conn = sqlite3.connect(path)
     if damage == "array":
         conn.execute("UPDATE sample_arrays SET sha256 = '00' || substr(sha256, 3) WHERE name = 'values'")
@@ -126,8 +122,7 @@ def test_a_report_with_no_page_creates_nothing(tmp_path, capsys, damage: str, na
 def test_a_report_with_no_page_keeps_an_earlier_site(tmp_path, capsys) -> None:
     good = tmp_path / "good.db"
     with Store(good) as s:
-        s.ingest(make_measurement(200, name="a", sha="sha-a"))
-        s.save_fit("a", dict(FIT), {"trace": np.zeros((1, 3))})
+        add_material(s, "a", 200, sha="sha-a")
     site = tmp_path / "site"
     assert main(["report", "a", "-o", str(site), "--store", str(good), "--jobs", "1"]) == 0
     before = _listing(site)

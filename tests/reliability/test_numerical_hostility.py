@@ -17,7 +17,7 @@ from brdfdb.cli.main import main
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.records import FitRecord
 from brdfdb.store import Store
-from tests.reliability import procs
+from tests import procs
 
 MODELS = "lambert,phong,blinn-phong,cook-torrance"
 N = 300

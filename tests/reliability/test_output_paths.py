@@ -13,7 +13,6 @@ import json
 import os
 from pathlib import Path
 
-import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -24,6 +23,7 @@ from brdfdb.safeio import FILE_MODE, MANIFEST, OutputRoot, write_file
 from brdfdb.store import Store
 from tests.conftest import make_measurement
 from tests.reliability.budget import examples
+from tests.stores import add_material, one_material_store
 
 KINDS = ("file", "folder", "dangling")
 SECRET = b"victim: must stay exactly as it is\n"
@@ -32,20 +32,10 @@ SECRET = b"victim: must stay exactly as it is\n"
 FIGURE_NAMES = ("lobes.png", "coverage.png", "render-measured.png", "notes.txt")
 
 
-def lambert_record() -> dict:
-    return {"model": "lambert1760:default", "metric": "l2", "error": 0.5, "errors": {"l2": 0.5},
-            "params": {"kd": [0.5, 0.5, 0.5]}, "channels": ["R", "G", "B"], "bands": None,
-            "max_theta_deg": 80.0, "warnings": []}
-
-
 @pytest.fixture(scope="module")
 def store_path(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """One small measurement with a hand-written Lambertian fit (exports need no refit)."""
-    path = tmp_path_factory.mktemp("paths") / "s.sqlite"
-    with Store(path) as s:
-        s.ingest(make_measurement(300, name="mat"))
-        s.save_fit("mat", lambert_record(), {"trace": np.zeros((1, 3))})
-    return path
+    return one_material_store(tmp_path_factory.mktemp("paths") / "s.sqlite", 300)
 
 
 class Victim:
@@ -257,9 +247,10 @@ def test_report_rebuild_keeps_the_users_files(tmp_path: Path, monkeypatch) -> No
     with_fit, without = tmp_path / "a.sqlite", tmp_path / "b.sqlite"
     for path, fits in ((with_fit, True), (without, False)):
         with Store(path) as s:
-            s.ingest(make_measurement(300, name="mat"))
             if fits:
-                s.save_fit("mat", lambert_record(), {"trace": np.zeros((1, 3))})
+                add_material(s, "mat", 300)
+            else:
+                s.ingest(make_measurement(300, name="mat"))
     site = tmp_path / "site"
     (tmp_path / "real-site").mkdir()
     site.symlink_to("real-site", target_is_directory=True)

@@ -4,13 +4,13 @@ Real ``brdfdb report`` processes (their own session, as in tests/fit/test_interr
 store of several materials; the parent is SIGKILLed (no handler can run) or SIGTERMed, or the
 whole group is SIGKILLed in the middle of a page, while a material's figures are in a private
 ``.brdfdb-stage-*`` folder. Every wait is on a condition (processes in /proc, folders on disk),
-bounded only by HANG_S. The staging rules themselves (what a later run may remove) are tried
-with planted folders: stale, live (locked by another process), young, look-alikes, links.
+bounded only by ``procs.HANG_S`` (tests/procs.py). The staging rules themselves (what a later
+run may remove) are tried with planted folders: stale, live (locked by another process), young,
+look-alikes, links.
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import subprocess
@@ -19,21 +19,15 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from brdfdb import safeio
 from brdfdb.safeio import STAGE_PREFIX, OutputRoot, remove_stale_stages
 from brdfdb.store import Store
-from tests.conftest import make_measurement
-from tests.reliability import procs
+from tests import procs
+from tests.stores import add_material
 
 MATERIALS = 6
-#: Reaching this bound on any wait is a hang, and fails the test; it is no speed requirement.
-HANG_S = 900
-FIT = {"model": "lambert1760:default", "metric": "l2", "error": 0.5, "errors": {"l2": 0.5},
-       "params": {"kd": [0.5, 0.5, 0.5]}, "channels": ["R", "G", "B"], "bands": None,
-       "max_theta_deg": 80.0, "warnings": []}
 
 
 @pytest.fixture(scope="module")
@@ -41,40 +35,13 @@ def store(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("rp") / "s.sqlite"
     with Store(path) as s:
         for i in range(MATERIALS):
-            s.ingest(make_measurement(300, name=f"m{i}", seed=i + 1, sha=f"sha-{i}"))
-            s.save_fit(f"m{i}", dict(FIT), {"trace": np.zeros((1, 3))})
+            add_material(s, f"m{i}", 300, seed=i + 1, sha=f"sha-{i}")
     return path
-
-
-def _wait_until(condition, proc: subprocess.Popen | None = None) -> bool:
-    deadline = time.monotonic() + HANG_S
-    while not condition():
-        if (proc is not None and proc.poll() is not None) or time.monotonic() > deadline:
-            return condition()
-        time.sleep(0.02)
-    return True
 
 
 def _workers(pid: int) -> set[int]:
     """Live page workers of ``pid`` (spawned children; not multiprocessing's resource tracker)."""
-    out = set()
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-            cmd = (stat.parent / "cmdline").read_bytes()
-        except OSError:
-            continue
-        worker = b"spawn_main" in cmd and b"resource_tracker" not in cmd
-        if int(fields[1]) == pid and fields[0] != "Z" and worker:
-            out.add(int(stat.parent.name))
-    return out
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
-    except OSError:
-        return False
+    return procs.children(pid, workers_only=True)
 
 
 def _stages(site: Path) -> list[Path]:
@@ -85,29 +52,21 @@ def _start(store: Path, site: Path, jobs: int = 2) -> subprocess.Popen:
     return procs.start(["report", "--all", "--jobs", str(jobs), "-o", str(site), "--store", str(store)])
 
 
-def _end(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    with contextlib.suppress(ProcessLookupError):
-        os.killpg(proc.pid, signal.SIGKILL)
-
-
 def test_workers_die_with_a_killed_parent(store: Path, tmp_path: Path) -> None:
     """SIGKILL of the parent alone: its two page workers end too (the kernel's parent-death
     signal, SIGTERM, on which each removes its staging folder), none adopted by init."""
     site = tmp_path / "site"
     proc = _start(store, site)
     try:
-        assert _wait_until(lambda: len(_workers(proc.pid)) == 2 and _stages(site), proc), \
+        assert procs.wait_until(lambda: len(_workers(proc.pid)) == 2 and _stages(site), proc), \
             "the report ended before its workers were seen at work"
         workers = _workers(proc.pid)
         os.kill(proc.pid, signal.SIGKILL)  # the parent only: the workers are not signalled
         proc.wait()
-        assert _wait_until(lambda: not any(map(_alive, workers))), \
-            f"workers {sorted(w for w in workers if _alive(w))} outlived their killed parent"
+        assert procs.wait_until(lambda: not any(map(procs.alive, workers))), \
+            f"workers {sorted(w for w in workers if procs.alive(w))} outlived their killed parent"
     finally:
-        _end(proc)
+        procs.end(proc)
     assert _stages(site) == []  # each worker removed its own on the way out
 
 
@@ -117,13 +76,13 @@ def test_sigterm_stops_the_report_and_removes_its_staging_folders(store: Path, t
     site = tmp_path / "site"
     proc = _start(store, site)
     try:
-        assert _wait_until(lambda: len(_workers(proc.pid)) == 2 and _stages(site), proc)
+        assert procs.wait_until(lambda: len(_workers(proc.pid)) == 2 and _stages(site), proc)
         workers = _workers(proc.pid)
         (os.kill if target == "parent" else os.killpg)(proc.pid, signal.SIGTERM)
-        _, err = proc.communicate(timeout=HANG_S)
-        assert _wait_until(lambda: not any(map(_alive, workers))), "a worker outlived the run"
+        _, err = proc.communicate(timeout=procs.HANG_S)
+        assert procs.wait_until(lambda: not any(map(procs.alive, workers))), "a worker outlived the run"
     finally:
-        _end(proc)
+        procs.end(proc)
     assert proc.returncode == 143, err
     assert "Traceback" not in err and err.strip().count("\n") == 0, err
     assert "interrupted (SIGTERM)" in err
@@ -140,7 +99,7 @@ def test_the_next_run_removes_what_a_killed_run_left(store: Path, tmp_path: Path
         try:
             procs.kill_when(proc, lambda: bool(_stages(site)), poll_s=0.001)
         finally:
-            _end(proc)
+            procs.end(proc)
         left = _stages(site)
         if left:
             break

@@ -22,8 +22,8 @@ import pytest
 from brdfdb.cli.main import main
 from brdfdb.errors import StoreError
 from brdfdb.store import Store
+from tests import procs
 from tests.conftest import make_measurement
-from tests.reliability import procs
 
 
 @pytest.fixture

@@ -1,7 +1,14 @@
-"""Helpers of the process-level tests: run the CLI as a subprocess, kill it, inspect a store file."""
+"""Helpers of the process-level tests: run the CLI as a subprocess, wait on a condition, find
+its children in /proc, kill it and leave nothing behind, inspect a store file.
+
+Every wait is on a condition (a store's rows, processes in /proc, folders on disk), bounded only
+by HANG_S (or RUN_TIMEOUT_S for one run), which a working run never comes near: no step is
+assumed to take less than some time.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import select
 import signal
@@ -12,22 +19,29 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
-KILLPOINT = Path(__file__).with_name("killpoint.py")
+REPO = Path(__file__).resolve().parents[1]
+KILLPOINT = REPO / "tests" / "reliability" / "killpoint.py"
 
 #: Upper bound on one CLI run in these tests; reaching it is a hang, and fails the test.
 RUN_TIMEOUT_S = 300
+#: Reaching this bound on any wait is a hang, and fails the test; it is no speed requirement.
+HANG_S = 900
 
 #: Volatile fields of a fit record: they differ between two runs of the same fit (and so does
 #: any field ending in ``_s``, a duration in seconds).
 VOLATILE = {"ns_per_sample", "created_at", "versions", "id"}
 
 
-def env() -> dict[str, str]:
-    """The environment of a child: the repository importable (killpoint.py), no colour codes."""
-    e = dict(os.environ, PYTHONPATH=str(REPO), NO_COLOR="1", TERM="dumb", KILLPOINT_GROUP="1")
+def env(**extra: str) -> dict[str, str]:
+    """A child's environment: the repository importable, no colour codes, no inherited store."""
+    e = dict(os.environ, PYTHONPATH=str(REPO), NO_COLOR="1", TERM="dumb", **extra)
     e.pop("BRDFDB_STORE", None)
     return e
+
+
+def killpoint_env() -> dict[str, str]:
+    """:func:`env` for killpoint.py, whose kill takes the child's whole process group."""
+    return env(KILLPOINT_GROUP="1")
 
 
 def cli_args(args: list[str], kill_at: tuple[str, int] | None = None, faults: tuple[str, ...] = ()
@@ -40,13 +54,13 @@ def cli_args(args: list[str], kill_at: tuple[str, int] | None = None, faults: tu
 def run(args: list[str], kill_at: tuple[str, int] | None = None, faults: tuple[str, ...] = (),
         **kwargs: object) -> subprocess.CompletedProcess:
     """One CLI run (in its own session, so that a kill takes its worker processes too)."""
-    return subprocess.run(cli_args(args, kill_at, faults), capture_output=True, text=True, env=env(),
-                          timeout=RUN_TIMEOUT_S, start_new_session=True, **kwargs)
+    return subprocess.run(cli_args(args, kill_at, faults), capture_output=True, text=True,
+                          env=killpoint_env(), timeout=RUN_TIMEOUT_S, start_new_session=True, **kwargs)
 
 
 def start(args: list[str], **kwargs: object) -> subprocess.Popen:
     return subprocess.Popen(cli_args(args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env(), start_new_session=True, **kwargs)
+                            env=killpoint_env(), start_new_session=True, **kwargs)
 
 
 def kill_when(proc: subprocess.Popen, condition: Callable[[], bool], poll_s: float = 0.005) -> bool:
@@ -62,6 +76,50 @@ def kill_when(proc: subprocess.Popen, condition: Callable[[], bool], poll_s: flo
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
     return False
+
+
+def wait_until(condition: Callable[[], object], proc: subprocess.Popen | None = None) -> bool:
+    """Poll ``condition()`` until it holds (True), ``proc`` ends or HANG_S pass (False)."""
+    deadline = time.monotonic() + HANG_S
+    while not condition():
+        if (proc is not None and proc.poll() is not None) or time.monotonic() > deadline:
+            return bool(condition())
+        time.sleep(0.02)
+    return True
+
+
+def children(pid: int, workers_only: bool = False) -> set[int]:
+    """Live processes whose parent is ``pid`` (Linux /proc); ``workers_only``: the spawned
+    multiprocessing workers, not its resource tracker."""
+    out = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            cmd = (stat.parent / "cmdline").read_bytes() if workers_only else b""
+        except OSError:  # ended meanwhile
+            continue
+        worker = not workers_only or (b"spawn_main" in cmd and b"resource_tracker" not in cmd)
+        if int(fields[1]) == pid and fields[0] != "Z" and worker:
+            out.add(int(stat.parent.name))
+    return out
+
+
+def alive(pid: int) -> bool:
+    """Running, not a zombie (an orphan's zombie waits for an init that may not reap it)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def end(proc: subprocess.Popen) -> None:
+    """Whatever the test found, nothing of the run is left behind (its whole session)."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGKILL)
 
 
 def query(path: Path, sql: str, args: tuple = ()) -> list[tuple]:
