@@ -141,6 +141,11 @@ def session_of_one_material() -> dict[str, Any]:
     return {"session": ExportSession()}
 
 
+def _model(record: Any) -> str:
+    """A stored fit's model key: typed records (FitRecord) and, in older trees, dicts."""
+    return record.model if hasattr(record, "model") else record["model"]
+
+
 def snapshot() -> dict[str, Any]:
     if WORK.exists():
         shutil.rmtree(WORK)
@@ -150,7 +155,7 @@ def snapshot() -> dict[str, Any]:
     with Store(WORK / "brdfdb.sqlite", read_only=True) as store:
         for name in store.names():
             shared = session_of_one_material()
-            models = [None, *dict.fromkeys(r["model"] for r in store.fits(name))]
+            models = [None, *dict.fromkeys(_model(r) for r in store.fits(name))]
             for model in models:
                 for target in TARGETS:
                     for direct in (False, True):
