@@ -61,7 +61,7 @@ def export_material(store, name: str, target: str, path: str | Path, model: str 
     session = session or ExportSession()
     check_output(path)  # a planted link or a missing folder is refused before a (slow) refit
     m, records = store.load(name), store.fits(name)
-    samples = Samples(m, max_theta_deg=choose_fit(records, name, model).get("max_theta_deg"))  # the fit's cut
+    samples = Samples(m, max_theta_deg=choose_fit(records, name, model).max_theta_deg)  # the fit's cut
     mat = session.build(m, records, target, model=model, direct=direct, seed=seed, samples=samples)
     problem = gate_problem(mat)
     if problem is not None:

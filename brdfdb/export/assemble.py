@@ -12,16 +12,17 @@ from brdfdb.export.refine import fit_own as fit_own_parameters
 from brdfdb.export.samples import Samples
 from brdfdb.export.targets import Target
 from brdfdb.measurement import Measurement
+from brdfdb.records import FitRecord
 
 
-def finish(m: Measurement, record: dict[str, Any], target: Target, lobe: Lobe, approx: list[str],
+def finish(m: Measurement, record: FitRecord, target: Target, lobe: Lobe, approx: list[str],
            refit: dict[str, Any] | None, samples: Samples | None = None,
            fit_own: bool = True) -> ExportMaterial:
     """Realise a lobe for a target, fit the target's own parameters where the mapping is not
     exact (``fit_own``; :mod:`brdfdb.export.refine`), decide its kind, and measure its error with
     the target's own BRDF."""
     realised, more, _ = target.realise(lobe)
-    samples = samples or Samples(m, max_theta_deg=record.get("max_theta_deg"))
+    samples = samples or Samples(m, max_theta_deg=record.max_theta_deg)
     scored = [(samples.error_of(obj.eval), obj, notes) for obj, notes in target.own(realised)]
     error, obj, own_notes = min(scored, key=lambda t: t[0])
     mapping = [*more, *own_notes]  # how the lobe was mapped onto the target's parameters
@@ -33,13 +34,12 @@ def finish(m: Measurement, record: dict[str, Any], target: Target, lobe: Lobe, a
     kind, decision = target.kind(obj)
     mat = ExportMaterial(
         name=m.name, target=target.name, lobe=obj if isinstance(obj, Lobe) else realised, kind=kind,
-        decision=decision, source_model=record["model"], fit=fit_summary(record), provenance=provenance(m),
+        decision=decision, source_model=record.model, fit=fit_summary(record), provenance=provenance(m),
         approximations=approximations, refit=refit, notes=[target.form_note(obj)], data_rms=samples.rms,
         own=obj, reference=target.reference)
     if isinstance(obj, PbrParams):
         mat.pbr = obj
     mat.notes.append(f"error evaluated with {target.reference}")
     mat.error = error
-    mat.source_error = samples.source_error(record["model"], record["params"]) \
-        if record["model"] != "simplified" else mat.error
+    mat.source_error = samples.source_error(record.model, record.params)
     return mat

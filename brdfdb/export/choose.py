@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,17 +16,18 @@ if TYPE_CHECKING:
     from brdfdb.export.samples import Samples
 
 
-def choose_fit(records: list[FitRecord] | list[dict[str, Any]], name: str,
-               model: str | None) -> dict[str, Any]:
+#: The note of the Lambertian the exporter solves itself (:func:`diffuse_fit`): no stored fit.
+SOLVED_NOTE = "solved in closed form by the exporter"
+
+
+def choose_fit(records: Sequence[FitRecord], name: str, model: str | None) -> FitRecord:
     """The fit to export: of ``model`` (an alias, key or model name, as ``fit --models`` takes),
     else the first by :func:`brdfdb.fit.select.rank` (the default metric) among the fits an RGB
     target can take (colour fits), so that errors are only compared between fits on the same
-    channels. Records may be given in their JSON form: the chosen one is returned as given, a
-    FitRecord as its JSON form with its id (:func:`record_dict`)."""
+    channels."""
     from brdfdb.fit.select import rank
 
-    typed = [FitRecord.of(r) for r in records]
-    given = {id(t): r for t, r in zip(typed, records, strict=True)}
+    typed = list(records)
     if not typed:
         raise BrdfdbError(f"{name!r} has no fits; run 'brdfdb fit {name} --models MODEL' first")
     if model is not None:
@@ -39,18 +41,11 @@ def choose_fit(records: list[FitRecord] | list[dict[str, Any]], name: str,
             raise BrdfdbError(f"{name!r} has no fit of model {model!r}{_resolved(model)}{hint}; "
                               f"its fits: {', '.join(have)}")
         typed = hits
-    usable = [r for r in typed if _exportable(record_dict(r))]
+    usable = [r for r in typed if _exportable(r)]
     if not usable:
-        fit_channels(record_dict(typed[0]), name)  # raises the reason (spectral bands or channel count)
+        fit_channels(typed[0], name)  # raises the reason (spectral bands or channel count)
     ranked = rank(usable, DEFAULT_METRIC)
-    chosen = ranked[0] if ranked else usable[0]
-    original = given[id(chosen)]
-    return record_dict(chosen) if isinstance(original, FitRecord) else original
-
-
-def record_dict(record: FitRecord) -> dict[str, Any]:
-    """A stored fit as the exporter reads it: its JSON record, with its id."""
-    return {"id": record.id, **record.to_json()}
+    return ranked[0] if ranked else usable[0]
 
 
 def _resolved(model: str) -> str:
@@ -79,7 +74,7 @@ def _fits_of(records: list[FitRecord], model: str) -> list[FitRecord]:
     return [r for r in records if r.model in keys]
 
 
-def _exportable(record: dict[str, Any]) -> bool:
+def _exportable(record: FitRecord) -> bool:
     """A colour fit (no spectral bands) with 1 or 3 channels: what RGB renderers take."""
     try:
         fit_channels(record, "")
@@ -88,19 +83,19 @@ def _exportable(record: dict[str, Any]) -> bool:
     return True
 
 
-def fit_channels(record: dict[str, Any], name: str) -> int:
+def fit_channels(record: FitRecord, name: str) -> int:
     """Channel count of a colour fit; a fit on spectral bands cannot be exported to RGB renderers."""
-    if record.get("bands"):
-        raise BrdfdbError(f"{name!r}: the {record['model']} fit is on spectral bands {record['bands']}; "
+    if record.bands:
+        raise BrdfdbError(f"{name!r}: the {record.model} fit is on spectral bands {list(record.bands)}; "
                           "exports need a colour fit (fit without --bands)")
-    kd = record["params"].get("kd", record["params"].get("ks", [0.0]))
+    kd = record.params.get("kd", record.params.get("ks", [0.0]))
     count = len(kd) if isinstance(kd, list) else 1
     if count not in (1, 3):
-        raise BrdfdbError(f"{name!r}: the {record['model']} fit has {count} channels; exports need RGB")
+        raise BrdfdbError(f"{name!r}: the {record.model} fit has {count} channels; exports need RGB")
     return count
 
 
-def diffuse_fit(samples: Samples) -> dict[str, Any]:
+def diffuse_fit(samples: Samples) -> FitRecord:
     """A Lambertian record solved in closed form under the (quadratic) default metric.
 
     For E = sqrt(sum w v (kd/pi - y)^2 cos^2 / sum w v): kd = pi sum w v cos^2 y / sum w v cos^2,
@@ -110,6 +105,10 @@ def diffuse_fit(samples: Samples) -> dict[str, Any]:
     c2 = d.w_valid * d.cos_i[:, None] ** 2
     kd = np.pi * np.sum(c2 * d.y, axis=0) / np.maximum(np.sum(c2, axis=0), 1e-300)
     kd = np.clip(kd, 0.0, 1.0)
-    return {"model": lambert_model().key, "metric": DEFAULT_METRIC,
-            "params": {"kd": [float(v) for v in kd]},
-            "max_theta_deg": d.max_theta_deg, "note": "solved in closed form by the exporter"}
+    return FitRecord(model=lambert_model().key, metric=DEFAULT_METRIC, params={"kd": [float(v) for v in kd]},
+                     max_theta_deg=d.max_theta_deg, extra={"note": SOLVED_NOTE})
+
+
+def is_solved(record: FitRecord) -> bool:
+    """Whether ``record`` is the exporter's own closed-form Lambertian, not a stored fit."""
+    return record.id is None and record.extra.get("note") == SOLVED_NOTE

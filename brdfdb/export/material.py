@@ -15,10 +15,18 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from brdfdb.export.choose import is_solved
 from brdfdb.export.gltf_brdf import PbrParams
 from brdfdb.export.lobe import Lobe
 from brdfdb.fit.metrics import DEFAULT_METRIC
 from brdfdb.measurement import Measurement
+from brdfdb.records import FitRecord
+
+#: What an exported file states of the fit it came from (its record's JSON keys, in this order).
+SUMMARY_KEYS = ("id", "model", "metric", "error", "errors", "params", "estimates", "channels", "warnings",
+                "max_theta_deg", "n_samples", "optimizer", "seed", "mcmc")
+#: What it states of the Lambertian the exporter solved itself: no stored fit behind it.
+SOLVED_KEYS = ("model", "metric", "params", "max_theta_deg")
 
 
 @dataclass
@@ -30,8 +38,8 @@ class ExportMaterial:
     lobe: Lobe
     kind: str  # "diffuse" | "conductor" | "dielectric"
     decision: str  # one sentence: why this kind
-    source_model: str  # the stored fit's model key ("simplified" when the scene tool made it)
-    fit: dict[str, Any]  # the stored fit's record (id, metric, error, params, estimates ...)
+    source_model: str  # the source fit's model key
+    fit: dict[str, Any]  # what the file states of the source fit (:func:`fit_summary`)
     provenance: dict[str, Any]  # measurement: name, file, format, sha256, description, channels
     approximations: list[str] = field(default_factory=list)
     refit: dict[str, Any] | None = None  # the refit's record when a GGX lobe was refitted
@@ -76,10 +84,11 @@ class ExportMaterial:
         return out
 
 
-def fit_summary(record: dict[str, Any]) -> dict[str, Any]:
-    keys = ("id", "model", "metric", "error", "errors", "params", "estimates", "channels", "warnings",
-            "max_theta_deg", "n_samples", "optimizer", "seed", "mcmc")
-    return {k: record[k] for k in keys if k in record}
+def fit_summary(record: FitRecord) -> dict[str, Any]:
+    """The source fit as an exported file states it: its JSON record's :data:`SUMMARY_KEYS` with
+    its store id, or for the exporter's own Lambertian only :data:`SOLVED_KEYS`."""
+    stated = {"id": record.id, **record.to_json()}
+    return {k: stated[k] for k in (SOLVED_KEYS if is_solved(record) else SUMMARY_KEYS)}
 
 
 def provenance(m: Measurement) -> dict[str, Any]:

@@ -112,7 +112,7 @@ def simplest_material(store: Any, name: str, target: str, tolerance: float, seed
     m = store.load(name)
     samples = Samples(m)
     record = diffuse_fit(samples)
-    mapped = lobe_from_params(record["model"], record["params"], len(record["params"]["kd"]))
+    mapped = lobe_from_params(record.model, record.params, len(record.params["kd"]))
     assert mapped is not None
     diffuse = finish(m, record, get_target(target), mapped[0],
                      ["closed-form Lambertian (the simplest candidate)"], None, samples)

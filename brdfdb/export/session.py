@@ -13,7 +13,7 @@ material once. The cache lives as long as its session, never longer than the cal
 from __future__ import annotations
 
 import shlex
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from brdfdb.defaults import MAX_THETA_DEG
@@ -34,26 +34,30 @@ from brdfdb.records import FitRecord
 
 #: Targets tried as alternatives when an export fails the gate (renderers, most expressive first).
 ALTERNATIVE_TARGETS = ("mitsuba", "pbrt", "gltf")
+#: What an exported file states of a refit (its record's JSON keys).
+REFIT_KEYS = ("model", "metric", "error", "errors", "params", "warnings")
 
 
 class ExportSession:
     """Exports that share their refits (module notes)."""
 
     def __init__(self) -> None:
-        self._refits: dict[tuple, dict[str, Any]] = {}
+        self._refits: dict[tuple, FitRecord] = {}
 
-    def build(self, m: Measurement, records: list[dict[str, Any]], target: str, model: str | None = None,
-              direct: bool = False, seed: int = 0, samples: Samples | None = None) -> ExportMaterial:
-        """The ExportMaterial of measurement ``m`` for ``target`` from its stored fits."""
+    def build(self, m: Measurement, records: Sequence[FitRecord | Mapping[str, Any]], target: str,
+              model: str | None = None, direct: bool = False, seed: int = 0,
+              samples: Samples | None = None) -> ExportMaterial:
+        """The ExportMaterial of measurement ``m`` for ``target`` from its stored fits (records in
+        their JSON form are read as FitRecords here, the export's entry)."""
         declared = get_target(target)
-        record = choose_fit(records, m.name, model)
+        record = choose_fit([FitRecord.of(r) for r in records], m.name, model)
         lobe, approx, refit = self.source_lobe(m, record, declared, direct, seed)
         return finish(m, record, declared, lobe, approx, refit, samples, fit_own=not direct)
 
-    def source_lobe(self, m: Measurement, record: dict[str, Any], target: Target, direct: bool,
+    def source_lobe(self, m: Measurement, record: FitRecord, target: Target, direct: bool,
                     seed: int = 0) -> tuple[Lobe, list[str], dict[str, Any] | None]:
         """The lobe for ``target`` from a fit: mapped, by formula (``direct``) or refitted."""
-        model, params = record["model"], record["params"]
+        model, params = record.model, record.params
         channels = fit_channels(record, m.name)
         mapped = lobe_from_params(model, params, channels)
         if mapped is not None and target.expresses(mapped[0]):
@@ -69,26 +73,27 @@ class ExportSession:
         dist = source if source in target.distributions else target.distributions[0]
         return self.refit(m, record, dist, seed, "schlick" if target.pbr else None)
 
-    def refit(self, m: Measurement, record: dict[str, Any], dist: str, seed: int,
+    def refit(self, m: Measurement, record: FitRecord, dist: str, seed: int,
               fres: str | None = None) -> tuple[Lobe, list[str], dict[str, Any]]:
         """A walter2007 lobe of ``dist`` and Fresnel ``fres`` (default: the fit's own, a conductor's
         for a model without Fresnel) refitted to the stored samples."""
         from brdfdb.fit import FitOptions, fit
 
-        source = record["model"]
+        source = record.model
         model = walter_model(dist, fres or fact(model_of(source), "fresnel") or "conductor")
         opts = FitOptions(metric=DEFAULT_METRIC, uncertainty=False, seed=seed,
-                          max_theta_deg=float(record.get("max_theta_deg") or MAX_THETA_DEG))
+                          max_theta_deg=float(record.max_theta_deg or MAX_THETA_DEG))
         cache_key = (m.source.sha256, m.grid, m.n_samples, model.key, opts)
         if cache_key not in self._refits:
-            self._refits[cache_key] = fit(m, model, opts).to_record().to_json()
+            self._refits[cache_key] = fit(m, model, opts).to_record()
         rec = self._refits[cache_key]
-        lobe, approx = lobe_from_params(model.key, rec["params"], len(rec["channels"]))  # type: ignore[misc]
+        lobe, approx = lobe_from_params(model.key, rec.params, len(rec.channels))  # type: ignore[misc]
         approx.insert(0, f"{model.key} lobe refitted to the stored samples through the fitter (seed {seed}) "
                          f"in place of the {source} fit, which this target cannot express")
-        return lobe, approx, {k: rec[k] for k in ("model", "metric", "error", "errors", "params", "warnings")}
+        stated = rec.to_json()
+        return lobe, approx, {k: stated[k] for k in REFIT_KEYS}
 
-    def better_options(self, m: Measurement, records: list[dict[str, Any]], target: str, mat: ExportMaterial,
+    def better_options(self, m: Measurement, records: Sequence[FitRecord], target: str, mat: ExportMaterial,
                        model: str | None, direct: bool, seed: int, samples: Samples) -> list[str]:
         """Options that pass the gate, best first, as the command-line change that gives each."""
         found: list[tuple[float, str]] = []
@@ -104,12 +109,12 @@ class ExportSession:
         if direct:
             consider("export without --direct (a refit)",
                      lambda: self.build(m, records, target, model=model, seed=seed, samples=samples))
-        for rec in rank(FitRecord.of(r) for r in records)[:4]:
+        for rec in rank(records)[:4]:
             if rec.model != mat.source_model:
                 consider(f"--model {rec.model}",
                          lambda rec=rec: self.build(m, [rec], target, seed=seed, samples=samples))
         diffuse = diffuse_fit(samples)
-        mapped = lobe_from_params(diffuse["model"], diffuse["params"], len(diffuse["params"]["kd"]))
+        mapped = lobe_from_params(diffuse.model, diffuse.params, len(diffuse.params["kd"]))
         assert mapped is not None  # a Lambertian maps one to one
         lobe = mapped[0]
         # the two commands spelled out: 'fit' takes --models, 'export' takes --model
@@ -123,8 +128,8 @@ class ExportSession:
         return [text for _, text in sorted(found)[:3]]
 
 
-def build(m: Measurement, records: list[dict[str, Any]], target: str, model: str | None = None,
-          direct: bool = False, seed: int = 0, samples: Samples | None = None,
+def build(m: Measurement, records: Sequence[FitRecord | Mapping[str, Any]], target: str,
+          model: str | None = None, direct: bool = False, seed: int = 0, samples: Samples | None = None,
           session: ExportSession | None = None) -> ExportMaterial:
     """:meth:`ExportSession.build` in ``session`` (a new one by default: nothing shared)."""
     return (session or ExportSession()).build(m, records, target, model=model, direct=direct, seed=seed,

@@ -11,6 +11,7 @@ from brdfdb.export.choose import choose_fit
 from brdfdb.export.convert import lobe_direct
 from brdfdb.export.kind import decide_kind
 from brdfdb.models import get_model as resolve_model
+from brdfdb.records import FitRecord
 from tests.export.conftest import record
 
 
@@ -52,7 +53,7 @@ def test_blinn_phong_direct_map_walter() -> None:
 
 def test_unknown_model_lists_the_fits() -> None:
     with pytest.raises(BrdfdbError, match=r"no fit of model 'walter2007:ggx_conductr'.*closest: walter2007"):
-        choose_fit([record("walter2007:ggx_conductor", {})], "x", "walter2007:ggx_conductr")
+        choose_fit([FitRecord.of(record("walter2007:ggx_conductor", {}))], "x", "walter2007:ggx_conductr")
     with pytest.raises(BrdfdbError, match="has no fits"):
         choose_fit([], "x", None)
 
@@ -86,8 +87,9 @@ def test_rank_only_fits_the_target_can_take() -> None:
     """A 550 nm fit with a lower error is not compared with an RGB fit, nor chosen for RGB targets
     (before: chosen, then refused with 'fit is on spectral bands [550.0]', even with --model)."""
     params = {"kd": [0.1], "ks": [0.5], "m": 0.1, "eta": [1.5], "kappa": [0.0]}
-    spectral = record("walter2007:ggx_conductor", params, 0.01) | {"bands": [550.0], "channels": ["550 nm"]}
-    rgb = record("walter2007:ggx_conductor", params | {"kd": [0.1] * 3}, 0.2)
+    spectral = FitRecord.of(record("walter2007:ggx_conductor", params, 0.01)
+                            | {"bands": [550.0], "channels": ["550 nm"]})
+    rgb = FitRecord.of(record("walter2007:ggx_conductor", params | {"kd": [0.1] * 3}, 0.2))
     assert choose_fit([spectral, rgb], "x", None) is rgb
     assert choose_fit([spectral, rgb], "x", "walter2007:ggx_conductor") is rgb
     assert choose_fit([spectral, rgb], "x", "ggx") is rgb  # the alias fit --models takes
@@ -97,9 +99,26 @@ def test_rank_only_fits_the_target_can_take() -> None:
 
 def test_model_aliases_are_the_fit_commands() -> None:
     """--model takes what 'fit --models' takes (brdfdb.fit.batch.resolve_models)."""
-    lam = record("lambert1760:default", {"kd": [0.5] * 3})
-    ct = record("cook_torrance1982:beckmann_schlick",
-                {"kd": [0.1] * 3, "ks": [0.1] * 3, "m": 0.1, "F0": [0.04] * 3})
+    lam = FitRecord.of(record("lambert1760:default", {"kd": [0.5] * 3}))
+    ct = FitRecord.of(record("cook_torrance1982:beckmann_schlick",
+                             {"kd": [0.1] * 3, "ks": [0.1] * 3, "m": 0.1, "F0": [0.04] * 3}))
     assert choose_fit([lam, ct], "x", "lambert") is lam
     assert choose_fit([lam, ct], "x", "cook-torrance") is ct
     assert choose_fit([lam, ct], "x", "lambert1760") is lam  # a module name: any of its variants
+
+
+def test_an_exported_file_states_the_fit_as_the_store_holds_it(store) -> None:
+    """The source fit's summary is its stored JSON record (with its id), key for key; the
+    exporter's own closed-form Lambertian states only its model, metric, parameters and cut."""
+    from brdfdb.export.choose import diffuse_fit
+    from brdfdb.export.material import SOLVED_KEYS, SUMMARY_KEYS, fit_summary
+    from brdfdb.export.samples import Samples
+
+    (stored, *_) = store.fits("cayman")
+    summary = fit_summary(stored)
+    assert tuple(summary) == SUMMARY_KEYS and summary["id"] == stored.id
+    stated = stored.to_json()
+    assert {k: v for k, v in summary.items() if k != "id"} == {k: stated[k] for k in SUMMARY_KEYS[1:]}
+    solved = diffuse_fit(Samples(store.load("cayman")))
+    assert tuple(fit_summary(solved)) == SOLVED_KEYS == ("model", "metric", "params", "max_theta_deg")
+    assert fit_summary(solved)["model"] == "lambert1760:default" and len(solved.params["kd"]) == 3

@@ -91,7 +91,7 @@ def test_zero_tolerance_keeps_the_best(store, scene: Path, tmp_path: Path) -> No
         m = store.load(ref)
         samples = Samples(m)
         rec = diffuse_fit(samples)
-        lobe, _ = lobe_from_params(rec["model"], rec["params"], 3)
+        lobe, _ = lobe_from_params(rec.model, rec.params, 3)
         diffuse = finish(m, rec, get_target("mitsuba"), lobe,
                          ["closed-form Lambertian (the simplest candidate)"], None, samples)
         fitted = build(m, store.fits(ref), "mitsuba", samples=samples)
@@ -200,7 +200,7 @@ def test_swap_is_reported(tmp_path: Path) -> None:
         samples = _Samples(m)
         fitted = build(m, st.fits("grazing_paint"), "gltf", samples=samples)
         rec = diffuse_fit(samples)
-        lobe, _ = lobe_from_params(rec["model"], rec["params"], 3)
+        lobe, _ = lobe_from_params(rec.model, rec.params, 3)
         diffuse = finish(m, rec, get_target("gltf"), lobe, [], None, samples)
         # a tolerance that admits the diffuse against the export, not against the fit itself
         lo = (diffuse.error - fitted.error) / samples.rms
