@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError
 from brdfdb.evaluation.metrics import Metric, Scales, get_metric
 from brdfdb.fit.layout import Layout
@@ -81,11 +82,6 @@ class PlanPosterior:
 
     def natural(self, u: FloatArray) -> FloatArray:
         return self.layout.from_search(u)
-
-    @property
-    def search_span(self) -> FloatArray:
-        lo, hi = self.layout.search_bounds()
-        return hi - lo
 
 
 def choose_fit(name: str, records: Sequence[FitRecord | dict[str, Any]], model: str | None) -> dict[str, Any]:
@@ -209,8 +205,9 @@ def posterior_for(name: str, m: Measurement, record: dict[str, Any], arrays: dic
     if why:  # before preparing the data: the reason is the answer
         raise BrdfdbError(why)
     bands = record.get("bands")
+    cut = float(record.get("max_theta_deg") or MAX_THETA_DEG)
     data = prepare_data(m, None if not bands else ",".join(f"{b:g}" for b in bands),
-                        float(record.get("max_theta_deg") or 80.0), str(record.get("weighting") or "auto"))
+                        cut, str(record.get("weighting") or "auto"))
     return read_posterior(name, record, arrays, data.scales(), draws)
 
 

@@ -26,8 +26,8 @@ from brdfdb.fit.fitter import FitOptions
 from brdfdb.measurement import Measurement
 from brdfdb.records import FitRecord
 from brdfdb.store import Store
+from tests import procs
 from tests.conftest import make_measurement
-from tests.reliability import procs
 from tests.reliability.budget import examples
 
 OPTIONS = FitOptions(uncertainty=False)
