@@ -26,6 +26,16 @@ DEFAULT_RGB_SPACE = "sRGB"
 MIN_WAVELENGTH_NM = 200.0
 MAX_WAVELENGTH_NM = 15_000.0
 
+#: How a measurement's ``isotropic`` flag was decided (stored with it, shown by ``brdfdb show``).
+ISOTROPY_BASES: dict[str, str] = {
+    "format": "the format says (MERL is isotropic; an RGL file by its phi_i grid; UTIA is anisotropic)",
+    "values": "values at the same (theta_i, theta_o, phi_o - phi_i) from several phi_i were compared",
+    "sampling": "from the sampling alone: one phi_i cannot show anisotropy; several with nothing to "
+                "compare are kept 4D",
+    "unrecorded": "stored before brdfdb recorded it; taken as isotropic, as it was then",
+    "assumed": "set by the program that made the measurement",
+}
+
 
 def check_wavelengths(wavelengths_nm: tuple[float, ...]) -> None:
     """Raise the user's error unless the wavelengths are finite, in the plausible range and
@@ -126,6 +136,14 @@ class Measurement:
     metrics decide whether they can use them (:mod:`brdfdb.fit.metrics`).
     ``grid`` is ``scattered`` for free samples, or the name of a regular grid (``merl``,
     ``native``) whose samples carry solid-angle ``weights``.
+
+    The angles are always the full 4D pair. ``isotropic`` says that the values depend on
+    phi_o - phi_i only (how that was decided: ``isotropy_basis``, one of
+    :data:`ISOTROPY_BASES`), so that consumers may work in 3D (:meth:`isotropic_angles`).
+    ``tangent_phi`` is the azimuth (radians, in these angles) of the surface's tangent, the
+    principal (e.g. brushing) direction that anisotropic models measure phi from (DESIGN.md):
+    0 when phi is measured from it, as the formats define or the file's author is taken to mean;
+    a fit's tangent rotation absorbs the mounting error.
     """
 
     name: str
@@ -138,6 +156,9 @@ class Measurement:
     description: str = ""
     grid: str = "scattered"
     weights: FloatArray | None = None
+    isotropic: bool = True
+    isotropy_basis: str = "assumed"
+    tangent_phi: float = 0.0
 
     def __post_init__(self) -> None:
         self.angles = np.ascontiguousarray(self.angles, dtype=np.float64)
@@ -151,6 +172,12 @@ class Measurement:
                 f"{self.source.file_name}: values {self.values.shape} and mask {self.valid.shape} "
                 f"do not match {n} samples x {len(self.channels)} channels"
             )
+        if self.isotropy_basis not in ISOTROPY_BASES:
+            raise BrdfdbError(f"{self.source.file_name}: unknown isotropy basis {self.isotropy_basis!r}")
+        if not np.isfinite(self.tangent_phi):
+            raise BrdfdbError(f"{self.source.file_name}: the tangent azimuth must be finite")
+        self.isotropic = bool(self.isotropic)
+        self.tangent_phi = float(self.tangent_phi)
 
     @property
     def n_samples(self) -> int:
@@ -174,6 +201,18 @@ class Measurement:
     def directions(self) -> tuple[FloatArray, FloatArray]:
         """(wi, wo), each (N, 3) unit vectors."""
         return angles_to_directions(self.angles)
+
+    def isotropic_angles(self) -> FloatArray:
+        """(N, 3) [theta_i, theta_o, phi_o - phi_i] (radians, the azimuth difference in
+        (-pi, pi]): the 3D coordinates that suffice for isotropic data."""
+        a = self.angles
+        dphi = np.angle(np.exp(1j * (a[:, 3] - a[:, 1])))
+        return np.column_stack([a[:, 0], a[:, 2], dphi])
+
+    def tangent_frame(self) -> FloatArray:
+        """(3, 3) rows: tangent, bitangent, normal (+z) in the measurement's own frame."""
+        c, s = np.cos(self.tangent_phi), np.sin(self.tangent_phi)
+        return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
 
     def theta_range_deg(self) -> tuple[float, float, float, float]:
         """(min theta_i, max theta_i, min theta_o, max theta_o) in degrees over valid samples."""

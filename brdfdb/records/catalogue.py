@@ -40,6 +40,10 @@ class CatalogueEntry:
     n_masked_samples: int  # direction pairs with no valid channel
     n_partly_masked: int  # direction pairs with some channels invalid
     n_fits: int = 0
+    # The surface frame (schema step "surface frame"); a row from before it: isotropic, unrecorded.
+    isotropic: bool = True  # values depend on phi_o - phi_i only
+    isotropy_basis: str = "unrecorded"  # how that was decided (brdfdb.measurement.ISOTROPY_BASES)
+    tangent_phi_rad: float = 0.0  # azimuth of the surface's tangent in the measurement's angles
 
     def to_json(self) -> dict[str, Any]:
         """Every field but the row id, in the catalogue's column order, lists as JSON lists
@@ -48,6 +52,7 @@ class CatalogueEntry:
         out["channel_names"] = list(self.channel_names)
         out["wavelengths_nm"] = None if self.wavelengths_nm is None else list(self.wavelengths_nm)
         out["angle_unit_stated"] = int(self.angle_unit_stated)
+        out["n_fits"] = out.pop("n_fits")  # the fit count last, after the columns
         return out
 
     @classmethod
@@ -60,4 +65,9 @@ class CatalogueEntry:
         values["channel_names"] = tuple(channel_names)
         values["wavelengths_nm"] = None if wavelengths_nm is None else tuple(float(w) for w in wavelengths_nm)
         values["angle_unit_stated"] = bool(values.get("angle_unit_stated"))
+        if values.get("isotropic") is None:  # recorded since the surface-frame step
+            for name in ("isotropic", "isotropy_basis", "tangent_phi_rad"):
+                values.pop(name, None)
+        else:
+            values["isotropic"] = bool(values["isotropic"])
         return cls(**values)

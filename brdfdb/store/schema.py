@@ -14,7 +14,7 @@ import functools
 import hashlib
 import json
 import sqlite3
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 _V1 = """
@@ -161,13 +161,23 @@ ROW_COLUMNS = ("id", "name", "description", "source_file", "format", "sha256", "
                "n_samples", "n_channels", "n_masked", "channel_kind", "channel_names", "rgb_space",
                "wavelengths_nm", "value_semantics", "angle_unit", "angle_unit_stated", "theta_i_min_deg",
                "theta_i_max_deg", "theta_o_min_deg", "theta_o_max_deg", "n_masked_samples",
-               "n_partly_masked")
+               "n_partly_masked", "isotropic", "isotropy_basis", "tangent_phi_rad")
+
+#: The columns of the surface-frame step (:data:`_SURFACE_FRAME`): a row's checksum covers them
+#: once its table has them, so rows of older stores keep their checksums until that step runs.
+FRAME_COLUMNS = ("isotropic", "isotropy_basis", "tangent_phi_rad")
+
+
+def checksum_columns(present: Iterable[str]) -> tuple[str, ...]:
+    """:data:`ROW_COLUMNS` less the :data:`FRAME_COLUMNS` that ``present`` lacks."""
+    have = set(present)
+    return tuple(c for c in ROW_COLUMNS if c not in FRAME_COLUMNS or c in have)
 
 
 def row_checksum(row: sqlite3.Row | dict, metadata: list[tuple[int, str, str]]) -> str:
     """sha256 of a measurement's catalogue row (:data:`ROW_COLUMNS`) and its metadata rows
     (ord, key, value), as canonical ASCII JSON: floats in their exact shortest form."""
-    doc = [[c, row[c]] for c in ROW_COLUMNS] + [["metadata", [list(m) for m in metadata]]]
+    doc = [[c, row[c]] for c in checksum_columns(row.keys())] + [["metadata", [list(m) for m in metadata]]]
     text = json.dumps(doc, ensure_ascii=True, separators=(",", ":"), allow_nan=True)
     return hashlib.sha256(text.encode("ascii")).hexdigest()
 
@@ -180,9 +190,10 @@ def metadata_rows(conn: sqlite3.Connection, measurement_id: int) -> list[tuple[i
 def stamp_row(conn: sqlite3.Connection, measurement_id: int) -> None:
     """Store the checksum of a measurement's catalogue entry as it is now (in the caller's
     transaction)."""
-    cur = conn.execute(f"SELECT {', '.join(ROW_COLUMNS)} FROM measurements WHERE id = ?", (measurement_id,))
+    columns = checksum_columns(table_columns(conn)["measurements"])
+    cur = conn.execute(f"SELECT {', '.join(columns)} FROM measurements WHERE id = ?", (measurement_id,))
     values = cur.fetchone()
-    row = dict(zip(ROW_COLUMNS, tuple(values), strict=True))
+    row = dict(zip(columns, tuple(values), strict=True))
     conn.execute("UPDATE measurements SET row_sha256 = ? WHERE id = ?",
                  (row_checksum(row, metadata_rows(conn, measurement_id)), measurement_id))
 
@@ -213,10 +224,43 @@ CREATE TABLE batches (
 );
 """
 
+# The surface frame of a measurement (anisotropic data, issue 14): whether its values depend on
+# phi_o - phi_i only (isotropic 0/1), how that was decided (Measurement.isotropy_basis) and the
+# azimuth of its tangent in its own angles (radians). Rows written before get what their format
+# tells (MERL: isotropic; RGL: the reader's "isotropic" metadata), the others NULL, loaded as
+# isotropic with basis "unrecorded" (every measurement was read as isotropic then); every row is
+# stamped again since its checksum now covers these columns. Self-contained: renumber freely.
+_SURFACE_FRAME = """
+ALTER TABLE measurements ADD COLUMN isotropic INTEGER;
+ALTER TABLE measurements ADD COLUMN isotropy_basis TEXT;
+ALTER TABLE measurements ADD COLUMN tangent_phi_rad REAL;
+"""
+_SURFACE_FRAME_FILL = """
+UPDATE measurements SET isotropic = 1, isotropy_basis = 'format', tangent_phi_rad = 0.0
+    WHERE format = 'merl';
+UPDATE measurements SET isotropic = (SELECT CASE m.value WHEN 'False' THEN 0 ELSE 1 END FROM metadata m
+        WHERE m.measurement_id = measurements.id AND m.key = 'isotropic'),
+    isotropy_basis = 'format', tangent_phi_rad = 0.0
+    WHERE format = 'rgl' AND EXISTS (SELECT 1 FROM metadata m WHERE m.measurement_id = measurements.id
+        AND m.key = 'isotropic' AND m.value IN ('True', 'False'));
+"""
+
+
+def _surface_frame(conn: sqlite3.Connection) -> None:
+    have = table_columns(conn)["measurements"]
+    for statement, column in zip(_statements(_SURFACE_FRAME), FRAME_COLUMNS, strict=True):
+        if column not in have:  # a store whose user_version was set back by hand has them
+            conn.execute(statement)
+    for statement in _statements(_SURFACE_FRAME_FILL):
+        conn.execute(statement)
+    for (mid,) in conn.execute("SELECT id FROM measurements").fetchall():
+        stamp_row(conn, mid)
+
+
 Step = str | Callable[[sqlite3.Connection], None]
 
 #: migrations[k] takes a store from user_version k to k + 1.
-MIGRATIONS: tuple[Step, ...] = (_V1, _V2, _V3, _v4, _v5, _BATCHES)
+MIGRATIONS: tuple[Step, ...] = (_V1, _V2, _V3, _v4, _v5, _BATCHES, _surface_frame)
 SCHEMA_VERSION = len(MIGRATIONS)
 
 #: ``PRAGMA application_id`` of a brdfdb store: "BRDF" in ASCII.
@@ -228,6 +272,8 @@ CHECKSUM_VERSION = 4
 BATCHES_VERSION = MIGRATIONS.index(_BATCHES) + 1
 #: The first version whose catalogue rows carry checksums.
 ROW_CHECKSUM_VERSION = 5
+#: The first version whose measurements record their surface frame (isotropy, tangent).
+SURFACE_FRAME_VERSION = MIGRATIONS.index(_surface_frame) + 1
 
 
 class NotAStoreError(Exception):

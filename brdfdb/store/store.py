@@ -394,6 +394,7 @@ class Store:
                 name=row["name"], angles=blobs["angles"], values=blobs["values"], valid=blobs["valid"],
                 channels=self._channels(row), source=_source(row), metadata=self.metadata(name),
                 description=row["description"], grid=row["grid"], weights=blobs.get("weights"),
+                **_frame(row),
             )
             return m, Identity.of(row, array_rows)
 
@@ -935,7 +936,18 @@ def _catalogue(m: Measurement) -> dict[str, Any]:
         "angle_unit_stated": int(m.source.angle_unit_stated), "theta_i_min_deg": ti0,
         "theta_i_max_deg": ti1, "theta_o_min_deg": to0, "theta_o_max_deg": to1,
         "n_masked_samples": masked, "n_partly_masked": partly,
+        "isotropic": int(m.isotropic), "isotropy_basis": m.isotropy_basis, "tangent_phi_rad": m.tangent_phi,
     }
+
+
+def _frame(row: sqlite3.Row) -> dict[str, Any]:
+    """The Measurement fields of a row's surface frame; a row written before they were recorded
+    (NULL, or a read-only store older than the step) is isotropic, as everything was read then."""
+    keys = row.keys()
+    if "isotropic" not in keys or row["isotropic"] is None:
+        return {"isotropic": True, "isotropy_basis": "unrecorded", "tangent_phi": 0.0}
+    return {"isotropic": bool(row["isotropic"]), "isotropy_basis": row["isotropy_basis"],
+            "tangent_phi": float(row["tangent_phi_rad"])}
 
 
 def _source(row: sqlite3.Row) -> SourceInfo:

@@ -114,6 +114,8 @@ def _v4_store(pristine: Path, path: Path) -> Path:
     _copy(pristine, path)
     conn = sqlite3.connect(path)
     conn.execute("ALTER TABLE measurements DROP COLUMN row_sha256")
+    for column in schema.FRAME_COLUMNS:  # added after v6
+        conn.execute(f"ALTER TABLE measurements DROP COLUMN {column}")
     conn.execute("DROP TABLE batches")
     conn.execute("PRAGMA user_version = 4")
     conn.commit()
@@ -129,7 +131,7 @@ def test_a_v4_store_is_read_without_writing_then_migrated(pristine, tmp_path) ->
         assert s.load("m").name == "m" and s.verify().problems == []
     assert path.read_bytes() == before  # a read-only open changed nothing
     with Store(path) as s:
-        assert s.version == schema.SCHEMA_VERSION == 6
+        assert s.version == schema.SCHEMA_VERSION == 7
         assert s.verify().problems == []
     conn = sqlite3.connect(path)
     assert conn.execute("SELECT COUNT(*) FROM measurements WHERE row_sha256 IS NULL").fetchone()[0] == 0
