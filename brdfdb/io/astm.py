@@ -46,6 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdb.errors import BrdfdbError, FormatError
+from brdfdb.io import isotropy
 from brdfdb.io.limits import check_channels, check_max_samples, check_samples
 from brdfdb.measurement import Channels, Measurement, SourceInfo, mask_invalid
 from brdfdb.safemath import FloatArray
@@ -653,11 +654,13 @@ def read(data: bytes, source: str, **options: object) -> Measurement:
     values, valid, n_masked = mask_in_place(raw)
     meta = _header_metadata(p.header)
     meta[MASKED_COUNT_KEY] = str(n_masked)
+    isotropic, basis = isotropy.decide(angles, values, valid)
     return Measurement(
         name=Path(source).stem, angles=angles, values=values, valid=valid, channels=plan.channels,
         source=SourceInfo(file_name=Path(source).name, format=FORMAT, angle_unit=unit,
                           angle_unit_stated=stated),
         metadata=meta, description=meta.get("SAMPLE_NAME", "").split("\n")[0],
+        isotropic=isotropic, isotropy_basis=basis,
     )
 
 

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 
 from brdfdb.errors import BrdfdbError, FormatError
+from brdfdb.io import isotropy
 from brdfdb.io.astm import (
     MASKED_COUNT_KEY,
     QUOTE_CHARS,
@@ -272,11 +273,12 @@ def read(data: bytes, source: str, **options: object) -> Measurement:
     values, valid, n_masked = mask_in_place(raw)
     meta = dict(p.meta)
     meta[MASKED_COUNT_KEY] = str(n_masked)
+    isotropic, basis = isotropy.decide(angles, values, valid)
     return Measurement(
         name=Path(source).stem, angles=angles, values=values, valid=valid, channels=plan.channels,
         source=SourceInfo(file_name=Path(source).name, format=FORMAT, angle_unit=unit,
                           angle_unit_stated=stated, value_semantics=semantics),
-        metadata=meta, description=_description(p.meta),
+        metadata=meta, description=_description(p.meta), isotropic=isotropic, isotropy_basis=basis,
     )
 
 

@@ -111,7 +111,7 @@ def read(data: bytes, source: str, **options: object) -> Measurement:
         channels=Channels.rgb(), source=SourceInfo(file_name=Path(source).name, format=FORMAT),
         metadata={MASKED_COUNT_KEY: str(n_masked), "merl.dims": "90 90 180",
                   "merl.bins_below_horizon": str(int(below.sum()))},
-        grid="merl", weights=_grid_weights().copy(),
+        grid="merl", weights=_grid_weights().copy(), isotropic=True, isotropy_basis="format",
     )
 
 

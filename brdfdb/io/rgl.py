@@ -416,6 +416,8 @@ def read(data: bytes, source: str, grid: str = "native", max_samples: int | None
         description=material.description,
         grid=grid,
         weights=weights,
+        isotropic=material.is_isotropic,  # the file's phi_i grid says (Mitsuba's m_isotropic)
+        isotropy_basis="format",
     )
 
 
@@ -443,32 +445,59 @@ def write_tensor_file(fields: dict[str, np.ndarray]) -> bytes:
     return head + b"".join(header) + b"".join(blobs)
 
 
+#: The azimuthal symmetries an anisotropic file may declare (Mitsuba's ``m_reduction``): its
+#: phi_i grid spans 360 / reduction degrees from -180 (where the plugin folds incidences to).
+REDUCTIONS = (1, 2, 4)
+
+
 def tabulate(brdf: Callable[[FloatArray, FloatArray], ArrayLike], theta_i_deg: ArrayLike, description: str,
-             nodes: int = TABULATE_NODES) -> bytes:
-    """An isotropic RGB ``.bsdf`` file tabulating ``brdf(wi, wo) -> (N, 3)`` in sr^-1.
+             nodes: int = TABULATE_NODES, phi_i_deg: ArrayLike | None = None) -> bytes:
+    """An RGB ``.bsdf`` file tabulating ``brdf(wi, wo) -> (N, 3)`` in sr^-1.
+
+    Isotropic unless ``phi_i_deg`` is given: then an anisotropic file with those incidence
+    azimuths (at least 3, increasing from -180 over 360, 180 or 90 degrees: symmetry 1, 2 or 4,
+    which ``brdf`` must have: Mitsuba folds incidences by mirroring x and y).
 
     The VNDF table is uniform, which makes the Dupuy & Jakob (2018) warp the identity, and the
-    Jacobian flag is off: rgb node (k, j) then holds f cos(theta_o) at the half vector with unit
-    coordinates u_theta = j / (nodes - 1) (theta_m = u^2 pi / 2) and u_phi = k / (nodes - 1)
-    (phi_m - phi_i = 2 pi u - pi), which is exactly what :meth:`RGLMaterial.eval` and
-    Mitsuba's ``measured`` plugin interpolate. Such a file evaluates like a measured one but is
-    a poor importance sampler (the VNDF is not the material's).
+    Jacobian flag is off: rgb node (k, j) of incidence (theta_i, phi_i) then holds
+    f cos(theta_o) at the half vector with unit coordinates u_theta = j / (nodes - 1)
+    (theta_m = u^2 pi / 2) and u_phi = k / (nodes - 1) (phi_m = 2 pi u - pi, relative to phi_i
+    in an isotropic file and absolute in an anisotropic one, as ``measured.cpp`` reads it), which
+    is exactly what :meth:`RGLMaterial.eval` and Mitsuba's ``measured`` plugin interpolate. Such
+    a file evaluates like a measured one but is a poor importance sampler (the VNDF is not the
+    material's).
     """
     theta_i = np.radians(np.asarray(theta_i_deg, dtype=np.float64)).astype(np.float32)
+    phi_i = _tabulated_phi_i(phi_i_deg)
     u = np.linspace(0.0, 1.0, nodes)
     u_theta, u_phi = np.meshgrid(u, u, indexing="xy")  # rows: u_phi (H), columns: u_theta (W)
+    # phi_m is relative to phi_i = 0 in an isotropic file, absolute in an anisotropic one: the same
     wm = spherical_to_vector(u_theta ** 2 * (np.pi / 2), 2 * np.pi * u_phi - np.pi).reshape(-1, 3)
-    rgb = np.zeros((1, theta_i.size, 3, nodes, nodes), dtype=np.float32)
-    for t, theta in enumerate(theta_i.astype(np.float64)):
-        wi = np.broadcast_to(spherical_to_vector(theta, 0.0), wm.shape)
-        wo = reflect(wi, wm)
-        f_cos = np.asarray(brdf(wi, wo), dtype=np.float64) * np.maximum(wo[:, 2:3], 0.0)
-        rgb[0, t] = np.where(above_horizon(wi, wo)[:, None], f_cos, 0.0).T.reshape(3, nodes, nodes)
+    rgb = np.zeros((phi_i.size, theta_i.size, 3, nodes, nodes), dtype=np.float32)
+    for p, phi in enumerate(phi_i.astype(np.float64)):
+        for t, theta in enumerate(theta_i.astype(np.float64)):
+            wi = np.broadcast_to(spherical_to_vector(theta, phi), wm.shape)
+            wo = reflect(wi, wm)
+            f_cos = np.asarray(brdf(wi, wo), dtype=np.float64) * np.maximum(wo[:, 2:3], 0.0)
+            rgb[p, t] = np.where(above_horizon(wi, wo)[:, None], f_cos, 0.0).T.reshape(3, nodes, nodes)
     luminance = np.tensordot(np.array([0.2126, 0.7152, 0.0722], np.float32), rgb, axes=([0], [2]))
     ones2 = np.ones((2, 2), dtype=np.float32)
     return write_tensor_file({
         "description": np.frombuffer(description.encode(), dtype=np.uint8),
-        "theta_i": theta_i, "phi_i": np.zeros(1, np.float32),
-        "ndf": ones2, "sigma": ones2, "vndf": np.ones((1, theta_i.size, 2, 2), np.float32),
+        "theta_i": theta_i, "phi_i": phi_i,
+        "ndf": ones2, "sigma": ones2, "vndf": np.ones((phi_i.size, theta_i.size, 2, 2), np.float32),
         "luminance": luminance.astype(np.float32), "rgb": rgb, "jacobian": np.zeros(1, np.uint8),
     })
+
+
+def _tabulated_phi_i(phi_i_deg: ArrayLike | None) -> np.ndarray:
+    """The phi_i field (float32 radians) of :func:`tabulate`: one 0 for an isotropic file."""
+    if phi_i_deg is None:
+        return np.zeros(1, np.float32)
+    deg = np.asarray(phi_i_deg, dtype=np.float64)
+    span = deg[-1] - deg[0] if deg.size else 0.0
+    if deg.ndim != 1 or deg.size < 3 or deg[0] != -180.0 or not np.all(np.diff(deg) > 0) \
+            or not any(np.isclose(span, 360.0 / r) for r in REDUCTIONS):
+        raise BrdfdbError(f"phi_i must be at least 3 increasing azimuths from -180 spanning 360, 180 or "
+                          f"90 deg, not {deg.tolist()}")
+    return np.radians(deg).astype(np.float32)

@@ -181,3 +181,34 @@ def test_the_reader_knows_no_model() -> None:
             "print(sorted(m for m in sys.modules if m.startswith(('brdfdb.models', 'brdfdb.tabulated.'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "['brdfdb.tabulated.rgl']"
+
+
+def test_an_anisotropic_file_is_read_4d_and_stored_as_anisotropic(tmp_path: Path) -> None:
+    """A tabulated anisotropic GGX (symmetry 4): the native grid is every (phi_i, theta_i) of the
+    file times the outgoing grid, flagged anisotropic by the format, and the store keeps the flag."""
+    from brdfdb.store import Store
+    from tests.io.aniso_brdf import aniso_ggx
+
+    phi_i = [-180.0, -150.0, -120.0, -90.0]
+    data = rgl.tabulate(aniso_ggx(), [20.0, 50.0], "aniso", phi_i_deg=phi_i)
+    m = rgl.read(data, "aniso.bsdf")
+    assert (m.isotropic, m.isotropy_basis, m.tangent_phi) == (False, "format", 0.0)
+    assert m.metadata["isotropic"] == "False"
+    assert m.n_samples == len(phi_i) * 2 * rgl.native_outgoing_count()
+    azimuths = np.unique(np.round(np.mod(np.degrees(m.angles[:, 1]), 360.0), 3))  # -180 reads as 180
+    np.testing.assert_allclose(azimuths, np.sort(np.mod(phi_i, 360.0)))
+    wi, wo = m.directions()
+    table = rgl.RGLMaterial.from_bytes(data, "aniso.bsdf")
+    pick = np.arange(0, m.n_samples, 997)
+    # directions rebuilt from the stored angles: float64 round-off only
+    np.testing.assert_allclose(m.values[pick], np.where(m.valid[pick], table.eval(wi[pick], wo[pick]), 0.0),
+                               rtol=1e-9)
+    m.source.sha256 = "a" * 64
+    with Store(tmp_path / "s.sqlite") as s:
+        s.ingest(m)
+        back = s.load("aniso")
+        entry = s.summary("aniso")
+    assert (back.isotropic, back.isotropy_basis) == (False, "format")
+    assert (entry.isotropic, entry.isotropy_basis) == (False, "format")
+    iso = rgl.read(rgl.tabulate(aniso_ggx(), [20.0], "iso"), "iso.bsdf")
+    assert (iso.isotropic, iso.isotropy_basis) == (True, "format")

@@ -165,3 +165,74 @@ def test_tabulated_negative_entries_are_read_alike_by_mitsuba_and_us(tmp_path: P
     ref = mitsuba_brdf(path, wi, wo)
     assert np.mean(ref[:, 0] < 0) > 0.1
     np.testing.assert_allclose(ours, ref, rtol=REL_TOL, atol=REL_TOL * VALUE_FLOOR)
+
+
+# --- anisotropic files written by the tabulator -----------------------------------------------
+
+#: phi_i grids (degrees) of symmetry 1, 2 and 4, as the RGL database reduces them.
+ANISO_PHI_I = {1: np.arange(-180.0, 180.1, 30.0), 2: np.arange(-180.0, 0.1, 22.5),
+               4: np.arange(-180.0, -89.9, 15.0)}
+ANISO_THETA_I = [0.0, 15.0, 30.0, 45.0, 60.0, 75.0]
+
+
+def _aniso_file(tmp_path: Path, reduction: int) -> tuple[Path, bytes]:
+    from tests.io.aniso_brdf import aniso_ggx
+
+    data = rgl.tabulate(aniso_ggx(), ANISO_THETA_I, "anisotropic GGX", nodes=48,
+                        phi_i_deg=ANISO_PHI_I[reduction])
+    path = tmp_path / f"aniso{reduction}.bsdf"
+    path.write_bytes(data)
+    return path, data
+
+
+@pytest.mark.parametrize("reduction", [1, 2, 4])
+def test_tabulated_anisotropic_file_matches_mitsuba(tmp_path: Path, reduction: int) -> None:
+    """An anisotropic GGX tabulated with phi_i reduced by symmetry 1, 2 or 4: Mitsuba 3's
+    ``measured`` (the reference) and our evaluator agree at random direction pairs, incidences
+    between the phi_i and theta_i nodes and outside the reduced phi_i range included."""
+    path, data = _aniso_file(tmp_path, reduction)
+    material = rgl.RGLMaterial.from_bytes(data, path.name)
+    assert not material.is_isotropic and material.reduction == reduction
+    gen = np.random.default_rng(14 + reduction)
+    wi, wo = hemisphere(gen, N_PAIRS), hemisphere(gen, N_PAIRS)
+    ours = material.eval(wi, wo)
+    ref = mitsuba_brdf(path, wi, wo)
+    worst, n = worst_relative(ours, ref)
+    print(f"tabulated anisotropic GGX, symmetry {reduction}: worst relative error {worst:.3e} ({n} values)")
+    assert n > 0.9 * ours.size  # the diffuse base keeps nearly every value above the floor
+    assert worst < REL_TOL
+    # Anisotropic for real: turning the pair about the normal changes the value.
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    turned = material.eval(wi @ turn.T, wo @ turn.T)
+    both = (ours > VALUE_FLOOR) & (turned > VALUE_FLOOR)
+    assert np.median(np.abs(turned[both] - ours[both]) / ours[both]) > 0.05
+
+
+def test_tabulated_anisotropic_file_reproduces_its_brdf(tmp_path: Path) -> None:
+    """At the file's incidences the table is the analytic BRDF up to the bilinear interpolation
+    of its 48 x 48 half-vector nodes (compared up to 70 degrees, where dividing out cos(theta_o)
+    does not magnify it), and the lobe follows the tangent."""
+    from tests.io.aniso_brdf import aniso_ggx
+
+    path, data = _aniso_file(tmp_path, 1)
+    material = rgl.RGLMaterial.from_bytes(data, path.name)
+    gen = np.random.default_rng(3)
+    theta = np.radians(gen.choice(ANISO_THETA_I[1:5], 400))
+    phi = np.radians(gen.choice(ANISO_PHI_I[1], 400))
+    wi = spherical_to_vector(theta.astype(np.float32), phi.astype(np.float32))
+    wo = hemisphere(gen, 400)
+    inner = wo[:, 2] > np.cos(np.radians(70.0))
+    truth = aniso_ggx()(wi, wo)
+    np.testing.assert_allclose(material.eval(wi, wo)[inner], truth[inner], rtol=0.08)
+    # The mirror direction of an incidence along the tangent is brighter than across it.
+    along = material.eval(spherical_to_vector(0.5, 0.0), spherical_to_vector(0.5 + 0.3, np.pi))
+    across = material.eval(spherical_to_vector(0.5, np.pi / 2), spherical_to_vector(0.5 + 0.3, -np.pi / 2))
+    assert along[0, 0] < across[0, 0]  # alpha_x < alpha_y: narrower along x, so off-peak darker
+
+
+@pytest.mark.parametrize("phi_i", [[-180.0, 0.0, 180.0][:2], [-90.0, 0.0, 90.0], [-180.0, -60.0, 60.0]])
+def test_tabulate_refuses_a_phi_i_grid_mitsuba_cannot_fold(phi_i: list[float]) -> None:
+    from brdfdb.errors import BrdfdbError
+
+    with pytest.raises(BrdfdbError, match="phi_i must be"):
+        rgl.tabulate(lambda wi, wo: np.ones((len(wi), 3)), [0, 30], "x", phi_i_deg=phi_i)
