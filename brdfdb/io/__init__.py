@@ -30,6 +30,7 @@ _READER_MODULES: dict[str, str] = {
     "merl": "merl",
     "astm": "astm",
     "csv": "gonio_csv",
+    "utia": "utia",
 }
 
 FORMATS: tuple[str, ...] = tuple(_READER_MODULES)
