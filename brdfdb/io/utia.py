@@ -21,7 +21,8 @@ fits as invalid; NaN or infinite values mean a damaged file and are refused with
 Both directions point away from the surface (DESIGN.md frame), phi measured from the sample's
 reference direction, taken as its tangent (``tangent_phi`` 0). The data is anisotropic by
 format. Samples are the 82,944 grid pairs as stored (at theta = 0 the 48 azimuths repeat one
-direction), with solid-angle weights of their outgoing cells.
+direction), with solid-angle weights of their outgoing cells; the grid and its interpolation
+between the nodes are :mod:`brdfdb.tabulated.utia`.
 
 The EXR header is parsed here byte by byte (magic, version flags, the ``channels``,
 ``compression`` and ``dataWindow`` attributes, the chunk offset table and each chunk's extent)
@@ -47,18 +48,21 @@ from brdfdb.geometry import spherical_to_vector
 from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.safemath import FloatArray
+from brdfdb.tabulated.utia import (
+    N_PHI,
+    N_SAMPLES,
+    SIDE,
+    STEP_PHI_DEG,
+    STEP_THETA_DEG,
+    UTIATable,
+    grid_angles,
+    grid_weights,
+)
 
 FORMAT = "utia"
 EXTENSIONS = (".bin", ".exr")
 GRID = "utia"
 
-#: The database's grid (TBRDF.cpp: STEP_T 15, STEP_P 7.5, NTI = NTV = 6, NPI = NPV = 360 / 7.5).
-STEP_THETA_DEG = 15.0
-STEP_PHI_DEG = 7.5
-N_THETA = 6
-N_PHI = 48
-SIDE = N_THETA * N_PHI  # 288 rows (incidences) and columns (outgoing directions)
-N_SAMPLES = SIDE * SIDE  # 82,944
 CHANNELS = ("R", "G", "B")
 RAW_BYTES = len(CHANNELS) * N_SAMPLES * 8  # 1,990,656
 
@@ -78,24 +82,6 @@ QUOTE_CHARS = 40
 # The grid
 # ---------------------------------------------------------------------------------------------
 
-def grid_angles() -> FloatArray:
-    """(82944, 4) [theta_i, phi_i, theta_o, phi_o] radians, in the files' order (row, column)."""
-    theta = np.radians(STEP_THETA_DEG * np.arange(N_THETA))
-    phi = np.radians(STEP_PHI_DEG * np.arange(N_PHI))
-    t, p = np.repeat(theta, N_PHI), np.tile(phi, N_THETA)  # index 48 * it + ip
-    return np.column_stack([np.repeat(t, SIDE), np.repeat(p, SIDE), np.tile(t, SIDE), np.tile(p, SIDE)])
-
-
-def grid_weights() -> FloatArray:
-    """Relative solid angles of the outgoing cells (theta band of 15 deg around each node, 0 at
-    the normal, times 7.5 deg of azimuth), mean 1, in the files' order."""
-    half = np.radians(STEP_THETA_DEG / 2)
-    theta = np.radians(STEP_THETA_DEG * np.arange(N_THETA))
-    band = np.cos(np.maximum(theta - half, 0.0)) - np.cos(theta + half)
-    w = np.tile(np.repeat(band, N_PHI), SIDE)
-    return w / w.mean()
-
-
 def _place(flat: int) -> str:
     """Channel and angles (degrees) of a flat index into the (3, 288, 288) planes."""
     plane, rest = divmod(flat, N_SAMPLES)
@@ -108,6 +94,12 @@ def _place(flat: int) -> str:
 # ---------------------------------------------------------------------------------------------
 # Reader contract
 # ---------------------------------------------------------------------------------------------
+
+def table(data: bytes, source: str) -> UTIATable:
+    """The file's values evaluable at any direction pair (:func:`brdfdb.io.source_table`)."""
+    m = read(data, source)
+    return UTIATable(m.values, m.valid)
+
 
 def sniff(head: bytes) -> bool:
     """An OpenEXR file (the raw form has no magic: it is known by its ``.bin`` suffix)."""

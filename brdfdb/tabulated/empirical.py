@@ -15,6 +15,12 @@ features are aligned with the axes:
   no meaning (theta_d = 0, and theta_h = 0 for isotropic data). A sample point is reproduced
   exactly.
 
+Anisotropic data (``Measurement.isotropic`` false) keeps its four dimensions: on the UTIA grid
+(Filip & Vavra 2014) the quadrilinear look-up of :mod:`brdfdb.tabulated.utia`; scattered
+samples by inverse-distance weighting of the k nearest in the embedding (wi, wo) of R^6, where
+distance is the chord distance of both directions (no Delaunay tessellation: in six dimensions
+it costs far too much), 3D coordinates being kept for isotropic data where they are enough.
+
 A measurement whose file defines its own continuous BRDF (an RGL ``.bsdf`` file: the warped
 parameterisation of Dupuy & Jakob 2018) is evaluated exactly through that table instead, when
 the caller passes it (:func:`brdfdb.io.source_table` makes it from the store's source bytes).
@@ -35,6 +41,8 @@ from brdfdb.grids import MERL_PHI_D, MERL_SHAPE, MERL_THETA_D, MERL_THETA_H, mer
 from brdfdb.measurement import Measurement
 from brdfdb.models.base import Geometry, Model, ParamValues
 from brdfdb.safemath import FloatArray
+from brdfdb.tabulated.utia import N_SAMPLES as UTIA_SIZE
+from brdfdb.tabulated.utia import UTIATable
 
 
 class Table(Protocol):
@@ -83,9 +91,20 @@ class Empirical(Model):
             raise BrdfdbError("the empirical model needs a measurement (Empirical.from_measurement)")
         if self._table is not None:
             return {None: self._table.eval(geom.wi, geom.wo)}
-        if self.measurement.grid == "merl":
+        m = self.measurement
+        if m.grid == "merl":
             return {None: self._merl_trilinear(geom.wi, geom.wo)}
+        if m.grid == "utia" and m.n_samples == UTIA_SIZE:
+            return {None: UTIATable(m.values, m.valid).eval(geom.wi, geom.wo)}
+        if not m.isotropic:
+            return {None: self._scattered_idw(geom.wi, geom.wo)[0]}
         return {None: self._scattered(geom.wi, geom.wo)}
+
+    def _embedding(self, wi: FloatArray, wo: FloatArray) -> FloatArray:
+        """3D half/difference coordinates for isotropic data, (wi, wo) in R^6 otherwise."""
+        if self.measurement.isotropic:
+            return isotropic_embedding(wi, wo)
+        return np.hstack([np.atleast_2d(wi), np.atleast_2d(wo)])
 
     def _linear_interpolator(self):
         """Linear interpolation over the Delaunay tessellation of the fully valid samples, or None."""
@@ -144,9 +163,9 @@ class Empirical(Model):
 
         m = self.measurement
         if self._tree is None:
-            self._tree = cKDTree(isotropic_embedding(*angles_to_directions(m.angles)))
+            self._tree = cKDTree(self._embedding(*angles_to_directions(m.angles)))
         k = min(NEIGHBOURS, m.n_samples)
-        dist, idx = self._tree.query(isotropic_embedding(wi, wo), k=k)
+        dist, idx = self._tree.query(self._embedding(wi, wo), k=k)
         dist, idx = dist.reshape(len(wi), k), idx.reshape(len(wi), k)
         exact = dist < SAME_POINT
         weight = np.where(exact.any(axis=1, keepdims=True), exact.astype(float),

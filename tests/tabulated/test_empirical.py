@@ -85,3 +85,38 @@ def test_rgl_source_is_evaluated_exactly(shared_data, rng):
     table = source_table("rgl", m.source.data, path.name)
     np.testing.assert_array_equal(Empirical.from_measurement(m, table).eval({}, wi, wo), expect)
     assert source_table("merl", b"", "x.binary") is None  # MERL files are tables of values only
+
+
+def test_anisotropic_scattered_data_keeps_phi_i(rng):
+    """An anisotropic measurement is interpolated in 4D: each sample reproduced exactly, and a
+    pair turned about the normal reads the other samples, not the same ones (as a 3D embedding
+    of phi_o - phi_i would)."""
+    from tests.io.aniso_brdf import aniso_ggx
+
+    wi, wo = random_upper(rng, 600), random_upper(rng, 600)
+    f = aniso_ggx()
+    values = f(wi, wo)
+    m = Measurement(name="m", angles=directions_to_angles(wi, wo), values=values,
+                    valid=np.ones_like(values, bool), channels=Channels.rgb(),
+                    source=SourceInfo("m", "test"), isotropic=False, isotropy_basis="values")
+    emp = Empirical.from_measurement(m)
+    np.testing.assert_allclose(emp.eval({}, wi[:50], wo[:50]), values[:50], rtol=1e-12)
+    iso = Empirical.from_measurement(Measurement(name="m", angles=m.angles, values=values, valid=m.valid,
+                                                 channels=Channels.rgb(), source=SourceInfo("m", "test")))
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    twi, two = wi[:50] @ turn.T, wo[:50] @ turn.T
+    assert np.allclose(iso.eval({}, twi, two), values[:50], rtol=1e-12)  # 3D: blind to the turn
+    assert not np.allclose(emp.eval({}, twi, two), values[:50], rtol=0.05)
+
+
+def test_utia_grid_is_interpolated_quadrilinearly():
+    from brdfdb.io import utia
+    from tests.io.aniso_brdf import aniso_ggx
+
+    m = utia.read(utia.tabulate(aniso_ggx()), "x.bin")
+    emp = Empirical.from_measurement(m)
+    wi = spherical_to_vector(np.radians([37.0, 20.0]), np.radians([100.0, 10.0]))
+    wo = spherical_to_vector(np.radians([50.0, 33.0]), np.radians([-80.0, 190.0]))
+    expect = utia.UTIATable(m.values, m.valid).eval(wi, wo)
+    np.testing.assert_array_equal(emp.eval({}, wi, wo), expect)
+    assert np.all(expect > 0)
