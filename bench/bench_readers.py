@@ -11,8 +11,9 @@ ratio says more about the grid than about the file.
 
 Files: an ASTM file made of the rows of ``../shared/data/cornell_astm/cayman.astm`` repeated to
 about :data:`TEXT_MB` MB, the same measurement written as CSV by brdfdb, a synthetic MERL file
-and a real RGL file. Prints figures only; ``tests/reliability/test_input_limits.py`` asserts the
-target on smaller files. Run with ``python -m bench.bench_readers``.
+a real RGL file, and UTIA files (raw and EXR) of a constant BRDF. Prints figures only;
+``tests/reliability/test_input_limits.py`` asserts the target on smaller files. Run with
+``python -m bench.bench_readers``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from brdfdb.io import gonio_csv, merl, read_measurement
+from brdfdb.io import gonio_csv, merl, read_measurement, utia
 
 DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
 ASTM_SEED = DATA / "cornell_astm" / "cayman.astm"
@@ -94,6 +95,10 @@ def main() -> None:
         make_merl(files["merl"])
         if RGL_FILE.is_file():
             files["rgl"] = RGL_FILE
+        lambert = lambda wi, wo: np.full((len(wi), 3), 0.2)  # noqa: E731 (a UTIA file's values)
+        for form, suffix in (("raw", "bin"), ("exr", "exr")):
+            files[f"utia {form}"] = Path(tmp) / f"lambert.{suffix}"
+            files[f"utia {form}"].write_bytes(utia.tabulate(lambert, form))
         for fmt, path in files.items():
             size = path.stat().st_size
             r = measure(path)
