@@ -35,31 +35,40 @@ VALUE_FLOOR = 1e-6
 
 
 def decide(angles: FloatArray, values: FloatArray, valid: np.ndarray) -> tuple[bool, str]:
-    """(isotropic, basis) of (N, 4) angles with (N, C) values and validity (module docstring)."""
-    rows = np.asarray(valid, dtype=bool).all(axis=1) & (angles[:, 0] > NO_AZIMUTH_RAD)
-    a, v = angles[rows], np.asarray(values)[rows].mean(axis=1)
-    phi_i = _angle_key(a[:, 1])
-    if np.unique(phi_i).size <= 1:
+    """(isotropic, basis) of (N, 4) angles with (N, C) values and validity (module docstring).
+
+    The usual file (one incidence azimuth) is answered with one float array of N keys and two
+    masks, no copy of the samples: readers of large text files keep their memory bound.
+    """
+    rows = np.asarray(valid, dtype=bool).all(axis=1)
+    rows &= angles[:, 0] > NO_AZIMUTH_RAD
+    keys = _angle_keys(angles[:, 1])
+    lo = np.min(keys, where=rows, initial=np.inf)
+    hi = np.max(keys, where=rows, initial=-np.inf)
+    if not hi > lo:  # also no usable row at all
         return True, "sampling"
-    spreads = _spreads(a, v, phi_i)
+    a, v = angles[rows], np.asarray(values)[rows].mean(axis=1)
+    spreads = _spreads(a, v, keys[rows])
     if spreads.size == 0:
         return False, "sampling"
     return bool(np.median(spreads) <= ANISOTROPIC_SPREAD), "values"
 
 
-def _angle_key(phi: FloatArray) -> np.ndarray:
-    """Integer keys of azimuths on a circle (2 pi apart the same)."""
-    wrapped = np.mod(phi, 2 * np.pi)
-    key = np.rint(wrapped / SAME_ANGLE_RAD).astype(np.int64)
-    return np.where(key == np.rint(2 * np.pi / SAME_ANGLE_RAD), 0, key)
+def _angle_keys(phi: FloatArray) -> FloatArray:
+    """Whole-number keys (as floats) of azimuths on a circle: 2 pi apart the same, one new array."""
+    keys = np.mod(phi, 2 * np.pi)
+    keys /= SAME_ANGLE_RAD
+    np.rint(keys, out=keys)
+    keys[keys == np.rint(2 * np.pi / SAME_ANGLE_RAD)] = 0.0
+    return keys
 
 
-def _spreads(a: FloatArray, v: FloatArray, phi_i: np.ndarray) -> FloatArray:
+def _spreads(a: FloatArray, v: FloatArray, phi_i: FloatArray) -> FloatArray:
     """Relative spread of the values of each group of samples with equal (theta_i, theta_o,
     phi_o - phi_i) measured at more than one phi_i."""
     dphi = np.where(a[:, 2] > NO_AZIMUTH_RAD, a[:, 3] - a[:, 1], 0.0)
     keys = np.column_stack([np.rint(a[:, 0] / SAME_ANGLE_RAD), np.rint(a[:, 2] / SAME_ANGLE_RAD),
-                            _angle_key(dphi)]).astype(np.int64)
+                            _angle_keys(dphi)]).astype(np.int64)
     _, group, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
     group = group.reshape(-1)
     order = np.argsort(group, kind="stable")
