@@ -35,8 +35,11 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import os
 import struct
-from collections.abc import Callable
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,6 +51,7 @@ from brdfdb.geometry import spherical_to_vector
 from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.safemath import FloatArray
+from brdfdb.sanitize import shorten
 from brdfdb.tabulated.utia import (
     N_PHI,
     N_SAMPLES,
@@ -354,15 +358,64 @@ def _read_exr(data: bytes, source: str) -> tuple[np.ndarray, str]:
     _check_chunks(data, header, source)
     import OpenEXR
 
-    try:
-        with OpenEXR.File(io.BytesIO(data), separate_channels=True) as f:
-            channels = f.channels()
-            planes = np.stack([np.asarray(channels[c].pixels, dtype=np.float64) for c in CHANNELS])
-    except Exception as exc:  # the library's own errors (damaged compressed data) are its words
-        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise FormatError(source, None, f"EXR pixel data cannot be decoded ({first})") from None
+    with _library_output() as said:
+        try:
+            with OpenEXR.File(io.BytesIO(data), separate_channels=True) as f:
+                channels = f.channels()
+                planes = np.stack([np.asarray(channels[c].pixels, dtype=np.float64) for c in CHANNELS])
+        except Exception as exc:  # the library's own errors (damaged compressed data)
+            failure = exc
+        else:
+            failure = None
+    if failure is not None:
+        reason = _first_line(said) or _first_line([str(failure)]) or type(failure).__name__
+        raise FormatError(source, None, f"EXR pixel data cannot be decoded ({reason})")
     types = "/".join(sorted({header.channels[c] for c in CHANNELS}))
     return planes, f"OpenEXR ({types}, compression code {header.compression}), 288 x 288 RGB"
+
+
+@contextlib.contextmanager
+def _library_output() -> Iterator[list[str]]:
+    """Capture what the OpenEXR library prints on file descriptors 1 and 2 (it reports a damaged
+    chunk there, then raises a vaguer exception): the CLI's output stays one line, and the
+    caller gets the library's own words. The list is filled when the block ends."""
+    said: list[str] = []
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    saved = [os.dup(1), os.dup(2)]
+    python_side = io.StringIO()  # the binding prints some warnings through sys.stdout
+    with tempfile.TemporaryFile() as sink, contextlib.redirect_stdout(python_side), \
+            contextlib.redirect_stderr(python_side):
+        os.dup2(sink.fileno(), 1)
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield said
+        finally:
+            _flush_c_stdio()  # what the library printed but C stdio still buffers goes to the sink
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+            sink.seek(0)
+            said.extend(sink.read(64 * 1024).decode("utf-8", "replace").splitlines())
+            said.extend(python_side.getvalue()[:64 * 1024].splitlines())
+
+
+def _flush_c_stdio() -> None:
+    """fflush(NULL): every C stdio stream (C++ iostreams write through them by default)."""
+    import ctypes
+
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None).fflush(None)
+
+
+def _first_line(lines: list[str]) -> str:
+    """The first line that says something, without the library's buffer name."""
+    for line in lines:
+        text = line.replace("<python_buffer>:", "").strip()
+        if text and not text.startswith("Warning:"):
+            return shorten(text, QUOTE_CHARS * 4)
+    return ""
 
 
 def write_exr(values: ArrayLike, pixel_type: str = "float") -> bytes:

@@ -232,15 +232,23 @@ def test_exr_of_the_wrong_size_or_channels(tmp_path: Path, planes: np.ndarray) -
     assert "missing B" in _one_line(exc.value, path, None)
 
 
-def test_damaged_exr_pixel_data_is_one_line(tmp_path: Path, planes: np.ndarray) -> None:
+def test_damaged_exr_pixel_data_is_one_line(tmp_path: Path, planes: np.ndarray, capfd) -> None:
+    """The OpenEXR library reports a damaged chunk on the process's own stdout and stderr: the
+    reader takes those words into its one-line error, and nothing else reaches the terminal."""
     data = bytearray(_exr(planes))
     first = struct.unpack_from("<Q", data, _exr_table_at(bytes(data)))[0]
-    for k in range(first + 8, first + 200):  # the first chunk's zlib stream
+    n = struct.unpack_from("<i", data, first + 4)[0]
+    for k in range(first + 8, first + 8 + n):  # the first chunk's zlib stream, its extent kept
         data[k] ^= 0x5A
     path = _write(tmp_path / "damaged.exr", bytes(data))
     with pytest.raises(FormatError) as exc:
         read_measurement(path)
-    assert "EXR pixel data cannot be decoded" in _one_line(exc.value, path, None)
+    text = _one_line(exc.value, path, None)
+    assert "EXR pixel data cannot be decoded" in text and "CORRUPT_CHUNK" in text
+    capfd.readouterr()
+    assert main(["ingest", str(path), "--store", str(tmp_path / "s.sqlite")]) == 1
+    out, err = capfd.readouterr()
+    assert out == "" and err.count("\n") == 1 and err.startswith(f"brdfdb: {path}: EXR pixel data")
 
 
 def test_exr_chunk_offset_outside_the_file(tmp_path: Path, planes: np.ndarray) -> None:

@@ -26,7 +26,7 @@ import numpy as np
 
 from brdfdb import io as bio
 from brdfdb.errors import BrdfdbError
-from brdfdb.io import astm, gonio_csv, merl, rgl
+from brdfdb.io import astm, gonio_csv, merl, rgl, utia
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 
 #: Data rows kept from each real ASTM file: parsing cost grows with rows, the header and row
@@ -38,11 +38,12 @@ HANG_SECONDS = 20.0
 
 #: Allocation allowed per input byte, on top of the reader's fixed output budget. Text readers
 #: turn every field into Python strings and lists (~60 bytes each for a few bytes of text).
-BYTES_PER_INPUT_BYTE = {"astm": 400, "csv": 400, "rgl": 16, "merl": 16}
+BYTES_PER_INPUT_BYTE = {"astm": 400, "csv": 400, "rgl": 16, "merl": 16, "utia": 16}
 
 #: Fixed budget per reader: what its output grid needs whatever the file says (MERL: 1.46 M bins
 #: x (4 angles + 3 values + weights) float64 + mask, with temporaries).
-FIXED_BUDGET = {"astm": 32 << 20, "csv": 32 << 20, "rgl": 96 << 20, "merl": 640 << 20}
+FIXED_BUDGET = {"astm": 32 << 20, "csv": 32 << 20, "rgl": 96 << 20, "merl": 640 << 20,
+                "utia": 64 << 20}  # UTIA: 82,944 samples x (angles, values, weights) and the decoded planes
 
 INTERESTING_INTS = [0, 1, 2, 3, 7, 8, 11, 12, 255, 256, 0x7FFF, 0xFFFF, 0x10000, 0x7FFFFFFF,
                     0xFFFFFFFF, 10**12, 2**62, 2**63 - 1, 2**64 - 1]
@@ -109,6 +110,30 @@ def merl_seeds(seed: int = 7) -> list[bytes]:
                     valid=valid, channels=Channels.rgb(),
                     source=SourceInfo(file_name="seed.binary", format="merl"), grid="merl")
     return [merl.write(m)]
+
+
+def utia_seeds() -> list[bytes]:
+    """UTIA EXR files (no real one is shared) of a smooth anisotropic-looking BRDF, in several
+    pixel types and compressions: the header and chunk table are what mutations attack."""
+    def brdf(wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
+        lobe = 0.2 + 0.1 * wi[:, :1] * wo[:, :1] + 0.05 * np.abs(wi[:, 1:2])
+        return lobe * np.array([1.0, 0.8, 0.6])
+
+    import OpenEXR
+
+    values = np.frombuffer(utia.tabulate(brdf, "raw"), "<f8").reshape(3, utia.SIDE, utia.SIDE)
+    seeds = []
+    for dtype, compression in ((np.float32, "ZIP_COMPRESSION"), (np.float16, "PIZ_COMPRESSION"),
+                               (np.float32, "NO_COMPRESSION"), (np.float16, "RLE_COMPRESSION")):
+        import io as _io
+
+        buf = _io.BytesIO()
+        chans = {c: np.ascontiguousarray(values[k], dtype=dtype) for k, c in enumerate("RGB")}
+        header = {"compression": getattr(OpenEXR, compression), "type": OpenEXR.scanlineimage}
+        with OpenEXR.File(header, chans) as f:
+            f.write(buf)
+        seeds.append(buf.getvalue())
+    return seeds
 
 
 # ---------------------------------------------------------------------------------------------
@@ -261,6 +286,10 @@ def targets(shared_data: Path) -> dict[str, Target]:
         # some 50 ms: most inputs attack dimensions and length on small files, a few the values.
         "merl": Target("merl", [*merl_small_seeds(), merl_full[:4096]], BINARY_MUTATORS,
                        head=merl.HEADER_BYTES, big_seed=merl_full, big_share=0.02),
+        # The raw form is a fixed size of values: its mutants are mostly a wrong size or a NaN.
+        "utia": Target("utia", utia_seeds(), BINARY_MUTATORS, head=400,
+                       big_seed=utia.tabulate(lambda wi, wo: np.full((len(wi), 3), 0.3), "raw"),
+                       big_share=0.05),
     }
 
 

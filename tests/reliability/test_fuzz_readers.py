@@ -40,7 +40,7 @@ def _report(tally: fuzzing.Tally) -> str:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("fmt", ["astm", "csv", "rgl", "merl"])
+@pytest.mark.parametrize("fmt", ["astm", "csv", "rgl", "merl", "utia"])
 def test_mutated_real_files(targets, fmt, tmp_path):
     kept: list[str] = []
 
@@ -78,7 +78,7 @@ def test_any_reader_given_another_formats_mutants(targets):
     for i in range(600):
         target, _ = pool[int(rng.integers(0, len(pool)))]
         data = fuzzing.mutate(target, rng)
-        source = f"input{i}{['.bsdf', '.astm', '.csv', '.binary', '.txt', ''][i % 6]}"
+        source = f"input{i}{['.bsdf', '.astm', '.csv', '.binary', '.txt', '', '.bin', '.exr'][i % 8]}"
         try:
             with fuzzing.hang_guard(), fuzzing.coarse_rgl_grid(), np.errstate(all="ignore"):
                 fmt = bio.detect_format(data, source)
@@ -89,7 +89,7 @@ def test_any_reader_given_another_formats_mutants(targets):
 
 
 @settings(max_examples=examples(150), deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(data=st.binary(max_size=3000), fmt=st.sampled_from(["astm", "csv", "rgl", "merl"]))
+@given(data=st.binary(max_size=3000), fmt=st.sampled_from(["astm", "csv", "rgl", "merl", "utia"]))
 def test_arbitrary_bytes(data, fmt):
     tally = fuzzing.Tally(fmt)
     target = fuzzing.Target(fmt, [b""], [], None)
