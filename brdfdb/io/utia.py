@@ -83,7 +83,7 @@ QUOTE_CHARS = 40
 
 
 # ---------------------------------------------------------------------------------------------
-# The grid
+# Places in a file, for messages
 # ---------------------------------------------------------------------------------------------
 
 def _place(flat: int) -> str:
@@ -168,8 +168,6 @@ def _check_raw_size(size: int, source: str) -> None:
     if size > RAW_BYTES:
         raise FormatError(source, f"byte {RAW_BYTES}", f"{size - RAW_BYTES:,} unexpected bytes after the B "
                           f"plane: a UTIA raw file is exactly {RAW_BYTES:,} bytes (3 x 288 x 288 float64)")
-    if size % 8:
-        raise FormatError(source, None, "size is not a whole number of float64 values")
 
 
 def _read_raw(data: bytes, source: str) -> np.ndarray:
@@ -193,6 +191,8 @@ def _planes(values: ArrayLike) -> np.ndarray:
 
 def tabulate(brdf: Callable[[FloatArray, FloatArray], ArrayLike], form: str = "raw") -> bytes:
     """A UTIA file (``raw`` or ``exr``) of ``brdf(wi, wo) -> (N, 3)`` (sr^-1) on the grid."""
+    if form not in ("raw", "exr"):
+        raise BrdfdbError(f"unknown UTIA form {form!r}; choose raw or exr")
     angles = grid_angles()
     wi = spherical_to_vector(angles[:, 0], angles[:, 1])
     wo = spherical_to_vector(angles[:, 2], angles[:, 3])
