@@ -211,3 +211,28 @@ def test_channel_descriptions() -> None:
     assert named.describe() == "a,b" and bands.names == ("400nm", "500nm", "700nm")
     assert bands.to_dict() == {"names": ["400nm", "500nm", "700nm"], "wavelengths_nm": [400.0, 500.0, 700.0],
                                "rgb_space": None}
+
+
+def test_surface_frame_isotropic_angles_and_tangent() -> None:
+    a = [[0.3, 3.0, 0.4, -3.0], [0.5, 0.2, 0.6, 0.7], [0.1, -1.0, 0.2, 2.5]]
+    m = _small([[True]] * 3, a)
+    assert (m.isotropic, m.isotropy_basis, m.tangent_phi) == (True, "assumed", 0.0)  # the defaults
+    iso = m.isotropic_angles()
+    # phi_o - phi_i wrapped into (-pi, pi]: -6.0 is 2 pi - 6.0, 3.5 is 3.5 - 2 pi
+    expect = [[0.3, 0.4, 2 * np.pi - 6.0], [0.5, 0.6, 0.5], [0.1, 0.2, 3.5 - 2 * np.pi]]
+    np.testing.assert_allclose(iso, expect, rtol=1e-12)
+    m.tangent_phi = np.pi / 2
+    t, b, n = m.tangent_frame()
+    np.testing.assert_allclose([t, b, n], [[0, 1, 0], [-1, 0, 0], [0, 0, 1]], atol=1e-15)
+    assert np.cross(t, b) @ n == pytest.approx(1.0)  # right-handed, normal +z
+
+
+def test_surface_frame_is_checked() -> None:
+    ok = {"channels": Channels(names=("v",)), "source": SourceInfo("f.csv", "csv")}
+    args = ("m", np.zeros((1, 4)), np.zeros((1, 1)), np.ones((1, 1), bool))
+    with pytest.raises(BrdfdbError, match="unknown isotropy basis"):
+        Measurement(*args, **ok, isotropy_basis="guessed")
+    with pytest.raises(BrdfdbError, match="tangent azimuth must be finite"):
+        Measurement(*args, **ok, tangent_phi=float("nan"))
+    m = Measurement(*args, **ok, isotropic=np.bool_(False))
+    assert m.isotropic is False and isinstance(m.tangent_phi, float)
