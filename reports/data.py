@@ -15,7 +15,6 @@ from functools import cached_property
 import numpy as np
 
 from brdfdb.defaults import MAX_THETA_DEG
-from brdfdb.errors import BrdfdbError
 from brdfdb.evaluation.select import DEFAULT_TOLERANCE, RANK_METRIC, Candidate, rank, rank_error, select
 from brdfdb.measurement import Measurement
 from brdfdb.models.base import Model

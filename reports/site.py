@@ -37,7 +37,6 @@ from jinja2 import Environment, PackageLoader
 from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
 from brdfdb.evaluation.select import RANK_METRIC
-from brdfdb.records import CatalogueEntry
 from brdfdb.reports import lobes, planning, plots, renders
 from brdfdb.reports.data import Material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows

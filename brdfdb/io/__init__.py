@@ -31,6 +31,7 @@ READERS = ModuleRegistry("brdfdb.io", {
     "merl": "merl",
     "astm": "astm",
     "csv": "gonio_csv",
+    "utia": "utia",
 }, "format")
 
 FORMATS: tuple[str, ...] = READERS.names

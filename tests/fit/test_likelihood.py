@@ -19,6 +19,7 @@ from numpy.polynomial import chebyshev
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.evaluation.data import prepare_data
+from brdfdb.evaluation.metrics import get_metric
 from brdfdb.fit.likelihood import (
     EMULATOR_TOL,
     ChebyshevEmulator,
@@ -27,7 +28,6 @@ from brdfdb.fit.likelihood import (
     check_noise,
     fit_noise,
 )
-from brdfdb.evaluation.metrics import get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.models import get_model

@@ -116,6 +116,8 @@ def _v4_store(pristine: Path, path: Path) -> Path:
     conn = sqlite3.connect(path)
     conn.execute("ALTER TABLE fits DROP COLUMN options_hash")
     conn.execute("ALTER TABLE measurements DROP COLUMN row_sha256")
+    for column in schema.FRAME_COLUMNS:  # added after v6
+        conn.execute(f"ALTER TABLE measurements DROP COLUMN {column}")
     conn.execute("DROP TABLE batches")
     conn.execute("PRAGMA user_version = 4")
     conn.commit()
