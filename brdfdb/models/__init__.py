@@ -20,6 +20,7 @@ _MODULES: tuple[str, ...] = (
     "blinn1977",
     "cook_torrance1982",
     "walter2007",
+    "heitz2014",
 )
 
 #: Short names for the classic forms (resolved by :func:`get_model` only).

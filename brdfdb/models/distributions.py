@@ -87,3 +87,32 @@ DISTRIBUTIONS: dict[str, Callable[[ArrayLike, float], FloatArray]] = {
     "ggx": ggx_d,
     "gaussian": gaussian_d,
 }
+
+
+def anisotropic_exponent(su: FloatArray, sv: FloatArray, alpha_u: float, alpha_v: float) -> FloatArray:
+    """(s_u / alpha_u)^2 + (s_v / alpha_v)^2 for the half vector's slopes s = h_u/h_z, h_v/h_z:
+    tan^2(theta_h) (cos^2(phi_h)/alpha_u^2 + sin^2(phi_h)/alpha_v^2), Heitz 2014 Sec. 5."""
+    return (su / floor_alpha(alpha_u)) ** 2 + (sv / floor_alpha(alpha_v)) ** 2
+
+
+def ggx_d_anisotropic(su: FloatArray, sv: FloatArray, alpha_u: float, alpha_v: float) -> FloatArray:
+    """Anisotropic GGX (Heitz 2014 Sec. 5): 1 / (pi au av cos^4 (1 + e)^2), e the exponent above,
+    written with 1/cos^4 = (1 + tan^2)^2; alpha_u = alpha_v gives :func:`ggx_d`."""
+    e = anisotropic_exponent(su, sv, alpha_u, alpha_v)
+    t = su * su + sv * sv
+    return ((1.0 + t) / (1.0 + e)) ** 2 / (np.pi * floor_alpha(alpha_u) * floor_alpha(alpha_v))
+
+
+def beckmann_d_anisotropic(su: FloatArray, sv: FloatArray, alpha_u: float, alpha_v: float) -> FloatArray:
+    """Anisotropic Beckmann (Heitz 2014 Sec. 5): exp(-e) / (pi au av cos^4); 0 where exp underflows."""
+    e = anisotropic_exponent(su, sv, alpha_u, alpha_v)
+    t = su * su + sv * sv
+    with np.errstate(under="ignore", over="ignore"):
+        return np.exp(-e) * (1.0 + t) ** 2 / (np.pi * floor_alpha(alpha_u) * floor_alpha(alpha_v))
+
+
+#: Distribution name -> anisotropic D(s_u, s_v, alpha_u, alpha_v).
+ANISOTROPIC_DISTRIBUTIONS: dict[str, Callable[..., FloatArray]] = {
+    "beckmann": beckmann_d_anisotropic,
+    "ggx": ggx_d_anisotropic,
+}

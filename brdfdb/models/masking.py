@@ -127,3 +127,23 @@ SMITH_G1: dict[str, tuple[Callable[[ArrayLike, float], FloatArray], str]] = {
     "beckmann_rational": (smith_g1_beckmann_rational, "cot"),
     "ggx": (smith_g1_ggx, "tan2"),
 }
+
+
+def projected_tan2(su: FloatArray, sv: FloatArray, alpha_u: float, alpha_v: float) -> FloatArray:
+    """alpha_o^2 tan^2(theta) of a direction with slopes (s_u, s_v) = (w_u, w_v) / w_z, where
+    alpha_o^2 = cos^2(phi) alpha_u^2 + sin^2(phi) alpha_v^2 is the roughness projected on its
+    azimuth (Heitz 2014 Sec. 5): (s_u alpha_u)^2 + (s_v alpha_v)^2."""
+    return (su * floor_alpha(alpha_u)) ** 2 + (sv * floor_alpha(alpha_v)) ** 2
+
+
+def smith_g1_anisotropic(form: str, su: FloatArray, sv: FloatArray, alpha_u: float,
+                         alpha_v: float) -> FloatArray:
+    """Anisotropic Smith G1: the isotropic G1 of ``form`` (:data:`SMITH_G1`) at roughness alpha_o
+    (Heitz 2014 Sec. 5.3: Lambda depends on alpha_o tan(theta) only), as Mitsuba 3's
+    ``MicrofacetDistribution::smith_g1``."""
+    g1, arg = SMITH_G1[form]
+    t2 = projected_tan2(su, sv, alpha_u, alpha_v)
+    if arg == "tan2":
+        return g1(t2, 1.0)
+    with np.errstate(divide="ignore"):
+        return g1(1.0 / np.sqrt(t2), 1.0)  # cot of the projected roughness: a = 1 / (alpha_o tan)

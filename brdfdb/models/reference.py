@@ -82,6 +82,8 @@ class MpGeometry:
     tan2_i: mpmath.mpf
     tan2_o: mpmath.mpf
     one_minus_cos_d: mpmath.mpf
+    wi: tuple[mpmath.mpf, ...] = ()  # the exact inputs, for models that need the full vectors
+    wo: tuple[mpmath.mpf, ...] = ()
 
     @classmethod
     def of(cls, wi: Sequence[float], wo: Sequence[float]) -> MpGeometry | None:
@@ -99,6 +101,7 @@ class MpGeometry:
             tan2_o=(b[0] ** 2 + b[1] ** 2) / b[2] ** 2,
             # the float model's unit-vector identity, so both use one definition
             one_minus_cos_d=sum((x - y) ** 2 for x, y in zip(a, b, strict=True)) / (2 * (2 + norm)),
+            wi=tuple(a), wo=tuple(b),
         )
 
 
@@ -154,6 +157,42 @@ def smith_g1_ggx_mp(tan2: mpmath.mpf, m: float) -> mpmath.mpf:
 
 def vgroove_g_mp(geo: MpGeometry) -> mpmath.mpf:
     return min(mpmath.mpf(1), 2 * geo.cos_h * geo.cos_o / geo.cos_d, 2 * geo.cos_h * geo.cos_i / geo.cos_d)
+
+
+# ---------------------------------------------------------------------------------------------
+# Anisotropic pieces (brdfdb.models.tangent): the frame turned by the rotation, in mpmath
+
+
+def rotated_mp(w: Sequence[mpmath.mpf], rotation: float) -> tuple[mpmath.mpf, mpmath.mpf, mpmath.mpf]:
+    """(w_u, w_v, w_z) of w in the frame turned by ``rotation`` about +z."""
+    r = mpmath.mpf(float(rotation))
+    c, s = mpmath.cos(r), mpmath.sin(r)
+    x, y, z = (mpmath.mpf(v) for v in w)
+    return c * x + s * y, -s * x + c * y, z
+
+
+def anisotropic_d_mp(dist: str, h: Sequence[mpmath.mpf], alpha_u: float, alpha_v: float) -> mpmath.mpf:
+    """Anisotropic Beckmann or GGX D at the (unnormalised) rotated half vector h, textbook form on
+    the normalised h: Beckmann exp(-(hu^2/au^2 + hv^2/av^2)/hz^2) / (pi au av hz^4), GGX
+    1 / (pi au av (hu^2/au^2 + hv^2/av^2 + hz^2)^2)."""
+    au, av = mpmath.mpf(floor_alpha(alpha_u)), mpmath.mpf(floor_alpha(alpha_v))
+    norm = mpmath.sqrt(sum(v * v for v in h))
+    hu, hv, hz = (v / norm for v in h)
+    if dist == "ggx":
+        return 1 / (mpmath.pi * au * av * ((hu / au) ** 2 + (hv / av) ** 2 + hz**2) ** 2)
+    return mpmath.exp(-((hu / au) ** 2 + (hv / av) ** 2) / hz**2) / (mpmath.pi * au * av * hz**4)
+
+
+def anisotropic_g1_mp(form: str, w: Sequence[mpmath.mpf], alpha_u: float, alpha_v: float) -> mpmath.mpf:
+    """Smith G1 of the rotated direction w at its projected roughness alpha_o: tan^2 of the
+    direction times alpha_o^2 = (cos^2 phi au^2 + sin^2 phi av^2), into the isotropic G1 at m = 1."""
+    au, av = mpmath.mpf(floor_alpha(alpha_u)), mpmath.mpf(floor_alpha(alpha_v))
+    wu, wv, wz = w
+    sin2 = wu**2 + wv**2
+    if sin2 == 0:
+        return mpmath.mpf(1)
+    alpha2 = (wu**2 * au**2 + wv**2 * av**2) / sin2
+    return SMITH_G1_MP[form](alpha2 * sin2 / wz**2, 1.0)
 
 
 DISTRIBUTIONS_MP = {"beckmann": beckmann_d_mp, "ggx": ggx_d_mp, "gaussian": gaussian_d_mp}

@@ -89,9 +89,10 @@ def test_facts_are_declared_and_agree_with_the_parameters(key: str) -> None:
                else "dielectric" if "eta" in names else "none")
     assert m.fresnel == fresnel
     microfacet = m.specular_lobe == "microfacet"
-    assert microfacet == ("m" in names) == (m.distribution != "none") == (m.masking != "none")
+    roughness = bool({"m", "alpha_u", "m1"} & names)
+    assert microfacet == roughness == (m.distribution != "none") == (m.masking != "none")
     assert microfacet == np.isfinite(m.ks_to_walter)
-    assert m.isotropic
+    assert m.isotropic == ("rotation" not in names)
 
 
 def test_variant_classes_are_written_out() -> None:

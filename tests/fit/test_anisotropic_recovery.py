@@ -1,0 +1,111 @@
+"""Anisotropic fits recover alpha_u, alpha_v and the tangent rotation from Mitsuba 3 data.
+
+Reference: Mitsuba 3 ``roughconductor`` (variant scalar_rgb) with ``alpha_u`` != ``alpha_v``, an
+independent implementation. Mitsuba's tangent is its local +x; a sample mounted with its tangent
+turned by r about +z is Mitsuba evaluated on the directions turned by -r (no rotation parameter
+exists in the plugin, so the local frame is rotated instead). ``bsdf.eval`` returns f cos(theta_o),
+divided out here. Index: gold at 548.6 nm from Johnson & Christy, Phys. Rev. B 6, 4370 (1972),
+one band.
+
+Data: a goniometer-like set, incidence 0-70 deg (10 deg steps) at four azimuths phi_i (0, 45, 90,
+135 deg from the tangent), detector 0-80 deg (5 deg steps) at eight azimuths relative to the
+plane of incidence; 1% multiplicative normal noise (seeded). Checks: rotation within 1 deg, alpha_u
+and alpha_v within 2% (in the representation of the truth nearest the fit: (alpha_u, alpha_v, r)
+and (alpha_v, alpha_u, r + pi/2) are the same BRDF). Seen (seed 7): rotation 0.007 / 0.009 deg
+off, alphas within 0.03%.
+
+Not checked here: the emcee intervals. On these sets (4,352 pairs, 7 parameters plus the mixed
+noise model's a and b) the chains had not converged after 60 s, and their medians sat up to 2.7
+posterior standard deviations from the truth while the optimum was within 0.01%: an interval
+test would test an unconverged chain (open work, docs/fitting.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from brdfdb.fit import FitOptions, fit
+from brdfdb.geometry import directions_to_angles, spherical_to_vector
+from brdfdb.measurement import Channels, Measurement, SourceInfo
+
+mi = pytest.importorskip("mitsuba")
+
+GOLD_JC = (0.43, 2.455)
+NOISE = 0.01
+ROTATION_TOL = np.radians(1.0)
+ALPHA_RTOL = 0.02
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _variant() -> None:
+    mi.set_variant("scalar_rgb")
+
+
+def goniometer_pairs() -> tuple[np.ndarray, np.ndarray]:
+    theta_i = np.radians(np.arange(0.0, 71.0, 10.0))
+    phi_i = np.radians([0.0, 45.0, 90.0, 135.0])
+    theta_o = np.radians(np.arange(0.0, 80.1, 5.0))
+    dphi = np.radians([180.0, 170.0, 160.0, 145.0, 120.0, 90.0, 45.0, 0.0])
+    ti, pi_, to, dp = (a.ravel() for a in np.meshgrid(theta_i, phi_i, theta_o, dphi, indexing="ij"))
+    return spherical_to_vector(ti, pi_), spherical_to_vector(to, pi_ + dp)
+
+
+def _rotate(w: np.ndarray, angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.stack([c * w[:, 0] - s * w[:, 1], s * w[:, 0] + c * w[:, 1], w[:, 2]], axis=1)
+
+
+def mitsuba_f(bsdf: object, wi: np.ndarray, wo: np.ndarray, rotation: float) -> np.ndarray:
+    """f (N, 3) of the BSDF with its tangent turned by ``rotation``: Mitsuba on the turned-back directions."""
+    wi, wo = _rotate(wi, -rotation), _rotate(wo, -rotation)
+    ctx = mi.BSDFContext()
+    out = np.empty((len(wi), 3))
+    for k in range(len(wi)):
+        si = mi.SurfaceInteraction3f()
+        si.wi = mi.Vector3f(*wi[k])
+        si.n = mi.Normal3f(0.0, 0.0, 1.0)
+        si.sh_frame = mi.Frame3f(si.n)
+        value = bsdf.eval(ctx, si, mi.Vector3f(*wo[k]))
+        out[k] = [value[0], value[1], value[2]]
+    return out / wo[:, 2:3]
+
+
+def measurement(dist: str, au: float, av: float, rotation: float, seed: int) -> Measurement:
+    bsdf = mi.load_dict({"type": "roughconductor", "distribution": dist, "alpha_u": au, "alpha_v": av,
+                         "eta": {"type": "rgb", "value": [GOLD_JC[0]] * 3},
+                         "k": {"type": "rgb", "value": [GOLD_JC[1]] * 3}})
+    wi, wo = goniometer_pairs()
+    f = mitsuba_f(bsdf, wi, wo, rotation)[:, 1:2]
+    f = f * (1 + NOISE * np.random.default_rng(seed).standard_normal(f.shape))
+    return Measurement(name=f"mitsuba-aniso-{dist}", angles=directions_to_angles(wi, wo), values=f,
+                       valid=np.ones(f.shape, dtype=bool), channels=Channels.spectral([548.6]),
+                       source=SourceInfo(file_name="mitsuba roughconductor", format="synthetic"),
+                       grid="scattered", weights=None)
+
+
+def nearest_representation(au: float, av: float, rotation: float, fitted_rotation: float) -> tuple:
+    """The truth written as (alpha_u, alpha_v, r) or (alpha_v, alpha_u, r + pi/2), with r moved by a
+    multiple of pi to lie nearest the fitted rotation."""
+    options = [(au, av, rotation), (av, au, rotation + np.pi / 2)]
+    best = None
+    for a, b, r in options:
+        r = r + np.pi * np.round((fitted_rotation - r) / np.pi)
+        if best is None or abs(r - fitted_rotation) < abs(best[2] - fitted_rotation):
+            best = (a, b, r)
+    return best
+
+
+SETS = [("ggx", 0.08, 0.25, np.radians(30.0)), ("beckmann", 0.3, 0.12, np.radians(112.0))]
+
+
+@pytest.mark.parametrize(("dist", "au", "av", "rotation"), SETS, ids=[s[0] for s in SETS])
+def test_anisotropic_fit_recovers_roughness_and_rotation(dist: str, au: float, av: float,
+                                                         rotation: float) -> None:
+    m = measurement(dist, au, av, rotation, seed=7)
+    r = fit(m, f"heitz2014:{dist}_conductor", FitOptions(bands="all", seed=0, uncertainty=False))
+    p = r.params
+    ta, tb, tr = nearest_representation(au, av, rotation, p["rotation"])
+    assert abs(p["rotation"] - tr) <= ROTATION_TOL, (p, np.degrees(tr))
+    assert p["alpha_u"] == pytest.approx(ta, rel=ALPHA_RTOL), p
+    assert p["alpha_v"] == pytest.approx(tb, rel=ALPHA_RTOL), p
