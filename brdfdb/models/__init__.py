@@ -21,6 +21,7 @@ _MODULES: tuple[str, ...] = (
     "cook_torrance1982",
     "walter2007",
     "heitz2014",
+    "ward1992",
 )
 
 #: Short names for the classic forms (resolved by :func:`get_model` only).

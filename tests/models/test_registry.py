@@ -90,7 +90,8 @@ def test_facts_are_declared_and_agree_with_the_parameters(key: str) -> None:
     assert m.fresnel == fresnel
     microfacet = m.specular_lobe == "microfacet"
     roughness = bool({"m", "alpha_u", "m1"} & names)
-    assert microfacet == roughness == (m.distribution != "none") == (m.masking != "none")
+    assert microfacet == (m.distribution != "none") == (m.masking != "none")
+    assert roughness or not microfacet
     assert microfacet == np.isfinite(m.ks_to_walter)
     assert m.isotropic == ("rotation" not in names)
 
