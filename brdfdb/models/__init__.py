@@ -22,6 +22,7 @@ _MODULES: tuple[str, ...] = (
     "walter2007",
     "heitz2014",
     "ward1992",
+    "oren_nayar1994",
 )
 
 #: Short names for the classic forms (resolved by :func:`get_model` only).
@@ -33,6 +34,8 @@ ALIASES: dict[str, str] = {
     "cook-torrance": "cook_torrance1982:beckmann_schlick",
     "ggx": "walter2007:ggx_conductor",
     "beckmann": "walter2007:beckmann_conductor",
+    "oren-nayar": "oren_nayar1994:qualitative",
+    "ward": "ward1992:isotropic",
 }
 
 __all__ = ["ALIASES", "Geometry", "Model", "Param", "all_models", "get_model", "resolve_model"]
