@@ -91,6 +91,8 @@ _REFERENCE_PHI_PAIRS = (("0", "0"), ("0", "pi"), ("2pi", "1e-12"), ("-pi", "0.7"
 SPECIFIC_EXTREMES: dict[str, tuple[float, ...]] = {
     "m": (1e-4, 1e-3, 0.01, 1.0),
     "alpha": (1e-4, 1e-3, 0.01, 1.0),
+    "m1": (1e-4, 0.01, 1.0),
+    "m2": (1e-4, 0.3, 1.0),
     "alpha_u": (1e-4, 0.01, 1.0),
     "alpha_v": (1e-4, 0.3, 1.0),
     "rotation": (0.0, 0.3, np.pi / 4, np.pi / 2, np.pi),

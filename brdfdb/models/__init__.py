@@ -23,6 +23,7 @@ _MODULES: tuple[str, ...] = (
     "heitz2014",
     "ward1992",
     "oren_nayar1994",
+    "ngan2005",
 )
 
 #: Short names for the classic forms (resolved by :func:`get_model` only).
