@@ -37,14 +37,19 @@ def fact(model: Model | None, name: str) -> Any:
 
 
 def is_diffuse_only(model: Model | None) -> bool:
-    """A registered model with no specular term (Lambert)."""
-    return model is not None and getattr(model, "specular_lobe", None) == "none"
+    """A registered model with no specular term whose kd is a Lambertian albedo (Lambert; not
+    Oren-Nayar, whose rough-diffuse shape a Lambert kd would lose)."""
+    return (model is not None and getattr(model, "specular_lobe", None) == "none"
+            and getattr(model, "normalization", None) == "albedo")
 
 
 def is_renderer_lobe(model: Model | None) -> bool:
-    """The Walter 2007 form renderers evaluate: separable Smith masking of Beckmann or GGX."""
+    """The Walter 2007 form renderers evaluate: separable Smith masking of Beckmann or GGX, one
+    isotropic lobe of roughness m (anisotropic and two-lobe fits are refitted until the targets
+    declare them)."""
     smith = fact(model, "masking") in ("smith", "smith_rational")
-    return smith and fact(model, "distribution") in RENDERER_G1
+    single = model is not None and model.isotropic and any(p.name == "m" for p in model.params)
+    return smith and single and fact(model, "distribution") in RENDERER_G1
 
 
 def walter_model(distribution: str, fresnel: str) -> Model:
