@@ -175,3 +175,28 @@ def mirror_cosine(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
     if np.any(bad):
         dot[bad] = _compensated_dot(r[bad], wo[bad])
     return dot
+
+
+def _two_sum(a: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """a + b = s + e exactly (Knuth's TwoSum)."""
+    s = a + b
+    z = s - a
+    return s, (a - (s - z)) + (b - z)
+
+
+def scaled_dot(wi: ArrayLike, wo: ArrayLike, coeffs: tuple[float, float, float]) -> FloatArray:
+    """sum_k c_k wi_k wo_k of (N, 3) arrays, as if in twice the precision (Ogita, Rump & Oishi 2005,
+    Dot2, with each three-factor product split exactly): about 1 ulp even where the terms cancel.
+
+    Lafortune's generalised cosine C_xy (x_i x_o + y_i y_o) + C_z z_i z_o cancels the way R.V
+    does (C_xy = -C_z is Phong's lobe); a power n of it exposes that directly.
+    """
+    wi = np.asarray(wi, dtype=np.float64)
+    wo = np.asarray(wo, dtype=np.float64)
+    total = err = np.zeros(wi.shape[0])
+    for k, c in enumerate(coeffs):
+        p, e = _two_product(wi[:, k], wo[:, k])
+        q, f = _two_product(np.full_like(p, c), p)
+        total, s = _two_sum(total, q)
+        err = err + s + f + c * e
+    return total + err

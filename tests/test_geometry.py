@@ -98,3 +98,27 @@ def test_isotropic_embedding_is_symmetric_and_ignores_phi_d_where_it_has_no_mean
     flip = np.array([1.0, -1.0, 1.0])
     np.testing.assert_allclose(isotropic_embedding(wi * flip, wo * flip), e, atol=1e-12)
     assert abs(e[1, 2]) < 1e-15 and np.allclose(e[:, :2], np.column_stack([th, td]), atol=1e-12)
+
+
+def test_scaled_dot_keeps_its_digits_where_the_terms_cancel() -> None:
+    """sum c_k u_k v_k against 50-digit mpmath on pairs built to cancel (Phong's coefficients
+    -C_xy = C_z and v almost perpendicular to the mirror of u): relative error within a few ulp,
+    where the naive sum loses most of its digits."""
+    import mpmath
+
+    from brdfdb.geometry import scaled_dot
+
+    gen = np.random.default_rng(4)
+    u = gen.normal(size=(200, 3))
+    r = u * np.array([-1.0, -1.0, 1.0])
+    v = np.cross(r, gen.normal(size=(200, 3))) + 1e-9 * r  # r.v = 1e-9 |r|^2
+    k = float(np.sin(0.75 * np.pi))
+    c = (-k, -k, k)
+    got = scaled_dot(u, v, c)
+    with mpmath.workdps(50):
+        ref = [sum(mpmath.mpf(c[k]) * mpmath.mpf(u[i, k]) * mpmath.mpf(v[i, k]) for k in range(3))
+               for i in range(len(u))]
+        rel = [float(abs(mpmath.mpf(g) - r) / abs(r)) for g, r in zip(got, ref, strict=True)]
+    assert max(rel) < 1e-15
+    naive = (u * v) @ np.array(c)
+    assert np.max(np.abs(naive - np.array(ref, dtype=float)) / np.abs(np.array(ref, dtype=float))) > 1e-12

@@ -24,6 +24,7 @@ _MODULES: tuple[str, ...] = (
     "ward1992",
     "oren_nayar1994",
     "ngan2005",
+    "lafortune1997",
 )
 
 #: Short names for the classic forms (resolved by :func:`get_model` only).
