@@ -25,6 +25,7 @@ _MODULES: tuple[str, ...] = (
     "oren_nayar1994",
     "ngan2005",
     "lafortune1997",
+    "ashikhmin_shirley2000",
 )
 
 #: Short names for the classic forms (resolved by :func:`get_model` only).

@@ -61,12 +61,8 @@ from brdfdb.models.distributions import ANISOTROPIC_DISTRIBUTIONS
 from brdfdb.models.masking import smith_g1_anisotropic
 from brdfdb.models.microfacet import ETA_CONDUCTOR, F0, KAPPA, KD, KS, MicrofacetGeometry, MicrofacetModel
 from brdfdb.models.reference import MpGeometry, anisotropic_d_mp, anisotropic_g1_mp, rotated_mp
-from brdfdb.models.tangent import ALPHA_U, ALPHA_V, ROTATION, TangentGeometry
+from brdfdb.models.tangent import ALPHA_U, ALPHA_V, ROTATION, AnisotropicMicrofacetGeometry
 from brdfdb.safemath import FloatArray
-
-
-class AnisotropicMicrofacetGeometry(MicrofacetGeometry, TangentGeometry):
-    """The microfacet geometry (Fresnel arguments, 1/(4 cos cos)) and the tangent frame's slopes."""
 
 
 class _Anisotropic(MicrofacetModel):

@@ -26,6 +26,7 @@ import numpy as np
 
 from brdfdb.models.base import Geometry, Param
 from brdfdb.models.distributions import ALPHA_MIN
+from brdfdb.models.microfacet import MicrofacetGeometry
 from brdfdb.safemath import FloatArray
 
 ROTATION = Param(
@@ -88,3 +89,7 @@ class TangentGeometry(Geometry):
         wu, wv = rotated_xy(w, rotation)
         z = np.where(self.mask, w[:, 2], 1.0)
         return np.where(self.mask, wu / z, 0.0), np.where(self.mask, wv / z, 0.0)
+
+
+class AnisotropicMicrofacetGeometry(MicrofacetGeometry, TangentGeometry):
+    """The microfacet geometry (Fresnel arguments, 1/(4 cos cos)) and the tangent frame's slopes."""
