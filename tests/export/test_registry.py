@@ -10,7 +10,8 @@ import pytest
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.export import TARGETS, Lobe, all_targets, get_target
-from brdfdb.export.facts import is_renderer_lobe, model_of
+from brdfdb.export.convert import lobe_from_params
+from brdfdb.export.facts import is_diffuse_only, is_renderer_lobe, model_of
 from tests.conftest import REPO
 
 
@@ -55,6 +56,20 @@ def test_model_facts_come_from_the_classes() -> None:
     assert not is_renderer_lobe(model_of("cook_torrance1982:walter_beckmann"))  # V-groove masking
     assert not is_renderer_lobe(model_of("blinn1977:classic"))
     assert model_of("no_such_model:x") is None
+
+
+def test_models_the_targets_cannot_express_yet_are_not_mapped_one_to_one() -> None:
+    """Anisotropic (alpha_u, alpha_v, rotation) and two-lobe microfacet fits have Smith GGX or
+    Beckmann masking but no single roughness m; Oren-Nayar has no specular lobe but is not
+    Lambertian. None of them maps to a lobe by formula (they take the refit path)."""
+    assert is_diffuse_only(model_of("lambert1760:default"))
+    assert not is_diffuse_only(model_of("oren_nayar1994:qualitative"))
+    aniso = {"kd": 0.0, "ks": 1.0, "alpha_u": 0.1, "alpha_v": 0.3, "rotation": 0.2, "F0": 0.04}
+    two = {"kd": 0.0, "ks1": 0.5, "ks2": 0.5, "m1": 0.05, "m2": 0.3, "F0": 0.04}
+    for key, params in (("heitz2014:ggx_schlick", aniso), ("ngan2005:ggx_schlick", two),
+                        ("oren_nayar1994:qualitative", {"kd": 0.5, "sigma": 0.3})):
+        assert not is_renderer_lobe(model_of(key))
+        assert lobe_from_params(key, params, 3) is None
 
 
 #: Ways of reading a model's facts from its registry key, which the export must not use.

@@ -11,8 +11,9 @@ Data: a goniometer-like set, incidence 0-70 deg (10 deg steps) at four azimuths 
 135 deg from the tangent), detector 0-80 deg (5 deg steps) at eight azimuths relative to the
 plane of incidence; 1% multiplicative normal noise (seeded). Checks: rotation within 1 deg, alpha_u
 and alpha_v within 2% (in the representation of the truth nearest the fit: (alpha_u, alpha_v, r)
-and (alpha_v, alpha_u, r + pi/2) are the same BRDF). Seen (seed 7): rotation 0.007 / 0.009 deg
-off, alphas within 0.03%.
+and (alpha_v, alpha_u, r + pi/2) are the same BRDF). Seen (seed 7): rotation at most 0.08 deg
+off, alphas within 0.5%. The rotation needs no scan of its own: the global stage (DIRECT) spans
+its whole range [0, pi] with the other shape parameters.
 
 Not checked here: the emcee intervals. On these sets (4,352 pairs, 7 parameters plus the mixed
 noise model's a and b) the chains had not converged after 60 s, and their medians sat up to 2.7
@@ -96,10 +97,12 @@ def nearest_representation(au: float, av: float, rotation: float, fitted_rotatio
     return best
 
 
-SETS = [("ggx", 0.08, 0.25, np.radians(30.0)), ("beckmann", 0.3, 0.12, np.radians(112.0))]
+#: A clear anisotropy each way, a sharp lobe, and a mild one (alpha ratio 1.33).
+SETS = [("ggx", 0.08, 0.25, np.radians(30.0)), ("beckmann", 0.3, 0.12, np.radians(112.0)),
+        ("ggx", 0.02, 0.1, np.radians(70.0)), ("ggx", 0.15, 0.2, np.radians(10.0))]
 
 
-@pytest.mark.parametrize(("dist", "au", "av", "rotation"), SETS, ids=[s[0] for s in SETS])
+@pytest.mark.parametrize(("dist", "au", "av", "rotation"), SETS, ids=[f"{s[0]}-{s[1]}-{s[2]}" for s in SETS])
 def test_anisotropic_fit_recovers_roughness_and_rotation(dist: str, au: float, av: float,
                                                          rotation: float) -> None:
     m = measurement(dist, au, av, rotation, seed=7)
