@@ -31,9 +31,10 @@ name       unit   bounds     default  guide
 =========  =====  =========  =======  ========================================================
 kd         1      [0, 1]     0.5      per channel, linear: diffuse albedo (see lambert1760)
 ks, ks1/2  sr^-1  [0, 1e6]   1        per channel, linear: the lobe's weight
+n, n1/2    1      [0, 1e6]   10, 3    shared, log: lobe sharpness, as Phong's n
 psi, psi1  rad    [0, pi]    2.356    shared: lobe direction; 3 pi/4 Phong-like, pi/2 about the
                                       normal, < pi/2 retro-reflective, > 3 pi/4 off-specular
-n, n1/2    1      [0, 1e6]   10       shared, log: lobe sharpness, as Phong's n
+                                      (psi2 default 0.94: a retro lobe)
 =========  =====  =========  =======  ========================================================
 """
 
@@ -107,7 +108,7 @@ class LafortuneOneLobe(_Lafortune):
 
     variant = "one_lobe"
     title = "Lafortune (one generalised cosine lobe)"
-    params = (KD, KS_PEAK, PSI, N_EXPONENT)
+    params = (KD, KS_PEAK, N_EXPONENT, PSI)  # n first: the fitter's lobe checks name the first shape
     lobe_names = (("ks", "psi", "n"),)
 
 
@@ -116,9 +117,9 @@ class LafortuneTwoLobes(_Lafortune):
 
     variant = "two_lobes"
     title = "Lafortune (two generalised cosine lobes)"
-    params = (KD, replace(KS_PEAK, name="ks1"), replace(PSI, name="psi1"), replace(N_EXPONENT, name="n1"),
-              replace(KS_PEAK, name="ks2"), replace(PSI, name="psi2", default=0.3 * np.pi),
-              replace(N_EXPONENT, name="n2", default=3.0))
+    params = (KD, replace(KS_PEAK, name="ks1"), replace(N_EXPONENT, name="n1"), replace(PSI, name="psi1"),
+              replace(KS_PEAK, name="ks2"), replace(N_EXPONENT, name="n2", default=3.0),
+              replace(PSI, name="psi2", default=0.3 * np.pi))
     lobe_names = (("ks1", "psi1", "n1"), ("ks2", "psi2", "n2"))
 
 
