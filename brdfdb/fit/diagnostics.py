@@ -431,7 +431,36 @@ def fit_checks(problem: Problem, diagnostic: Problem, x: FloatArray,
     warnings = data_warnings(problem) + bound_warnings(problem, x) + cond_warn
     if error >= BAD_ERROR:
         return cond, [*warnings, not_finite()]
-    return cond, warnings + lobe_warnings(problem, x) + profile_warnings(diagnostic, x)
+    return cond, (warnings + lobe_warnings(problem, x) + anisotropy_warnings(problem)
+                  + profile_warnings(diagnostic, x))
+
+
+# -- an anisotropic model on data lit from one azimuth ---------------------------------------------
+
+#: Spread of the incidence azimuths (radians, modulo pi) at or below which every incidence counts
+#: as lying in one plane; incidences closer to the normal than SAME_AZIMUTH_THETA have no azimuth.
+SAME_AZIMUTH_SPREAD = 1e-6
+SAME_AZIMUTH_THETA = 1e-6
+
+
+def anisotropy_warnings(problem: Problem) -> list[FitWarning]:
+    """``anisotropy-unsampled`` for a model with a tangent frame fitted to data whose incidences all
+    lie in one azimuth (the Cornell and RGL isotropic files: phi_i = 0 throughout). There the
+    data is one slice of the BRDF: alpha_u, alpha_v and the rotation shape the lobe in and across
+    the plane of incidence instead of describing the surface's anisotropy, and the fit says
+    nothing of other azimuths."""
+    if problem.model.isotropic:
+        return []
+    wi = problem.data.wi
+    lit = np.hypot(wi[:, 0], wi[:, 1]) > np.sin(SAME_AZIMUTH_THETA)
+    if not lit.any():
+        return [anisotropy_unsampled(0.0)]
+    phi = np.mod(np.arctan2(wi[lit, 1], wi[lit, 0]), np.pi)
+    # the spread on the circle of period pi: the largest gap's complement
+    phi = np.sort(phi)
+    gaps = np.diff(np.concatenate([phi, phi[:1] + np.pi]))
+    spread = float(np.pi - gaps.max())
+    return [anisotropy_unsampled(float(np.degrees(phi[0])))] if spread <= SAME_AZIMUTH_SPREAD else []
 
 
 # -- posterior intervals that span most of the range ----------------------------------------------
@@ -504,6 +533,14 @@ register(
        "(brdfdb fits NAME), and prefer data measured with finer steps near the mirror direction (an "
        "RGL file: ingest it again with --grid merl --replace, finer there).",
        degenerate=True),
+    _K("anisotropy-unsampled",
+       "Every incidence of the data lies in one azimuth (phi_i = {phi_deg:.3g} deg): the data is one "
+       "slice of the BRDF, so this anisotropic model's two roughnesses and tangent rotation only "
+       "reshape the lobe in and across that plane (which can lower the error), and say nothing "
+       "about the surface's anisotropy or about the other azimuths.",
+       "Use an isotropic model for this material (brdfdb fit --select leaves this fit out); fit an "
+       "anisotropic model to data measured at several incidence azimuths.",
+       degenerate=True),
     _K("lobe-unlit",
        "No measured sample lies within the fitted highlight's width of its peak ({reason}): the "
        "highlight's size and shape are not seen by the data at all.",
@@ -574,6 +611,12 @@ def lobe_narrow(shape: str, value: float, hwhm_deg: float, spacing_deg: float, n
                       f"specular lobe ({shape} = {value:.4g}) is narrower than the sample spacing: "
                       f"half-width {hwhm_deg:.3g} deg against {spacing_deg:.3g} deg between samples near "
                       f"the mirror direction; {n_lit} of {n_samples} samples lie inside it")
+
+
+def anisotropy_unsampled(phi_deg: float) -> FitWarning:
+    return FitWarning("anisotropy-unsampled", {"phi_deg": phi_deg},
+                      f"anisotropic model on data lit from one azimuth only (phi_i = {phi_deg:.3g} deg): its "
+                      "anisotropy is not determined")
 
 
 def lobe_unlit(shape: str, value: float, reason: str) -> FitWarning:

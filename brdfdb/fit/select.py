@@ -15,6 +15,10 @@ under the fitter's normal likelihood with the noise scale profiled out is
 n the valid (sample, channel) entries and k the parameters (the noise scale counted). It is
 recorded for every candidate, together with whether it agrees with the tolerance rule.
 
+Fits that cannot describe the material at all are left out before the comparison: an anisotropic
+model on data lit from one azimuth (``anisotropy-unsampled``), whose lower error comes from a
+lobe reshaped within that slice; they compete only when nothing else was fitted.
+
 Degenerate fits (a warning whose kind is ``degenerate``: a lobe narrower than the sampling or lit
 by no sample, or an error identical to another model's) are passed over while a non-degenerate
 fit is within the tolerance; when every fit within it is degenerate the choice is made anyway and
@@ -46,6 +50,8 @@ RANK_METRIC = DEFAULT_METRIC
 IDENTICAL_REL = 1e-4
 #: Warnings recomputed at every selection (never carried over from an earlier one).
 SELECTION_CODES = ("identical-errors", "no-better-than-simpler")
+#: Warning codes that leave a fit out of the selection (it does not describe the material).
+INELIGIBLE_CODES = ("anisotropy-unsampled",)
 
 
 @dataclass(frozen=True)
@@ -119,19 +125,22 @@ def select(cands: list[Candidate], tolerance: float = DEFAULT_TOLERANCE) -> Sele
         raise BrdfdbError("model selection needs at least one fit")
     if tolerance < 0:
         raise BrdfdbError(f"--tolerance must be >= 0, got {tolerance:g}")
+    left_out = [c for c in cands if set(c.codes) & set(INELIGIBLE_CODES)]
+    eligible = [c for c in cands if c not in left_out] or cands
     same = identical_error_warnings(cands)
     flags = {c.model: c.degenerate(tuple(w.code for w in same[c.model])) for c in cands}
-    best = min(cands, key=lambda c: (c.error, c.n_params, c.model))
-    within = [c for c in cands if c.error <= best.error * (1.0 + tolerance)]
+    best = min(eligible, key=lambda c: (c.error, c.n_params, c.model))
+    within = [c for c in eligible if c.error <= best.error * (1.0 + tolerance)]
     sound = [c for c in within if not flags[c.model]]
     chosen = min(sound or within, key=lambda c: (c.n_params, c.bic, c.error, c.model))
-    by_bic = min(cands, key=lambda c: c.bic)
+    by_bic = min(eligible, key=lambda c: c.bic)
     pool = sound or within
     reason = (f"{chosen.model} has the fewest parameters ({chosen.n_params}) among the {len(pool)} "
               f"{'non-degenerate ' if sound and len(sound) < len(within) else ''}model(s) "
               f"within {100 * tolerance:g}% of the best error ({best.model}: {best.error:.5g}); "
               f"its error is {chosen.error:.5g}. BIC prefers {by_bic.model}"
-              + (" too." if by_bic.model == chosen.model else ".") + _degenerate_note(chosen, within, flags))
+              + (" too." if by_bic.model == chosen.model else ".") + _degenerate_note(chosen, within, flags)
+              + _left_out_note(left_out if eligible is not cands else []))
     return Selection(chosen=chosen.model, reason=reason, best=best.model, tolerance=tolerance,
                      bic={c.model: c.bic for c in cands}, bic_choice=by_bic.model,
                      degenerate={m: list(v) for m, v in flags.items() if v},
@@ -148,6 +157,14 @@ def _degenerate_note(chosen: Candidate, within: list[Candidate], flags: dict[str
         listed = "; ".join(f"{m} ({', '.join(flags[m])})" for m in passed)
         return f" Passed over as degenerate: {listed}."
     return ""
+
+
+def _left_out_note(left_out: list[Candidate]) -> str:
+    if not left_out:
+        return ""
+    listed = "; ".join(f"{c.model} ({c.error:.5g})" for c in left_out)
+    return (f" Left out (anisotropic, but every incidence in one azimuth: anisotropy-unsampled): "
+            f"{listed}.")
 
 
 def annotate(record: FitRecord, selection: Selection) -> FitRecord:

@@ -20,7 +20,7 @@ import pytest
 
 from brdfdb.fit import FitOptions, fit
 from brdfdb.fit.data import prepare_data
-from brdfdb.fit.diagnostics import lobe_hwhm, lobe_warnings, specular_spacing
+from brdfdb.fit.diagnostics import anisotropy_warnings, lobe_hwhm, lobe_warnings, specular_spacing
 from brdfdb.fit.metrics import get_metric
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.select import Candidate, select
@@ -156,6 +156,41 @@ def test_selection_passes_over_degenerate_fits_and_says_so() -> None:
 
 
 # -- and not on a well-posed fit -------------------------------------------------------------------
+
+def _problem(model_key: str, params: dict, wi, wo) -> Problem:
+    m = grey(model_key, params, wi, wo)
+    return Problem(get_model(model_key), prepare_data(m, None, 80.0, "auto"), get_metric("l2"))
+
+
+def test_anisotropic_model_on_one_azimuth_is_flagged() -> None:
+    """gonio() lights every sample from phi_i = 0 (as the Cornell and RGL isotropic files): an
+    anisotropic model there gets ``anisotropy-unsampled``; the same directions turned to four
+    incidence azimuths do not, nor does an isotropic model on the one-azimuth set."""
+    p = {"kd": [0.1], "ks": [0.5], "alpha_u": 0.1, "alpha_v": 0.3, "rotation": 0.4, "F0": [0.04]}
+    wi, wo = gonio(10.0, 30.0)
+    (w,) = anisotropy_warnings(_problem("heitz2014:ggx_schlick", p, wi, wo))
+    assert w.code == "anisotropy-unsampled" and w.degenerate
+    iso = {"kd": [0.1], "ks": [0.5], "m": 0.2, "F0": [0.04]}
+    assert anisotropy_warnings(_problem("walter2007:ggx_schlick", iso, wi, wo)) == []
+    turns = [np.radians(a) for a in (0.0, 45.0, 90.0, 135.0)]
+    c, s = np.cos(turns), np.sin(turns)
+    def turned(w: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.column_stack([ci * w[:, 0] - si * w[:, 1], si * w[:, 0] + ci * w[:, 1],
+                                                w[:, 2]]) for ci, si in zip(c, s, strict=True)])
+    assert anisotropy_warnings(_problem("heitz2014:ggx_schlick", p, turned(wi), turned(wo))) == []
+
+
+def test_selection_leaves_out_anisotropy_the_data_cannot_see() -> None:
+    """A lower error from an anisotropy-unsampled fit does not win; the reason names it. Alone, it
+    is still chosen (there is nothing else)."""
+    cands = [Candidate("heitz2014:ggx_schlick", 0.05, 12, 4000, ("anisotropy-unsampled",)),
+             Candidate("cook_torrance1982:beckmann_schlick", 0.12, 10, 4000),
+             Candidate("lambert1760:default", 0.3, 3, 4000)]
+    s = select(cands)
+    assert s.chosen == "cook_torrance1982:beckmann_schlick" and s.best == "cook_torrance1982:beckmann_schlick"
+    assert "Left out" in s.reason and "heitz2014:ggx_schlick (0.05)" in s.reason
+    assert select(cands[:1]).chosen == "heitz2014:ggx_schlick"
+
 
 def test_well_posed_blinn_phong_fit_has_none_of_them() -> None:
     """samples/blue_plastic.astm: Blinn-Phong n = 180 on the goniometer grid (2% noise)."""
