@@ -82,6 +82,20 @@ def test_fit_all_then_resume_then_fits_json(store_path, capsys) -> None:
                 "seed", "versions"} <= set(r)
 
 
+def test_fit_and_select_take_the_newer_models_by_key_and_alias(store_path, capsys) -> None:
+    """--models takes the newer models' keys and aliases, and --select chooses among them."""
+    models = "lambert,ward,oren-nayar,heitz2014:ggx_schlick,lafortune1997"
+    assert main(["fit", "shiny", "--models", models, "--no-uncertainty", "--select", "--store",
+                 str(store_path)]) == 0
+    assert "shiny: selected" in capsys.readouterr().out
+    assert main(["fits", "shiny", "--json", "--store", str(store_path)]) == 0
+    records = json.loads(capsys.readouterr().out)
+    assert {r["model"] for r in records} == {"lambert1760:default", "ward1992:isotropic",
+                                             "oren_nayar1994:qualitative", "heitz2014:ggx_schlick",
+                                             "lafortune1997:one_lobe"}
+    assert sum(r["selection"]["selected"] for r in records) == 1
+
+
 def test_unknown_name_and_bad_model_are_one_line_errors(store_path, capsys) -> None:
     assert main(["fit", "nosuch", "--store", str(store_path)]) == 1
     assert main(["fit", "shiny", "--models", "torrance-sparrow", "--store", str(store_path)]) == 1
