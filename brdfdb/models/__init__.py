@@ -22,6 +22,12 @@ MODULES = ModuleRegistry("brdfdb.models", (
     "blinn1977",
     "cook_torrance1982",
     "walter2007",
+    "heitz2014",
+    "ward1992",
+    "oren_nayar1994",
+    "ngan2005",
+    "lafortune1997",
+    "ashikhmin_shirley2000",
 ), "model module")
 
 #: Short names for the classic forms (resolved by :func:`get_model` only).
@@ -33,6 +39,8 @@ ALIASES: dict[str, str] = {
     "cook-torrance": "cook_torrance1982:beckmann_schlick",
     "ggx": "walter2007:ggx_conductor",
     "beckmann": "walter2007:beckmann_conductor",
+    "oren-nayar": "oren_nayar1994:qualitative",
+    "ward": "ward1992:isotropic",
 }
 
 __all__ = ["ALIASES", "MODULES", "Geometry", "Model", "Param", "all_models", "get_model", "resolve_model",
