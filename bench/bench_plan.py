@@ -22,7 +22,17 @@ import numpy as np
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
 from brdfdb.plan.candidates import hemisphere_grid
-from brdfdb.plan.simulate import COUNTS, TARGET, measured_truth, model_truth, simulate
+from brdfdb.plan.simulate import (
+    COUNTS,
+    ESTIMATES,
+    PRIMARY,
+    SCORES,
+    TARGET,
+    Simulation,
+    measured_truth,
+    model_truth,
+    simulate,
+)
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 BAND = Channels.spectral([550.0])
@@ -64,7 +74,7 @@ def main(argv: list[str] | None = None) -> None:
         reps = [simulate(truth, model, rng) for _ in range(repeats)]
         results.append((truth, model, reps))
         _print(truth, model, reps)
-    times = [t for *_, reps in results for _, runs in reps for r in runs for t in r.plan_s]
+    times = [t for *_, reps in results for sim in reps for r in sim.runs for t in r.plan_s]
     if times:
         print(f"planning step (Jacobians at 24 draws, greedy choice): median {np.median(times):.2f} s, "
               f"max {max(times):.2f} s over {len(times)} steps (target <= 1 s)")
@@ -73,8 +83,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"wrote {figure}")
 
 
-def _needed(reps, strategy: str) -> list[int | None]:
-    return [next(r for r in runs if r.strategy == strategy).needed(TARGET * e) for e, runs in reps]
+def _needed(reps: list[Simulation], strategy: str, key=PRIMARY) -> list[int | None]:
+    return [sim.run(strategy).needed(TARGET * sim.reference[key], key) for sim in reps]
 
 
 def _shown(v: float | None) -> str:
@@ -88,25 +98,30 @@ def _median_needed(values: list[int | None]) -> str:
     return _shown(None if not np.isfinite(m) else m)
 
 
-def _print(truth, model, reps) -> None:
-    strategies = [r.strategy for r in reps[0][1]]
-    e_all = [e for e, _ in reps]
-    print(f"{truth.name}, fit {model} ({truth.candidates.n:,} candidates; all-data error "
-          f"{', '.join(f'{e:.4g}' for e in e_all)}), directions to within {TARGET:g}x, median over "
-          f"{len(reps)} repeat(s) [each repeat]:")
+def _print(truth, model, reps: list[Simulation]) -> None:
+    strategies = [r.strategy for r in reps[0].runs]
+    ref = ", ".join(f"{sim.reference[PRIMARY]:.4g}" for sim in reps)
+    others = [(e, s) for e in ESTIMATES for s in SCORES if (e, s) != PRIMARY]
+    print(f"{truth.name}, fit {model} ({truth.candidates.n:,} candidates; all-data fit's error "
+          f"{ref}), directions to within {TARGET:g}x (posterior median, expected error; "
+          f"median over {len(reps)} repeat(s) [each repeat]; then the other estimates and scores):")
+    print(f"  {'':14s} {'':5s}  {'':{4 * len(reps) + 6}s}  " + "  ".join(f"{e}/{s}" for e, s in others))
     for s in strategies:
         need = _needed(reps, s)
-        print(f"  {s:14s} {_median_needed(need):>5s}  [{', '.join(_shown(v) for v in need)}]")
+        alt = "  ".join(f"{_median_needed(_needed(reps, s, k)):>{len('/'.join(k))}s}" for k in others)
+        print(f"  {s:14s} {_median_needed(need):>5s}  [{', '.join(_shown(v) for v in need)}]  {alt}")
     for s in strategies:
-        ratio = np.median([np.array(next(r for r in runs if r.strategy == s).errors) / e for e, runs in reps],
-                          axis=0)
-        shown = " ".join(f"{v:.3g}" for v in ratio)
-        print(f"  {s:14s} median error / all-data error at {list(COUNTS)}: {shown}")
-        cov = [next(r for r in runs if r.strategy == s).coverage for _, runs in reps]
+        shown = " ".join(f"{v:.3g}" for v in np.median([sim.ratio(s) for sim in reps], axis=0))
+        print(f"  {s:14s} median error / all-data fit's at {list(COUNTS)}: {shown}")
+        cov = [sim.run(s).coverage for sim in reps]
         if any(c is not None for row in cov for c in row):
             mean = [np.mean([row[k] for row in cov if row[k] is not None]) for k in range(len(COUNTS))]
-            shown = " ".join(f"{c:.2f}" for c in mean)
-            print(f"  {'':14s} 95% coverage of the true parameters (mean): {shown}")
+            print(f"  {'':14s} 95% interval coverage of the true parameters (mean): "
+                  + " ".join(f"{c:.2f}" for c in mean))
+        missed = np.sum([sim.run(s).search_missed for sim in reps], axis=0)
+        if missed.any():
+            print(f"  {'':14s} refits whose search ended above the known parameters' error: "
+                  + " ".join(str(int(k)) for k in missed))
 
 
 def _figure(results, path: Path) -> None:
@@ -120,7 +135,7 @@ def _figure(results, path: Path) -> None:
               "grid": ("C2", "^")}
     for ax, (truth, _model, reps) in zip(axes[0], results, strict=True):
         for s, (colour, marker) in styles.items():
-            curves = [np.array(next(r for r in runs if r.strategy == s).errors) / e for e, runs in reps]
+            curves = [sim.ratio(s) for sim in reps]
             ax.plot(COUNTS, np.median(curves, axis=0), marker=marker, color=colour, label=s, ms=4)
         ax.axhline(TARGET, color="0.4", ls="--", lw=1, label=f"{TARGET:g}x all-data fit")
         ax.set_xscale("log", base=2)
@@ -128,7 +143,7 @@ def _figure(results, path: Path) -> None:
         ax.set_xticks(list(COUNTS)[::2], [str(c) for c in COUNTS[::2]])
         ax.set_xlabel("directions measured")
         ax.set_title(truth.name, fontsize=9)
-    axes[0][0].set_ylabel("l2 error on all data / all-data fit's\n(median over repeats)")
+    axes[0][0].set_ylabel("expected l2 error, posterior median /\nall-data fit's (median over repeats)")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -22,7 +22,8 @@ are known up to one factor, so with E the metric's error under the weights w~ / 
 
 the form of the additive model: the optimiser and the sampler read one objective (emcee's
 advice, STYLE.md 5). Priors come from the Param specs: uniform within bounds, log-uniform (flat
-in log10) for log-scale parameters, and log-uniform sigma over six decades around the best fit.
+in log10) for log-scale parameters, and log-uniform sigma over six decades around the best fit's
+error (floored at ``ERROR_FLOOR_REL`` of the data's RMS: below that the error is round-off).
 
 For quadratic metrics E^2 = sum_c (yy - 2 a.b + a'Ga) in the linear parameters a, with Gram
 sums that depend on the shape parameters only (:mod:`brdfdb.fit.projection`; with a model's
@@ -72,6 +73,13 @@ NOISE_RATIO_DECADES = 4.0
 NOISE_RATIO_POINTS = 81
 #: Entries (at most) from which the noise shape is estimated; a seeded random subset beyond.
 NOISE_FIT_ENTRIES = 200_000
+#: Floor of the best fit's error where sigma's prior is centred, relative to the data's RMS under
+#: the metric: E^2 comes from Gram sums, yy - 2 a.b + a'Ga, which cancel to about 1e-16 of yy,
+#: so an error below about 1e-8 of the data's RMS is round-off, not noise. A fit that reproduces
+#: its data exactly (a few samples, all 0, and a lobe that can be switched off) would otherwise
+#: centre the prior at 1e-300, where sigma^2 = 10^(2 log10 sigma) underflows to 0 and log L is
+#: 0/0.
+ERROR_FLOOR_REL = 1e-8
 
 
 @dataclass(frozen=True)
@@ -108,6 +116,14 @@ def noise_signal(problem: Problem, f: FloatArray) -> FloatArray:
     """g = f phi'(f) (N, C): a relative noise on f seen through the metric's transform."""
     d = problem.data
     return np.abs(f * problem.metric.slope(f, d.cos_i, problem.scales))
+
+
+def best_fit_error(problem: Problem, x: FloatArray) -> float:
+    """The metric's error at x, at least ``ERROR_FLOOR_REL`` of the data's RMS under the metric
+    (1 for all-zero data, as :class:`~brdfdb.fit.metrics.Scales`): the centre of sigma's prior."""
+    rms = float(np.sqrt(np.sum(problem.wv_norm * problem.phi_y**2)))
+    floor = ERROR_FLOOR_REL * (rms if rms > 0 and np.isfinite(rms) else 1.0)
+    return max(problem.exact_error(x), floor)
 
 
 def check_noise(name: str) -> str:
@@ -176,7 +192,7 @@ class Posterior:
         self.log = np.array([e.log for e in lay.entries], dtype=bool)
         self.n_eff = int(np.count_nonzero(problem.data.w_usable(problem.metric) > 0))
         self.noise_mean_shape = _mean_shape(problem)
-        e_hat = max(problem.exact_error(x_hat), 1e-300)
+        e_hat = best_fit_error(problem, x_hat)
         self.s_lo = np.log10(e_hat) - SIGMA_PRIOR_DECADES
         self.s_hi = np.log10(e_hat) + SIGMA_PRIOR_DECADES
         self.searched = np.array(problem.searched, dtype=int)  # the entries the Gram sums depend on

@@ -30,7 +30,7 @@ import emcee
 import numpy as np
 
 from brdfdb.fit.diagnostics import jacobian
-from brdfdb.fit.likelihood import DEFAULT_NOISE, NoiseModel, Posterior, fit_noise
+from brdfdb.fit.likelihood import DEFAULT_NOISE, NoiseModel, Posterior, best_fit_error, fit_noise
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.optimize import POLISH_EVALS_PER_DIM, parse_optimizer, polish_all, search_shape
 from brdfdb.fit.result import PERCENTILES, FitResult
@@ -82,7 +82,7 @@ def laplace_covariance(problem: Problem, post: Posterior, x: FloatArray) -> Floa
     """
     p = problem.layout.size
     cov = np.zeros((p + 1, p + 1))
-    e2 = max(problem.exact_error(x) ** 2, 1e-300)
+    e2 = best_fit_error(problem, x) ** 2
     J = jacobian(problem, x)
     span = np.where(np.isfinite(post.hi - post.lo), post.hi - post.lo, np.maximum(np.abs(x), 1.0))
     cap = span / 4.0
@@ -226,7 +226,7 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     noise_model, problem, x = _noise_problem(problem, x, noise, rng, NOISE_POLISH_SHARE * max_time_s)
     post = Posterior(problem, x)
     mu = np.append(np.clip(problem.layout.to_search(x), post.lo, post.hi),
-                   np.log10(max(problem.exact_error(x), 1e-300)))
+                   np.log10(best_fit_error(problem, x)))
     cov = laplace_covariance(problem, post, x)
     how = post.build_emulator(mu[:-1], np.sqrt(np.diag(cov))[:-1], rng, 10.0 ** mu[-1],
                               budget_s=EMULATOR_SHARE * max_time_s, clock=clock)

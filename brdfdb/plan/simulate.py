@@ -4,11 +4,27 @@ A :class:`Truth` gives the value at any candidate pair (a known model with param
 real measurement at its own directions) and a noise level; each strategy starts from the same
 8 pairs and grows to each count in ``COUNTS``: ``planned`` chooses the increment from the
 current fit's posterior (:func:`brdfdb.plan.planner.plan`; ``planned-render`` under the render
-objective), ``random`` adds uniformly random
-candidates (nested sets), ``grid`` takes the candidates nearest a regular theta_i x theta_o x
-phi grid of that count. At each count the fit's error is its metric error on *all* the data
-(every candidate measured), next to the error of the fit to all data; a strategy "needs" the
-smallest count from which its error stays within ``TARGET`` times that.
+objective), ``random`` adds uniformly random candidates (nested sets), ``grid`` takes the
+candidates nearest a regular theta_i x theta_o x phi grid of that count. Every strategy is
+refitted the same way (the fitter with its posterior) and scored the same way.
+
+Each refit is scored two ways (``ESTIMATES``) on two measures (``SCORES``), all recorded:
+
+* ``median``: the posterior median of each parameter, the estimate the planner designs for (it
+  shrinks the posterior of the fit's noise-weighted likelihood, :mod:`brdfdb.fit.likelihood`);
+  ``optimum``: the fit's reported parameters, the equal-weight optimum of its metric, which under
+  a signal-dependent noise leans on the few noisiest samples (the highlight at grazing angles);
+* ``expected``: the metric's error against a new measurement of every candidate, in expectation,
+  E^2 = mean over all candidates of (phi(f_fit) - phi(f_true))^2 + the noise variance of phi(f)
+  (known truths only; the noise term is the same for every fit); ``in-sample``: the error against
+  the one noisy measurement of every candidate that the all-data fit was fitted to (that fit has
+  seen its noise: the truth itself scores above it). A measured truth has no noise-free values:
+  both measures are then its in-sample error against the measured values.
+
+The reference is the fit to all data (every candidate measured), estimated and scored the same
+way; a strategy "needs" the smallest count from which its error stays within ``TARGET`` times
+that. Each refit also records whether its search ended above the reference parameters' error on
+its own data (a search that missed the optimum, not a design that missed information).
 """
 
 from __future__ import annotations
@@ -19,12 +35,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from brdfdb.errors import BrdfdbError
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.data import prepare_data
+from brdfdb.fit.data import FitData, prepare_data
+from brdfdb.fit.layout import Layout
 from brdfdb.fit.metrics import get_metric, metric_error
 from brdfdb.fit.result import FitResult
 from brdfdb.geometry import angles_to_directions
 from brdfdb.measurement import Channels, Measurement, SourceInfo
+from brdfdb.models import get_model
 from brdfdb.plan.candidates import Candidates
 from brdfdb.plan.planner import plan
 from brdfdb.plan.posterior import read_posterior
@@ -37,12 +56,23 @@ STRATEGIES = ("planned", "planned-render", "random", "grid")
 TARGET = 1.1
 #: The sampler's time limit per refit (s): small data converges in well under a second.
 MCMC_TIME_S = 1.5
+#: How a refit becomes parameters, and how they are scored (the module docstring); the first of
+#: each is the benchmark's headline, the others are printed beside it.
+ESTIMATES = ("median", "optimum")
+SCORES = ("expected", "in-sample")
+PRIMARY = ("median", "expected")
+#: Relative margin by which a refit's own error may exceed the reference parameters' on the
+#: same samples before its search counts as having missed the optimum (round-off of the sums).
+SEARCH_MISS_REL = 1e-6
+
+Key = tuple[str, str]
 
 
 @dataclass
 class Truth:
     """Values at candidate rows (``values(rows) -> (n, C)`` without noise), a noise function
-    (``noisy(f, cos_i, rng)``), the candidates and channels."""
+    (``noisy(f, cos_i, rng)``), its variance (``noise_var(f, cos_i)``, None for a measured truth),
+    the candidates and channels."""
 
     name: str
     candidates: Candidates
@@ -50,25 +80,48 @@ class Truth:
     values: Callable[[np.ndarray], FloatArray]
     noisy: Callable[[FloatArray, FloatArray, np.random.Generator], FloatArray]
     params: dict[str, float] | None = None  # known parameters (synthetic truth), for coverage
+    noise_var: Callable[[FloatArray, FloatArray], FloatArray] | None = None
+    model_params: dict | None = None  # the truth's parameters as its model takes them
 
 
 @dataclass
 class Run:
-    """One strategy's curve: the fit's error on all data, truth coverage and planning times."""
+    """One strategy's curves: the error of each (estimate, score) at each count, truth coverage,
+    whether each refit's search missed the optimum, and the planning times."""
 
     strategy: str
     counts: list[int] = field(default_factory=list)
-    errors: list[float] = field(default_factory=list)
+    curves: dict[Key, list[float]] = field(default_factory=dict)
     coverage: list[float | None] = field(default_factory=list)
+    search_missed: list[bool] = field(default_factory=list)
     plan_s: list[float] = field(default_factory=list)
 
-    def needed(self, target: float) -> int | None:
+    @property
+    def errors(self) -> list[float]:
+        return self.curves.get(PRIMARY, [])
+
+    def needed(self, target: float, key: Key = PRIMARY) -> int | None:
         """Smallest count from which the error stays at or below ``target`` (None: never)."""
-        ok = [e <= target for e in self.errors]
+        ok = [e <= target for e in self.curves.get(key, [])]
         for k in range(len(ok)):
             if all(ok[k:]):
                 return self.counts[k]
         return None
+
+
+@dataclass
+class Simulation:
+    """One repeat: the all-data fit's error per (estimate, score), and one Run per strategy."""
+
+    reference: dict[Key, float]
+    runs: list[Run]
+
+    def run(self, strategy: str) -> Run:
+        return next(r for r in self.runs if r.strategy == strategy)
+
+    def ratio(self, strategy: str, key: Key = PRIMARY) -> FloatArray:
+        """The strategy's errors over the all-data fit's, at each count."""
+        return np.array(self.run(strategy).curves[key]) / self.reference[key]
 
 
 def model_truth(name: str, model, params: dict, candidates: Candidates, sigma: float, rel: float,
@@ -78,12 +131,19 @@ def model_truth(name: str, model, params: dict, candidates: Candidates, sigma: f
     wi, wo = candidates.directions()
     f_all = model.eval(params, wi, wo)
 
+    def sd_of(f: FloatArray, cos_i: FloatArray) -> tuple[FloatArray, FloatArray]:
+        return sigma / np.maximum(cos_i, 1e-3)[:, None], rel * f
+
     def noisy(f: FloatArray, cos_i: FloatArray, rng: np.random.Generator) -> FloatArray:
-        return f + sigma * rng.standard_normal(f.shape) / np.maximum(cos_i, 1e-3)[:, None] \
-            + rel * f * rng.standard_normal(f.shape)
+        a, b = sd_of(f, cos_i)
+        return f + a * rng.standard_normal(f.shape) + b * rng.standard_normal(f.shape)
+
+    def noise_var(f: FloatArray, cos_i: FloatArray) -> FloatArray:
+        a, b = sd_of(f, cos_i)
+        return a * a + b * b
 
     flat = {k: float(np.atleast_1d(v)[0]) for k, v in params.items()}
-    return Truth(name, candidates, channels, lambda rows: f_all[rows], noisy, flat)
+    return Truth(name, candidates, channels, lambda rows: f_all[rows], noisy, flat, noise_var, dict(params))
 
 
 def measured_truth(m: Measurement) -> Truth:
@@ -107,19 +167,69 @@ def all_data(truth: Truth, rng: np.random.Generator) -> Measurement:
     return measurement(truth, rows, truth.noisy(truth.values(rows), wi[:, 2], rng))
 
 
+class Scorer:
+    """Every (estimate, score) error of a fit, on all candidates (see the module docstring)."""
+
+    def __init__(self, truth: Truth, model: str, everything: Measurement) -> None:
+        self.truth = truth
+        self.model = get_model(model)
+        self.ref = prepare_data(everything, _bands(truth))
+        self.f_true = truth.values(np.arange(truth.candidates.n))
+        self.noise_var = None if truth.noise_var is None else truth.noise_var(self.f_true, self.ref.cos_i)
+
+    def estimate(self, r: FitResult, how: str) -> dict:
+        """The parameters of ``r`` as the model takes them: its optimum, or its posterior median
+        (the optimum when the fit has no posterior)."""
+        if how == "optimum" or r.mcmc is None or any(not e.percentiles for e in r.estimates):
+            return r.params
+        layout = Layout(self.model, tuple(r.channels))
+        return layout.to_params(np.array([e.percentiles["50"] for e in r.estimates]))
+
+    def errors(self, r: FitResult) -> dict[Key, float]:
+        out = {}
+        for how in ESTIMATES:
+            f = self.model.eval(self.estimate(r, how), self.ref.wi, self.ref.wo)
+            out[how, "in-sample"] = self.in_sample(f, r.metric)
+            out[how, "expected"] = self.expected(f, r.metric)
+        return out
+
+    def in_sample(self, f: FloatArray, metric: str) -> float:
+        ref = self.ref
+        return metric_error(get_metric(metric), f, ref.y, ref.cos_i, ref.w_valid, ref.scales())
+
+    def expected(self, f: FloatArray, metric: str) -> float:
+        """sqrt(E_fit^2 + noise): the error against a new measurement of every candidate, in
+        expectation, for a metric linear in f (the noise variance of phi(f) is phi'^2 var f)."""
+        m = get_metric(metric)
+        if self.noise_var is None:
+            return self.in_sample(f, metric)
+        if not m.quadratic:
+            raise BrdfdbError(f"the expected error needs a metric linear in f (l2, rel), not {metric}")
+        ref = self.ref
+        e2 = metric_error(m, f, self.f_true, ref.cos_i, ref.w_valid, ref.scales()) ** 2
+        slope = m.slope(self.f_true, ref.cos_i, ref.scales())
+        noise = _weighted_mean(slope**2 * self.noise_var, ref.w_valid)
+        return float(np.sqrt(e2 + noise))
+
+
+def _weighted_mean(x: FloatArray, w: FloatArray) -> float:
+    return float(np.sum(w * x) / max(float(np.sum(w)), 1e-300))
+
+
 def simulate(truth: Truth, model: str, rng: np.random.Generator, counts: tuple[int, ...] = COUNTS,
-             strategies: tuple[str, ...] = STRATEGIES) -> tuple[float, list[Run]]:
-    """(error of the fit to all data, one Run per strategy)."""
+             strategies: tuple[str, ...] = STRATEGIES) -> Simulation:
+    """The all-data fit's errors and one Run per strategy."""
     everything = all_data(truth, rng)
-    ref = prepare_data(everything, _bands(truth))
-    e_all = _fit(everything, model, truth, uncertainty=False).error
+    scorer = Scorer(truth, model, everything)
+    reference = _fit(everything, model, truth)
     start = rng.choice(truth.candidates.n, counts[0], replace=False)
-    return e_all, [_run(truth, model, s, start, counts, everything, ref, np.random.default_rng(
-        int(rng.integers(2**31)))) for s in strategies]
+    runs = [_run(truth, model, s, start, counts, everything, scorer, reference,
+                 np.random.default_rng(int(rng.integers(2**31)))) for s in strategies]
+    return Simulation(scorer.errors(reference), runs)
 
 
 def _run(truth: Truth, model: str, strategy: str, start: np.ndarray, counts: tuple[int, ...],
-         everything: Measurement, ref, rng: np.random.Generator) -> Run:
+         everything: Measurement, scorer: Scorer, reference: FitResult, rng: np.random.Generator) -> Run:
     run = Run(strategy)
     rows = list(start)
     y = everything.values[rows]  # the same measured values for every strategy's first pairs
@@ -134,11 +244,25 @@ def _run(truth: Truth, model: str, strategy: str, start: np.ndarray, counts: tup
                              order, run)
             rows += new
             y = np.vstack([y, everything.values[new]])
-        r = _fit(measurement(truth, np.array(rows), y), model, truth, uncertainty=True)
+        m = measurement(truth, np.array(rows), y)
+        r = _fit(m, model, truth)
         run.counts.append(n)
-        run.errors.append(_error_on(r, model, ref))
+        for key, e in scorer.errors(r).items():
+            run.curves.setdefault(key, []).append(e)
         run.coverage.append(coverage(r, truth.params))
+        run.search_missed.append(search_missed(r, m, truth, reference))
     return run
+
+
+def search_missed(r: FitResult, m: Measurement, truth: Truth, reference: FitResult) -> bool:
+    """Whether the refit's own error exceeds that of better-known parameters on the same samples
+    (the truth's when known, else the all-data fit's): its search ended away from the optimum."""
+    data = prepare_data(m, _bands(truth))
+    model = get_model(r.model)
+    known = truth.model_params if truth.model_params is not None else reference.params
+    e = metric_error(get_metric(r.metric), model.eval(known, data.wi, data.wo), data.y, data.cos_i,
+                     data.w_valid, data.scales())
+    return bool(r.error > e * (1.0 + SEARCH_MISS_REL))
 
 
 def _next_rows(truth: Truth, strategy: str, r: FitResult | None, current: Measurement, rows: list[int],
@@ -178,18 +302,9 @@ def _bands(truth: Truth) -> str | None:
     return "all" if truth.channels.kind == "spectral" else None
 
 
-def _fit(m: Measurement, model: str, truth: Truth, uncertainty: bool) -> FitResult:
-    return fit(m, model, FitOptions(bands=_bands(truth), uncertainty=uncertainty, seed=0,
-                                    max_time_s=MCMC_TIME_S))
-
-
-def _error_on(r: FitResult, model: str, ref) -> float:
-    """The fit's metric error on all data (``ref``: the prepared all-data FitData)."""
-    from brdfdb.models import get_model
-
-    f = get_model(model).eval(r.params, ref.wi, ref.wo)
-    metric = get_metric(r.metric)
-    return metric_error(metric, f, ref.y, ref.cos_i, ref.w_valid, ref.scales())
+def _fit(m: Measurement | FitData, model: str, truth: Truth) -> FitResult:
+    """The refit every strategy (and the all-data reference) gets: the fitter with its posterior."""
+    return fit(m, model, FitOptions(bands=_bands(truth), uncertainty=True, seed=0, max_time_s=MCMC_TIME_S))
 
 
 def coverage(r: FitResult, truth: dict[str, float] | None) -> float | None:
