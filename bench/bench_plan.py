@@ -27,6 +27,7 @@ from brdfdb.plan.simulate import (
     ESTIMATES,
     PRIMARY,
     SCORES,
+    STRATEGIES,
     TARGET,
     Simulation,
     measured_truth,
@@ -74,10 +75,11 @@ def main(argv: list[str] | None = None) -> None:
         reps = [simulate(truth, model, rng) for _ in range(repeats)]
         results.append((truth, model, reps))
         _print(truth, model, reps)
-    times = [t for *_, reps in results for sim in reps for r in sim.runs for t in r.plan_s]
-    if times:
-        print(f"planning step (Jacobians at 24 draws, greedy choice): median {np.median(times):.2f} s, "
-              f"max {max(times):.2f} s over {len(times)} steps (target <= 1 s)")
+    for strategy in STRATEGIES:
+        times = [t for *_, reps in results for sim in reps for t in sim.run(strategy).plan_s]
+        if times:
+            print(f"planning step of {strategy} (Jacobians at 24 draws, greedy choice): median "
+                  f"{np.median(times):.2f} s, max {max(times):.2f} s over {len(times)} steps (target <= 1 s)")
     if figure is not None:
         _figure(results, figure)
         print(f"wrote {figure}")
@@ -131,8 +133,8 @@ def _figure(results, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(results), figsize=(3.6 * len(results), 3.4), squeeze=False)
-    styles = {"planned": ("C0", "o"), "planned-render": ("C3", "D"), "random": ("C1", "s"),
-              "grid": ("C2", "^")}
+    styles = {"planned": ("C0", "o"), "planned-render": ("C3", "D"), "planned-error": ("C4", "v"),
+              "random": ("C1", "s"), "grid": ("C2", "^")}
     for ax, (truth, _model, reps) in zip(axes[0], results, strict=True):
         for s, (colour, marker) in styles.items():
             curves = [sim.ratio(s) for sim in reps]

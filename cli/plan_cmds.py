@@ -39,7 +39,8 @@ def register(group: click.Group) -> None:
               "values and sd, for the lab to fill and `brdfdb ingest FILE --into NAME`.")
 @click.option("--objective", type=click.Choice(OBJECTIVES), default="params",
               help="params: reduce the parameters' posterior (Bayesian D-optimal); render: reduce the "
-              "predicted variance of f over the hemisphere, cosine-weighted.")
+              "predicted variance of f over the hemisphere, cosine-weighted; error: reduce the fit's "
+              "expected metric error over the candidates.")
 @click.option("--reachable", type=click.Path(path_type=Path), default=None,
               help="CSV of the direction pairs the instrument can reach (theta_i, phi_i, theta_o, phi_o).")
 @click.option("--theta-max", type=float, default=None,

@@ -18,7 +18,10 @@ linear (V-)optimality criteria averaged over the prior, here the current posteri
 * ``render``: maximise the reduction of E_s[sum_q omega_q tr(G_sq Sigma_s G_sq')], the predicted
   variance of f over a cosine-weighted quadrature of the hemisphere (G the Jacobian of f there,
   H_s = sum_q omega_q G_sq' G_sq): by the Woodbury identity the reduction is
-  tr((I + Z Sigma Z')^-1 Z Sigma H Sigma Z').
+  tr((I + Z Sigma Z')^-1 Z Sigma H Sigma Z');
+* ``error``: the same reduction with H_s the mean over the candidates of G_sn' G_sn, G the
+  Jacobian of the fit's metric value phi(f) there: the parameter part of the fit's expected
+  squared error on every reachable pair (linearised), the V-optimality of the metric itself.
 
 The choice is greedy and sequential: the best candidate is taken, every draw's covariance is
 updated as if it had been measured (Woodbury again), and the next is chosen against the updated
@@ -37,7 +40,7 @@ import numpy as np
 from brdfdb.errors import BrdfdbError
 from brdfdb.safemath import FloatArray
 
-OBJECTIVES = ("params", "render")
+OBJECTIVES = ("params", "render", "error")
 
 
 @dataclass
@@ -57,14 +60,14 @@ LAZY_TOP = 256
 def greedy(Z: FloatArray, cov: FloatArray, k: int, objective: str = "params",
            H: FloatArray | None = None, allowed: np.ndarray | None = None, lazy: bool = True) -> Design:
     """Choose ``k`` of the N candidates of ``Z`` (S, N, C, P) against the prior covariance ``cov``
-    ((P, P), or (S, P, P) one per draw); ``H`` (S, P, P) for the ``render`` objective; ``allowed``
+    ((P, P), or (S, P, P) one per draw); ``H`` (S, P, P) for ``render`` and ``error``; ``allowed``
     (N,) bool leaves candidates out.
 
     ``params`` is chosen lazily (Minoux, "Accelerated greedy algorithms for maximizing submodular
     set functions", 1978): a candidate's gain can only fall as others are measured, so its last
     score bounds its present one; each step re-scores the ``LAZY_TOP`` best bounds and takes the
     best of them when it beats every other bound (else it scores all). The choice is the plain
-    greedy one. The render objective's variance reduction need not be submodular: scored whole.
+    greedy one. A variance reduction (render, error) need not be submodular: scored whole.
     """
     if objective not in OBJECTIVES:
         raise BrdfdbError(f"unknown objective {objective!r}; choose one of {', '.join(OBJECTIVES)}")
@@ -72,8 +75,8 @@ def greedy(Z: FloatArray, cov: FloatArray, k: int, objective: str = "params",
     free = np.ones(N, dtype=bool) if allowed is None else np.array(allowed, dtype=bool)
     if k > int(free.sum()):
         raise BrdfdbError(f"a budget of {k} is more than the {int(free.sum())} candidate direction pairs")
-    if objective == "render" and H is None:
-        raise BrdfdbError("the render objective needs the hemisphere's Jacobian (H)")
+    if objective != "params" and H is None:
+        raise BrdfdbError(f"the {objective} objective needs the weights of the variance it reduces (H)")
     sig = np.array(np.broadcast_to(cov, (S, P, P)), dtype=np.float64)
     order: list[int] = []
     gains: list[float] = []

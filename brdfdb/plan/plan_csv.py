@@ -6,7 +6,9 @@ of the stored measurement (written ``nan``; the lab writes the measured BRDF the
 per fitted channel, ``predicted_<ch>`` (posterior mean of the model), ``predicted_sd_<ch>`` (its
 posterior sd: how unsure the model is there) and ``noise_sd_<ch>`` (the sd of one measurement
 under the fit's noise model). The reader sets those three aside (they are annotations), and
-the ``# plan_...`` comments become the batch's provenance.
+the ``# plan_...`` comments become the batch's provenance. When the fitted channels are not the
+value columns (a spectral measurement fitted in RGB, or a few of its bands), a ``# plan_columns``
+comment says what each kind of column holds.
 """
 
 from __future__ import annotations
@@ -22,7 +24,8 @@ from brdfdb.measurement import Measurement
 from brdfdb.plan.planner import Plan
 
 #: Comment keys of a plan file (kept as the batch's provenance when it is ingested).
-PLAN_KEYS = ("plan_material", "plan_fit", "plan_model", "plan_objective", "plan_created", "plan_note")
+PLAN_KEYS = ("plan_material", "plan_fit", "plan_model", "plan_objective", "plan_created", "plan_note",
+             "plan_columns")
 
 
 def write_plan(plan: Plan, m: Measurement, material: str, rows: np.ndarray | None = None) -> bytes:
@@ -43,6 +46,7 @@ def write_plan(plan: Plan, m: Measurement, material: str, rows: np.ndarray | Non
         f"# plan_note: write the measured BRDF (sr^-1) in {','.join(value_names)}, then run brdfdb ingest "
         f"FILE --into {material}; predicted_* are the model's posterior mean and sd, noise_sd_* one "
         "measurement's noise",
+        *([f"# plan_columns: {note}"] if (note := columns_note(m, plan.post.channels, value_names)) else []),
         "# units: degrees", "# values: brdf", ",".join(head)]
     if rows is None:
         angles, mean, sd, noise = plan.chosen.angles, plan.predicted, plan.predicted_sd, plan.noise_sd
@@ -60,6 +64,28 @@ def write_plan(plan: Plan, m: Measurement, material: str, rows: np.ndarray | Non
         fields = [_num(v) for v in deg[k]] + ["nan"] * len(value_names) + [_num(v) for v in ann]
         lines.append(",".join(fields))
     return ("\n".join(lines) + "\n").encode("utf-8")
+
+
+def columns_note(m: Measurement, fitted: tuple[str, ...], value_names: list[str]) -> str | None:
+    """What the value columns and the predicted_* columns are, when they are not the same channels
+    (None when they are). A spectral measurement fitted in colour is predicted in the fit's RGB,
+    which is a linear image of the bands (:func:`brdfdb.spectral.to_rgb`) and has no inverse: the
+    bands cannot be predicted from an RGB model, so the file says how to compare instead."""
+    if list(fitted) == list(value_names):
+        return None
+    values = ",".join(value_names)
+    preds = ",".join(_column_safe(c) for c in fitted)
+    if m.channels.kind == "spectral" and set(fitted) == {"R", "G", "B"}:
+        from brdfdb.spectral import DEFAULT_ILLUMINANT, DEFAULT_SPACE, OBSERVER
+
+        return (f"the value columns {values} are the measurement's bands (sr^-1, what the lab writes); "
+                f"predicted_*/noise_sd_* are in the fit's channels {preds}, linear {DEFAULT_SPACE} made from "
+                f"the bands ({OBSERVER}, illuminant {DEFAULT_ILLUMINANT}, colour-science), not bands: "
+                "compare them with the measured bands converted the same way")
+    missing = [v for v in value_names if v not in fitted]
+    return (f"the value columns {values} are the measurement's channels (what the lab writes); predicted_*/"
+            f"noise_sd_* are given for the fitted channels {preds} only" + (
+                f", none for {','.join(missing)}" if missing else ""))
 
 
 def _one_line(text: str) -> str:

@@ -80,7 +80,8 @@ def plan(post: PlanPosterior, candidates: Candidates, budget: int, objective: st
     wi, wo = candidates.directions()
     F, J = values_and_jacobian(post, post.draws, wi, wo)
     Z = whitened(post, F, J, wi[:, 2])
-    H = render_weights(post) if objective == "render" else None
+    H = render_weights(post) if objective == "render" else error_weights(post, F, J, wi[:, 2]) \
+        if objective == "error" else None
     design = greedy(Z, post.cov, budget, objective, H) if budget else Design([], [], np.broadcast_to(
         post.cov, (post.draws.shape[0], *post.cov.shape)).copy())
     map_gain = _single_gain(Z, post.cov)
@@ -174,6 +175,17 @@ def render_weights(post: PlanPosterior) -> FloatArray:
     omega = omega / omega.sum()
     _, G = values_and_jacobian(post, post.draws, wi, wo)
     return np.einsum("q,sqcp,sqcr->spr", omega, G, G)
+
+
+def error_weights(post: PlanPosterior, F: FloatArray, J: FloatArray, cos_i: FloatArray) -> FloatArray:
+    """H_s (S, P, P): the mean over the candidates' entries of G' G, G the Jacobian of the
+    metric's value phi(f) (J times phi'(f)): tr(Sigma H) is then the parameter part of the fit's
+    expected squared metric error on every candidate."""
+    slope = np.stack([post.metric.slope(F[s], cos_i, post.scales) for s in range(F.shape[0])])
+    G = J * slope[..., None]
+    S, N, C, P = G.shape
+    Gf = G.reshape(S, N * C, P)
+    return np.matmul(np.swapaxes(Gf, 1, 2), Gf) / max(N * C, 1)
 
 
 def _single_gain(Z: FloatArray, cov: FloatArray) -> FloatArray:

@@ -3,10 +3,13 @@
 A :class:`Truth` gives the value at any candidate pair (a known model with parameters, or a
 real measurement at its own directions) and a noise level; each strategy starts from the same
 8 pairs and grows to each count in ``COUNTS``: ``planned`` chooses the increment from the
-current fit's posterior (:func:`brdfdb.plan.planner.plan`; ``planned-render`` under the render
-objective), ``random`` adds uniformly random candidates (nested sets), ``grid`` takes the
-candidates nearest a regular theta_i x theta_o x phi grid of that count. Every strategy is
-refitted the same way (the fitter with its posterior) and scored the same way.
+current fit's posterior (:func:`brdfdb.plan.planner.plan`; ``planned-render`` and
+``planned-error`` under those objectives), ``random`` adds uniformly random candidates (nested
+sets), ``grid`` takes the candidates nearest a regular theta_i x theta_o x phi grid of that
+count. Every strategy is refitted the same way (the fitter with its posterior; a simulated
+instrument's noise is of the mixed form, and every refit is told so, ``--noise mixed``, as a lab
+that knows its instrument would; a measured truth's refits choose, ``auto``) and scored the same
+way.
 
 Each refit is scored two ways (``ESTIMATES``) on two measures (``SCORES``), all recorded:
 
@@ -50,8 +53,8 @@ from brdfdb.plan.posterior import read_posterior
 from brdfdb.safemath import FloatArray
 
 COUNTS = (8, 12, 16, 24, 32, 48, 64, 96, 128)
-#: ``planned`` uses the default objective (params), ``planned-render`` the render objective.
-STRATEGIES = ("planned", "planned-render", "random", "grid")
+#: ``planned`` uses the default objective (params), ``planned-<objective>`` the others.
+STRATEGIES = ("planned", "planned-render", "planned-error", "random", "grid")
 #: "Within 1.1x of the error of the fit to all data" (the issue's criterion).
 TARGET = 1.1
 #: The sampler's time limit per refit (s): small data converges in well under a second.
@@ -82,6 +85,8 @@ class Truth:
     params: dict[str, float] | None = None  # known parameters (synthetic truth), for coverage
     noise_var: Callable[[FloatArray, FloatArray], FloatArray] | None = None
     model_params: dict | None = None  # the truth's parameters as its model takes them
+    #: The refits' noise model (FitOptions.noise): a simulated instrument's is known.
+    noise: str = "auto"
 
 
 @dataclass
@@ -143,7 +148,8 @@ def model_truth(name: str, model, params: dict, candidates: Candidates, sigma: f
         return a * a + b * b
 
     flat = {k: float(np.atleast_1d(v)[0]) for k, v in params.items()}
-    return Truth(name, candidates, channels, lambda rows: f_all[rows], noisy, flat, noise_var, dict(params))
+    return Truth(name, candidates, channels, lambda rows: f_all[rows], noisy, flat, noise_var, dict(params),
+                 noise="mixed")
 
 
 def measured_truth(m: Measurement) -> Truth:
@@ -274,7 +280,8 @@ def _next_rows(truth: Truth, strategy: str, r: FitResult | None, current: Measur
     post = read_posterior(truth.name, rec, r.arrays(), prepare_data(current, _bands(truth)).scales())
     free = np.array([i for i in range(truth.candidates.n) if i not in taken])
     t = time.perf_counter()
-    p = plan(post, truth.candidates.take(free), k, "render" if strategy == "planned-render" else "params")
+    objective = strategy.removeprefix("planned-") if strategy != "planned" else "params"
+    p = plan(post, truth.candidates.take(free), k, objective)
     run.plan_s.append(time.perf_counter() - t)
     return [int(free[i]) for i in p.rows]
 
@@ -304,7 +311,8 @@ def _bands(truth: Truth) -> str | None:
 
 def _fit(m: Measurement | FitData, model: str, truth: Truth) -> FitResult:
     """The refit every strategy (and the all-data reference) gets: the fitter with its posterior."""
-    return fit(m, model, FitOptions(bands=_bands(truth), uncertainty=True, seed=0, max_time_s=MCMC_TIME_S))
+    return fit(m, model, FitOptions(bands=_bands(truth), uncertainty=True, seed=0, max_time_s=MCMC_TIME_S,
+                                    noise=truth.noise))
 
 
 def coverage(r: FitResult, truth: dict[str, float] | None) -> float | None:

@@ -85,3 +85,56 @@ def test_a_name_with_a_line_break_stays_in_its_comment(planned) -> None:
     back = gonio_csv.read(data, "next.csv")
     assert back.n_samples == 5  # no row injected through the comment
     assert back.metadata["plan_material"] == "pa int ,1,2,3"
+
+
+@pytest.fixture(scope="module")
+def spectral_paint():
+    """A 31-band Lambert material (kd rising from 0.1 at 400 nm to 0.7 at 700 nm), 60 pairs, 1% noise."""
+    from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+    from brdfdb.measurement import Channels
+    from brdfdb.models import get_model
+
+    rng = np.random.default_rng(11)
+    wi, wo = random_directions(60, rng)
+    wl = [400.0 + 10.0 * k for k in range(31)]
+    kd = np.linspace(0.1, 0.7, 31)
+    return synthetic_measurement(get_model("lambert"), {"kd": kd}, wi, wo, 0.0, rng, name="spectral",
+                                 channels=Channels.spectral(wl), rel_sigma=0.01)
+
+
+def _plan_text(m, bands: str | None) -> str:
+    from brdfdb.fit import FitOptions, fit
+    from brdfdb.fit.data import prepare_data
+    from brdfdb.plan.posterior import read_posterior
+
+    r = fit(m, "lambert", FitOptions(bands=bands, max_time_s=1.0))
+    post = read_posterior(m.name, {**r.to_record().to_json(), "id": None}, r.arrays(),
+                          prepare_data(m, bands).scales())
+    return write_plan(plan(post, hemisphere_grid(60.0, 60.0, theta_step_deg=20.0), 2), m, m.name).decode()
+
+
+def _columns_line(text: str) -> str | None:
+    return next((line for line in text.splitlines() if line.startswith("# plan_columns:")), None)
+
+
+def test_same_channels_need_no_column_note(planned) -> None:
+    assert _columns_line(planned[2].decode()) is None  # RGB measured, RGB fitted
+
+
+def test_a_spectral_measurement_fitted_in_rgb_says_what_its_columns_are(spectral_paint) -> None:
+    text = _plan_text(spectral_paint, None)
+    head = next(line for line in text.splitlines() if line.startswith("theta"))
+    # the lab writes bands; the predictions are the fit's R, G, B (no band can be predicted from them)
+    assert "400nm" in head and "700nm" in head and "predicted_R" in head and "predicted_400nm" not in head
+    note = _columns_line(text)
+    assert note is not None
+    assert "400nm" in note and "R,G,B" in note and "not bands" in note and "D65" in note
+    back = gonio_csv.read(text.encode(), "next.csv")
+    assert back.channels == spectral_paint.channels and "plan_columns" in back.metadata
+
+
+def test_a_band_fit_names_the_bands_predicted(spectral_paint) -> None:
+    text = _plan_text(spectral_paint, "550")
+    assert "predicted_550nm" in text
+    note = _columns_line(text)
+    assert note is not None and "fitted channels 550nm only" in note and "none for 400nm" in note

@@ -43,7 +43,7 @@ def test_predictions_follow_the_posterior(fitted_store: Path) -> None:
         assert np.all(np.isfinite(arr))
 
 
-@pytest.mark.parametrize("objective", ["params", "render"])
+@pytest.mark.parametrize("objective", ["params", "render", "error"])
 def test_cook_torrance_plan_is_finite_and_distinct(fitted_store: Path, objective: str) -> None:
     _, post = posterior_of(fitted_store, "paint", "cook-torrance")
     c = hemisphere_grid(80.0, 30.0, theta_step_deg=10.0)
@@ -83,3 +83,27 @@ def test_prior_covariance_is_the_chains_own() -> None:
     lo, hi = lay.search_bounds()
     assert cov[2, 2] == pytest.approx((FROZEN_SD_REL * (hi[2] - lo[2])) ** 2)
     assert np.all(cov[2, :2] == 0.0) and np.all(cov[:2, 2] == 0.0)
+
+
+def test_error_objective_removes_the_expected_metric_error_it_claims(fitted_store: Path) -> None:
+    # The error objective's gains are the linearised drop of the fit's expected squared metric
+    # error over the candidates, E_s[tr(Sigma_s H_s)]. Reference: H computed here from the
+    # Jacobian of f cos(theta_i) (the l2 metric's phi) and the covariance after the chosen pairs
+    # by direct inversion, (Sigma^-1 + sum Z'Z)^-1, not by the design's Woodbury updates.
+    from brdfdb.plan.planner import values_and_jacobian, whitened
+
+    _, post = posterior_of(fitted_store, "paint", "cook-torrance")
+    c = hemisphere_grid(80.0, 30.0, theta_step_deg=10.0)
+    p = plan(post, c, 3, "error")
+    wi, wo = c.directions()
+    F, J = values_and_jacobian(post, post.draws, wi, wo)
+    G = J * wi[None, :, None, 2, None]  # d(f cos theta_i)/du
+    S, N, C, P = G.shape
+    H = np.einsum("sncp,sncr->spr", G, G) / (N * C)
+    Z = whitened(post, F, J, wi[:, 2])
+    inv = np.linalg.inv(post.cov)
+    before = np.einsum("pr,srp->s", post.cov, H)
+    chosen = Z[:, p.rows].reshape(S, -1, P)
+    after = np.array([np.trace(np.linalg.inv(inv + chosen[s].T @ chosen[s]) @ H[s]) for s in range(S)])
+    assert np.isclose(sum(p.gains), float(np.mean(before - after)), rtol=1e-6)
+    assert all(g > 0 for g in p.gains)
