@@ -81,6 +81,8 @@ LABEL_DIRECTIONS = 16
 #: The disc's rim (theta_o = 90 degrees), and the radius beyond which labels look inward first.
 RIM = 90.0
 RIM_INWARD = 60.0
+#: Markers within this distance of one another count as a crowd its labels move away from.
+CROWD = 20.0
 
 
 def _disc_xy(phi_deg: FloatArray, theta_deg: FloatArray) -> FloatArray:
@@ -115,22 +117,35 @@ def _fanned(xy: FloatArray) -> FloatArray:
 
 
 def label_spots(xy: FloatArray) -> FloatArray:
-    """Where each marker's number goes (K, 2): the first offset, nearest first and outward first
-    (inward by the rim), whose label box clears every marker and every label placed before it,
-    inside the disc if it can (else the farthest)."""
+    """Where each marker's number goes (K, 2): the first offset, nearest first and away from its
+    crowd first (:func:`_away`), whose label box clears every marker and every label placed
+    before it, inside the disc if it can (else the farthest)."""
     placed: list[tuple[FloatArray, FloatArray]] = []  # (centre, half size)
     out = np.empty_like(xy)
     for k, at in enumerate(xy):
         half = np.array([0.5 * LABEL_W_PER_CHAR * len(str(k + 1)) + 0.6, 0.5 * LABEL_H])
-        r = float(np.hypot(*at))
-        base = np.arctan2(at[1], at[0]) if r > 1e-9 else np.pi / 2
-        base += np.pi if r > RIM_INWARD else 0.0  # by the rim, inward: the angle labels are outside
+        base = _away(at, xy)
         turns = base + 2 * np.pi * np.array(_nearest_first(LABEL_DIRECTIONS)) / LABEL_DIRECTIONS
         tries = [at + d * np.array([np.cos(t), np.sin(t)]) for d in LABEL_DISTANCES for t in turns]
         inside = [c for c in tries if np.hypot(*c) + half.max() <= RIM]
         out[k] = next((c for c in inside + tries if _clear(c, half, xy, placed)), tries[-1])
         placed.append((out[k], half))
     return out
+
+
+def _away(at: FloatArray, xy: FloatArray) -> float:
+    """The direction a label first tries: away from the other markers within CROWD of this one,
+    else outward from the centre (inward by the rim, where the angle labels are)."""
+    d = xy - at
+    dist = np.hypot(d[:, 0], d[:, 1])
+    near = (dist > 1e-9) & (dist < CROWD)
+    if near.any():
+        v = -d[near].mean(axis=0)
+        if np.hypot(*v) > 1e-9:
+            return float(np.arctan2(v[1], v[0]))
+    r = float(np.hypot(*at))
+    base = float(np.arctan2(at[1], at[0])) if r > 1e-9 else np.pi / 2
+    return base + (np.pi if r > RIM_INWARD else 0.0)
 
 
 def _nearest_first(n: int) -> list[int]:

@@ -31,3 +31,30 @@ def test_page_has_the_section(built_site: Path) -> None:
         text = page.read_text()
         assert 'id="next"' in text and "What to measure next" in text
         assert "plan.png" in text
+
+
+def test_crowded_pairs_get_markers_and_labels_clear_of_each_other() -> None:
+    # The crowding of a plan near normal incidence (blue_plastic's: theta_o 0 and 10 degrees at
+    # several azimuths, and pairs that differ in theta_i only, on one viewing direction).
+    from brdfdb.reports.planning import (
+        FAN,
+        LABEL_H,
+        LABEL_W_PER_CHAR,
+        MARKER_R,
+        _disc_xy,
+        _fanned,
+        label_spots,
+    )
+
+    theta_o = np.array([0.0, 10.0, 10.0, 10.0, 20.0, 10.0, 10.0, 0.0, 0.0, 10.0])
+    phi = np.array([0.0, 180.0, 180.0, 160.0, 180.0, 140.0, 180.0, 0.0, 0.0, 120.0])
+    xy = _fanned(_disc_xy(phi, theta_o))
+    gaps = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1))[np.triu_indices(len(xy), 1)]
+    assert gaps.min() >= 0.9 * FAN  # no marker hides another
+    spots = label_spots(xy)
+    half = [np.array([0.5 * LABEL_W_PER_CHAR * len(str(k + 1)), 0.5 * LABEL_H]) for k in range(len(xy))]
+    for k, (c, h) in enumerate(zip(spots, half, strict=True)):
+        near = np.clip(xy, c - h, c + h)
+        assert np.hypot(*(near - xy).T).min() >= MARKER_R  # no label over a marker
+        for j in range(k):
+            assert np.any(np.abs(c - spots[j]) >= h + half[j])  # no label over another
