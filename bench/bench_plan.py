@@ -126,26 +126,35 @@ def _print(truth, model, reps: list[Simulation]) -> None:
                   + " ".join(str(int(k)) for k in missed))
 
 
+#: The figure's rows: each refit's posterior median, then its reported optimum (expected error;
+#: a measured truth's in-sample error).
+FIGURE_ROWS = (("median", "expected"), ("optimum", "expected"))
+
+
 def _figure(results, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(results), figsize=(3.6 * len(results), 3.4), squeeze=False)
+    fig, axes = plt.subplots(len(FIGURE_ROWS), len(results), figsize=(3.6 * len(results), 6.4),
+                             squeeze=False, sharex=True)
     styles = {"planned": ("C0", "o"), "planned-render": ("C3", "D"), "planned-error": ("C4", "v"),
               "random": ("C1", "s"), "grid": ("C2", "^")}
-    for ax, (truth, _model, reps) in zip(axes[0], results, strict=True):
-        for s, (colour, marker) in styles.items():
-            curves = [sim.ratio(s) for sim in reps]
-            ax.plot(COUNTS, np.median(curves, axis=0), marker=marker, color=colour, label=s, ms=4)
-        ax.axhline(TARGET, color="0.4", ls="--", lw=1, label=f"{TARGET:g}x all-data fit")
-        ax.set_xscale("log", base=2)
-        ax.set_yscale("log")
-        ax.set_xticks(list(COUNTS)[::2], [str(c) for c in COUNTS[::2]])
+    for row, key in zip(axes, FIGURE_ROWS, strict=True):
+        for ax, (truth, _model, reps) in zip(row, results, strict=True):
+            for s, (colour, marker) in styles.items():
+                curves = [sim.ratio(s, key) for sim in reps]
+                ax.plot(COUNTS, np.median(curves, axis=0), marker=marker, color=colour, label=s, ms=4)
+            ax.axhline(TARGET, color="0.4", ls="--", lw=1, label=f"{TARGET:g}x all-data fit")
+            ax.set_xscale("log", base=2)
+            ax.set_yscale("log")
+            ax.set_xticks(list(COUNTS)[::2], [str(c) for c in COUNTS[::2]])
+            score = "expected" if truth.noise_var is not None else "in-sample (measured truth)"
+            ax.set_title(f"{truth.name}: {key[0]}, {score}", fontsize=8)
+        row[0].set_ylabel(f"l2 error of the {key[0]} /\nthe all-data fit's (median of repeats)", fontsize=8)
+    for ax in axes[-1]:
         ax.set_xlabel("directions measured")
-        ax.set_title(truth.name, fontsize=9)
-    axes[0][0].set_ylabel("expected l2 error, posterior median /\nall-data fit's (median over repeats)")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
