@@ -1,14 +1,18 @@
 """Measurement planning: simulated acquisition, planned against random and regular-grid designs.
 
 Ground truth (a) synthetic materials from known models on the default hemisphere grid (theta
-0-80 deg every 5, phi_o 0-180 every 10), measured with sd 0.002 on f cos(theta_i) plus 2% of f;
-(b) the shared Cornell acryl_blue at 550 nm, its own 1,439 measured directions as the reachable
-set and its measured values as the truth (they carry the instrument's noise; none added).
-From 8 pairs to 128: the fit's l2 error on all the data at each count, the count each strategy
-needs to come within 1.1x of the error of the fit to all data, 95% interval coverage of the
-true parameters (synthetic), and the time of each planning step. ``--figure PATH`` also writes
-the curves (median over repeats); ``--repeats N`` repeats each material with new start pairs and
-noise (docs/planning-curves.png: ``python -m bench.bench_plan --repeats 3 --figure
+0-80 deg every 5, phi_o 0-180 every 10), measured with sd 0.002 on f cos(theta_i) plus 2% of f
+(every refit is told the noise is of that mixed form); (b) the shared Cornell acryl_blue at
+550 nm, its own 1,439 measured directions as the reachable set and its measured values as the
+truth (they carry the instrument's noise; none added; the refits choose their noise model).
+From 8 pairs to 128, each strategy refitted with its posterior (brdfdb/plan/simulate.py): the
+fit's l2 error on every candidate, of its posterior median and of its optimum, in expectation
+against a new measurement (known truths) and in sample; the count each strategy needs to come
+within 1.1x of the all-data fit's error (estimated and scored the same way) and stay there; the
+mean 95% interval coverage of the true parameters at each count (synthetic); refits whose search
+ended above the true parameters' error; the time of each planning step. ``--figure PATH`` also
+writes the curves (median over repeats); ``--repeats N`` repeats each material with new start
+pairs and noise (docs/planning-curves.png: ``python -m bench.bench_plan --repeats 3 --figure
 docs/planning-curves.png``).
 """
 
