@@ -8,7 +8,7 @@ posterior has covariance Sigma (P, P); measuring n would give
 
     Sigma_n = (Sigma^-1 + Z' Z)^-1,    log det Sigma - log det Sigma_n = log det(I_C + Z Sigma Z')
 
-(the matrix determinant lemma). Two objectives (Chaloner & Verdinelli, "Bayesian experimental
+(the matrix determinant lemma). Three objectives (Chaloner & Verdinelli, "Bayesian experimental
 design: a review", Statistical Science 10(3), 1995, Sec. 2.2 and 2.3, the Bayesian D- and
 linear (V-)optimality criteria averaged over the prior, here the current posterior):
 
