@@ -124,3 +124,13 @@ def test_bad_ingest_into_leaves_the_store(store: Path, tmp_path: Path, capsys: p
     assert main(["ingest", "--store", str(store), str(done), "--into", "paint"]) == 1
     assert "appended to 'paint' already (batch 1" in capsys.readouterr().err
     assert store_state(store) == state
+
+
+def test_error_objective_from_the_command_line(fitted_store: Path, tmp_path: Path,
+                                               capsys: pytest.CaptureFixture) -> None:
+    out = tmp_path / "next.csv"
+    assert main(["plan", "paint", "--store", str(fitted_store), "--model", "cook-torrance", "--budget", "3",
+                 "--objective", "error", "-o", str(out), *SMALL]) == 0
+    assert "objective error" in capsys.readouterr().out
+    assert "# plan_objective: error" in out.read_text()
+    assert gonio_csv.read(out.read_bytes(), str(out)).n_samples == 3
