@@ -80,8 +80,7 @@ def plan(post: PlanPosterior, candidates: Candidates, budget: int, objective: st
     wi, wo = candidates.directions()
     F, J = values_and_jacobian(post, post.draws, wi, wo)
     Z = whitened(post, F, J, wi[:, 2])
-    H = render_weights(post) if objective == "render" else error_weights(post, F, J, wi[:, 2]) \
-        if objective == "error" else None
+    H = _variance_weights(post, objective, F, J, wi[:, 2])
     design = greedy(Z, post.cov, budget, objective, H) if budget else Design([], [], np.broadcast_to(
         post.cov, (post.draws.shape[0], *post.cov.shape)).copy())
     map_gain = _single_gain(Z, post.cov)
@@ -175,6 +174,16 @@ def render_weights(post: PlanPosterior) -> FloatArray:
     omega = omega / omega.sum()
     _, G = values_and_jacobian(post, post.draws, wi, wo)
     return np.einsum("q,sqcp,sqcr->spr", omega, G, G)
+
+
+def _variance_weights(post: PlanPosterior, objective: str, F: FloatArray, J: FloatArray,
+                      cos_i: FloatArray) -> FloatArray | None:
+    """H of a variance-reducing objective (None for params)."""
+    if objective == "render":
+        return render_weights(post)
+    if objective == "error":
+        return error_weights(post, F, J, cos_i)
+    return None
 
 
 def error_weights(post: PlanPosterior, F: FloatArray, J: FloatArray, cos_i: FloatArray) -> FloatArray:
