@@ -1,14 +1,18 @@
 """Measurement planning: simulated acquisition, planned against random and regular-grid designs.
 
 Ground truth (a) synthetic materials from known models on the default hemisphere grid (theta
-0-80 deg every 5, phi_o 0-180 every 10), measured with sd 0.002 on f cos(theta_i) plus 2% of f;
-(b) the shared Cornell acryl_blue at 550 nm, its own 1,439 measured directions as the reachable
-set and its measured values as the truth (they carry the instrument's noise; none added).
-From 8 pairs to 128: the fit's l2 error on all the data at each count, the count each strategy
-needs to come within 1.1x of the error of the fit to all data, 95% interval coverage of the
-true parameters (synthetic), and the time of each planning step. ``--figure PATH`` also writes
-the curves (median over repeats); ``--repeats N`` repeats each material with new start pairs and
-noise (docs/planning-curves.png: ``python -m bench.bench_plan --repeats 3 --figure
+0-80 deg every 5, phi_o 0-180 every 10), measured with sd 0.002 on f cos(theta_i) plus 2% of f
+(every refit is told the noise is of that mixed form); (b) the shared Cornell acryl_blue at
+550 nm, its own 1,439 measured directions as the reachable set and its measured values as the
+truth (they carry the instrument's noise; none added; the refits choose their noise model).
+From 8 pairs to 128, each strategy refitted with its posterior (brdfdb/plan/simulate.py): the
+fit's l2 error on every candidate, of its posterior median and of its optimum, in expectation
+against a new measurement (known truths) and in sample; the count each strategy needs to come
+within 1.1x of the all-data fit's error (estimated and scored the same way) and stay there; the
+mean 95% interval coverage of the true parameters at each count (synthetic); refits whose search
+ended above the true parameters' error; the time of each planning step. ``--figure PATH`` also
+writes the curves (median over repeats); ``--repeats N`` repeats each material with new start
+pairs and noise (docs/planning-curves.png: ``python -m bench.bench_plan --repeats 3 --figure
 docs/planning-curves.png``).
 """
 
@@ -22,7 +26,18 @@ import numpy as np
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
 from brdfdb.plan.candidates import hemisphere_grid
-from brdfdb.plan.simulate import COUNTS, TARGET, measured_truth, model_truth, simulate
+from brdfdb.plan.simulate import (
+    COUNTS,
+    ESTIMATES,
+    PRIMARY,
+    SCORES,
+    STRATEGIES,
+    TARGET,
+    Simulation,
+    measured_truth,
+    model_truth,
+    simulate,
+)
 
 SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 BAND = Channels.spectral([550.0])
@@ -64,17 +79,18 @@ def main(argv: list[str] | None = None) -> None:
         reps = [simulate(truth, model, rng) for _ in range(repeats)]
         results.append((truth, model, reps))
         _print(truth, model, reps)
-    times = [t for *_, reps in results for _, runs in reps for r in runs for t in r.plan_s]
-    if times:
-        print(f"planning step (Jacobians at 24 draws, greedy choice): median {np.median(times):.2f} s, "
-              f"max {max(times):.2f} s over {len(times)} steps (target <= 1 s)")
+    for strategy in STRATEGIES:
+        times = [t for *_, reps in results for sim in reps for t in sim.run(strategy).plan_s]
+        if times:
+            print(f"planning step of {strategy} (Jacobians at 24 draws, greedy choice): median "
+                  f"{np.median(times):.2f} s, max {max(times):.2f} s over {len(times)} steps (target <= 1 s)")
     if figure is not None:
         _figure(results, figure)
         print(f"wrote {figure}")
 
 
-def _needed(reps, strategy: str) -> list[int | None]:
-    return [next(r for r in runs if r.strategy == strategy).needed(TARGET * e) for e, runs in reps]
+def _needed(reps: list[Simulation], strategy: str, key=PRIMARY) -> list[int | None]:
+    return [sim.run(strategy).needed(TARGET * sim.reference[key], key) for sim in reps]
 
 
 def _shown(v: float | None) -> str:
@@ -88,25 +104,35 @@ def _median_needed(values: list[int | None]) -> str:
     return _shown(None if not np.isfinite(m) else m)
 
 
-def _print(truth, model, reps) -> None:
-    strategies = [r.strategy for r in reps[0][1]]
-    e_all = [e for e, _ in reps]
-    print(f"{truth.name}, fit {model} ({truth.candidates.n:,} candidates; all-data error "
-          f"{', '.join(f'{e:.4g}' for e in e_all)}), directions to within {TARGET:g}x, median over "
-          f"{len(reps)} repeat(s) [each repeat]:")
+def _print(truth, model, reps: list[Simulation]) -> None:
+    strategies = [r.strategy for r in reps[0].runs]
+    ref = ", ".join(f"{sim.reference[PRIMARY]:.4g}" for sim in reps)
+    others = [(e, s) for e in ESTIMATES for s in SCORES if (e, s) != PRIMARY]
+    print(f"{truth.name}, fit {model} ({truth.candidates.n:,} candidates; all-data fit's error "
+          f"{ref}), directions to within {TARGET:g}x (posterior median, expected error; "
+          f"median over {len(reps)} repeat(s) [each repeat]; then the other estimates and scores):")
+    print(f"  {'':14s} {'':5s}  {'':{4 * len(reps) + 6}s}  " + "  ".join(f"{e}/{s}" for e, s in others))
     for s in strategies:
         need = _needed(reps, s)
-        print(f"  {s:14s} {_median_needed(need):>5s}  [{', '.join(_shown(v) for v in need)}]")
+        alt = "  ".join(f"{_median_needed(_needed(reps, s, k)):>{len('/'.join(k))}s}" for k in others)
+        print(f"  {s:14s} {_median_needed(need):>5s}  [{', '.join(_shown(v) for v in need)}]  {alt}")
     for s in strategies:
-        ratio = np.median([np.array(next(r for r in runs if r.strategy == s).errors) / e for e, runs in reps],
-                          axis=0)
-        shown = " ".join(f"{v:.3g}" for v in ratio)
-        print(f"  {s:14s} median error / all-data error at {list(COUNTS)}: {shown}")
-        cov = [next(r for r in runs if r.strategy == s).coverage for _, runs in reps]
+        shown = " ".join(f"{v:.3g}" for v in np.median([sim.ratio(s) for sim in reps], axis=0))
+        print(f"  {s:14s} median error / all-data fit's at {list(COUNTS)}: {shown}")
+        cov = [sim.run(s).coverage for sim in reps]
         if any(c is not None for row in cov for c in row):
             mean = [np.mean([row[k] for row in cov if row[k] is not None]) for k in range(len(COUNTS))]
-            shown = " ".join(f"{c:.2f}" for c in mean)
-            print(f"  {'':14s} 95% coverage of the true parameters (mean): {shown}")
+            print(f"  {'':14s} 95% interval coverage of the true parameters (mean): "
+                  + " ".join(f"{c:.2f}" for c in mean))
+        missed = np.sum([sim.run(s).search_missed for sim in reps], axis=0)
+        if missed.any():
+            print(f"  {'':14s} refits whose search ended above the known parameters' error: "
+                  + " ".join(str(int(k)) for k in missed))
+
+
+#: The figure's rows: each refit's posterior median, then its reported optimum (expected error;
+#: a measured truth's in-sample error).
+FIGURE_ROWS = (("median", "expected"), ("optimum", "expected"))
 
 
 def _figure(results, path: Path) -> None:
@@ -115,20 +141,24 @@ def _figure(results, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(results), figsize=(3.6 * len(results), 3.4), squeeze=False)
-    styles = {"planned": ("C0", "o"), "planned-render": ("C3", "D"), "random": ("C1", "s"),
-              "grid": ("C2", "^")}
-    for ax, (truth, _model, reps) in zip(axes[0], results, strict=True):
-        for s, (colour, marker) in styles.items():
-            curves = [np.array(next(r for r in runs if r.strategy == s).errors) / e for e, runs in reps]
-            ax.plot(COUNTS, np.median(curves, axis=0), marker=marker, color=colour, label=s, ms=4)
-        ax.axhline(TARGET, color="0.4", ls="--", lw=1, label=f"{TARGET:g}x all-data fit")
-        ax.set_xscale("log", base=2)
-        ax.set_yscale("log")
-        ax.set_xticks(list(COUNTS)[::2], [str(c) for c in COUNTS[::2]])
+    fig, axes = plt.subplots(len(FIGURE_ROWS), len(results), figsize=(3.6 * len(results), 6.4),
+                             squeeze=False, sharex=True)
+    styles = {"planned": ("C0", "o"), "planned-render": ("C3", "D"), "planned-error": ("C4", "v"),
+              "random": ("C1", "s"), "grid": ("C2", "^")}
+    for row, key in zip(axes, FIGURE_ROWS, strict=True):
+        for ax, (truth, _model, reps) in zip(row, results, strict=True):
+            for s, (colour, marker) in styles.items():
+                curves = [sim.ratio(s, key) for sim in reps]
+                ax.plot(COUNTS, np.median(curves, axis=0), marker=marker, color=colour, label=s, ms=4)
+            ax.axhline(TARGET, color="0.4", ls="--", lw=1, label=f"{TARGET:g}x all-data fit")
+            ax.set_xscale("log", base=2)
+            ax.set_yscale("log")
+            ax.set_xticks(list(COUNTS)[::2], [str(c) for c in COUNTS[::2]])
+            score = "expected" if truth.noise_var is not None else "in-sample (measured truth)"
+            ax.set_title(f"{truth.name}: {key[0]}, {score}", fontsize=8)
+        row[0].set_ylabel(f"l2 error of the {key[0]} /\nthe all-data fit's (median of repeats)", fontsize=8)
+    for ax in axes[-1]:
         ax.set_xlabel("directions measured")
-        ax.set_title(truth.name, fontsize=9)
-    axes[0][0].set_ylabel("l2 error on all data / all-data fit's\n(median over repeats)")
     axes[0][0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
