@@ -62,10 +62,14 @@ def above_horizon(wi: ArrayLike, wo: ArrayLike) -> np.ndarray:
     return (np.asarray(wi)[..., 2] > COS_EPSILON) & (np.asarray(wo)[..., 2] > COS_EPSILON)
 
 
+#: The sign flips of a mirror reflection about +z.
+_MIRROR = np.array([-1.0, -1.0, 1.0])
+
+
 def mirror(w: ArrayLike) -> FloatArray:
     """Mirror reflection of w about the normal +z: (-x, -y, z)."""
     w = np.asarray(w, dtype=np.float64)
-    return w * np.array([-1.0, -1.0, 1.0])
+    return w * _MIRROR
 
 
 def reflect(w: ArrayLike, n: ArrayLike) -> FloatArray:
@@ -167,11 +171,15 @@ def mirror_cosine(wi: ArrayLike, wo: ArrayLike) -> FloatArray:
     Near R.V = 0 (e.g. theta_i = 30 deg, theta_o = 60 deg in one plane) the naive dot loses all
     its digits, which (R.V)^n with small n and kd = 0 exposes directly.
     """
-    r = mirror(wi)
+    wi = np.asarray(wi, dtype=np.float64)
     wo = np.asarray(wo, dtype=np.float64)
-    terms = r * wo
-    dot = terms.sum(axis=1)
-    bad = np.abs(terms).sum(axis=1) > _CANCELLATION_LIMIT * np.abs(dot)
+    terms = wi * wo
+    terms *= _MIRROR  # exact: the terms of mirror(wi) * wo
+    # Sums of the three columns rather than terms.sum(axis=1): the same additions in the same
+    # order, about three times faster on a million pairs (a reduction over a short axis is slow).
+    dot = (terms[:, 0] + terms[:, 1]) + terms[:, 2]
+    np.abs(terms, out=terms)
+    bad = (terms[:, 0] + terms[:, 1]) + terms[:, 2] > _CANCELLATION_LIMIT * np.abs(dot)
     if np.any(bad):
-        dot[bad] = _compensated_dot(r[bad], wo[bad])
+        dot[bad] = _compensated_dot(mirror(wi[bad]), wo[bad])
     return dot

@@ -156,9 +156,12 @@ class FitData:
 
     @property
     def w_valid(self) -> FloatArray:
-        """w_n v_nc (N, C), times the noise model's inverse variances when there is one."""
-        wv = self.w[:, None] * self.valid
-        return wv if self.noise_w is None else wv * self.noise_w
+        """w_n v_nc (N, C), times the noise model's inverse variances when there is one; cached
+        (read by every error evaluation; :meth:`reweighted` data sets start without it)."""
+        def make() -> FloatArray:
+            wv = self.w[:, None] * self.valid
+            return wv if self.noise_w is None else wv * self.noise_w
+        return self.cached("w_valid", make)
 
     def scales(self) -> Scales:
         if "scales" not in self._cache:

@@ -20,7 +20,8 @@ import numpy as np
 from brdfdb.fit.data import FitData
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.projection import quad_cost, solve_constrained
-from brdfdb.geometry import above_horizon, mirror, mirror_cosine
+from brdfdb.geometry import mirror
+from brdfdb.models.base import Geometry
 from brdfdb.records.warnings import FitWarning, WarningKind, register
 from brdfdb.safemath import FloatArray
 
@@ -100,7 +101,8 @@ def data_warnings(problem: Problem) -> list[FitWarning]:
     """Masked entries, empty channels, and fewer data values than parameters."""
     d = problem.data
     out = []
-    n_values, n_params = int(np.count_nonzero(d.w_valid > 0)), problem.layout.size
+    n_values = d.cached("n_weighted_values", lambda: int(np.count_nonzero(d.w_valid > 0)))
+    n_params = problem.layout.size
     if n_values < n_params:
         out.append(too_few_values(n_values, n_params))
     if d.n_masked:
@@ -256,15 +258,18 @@ def _scan_spacing(wi: FloatArray, out: FloatArray) -> float:
     return float(np.median(gaps.min(axis=1)))
 
 
-def _sampling(d: FitData) -> tuple[np.ndarray, FloatArray, FloatArray, float]:
+def _sampling(d: FitData, geom: Geometry) -> tuple[np.ndarray, FloatArray, FloatArray, float]:
     """What the lobe checks need of a data set, whatever the model (cached per data set): which
     samples count (a valid channel, above the horizon), their theta_i and angle to the mirror
-    direction, and the sample spacing near the specular direction."""
-    keep = d.valid.any(axis=1) & above_horizon(d.wi, d.wo)
-    wi, wo = (d.wi, d.wo) if keep.all() else (d.wi[keep], d.wo[keep])  # no copies when all count
+    direction, and the sample spacing near the specular direction. ``geom`` is the fitted
+    model's geometry of ``d``: its horizon mask and R.V are shared with the fits (Phong's lobe
+    has computed R.V already)."""
+    keep = d.valid.any(axis=1) & geom.mask
+    everything = keep.all()
+    wi, wo = (d.wi, d.wo) if everything else (d.wi[keep], d.wo[keep])  # no copies when all count
+    cos_mirror = geom.cos_r if everything else geom.cos_r[keep]
     theta_i = np.arccos(np.clip(wi[:, 2], -1.0, 1.0))
     # arccos is exact enough here: its error near 0 is about 1.5e-8 rad, far below any width tested
-    cos_mirror = mirror_cosine(wi, wo)
     offset = np.arccos(np.clip(cos_mirror, -1.0, 1.0))
     return keep, theta_i, offset, specular_spacing(wi, wo) if keep.any() else float("nan")
 
@@ -279,7 +284,7 @@ def lobe_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
     if not np.any(np.atleast_1d(params["ks"]) > 0):
         return []  # the lobe is switched off: its bound warning says so
     d = problem.data
-    keep, theta_i, offset, spacing = d.cached("specular_sampling", lambda: _sampling(d))
+    keep, theta_i, offset, spacing = d.cached("specular_sampling", lambda: _sampling(d, problem.geom))
     if not keep.any():
         return []
     grid = np.radians(WIDTH_THETA_DEG)
