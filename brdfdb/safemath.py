@@ -1,4 +1,4 @@
-"""Robust elementwise maths shared by every model (pbrt-v4 ``util/math.h``, colour ``sdiv``).
+"""Robust elementwise maths shared by every model (pbrt-v4 ``util/math.h``, colour ``spow``).
 
 Derived cosines never go straight into ``sqrt``/``arccos``; divisions by quantities that can
 vanish at grazing or degenerate directions go through :func:`safe_div`.
@@ -38,6 +38,14 @@ def safe_div(num: ArrayLike, den: ArrayLike, fill: float = 0.0) -> FloatArray:
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         out = np.divide(num, den)
     return np.where(np.isfinite(out) & (den != 0.0), out, fill)
+
+
+def spow(x: ArrayLike, p: ArrayLike) -> FloatArray:
+    """max(x, 0) ** p with 0 ** 0 = 1 and no overflow warnings (huge exponents underflow to 0)."""
+    x = np.maximum(np.asarray(x, dtype=np.float64), 0.0)
+    with np.errstate(divide="ignore", over="ignore", under="ignore", invalid="ignore"):
+        out = np.power(x, p)
+    return np.nan_to_num(out, nan=0.0, posinf=np.finfo(np.float64).max)
 
 
 def clamp01(x: ArrayLike) -> FloatArray:

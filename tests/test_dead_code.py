@@ -25,12 +25,17 @@ USED_BY_NAME = {
     "lut_cot_i": "MicrofacetGeometry.smith_arg",
     "lut_cot_o": "MicrofacetGeometry.smith_arg",
     "format_ticks": "matplotlib's Formatter API, overridden by reports/plots.py DistinctFormatter",
+    "setup": "dask.distributed's WorkerPlugin API, called by each worker (brdfdb/jobs/dask_executor.py)",
+    "copy_cmd": "a click command: registered by its decorator, run by name ('brdfdb store copy')",
 }
 #: Library API documented for users, whose only callers in this repository are tests.
 DOCUMENTED_API = {
     "dense_scan": "docs/fitting.md: the dense-scan check of the global search (library use)",
     "identity": "Store.identity: what save_fit checks a fit against, for callers that load apart",
     "integrity_check": "Store.integrity_check: SQLite's own check, for callers of the library",
+    "isotropic_angles": "docs/data.md: a Measurement's 3D (theta_i, theta_o, phi_o - phi_i) view",
+    "tangent_frame": "docs/data.md: a Measurement's tangent, bitangent and normal",
+    "canonical_rotation": "docs/fitting.md, docs/models.md: a fitted rotation mapped to [0, pi/2)",
 }
 
 

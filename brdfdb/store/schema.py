@@ -189,10 +189,15 @@ def metadata_rows(conn: sqlite3.Connection, measurement_id: int) -> list[tuple[i
                                            " ORDER BY ord", (measurement_id,)).fetchall()]
 
 
+def _columns_of(conn: sqlite3.Connection, table: str) -> set[str]:
+    """The columns of ``table`` from a cursor's description: the same on every backend."""
+    return {d[0] for d in conn.execute(f"SELECT * FROM {table} LIMIT 0").description}
+
+
 def stamp_row(conn: sqlite3.Connection, measurement_id: int) -> None:
     """Store the checksum of a measurement's catalogue entry as it is now (in the caller's
     transaction)."""
-    columns = checksum_columns(table_columns(conn)["measurements"])
+    columns = checksum_columns(_columns_of(conn, "measurements"))
     cur = conn.execute(f"SELECT {', '.join(columns)} FROM measurements WHERE id = ?", (measurement_id,))
     values = cur.fetchone()
     row = dict(zip(columns, tuple(values), strict=True))
@@ -269,7 +274,7 @@ UPDATE measurements SET isotropic = (SELECT CASE m.value WHEN 'False' THEN 0 ELS
 
 
 def _surface_frame(conn: sqlite3.Connection) -> None:
-    have = table_columns(conn)["measurements"]
+    have = _columns_of(conn, "measurements")
     for statement, column in zip(_statements(_SURFACE_FRAME), FRAME_COLUMNS, strict=True):
         if column not in have:  # a store whose user_version was set back by hand has them
             conn.execute(statement)

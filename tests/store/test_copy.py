@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
-
 import numpy as np
 import pytest
 
@@ -22,10 +20,7 @@ def _fill(location) -> None:
     """Two measurements (one spectral with its source file), an appended batch, fits with arrays."""
     with open_store(location) as s:
         data = b"the source file's bytes"
-        m = make_measurement(name="a", sha=hashlib.sha256(data).hexdigest(),
-                             channels=Channels.spectral([400, 410.5, 420]))
-        m.source.data = data
-        s.ingest(m)
+        s.ingest(make_measurement(name="a", data=data, channels=Channels.spectral([400, 410.5, 420])))
         s.ingest(make_measurement(name="b", seed=2))
         s.append_samples("b", make_measurement(name="b+", seed=3, n=40), {"plan": "test"})
         s.save_fit("a", RECORD, {"trace": np.arange(12.0).reshape(4, 3)})

@@ -3,6 +3,7 @@ and inside a transaction; two batches from two processes at once against a seque
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 import threading
@@ -56,16 +57,22 @@ def _params(record: str) -> str:
 
 
 def _whole(url: str) -> None:
-    """Nothing half-written: every fit reads back with its arrays, every array checks."""
+    """Nothing half-written: every fit reads back with the arrays its record says it has (a
+    trace always; a chain when its posterior was sampled by walkers, not a Laplace fallback on
+    a loaded machine), every array checks."""
     with open_store(url, read_only=True) as s:
         check = s.verify()
     assert check.problems == []
-    per_model = sql(url, "SELECT f.model, COUNT(a.name) FROM fits f LEFT JOIN fit_arrays a ON a.fit_id = f.id"
-                         " GROUP BY f.id, f.model")
-    counts: dict[str, set[int]] = {}
-    for model, n in per_model:
-        counts.setdefault(model, set()).add(n)
-    assert all(len(v) == 1 and min(v) > 0 for v in counts.values()), counts
+    rows = sql(url, "SELECT f.id, f.record, a.name FROM fits f LEFT JOIN fit_arrays a ON a.fit_id = f.id")
+    arrays: dict[int, set[str]] = {}
+    sampled: dict[int, bool] = {}
+    for fit_id, record, name in rows:
+        arrays.setdefault(fit_id, set()).update({name} if name else set())
+        mcmc = json.loads(record).get("mcmc") or {}
+        sampled[fit_id] = bool(mcmc.get("walkers"))
+    for fit_id, names in arrays.items():
+        assert "trace" in names, (fit_id, names)
+        assert ("chain" in names) == sampled[fit_id], (fit_id, names, sampled[fit_id])
 
 
 def test_a_statement_waits_for_a_restarting_server(pg_cluster):
@@ -113,7 +120,9 @@ def test_a_batch_waits_for_a_restarted_server_and_loses_nothing(pg_cluster):
     _, err = batch.communicate(timeout=BATCH_TIMEOUT_S)
     lines = [line for line in err.splitlines() if line.startswith("brdfdb:") and "warning" not in line]
     if batch.returncode != 0:  # a fit whose save the stop cut off: named in one line, not half-written
-        assert lines and all("connection to the server was lost" in line for line in lines), err
+        # each failed fit is named with the lost connection, then the batch's one-line summary
+        reasons = [line for line in lines if "failed (" not in line]
+        assert reasons and all("connection to the server was lost" in line for line in reasons), err
     _whole(url)
     again = _fit(url)  # a re-run fits only what is missing
     again.communicate(timeout=BATCH_TIMEOUT_S)

@@ -178,4 +178,4 @@ def test_version_1_store_is_migrated(tmp_path):
         s.ingest(make_measurement(name="after"))
         assert s.names() == ["after"]
     conn = sqlite3.connect(path)
-    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 7
+    assert conn.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION == 8

@@ -64,6 +64,7 @@ def _v6(path: Path) -> None:
     conn = sqlite3.connect(path)
     for column in schema.FRAME_COLUMNS:
         conn.execute(f"ALTER TABLE measurements DROP COLUMN {column}")
+    conn.execute("ALTER TABLE fits DROP COLUMN options_hash")  # v7's column: a v6 store has none
     for (mid,) in conn.execute("SELECT id FROM measurements").fetchall():
         schema.stamp_row(conn, mid)
     conn.execute("PRAGMA user_version = 6")
@@ -83,7 +84,7 @@ def test_a_v6_store_loads_as_before_then_migrates_to_what_its_formats_tell(tmp_p
             assert (entry.isotropic, entry.isotropy_basis) == (True, "unrecorded")
     assert path.read_bytes() == before
     with Store(path) as s:
-        assert s.version == schema.SCHEMA_VERSION == schema.SURFACE_FRAME_VERSION == 7
+        assert s.version == schema.SCHEMA_VERSION == schema.SURFACE_FRAME_VERSION == 8
         assert s.verify().problems == []
         frames = {n: (s.load(n).isotropic, s.load(n).isotropy_basis) for n in s.names()}
     assert frames == {"lab": (True, "unrecorded"), "brushed": (True, "unrecorded"),
