@@ -22,10 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from brdfdb.fit.fitter import FitOptions
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.jobs.fit_batch import Job, fit_task, run_batch
 from brdfdb.models import get_model
 from brdfdb.store import Store
+from tests.directions import random_directions
 
 MATERIALS = int(os.environ.get("BENCH_SCALING_MATERIALS", "24"))
 #: Pairs of a Cornell ASTM file.

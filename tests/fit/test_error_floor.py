@@ -16,9 +16,10 @@ from brdfdb.evaluation.metrics import get_metric
 from brdfdb.fit import FitOptions, fit
 from brdfdb.fit.likelihood import ERROR_FLOOR_REL, Posterior, best_fit_error
 from brdfdb.fit.objective import Problem
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
+from tests.directions import random_directions
 
 
 def zero_measurement(n: int = 8):

@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 
 from brdfdb.fit.fitter import FitOptions
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.jobs.fit_batch import run_batch
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
 from brdfdb.store import Store
+from tests.directions import random_directions
 
 distributed = pytest.importorskip("distributed")
 

@@ -14,10 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
 from brdfdb.store import Store
+from tests.directions import random_directions
 
 pytest.importorskip("distributed")
 

@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.geometry import spherical_to_vector
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
 from brdfdb.models.ngan2005 import VARIANTS
+from tests.directions import random_directions
 
 KEYS = [cls().key for cls in VARIANTS]
 P = {"kd": [0.05, 0.1, 0.2], "ks1": [0.6, 0.5, 0.4], "ks2": [0.3, 0.2, 0.1], "m1": 0.03, "m2": 0.3,

@@ -90,9 +90,10 @@ def test_a_name_with_a_line_break_stays_in_its_comment(planned) -> None:
 @pytest.fixture(scope="module")
 def spectral_paint():
     """A 31-band Lambert material (kd rising from 0.1 at 400 nm to 0.7 at 700 nm), 60 pairs, 1% noise."""
-    from brdfdb.fit.synthetic import random_directions, synthetic_measurement
+    from brdfdb.fit.synthetic import synthetic_measurement
     from brdfdb.measurement import Channels
     from brdfdb.models import get_model
+    from tests.directions import random_directions
 
     rng = np.random.default_rng(11)
     wi, wo = random_directions(60, rng)
