@@ -78,7 +78,7 @@ def copy_store(src: Store, dst: Store, overwrite: bool = False) -> CopyOutcome:
 
 
 def _row_counts(conn: Any) -> dict[str, int]:
-    return {t: int(conn.execute(f"SELECT COUNT(*) FROM {t}").fetchone()[0]) for t, _ in TABLES}
+    return {table: int(conn.execute(f"SELECT COUNT(*) FROM {table}").fetchone()[0]) for table, _ in TABLES}
 
 
 def _columns(table: str) -> list[str]:

@@ -4,6 +4,7 @@ The store's queries are written once (:mod:`brdfdb.store.store`); this module is
 runs them on a server, keeping SQLite's semantics:
 
 - placeholders: ``?`` becomes ``%s``; rows read by index and by column name (:class:`Row`);
+  ``INSERT OR IGNORE`` becomes ``ON CONFLICT DO NOTHING``;
 - column types: SQLite's in the migrations become PostgreSQL's (:data:`DDL_TYPES`: BLOB is
   BYTEA, REAL is DOUBLE PRECISION, an ``INTEGER PRIMARY KEY`` an identity column);
 - the schema version: a one-row ``brdfdb_schema`` table (SQLite's ``PRAGMA user_version`` and
@@ -92,8 +93,15 @@ def _row_factory(cursor: Any) -> Callable[[Sequence[Any]], Row]:
     return lambda values: Row(values, index)
 
 
+#: SQLite's "insert unless the key is there" and its PostgreSQL form (a suffix).
+_INSERT_OR_IGNORE = "INSERT OR IGNORE "
+
+
 def _sql(text: str) -> str:
-    """A query with ``?`` placeholders in psycopg's form (no query holds ``?`` or ``%`` in a literal)."""
+    """A query in PostgreSQL's dialect: ``?`` placeholders in psycopg's form (no query holds ``?``
+    or ``%`` in a literal), ``INSERT OR IGNORE`` as ``ON CONFLICT DO NOTHING``."""
+    if text.startswith(_INSERT_OR_IGNORE):
+        text = f"INSERT {text.removeprefix(_INSERT_OR_IGNORE)} ON CONFLICT DO NOTHING"
     return text.replace("%", "%%").replace("?", "%s")
 
 

@@ -293,8 +293,7 @@ class Store:
         schema.stamp_row(conn, mid)
         if m.source.data is not None:
             codec, blob = arrays.pack(m.source.data)
-            conn.execute("INSERT INTO sources (sha256, size, codec, data) VALUES (?,?,?,?)"
-                         " ON CONFLICT DO NOTHING",
+            conn.execute("INSERT OR IGNORE INTO sources (sha256, size, codec, data) VALUES (?,?,?,?)",
                          (m.source.sha256, len(m.source.data), codec, blob))
         for name in _SAMPLE_ARRAYS:
             value = getattr(m, name)

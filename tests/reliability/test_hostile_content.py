@@ -198,6 +198,17 @@ FORMATTED_SQL_ALLOWED = {
     ("brdfdb/store/store.py", "INSERT INTO measurements ({"),
     # the catalogue checksum reads the constant column list schema.ROW_COLUMNS
     ("brdfdb/store/schema.py", "FROM measurements WHERE id = ?"),
+    # the PostgreSQL connection wrapper passing its caller's SQL through (in psycopg's dialect)
+    ("brdfdb/store/postgres.py", "sql"),
+    ("brdfdb/store/postgres.py", "*args"),
+    ("brdfdb/store/postgres.py", "_sql(sql)"),
+    ("brdfdb/store/postgres.py", "ddl(statement)"),  # the constant migration scripts
+    ("brdfdb/store/postgres.py", "FROM {table}"),  # id counters: one of two constant table names
+    # store copy: the constant table list (copy.TABLES) and the schema's constant column names
+    ("brdfdb/store/copy.py", "insert"),
+    ("brdfdb/store/copy.py", "FROM {table}"),
+    ("brdfdb/store/copy.py", "{select} "),
+    ("brdfdb/store/pg_cluster.py", "CREATE DATABASE"),  # a test cluster's database, named by the tests
 }
 
 

@@ -110,10 +110,11 @@ def test_a_batch_waits_for_a_restarted_server_and_loses_nothing(pg_cluster):
     pg_cluster.stop()
     time.sleep(2.0)
     pg_cluster.start()
-    _, err = batch.communicate(timeout=BATCH_TIMEOUT_S)
-    lines = [line for line in err.splitlines() if line.startswith("brdfdb:") and "warning" not in line]
-    if batch.returncode != 0:  # a fit whose save the stop cut off: named in one line, not half-written
-        assert lines and all("connection to the server was lost" in line for line in lines), err
+    out, err = batch.communicate(timeout=BATCH_TIMEOUT_S)
+    failed = [line for line in out.splitlines() if ": failed: " in line]
+    if batch.returncode != 0:  # a fit the stop cut off (a save or a read under way): one line each
+        assert "failed; the reasons are above, the other fits are saved" in err
+        assert failed and all("the connection to the server was lost" in line for line in failed), out
     _whole(url)
     again = _fit(url)  # a re-run fits only what is missing
     again.communicate(timeout=BATCH_TIMEOUT_S)
