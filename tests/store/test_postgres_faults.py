@@ -3,6 +3,7 @@ and inside a transaction; two batches from two processes at once against a seque
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import threading
@@ -32,8 +33,9 @@ def _ingest(url: str, n: int) -> None:
 
 
 def _fit(url: str, *extra: str) -> subprocess.Popen:
+    env = {**os.environ, "COLUMNS": "1000"}  # one line per failure, not wrapped
     return subprocess.Popen([*BRDFDB, "fit", "--store", url, "--all", "--models", MODELS, *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
 
 def _fits(url: str) -> int:
@@ -56,16 +58,20 @@ def _params(record: str) -> str:
 
 
 def _whole(url: str) -> None:
-    """Nothing half-written: every fit reads back with its arrays, every array checks."""
+    """Nothing half-written: every fit reads back with its arrays (a trace always, a chain when
+    its record has a sampled posterior), every array checks."""
+    import json
+
     with open_store(url, read_only=True) as s:
         check = s.verify()
     assert check.problems == []
-    per_model = sql(url, "SELECT f.model, COUNT(a.name) FROM fits f LEFT JOIN fit_arrays a ON a.fit_id = f.id"
-                         " GROUP BY f.id, f.model")
-    counts: dict[str, set[int]] = {}
-    for model, n in per_model:
-        counts.setdefault(model, set()).add(n)
-    assert all(len(v) == 1 and min(v) > 0 for v in counts.values()), counts
+    arrays: dict[int, set[str]] = {}
+    for fit_id, name in sql(url, "SELECT fit_id, name FROM fit_arrays"):
+        arrays.setdefault(fit_id, set()).add(name)
+    for fit_id, record in sql(url, "SELECT id, record FROM fits"):
+        mcmc = json.loads(record).get("mcmc") or {}
+        sampled = bool(mcmc.get("walkers"))  # a Laplace approximation (time limit) keeps no chain
+        assert arrays.get(fit_id) == ({"trace", "chain"} if sampled else {"trace"}), fit_id
 
 
 def test_a_statement_waits_for_a_restarting_server(pg_cluster):
@@ -113,7 +119,7 @@ def test_a_batch_waits_for_a_restarted_server_and_loses_nothing(pg_cluster):
     out, err = batch.communicate(timeout=BATCH_TIMEOUT_S)
     failed = [line for line in out.splitlines() if ": failed: " in line]
     if batch.returncode != 0:  # a fit the stop cut off (a save or a read under way): one line each
-        assert "failed; the reasons are above, the other fits are saved" in err
+        assert "the reasons are above, the other fits are saved" in err
         assert failed and all("the connection to the server was lost" in line for line in failed), out
     _whole(url)
     again = _fit(url)  # a re-run fits only what is missing
