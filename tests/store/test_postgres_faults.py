@@ -3,7 +3,7 @@ and inside a transaction; two batches from two processes at once against a seque
 
 from __future__ import annotations
 
-import json
+import os
 import subprocess
 import sys
 import threading
@@ -33,8 +33,9 @@ def _ingest(url: str, n: int) -> None:
 
 
 def _fit(url: str, *extra: str) -> subprocess.Popen:
+    env = {**os.environ, "COLUMNS": "1000"}  # one line per failure, not wrapped
     return subprocess.Popen([*BRDFDB, "fit", "--store", url, "--all", "--models", MODELS, *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
 
 def _fits(url: str) -> int:
@@ -57,22 +58,20 @@ def _params(record: str) -> str:
 
 
 def _whole(url: str) -> None:
-    """Nothing half-written: every fit reads back with the arrays its record says it has (a
-    trace always; a chain when its posterior was sampled by walkers, not a Laplace fallback on
-    a loaded machine), every array checks."""
+    """Nothing half-written: every fit reads back with its arrays (a trace always, a chain when
+    its record has a sampled posterior), every array checks."""
+    import json
+
     with open_store(url, read_only=True) as s:
         check = s.verify()
     assert check.problems == []
-    rows = sql(url, "SELECT f.id, f.record, a.name FROM fits f LEFT JOIN fit_arrays a ON a.fit_id = f.id")
     arrays: dict[int, set[str]] = {}
-    sampled: dict[int, bool] = {}
-    for fit_id, record, name in rows:
-        arrays.setdefault(fit_id, set()).update({name} if name else set())
+    for fit_id, name in sql(url, "SELECT fit_id, name FROM fit_arrays"):
+        arrays.setdefault(fit_id, set()).add(name)
+    for fit_id, record in sql(url, "SELECT id, record FROM fits"):
         mcmc = json.loads(record).get("mcmc") or {}
-        sampled[fit_id] = bool(mcmc.get("walkers"))
-    for fit_id, names in arrays.items():
-        assert "trace" in names, (fit_id, names)
-        assert ("chain" in names) == sampled[fit_id], (fit_id, names, sampled[fit_id])
+        sampled = bool(mcmc.get("walkers"))  # a Laplace approximation (time limit) keeps no chain
+        assert arrays.get(fit_id) == ({"trace", "chain"} if sampled else {"trace"}), fit_id
 
 
 def test_a_statement_waits_for_a_restarting_server(pg_cluster):
@@ -117,12 +116,11 @@ def test_a_batch_waits_for_a_restarted_server_and_loses_nothing(pg_cluster):
     pg_cluster.stop()
     time.sleep(2.0)
     pg_cluster.start()
-    _, err = batch.communicate(timeout=BATCH_TIMEOUT_S)
-    lines = [line for line in err.splitlines() if line.startswith("brdfdb:") and "warning" not in line]
-    if batch.returncode != 0:  # a fit whose save the stop cut off: named in one line, not half-written
-        # each failed fit is named with the lost connection, then the batch's one-line summary
-        reasons = [line for line in lines if "failed (" not in line]
-        assert reasons and all("connection to the server was lost" in line for line in reasons), err
+    out, err = batch.communicate(timeout=BATCH_TIMEOUT_S)
+    failed = [line for line in out.splitlines() if ": failed: " in line]
+    if batch.returncode != 0:  # a fit the stop cut off (a save or a read under way): one line each
+        assert "the reasons are above, the other fits are saved" in err
+        assert failed and all("the connection to the server was lost" in line for line in failed), out
     _whole(url)
     again = _fit(url)  # a re-run fits only what is missing
     again.communicate(timeout=BATCH_TIMEOUT_S)
