@@ -217,13 +217,10 @@ CREATE TABLE batches (
 # brdfdb.records.fit.options_hash), so that a fit saved again (a retried task, a second batch)
 # is recognised as the same fit. The slot stays UNIQUE (measurement_id, model, metric, bands).
 # Rows whose record cannot be read keep '' (no options known: never the same as a new fit).
-_V7 = "ALTER TABLE fits ADD COLUMN options_hash TEXT NOT NULL DEFAULT ''"
-
-
 def _v7(conn: sqlite3.Connection) -> None:
     from brdfdb.records.fit import options_hash
 
-    conn.execute(_V7)
+    conn.execute("ALTER TABLE fits ADD COLUMN options_hash TEXT NOT NULL DEFAULT ''")
     for fit_id, text in conn.execute("SELECT id, record FROM fits").fetchall():
         try:
             record = json.loads(text)
