@@ -118,10 +118,16 @@ def noise_signal(problem: Problem, f: FloatArray) -> FloatArray:
     return np.abs(f * problem.metric.slope(f, d.cos_i, problem.scales))
 
 
+def data_rms(problem: Problem) -> float:
+    """The RMS of the data under the metric, phi(y), over the entries the fit uses."""
+    return float(np.sqrt(np.sum(problem.wv_norm * problem.phi_y**2)))
+
+
 def best_fit_error(problem: Problem, x: FloatArray) -> float:
     """The metric's error at x, at least ``ERROR_FLOOR_REL`` of the data's RMS under the metric
-    (1 for all-zero data, as :class:`~brdfdb.fit.metrics.Scales`): the centre of sigma's prior."""
-    rms = float(np.sqrt(np.sum(problem.wv_norm * problem.phi_y**2)))
+    (of 1 for all-zero data, which the sampler refuses before: its sigma has no scale): the
+    centre of sigma's prior."""
+    rms = data_rms(problem)
     floor = ERROR_FLOOR_REL * (rms if rms > 0 and np.isfinite(rms) else 1.0)
     return max(problem.exact_error(x), floor)
 

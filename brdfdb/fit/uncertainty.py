@@ -30,7 +30,14 @@ import emcee
 import numpy as np
 
 from brdfdb.fit.diagnostics import jacobian
-from brdfdb.fit.likelihood import DEFAULT_NOISE, NoiseModel, Posterior, best_fit_error, fit_noise
+from brdfdb.fit.likelihood import (
+    DEFAULT_NOISE,
+    NoiseModel,
+    Posterior,
+    best_fit_error,
+    data_rms,
+    fit_noise,
+)
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.optimize import POLISH_EVALS_PER_DIM, parse_optimizer, polish_all, search_shape
 from brdfdb.fit.result import PERCENTILES, FitResult
@@ -221,6 +228,9 @@ def sample_posterior(problem: Problem, result: FitResult, x: FloatArray, rng: np
     most one step plus the final autocorrelation estimate and summary. ``mcmc.stopped_by`` says
     which ended the chain: ``long enough``, ``time limit`` or ``step limit``.
     """
+    if not data_rms(problem) > 0:  # the fitter reports it as mcmc-failed, the optimum kept
+        raise ValueError("every value the fit uses is 0: the noise scale sigma has no scale to be sampled "
+                         "against")
     t0 = clock()
     deadline = t0 + max_time_s
     noise_model, problem, x = _noise_problem(problem, x, noise, rng, NOISE_POLISH_SHARE * max_time_s)

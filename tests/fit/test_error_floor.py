@@ -28,22 +28,37 @@ def zero_measurement(n: int = 8):
                                  channels=Channels.spectral([550.0]))
 
 
-def test_exact_fit_of_all_zero_data_samples_without_warnings() -> None:
+def test_all_zero_samples_fit_without_warnings_and_without_intervals() -> None:
     m = zero_measurement()
     assert not m.values.any()
     with warnings.catch_warnings():
         warnings.simplefilter("error", RuntimeWarning)  # 0/0 in log L used to warn here
         r = fit(m, "cook-torrance", FitOptions(bands="all", max_time_s=1.0))
-    assert r.error == 0.0 and r.mcmc is not None
-    sigma = r.mcmc["noise_sigma"]
-    # all-zero data has no scale (Scales: 1), so the floor is ERROR_FLOOR_REL itself and sigma's
-    # prior spans three decades either side of it
-    assert 1e-3 * ERROR_FLOOR_REL <= sigma["2.5"] <= sigma["97.5"] <= 1e3 * ERROR_FLOOR_REL
+    # nothing measured: sigma has no scale, so no intervals (not ones the floor would make up)
+    assert r.error == 0.0 and r.mcmc is None
+    assert any(w.code == "mcmc-failed" and "every value the fit uses is 0" in w.text for w in r.warnings)
+
+
+def test_exact_fit_of_nonzero_data_samples_about_the_floor() -> None:
+    m = zero_measurement(20)
+    m.values[:] = 0.1  # a constant BRDF: Lambert kd = 0.1 pi (f = kd / pi) fits it exactly
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        r = fit(m, "lambert", FitOptions(bands="all", max_time_s=1.0))
+    assert r.mcmc is not None
+    rms = float(np.sqrt(np.mean((0.1 * prepare_data(m, "all").cos_i) ** 2)))  # phi(y) = f cos theta_i
+    sigma = r.chain[..., -1].astype(np.float64)  # the sampled noise scale, every kept draw
+    # its prior spans three decades either side of the floor, ERROR_FLOOR_REL of the data's RMS
+    # under the sampler's weights (a mixed noise model reweights the entries, and the sampled
+    # scale is relative to their mean: one more decade of margin either side); the exact fit's
+    # own error (about 1e-17) would put it far below
+    assert r.error < 1e-4 * ERROR_FLOOR_REL * rms
+    assert np.all(sigma >= 1e-4 * ERROR_FLOOR_REL * rms) and np.all(sigma <= 1e4 * ERROR_FLOOR_REL * rms)
 
 
 def test_floor_is_relative_to_the_data_and_never_raises_a_real_error() -> None:
     m = zero_measurement(20)
-    m.values[:] = 0.5  # a constant BRDF: Lambert kd = 0.5 pi (f = kd / pi) fits it exactly
+    m.values[:] = 0.5
     data = prepare_data(m, "all")
     p = Problem(get_model("lambert"), data, get_metric("l2"))
     x = np.array([0.5 * np.pi])
