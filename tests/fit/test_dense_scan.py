@@ -13,8 +13,12 @@ Data: the demo samples (``samples/generate.py --if-missing`` makes rough_gold.bi
 shared Cornell ASTM and RGL files. To keep the run time modest, data sets above ``MAX_ROWS``
 kept samples are subsampled (every k-th kept sample, weights unchanged) and the fit and the scan
 see the same subsample; conductor grids (m x eta x kappa) are coarser than the others.
-Coverage: every registered model on three data sets of different kinds (conductor models, the
-slowest, on one), and the default models on every data set.
+Coverage: every registered isotropic model on three data sets of different kinds (conductor
+models, the slowest, on one), and the default models on every data set. The anisotropic models
+(a tangent rotation and two roughnesses or exponents besides the Fresnel parameters: 5-7 searched
+dimensions) are left out: a grid fine enough to bound their optimum has millions of points per
+level; their search is checked against known truths instead (Mitsuba 3 data,
+tests/fit/test_anisotropic_recovery.py).
 """
 
 from __future__ import annotations
@@ -41,7 +45,8 @@ MAX_ROWS = 800
 #: optimum), no more.
 TOL = 2e-3
 #: Grid sizes: level 0 over the whole search box; the zoom levels add 9 per parameter.
-POINTS = {"n": 61, "m": 41, "F0": 21, "eta": 21}
+POINTS = {"n": 61, "m": 41, "F0": 21, "eta": 21, "alpha": 41, "sigma": 21, "Rs": 21, "psi": 25,
+          "n1": 31, "n2": 31, "psi1": 17, "psi2": 17, "m1": 25, "m2": 25}
 CONDUCTOR_POINTS = {"m": 25, "eta": 9, "kappa": 9}
 
 DATA = {
@@ -69,7 +74,7 @@ def _conductor(key: str) -> bool:
 
 
 CASES = sorted({(d, m.key) for d in EVERY_MODEL_ON for m in all_models()
-                if d in CONDUCTORS_ON or not _conductor(m.key)}
+                if m.isotropic and (d in CONDUCTORS_ON or not _conductor(m.key))}
                | {(d, get_model(k).key) for d in DATA for k in DEFAULT_MODELS})
 
 _cache: dict[str, FitData] = {}
