@@ -98,8 +98,8 @@ def _points(key: str) -> dict[str, int]:
 #: Cases where the search is known to stop short of the scan (seen 2026-12-16): expected to fail
 #: until the search is fixed; strict, so a fix shows up as an unexpected pass.
 KNOWN_MISSES = {
-    ("blue_plastic", "lafortune1997:two_lobes"): "fit 0.0063858 against the scan's 0.0054033 (two "
-                                                 "lobes, four shape parameters: the search ends in another basin)",
+    ("blue_plastic", "lafortune1997:two_lobes"): "fit 0.0063858 against the scan's 0.0054033 (two lobes, "
+                                                 "four shape parameters: the search ends in another basin)",
     ("paper_white", "ngan2005:beckmann_schlick"): "fit 0.012142 against the scan's 0.012010 (1.1%; the fit "
                                                   "ends on a sharp second lobe of weight 1e-4)",
 }
