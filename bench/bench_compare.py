@@ -1,5 +1,6 @@
-"""Before/after in one run: the four-model MERL-grid fit and the store read-back, timed on this
-tree and on a baseline commit, in interleaved pairs of fresh processes.
+"""Before/after in one run: the four-model MERL-grid fit, the store read-back, model evaluation
+and RGL resampling, timed on this tree and on a baseline commit, in interleaved pairs of fresh
+processes.
 
 The baseline is ``BRDFDB_BENCH_BASELINE`` (a commit, branch or tag; default ``HEAD~1``), checked
 out into a temporary git worktree and imported from there (``PYTHONPATH``), so both sides run
@@ -46,6 +47,30 @@ if task == "fit":
         data = prepare_data(m)
         times.append(sum(fit(data, k, FitOptions(uncertainty=False)).wall_time_s for k in models))
     print(json.dumps(min(times)))
+elif task == "models":
+    from brdfdb.grids import merl_directions
+    from brdfdb.models import get_model
+    wi, wo = merl_directions()
+    total = 0.0
+    for key in ("lambert1760:default", "phong1975:classic", "blinn1977:classic",
+                "cook_torrance1982:beckmann_schlick", "walter2007:ggx_conductor"):
+        model = get_model(key)
+        params = {p.name: np.full(3, p.default) if p.per_channel else p.default for p in model.params}
+        best = np.inf
+        for _ in range(3):
+            t = time.perf_counter()
+            model.eval(params, wi, wo)
+            best = min(best, time.perf_counter() - t)
+        total += best
+    print(json.dumps(total))
+elif task == "rgl":
+    from brdfdb.io import read_measurement
+    best = np.inf
+    for _ in range(2):
+        t = time.perf_counter()
+        read_measurement(Path(sys.argv[2]), grid="merl")
+        best = min(best, time.perf_counter() - t)
+    print(json.dumps(best))
 else:
     from bench.bench_store import merl_sized_measurement
     from brdfdb.store import Store
@@ -62,7 +87,8 @@ else:
 """
 
 RGL_FILE = Path("/work/shared/data/rgl_epfl/colodur_napoli_4f_rgb.bsdf")
-TASKS = {"four-model fit (s)": ("fit", str(RGL_FILE)), "store read-back (s)": ("store",)}
+TASKS = {"four-model fit (s)": ("fit", str(RGL_FILE)), "store read-back (s)": ("store",),
+         "five models' eval (s)": ("models",), "RGL to MERL grid (s)": ("rgl", str(RGL_FILE))}
 
 
 def _run(tree: Path, task: tuple[str, ...]) -> float:
@@ -81,7 +107,7 @@ def _baseline_tree(ref: str, parent: Path) -> Path:
 
 def main() -> None:
     ref = os.environ.get("BRDFDB_BENCH_BASELINE", "HEAD~1")
-    tasks = {k: v for k, v in TASKS.items() if v[0] != "fit" or RGL_FILE.exists()}
+    tasks = {k: v for k, v in TASKS.items() if len(v) == 1 or RGL_FILE.exists()}
     with tempfile.TemporaryDirectory() as tmp:
         try:
             base = _baseline_tree(ref, Path(tmp))
