@@ -36,6 +36,7 @@ from jinja2 import Environment, PackageLoader
 
 from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
+from brdfdb.export.targets import all_targets
 from brdfdb.evaluation.select import RANK_METRIC
 from brdfdb.reports import lobes, planning, plots, renders
 from brdfdb.reports.data import Material, to_display_rgb
@@ -46,8 +47,7 @@ from brdfdb.sanitize import page_text, safe_filename, safe_join
 #: Static files copied from the templates folder into assets/.
 _ASSETS = ("report.css", "report.js")
 #: Export targets linked from a page (with --exports), and the file suffix of each.
-EXPORT_SUFFIX = {"mitsuba": ".xml", "pbrt": ".pbrt", "gltf": ".gltf", "materialx": ".mtlx", "usd": ".usda",
-                 "json": ".json"}
+EXPORT_SUFFIX = {t.name: t.suffixes[0] for t in all_targets()}
 #: Metrics shown as table columns, in this order, when present.
 METRIC_ORDER = ("l2", "log", "cbrt", "rel")
 
