@@ -36,8 +36,8 @@ from jinja2 import Environment, PackageLoader
 
 from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
-from brdfdb.export.targets import all_targets
 from brdfdb.evaluation.select import RANK_METRIC
+from brdfdb.export.targets import all_targets
 from brdfdb.reports import lobes, planning, plots, renders
 from brdfdb.reports.data import Material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
