@@ -2,11 +2,13 @@
 and 2 workers (the measurement loaded on the worker, and sent by scatter), the parallel
 efficiency on 2 workers, the scheduler's overhead per task and the bytes a task moves.
 
-The corpus is synthetic (``brdfdb.fit.synthetic``): Cornell-sized materials (1,672 scattered
-RGB pairs, as the ASTM files), each fitted with Lambert and Blinn-Phong without the posterior,
-so that a task (one material and its model set) takes about a second. ``BENCH_SCALING_MATERIALS``
-sets the corpus size (default 24). Each configuration starts from a copy of the same store;
-cluster start-up is timed apart from the fits.
+The corpus is synthetic (``brdfdb.fit.synthetic``), from known Blinn-Phong materials with 1%
+noise: Cornell-sized materials (1,672 scattered RGB pairs, as the ASTM files) and MERL-grid
+materials (1,458,000 pairs), each fitted with Lambert and Blinn-Phong without the posterior.
+``BENCH_SCALING_MATERIALS`` and ``BENCH_SCALING_MERL`` set the corpus (default 200 and 8, the
+corpus the scaling figures of docs/scaling.md are for), ``BENCH_SCALING_REPEATS`` the runs of
+each configuration (default 1: the corpus is minutes of work). Each configuration starts from a
+copy of the same store; cluster start-up is timed apart from the fits.
 """
 
 from __future__ import annotations
@@ -22,13 +24,14 @@ from pathlib import Path
 import numpy as np
 
 from brdfdb.fit.fitter import FitOptions
-from brdfdb.fit.synthetic import synthetic_measurement
+from brdfdb.fit.synthetic import merl_measurement, synthetic_measurement
 from brdfdb.jobs.fit_batch import Job, fit_task, run_batch
 from brdfdb.models import get_model
 from brdfdb.store import Store
 from tests.directions import random_directions
 
-MATERIALS = int(os.environ.get("BENCH_SCALING_MATERIALS", "24"))
+MATERIALS = int(os.environ.get("BENCH_SCALING_MATERIALS", "200"))
+MERL_MATERIALS = int(os.environ.get("BENCH_SCALING_MERL", "8"))
 #: Pairs of a Cornell ASTM file.
 PAIRS = 1672
 MODELS = ["lambert1760:default", "blinn1977:classic"]
@@ -50,11 +53,17 @@ def _corpus(path: Path) -> list[str]:
                                       0.01, rng, name=f"c{i:03d}")
             s.ingest(m)
             names.append(m.name)
+        for i in range(MERL_MATERIALS):
+            params = {"kd": list(rng.uniform(0.05, 0.5, 3)), "ks": list(rng.uniform(0.2, 3.0, 3)),
+                      "n": float(rng.uniform(5, 400))}
+            m = merl_measurement(model, params, 0.01, rng, name=f"merl{i:02d}")
+            s.ingest(m)
+            names.append(m.name)
     return names
 
 
 #: Runs of each configuration; the best is reported (the machine is shared: the others are noise).
-REPEATS = 2
+REPEATS = int(os.environ.get("BENCH_SCALING_REPEATS", "1"))
 
 
 def _timed(template: Path, tmp: Path, tag: str, names: list[str], **batch) -> float:
@@ -149,10 +158,11 @@ def main() -> None:
         args, measurement, result = _task_bytes(template, names[0])
     print(f"scaling: load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end; best of "
           f"{REPEATS} runs each; the local pool's times include starting its workers")
-    print(f"scaling: {MATERIALS} Cornell-sized materials ({PAIRS:,} RGB pairs) x {len(MODELS)} models, "
-          f"no posterior; one task = one material")
+    print(f"scaling: {MATERIALS} Cornell-sized materials ({PAIRS:,} RGB pairs) and {MERL_MATERIALS} "
+          f"MERL-grid materials x {len(MODELS)} models, no posterior; one task = one material")
     for label, seconds in rows.items():
-        print(f"  {label:34s} {seconds:7.2f} s  ({seconds / MATERIALS * 1e3:6.0f} ms per material)")
+        per = seconds / (MATERIALS + MERL_MATERIALS) * 1e3
+        print(f"  {label:34s} {seconds:7.2f} s  ({per:6.0f} ms per material)")
     for kind, one, two in (("local", "local, 1 process", "local, 2 processes"),
                            ("dask", "dask, 1 worker, load on worker", "dask, 2 workers, load on worker")):
         print(f"  parallel efficiency on 2 {kind} workers: {rows[one] / (2 * rows[two]):.0%} "
