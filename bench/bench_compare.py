@@ -2,7 +2,8 @@
 and RGL resampling, timed on this tree and on a baseline commit, in interleaved pairs of fresh
 processes.
 
-The baseline is ``BRDFDB_BENCH_BASELINE`` (a commit, branch or tag; default ``HEAD~1``), checked
+``BRDFDB_BENCH_TASKS`` picks some of the tasks (``fit,store,models,rgl``). The baseline is
+``BRDFDB_BENCH_BASELINE`` (a commit, branch or tag; default ``HEAD~1``), checked
 out into a temporary git worktree and imported from there (``PYTHONPATH``), so both sides run
 with the same interpreter and packages. The pairs alternate which side goes first, and each
 figure is the median over pairs of a side's best of three repeats: a shared machine's load
@@ -107,7 +108,9 @@ def _baseline_tree(ref: str, parent: Path) -> Path:
 
 def main() -> None:
     ref = os.environ.get("BRDFDB_BENCH_BASELINE", "HEAD~1")
-    tasks = {k: v for k, v in TASKS.items() if len(v) == 1 or RGL_FILE.exists()}
+    chosen = os.environ.get("BRDFDB_BENCH_TASKS")  # e.g. "fit,store": a subset of the tasks
+    tasks = {k: v for k, v in TASKS.items() if (len(v) == 1 or RGL_FILE.exists())
+             and (not chosen or v[0] in chosen.split(","))}
     with tempfile.TemporaryDirectory() as tmp:
         try:
             base = _baseline_tree(ref, Path(tmp))
