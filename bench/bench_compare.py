@@ -24,7 +24,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 PAIRS = int(os.environ.get("BRDFDB_BENCH_PAIRS", "3"))
 
-#: Run inside each tree: only APIs both sides have (the prepared-data module moved once).
+#: Run inside each tree (its folder the working directory): only APIs both sides have (the
+#: prepared-data module moved once).
 WORKER = r"""
 import json, sys, time
 from pathlib import Path
@@ -33,9 +34,10 @@ task = sys.argv[1]
 if task == "fit":
     from brdfdb.io import read_measurement
     from brdfdb.fit import FitOptions, fit
-    try:
+    # by the tree's own files: an editable install maps its own packages for any tree
+    if Path("brdfdb/evaluation/data.py").exists():
         from brdfdb.evaluation.data import prepare_data
-    except ImportError:
+    else:
         from brdfdb.fit.data import prepare_data
     models = ("lambert1760:default", "phong1975:classic", "blinn1977:classic",
               "cook_torrance1982:beckmann_schlick")
@@ -94,8 +96,10 @@ TASKS = {"four-model fit (s)": ("fit", str(RGL_FILE)), "store read-back (s)": ("
 
 def _run(tree: Path, task: tuple[str, ...]) -> float:
     env = {**os.environ, "PYTHONPATH": str(tree)}
-    out = subprocess.run([sys.executable, "-c", WORKER, *task], cwd=tree, env=env, check=True,
+    out = subprocess.run([sys.executable, "-c", WORKER, *task], cwd=tree, env=env,
                          capture_output=True, text=True)
+    if out.returncode != 0:
+        raise SystemExit(f"bench_compare: {task[0]} failed in {tree}:\n{out.stderr[-2000:]}")
     return float(json.loads(out.stdout.strip().splitlines()[-1]))
 
 
