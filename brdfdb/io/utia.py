@@ -48,6 +48,7 @@ from numpy.typing import ArrayLike
 
 from brdfdb.errors import BrdfdbError, FormatError
 from brdfdb.geometry import spherical_to_vector
+from brdfdb.io.common import QUOTE_CHARS, check_options
 from brdfdb.io.limits import check_max_samples, check_samples
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.safemath import FloatArray
@@ -77,9 +78,6 @@ _EXR_TILED, _EXR_NONIMAGE, _EXR_MULTIPART = 0x200, 0x800, 0x1000
 #: PXR24, B44, B44A, DWAA, DWAB).
 _LINES_PER_CHUNK = {0: 1, 1: 1, 2: 1, 3: 16, 4: 32, 5: 16, 6: 32, 7: 32, 8: 32, 9: 256}
 _PIXEL_TYPES = {0: "uint", 1: "half", 2: "float"}
-
-#: Longest attribute or channel name quoted in a message.
-QUOTE_CHARS = 40
 
 
 # ---------------------------------------------------------------------------------------------
@@ -122,9 +120,7 @@ def check_head(head: bytes, size: int, source: str) -> None:
 
 def read(data: bytes, source: str, **options: object) -> Measurement:
     """Parse a UTIA file, raw or EXR (module docstring); option ``max_samples``."""
-    unknown = sorted(set(options) - {"max_samples"})
-    if unknown:
-        raise BrdfdbError(f"{source}: unknown option(s) for UTIA files: {', '.join(unknown)}")
+    check_options(options, {"max_samples"}, source)
     check_samples(N_SAMPLES, len(CHANNELS), check_max_samples(options.get("max_samples"), source), source,
                   None, "the UTIA grid")
     if data[:4] == EXR_MAGIC:

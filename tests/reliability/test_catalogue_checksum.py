@@ -133,7 +133,7 @@ def test_a_v4_store_is_read_without_writing_then_migrated(pristine, tmp_path) ->
         assert s.load("m").name == "m" and s.verify().problems == []
     assert path.read_bytes() == before  # a read-only open changed nothing
     with Store(path) as s:
-        assert s.version == schema.SCHEMA_VERSION == 7
+        assert s.version == schema.SCHEMA_VERSION == 8
         assert s.verify().problems == []
     conn = sqlite3.connect(path)
     assert conn.execute("SELECT COUNT(*) FROM measurements WHERE row_sha256 IS NULL").fetchone()[0] == 0
