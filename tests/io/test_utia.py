@@ -276,7 +276,7 @@ def test_a_bad_file_leaves_the_store_as_it_was(tmp_path: Path, planes: np.ndarra
 
 def test_unknown_option_and_sample_limit() -> None:
     raw = bytes(1_990_656)
-    with pytest.raises(BrdfdbError, match="unknown option"):
+    with pytest.raises(BrdfdbError, match=r"^x.bin: unknown reader option\(s\) grid; known: max_samples$"):
         utia.read(raw, "x.bin", grid="merl")
     with pytest.raises(FormatError, match="82,944 samples"):
         utia.read(raw, "x.bin", max_samples=1000)
