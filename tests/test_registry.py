@@ -47,11 +47,13 @@ def test_an_unknown_name_is_one_error_naming_the_known_ones() -> None:
 
 
 @pytest.mark.parametrize("registry, expected", [
-    ("brdfdb.io:READERS", ("rgl", "merl", "astm", "csv")),
-    ("brdfdb.models:MODULES", ("lambert1760", "phong1975", "blinn1977", "cook_torrance1982", "walter2007")),
+    ("brdfdb.io:READERS", ("rgl", "merl", "astm", "csv", "utia")),
+    ("brdfdb.models:MODULES", ("lambert1760", "phong1975", "blinn1977", "cook_torrance1982", "walter2007",
+                               "heitz2014", "ward1992", "oren_nayar1994", "ngan2005", "lafortune1997",
+                               "ashikhmin_shirley2000")),
     ("brdfdb.export.targets:TARGETS", ("mitsuba", "pbrt", "gltf", "materialx", "usd", "json")),
     ("brdfdb.cli.main:COMMANDS", ("data_cmds", "model_cmds", "fit_cmds", "report_cmds", "export_cmds",
-                                  "plan_cmds")),
+                                  "plan_cmds", "store_cmds")),
 ])
 def test_each_registry_is_one(registry: str, expected: tuple[str, ...]) -> None:
     import importlib
