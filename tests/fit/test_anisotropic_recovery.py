@@ -29,6 +29,7 @@ import pytest
 from brdfdb.fit import FitOptions, fit
 from brdfdb.geometry import directions_to_angles, spherical_to_vector
 from brdfdb.measurement import Channels, Measurement, SourceInfo
+from tests.mitsuba_eval import mitsuba_f
 
 mi = pytest.importorskip("mitsuba")
 
@@ -52,24 +53,8 @@ def goniometer_pairs() -> tuple[np.ndarray, np.ndarray]:
     return spherical_to_vector(ti, pi_), spherical_to_vector(to, pi_ + dp)
 
 
-def _rotate(w: np.ndarray, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * w[:, 0] - s * w[:, 1], s * w[:, 0] + c * w[:, 1], w[:, 2]], axis=1)
 
 
-def mitsuba_f(bsdf: object, wi: np.ndarray, wo: np.ndarray, rotation: float) -> np.ndarray:
-    """f (N, 3) of the BSDF with its tangent turned by ``rotation``: Mitsuba on the turned-back directions."""
-    wi, wo = _rotate(wi, -rotation), _rotate(wo, -rotation)
-    ctx = mi.BSDFContext()
-    out = np.empty((len(wi), 3))
-    for k in range(len(wi)):
-        si = mi.SurfaceInteraction3f()
-        si.wi = mi.Vector3f(*wi[k])
-        si.n = mi.Normal3f(0.0, 0.0, 1.0)
-        si.sh_frame = mi.Frame3f(si.n)
-        value = bsdf.eval(ctx, si, mi.Vector3f(*wo[k]))
-        out[k] = [value[0], value[1], value[2]]
-    return out / wo[:, 2:3]
 
 
 def measurement(dist: str, au: float, av: float, rotation: float, seed: int) -> Measurement:

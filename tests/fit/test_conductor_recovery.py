@@ -36,6 +36,7 @@ from brdfdb.geometry import directions_to_angles, spherical_to_vector
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.models import get_model
 from brdfdb.models.fresnel import fresnel_conductor
+from tests.mitsuba_eval import mitsuba_f
 
 mi = pytest.importorskip("mitsuba")
 
@@ -72,17 +73,6 @@ def _bsdf(dist: str, alpha: float, index: tuple[float, float] | str) -> object:
     return mi.load_dict(spec)
 
 
-def mitsuba_f(bsdf: object, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
-    ctx = mi.BSDFContext()
-    out = np.empty((len(wi), 3))
-    for k in range(len(wi)):
-        si = mi.SurfaceInteraction3f()
-        si.wi = mi.Vector3f(*wi[k])
-        si.n = mi.Normal3f(0.0, 0.0, 1.0)
-        si.sh_frame = mi.Frame3f(si.n)
-        value = bsdf.eval(ctx, si, mi.Vector3f(*wo[k]))
-        out[k] = [value[0], value[1], value[2]]
-    return out / wo[:, 2:3]
 
 
 def mitsuba_index(bsdf: object) -> tuple[np.ndarray, np.ndarray]:

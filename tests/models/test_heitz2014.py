@@ -20,6 +20,7 @@ from brdfdb.geometry import spherical_to_vector
 from brdfdb.models import get_model
 from brdfdb.models.heitz2014 import VARIANTS
 from brdfdb.models.tangent import canonical_rotation
+from tests.mitsuba_eval import mitsuba_f, rotate_about_z
 
 KEYS = [cls().key for cls in VARIANTS]
 ETA, KAPPA = [0.2, 1.5, 3.0], [3.0, 0.0, 8.0]
@@ -135,27 +136,8 @@ def test_energy_conservation(dist: str, physics, rng) -> None:
 # --- Mitsuba 3 --------------------------------------------------------------------------------
 
 
-def _rotate(w: np.ndarray, angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.stack([c * w[:, 0] - s * w[:, 1], s * w[:, 0] + c * w[:, 1], w[:, 2]], axis=1)
 
 
-def mitsuba_f(bsdf: object, wi: np.ndarray, wo: np.ndarray, rotation: float) -> np.ndarray:
-    """f (N, 3) of a Mitsuba BSDF whose tangent frame is turned by ``rotation`` about +z: Mitsuba's
-    tangent is its local +x, so it is evaluated on the directions turned by -rotation."""
-    import mitsuba as mi
-
-    wi, wo = _rotate(wi, -rotation), _rotate(wo, -rotation)
-    ctx = mi.BSDFContext()
-    out = np.empty((len(wi), 3))
-    for k in range(len(wi)):
-        si = mi.SurfaceInteraction3f()
-        si.wi = mi.Vector3f(*wi[k])
-        si.n = mi.Normal3f(0.0, 0.0, 1.0)
-        si.sh_frame = mi.Frame3f(si.n)
-        value = bsdf.eval(ctx, si, mi.Vector3f(*wo[k]))
-        out[k] = [value[0], value[1], value[2]]
-    return out / wo[:, 2:3]
 
 
 def _lobe_pairs(au: float, av: float, rotation: float, n: int = 1000, seed: int = 20261216) -> tuple:
@@ -181,7 +163,7 @@ def _float32_in_mitsuba_frame(w: np.ndarray, rotation: float) -> np.ndarray:
     """w moved so that its components in Mitsuba's (turned) frame are float32 numbers: Mitsuba then
     sees our exact directions, and a sharp lobe compares arithmetic, not float32 input rounding
     (which alone moves a Beckmann alpha 0.02 lobe by 1.1e-4 relative)."""
-    return _rotate(_rotate(w, -rotation).astype(np.float32).astype(np.float64), rotation)
+    return rotate_about_z(rotate_about_z(w, -rotation).astype(np.float32).astype(np.float64), rotation)
 
 
 @pytest.mark.parametrize(("au", "av", "rotation"), [(0.05, 0.3, 0.0), (0.3, 0.05, 0.5), (0.02, 0.2, 2.0),

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from brdfdb.models import get_model
+from tests.mitsuba_eval import mitsuba_f
 
 mi = pytest.importorskip("mitsuba")
 
@@ -54,18 +55,6 @@ def _rgb(values: list[float]) -> dict:
     return {"type": "rgb", "value": values}
 
 
-def mitsuba_f(bsdf: object, wi: np.ndarray, wo: np.ndarray) -> np.ndarray:
-    """f (N, 3) from Mitsuba: eval / cos(theta_o), si.wi = wi."""
-    ctx = mi.BSDFContext()
-    out = np.empty((len(wi), 3))
-    for k in range(len(wi)):
-        si = mi.SurfaceInteraction3f()
-        si.wi = mi.Vector3f(*wi[k])
-        si.n = mi.Normal3f(0.0, 0.0, 1.0)
-        si.sh_frame = mi.Frame3f(si.n)
-        value = bsdf.eval(ctx, si, mi.Vector3f(*wo[k]))
-        out[k] = [value[0], value[1], value[2]]
-    return out / wo[:, 2:3]
 
 
 def _compare(ours: np.ndarray, theirs: np.ndarray, rtol: float = RTOL) -> float:
