@@ -15,7 +15,7 @@ import numpy as np
 
 from brdfdb.defaults import MAX_THETA_DEG
 from brdfdb.errors import BrdfdbError, FormatError
-from brdfdb.geometry import angles_to_directions
+from brdfdb.geometry import above_horizon, angles_to_directions
 from brdfdb.io.table import (
     ANGLE_ROLES,
     angles_in_radians,
@@ -25,7 +25,7 @@ from brdfdb.io.table import (
     unit_in_text,
 )
 from brdfdb.io.text import iter_lines, text_encoding
-from brdfdb.safemath import COS_EPSILON, FloatArray
+from brdfdb.safemath import FloatArray
 
 #: Default limits of the candidate grid (degrees): up to the fitter's angle cut
 #: (brdfdb.defaults.MAX_THETA_DEG), and a goniometer's grid is rarely finer than 5 degrees.
@@ -130,7 +130,7 @@ def read_reachable(path: Path, data: bytes) -> Candidates:
     labels = [f"column {cols[r] + 1} ({n})" for r, n in zip(ANGLE_ROLES, names, strict=True)]
     angles = angles_in_radians(raw, unit, lines, labels, source)
     wi, wo = angles_to_directions(angles)
-    above = (wi[:, 2] > COS_EPSILON) & (wo[:, 2] > COS_EPSILON)
+    above = above_horizon(wi, wo)
     if not above.any():
         raise FormatError(source, f"line {lines[0]}", "every direction pair is at or below the horizon "
                           "(theta 90 degrees): no reachable direction above the surface")
