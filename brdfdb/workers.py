@@ -71,3 +71,20 @@ def stop_pool(pool: Any, grace_s: float | None = None) -> None:
             if proc.is_alive():
                 proc.kill()
                 proc.join()  # bounded: SIGKILL cannot be caught or ignored
+            wait_reaped(proc)
+
+
+#: How long :func:`wait_reaped` waits for a SIGKILLed worker's exit status to be recorded (s).
+REAP_WAIT_S = 10.0
+
+
+def wait_reaped(proc: Any, timeout_s: float = REAP_WAIT_S) -> None:
+    """Wait until ``proc`` reports that it is no longer alive.
+
+    The pool's own manager thread reaps its workers too: when it collects a child's exit status
+    first, this thread's ``join`` returns at once and ``is_alive`` reads True until that status is
+    recorded, an instant later. A killed worker is gone either way; this makes it so when we return.
+    """
+    deadline = time.monotonic() + timeout_s
+    while proc.is_alive() and time.monotonic() < deadline:
+        time.sleep(0.01)

@@ -105,11 +105,15 @@ class LocalExecutor(Executor):
         parent = os.getpid() if context.get_start_method() in ("fork", "spawn") else None
         self.workers = workers
         self._grace = stop_grace_s
+        self._submitted: set[Future] = set()
         self._pool = ProcessPoolExecutor(max_workers=workers, mp_context=context,
                                          initializer=initializer, initargs=(parent, *initargs))
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
-        return self._pool.submit(fn, *args)
+        fut = self._pool.submit(fn, *args)
+        self._submitted.add(fut)
+        fut.add_done_callback(self._submitted.discard)
+        return fut
 
     def completed(self, handles: Iterable[Any]) -> Iterator[tuple[Any, Any, BaseException | None]]:
         pending = set(handles)
@@ -120,6 +124,10 @@ class LocalExecutor(Executor):
                 yield fut, None if exc else fut.result(), exc
 
     def cancel(self) -> None:
+        # Cancel the queued tasks here first: the pool cancels them from its manager thread, and a
+        # worker killed before that thread runs would mark them failed (BrokenProcessPool) instead.
+        for fut in list(self._submitted):
+            fut.cancel()
         stop_pool(self._pool, self._grace)
 
     def shutdown(self) -> None:

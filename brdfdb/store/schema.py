@@ -321,9 +321,7 @@ class Identity:
 
 def recognise(conn: sqlite3.Connection) -> Identity:
     """Whether ``conn`` holds a brdfdb store, reading only (raises NotAStoreError, NewerStoreError)."""
-    app_id = conn.execute("PRAGMA application_id").fetchone()[0]
-    version = conn.execute("PRAGMA user_version").fetchone()[0]
-    tables = table_columns(conn)
+    app_id, version, tables = _read_identity(conn)
     if app_id not in (0, APPLICATION_ID):
         raise NotAStoreError(f"an SQLite database of another program (application id {app_id:#010x})")
     if not tables and version == 0:
@@ -338,6 +336,26 @@ def recognise(conn: sqlite3.Connection) -> Identity:
     shown = ", ".join(sorted(tables)[:5]) + (", ..." if len(tables) > 5 else "")
     raise NotAStoreError(f"an SQLite database of another program (user_version {version}, "
                          f"tables {shown or 'none'})")
+
+
+def _read_identity(conn: sqlite3.Connection) -> tuple[int, int, dict[str, set[str]]]:
+    """Application id, user_version and tables, read from one snapshot of the file.
+
+    Read statement by statement, another process creating the store in between would show its
+    tables with the id and version from before its commit: another program's database, seemingly.
+    """
+    if conn.in_transaction:  # a caller's transaction (a migration under its write lock)
+        return _identity_parts(conn)
+    conn.execute("BEGIN")
+    try:
+        return _identity_parts(conn)
+    finally:
+        conn.execute("COMMIT")
+
+
+def _identity_parts(conn: sqlite3.Connection) -> tuple[int, int, dict[str, set[str]]]:
+    return (conn.execute("PRAGMA application_id").fetchone()[0],
+            conn.execute("PRAGMA user_version").fetchone()[0], table_columns(conn))
 
 
 def _looks_like(tables: dict[str, set[str]], expected: dict[str, set[str]]) -> bool:
