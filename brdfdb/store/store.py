@@ -24,7 +24,8 @@ import shutil
 import sqlite3
 import stat
 import time
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from concurrent.futures import ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -56,6 +57,9 @@ ROOM_MARGIN_BYTES = 256 * 1024
 #: The write-ahead log is cut back to this size whenever it restarts (a big ingest would
 #: otherwise keep its full size on the disk for as long as any connection is open).
 WAL_SIZE_LIMIT_BYTES = 4 * 1024 * 1024
+#: Threads that decode a measurement's or fit's arrays at once (one per array at most matters).
+DECODE_THREADS = min(4, os.cpu_count() or 1)
+_ARRAY_ROWS_SQL = "SELECT * FROM sample_arrays WHERE measurement_id = ? ORDER BY name"
 
 #: Lines of SQLite's own integrity check that check-store shows (the first say where).
 SQLITE_PROBLEMS_SHOWN = 10
@@ -409,9 +413,9 @@ class Store:
         concurrent replace is seen whole or not at all); :meth:`save_fit` takes the identity."""
         with self._snapshot():
             row = self._checked_row(name)
-            array_rows = self._array_rows(int(row["id"]))
             what = f"measurement {name!r}"
-            blobs = {r["name"]: self._decode(r, f"{what}: array {r['name']!r}") for r in array_rows}
+            blobs, array_rows = self._decode_rows(self._conn.execute(_ARRAY_ROWS_SQL, (int(row["id"]),)),
+                                                  what)
             _check_shapes(blobs, row["n_samples"], row["n_channels"],
                           lambda detail: self._damaged(what, detail))
             m = Measurement(
@@ -428,8 +432,16 @@ class Store:
             return Identity.of(row, self._array_rows(int(row["id"])))
 
     def _array_rows(self, mid: int) -> list[sqlite3.Row]:
-        return self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ? ORDER BY name",
-                                  (mid,)).fetchall()
+        return self._conn.execute(_ARRAY_ROWS_SQL, (mid,)).fetchall()
+
+    def _decode_rows(self, rows: Iterable[sqlite3.Row], what: str) -> tuple[dict[str, np.ndarray],
+                                                                           list[sqlite3.Row]]:
+        """Array rows decoded and checked, each on a thread as soon as it is read (zlib and sha256
+        release the GIL: a MERL-sized measurement inflates on every core while the next row is
+        read); the rows come back too. Damage is raised for the first damaged row in row order."""
+        with ThreadPoolExecutor(max_workers=DECODE_THREADS, thread_name_prefix="brdfdb-decode") as pool:
+            pending = [(r, pool.submit(self._decode, r, f"{what}: array {r['name']!r}")) for r in rows]
+            return {r["name"]: done.result() for r, done in pending}, [r for r, _ in pending]
 
     @contextmanager
     def _snapshot(self) -> Iterator[None]:
@@ -619,7 +631,7 @@ class Store:
     def fit_arrays(self, fit_id: int) -> dict[str, np.ndarray]:
         """The arrays of one fit (chains, samples), checked against their checksums."""
         rows = self._conn.execute("SELECT * FROM fit_arrays WHERE fit_id = ?", (fit_id,))
-        return {r["name"]: self._decode(r, f"fit {fit_id}: array {r['name']!r}") for r in rows}
+        return self._decode_rows(rows, f"fit {fit_id}")[0]
 
     def integrity_check(self) -> str:
         return str(self._conn.execute("PRAGMA integrity_check").fetchone()[0])
