@@ -132,7 +132,7 @@ def data_warnings(problem: Problem) -> list[FitWarning]:
 
 #: Incidence directions closer than this (per component of the unit vector) are one incidence.
 INCIDENCE_TOL = 1e-5
-_KEY_OFFSET = 1 << 20  # makes the rounded components (|k| <= 1e5) non-negative
+_KEY_SCALE = float(1 << 20)  # above twice the largest rounded component (1e5): keys are unique
 #: Outgoing samples an incidence needs to count as a goniometric scan.
 MIN_SCAN = 8
 #: Samples nearest the mirror direction whose neighbour distances give the spacing there.
@@ -144,6 +144,8 @@ MAX_SCANS = 64
 #: Difference of theta_h (radians) below which two samples share one (pooled spacing): the
 #: directions carry rounding of about 1e-9.
 THETA_H_TOL = 1e-7
+#: The first pool of samples nearest the specular direction searched for distinct theta_h.
+THETA_H_POOL = 4096
 #: The lobe is narrower than the sampling when its full width at half maximum (2 HWHM) is below
 #: the spacing: it fits between two neighbouring samples.
 NARROW_FWHM_PER_SPACING = 1.0
@@ -216,37 +218,67 @@ def _angle(a: FloatArray, b: FloatArray) -> FloatArray:
 
 def specular_spacing(wi: FloatArray, wo: FloatArray) -> float:
     """The measurement's angular sample spacing (radians) near the specular direction (see above)."""
-    # wi is a unit vector above the horizon: its x and y (rounded) identify it; packed in one int64
-    kx, ky = (np.round(wi[:, j] / INCIDENCE_TOL).astype(np.int64) + _KEY_OFFSET for j in (0, 1))
-    key = (kx << 24) | ky
+    # wi is a unit vector above the horizon: its x and y (rounded) identify it, packed in one
+    # float64 that holds both integers exactly (|k| <= 1e5, so |key| < 2^38 < 2^53)
+    key = np.rint(wi[:, 0] * (1.0 / INCIDENCE_TOL))
+    key *= _KEY_SCALE
+    key += np.rint(wi[:, 1] * (1.0 / INCIDENCE_TOL))
     k = np.sort(key)  # a plain sort first: data without scans (MERL) needs no more
-    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
-    sizes = np.diff(np.r_[starts, k.size])
-    scans = np.flatnonzero(sizes >= MIN_SCAN)
-    if sizes[scans].sum() >= SCANNED_SHARE * k.size:
+    found = _scans(k)
+    if found is not None:
+        starts, sizes, scans = found
         order = np.argsort(key, kind="stable")
         if scans.size > MAX_SCANS:  # evenly spread incidences stand for all
             scans = scans[np.linspace(0, scans.size - 1, MAX_SCANS).astype(np.intp)]
         per_scan = [_scan_spacing(wi[order[starts[g]]], wo[order[starts[g]:starts[g] + sizes[g]]])
                     for g in scans]
         return float(np.median(per_scan))
-    h = wi + wo
-    theta_h = np.arctan2(np.hypot(h[:, 0], h[:, 1]), h[:, 2])  # accurate near 0, unlike arccos
-    distinct = _smallest_distinct(np.round(theta_h / THETA_H_TOL), LOBE_NEAREST + 1) * THETA_H_TOL
+    distinct = _smallest_distinct_theta_h(wi, wo, LOBE_NEAREST + 1)
     if distinct.size < 2:
         return float("nan")
     return 2.0 * float(np.median(np.diff(distinct)))
 
 
-def _smallest_distinct(values: FloatArray, k: int, pool: int = 4096) -> FloatArray:
-    """The k smallest distinct values, sorted: np.unique(values)[:k], without sorting all of them
-    (a partition finds the ``pool`` smallest; all are sorted only when those hold fewer than k)."""
-    if values.size > pool:
-        small = values[values <= np.partition(values, pool)[pool]]
-        distinct = np.unique(small)
+def _scans(k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Group starts, sizes and the groups that are scans (MIN_SCAN samples or more) of the sorted
+    incidence keys ``k``; None unless scans hold SCANNED_SHARE of the samples."""
+    # A scan of s >= MIN_SCAN samples holds s - MIN_SCAN + 1 >= s / MIN_SCAN runs of MIN_SCAN equal
+    # sorted keys: with fewer runs than that, scans cannot hold the share (one cheap pass decides).
+    runs = np.count_nonzero(k[MIN_SCAN - 1:] == k[:k.size - MIN_SCAN + 1])
+    if runs < SCANNED_SHARE * k.size / MIN_SCAN:
+        return None
+    starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+    sizes = np.diff(np.r_[starts, k.size])
+    scans = np.flatnonzero(sizes >= MIN_SCAN)
+    return (starts, sizes, scans) if sizes[scans].sum() >= SCANNED_SHARE * k.size else None
+
+
+def _smallest_distinct_theta_h(wi: FloatArray, wo: FloatArray, k: int) -> FloatArray:
+    """The k smallest distinct half-vector polar angles (rounded to THETA_H_TOL), sorted.
+
+    Only the samples of smallest tan^2(theta_h) (monotone in theta_h, and cheap: no arctan over a
+    MERL-sized set) are rounded and sorted, in pools eight times larger each time until they hold
+    k distinct angles: the nearest samples to the specular direction have the smallest angles.
+    """
+    h = wi + wo
+    tan2 = h[:, 0] * h[:, 0]
+    tan2 += h[:, 1] * h[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tan2 /= h[:, 2] * h[:, 2]
+    tan2[np.isnan(tan2)] = np.inf  # wo opposite wi on the horizon: no half vector
+    pool = THETA_H_POOL
+    while pool < tan2.size:
+        distinct = _rounded_theta_h(tan2[tan2 <= np.partition(tan2, pool)[pool]])
         if distinct.size >= k:
             return distinct[:k]
-    return np.unique(values)[:k]
+        pool *= 8
+    return _rounded_theta_h(tan2)[:k]
+
+
+def _rounded_theta_h(tan2: FloatArray) -> FloatArray:
+    """Distinct theta_h from tan^2(theta_h), rounded to THETA_H_TOL (arctan(sqrt) keeps full
+    relative accuracy near 0, unlike arccos of a cosine)."""
+    return np.unique(np.round(np.arctan(np.sqrt(tan2)) / THETA_H_TOL)) * THETA_H_TOL
 
 
 def _scan_spacing(wi: FloatArray, out: FloatArray) -> float:

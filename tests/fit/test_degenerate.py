@@ -22,10 +22,19 @@ from brdfdb.evaluation.data import prepare_data
 from brdfdb.evaluation.metrics import get_metric
 from brdfdb.evaluation.select import Candidate, select
 from brdfdb.fit import FitOptions, fit
-from brdfdb.fit.diagnostics import anisotropy_warnings, lobe_hwhm, lobe_warnings, specular_spacing
+from brdfdb.fit.diagnostics import (
+    LOBE_NEAREST,
+    THETA_H_POOL,
+    THETA_H_TOL,
+    anisotropy_warnings,
+    lobe_hwhm,
+    lobe_warnings,
+    specular_spacing,
+)
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.geometry import angles_to_directions
+from brdfdb.grids import merl_directions
 from brdfdb.io import read_measurement
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
@@ -85,6 +94,18 @@ def test_sample_spacing_of_known_grids() -> None:
     wo = 2.0 * np.sum(wi * h, axis=1)[:, None] * h - wi
     assert np.degrees(specular_spacing(wi, wo)) == pytest.approx(1.0, rel=1e-6)
 
+
+
+def test_pooled_spacing_of_the_merl_grid_is_the_definition() -> None:
+    """The MERL grid repeats no incidence, and its smallest half-vector angles are shared by tens of
+    thousands of samples: the pooled search must find what sorting every angle finds (the
+    definition, computed here directly: arctan2 over all samples, rounded, np.unique)."""
+    wi, wo = merl_directions()
+    h = wi + wo
+    theta_h = np.arctan2(np.hypot(h[:, 0], h[:, 1]), h[:, 2])
+    distinct = np.unique(np.round(theta_h / THETA_H_TOL))[:LOBE_NEAREST + 1] * THETA_H_TOL
+    assert wi.shape[0] > 64 * THETA_H_POOL
+    assert specular_spacing(wi, wo) == pytest.approx(2.0 * np.median(np.diff(distinct)), rel=1e-9)
 
 # -- each warning fires on a case built for it ------------------------------------------------------
 
