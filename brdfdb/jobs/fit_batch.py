@@ -172,6 +172,14 @@ def plan(store: Store, names: list[str], models: list[str], options: FitOptions,
     return jobs, skipped
 
 
+def largest_first(store: Store, jobs: list[Job]) -> list[Job]:
+    """The jobs ordered by their work, largest first (samples x models): a long task
+    started last would leave every other worker idle while it runs (longest processing time first
+    keeps the batch within 4/3 of the best schedule, Graham 1969); ties keep their order."""
+    samples = {e.name: e.n_samples for e in store.summaries()}
+    return sorted(jobs, key=lambda j: -samples.get(j.material, 0) * len(j.models))
+
+
 def same_run(record: FitRecord, options: FitOptions) -> bool:
     """Whether a stored fit is of a batch with these options (resume skips it)."""
     # another --noise is another posterior (records from before the option count as the default)
@@ -292,6 +300,7 @@ def run_batch(location: str | Path, names: list[str], models: list[str], options
         refused = check_options(store, names, options, tolerance)
         names = [n for n in names if n not in refused]
         todo, skipped = plan(store, names, models, options, refit)
+        todo = largest_first(store, todo)
         report = BatchReport(skipped=skipped, failures=list(refused.items()))
         if on_plan:
             on_plan(len(todo))
