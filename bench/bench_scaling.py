@@ -1,6 +1,7 @@
 """Corpus fit time on the executors, side by side: local 1 and 2 processes, Dask LocalCluster 1
 and 2 workers (the measurement loaded on the worker, and sent by scatter), the parallel
-efficiency on 2 workers, the scheduler's overhead per task and the bytes a task moves.
+efficiency on 2 workers, the scheduler's overhead per task and the bytes a task moves; and the
+machine's own ceiling: the same fits in two bare processes at once, with no executor at all.
 
 The corpus is synthetic (``brdfdb.fit.synthetic``), from known Blinn-Phong materials with 1%
 noise: Cornell-sized materials (1,672 scattered RGB pairs, as the ASTM files) and MERL-grid
@@ -38,6 +39,8 @@ MODELS = ["lambert1760:default", "blinn1977:classic"]
 OPTIONS = FitOptions(uncertainty=False)
 #: No-op tasks timed for the per-task overhead.
 OVERHEAD_TASKS = 400
+#: Materials of the corpus (evenly spread) fitted by bare processes for the machine's ceiling.
+BARE_TASKS = 24
 
 
 def _corpus(path: Path) -> list[str]:
@@ -112,6 +115,40 @@ def _pool_startup() -> float:
     return time.perf_counter() - t
 
 
+def _bare_work(location: str, names: list[str], start, out) -> None:
+    """Fit ``names`` one after another in this process, from ``start`` on; put the seconds."""
+    start.wait()
+    t = time.perf_counter()
+    for name in names:
+        fit_task(location, Job(name, tuple(MODELS)), OPTIONS)
+    out.put(time.perf_counter() - t)
+
+
+def _bare_efficiency(template: Path, names: list[str]) -> tuple[float, float]:
+    """The machine's own ceiling for this work: the same fits run by one bare process, then by two
+    at once (each the whole list; forked, so no imports, no executor, no writer). Returns the
+    seconds of one alone and the efficiency of two (one's time over the pair's)."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    fit_task(str(template), Job(names[0], tuple(MODELS)), OPTIONS)  # this process's first-call costs
+
+    def run(n: int) -> float:
+        start, out = ctx.Event(), ctx.Queue()
+        procs = [ctx.Process(target=_bare_work, args=(str(template), names, start, out)) for _ in range(n)]
+        for p in procs:
+            p.start()
+        start.set()
+        times = [out.get() for _ in procs]
+        for p in procs:
+            p.join()
+        return max(times)
+
+    one = min(run(1) for _ in range(REPEATS))
+    two = min(run(2) for _ in range(REPEATS))
+    return one, one / two
+
+
 def _task_bytes(template: Path, name: str) -> tuple[int, int, int]:
     """Pickled bytes of one task's arguments (load), of its measurement (send) and of its result."""
     job = Job(name, tuple(MODELS))
@@ -156,6 +193,8 @@ def main() -> None:
         local_overhead = _overhead_local()
         pool_start = _pool_startup()
         args, measurement, result = _task_bytes(template, names[0])
+        bare_names = names[:: max(1, len(names) // BARE_TASKS)]  # Cornell-sized and MERL-grid alike
+        bare_one, bare_eff = _bare_efficiency(template, bare_names)
     print(f"scaling: load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end; best of "
           f"{REPEATS} runs each; the local pool's times include starting its workers")
     print(f"scaling: {MATERIALS} Cornell-sized materials ({PAIRS:,} RGB pairs) and {MERL_MATERIALS} "
@@ -167,6 +206,8 @@ def main() -> None:
                            ("dask", "dask, 1 worker, load on worker", "dask, 2 workers, load on worker")):
         print(f"  parallel efficiency on 2 {kind} workers: {rows[one] / (2 * rows[two]):.0%} "
               f"(speed-up {rows[one] / rows[two]:.2f}x)")
+    print(f"  ceiling of this machine: the same fits ({len(bare_names)} materials, {bare_one:.2f} s alone) "
+          f"in two bare processes at once: efficiency {bare_eff:.0%} (no executor, writer or imports)")
     fits_only = rows["local, 2 processes"] - pool_start
     print(f"  local, 2 processes without the pool's start-up ({pool_start:.1f} s): {fits_only:.2f} s, "
           f"efficiency {rows['local, 1 process'] / (2 * fits_only):.0%}")
