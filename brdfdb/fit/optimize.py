@@ -249,6 +249,13 @@ def _starts(visited: list[tuple[float, FloatArray]], lo: FloatArray, hi: FloatAr
     return chosen
 
 
+def _global_stages(alg: str, lobes: int) -> tuple[str, ...]:
+    """The global stages: ``alg``; for several lobes after DIRECT, CRS2 too (its random population
+    reaches basins that DIRECT's box division, spread over a copy of each basin per ordering of
+    the lobes, leaves between its samples; the local starts are drawn from both stages' points)."""
+    return (alg, "GN_CRS2_LM") if lobes > 1 and alg == "GN_DIRECT_L" else (alg,)
+
+
 def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = None,
                  polish_only: bool = False) -> tuple[FloatArray, float, list[str]]:
     """Global + multi-start local search on the projected objective; (u, error, stages)."""
@@ -260,10 +267,17 @@ def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = 
         return np.zeros(0), err, ["closed form"]
     stages: list[str] = []
     s(start)
+    starts = [start] if polish_only else []
     if spec.global_alg and not polish_only:
-        res = _nlopt_minimize(spec.global_alg, s, start, s.lo, s.hi, spec.global_evals_per_dim * d)
-        stages.append(spec.global_alg + _stops_note([res.stopped] if res.stopped else []))
-    starts = [start] if polish_only else _starts(s.visited, s.lo, s.hi, spec.starts)
+        for k, alg in enumerate(_global_stages(spec.global_alg, problem.model.specular_lobes)):
+            mark = len(s.visited) if k else 0
+            res = _nlopt_minimize(alg, s, start, s.lo, s.hi, spec.global_evals_per_dim * d)
+            stages.append(alg + _stops_note([res.stopped] if res.stopped else []))
+            # each stage's own best points are polished: one stage's basin must not crowd the
+            # other's out of the starts
+            starts += _starts(s.visited[mark:], s.lo, s.hi, spec.starts)
+    elif not polish_only:
+        starts = _starts(s.visited, s.lo, s.hi, spec.starts)
     frac = 0.01 if polish_only else 0.05
     best_u, best_err = start, np.inf
     stops: list[str] = []

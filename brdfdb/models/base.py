@@ -232,6 +232,9 @@ class Model(ABC):
     specular_lobe: ClassVar[str] = "none"
     #: True: depends on phi_o - phi_i only.
     isotropic: ClassVar[bool] = True
+    #: Specular lobes with shape parameters of their own (two-lobe variants: 2). Their search
+    #: space holds a copy of each basin per ordering of the lobes, which the fitter searches more.
+    specular_lobes: ClassVar[int] = 1
 
     @property
     def key(self) -> str:

@@ -121,6 +121,7 @@ class LafortuneTwoLobes(_Lafortune):
               replace(KS_PEAK, name="ks2"), replace(N_EXPONENT, name="n2", default=3.0),
               replace(PSI, name="psi2", default=0.3 * np.pi))
     lobe_names = (("ks1", "psi1", "n1"), ("ks2", "psi2", "n2"))
+    specular_lobes = 2
 
 
 VARIANTS = (LafortuneOneLobe, LafortuneTwoLobes)

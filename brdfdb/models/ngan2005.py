@@ -70,6 +70,7 @@ class _TwoLobe(Model):
     normalization = "walter2007"
     ks_to_walter = 1.0
     specular_lobe = "microfacet"
+    specular_lobes = 2
     fresnel = "schlick"
     g1: ClassVar[str]
     params = (KD, KS1, KS2, M1, M2, F0)

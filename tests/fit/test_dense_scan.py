@@ -95,14 +95,11 @@ def _points(key: str) -> dict[str, int]:
     return CONDUCTOR_POINTS if _conductor(key) else POINTS
 
 
-#: Cases where the search is known to stop short of the scan (seen 2026-12-16): expected to fail
-#: until the search is fixed; strict, so a fix shows up as an unexpected pass.
-KNOWN_MISSES = {
-    ("blue_plastic", "lafortune1997:two_lobes"): "fit 0.0063858 against the scan's 0.0054033 (two lobes, "
-                                                 "four shape parameters: the search ends in another basin)",
-    ("paper_white", "ngan2005:beckmann_schlick"): "fit 0.012142 against the scan's 0.012010 (1.1%; the fit "
-                                                  "ends on a sharp second lobe of weight 1e-4)",
-}
+#: Cases where the search is known to stop short of the scan: expected to fail until the search
+#: is fixed; strict, so a fix shows up as an unexpected pass. (The two-lobe misses of 2026-12-16,
+#: Lafortune on blue_plastic and Ngan's Beckmann pair on paper_white, were fixed by the second,
+#: CRS2 global stage of two-lobe models.)
+KNOWN_MISSES: dict[tuple[str, str], str] = {}
 CASE_PARAMS = [pytest.param(d, k, id=f"{d}-{k}",
                             marks=[pytest.mark.xfail(strict=True, reason=KNOWN_MISSES[d, k])]
                             if (d, k) in KNOWN_MISSES else []) for d, k in CASES]
