@@ -55,6 +55,10 @@ def _to_merl(m: Measurement, illuminant: str, space: str) -> Conversion:
         notes.append(f"spectral converted to linear {space} under {illuminant}")
     elif m.channels.kind != "rgb":
         raise BrdfdbError(f"{m.name}: MERL holds RGB; channels {m.channels.describe()} cannot be written")
+    warnings = [] if m.isotropic else [
+        f"{m.name}: an anisotropic measurement written to MERL, an isotropic "
+        "table (theta_h, theta_d, phi_d: no azimuth of the half vector): each bin is the mean over the "
+        "tangent's azimuth, so the anisotropy is averaged away. Convert --to csv to keep it"]
     if m.grid != "merl" or m.n_samples != MERL_SIZE:
         values, valid = merl.resample_to_merl(m)
         notes.append(f"{m.n_samples:,} samples resampled onto the MERL grid "
@@ -65,7 +69,6 @@ def _to_merl(m: Measurement, illuminant: str, space: str) -> Conversion:
     share = filled / defined
     notes.append(f"data in {filled:,} of the {defined:,} bins above the horizon ({_percent(share)}); "
                  "the other bins are masked (written as -1, no data)")
-    warnings = []
     if share < SPARSE_MERL_COVERAGE:
         warnings.append(f"{m.name}: the MERL file has data in only {_percent(share)} of its bins above the "
                         "horizon; a tool reading it finds no reflectance anywhere else. Convert --to csv to "

@@ -12,6 +12,8 @@ References, each independent of the code under test:
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -121,6 +123,19 @@ def test_a_full_merl_grid_is_written_as_it_is_without_a_warning() -> None:
     assert result.notes[-1].startswith(f"data in {defined:,} of the {defined:,} bins above the horizon "
                                        "(100.0%)")
     np.testing.assert_allclose(np.nanmax(brdf, axis=0), np.array([0.2, 0.4, 0.6]) / np.pi, rtol=1e-12)
+
+
+def test_anisotropic_data_written_to_merl_says_its_anisotropy_is_averaged_away() -> None:
+    """MERL's bins have no half-vector azimuth (Matusik et al. 2003: theta_h, theta_d, phi_d), so
+    an anisotropic measurement loses its anisotropy there: the user is told, CSV keeps it."""
+    m = replace(make_measurement(n=500), isotropic=False, isotropy_basis="values")
+    m.valid[:] = True
+    anisotropic = [w for w in convert_measurement(m, "merl").warnings if "anisotropic" in w]
+    assert len(anisotropic) == 1 and anisotropic[0].startswith(f"{m.name}: an anisotropic measurement")
+    assert "averaged away" in anisotropic[0] and "--to csv" in anisotropic[0]
+    isotropic = replace(m, isotropic=True)
+    assert not [w for w in convert_measurement(isotropic, "merl").warnings if "anisotropic" in w]
+    assert convert_measurement(m, "csv").warnings == []
 
 
 def test_named_channels_cannot_be_a_merl_file() -> None:
