@@ -113,8 +113,21 @@ def _append(files: tuple[Path, ...], into: str, max_samples: int, store_path: st
         console.print(f"'{name}': {out.added:,} samples appended from "
                       f"{safe_text(shorten(str(path), STATUS_PIECE))} (batch {out.batch}; "
                       f"{out.n_samples:,} samples now){fits}")
+        if out.isotropy_now is not None:
+            console.print(f"'{name}': now {_isotropy_words(out.isotropy_now)}")
 
     append_files(existing_store_path(store_path), files, into, max_samples, appended)
+
+
+def _isotropy_words(isotropy: tuple[bool, str]) -> str:
+    """What the appended samples showed about the material's isotropy, in a line."""
+    isotropic, basis = isotropy
+    if isotropic:
+        return ("isotropic: values at the same angles from several incidence azimuths agree "
+                "(anisotropic models are no longer needed for it)")
+    why = ("values at the same angles from several incidence azimuths differ" if basis == "values"
+           else "several incidence azimuths, none comparable, so it is kept 4D")
+    return f"anisotropic: {why} (fit an anisotropic model, e.g. heitz2014:ggx_schlick)"
 
 
 def _report_ingest(progress: Progress, path: Path, outcome, m) -> None:

@@ -70,12 +70,13 @@ def append_files(location: str | Path, files: Iterable[Path], into: str, max_sam
                  on_appended: Callable[[Path, AppendOutcome], None] | None = None) -> None:
     """Each file (a filled plan, goniometer CSV) a batch appended to ``into``, in its own
     transaction, with its provenance (the file's comments)."""
+    from brdfdb.io.isotropy import decide
     from brdfdb.plan.plan_csv import provenance, read_batch
 
     with open_store(location) as store:
         for path in files:
             batch = read_batch(path, store.load(into), max_samples=max_samples)
             out = store.append_samples(into, batch, {"comments": provenance(batch),
-                                                     "format": batch.source.format})
+                                                     "format": batch.source.format}, isotropy=decide)
             if on_appended:
                 on_appended(path, out)

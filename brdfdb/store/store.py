@@ -59,6 +59,10 @@ ROOM_MARGIN_BYTES = 256 * 1024
 WAL_SIZE_LIMIT_BYTES = 4 * 1024 * 1024
 #: Threads that decode a measurement's or fit's arrays at once (one per array at most matters).
 DECODE_THREADS = min(4, os.cpu_count() or 1)
+#: Isotropy bases decided from the samples (decided again as samples are appended).
+SAMPLE_BASES = ("sampling", "values", "unrecorded")
+#: ``rule(angles, values, valid) -> (isotropic, basis)``: e.g. :func:`brdfdb.io.isotropy.decide`.
+IsotropyRule = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[bool, str]]
 _ARRAY_ROWS_SQL = "SELECT * FROM sample_arrays WHERE measurement_id = ? ORDER BY name"
 
 #: Lines of SQLite's own integrity check that check-store shows (the first say where).
@@ -92,6 +96,8 @@ class AppendOutcome:
     added: int
     n_samples: int
     fits_deleted: int
+    #: (isotropic, basis) decided again from all the samples, where that changed the flag.
+    isotropy_now: tuple[bool, str] | None = None
 
 
 @dataclass(frozen=True)
@@ -307,9 +313,14 @@ class Store:
             if value is not None:
                 _insert_array(conn, "sample_arrays", mid, name, value)
 
-    def append_samples(self, name: str, batch: Measurement, record: dict[str, Any]) -> AppendOutcome:
+    def append_samples(self, name: str, batch: Measurement, record: dict[str, Any],
+                       isotropy: IsotropyRule | None = None) -> AppendOutcome:
         """Append ``batch``'s samples to measurement ``name`` in one transaction, with the batch's
         provenance (``record``: JSON-ready, e.g. the plan it came from) in the ``batches`` table.
+
+        ``isotropy(angles, values, valid) -> (isotropic, basis)`` decides the isotropy flag again
+        from all the samples, where it was decided from the samples before (new azimuths may
+        show an anisotropy, or give the comparisons that show there is none).
 
         The fits of the earlier data are deleted with it (a fit is of the data it was made from,
         as after ``ingest --replace``). Refused: a name not stored, a measurement on a regular
@@ -342,6 +353,7 @@ class Store:
                          "theta_i_max_deg = ?, theta_o_min_deg = ?, theta_o_max_deg = ?, "
                          "n_masked_samples = ?, n_partly_masked = ? WHERE id = ?",
                          (*(cat[c] for c in _APPENDED_COLUMNS), mid))
+            isotropy_now = self._decide_isotropy_again(conn, mid, m, isotropy)
             schema.stamp_row(conn, mid)  # the catalogue entry changed: its checksum follows
             n_fits = conn.execute("DELETE FROM fits WHERE measurement_id = ?", (mid,)).rowcount
             ord_ = int(conn.execute("SELECT COALESCE(MAX(ord), 0) + 1 FROM batches WHERE measurement_id = ?",
@@ -350,7 +362,22 @@ class Store:
                          " sha256, appended_at, record) VALUES (?,?,?,?,?,?,?,?)",
                          (mid, ord_, first, batch.n_samples, batch.source.file_name, batch.source.sha256,
                           _now(), json.dumps(record, allow_nan=False)))
-        return AppendOutcome(name, ord_, batch.n_samples, m.n_samples, int(n_fits))
+        return AppendOutcome(name, ord_, batch.n_samples, m.n_samples, int(n_fits), isotropy_now)
+
+    def _decide_isotropy_again(self, conn: sqlite3.Connection, mid: int, m: Measurement,
+                               isotropy: IsotropyRule | None) -> tuple[bool, str] | None:
+        """The flag decided again from ``m``'s samples (all of them, appended ones included), where
+        it came from samples before; written, and returned, if it changed."""
+        if isotropy is None or self.version < schema.SURFACE_FRAME_VERSION:
+            return None
+        if m.isotropy_basis not in SAMPLE_BASES:  # the format or the maker said so: it stays
+            return None
+        now = isotropy(m.angles, m.values, m.valid)
+        if now == (m.isotropic, m.isotropy_basis):
+            return None
+        conn.execute("UPDATE measurements SET isotropic = ?, isotropy_basis = ? WHERE id = ?",
+                     (int(now[0]), now[1], mid))
+        return now if now[0] != m.isotropic else None
 
     def _refuse_repeated_batch(self, conn: sqlite3.Connection, row: sqlite3.Row, batch: Measurement) -> None:
         sha = batch.source.sha256
