@@ -17,6 +17,7 @@ from brdfdb.jobs.stores import check_new_store, is_new_store, open_store
 from brdfdb.measurement import Measurement
 from brdfdb.store import Store
 from brdfdb.store.store import AppendOutcome, IngestOutcome
+from brdfdb.store.urls import is_url
 
 #: ``read(path) -> Measurement``: a file read (and its names checked) by the caller's rules.
 Reader = Callable[[Path], Measurement]
@@ -46,7 +47,7 @@ def ingest_files(location: str | Path, files: Iterable[Path], read: Reader, repl
                 if on_stored:
                     on_stored(path, outcome, m)
         except BaseException:
-            if new_store and not stored:
+            if new_store and not stored and not is_url(location):  # a database: never opened
                 stack.close()
                 _discard_new_store(Path(location))
             raise

@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from brdfdb.store import Store
+from brdfdb.store import Store, is_empty_database
 from brdfdb.store import open_store as open_backend
 from brdfdb.store.urls import is_url
 
@@ -20,8 +20,11 @@ def open_store(location: str | Path, *, read_only: bool = False) -> Store:
 
 
 def is_new_store(location: str | Path) -> bool:
-    """True for a file path where no store exists yet (a database URL always names one)."""
-    return not is_url(location) and not os.path.lexists(location)
+    """True where no store exists yet: a file path with no file, or a database with no tables
+    (so that a refused first file leaves an empty database as it was, without brdfdb's tables)."""
+    if is_url(location):
+        return is_empty_database(str(location))
+    return not os.path.lexists(location)
 
 
 def check_new_store(location: str | Path) -> None:

@@ -18,4 +18,11 @@ def open_store(location: str | Path, read_only: bool = False) -> Store:
     return Store(location, read_only=read_only)
 
 
-__all__ = ["Identity", "IngestOutcome", "Store", "open_store"]
+def is_empty_database(url: str) -> bool:
+    """Whether the PostgreSQL database at ``url`` has no tables yet (no store made in it)."""
+    from brdfdb.store.postgres import is_empty
+
+    return is_empty(url)
+
+
+__all__ = ["Identity", "IngestOutcome", "Store", "is_empty_database", "open_store"]

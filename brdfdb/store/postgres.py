@@ -69,6 +69,16 @@ def check_reachable(url: str) -> None:
     _connect(url, read_only=True).close()
 
 
+def is_empty(url: str) -> bool:
+    """Whether the database holds no tables at all: a store not made yet (read only; "cannot
+    connect" raised as by :func:`check_reachable`; another program's tables are not empty)."""
+    conn = Connection(url, True)
+    try:
+        return not table_columns(conn)
+    finally:
+        conn.close()
+
+
 class Row(tuple):
     """A result row read by index or by column name, as ``sqlite3.Row`` (the queries use both)."""
 

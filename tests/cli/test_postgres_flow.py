@@ -53,3 +53,15 @@ def test_password_is_never_printed(pg_url, capsys):
     url = pg_url.replace("postgresql://", "postgresql://nobody:hunter2@").replace("brdfdb_test_", "gone_")
     code, _, err = run(capsys, "ls", "--store", url)
     assert code == 1 and "hunter2" not in err and "nobody@" in err
+
+
+def test_a_refused_first_file_leaves_the_empty_database_as_it_was(pg_url, tmp_path, capsys):
+    """As for a new SQLite file (no file left behind): the database still has no table at all."""
+    bad = tmp_path / "bad.csv"
+    bad.write_text("theta_i,phi_i,theta_o,phi_o,value\n30,0,thirty,180,0.1\n")
+    code, _, err = run(capsys, "ingest", "--store", pg_url, str(bad))
+    assert code == 1 and str(bad) in err and len(err.strip().splitlines()) == 1
+    assert sql(pg_url, "SELECT table_name FROM information_schema.tables"
+                       " WHERE table_schema = current_schema()") == []
+    code, _, err = run(capsys, "ingest", "--store", pg_url, str(REPO / "samples" / "red_lacquer.csv"))
+    assert code == 0, err  # the store is made by the first file that is read
