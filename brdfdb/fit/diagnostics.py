@@ -21,7 +21,7 @@ from brdfdb.evaluation.data import FitData
 from brdfdb.fit.objective import BAD_ERROR, Problem
 from brdfdb.fit.projection import quad_cost, solve_constrained
 from brdfdb.geometry import mirror
-from brdfdb.models.base import Geometry
+from brdfdb.models.base import Geometry, Model
 from brdfdb.records.warnings import FitWarning, WarningKind, register
 from brdfdb.safemath import FloatArray
 
@@ -155,39 +155,55 @@ WIDTH_THETA_DEG = np.arange(0.0, 86.0, 5.0)
 _OFFSETS = np.geomspace(1e-6, 1.5, 400)
 
 
-def specular_shape(problem: Problem, x: FloatArray) -> tuple[str, float] | None:
-    """("n = ..." style name, value) of the model's shared shape parameter; None if it has no lobe."""
-    model = problem.model
-    if not any(p.name == "ks" for p in model.params):
-        return None
-    shared = [p for p in model.params if not p.per_channel and not p.linear]
-    if not shared:
+def specular_lobes(model: Model) -> list[tuple[str, str]]:
+    """(weight, width) parameter names of each specular lobe of ``model``: ("ks", its first shared
+    shape parameter) for one lobe, ("ks1", "m1"), ("ks2", "m2") for numbered lobes; [] for none."""
+    params = model.params
+    shared = [p.name for p in params if not p.per_channel and not p.linear]
+    names = {p.name for p in params}
+    if "ks" in names:
+        return [("ks", shared[0])] if shared else []
+    lobes = []
+    for k in ("1", "2", "3"):
+        width = next((n for n in shared if n.endswith(k)), None)
+        if f"ks{k}" in names and width is not None:
+            lobes.append((f"ks{k}", width))
+    return lobes
+
+
+def specular_shape(problem: Problem, x: FloatArray, weight: str = "ks") -> tuple[str, float] | None:
+    """("n = ..." style name, value) of the shape parameter of the lobe weighted by ``weight``;
+    None if the model has no such lobe."""
+    width = dict(specular_lobes(problem.model)).get(weight)
+    if width is None:
         return None
     params = problem.layout.to_params(x)
-    return shared[0].name, float(np.asarray(params[shared[0].name]).reshape(-1)[0])
+    return width, float(np.asarray(params[width]).reshape(-1)[0])
 
 
-def _specular(problem: Problem, params: dict, wi: FloatArray, wo: FloatArray) -> FloatArray:
-    """The fitted specular term summed over channels (N,): ks times its basis, 0 below the horizon."""
+def _specular(problem: Problem, params: dict, wi: FloatArray, wo: FloatArray,
+              weight: str = "ks") -> FloatArray:
+    """One fitted specular lobe summed over channels (N,): its weight times its basis, 0 below the
+    horizon."""
     model = problem.model
     geom = model.prepare(wi, wo)
     with np.errstate(all="ignore"):
-        basis = np.asarray(model.lobes(params, geom)["ks"], dtype=np.float64)
-    ks = np.atleast_1d(np.asarray(params["ks"], dtype=np.float64))
+        basis = np.asarray(model.lobes(params, geom)[weight], dtype=np.float64)
+    ks = np.atleast_1d(np.asarray(params[weight], dtype=np.float64))
     spec = np.sum(np.where(np.isfinite(basis), basis, 0.0) * ks, axis=1)
     return np.where(geom.mask, spec, 0.0)
 
 
-def lobe_hwhm(problem: Problem, params: dict, theta_i: float) -> float:
-    """HWHM (radians) of the fitted specular lobe at incidence theta_i, along the plane of
-    incidence; nan when the lobe is zero there (nothing to measure)."""
+def lobe_hwhm(problem: Problem, params: dict, theta_i: float, weight: str = "ks") -> float:
+    """HWHM (radians) of the fitted specular lobe (weighted by ``weight``) at incidence theta_i,
+    along the plane of incidence; nan when the lobe is zero there (nothing to measure)."""
     t = np.concatenate([-_OFFSETS[::-1], [0.0], _OFFSETS])
     theta_o = theta_i + t  # signed polar angle of wo in the plane of incidence, mirror side > 0
     t = t[np.abs(theta_o) < np.radians(89.9)]
     theta_o = theta_i + t
     wo = np.column_stack([-np.sin(theta_o), np.zeros_like(theta_o), np.cos(theta_o)])
     wi = np.tile([np.sin(theta_i), 0.0, np.cos(theta_i)], (t.size, 1))
-    spec = _specular(problem, params, wi, wo)
+    spec = _specular(problem, params, wi, wo, weight)
     k = int(np.argmax(spec))
     if not spec[k] > 0:
         return float("nan")
@@ -307,21 +323,29 @@ def _sampling(d: FitData, geom: Geometry) -> tuple[np.ndarray, FloatArray, Float
 
 
 def lobe_warnings(problem: Problem, x: FloatArray) -> list[FitWarning]:
-    """A specular lobe narrower than the sample spacing near the mirror direction, or lit by no
-    sample (none lies within the lobe's HWHM of the mirror direction)."""
-    shape = specular_shape(problem, x)
-    if shape is None:
+    """Each specular lobe narrower than the sample spacing near the mirror direction, or lit by no
+    sample (none lies within the lobe's HWHM of the mirror direction); two-lobe models lobe by lobe."""
+    lobes = specular_lobes(problem.model)
+    if not lobes:
         return []
-    params = problem.layout.to_params(x)
-    if not np.any(np.atleast_1d(params["ks"]) > 0):
-        return []  # the lobe is switched off: its bound warning says so
     d = problem.data
     keep, theta_i, offset, spacing = d.cached("specular_sampling", lambda: _sampling(d, problem.geom))
     if not keep.any():
         return []
+    sampling = keep, theta_i, offset, spacing
+    return [w for weight, _ in lobes for w in _one_lobe(problem, x, weight, sampling)]
+
+
+def _one_lobe(problem: Problem, x: FloatArray, weight: str,
+              sampling: tuple[np.ndarray, FloatArray, FloatArray, float]) -> list[FitWarning]:
+    keep, theta_i, offset, spacing = sampling
+    params = problem.layout.to_params(x)
+    shape = specular_shape(problem, x, weight)
+    if shape is None or not np.any(np.atleast_1d(params[weight]) > 0):
+        return []  # the lobe is switched off: its bound warning says so
     grid = np.radians(WIDTH_THETA_DEG)
     grid = np.unique(np.clip(grid, theta_i.min(), theta_i.max()))
-    widths = np.array([lobe_hwhm(problem, params, t) for t in grid])
+    widths = np.array([lobe_hwhm(problem, params, t, weight) for t in grid])
     ok = np.isfinite(widths)
     if not ok.any():
         return []

@@ -123,6 +123,25 @@ def test_needle_lobe_on_coarse_sampling_is_narrower_than_the_spacing() -> None:
     assert "gaps between the measured directions" in narrow[0].explanation
 
 
+def test_each_lobe_of_a_two_lobe_model_is_checked() -> None:
+    """Ngan's two GGX lobes, a broad one (m1 = 0.3) and a needle (m2 = 0.005, half-width about
+    0.3 deg) measured every 5 deg: the needle is flagged by its own parameter, the broad one not.
+    The half-widths come from the same definition as the one-lobe models' (tested above against
+    closed forms); here only which lobe is named is under test."""
+    wi, wo = gonio(5.0, 15.0)
+    params = {"kd": np.array([0.2]), "ks1": np.array([0.5]), "ks2": np.array([0.5]), "m1": 0.3,
+              "m2": 0.005, "F0": np.array([0.9])}
+    m = grey("ngan2005:ggx_schlick", params, wi, wo)
+    prob = Problem(get_model("ngan2005:ggx_schlick"), prepare_data(m), get_metric("l2"))
+    x = np.concatenate([np.atleast_1d(np.asarray(params[p.name], float)) for p in prob.model.params])
+    narrow = [w for w in lobe_warnings(prob, x) if w.code == "lobe-narrower-than-spacing"]
+    assert [w.params["shape"] for w in narrow] == ["m2"]
+    assert narrow[0].params["spacing_deg"] == pytest.approx(5.0)
+    switched_off = x.copy()
+    switched_off[[i for i, e in enumerate(prob.layout.entries) if e.param.name == "ks2"]] = 0.0
+    assert not [w for w in lobe_warnings(prob, switched_off) if w.code.startswith("lobe")]
+
+
 def test_lobe_that_no_sample_lights() -> None:
     """Samples kept at least 10 deg off the mirror direction, and a lobe of half-width 0.2 deg."""
     wi, wo = gonio(5.0, 15.0)
