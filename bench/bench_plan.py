@@ -6,7 +6,8 @@ Ground truth (a) synthetic materials from known models on the default hemisphere
 550 nm, its own 1,439 measured directions as the reachable set and its measured values as the
 truth (they carry the instrument's noise; none added; the refits choose their noise model).
 From 8 pairs to 128, each strategy refitted with its posterior (brdfdb/plan/simulate.py): the
-fit's l2 error on every candidate, of its posterior median and of its optimum, in expectation
+fit's l2 error on every candidate, of its reported optimum (the headline) and of its posterior
+median, in expectation
 against a new measurement (known truths) and in sample; the count each strategy needs to come
 within 1.1x of the all-data fit's error (estimated and scored the same way) and stay there; the
 mean 95% interval coverage of the true parameters at each count (synthetic); refits whose search
@@ -109,7 +110,7 @@ def _print(truth, model, reps: list[Simulation]) -> None:
     ref = ", ".join(f"{sim.reference[PRIMARY]:.4g}" for sim in reps)
     others = [(e, s) for e in ESTIMATES for s in SCORES if (e, s) != PRIMARY]
     print(f"{truth.name}, fit {model} ({truth.candidates.n:,} candidates; all-data fit's error "
-          f"{ref}), directions to within {TARGET:g}x (posterior median, expected error; "
+          f"{ref}), directions to within {TARGET:g}x ({PRIMARY[0]}, {PRIMARY[1]} error; "
           f"median over {len(reps)} repeat(s) [each repeat]; then the other estimates and scores):")
     print(f"  {'':14s} {'':5s}  {'':{4 * len(reps) + 6}s}  " + "  ".join(f"{e}/{s}" for e, s in others))
     for s in strategies:
@@ -130,9 +131,9 @@ def _print(truth, model, reps: list[Simulation]) -> None:
                   + " ".join(str(int(k)) for k in missed))
 
 
-#: The figure's rows: each refit's posterior median, then its reported optimum (expected error;
+#: The figure's rows: each refit's reported optimum, then its posterior median (expected error;
 #: a measured truth's in-sample error).
-FIGURE_ROWS = (("median", "expected"), ("optimum", "expected"))
+FIGURE_ROWS = (("optimum", "expected"), ("median", "expected"))
 
 
 def _figure(results, path: Path) -> None:

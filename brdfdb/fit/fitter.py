@@ -101,6 +101,8 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
         polish_all(problem, x, POLISH_EVALS_PER_PARAM * problem.layout.size)
         x = problem.best_x.copy()
         stages.append(f"LN_BOBYQA all parameters under {metric.name}")
+    if opts.noise == "mixed" and problem.layout.size:
+        x = _noise_weighted(problem, x, opts.seed, stages)
     errors = problem.all_errors(x, METRICS)
     cond, warnings = fit_checks(problem, _diagnostic_problem(problem, rng), x, errors[metric.name])
     if any(w.code == "not-finite" for w in warnings):  # a failure, never saved as a fit
@@ -135,6 +137,21 @@ def _fit(data: FitData, model: Model, metric: Metric, spec: OptimizerSpec, opts:
                 est.percentiles = est.tau = est.ess = None
             result.warnings.append(mcmc_failed(str(exc)))
     return result
+
+
+def _noise_weighted(problem: Problem, x: FloatArray, seed: int, stages: list[str]) -> FloatArray:
+    """Under a stated mixed noise (``--noise mixed``) the reported optimum is the likelihood's
+    mode, the optimum weighted by the noise model fitted at the metric's optimum x (feasible
+    weighted least squares): the estimate the posterior is of, and under signal-dependent noise
+    a better one than the equal-weight optimum, which leans on the noisiest samples. x when the
+    weighted polish fails or the noise has no signal-dependent part."""
+    from brdfdb.fit.uncertainty import weighted_optimum
+
+    noise, _, x_w, exact = weighted_optimum(problem, x, "mixed", np.random.default_rng(seed))
+    if noise.kind != "mixed" or not exact:
+        return x
+    stages.append(f"polish under the mixed noise's weights (a {noise.a:.3g}, b {noise.b:.3g})")
+    return x_w
 
 
 def eval_ns_per_sample(model: Model, params: dict, data: FitData) -> float:

@@ -318,9 +318,18 @@ def _noise_problem(problem: Problem, x: FloatArray, noise: str, rng: np.random.G
     The linear parameters are re-solved at x's shape first (one evaluation); the polish runs
     only if its evaluations, timed by that one, fit in ``budget_s``.
     """
+    model, wp, x_w, _ = weighted_optimum(problem, x, noise, rng, budget_s)
+    return model, wp, x_w
+
+
+def weighted_optimum(problem: Problem, x: FloatArray, noise: str, rng: np.random.Generator,
+                     budget_s: float = np.inf) -> tuple[NoiseModel, Problem, FloatArray, bool]:
+    """One reweighting step of feasible weighted least squares from x: (the noise model fitted
+    at x, the problem under its weights, its optimum, whether that is the weighted optimum:
+    polished, or closed form). Under additive noise the problem and x come back unchanged."""
     model, shape = fit_noise(problem, x, noise, rng)
     if shape is None:
-        return model, problem, x
+        return model, problem, x, False
     wp = Problem(problem.model, problem.data.reweighted(shape), problem.metric,
                  use_form=problem.form is not None)
     t = time.perf_counter()
@@ -330,15 +339,17 @@ def _noise_problem(problem: Problem, x: FloatArray, noise: str, rng: np.random.G
     else:
         wp.full_error(x)
         evals = POLISH_EVALS_PER_PARAM * wp.layout.size
-    if wp.searched and evals * (time.perf_counter() - t) <= budget_s:
+    polish = bool(wp.searched) and evals * (time.perf_counter() - t) <= budget_s
+    if polish:
         if problem.metric.quadratic:
             lo, hi = wp.layout.search_bounds(wp.searched)
             u0 = np.clip(wp.layout.to_search(wp.best_x)[wp.searched], lo, hi)
             search_shape(wp, parse_optimizer(None), u0=u0, polish_only=True)
         else:
             polish_all(wp, wp.best_x, evals)
-    x_w = wp.best_x.copy() if np.isfinite(wp.best) and wp.best < BAD_ERROR else x
-    return model, wp, x_w
+    ok = bool(np.isfinite(wp.best) and wp.best < BAD_ERROR)
+    # with no shape searched the linear re-solve is the weighted optimum itself
+    return model, wp, (wp.best_x.copy() if ok else x), ok and (polish or not wp.searched)
 
 
 def _laplace_only(problem: Problem, result: FitResult, post: Posterior, mu: FloatArray, cov: FloatArray,

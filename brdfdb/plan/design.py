@@ -58,7 +58,8 @@ LAZY_TOP = 256
 
 
 def greedy(Z: FloatArray, cov: FloatArray, k: int, objective: str = "params",
-           H: FloatArray | None = None, allowed: np.ndarray | None = None, lazy: bool = True) -> Design:
+           H: FloatArray | None = None, allowed: np.ndarray | None = None, lazy: bool = True,
+           incremental: bool = True) -> Design:
     """Choose ``k`` of the N candidates of ``Z`` (S, N, C, P) against the prior covariance ``cov``
     ((P, P), or (S, P, P) one per draw); ``H`` (S, P, P) for ``render`` and ``error``; ``allowed``
     (N,) bool leaves candidates out.
@@ -67,7 +68,9 @@ def greedy(Z: FloatArray, cov: FloatArray, k: int, objective: str = "params",
     set functions", 1978): a candidate's gain can only fall as others are measured, so its last
     score bounds its present one; each step re-scores the ``LAZY_TOP`` best bounds and takes the
     best of them when it beats every other bound (else it scores all). The choice is the plain
-    greedy one. A variance reduction (render, error) need not be submodular: scored whole.
+    greedy one. A variance reduction (render, error) need not be submodular: every candidate is
+    scored at every step, from Z Sigma and Z Sigma H kept up to date by the rank-C update of each
+    choice (:func:`_greedy_variance`; ``incremental=False`` recomputes them, the same choice).
     """
     if objective not in OBJECTIVES:
         raise BrdfdbError(f"unknown objective {objective!r}; choose one of {', '.join(OBJECTIVES)}")
@@ -78,6 +81,9 @@ def greedy(Z: FloatArray, cov: FloatArray, k: int, objective: str = "params",
     if objective != "params" and H is None:
         raise BrdfdbError(f"the {objective} objective needs the weights of the variance it reduces (H)")
     sig = np.array(np.broadcast_to(cov, (S, P, P)), dtype=np.float64)
+    if objective != "params" and incremental:
+        assert H is not None
+        return _greedy_variance(Z, sig, k, H, free)
     order: list[int] = []
     gains: list[float] = []
     bound: FloatArray | None = None
@@ -122,6 +128,44 @@ def _scores(Z: FloatArray, sig: FloatArray, objective: str, H: FloatArray | None
     BH = np.matmul(B.reshape(S, N * C, P), H).reshape(S, N, C, P)
     W = gram(BH, B)  # Z Sigma H Sigma Z'
     return np.einsum("snij,snji->sn", small_inverse(A), W).mean(axis=0)
+
+
+def _greedy_variance(Z: FloatArray, sig: FloatArray, k: int, H: FloatArray, free: np.ndarray) -> Design:
+    """The greedy choice under a variance objective with B = Z Sigma and BH = B H (S, N C, P)
+    updated per choice instead of recomputed: measuring z* turns Sigma into
+    Sigma - b*' M^-1 b* (b* = z* Sigma, M = I + b* z*'), so B into B - (Z b*') M^-1 b* and BH
+    into B H - (Z b*') M^-1 (b* H): O(S N C^2 P) per step against O(S N C P^2)."""
+    S, N, C, P = Z.shape
+    Zf = Z.reshape(S, N * C, P)
+    B = np.matmul(Zf, sig)
+    BH = np.matmul(B, H)
+    order: list[int] = []
+    gains: list[float] = []
+    for _ in range(k):
+        score = _variance_scores(Z, B.reshape(S, N, C, P), BH.reshape(S, N, C, P))
+        score = np.where(free & np.isfinite(score), score, -np.inf)
+        best = int(np.argmax(score))
+        order.append(best)
+        gains.append(float(score[best]))
+        free[best] = False
+        rows = slice(best * C, (best + 1) * C)
+        z, b, bh = Z[:, best], B[:, rows], BH[:, rows]  # (S, C, P)
+        M = np.matmul(b, np.swapaxes(z, 1, 2)) + np.eye(C)  # I + z Sigma z'
+        G = np.matmul(Zf, np.swapaxes(b, 1, 2))  # Z b*' (S, N C, C)
+        B = B - np.matmul(G, np.linalg.solve(M, b))
+        BH = BH - np.matmul(G, np.linalg.solve(M, bh))
+        sig = _update(sig, z)
+    return Design(order, gains, sig)
+
+
+def _variance_scores(Z: FloatArray, B: FloatArray, BH: FloatArray) -> FloatArray:
+    """tr((I + Z Sigma Z')^-1 Z Sigma H Sigma Z') per candidate (N,), mean over draws, from
+    B = Z Sigma and BH = B H (S, N, C, P); one channel without the stacked 1 x 1 matrices."""
+    if Z.shape[2] == 1:
+        A = 1.0 + np.einsum("snp,snp->sn", B[:, :, 0], Z[:, :, 0])
+        return (np.einsum("snp,snp->sn", BH[:, :, 0], B[:, :, 0]) / A).mean(axis=0)
+    A = gram(B, Z) + np.eye(Z.shape[2])
+    return np.einsum("snij,snji->sn", small_inverse(A), gram(BH, B)).mean(axis=0)
 
 
 def gram(X: FloatArray, Y: FloatArray) -> FloatArray:

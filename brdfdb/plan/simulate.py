@@ -13,10 +13,10 @@ way.
 
 Each refit is scored two ways (``ESTIMATES``) on two measures (``SCORES``), all recorded:
 
-* ``median``: the posterior median of each parameter, the estimate the planner designs for (it
-  shrinks the posterior of the fit's noise-weighted likelihood, :mod:`brdfdb.fit.likelihood`);
-  ``optimum``: the fit's reported parameters, the equal-weight optimum of its metric, which under
-  a signal-dependent noise leans on the few noisiest samples (the highlight at grazing angles);
+* ``optimum`` (the headline): the fit's reported parameters, what ``brdfdb fit`` hands out;
+  told that the noise is mixed, the fitter reports the optimum weighted by its fitted noise
+  model (the likelihood's mode, :func:`brdfdb.fit.uncertainty.weighted_optimum`), the estimate
+  whose posterior the planner shrinks; ``median``: the posterior median of each parameter;
 * ``expected``: the metric's error against a new measurement of every candidate, in expectation,
   E^2 = mean over all candidates of (phi(f_fit) - phi(f_true))^2 + the noise variance of phi(f)
   (known truths only; the noise term is the same for every fit); ``in-sample``: the error against
@@ -61,9 +61,10 @@ TARGET = 1.1
 MCMC_TIME_S = 1.5
 #: How a refit becomes parameters, and how they are scored (the module docstring); the first of
 #: each is the benchmark's headline, the others are printed beside it.
-ESTIMATES = ("median", "optimum")
+ESTIMATES = ("optimum", "median")
 SCORES = ("expected", "in-sample")
-PRIMARY = ("median", "expected")
+#: The headline: the refit's reported optimum (what ``brdfdb fit`` hands out), expected error.
+PRIMARY = ("optimum", "expected")
 #: Relative margin by which a refit's own error may exceed the reference parameters' on the
 #: same samples before its search counts as having missed the optimum (round-off of the sums).
 SEARCH_MISS_REL = 1e-6

@@ -103,3 +103,19 @@ def test_lazy_choice_is_the_plain_greedy_choice(rng: np.random.Generator) -> Non
     full = greedy(Z, cov, 25, lazy=False)
     assert lazy.order == full.order
     assert np.allclose(lazy.gains, full.gains, rtol=1e-12)
+
+
+@pytest.mark.parametrize("channels", [1, 3])
+def test_incremental_variance_choice_equals_recomputed(rng: np.random.Generator, channels: int) -> None:
+    # the render/error choice from Z Sigma and Z Sigma H updated per choice: the same pairs, gains
+    # and covariances as rescoring every candidate from the updated Sigma at every step
+    Z = rng.standard_normal((3, 40, channels, 5))
+    A = rng.standard_normal((5, 5))
+    cov = A @ A.T + np.eye(5)
+    G = rng.standard_normal((3, 7, 5))
+    H = np.matmul(np.swapaxes(G, 1, 2), G)
+    fast = greedy(Z, cov, 12, "render", H)
+    slow = greedy(Z, cov, 12, "render", H, incremental=False)
+    assert fast.order == slow.order
+    assert np.allclose(fast.gains, slow.gains, rtol=1e-9, atol=1e-12)
+    assert np.allclose(fast.cov_after, slow.cov_after, rtol=1e-9, atol=1e-12)
