@@ -152,10 +152,19 @@ def _greedy_variance(Z: FloatArray, sig: FloatArray, k: int, H: FloatArray, free
         z, b, bh = Z[:, best], B[:, rows], BH[:, rows]  # (S, C, P)
         M = np.matmul(b, np.swapaxes(z, 1, 2)) + np.eye(C)  # I + z Sigma z'
         G = np.matmul(Zf, np.swapaxes(b, 1, 2))  # Z b*' (S, N C, C)
-        B = B - np.matmul(G, np.linalg.solve(M, b))
-        BH = BH - np.matmul(G, np.linalg.solve(M, bh))
+        _subtract_product(B, G, np.linalg.solve(M, b))
+        _subtract_product(BH, G, np.linalg.solve(M, bh))
         sig = _update(sig, z)
     return Design(order, gains, sig)
+
+
+def _subtract_product(X: FloatArray, G: FloatArray, Y: FloatArray) -> None:
+    """X -= G Y in place for stacks G (S, M, C), Y (S, C, P); one channel by broadcasting (a
+    stacked product with an inner dimension of 1 costs several times more)."""
+    if G.shape[-1] == 1:
+        X -= G * Y
+    else:
+        X -= np.matmul(G, Y)
 
 
 def _variance_scores(Z: FloatArray, B: FloatArray, BH: FloatArray) -> FloatArray:

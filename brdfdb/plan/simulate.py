@@ -43,7 +43,9 @@ from brdfdb.evaluation.data import FitData, prepare_data
 from brdfdb.evaluation.metrics import get_metric, metric_error
 from brdfdb.fit import FitOptions, fit
 from brdfdb.fit.layout import Layout
+from brdfdb.fit.objective import Problem
 from brdfdb.fit.result import FitResult
+from brdfdb.fit.uncertainty import weighted_optimum
 from brdfdb.geometry import angles_to_directions
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.models import get_model
@@ -262,14 +264,31 @@ def _run(truth: Truth, model: str, strategy: str, start: np.ndarray, counts: tup
 
 
 def search_missed(r: FitResult, m: Measurement, truth: Truth, reference: FitResult) -> bool:
-    """Whether the refit's own error exceeds that of better-known parameters on the same samples
-    (the truth's when known, else the all-data fit's): its search ended away from the optimum."""
+    """Whether the refit's own objective at its optimum exceeds that of better-known parameters on
+    the same samples (the truth's when known, else the all-data fit's): its search ended away from
+    the optimum. A refit told the noise is mixed minimises the error weighted by the noise model
+    fitted at its equal-weight optimum (:func:`brdfdb.fit.uncertainty.weighted_optimum`): that
+    objective is rebuilt here, from the equal-weight optimum found again the fitter's way."""
     data = prepare_data(m, _bands(truth))
     model = get_model(r.model)
+    problem = Problem(model, data, get_metric(r.metric))
+    if truth.noise == "mixed":
+        plain = fit(data, model, FitOptions(uncertainty=False, seed=0, noise="additive", metric=r.metric))
+        _, problem, _, _ = weighted_optimum(problem, _vector(plain), "mixed", np.random.default_rng(0))
     known = truth.model_params if truth.model_params is not None else reference.params
-    e = metric_error(get_metric(r.metric), model.eval(known, data.wi, data.wo), data.y, data.cos_i,
-                     data.w_valid, data.scales())
-    return bool(r.error > e * (1.0 + SEARCH_MISS_REL))
+    e_known = _objective(problem, model.eval(known, data.wi, data.wo))
+    e_fit = _objective(problem, model.eval(r.params, data.wi, data.wo))
+    return bool(e_fit > e_known * (1.0 + SEARCH_MISS_REL))
+
+
+def _vector(r: FitResult) -> FloatArray:
+    return np.array([e.value for e in r.estimates])
+
+
+def _objective(problem: Problem, f: FloatArray) -> float:
+    """The problem's (possibly noise-weighted) metric error of model values f."""
+    d = problem.data
+    return metric_error(problem.metric, f, d.y, d.cos_i, d.w_valid, problem.scales)
 
 
 def _next_rows(truth: Truth, strategy: str, r: FitResult | None, current: Measurement, rows: list[int],

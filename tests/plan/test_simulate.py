@@ -62,15 +62,23 @@ def test_median_estimate_and_missed_search(truth: sim.Truth) -> None:
     n_median = next(e.percentiles["50"] for e in r.estimates if e.name == "n")
     assert med["n"] == pytest.approx(n_median, rel=1e-12)
     assert scorer.estimate(r, "optimum") is r.params
-    # the fit's own error is at most the truth's on its samples: its search found the optimum
+    # the fit's own objective (told the noise is mixed: weighted by the noise model) is at most
+    # the truth's on its samples: its search found the optimum
     assert not sim.search_missed(r, m, truth, r)
+    # its equal-weight l2 error need not be (it is not the equal-weight optimum), but a fit whose
+    # parameters are off is caught
+    off = dataclasses.replace(r, params={**r.params, "n": 0.7 * float(r.params["n"])})
+    assert sim.search_missed(off, m, truth, r)
+    # a refit told nothing of the noise is its l2 optimum, at most the truth's l2 error there
+    auto = dataclasses.replace(truth, noise="auto")
+    r_auto = sim._fit(m, "blinn1977:classic", auto)
     data = prepare_data(m, "all")
     from brdfdb.evaluation.metrics import get_metric, metric_error
 
     e_truth = metric_error(get_metric("l2"), get_model("blinn1977:classic").eval(PARAMS, data.wi, data.wo),
                            data.y, data.cos_i, data.w_valid, data.scales())
-    assert r.error <= e_truth
-    assert sim.search_missed(dataclasses.replace(r, error=1.5 * e_truth), m, truth, r)
+    assert r_auto.error <= e_truth
+    assert not sim.search_missed(r_auto, m, auto, r_auto)
 
 
 def test_grid_rows_are_distinct_and_of_the_count(truth: sim.Truth) -> None:
