@@ -62,7 +62,8 @@ def register(group: click.Group) -> None:
 @click.option("--no-uncertainty", is_flag=True, help="Skip the emcee posterior (faster).")
 @click.option("--noise", type=click.Choice(NOISE_MODELS), default=DEFAULT_NOISE, show_default=True,
               help="Noise model of the posterior: additive (equal everywhere), mixed (a^2 + (b f)^2, "
-              "grows with the signal), auto (mixed where the data supports it, by BIC).")
+              "grows with the signal; the reported optimum is then weighted by it), auto (mixed where "
+              "the data supports it, by BIC; the optimum stays the metric's).")
 @click.option("--mcmc-steps", type=click.IntRange(min=50), default=None,
               help="Most steps of the emcee chain per fit [default: 5000].")
 @click.option("--mcmc-time", type=click.FloatRange(min=0.5), default=None,
