@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from brdfdb.export.facts import is_anisotropic, model_of
 from brdfdb.export.gltf_brdf import PbrParams
 from brdfdb.export.lobe import Lobe
 from brdfdb.export.material import ExportMaterial, fit_summary, provenance
@@ -42,4 +43,14 @@ def finish(m: Measurement, record: FitRecord, target: Target, lobe: Lobe, approx
     mat.notes.append(f"error evaluated with {target.reference}")
     mat.error = error
     mat.source_error = samples.source_error(record.model, record.params)
+    if is_anisotropic(model_of(record.model)) and not target.anisotropic:
+        mat.notes.append(anisotropy_lost(target, mat))
     return mat
+
+
+def anisotropy_lost(target: Target, mat: ExportMaterial) -> str:
+    """What an isotropic target loses of an anisotropic fit, in its own errors."""
+    ratio = f", {mat.error / mat.source_error:.3g} times" if mat.source_error > 0 else ""
+    return (f"anisotropy lost: {target.title} is isotropic, so the anisotropic {mat.source_model} fit was "
+            f"refitted to one isotropic lobe; error {mat.error:.4g} against the anisotropic fit's "
+            f"{mat.source_error:.4g}{ratio}")

@@ -1,7 +1,7 @@
 """From a stored fit's parameters to a renderer-neutral lobe, reading the model's facts.
 
 * Fits of the renderers' own form (separable Smith Beckmann or GGX, Walter 2007
-  normalisation: ``walter2007``) and Lambertian fits map one to one; the exact erf
+  normalisation: ``walter2007``; anisotropic: ``heitz2014``) and Lambertian fits map one to one; the exact erf
   Smith-Beckmann masking loses only its masking form (up to 0.6 % in G1 G1, stated).
 * Any other model is refitted (:mod:`brdfdb.export.session`); with ``direct`` the map is by
   formula instead: a cosine power of N.H (Blinn-Phong) n -> Beckmann alpha = sqrt(2 / (n + 2))
@@ -22,6 +22,7 @@ from brdfdb.export.facts import RENDERER_G1, fact, is_diffuse_only, is_renderer_
 from brdfdb.export.kind import DIELECTRIC_F0_MAX
 from brdfdb.export.lobe import Lobe, as_tuple
 from brdfdb.models.fresnel import ior_from_f0
+from brdfdb.models.tangent import canonical_rotation
 
 
 def lobe_from_params(model: str, params: dict[str, Any], channels: int) -> tuple[Lobe, list[str]] | None:
@@ -37,9 +38,18 @@ def lobe_from_params(model: str, params: dict[str, Any], channels: int) -> tuple
     if fact(cls, "g1") != RENDERER_G1[dist]:
         approx.append("exact erf Smith-Beckmann masking written as the rational Smith G1 renderers use "
                       "(up to 0.6 % in G1 G1)")
-    lobe = Lobe(kd=kd, ks=as_tuple(params["ks"], channels), alpha=float(params["m"]), distribution=dist,
-                fresnel=fres)
+    lobe = Lobe(kd=kd, ks=as_tuple(params["ks"], channels), distribution=dist, fresnel=fres,
+                **_shape(params))
     return _with_fresnel(lobe, params, channels), approx
+
+
+def _shape(params: dict[str, Any]) -> dict[str, Any]:
+    """The lobe's roughness fields: m (isotropic), or alpha_u, alpha_v and the rotation in [0, pi/2)
+    (the same BRDF, :func:`brdfdb.models.tangent.canonical_rotation`)."""
+    if "m" in params:
+        return {"alpha": float(params["m"])}
+    au, av, r = canonical_rotation(*(float(params[k]) for k in ("alpha_u", "alpha_v", "rotation")))
+    return {"alpha": au, "alpha_v": av, "rotation": r}
 
 
 def _with_fresnel(lobe: Lobe, params: dict[str, Any], channels: int) -> Lobe:

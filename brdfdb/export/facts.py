@@ -43,13 +43,28 @@ def is_diffuse_only(model: Model | None) -> bool:
             and getattr(model, "normalization", None) == "albedo")
 
 
+#: The shape parameters of an anisotropic renderer lobe (brdfdb.models.tangent).
+ANISOTROPIC_SHAPE = frozenset({"alpha_u", "alpha_v", "rotation"})
+
+
 def is_renderer_lobe(model: Model | None) -> bool:
     """The Walter 2007 form renderers evaluate: separable Smith masking of Beckmann or GGX, one
-    isotropic lobe of roughness m (anisotropic and two-lobe fits are refitted until the targets
-    declare them)."""
+    lobe of roughness m (isotropic) or of alpha_u, alpha_v and a tangent rotation (anisotropic,
+    Heitz 2014); two-lobe fits are refitted."""
     smith = fact(model, "masking") in ("smith", "smith_rational")
-    single = model is not None and model.isotropic and any(p.name == "m" for p in model.params)
-    return smith and single and fact(model, "distribution") in RENDERER_G1
+    return smith and fact(model, "distribution") in RENDERER_G1 and _one_lobe(model)
+
+
+def _one_lobe(model: Model | None) -> bool:
+    if model is None:
+        return False
+    names = {p.name for p in model.params}
+    return "m" in names if model.isotropic else names >= ANISOTROPIC_SHAPE and "m" not in names
+
+
+def is_anisotropic(model: Model | None) -> bool:
+    """A registered model that depends on the azimuth about the normal (its ``isotropic`` fact)."""
+    return model is not None and not model.isotropic
 
 
 def walter_model(distribution: str, fresnel: str) -> Model:
@@ -60,6 +75,25 @@ def walter_model(distribution: str, fresnel: str) -> Model:
         if (cls.distribution, cls.g1, cls.fresnel) == (distribution, RENDERER_G1[distribution], fresnel):
             return cls()
     raise BrdfdbError(f"no walter2007 model of distribution {distribution!r} and Fresnel {fresnel!r}")
+
+
+def heitz_model(distribution: str, fresnel: str) -> Model:
+    """The heitz2014 (anisotropic) variant of ``distribution`` and ``fresnel`` with the renderers'
+    masking."""
+    from brdfdb.models import heitz2014
+
+    for cls in heitz2014.VARIANTS:
+        if (cls.distribution, cls.g1, cls.fresnel) == (distribution, RENDERER_G1[distribution], fresnel):
+            return cls()
+    raise BrdfdbError(f"no heitz2014 model of distribution {distribution!r} and Fresnel {fresnel!r}")
+
+
+def renderer_model(distribution: str, fresnel: str, anisotropic: bool) -> Model:
+    """The renderer lobe's model: heitz2014 when anisotropic (a dielectric's Fresnel as a
+    conductor's, which it has only), else walter2007."""
+    if anisotropic:
+        return heitz_model(distribution, "conductor" if fresnel == "dielectric" else fresnel)
+    return walter_model(distribution, fresnel)
 
 
 def lambert_model() -> Model:

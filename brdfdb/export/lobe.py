@@ -9,23 +9,30 @@ Smith (Mitsuba: rational Beckmann G1, exact GGX G1) or height-correlated Smith
 (pbrt-v4 ``TrowbridgeReitzDistribution::G``: 1 / (1 + Lambda(wi) + Lambda(wo))), and F the
 conductor Fresnel of eta + i k, a dielectric's of a real ior, Schlick's of F0, or 1. It is
 evaluated through the registered model of the same form (:meth:`Lobe.model`).
+
+Anisotropy: ``alpha`` is the roughness alpha_u along the lobe's u axis and ``alpha_v`` the one
+along v (None: isotropic, alpha_v = alpha); the u axis is turned by ``rotation`` (radians,
+counter-clockwise seen from +z) from the sample's tangent +x, as in :mod:`brdfdb.models.tangent`.
+An anisotropic lobe is evaluated through ``heitz2014`` (Walter's form with the anisotropic D and
+Smith G1 at the projected roughness, Heitz 2014 Sec. 5), an isotropic one through ``walter2007``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from brdfdb.evaluation.data import FitData
-from brdfdb.export.facts import lambert_model, walter_model
+from brdfdb.export.facts import heitz_model, lambert_model, walter_model
 from brdfdb.geometry import above_horizon
 from brdfdb.models.base import Model
 from brdfdb.models.distributions import ALPHA_MIN
 from brdfdb.models.fresnel import reflectance
 from brdfdb.models.masking import ggx_lambda
+from brdfdb.models.tangent import canonical_rotation, rotated_xy
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
 #: Weights below this are no lobe at all (a fit at its lower bound of 0 returns about 1e-12).
@@ -54,6 +61,30 @@ class Lobe:
     ior: float = 1.5
     f0: tuple[float, ...] = ()
     masking: str = "separable"  # "separable" (Mitsuba, glTF) | "height_correlated" (pbrt-v4)
+    alpha_v: float | None = None  # roughness along v; None: isotropic (``alpha`` is alpha_u)
+    rotation: float = 0.0  # the u axis's angle from the tangent +x about +z, radians
+
+    @property
+    def alpha_u(self) -> float:
+        return self.alpha
+
+    @property
+    def alphas(self) -> tuple[float, float]:
+        """(alpha_u, alpha_v)."""
+        return self.alpha, self.alpha if self.alpha_v is None else self.alpha_v
+
+    @property
+    def isotropic(self) -> bool:
+        au, av = self.alphas
+        return au == av
+
+    def canonical(self) -> Lobe:
+        """The same BRDF with its rotation in [0, pi/2) (alpha_u and alpha_v swapped for a quarter
+        turn, :func:`brdfdb.models.tangent.canonical_rotation`); an isotropic lobe has none."""
+        if self.isotropic:
+            return replace(self, alpha_v=None, rotation=0.0)
+        au, av, r = canonical_rotation(*self.alphas, self.rotation)
+        return replace(self, alpha=au, alpha_v=av, rotation=r)
 
     @property
     def channels(self) -> int:
@@ -81,7 +112,10 @@ class Lobe:
         if self.form == "diffuse":
             return lambert_model()
         dist = "beckmann" if self.distribution == "beckmann" else "ggx"
-        return walter_model(dist, {"none": "schlick"}.get(self.fresnel, self.fresnel))
+        fresnel = {"none": "schlick"}.get(self.fresnel, self.fresnel)
+        if not self.isotropic:  # heitz2014 has no dielectric variant: a real ior is a conductor's k = 0
+            return heitz_model(dist, {"dielectric": "conductor"}.get(fresnel, fresnel))
+        return walter_model(dist, fresnel)
 
     def model_key(self) -> str:
         """The registry key of :meth:`model`."""
@@ -91,9 +125,16 @@ class Lobe:
         """Parameters of :meth:`model` (F = 1 is Schlick with F0 = 1)."""
         if self.form == "diffuse":
             return {"kd": list(self.kd)}
-        p: dict[str, Any] = {"kd": list(self.kd), "ks": list(self.ks), "m": self.alpha}
+        p: dict[str, Any] = {"kd": list(self.kd), "ks": list(self.ks)}
+        if self.isotropic:
+            p["m"] = self.alpha
+        else:
+            au, av = self.alphas
+            p.update(alpha_u=au, alpha_v=av, rotation=self.rotation)
         if self.fresnel == "conductor":
             p.update(eta=list(self.eta), kappa=list(self.k))
+        elif self.fresnel == "dielectric" and not self.isotropic:
+            p.update(eta=[self.ior] * self.channels, kappa=[0.0] * self.channels)
         elif self.fresnel == "dielectric":
             p["eta"] = self.ior
         else:
@@ -128,19 +169,24 @@ class Lobe:
         f = np.broadcast_to(f, (wi.shape[0], self.channels)).copy()
         if self.masking == "height_correlated" and self.has_specular:
             diffuse = np.asarray(self.kd) / np.pi
-            f = diffuse + (f - diffuse) * _height_correlated_ratio(wi, wo, self.alpha)[:, None]
+            ratio = _height_correlated_ratio(wi, wo, *self.alphas, self.rotation)
+            f = diffuse + (f - diffuse) * ratio[:, None]
             f = np.where(above_horizon(wi, wo)[:, None], f, 0.0)
         return f
 
 
-def _ggx_lambda(w: FloatArray, alpha: float) -> FloatArray:
-    """Smith Lambda of GGX, (sqrt(1 + alpha^2 tan^2) - 1) / 2 (pbrt-v4 ``TrowbridgeReitzDistribution``)."""
+def _ggx_lambda(w: FloatArray, alpha_u: float, alpha_v: float, rotation: float) -> FloatArray:
+    """Smith Lambda of GGX, (sqrt(1 + (alpha_u^2 w_u^2 + alpha_v^2 w_v^2) / w_z^2) - 1) / 2 (pbrt-v4
+    ``TrowbridgeReitzDistribution::Lambda``; the isotropic form at the projected roughness, Heitz
+    2014 Sec. 5)."""
     z2 = np.maximum(w[:, 2] ** 2, COS_EPSILON)
-    return ggx_lambda((w[:, 0] ** 2 + w[:, 1] ** 2) / z2, alpha)
+    wu, wv = rotated_xy(w, rotation)
+    au, av = max(alpha_u, ALPHA_MIN), max(alpha_v, ALPHA_MIN)
+    return ggx_lambda(((au * wu) ** 2 + (av * wv) ** 2) / z2, 1.0)
 
 
-def _height_correlated_ratio(wi: FloatArray, wo: FloatArray, alpha: float) -> FloatArray:
+def _height_correlated_ratio(wi: FloatArray, wo: FloatArray, alpha_u: float, alpha_v: float,
+                             rotation: float) -> FloatArray:
     """G_pbrt / G_separable = (1 + Li)(1 + Lo) / (1 + Li + Lo) for GGX (G1 = 1 / (1 + Lambda))."""
-    a = max(alpha, ALPHA_MIN)
-    li, lo = _ggx_lambda(wi, a), _ggx_lambda(wo, a)
+    li, lo = _ggx_lambda(wi, alpha_u, alpha_v, rotation), _ggx_lambda(wo, alpha_u, alpha_v, rotation)
     return (1.0 + li) * (1.0 + lo) / (1.0 + li + lo)

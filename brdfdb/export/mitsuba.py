@@ -16,6 +16,15 @@ Forms written (stated in the file):
   at most 1 whenever max kd + max ks <= 1. This is exact; ``roughplastic`` is not written for a
   fit with a diffuse term because its diffuse layer includes the coating's internal scattering
   and is not kd / pi (TOOLCHAIN.md).
+
+Anisotropy (Mitsuba 3 ``roughconductor``: ``alpha_u``, ``alpha_v``; ``roughdielectric`` takes them
+too, ``roughplastic`` only ``alpha``): alpha_u is the roughness along the shading frame's tangent
+``s``, which Mitsuba builds from the shape's parametrisation (``dp_du``); no BSDF parameter turns
+it. So the lobe is written with its rotation r in [0, pi/2) (a quarter turn is alpha_u and alpha_v
+swapped, exact), and a rotation left over (r > 0) reaches Mitsuba through the shape: a second
+file, ``<stem>_sample.xml``, holds a ``rectangle`` with ``to_world`` turned by r about its normal
+(``<rotate z="1" angle="r in degrees"/>``), whose ``dp_du`` is then the lobe's u axis. A scene's
+own shape needs the same turn of its uv tangent about the normal (stated in the file).
 """
 
 from __future__ import annotations
@@ -48,7 +57,7 @@ def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
     if lobe.fresnel == "schlick":
         lobe, note = schlick_as_conductor(lobe)
         approx.append(note)
-    lobe = replace(lobe, masking="separable")
+    lobe = replace(lobe, masking="separable").canonical()
     return lobe, approx, [_form_note(lobe)]
 
 
@@ -69,7 +78,29 @@ def space(lobe: Lobe) -> Space:
 
 
 def form_note(lobe: Lobe) -> str:
-    return _form_note(lobe)
+    note = _form_note(lobe)
+    lobe = lobe.canonical()
+    if lobe.isotropic or lobe.form == "diffuse":
+        return note
+    au, av = lobe.alphas
+    note += f"; anisotropic: alpha_u {au:.6g} along the shape's dp_du, alpha_v {av:.6g}"
+    if shape_rotation(lobe):
+        note += (f", the tangent turned by {np.degrees(lobe.rotation):.6g} deg about the normal: on the "
+                 "sample shape written beside this file (<stem>_sample.xml), or apply <rotate z=\"1\" "
+                 f"angle=\"{np.degrees(lobe.rotation):.6g}\"/> to the uv tangent of the scene's shape")
+    return note
+
+
+#: Rotations closer than this to 0 (mod pi/2, radians) need no turned shape.
+ROTATION_TOL = 1e-9
+
+
+def shape_rotation(lobe: Lobe) -> float:
+    """The turn (radians) the shape's tangent needs about its normal for the canonical lobe, or 0."""
+    lobe = lobe.canonical()
+    if lobe.isotropic or lobe.form == "diffuse" or lobe.rotation < ROTATION_TOL:
+        return 0.0
+    return lobe.rotation if 0.5 * np.pi - lobe.rotation >= ROTATION_TOL else 0.0
 
 
 def _form_note(lobe: Lobe) -> str:
@@ -99,9 +130,13 @@ def _reflectance(values: tuple[float, ...] | np.ndarray) -> dict[str, Any]:
 
 
 def _conductor(lobe: Lobe, scale: float = 1.0) -> dict[str, Any]:
-    d: dict[str, Any] = {"type": "roughconductor", "distribution": lobe.distribution,
-                         "alpha": float(lobe.alpha),
-                         "specular_reflectance": _reflectance(np.asarray(lobe.ks) * scale)}
+    lobe = lobe.canonical()
+    d: dict[str, Any] = {"type": "roughconductor", "distribution": lobe.distribution}
+    if lobe.isotropic:
+        d["alpha"] = float(lobe.alpha)
+    else:
+        d["alpha_u"], d["alpha_v"] = (float(a) for a in lobe.alphas)
+    d["specular_reflectance"] = _reflectance(np.asarray(lobe.ks) * scale)
     if lobe.fresnel == "none":
         d["material"] = "none"
     elif lobe.fresnel == "dielectric":
@@ -202,20 +237,59 @@ def to_xml(mat: ExportMaterial) -> str:
 
 
 def to_python(mat: ExportMaterial) -> str:
-    """Python source defining ``BSDF``, the dict for ``mi.load_dict``."""
+    """Python source defining ``BSDF``, the dict for ``mi.load_dict`` (and ``sample_scene(mi)``, the
+    scene of the turned sample shape, when the tangent needs a turn: a function, because Mitsuba's
+    transforms exist only once a variant is set)."""
     import pprint
 
     head = "".join(f"# {comment_safe(line)}\n" for line in mat.summary_lines())
-    return f"{head}BSDF = {pprint.pformat(bsdf_dict(mat), sort_dicts=False)}\n"
+    text = f"{head}BSDF = {pprint.pformat(bsdf_dict(mat), sort_dicts=False)}\n"
+    deg = float(np.degrees(shape_rotation(mat.lobe)))
+    if deg:
+        text += (f"\n\ndef sample_scene(mi):\n    \"\"\"The sample rectangle, its tangent dp_du turned by "
+                 f"{deg!r} deg about its normal.\"\"\"\n    return {{\"type\": \"scene\", \"sample\": "
+                 f"{{\"type\": \"{SAMPLE_SHAPE}\", \"bsdf\": BSDF,\n        \"to_world\": "
+                 f"mi.ScalarTransform4f().rotate([0.0, 0.0, 1.0], {deg!r})}}}}\n")
+    return text
+
+
+#: The sample shape: Mitsuba's ``rectangle`` (z = 0, [-1, 1]^2, normal +z, dp_du along +x).
+SAMPLE_SHAPE = "rectangle"
+
+
+def sample_xml(mat: ExportMaterial) -> str:
+    """The sample scene as XML: ``<rotate z="1" angle=...>`` is a right-handed turn about +z."""
+    deg = float(np.degrees(shape_rotation(mat.lobe)))
+    scene = ET.Element("scene", {"version": XML_VERSION})
+    for c in comments(mat):
+        scene.append(c)
+    scene.append(ET.Comment(f" the sample shape: its tangent dp_du turned by {deg!r} deg about the normal "
+                            "is the lobe's u axis (Mitsuba takes the anisotropy's frame from dp_du) "))
+    shape = ET.SubElement(scene, "shape", {"type": SAMPLE_SHAPE, "id": "sample"})
+    transform = ET.SubElement(shape, "transform", {"name": "to_world"})
+    ET.SubElement(transform, "rotate", {"z": "1", "angle": _fmt(deg)})
+    shape.append(bsdf_element(mat))
+    ET.indent(scene)
+    return ET.tostring(scene, encoding="unicode") + "\n"
+
+
+def sample_path(path: Path) -> Path:
+    """Where the sample scene of an export to ``path`` goes: ``<stem>_sample.xml`` beside it."""
+    return path.with_name(f"{path.stem}_sample.xml")
 
 
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
-    """XML, or a Python dict when the path ends in ``.py``."""
-    text = to_python(mat) if path.suffix == ".py" else to_xml(mat)
-    return [write_text(path, text)]
+    """XML, or a Python dict when the path ends in ``.py``; the turned sample shape beside an XML
+    file when the lobe's tangent needs a turn."""
+    if path.suffix == ".py":
+        return [write_text(path, to_python(mat))]
+    paths = [write_text(path, to_xml(mat))]
+    if shape_rotation(mat.lobe):
+        paths.append(write_text(sample_path(path), sample_xml(mat)))
+    return paths
 
 
 TARGET = Target(
     name="mitsuba", title="Mitsuba", suffixes=(".xml", ".py"), distributions=("beckmann", "ggx"), pbr=False,
     reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write, space=space,
-    scene=SceneFill((".xml",), mitsuba_references, fill_mitsuba))
+    scene=SceneFill((".xml",), mitsuba_references, fill_mitsuba), anisotropic=True)

@@ -187,7 +187,8 @@ def as_conductor(lobe: Lobe) -> Lobe:
 
 def lobe_space(lobe: Lobe, grey_ks: bool) -> Space:
     """The lobe's own parameters: kd (or, with ``grey_ks``, the diffuse reflectance of a mix and
-    its grey amount), ks, log alpha, log eta, k; a diffuse lobe varies kd only."""
+    its grey amount), ks, the roughness (log alpha; log alpha_u, log alpha_v and the rotation when
+    anisotropic), log eta, k; a diffuse lobe varies kd only."""
     lobe = as_conductor(lobe)
     c = lobe.channels
     kd, ks = np.asarray(lobe.kd), np.asarray(lobe.ks)
@@ -199,11 +200,11 @@ def lobe_space(lobe: Lobe, grey_ks: bool) -> Space:
         head_lo, head_hi = np.zeros(c + 1), np.ones(c + 1)
     else:
         head, head_lo, head_hi = np.r_[kd, ks], np.zeros(2 * c), np.ones(2 * c)
-    nh = head.size
-    x0 = np.r_[head, np.log(max(lobe.alpha, ALPHA_MIN)), np.log(np.clip(lobe.eta, *ETA_BOUNDS)),
-               np.clip(lobe.k, 0.0, K_MAX)]
-    lo = np.r_[head_lo, np.log(ALPHA_MIN), np.full(c, np.log(ETA_BOUNDS[0])), np.zeros(c)]
-    hi = np.r_[head_hi, 0.0, np.full(c, np.log(ETA_BOUNDS[1])), np.full(c, K_MAX)]
+    shape, shape_lo, shape_hi, make_shape = _shape_space(lobe)
+    nh, ns = head.size, shape.size
+    x0 = np.r_[head, shape, np.log(np.clip(lobe.eta, *ETA_BOUNDS)), np.clip(lobe.k, 0.0, K_MAX)]
+    lo = np.r_[head_lo, shape_lo, np.full(c, np.log(ETA_BOUNDS[0])), np.zeros(c)]
+    hi = np.r_[head_hi, shape_hi, np.full(c, np.log(ETA_BOUNDS[1])), np.full(c, K_MAX)]
 
     def make(x: FloatArray) -> Lobe:
         if grey_ks:
@@ -211,7 +212,27 @@ def lobe_space(lobe: Lobe, grey_ks: bool) -> Space:
             kd_, ks_ = (1.0 - a) * x[:c], np.full(c, a)
         else:
             kd_, ks_ = x[:c], x[c:2 * c]
-        return replace(lobe, kd=as_tuple(kd_), ks=as_tuple(ks_), alpha=float(np.exp(x[nh])),
-                       eta=as_tuple(np.exp(x[nh + 1:nh + 1 + c])), k=as_tuple(x[nh + 1 + c:]))
+        e = nh + ns
+        return replace(lobe, kd=as_tuple(kd_), ks=as_tuple(ks_), eta=as_tuple(np.exp(x[e:e + c])),
+                       k=as_tuple(x[e + c:]), **make_shape(x[nh:e]))
 
     return Space(x0, lo, hi, make)
+
+
+#: How far the searched tangent rotation may move from its start (radians): a quarter turn each
+#: way covers every orientation of the lobe (a turn by pi is the same BRDF).
+ROTATION_SPAN = 0.5 * np.pi
+
+
+def _shape_space(lobe: Lobe) -> tuple[FloatArray, FloatArray, FloatArray, Callable[[FloatArray], dict]]:
+    """Start, bounds and maker of the roughness: log alpha, or log alpha_u, log alpha_v, rotation."""
+    log_lo = np.log(ALPHA_MIN)
+    if lobe.isotropic:
+        return (np.r_[np.log(max(lobe.alpha, ALPHA_MIN))], np.r_[log_lo], np.r_[0.0],
+                lambda x: {"alpha": float(np.exp(x[0]))})
+    au, av = lobe.alphas
+    r = lobe.rotation
+    x0 = np.r_[np.log(max(au, ALPHA_MIN)), np.log(max(av, ALPHA_MIN)), r]
+    lo, hi = np.r_[log_lo, log_lo, r - ROTATION_SPAN], np.r_[0.0, 0.0, r + ROTATION_SPAN]
+    return x0, lo, hi, lambda x: {"alpha": float(np.exp(x[0])), "alpha_v": float(np.exp(x[1])),
+                                  "rotation": float(x[2])}

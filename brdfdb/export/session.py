@@ -23,7 +23,7 @@ from brdfdb.evaluation.select import rank
 from brdfdb.export.assemble import finish
 from brdfdb.export.choose import choose_fit, diffuse_fit, fit_channels
 from brdfdb.export.convert import lobe_direct, lobe_from_params
-from brdfdb.export.facts import fact, model_of, walter_model
+from brdfdb.export.facts import fact, is_anisotropic, model_of, renderer_model
 from brdfdb.export.gate import gate_problem
 from brdfdb.export.lobe import Lobe
 from brdfdb.export.material import ExportMaterial
@@ -71,16 +71,18 @@ class ExportSession:
             return lobe, approx, None
         source = fact(model_of(model), "distribution")
         dist = source if source in target.distributions else target.distributions[0]
-        return self.refit(m, record, dist, seed, "schlick" if target.pbr else None)
+        aniso = target.anisotropic and is_anisotropic(model_of(model))
+        return self.refit(m, record, dist, seed, "schlick" if target.pbr else None, anisotropic=aniso)
 
     def refit(self, m: Measurement, record: FitRecord, dist: str, seed: int,
-              fres: str | None = None) -> tuple[Lobe, list[str], dict[str, Any]]:
-        """A walter2007 lobe of ``dist`` and Fresnel ``fres`` (default: the fit's own, a conductor's
-        for a model without Fresnel) refitted to the stored samples."""
+              fres: str | None = None, anisotropic: bool = False) -> tuple[Lobe, list[str], dict[str, Any]]:
+        """A walter2007 lobe (heitz2014 when ``anisotropic``) of ``dist`` and Fresnel ``fres``
+        (default: the fit's own, a conductor's for a model without Fresnel) refitted to the stored
+        samples."""
         from brdfdb.fit import FitOptions, fit
 
         source = record.model
-        model = walter_model(dist, fres or fact(model_of(source), "fresnel") or "conductor")
+        model = renderer_model(dist, fres or fact(model_of(source), "fresnel") or "conductor", anisotropic)
         opts = FitOptions(metric=DEFAULT_METRIC, uncertainty=False, seed=seed,
                           max_theta_deg=float(record.max_theta_deg or MAX_THETA_DEG))
         cache_key = (m.source.sha256, m.grid, m.n_samples, model.key, opts)

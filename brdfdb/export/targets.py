@@ -2,7 +2,8 @@
 
 Each target module (``mitsuba``, ``pbrt``, ``gltf``, ``materialx``, ``usd``, ``json_export``)
 ends with ``TARGET = Target(...)``: its name, file suffixes, the microfacet distributions it
-can express, whether it is a metallic-roughness (PBR) target, the BRDF its stated error is
+can express, whether it expresses anisotropy (alpha_u, alpha_v, a tangent rotation), whether it
+is a metallic-roughness (PBR) target, the BRDF its stated error is
 evaluated with, and the functions that realise a lobe, give what it evaluates, search its own
 parameters, decide the kind, describe the form written, write a file and, optionally, fill a
 scene. Adding a target is one new module and one line in :data:`TARGETS`.
@@ -61,6 +62,8 @@ class Target:
     space: Callable[[Any], Space] | None = None  # its own parameters, fitted when a mapping is not exact
     kind: Callable[[Any], tuple[str, str]] = decide_kind  # conductor/dielectric/diffuse, and why
     scene: SceneFill | None = None
+    anisotropic: bool = False  # it expresses alpha_u != alpha_v and a tangent rotation
+
 
     @property
     def fresnels(self) -> tuple[str, ...]:
@@ -69,10 +72,11 @@ class Target:
         return ("schlick",) if self.pbr else FRESNELS
 
     def expresses(self, lobe: Lobe) -> bool:
-        """Whether it takes the lobe as it is: its distribution and Fresnel form."""
+        """Whether it takes the lobe as it is: its distribution, Fresnel form and anisotropy."""
         if lobe.form == "diffuse":
             return True
-        return lobe.distribution in self.distributions and lobe.fresnel in self.fresnels
+        shape = lobe.isotropic or self.anisotropic
+        return shape and lobe.distribution in self.distributions and lobe.fresnel in self.fresnels
 
 
 def get_target(name: str) -> Target:
