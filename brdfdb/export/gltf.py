@@ -6,7 +6,9 @@ use Schlick's Fresnel with F0 = baseColor. KHR_materials_ior (``ior``, default 1
 KHR_materials_specular (``specularFactor``, ``specularColorFactor``: dielectric
 f0 = min(((ior - 1)/(ior + 1))^2 specularColor, 1), weight specularFactor) are written when
 they carry the fit (values other than their defaults, dielectrics only). glTF has only GGX,
-so a Beckmann fit arrives as a refitted GGX lobe. The material's ``extras.brdfdb`` holds the
+so a Beckmann fit arrives as a refitted GGX lobe. An anisotropic lobe is written with
+KHR_materials_anisotropy (``anisotropyStrength``, ``anisotropyRotation``; the mapping and its
+source in :mod:`brdfdb.export.gltf_brdf`). The material's ``extras.brdfdb`` holds the
 provenance, the approximations and the error of the glTF BRDF against the measurement.
 """
 
@@ -23,7 +25,7 @@ from brdfdb.export.files import write_text
 from brdfdb.export.gltf_brdf import PbrParams, pbr_from_lobe
 from brdfdb.export.lobe import Lobe
 from brdfdb.export.material import ExportMaterial
-from brdfdb.export.refine import Space
+from brdfdb.export.refine import ROTATION_SPAN, Space
 from brdfdb.export.scene import fill_gltf, gltf_references
 from brdfdb.export.targets import SceneFill, Target
 
@@ -33,7 +35,7 @@ GENERATOR = "brdfdb export"
 
 
 #: What the stated error evaluates.
-REFERENCE = "the glTF 2.0 reference BRDF (Appendix B, KHR_materials_ior/specular)"
+REFERENCE = "the glTF 2.0 reference BRDF (Appendix B, KHR_materials_ior/specular/anisotropy)"
 #: Searched ranges: roughness 0.01 (alpha = 1e-4, the model floor) to 1; ior 1 to 3 (F0 up to 0.25).
 ROUGHNESS_MIN = 0.01
 IOR_BOUNDS = (1.0, 3.0)
@@ -52,23 +54,31 @@ def own(lobe: Lobe) -> list[tuple[PbrParams, list[str]]]:
 
 def space(p: PbrParams) -> Space:
     """glTF's own parameters: base colour, roughness; a dielectric's ior, specular weight and colour
-    too (a diffuse one, specular weight 0, only its base colour)."""
+    too (a diffuse one, specular weight 0, only its base colour); and, for an anisotropic material,
+    its anisotropy strength and rotation."""
     base = np.asarray(p.base_color)
-    if p.metallic == 1.0:
-        def make_metal(x: np.ndarray) -> PbrParams:
-            return replace(p, base_color=_rgb3(x[:3]), roughness=float(x[3]))
-
-        return Space(np.r_[base, p.roughness], np.r_[np.zeros(3), ROUGHNESS_MIN], np.ones(4), make_metal)
-    if p.specular <= 0.0:
+    if p.specular <= 0.0 and p.metallic != 1.0:
         return Space(base.copy(), np.zeros(3), np.ones(3), lambda x: replace(p, base_color=_rgb3(x)))
+    if p.metallic == 1.0:
+        x0, lo, hi = np.r_[base, p.roughness], np.r_[np.zeros(3), ROUGHNESS_MIN], np.ones(4)
+    else:
+        x0 = np.r_[base, p.roughness, p.ior, p.specular, p.specular_color]
+        lo = np.r_[np.zeros(3), ROUGHNESS_MIN, IOR_BOUNDS[0], 0.0, np.zeros(3)]
+        hi = np.r_[np.ones(3), 1.0, IOR_BOUNDS[1], 1.0, np.ones(3)]
+    n = x0.size
+    if p.anisotropic:  # strength in [0, 1], the rotation a quarter turn either way
+        r = p.anisotropy_rotation
+        x0, lo, hi = np.r_[x0, p.anisotropy_strength, r], np.r_[lo, 0.0, r - ROTATION_SPAN], \
+            np.r_[hi, 1.0, r + ROTATION_SPAN]
 
     def make(x: np.ndarray) -> PbrParams:
-        return replace(p, base_color=_rgb3(x[:3]), roughness=float(x[3]), ior=float(x[4]),
-                       specular=float(x[5]), specular_color=_rgb3(x[6:9]))
+        q = replace(p, base_color=_rgb3(x[:3]), roughness=float(x[3]))
+        if p.metallic != 1.0:
+            q = replace(q, ior=float(x[4]), specular=float(x[5]), specular_color=_rgb3(x[6:9]))
+        if p.anisotropic:
+            q = replace(q, anisotropy_strength=float(x[n]), anisotropy_rotation=float(x[n + 1]))
+        return q
 
-    x0 = np.r_[base, p.roughness, p.ior, p.specular, p.specular_color]
-    lo = np.r_[np.zeros(3), ROUGHNESS_MIN, IOR_BOUNDS[0], 0.0, np.zeros(3)]
-    hi = np.r_[np.ones(3), 1.0, IOR_BOUNDS[1], 1.0, np.ones(3)]
     return Space(x0, lo, hi, make)
 
 
@@ -107,6 +117,9 @@ def gltf_material(mat: ExportMaterial, name: str | None = None) -> tuple[pygltfl
                               max(abs(c - 1.0) for c in p.specular_color) > DEFAULT_TOL):
         exts["KHR_materials_specular"] = {"specularFactor": p.specular,
                                           "specularColorFactor": list(p.specular_color)}
+    if p.anisotropy_strength > DEFAULT_TOL:
+        exts["KHR_materials_anisotropy"] = {"anisotropyStrength": p.anisotropy_strength,
+                                            "anisotropyRotation": p.anisotropy_rotation}
     pbr = pygltflib.PbrMetallicRoughness(baseColorFactor=[*p.base_color, 1.0], metallicFactor=p.metallic,
                                          roughnessFactor=p.roughness)
     material = pygltflib.Material(name=name or mat.name, pbrMetallicRoughness=pbr, extensions=exts,
@@ -133,4 +146,4 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
 TARGET = Target(
     name="gltf", title="glTF", suffixes=(".gltf", ".glb"), distributions=("ggx",), pbr=True,
     reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write, space=space, kind=kind,
-    scene=SceneFill((".gltf", ".glb"), gltf_references, fill_gltf))
+    scene=SceneFill((".gltf", ".glb"), gltf_references, fill_gltf), anisotropic=True)

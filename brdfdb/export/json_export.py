@@ -22,7 +22,10 @@ SCHEMA = "brdfdb-export/1"
 
 UNITS: dict[str, str] = {
     "kd": "1 (diffuse albedo; f_d = kd / pi sr^-1)", "ks": "1 (specular weight)",
-    "alpha": "1 (Beckmann RMS slope m, or GGX alpha)", "eta": "1 (real part of the index)",
+    "alpha": "1 (Beckmann RMS slope m, or GGX alpha; alpha_u, along the u axis, when alpha_v is set)",
+    "alpha_v": "1 (roughness along the v axis; null: isotropic)",
+    "rotation": "rad (the u axis's angle from the tangent +x, counter-clockwise about the normal)",
+    "eta": "1 (real part of the index)",
     "k": "1 (extinction coefficient)", "ior": "1 (int_ior / ext_ior)",
     "f0": "1 (reflectance at normal incidence)",
     "error": "sr^-1 (RMS of (f - f_measured) cos(theta_i))", "source_error": "sr^-1", "data_rms": "sr^-1",
@@ -30,7 +33,7 @@ UNITS: dict[str, str] = {
 
 
 #: What the stated error evaluates: the lobe as written.
-REFERENCE = "the renderer-neutral lobe as written (brdfdb's walter2007 / lambert1760 models)"
+REFERENCE = "the renderer-neutral lobe as written (brdfdb's walter2007 / heitz2014 / lambert1760 models)"
 
 
 def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
@@ -42,7 +45,7 @@ def own(lobe: Lobe) -> list[tuple[Lobe, list[str]]]:
 
 
 def form_note(lobe: Lobe) -> str:
-    return ("written as the renderer-neutral lobe (walter2007/lambert1760 parameters); its error is "
+    return ("written as the renderer-neutral lobe (walter2007/heitz2014/lambert1760 parameters); its error is "
             "evaluated from exactly these parameters")
 
 
@@ -57,4 +60,4 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
 #: No ``space``: the lobe is written as it is, so there is nothing to fit.
 TARGET = Target(
     name="json", title="JSON", suffixes=(".json",), distributions=("beckmann", "ggx"), pbr=False,
-    reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write)
+    reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write, anisotropic=True)

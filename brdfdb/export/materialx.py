@@ -12,6 +12,21 @@ dielectric specular over the diffuse base with energy compensation, which is not
 here (MaterialX ships shader generators, not a CPU evaluation), so the stated error is that of
 the glTF BRDF of the same parameters, and each file says so. One document holds both
 materials, ``<name>_standard_surface`` and ``<name>_open_pbr``.
+
+Anisotropy (an anisotropic glTF set: alpha_t along the direction at ``anisotropy_rotation`` from
+the tangent, alpha_b across it, :mod:`brdfdb.export.gltf_brdf`), each shading model by its own
+mapping, so that both reach the same alpha_t and alpha_b:
+
+* OpenPBR 1.0 (specification, "Specular": roughness anisotropy; MaterialX
+  ``NG_open_pbr_anisotropy``): alpha_t = r^2 sqrt(2 / (1 + (1 - a)^2)), alpha_b = (1 - a) alpha_t,
+  so ``specular_roughness_anisotropy`` a = 1 - alpha_b / alpha_t and ``specular_roughness``
+  r = ((alpha_t^2 + alpha_b^2) / 2)^(1/4). OpenPBR has no rotation input: its ``geometry_tangent``
+  is connected to the world tangent turned about the world normal by the rotation
+  (``rotate3d``, degrees, right-handed, then ``normalize``), as Standard Surface's own graph does.
+* Standard Surface (MaterialX ``mx_roughness_anisotropy``): alpha_x = r^2 / sqrt(1 - a),
+  alpha_y = r^2 sqrt(1 - a) (a clamped to 0.98), so ``specular_anisotropy`` a = 1 - alpha_b / alpha_t,
+  ``specular_roughness`` r = (alpha_t alpha_b)^(1/4), and ``specular_rotation`` the rotation in turns
+  (its graph turns the tangent by ``specular_rotation`` x 360 degrees about the normal).
 """
 
 from __future__ import annotations
@@ -22,6 +37,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import MaterialX as mx  # noqa: N813 (the package's documented alias)
+import numpy as np
 
 from brdfdb.export import gltf
 from brdfdb.export.files import comment_safe, note_written_name, write_text
@@ -47,6 +63,48 @@ def _color(v: tuple[float, float, float]) -> mx.Color3:
     return mx.Color3(*(float(x) for x in v))
 
 
+#: Standard Surface clamps its anisotropy here (``mx_roughness_anisotropy``).
+STANDARD_ANISOTROPY_MAX = 0.98
+
+
+def open_pbr_anisotropy(at: float, ab: float) -> tuple[float, float]:
+    """(specular_roughness, specular_roughness_anisotropy) of OpenPBR 1.0 giving alpha_t, alpha_b."""
+    return float(((at * at + ab * ab) / 2.0) ** 0.25), float(1.0 - ab / at)
+
+
+def standard_surface_anisotropy(at: float, ab: float) -> tuple[float, float]:
+    """(specular_roughness, specular_anisotropy) of Standard Surface giving alpha_t, alpha_b."""
+    return float((at * ab) ** 0.25), float(min(1.0 - ab / at, STANDARD_ANISOTROPY_MAX))
+
+
+def _rotated_tangent(doc: mx.Document, base: str, degrees: float) -> mx.Node:
+    """The world tangent turned about the world normal by ``degrees`` (OpenPBR's geometry_tangent)."""
+    tangent = doc.addNode("tangent", f"{base}_tangent", "vector3")
+    tangent.setInputValue("space", "world")
+    normal = doc.addNode("normal", f"{base}_normal", "vector3")
+    normal.setInputValue("space", "world")
+    turned = doc.addNode("rotate3d", f"{base}_tangent_rotated", "vector3")
+    turned.setConnectedNode("in", tangent)
+    turned.setInputValue("amount", float(degrees))
+    turned.setConnectedNode("axis", normal)
+    unit = doc.addNode("normalize", f"{base}_tangent_rotated_unit", "vector3")
+    unit.setConnectedNode("in", turned)
+    return unit
+
+
+def _anisotropy(doc: mx.Document, ss: mx.Node, op: mx.Node, p: PbrParams, base: str) -> None:
+    """Both shading models' anisotropy inputs for an anisotropic glTF set (module notes)."""
+    at, ab = p.alphas()
+    turns = float(np.mod(p.anisotropy_rotation / (2.0 * np.pi), 1.0))
+    r, a = standard_surface_anisotropy(at, ab)
+    for key, value in (("specular_roughness", r), ("specular_anisotropy", a), ("specular_rotation", turns)):
+        ss.setInputValue(key, value)
+    r, a = open_pbr_anisotropy(at, ab)
+    op.setInputValue("specular_roughness", r)
+    op.setInputValue("specular_roughness_anisotropy", a)
+    op.setConnectedNode("geometry_tangent", _rotated_tangent(doc, base, float(np.degrees(turns * 2 * np.pi))))
+
+
 def add_materials(doc: mx.Document, mat: ExportMaterial, name: str | None = None) -> list[str]:
     """Add both surface shaders and their materials to ``doc``; returns the material names."""
     p = mat.pbr
@@ -64,6 +122,8 @@ def add_materials(doc: mx.Document, mat: ExportMaterial, name: str | None = None
                        ("specular_color", _color(p.specular_color)), ("specular_roughness", p.roughness),
                        ("specular_ior", p.ior)):
         op.setInputValue(key, value if isinstance(value, mx.Color3) else float(value))
+    if p.anisotropic:
+        _anisotropy(doc, ss, op, p, base)
     names = []
     for shader, suffix in ((ss, "standard_surface"), (op, "open_pbr")):
         m = doc.addMaterialNode(f"{base}_{suffix}", shader)
@@ -138,6 +198,6 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
 TARGET = Target(
     name="materialx", title="MaterialX", suffixes=(".mtlx",), distributions=gltf.TARGET.distributions,
     pbr=True, reference=REFERENCE, realise=realise, own=own, form_note=form_note, write=write, space=space,
-    kind=kind)
+    kind=kind, anisotropic=True)
 
 __all__ = ["TARGET", "Lobe", "add_materials", "realise", "to_document", "validate", "write"]

@@ -17,6 +17,14 @@ the second, chosen stochastically per intersection, so the expected BSDF is the 
 
 ``coateddiffuse`` (a stochastic layered BSDF whose diffuse part is not kd / pi) is not written,
 for the same reason Mitsuba's ``roughplastic`` is not.
+
+Anisotropy: ``conductor`` takes ``uroughness`` and ``vroughness`` (``TrowbridgeReitzDistribution``
+alpha_x, alpha_y with ``remaproughness false``), alpha_x along the shading frame's x, which pbrt-v4
+builds from the shape's ``dpdu``; no material parameter turns it. The lobe is written with its
+rotation r in [0, pi/2) (a quarter turn swaps the two, exact); a rotation left over must reach
+pbrt through the shape, so the file states it and gives the statements of a sample quad
+(``bilinearmesh``, dpdu along its object +x) under ``Rotate <r in degrees> 0 0 1``, as comments
+(an Include of the file adds no geometry).
 """
 
 from __future__ import annotations
@@ -44,7 +52,7 @@ def realise(lobe: Lobe) -> tuple[Lobe, list[str], list[str]]:
     if lobe.form != "diffuse" and lobe.fresnel in ("schlick", "none"):
         lobe, note = schlick_as_conductor(lobe)
         approx.append(note)
-    lobe = replace(lobe, masking="height_correlated")
+    lobe = replace(lobe, masking="height_correlated").canonical()
     if lobe.form == "diffuse":
         return lobe, approx, ["written as pbrt-v4 'diffuse'"]
     approx.append("separable Smith masking of the fit evaluated by pbrt-v4 as height-correlated Smith")
@@ -81,8 +89,15 @@ def form_note(lobe: Lobe) -> str:
     single = lobe.ks[0] >= 1.0 - UNIT_KS_TOL and not lobe.has_diffuse
     if lobe.form == "diffuse":
         return "written as pbrt-v4 'diffuse'"
-    return "written as pbrt-v4 'conductor'" if single else \
+    note = "written as pbrt-v4 'conductor'" if single else \
         "written as pbrt-v4 'mix' of 'diffuse' and 'conductor' (amount = ks)"
+    lobe = lobe.canonical()
+    if not lobe.isotropic:
+        au, av = lobe.alphas
+        note += f"; anisotropic: uroughness {au:.6g} along the shape's dpdu, vroughness {av:.6g}"
+        if shape_rotation(lobe):
+            note += f", the tangent turned by {np.degrees(lobe.rotation):.6g} deg (see the comment below)"
+    return note
 
 
 #: pbrt-v4's string escapes (src/pbrt/parser.cpp, ``decodeEscaped``): \b \f \n \r \t \\ \' \"; any
@@ -120,8 +135,41 @@ def _rgb(values: tuple[float, ...] | np.ndarray) -> str:
 
 def _conductor_params(lobe: Lobe) -> list[str]:
     eta, k = ((lobe.ior,), (0.0,)) if lobe.fresnel == "dielectric" else (lobe.eta, lobe.k)
-    return [f'"float roughness" [ {float(lobe.alpha)!r} ]', '"bool remaproughness" [ false ]',
-            f'"rgb eta" {_rgb(eta)}', f'"rgb k" {_rgb(k)}']
+    lobe = lobe.canonical()
+    if lobe.isotropic:
+        rough = [f'"float roughness" [ {float(lobe.alpha)!r} ]']
+    else:
+        au, av = lobe.alphas
+        rough = [f'"float uroughness" [ {float(au)!r} ]', f'"float vroughness" [ {float(av)!r} ]']
+    return [*rough, '"bool remaproughness" [ false ]', f'"rgb eta" {_rgb(eta)}', f'"rgb k" {_rgb(k)}']
+
+
+#: Rotations closer than this to 0 (radians, after the quarter-turn swap) need no turned shape.
+ROTATION_TOL = 1e-9
+
+
+def shape_rotation(lobe: Lobe) -> float:
+    """The turn (radians) the shape's dpdu needs about its normal for the canonical lobe, or 0."""
+    lobe = lobe.canonical()
+    if lobe.isotropic or lobe.form == "diffuse" or lobe.rotation < ROTATION_TOL:
+        return 0.0
+    return lobe.rotation if 0.5 * np.pi - lobe.rotation >= ROTATION_TOL else 0.0
+
+
+def rotation_comment(mat: ExportMaterial, literal: str) -> str:
+    """Comment lines stating the tangent's turn and a sample quad that applies it."""
+    deg = float(np.degrees(shape_rotation(mat.lobe)))
+    if not deg:
+        return ""
+    return (f"# tangent rotation: {deg!r} deg about the normal (counter-clockwise seen from the normal); "
+            "pbrt-v4 takes uroughness along the shape's dpdu, so turn the shape's parametrisation, e.g. "
+            "this sample quad (dpdu along its object +x):\n"
+            "#   AttributeBegin\n"
+            f"#     Rotate {deg!r} 0 0 1\n"
+            f"#     NamedMaterial {literal}\n"
+            '#     Shape "bilinearmesh" "point3 P" [ -1 -1 0  1 -1 0  -1 1 0  1 1 0 ] '
+            '"point2 uv" [ 0 0  1 0  0 1  1 1 ]\n'
+            "#   AttributeEnd\n")
 
 
 def _named(name: str, kind: str, params: list[str]) -> str:
@@ -154,7 +202,8 @@ def to_text(mat: ExportMaterial) -> str:
     literal = quote(mat.name)
     use = literal if comment_safe(literal) == literal else \
         "with the name of the last MakeNamedMaterial below (a comment cannot show it)"
-    return f"{head}# use: Include this file, then NamedMaterial {use}\n{body}"
+    turn = rotation_comment(mat, literal if comment_safe(literal) == literal else '"<name>"')
+    return f"{head}# use: Include this file, then NamedMaterial {use}\n{turn}{body}"
 
 
 def write(mat: ExportMaterial, path: Path) -> list[Path]:
@@ -163,4 +212,4 @@ def write(mat: ExportMaterial, path: Path) -> list[Path]:
 
 TARGET = Target(
     name="pbrt", title="pbrt-v4", suffixes=(".pbrt",), distributions=("ggx",), pbr=False, reference=REFERENCE,
-    realise=realise, own=own, form_note=form_note, write=write, space=space)
+    realise=realise, own=own, form_note=form_note, write=write, space=space, anisotropic=True)

@@ -66,6 +66,7 @@ class ExportSession:
             lobe, approx = lobe_direct(model, params, channels)
             if not target.expresses(lobe):
                 need = "a GGX lobe with Schlick Fresnel" if target.pbr else "a GGX lobe"
+                need = need if target.anisotropic else f"an isotropic {need[2:]}"
                 raise BrdfdbError(f"--direct: target {target.name} needs {need}; a formula is not a fit; "
                                   "export without --direct (refits the lobe to the samples)")
             return lobe, approx, None
