@@ -135,9 +135,9 @@ def pbr_from_lobe(lobe: Lobe, kind: str) -> tuple[PbrParams, list[str]]:
     rough, strength, rotation = anisotropy_of(lobe)
     aniso = {"anisotropy_strength": strength, "anisotropy_rotation": rotation}
     if strength > 0.0:
-        notes.append(f"anisotropic: KHR_materials_anisotropy strength {strength:.6g}, rotation {rotation:.6g} "
-                     "rad from alpha_u, alpha_v (exact in both alphas); the extension's height-correlated "
-                     "V replaces the fit's separable Smith masking")
+        notes.append(f"anisotropic: KHR_materials_anisotropy strength {strength:.6g}, rotation "
+                     f"{rotation:.6g} rad from alpha_u, alpha_v (exact in both alphas); the extension's "
+                     "height-correlated V replaces the fit's separable Smith masking")
     kd, ks = np.asarray(as_tuple(lobe.kd, 3)[:3]), np.asarray(as_tuple(lobe.ks, 3)[:3])
     f0 = np.asarray(as_tuple(lobe.f0, 3)[:3]) if lobe.fresnel == "schlick" else lobe.normal_reflectance()[:3]
     if lobe.fresnel != "schlick" and lobe.has_specular:

@@ -45,8 +45,8 @@ def own(lobe: Lobe) -> list[tuple[Lobe, list[str]]]:
 
 
 def form_note(lobe: Lobe) -> str:
-    return ("written as the renderer-neutral lobe (walter2007/heitz2014/lambert1760 parameters); its error is "
-            "evaluated from exactly these parameters")
+    return ("written as the renderer-neutral lobe (walter2007/heitz2014/lambert1760 parameters); its error "
+            "is evaluated from exactly these parameters")
 
 
 def to_json(mat: ExportMaterial) -> dict[str, Any]:
