@@ -58,15 +58,20 @@ def test_model_facts_come_from_the_classes() -> None:
     assert model_of("no_such_model:x") is None
 
 
-def test_models_the_targets_cannot_express_yet_are_not_mapped_one_to_one() -> None:
-    """Anisotropic (alpha_u, alpha_v, rotation) and two-lobe microfacet fits have Smith GGX or
-    Beckmann masking but no single roughness m; Oren-Nayar has no specular lobe but is not
-    Lambertian. None of them maps to a lobe by formula (they take the refit path)."""
+def test_anisotropic_fits_map_one_to_one_two_lobe_fits_do_not() -> None:
+    """An anisotropic heitz2014 fit (separable Smith GGX or Beckmann, alpha_u, alpha_v, rotation)
+    maps to the anisotropic lobe as it is; Ward's anisotropic lobe (not a microfacet D with Smith
+    masking) and two-lobe microfacet fits do not, nor Oren-Nayar, which has no specular lobe but is
+    not Lambertian (they take the refit path)."""
     assert is_diffuse_only(model_of("lambert1760:default"))
     assert not is_diffuse_only(model_of("oren_nayar1994:qualitative"))
     aniso = {"kd": 0.0, "ks": 1.0, "alpha_u": 0.1, "alpha_v": 0.3, "rotation": 0.2, "F0": 0.04}
+    assert is_renderer_lobe(model_of("heitz2014:ggx_schlick"))
+    lobe, approx = lobe_from_params("heitz2014:ggx_schlick", aniso, 3)
+    assert (lobe.alphas, lobe.rotation, lobe.isotropic, approx) == ((0.1, 0.3), 0.2, False, [])
     two = {"kd": 0.0, "ks1": 0.5, "ks2": 0.5, "m1": 0.05, "m2": 0.3, "F0": 0.04}
-    for key, params in (("heitz2014:ggx_schlick", aniso), ("ngan2005:ggx_schlick", two),
+    ward = {"kd": 0.0, "ks": 0.5, "alpha_u": 0.1, "alpha_v": 0.3, "rotation": 0.2}
+    for key, params in (("ward1992:anisotropic", ward), ("ngan2005:ggx_schlick", two),
                         ("oren_nayar1994:qualitative", {"kd": 0.5, "sigma": 0.3})):
         assert not is_renderer_lobe(model_of(key))
         assert lobe_from_params(key, params, 3) is None
