@@ -35,7 +35,6 @@ DOCUMENTED_API = {
     "integrity_check": "Store.integrity_check: SQLite's own check, for callers of the library",
     "isotropic_angles": "docs/data.md: a Measurement's 3D (theta_i, theta_o, phi_o - phi_i) view",
     "tangent_frame": "docs/data.md: a Measurement's tangent, bitangent and normal",
-    "canonical_rotation": "docs/fitting.md, docs/models.md: a fitted rotation mapped to [0, pi/2)",
 }
 
 

@@ -19,6 +19,7 @@ Surface's roughness-anisotropy formulas as MaterialX's own libraries define them
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -292,3 +293,22 @@ def test_usd_is_isotropic_and_says_what_it_loses(aniso_store: Path, tmp_path: Pa
     assert "anisotropy lost: USD is isotropic" in " ".join(out.split())
     text = (tmp_path / "b.usda").read_text()
     assert "anisotropy lost" in text and "walter2007:ggx_schlick lobe refitted" in text
+
+
+def test_ward_fit_is_refitted_to_the_anisotropic_lobe(aniso_store: Path, tmp_path: Path) -> None:
+    """A Ward anisotropic fit (not the renderers' form) is refitted to the anisotropic renderer lobe
+    (heitz2014, Mitsuba's first distribution), which on these data recovers the lobe that made
+    them: alpha_u, alpha_v and the rotation of the truth (written as the same BRDF)."""
+    name, _, au, av, rot = CASES[1]
+    ward = {"kd": [0.0] * 3, "ks": [0.9] * 3, "alpha_u": au, "alpha_v": av, "rotation": rot}
+    own = tmp_path / "ward.sqlite"  # the module's store stays as it is
+    shutil.copy(aniso_store, own)
+    with Store(own) as store:
+        store.save_fit(name, record("ward1992:anisotropic", ward, 0.2), {"trace": np.zeros((1, 3))})
+    mat, _, _ = _export(own, name, "mitsuba", tmp_path / "w.xml", model="ward1992:anisotropic")
+    assert mat.refit is not None and mat.refit["model"] == "heitz2014:beckmann_conductor"
+    lobe = mat.lobe.canonical()
+    want = Lobe(kd=(0.0,), ks=(1.0,), alpha=au, alpha_v=av, rotation=rot).canonical()
+    assert lobe.alphas == pytest.approx(want.alphas, rel=0.02)
+    assert lobe.rotation == pytest.approx(want.rotation, abs=np.radians(1.0))
+    assert mat.error < 0.02 * mat.data_rms
