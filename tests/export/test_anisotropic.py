@@ -312,3 +312,20 @@ def test_ward_fit_is_refitted_to_the_anisotropic_lobe(aniso_store: Path, tmp_pat
     assert lobe.alphas == pytest.approx(want.alphas, rel=0.02)
     assert lobe.rotation == pytest.approx(want.rotation, abs=np.radians(1.0))
     assert mat.error < 0.02 * mat.data_rms
+
+
+def test_targets_declare_what_anisotropy_they_take() -> None:
+    """Each declaration says whether it expresses anisotropy; USD (UsdPreviewSurface has one
+    roughness) is the one that takes a lobe only when it is isotropic."""
+    from dataclasses import replace
+
+    from brdfdb.export.targets import all_targets
+
+    schlick = Lobe(kd=(0.0,) * 3, ks=(1.0,) * 3, alpha=0.1, alpha_v=0.3, rotation=0.2, distribution="ggx",
+                   fresnel="schlick", f0=(0.9, 0.8, 0.5))
+    conductor = replace(schlick, fresnel="conductor", eta=tuple(ETA), k=tuple(KAPPA), f0=())
+    every = {t.name for t in all_targets()}
+    assert {t.name for t in all_targets() if t.expresses(schlick)} == every - {"usd"}
+    assert {t.name for t in all_targets() if t.expresses(conductor)} == {"mitsuba", "pbrt", "json"}
+    assert {t.name for t in all_targets() if t.expresses(replace(schlick, alpha_v=None))} == every
+    assert [t.name for t in all_targets() if not t.anisotropic] == ["usd"]
