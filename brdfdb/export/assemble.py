@@ -32,6 +32,8 @@ def finish(m: Measurement, record: FitRecord, target: Target, lobe: Lobe, approx
         obj, error, note = fit_own_parameters(target, [o for _, o, _ in scored], lobe, samples, obj, error)
         if note:  # the fitted parameters replace the mapped ones: the mapping's notes no longer apply
             approximations = [*approx, note]
+    if isinstance(obj, Lobe):  # a search may leave the rotation outside [0, pi/2): the same BRDF, as written
+        obj = obj.canonical()
     kind, decision = target.kind(obj)
     mat = ExportMaterial(
         name=m.name, target=target.name, lobe=obj if isinstance(obj, Lobe) else realised, kind=kind,

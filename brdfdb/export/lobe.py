@@ -180,8 +180,10 @@ def _ggx_lambda(w: FloatArray, alpha_u: float, alpha_v: float, rotation: float) 
     ``TrowbridgeReitzDistribution::Lambda``; the isotropic form at the projected roughness, Heitz
     2014 Sec. 5)."""
     z2 = np.maximum(w[:, 2] ** 2, COS_EPSILON)
-    wu, wv = rotated_xy(w, rotation)
     au, av = max(alpha_u, ALPHA_MIN), max(alpha_v, ALPHA_MIN)
+    if au == av:  # the isotropic form, rounded as before anisotropy existed (same files written)
+        return ggx_lambda((w[:, 0] ** 2 + w[:, 1] ** 2) / z2, au)
+    wu, wv = rotated_xy(w, rotation)
     return ggx_lambda(((au * wu) ** 2 + (av * wv) ** 2) / z2, 1.0)
 
 
