@@ -329,3 +329,35 @@ def test_targets_declare_what_anisotropy_they_take() -> None:
     assert {t.name for t in all_targets() if t.expresses(conductor)} == {"mitsuba", "pbrt", "json"}
     assert {t.name for t in all_targets() if t.expresses(replace(schlick, alpha_v=None))} == every
     assert [t.name for t in all_targets() if not t.anisotropic] == ["usd"]
+
+
+def test_mitsuba_python_form_carries_the_turn(aniso_store: Path, tmp_path: Path) -> None:
+    """The ``.py`` form: ``BSDF`` and ``sample_scene(mi)``, loaded with ``mi.load_dict``, is the fit
+    through Mitsuba's own shading frame (as the XML sample file)."""
+    name, dist, au, av, rot = CASES[0]
+    _, (path,), _ = _export(aniso_store, name, "mitsuba", tmp_path / "a.py")
+    namespace: dict = {}
+    exec(path.read_text(), namespace)  # our own writer's output
+    scene = mi.load_dict(namespace["sample_scene"](mi))
+    wi, wo = random_directions(200, np.random.default_rng(8))
+    model, params = truth(dist, au, av, rot)
+    expected = get_model(model).eval(params, wi, wo)
+    got = _scene_f(scene, wi, wo)
+    assert np.max(np.abs(got - expected) / np.maximum(expected, 1e-3)) < FLOAT32_RTOL
+
+
+def test_beckmann_anisotropic_fit_for_a_ggx_target(aniso_store: Path, tmp_path: Path) -> None:
+    """pbrt-v4 has only GGX: an anisotropic Beckmann fit is refitted to the anisotropic GGX lobe
+    (heitz2014), not to an isotropic one; it finds the truth's roughnesses and rotation, and is
+    written with both roughnesses. GGX's longer tails cannot be Beckmann's (seen: error 0.175
+    against a data RMS of 0.98), so the gate refuses it and names Mitsuba, which is exact."""
+    name, _, au, av, rot = CASES[1]
+    with pytest.raises(ExportGateError, match="better: --to mitsuba"):
+        _export(aniso_store, name, "pbrt", tmp_path / "refused.pbrt")
+    mat, (path,), _ = _export(aniso_store, name, "pbrt", tmp_path / "b.pbrt", force=True)
+    assert mat.refit is not None and mat.refit["model"] == "heitz2014:ggx_conductor"
+    want = Lobe(kd=(0.0,), ks=(1.0,), alpha=au, alpha_v=av, rotation=rot).canonical()
+    assert mat.lobe.canonical().alphas == pytest.approx(want.alphas, rel=0.1)
+    assert mat.lobe.canonical().rotation == pytest.approx(want.rotation, abs=np.radians(2.0))
+    text = path.read_text()
+    assert '"float uroughness"' in text and '"float vroughness"' in text
