@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from brdfdb.export.facts import is_anisotropic, model_of
 from brdfdb.export.gltf_brdf import PbrParams
 from brdfdb.export.lobe import Lobe
 from brdfdb.export.material import ExportMaterial, fit_summary, provenance
@@ -31,6 +32,8 @@ def finish(m: Measurement, record: FitRecord, target: Target, lobe: Lobe, approx
         obj, error, note = fit_own_parameters(target, [o for _, o, _ in scored], lobe, samples, obj, error)
         if note:  # the fitted parameters replace the mapped ones: the mapping's notes no longer apply
             approximations = [*approx, note]
+    if isinstance(obj, Lobe):  # a search may leave the rotation outside [0, pi/2): the same BRDF, as written
+        obj = obj.canonical()
     kind, decision = target.kind(obj)
     mat = ExportMaterial(
         name=m.name, target=target.name, lobe=obj if isinstance(obj, Lobe) else realised, kind=kind,
@@ -42,4 +45,14 @@ def finish(m: Measurement, record: FitRecord, target: Target, lobe: Lobe, approx
     mat.notes.append(f"error evaluated with {target.reference}")
     mat.error = error
     mat.source_error = samples.source_error(record.model, record.params)
+    if is_anisotropic(model_of(record.model)) and not target.anisotropic:
+        mat.notes.append(anisotropy_lost(target, mat))
     return mat
+
+
+def anisotropy_lost(target: Target, mat: ExportMaterial) -> str:
+    """What an isotropic target loses of an anisotropic fit, in its own errors."""
+    ratio = f", {mat.error / mat.source_error:.3g} times" if mat.source_error > 0 else ""
+    return (f"anisotropy lost: {target.title} is isotropic, so the anisotropic {mat.source_model} fit was "
+            f"refitted to one isotropic lobe; error {mat.error:.4g} against the anisotropic fit's "
+            f"{mat.source_error:.4g}{ratio}")
