@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import sqlite3
 from pathlib import Path
 
@@ -15,6 +16,15 @@ from tests.store.backends import pg_cluster, pg_server, pg_state, pg_url, store_
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_DATA = REPO.parent / "shared" / "data"
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Ctrl-C reaches the commands the tests start, however pytest itself was started: a shell
+    starts a background job (``make test &``) with SIGINT ignored, every child inherits that, and
+    the Ctrl-C tests (tests/fit/test_interrupt.py, tests/jobs/test_dask_interrupt.py) would find
+    their SIGINT ignored."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture

@@ -350,7 +350,7 @@ def _read_identity(conn: sqlite3.Connection) -> tuple[int, int, dict[str, set[st
     try:
         return _identity_parts(conn)
     finally:
-        conn.execute("COMMIT")
+        conn.execute("ROLLBACK")  # a read: nothing to commit (and no COMMIT that counts as a write)
 
 
 def _identity_parts(conn: sqlite3.Connection) -> tuple[int, int, dict[str, set[str]]]:

@@ -63,7 +63,6 @@ DECODE_THREADS = min(4, os.cpu_count() or 1)
 SAMPLE_BASES = ("sampling", "values", "unrecorded")
 #: ``rule(angles, values, valid) -> (isotropic, basis)``: e.g. :func:`brdfdb.io.isotropy.decide`.
 IsotropyRule = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[bool, str]]
-_ARRAY_ROWS_SQL = "SELECT * FROM sample_arrays WHERE measurement_id = ? ORDER BY name"
 
 #: Lines of SQLite's own integrity check that check-store shows (the first say where).
 SQLITE_PROBLEMS_SHOWN = 10
@@ -441,8 +440,7 @@ class Store:
         with self._snapshot():
             row = self._checked_row(name)
             what = f"measurement {name!r}"
-            blobs, array_rows = self._decode_rows(self._conn.execute(_ARRAY_ROWS_SQL, (int(row["id"]),)),
-                                                  what)
+            blobs, array_rows = self._decode_rows(self._array_cursor(int(row["id"])), what)
             _check_shapes(blobs, row["n_samples"], row["n_channels"],
                           lambda detail: self._damaged(what, detail))
             m = Measurement(
@@ -459,7 +457,12 @@ class Store:
             return Identity.of(row, self._array_rows(int(row["id"])))
 
     def _array_rows(self, mid: int) -> list[sqlite3.Row]:
-        return self._conn.execute(_ARRAY_ROWS_SQL, (mid,)).fetchall()
+        return self._array_cursor(mid).fetchall()
+
+    def _array_cursor(self, mid: int) -> Iterable[sqlite3.Row]:
+        """A measurement's array rows in name order, read as they are iterated."""
+        return self._conn.execute("SELECT * FROM sample_arrays WHERE measurement_id = ? ORDER BY name",
+                                  (mid,))
 
     def _decode_rows(self, rows: Iterable[sqlite3.Row], what: str) -> tuple[dict[str, np.ndarray],
                                                                            list[sqlite3.Row]]:
