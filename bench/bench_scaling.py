@@ -166,7 +166,10 @@ def _dask_maker(address: str) -> Callable:
 
 
 def main() -> None:
+    import dask
     from dask.distributed import Client, LocalCluster
+
+    from brdfdb.jobs.dask_executor import OWN_CLUSTER_CONFIG
 
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
@@ -179,8 +182,9 @@ def main() -> None:
         startup = {}
         for n in (1, 2):
             t = time.perf_counter()
-            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                              silence_logs=40) as cluster, Client(cluster) as client:
+            with dask.config.set(OWN_CLUSTER_CONFIG), LocalCluster(  # as `--executor dask` starts it
+                    n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                    silence_logs=40) as cluster, Client(cluster) as client:
                 startup[n] = time.perf_counter() - t
                 _timed(template, tmp, f"warm{n}", names[:2 * n],  # each worker's first fits: imports
                        executor=_dask_maker(cluster.scheduler_address))

@@ -15,6 +15,7 @@ import os
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+import dask
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from brdfdb.errors import BrdfdbError
@@ -22,6 +23,11 @@ from brdfdb.jobs.executors import Executor
 
 #: Retries of a task whose worker was lost (or that raised): once, on another worker.
 RETRIES = 1
+#: Dask settings of the LocalCluster brdfdb starts. Without the statistical profiler, which
+#: samples every thread's stack every 10 ms under the GIL: it took 5-10% of each fit's time on
+#: this project's 2-core machine (the dashboard's Profile tab stays empty; a user's own cluster
+#: keeps its settings, ``distributed.worker.profile.enabled`` in its Dask configuration).
+OWN_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 
 class OwnWorkers(WorkerPlugin):
@@ -52,8 +58,9 @@ class DaskExecutor(Executor):
         try:
             if scheduler is None:
                 n = workers or os.cpu_count() or 1
-                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                             dashboard_address=":0", silence_logs=40)
+                with dask.config.set(OWN_CLUSTER_CONFIG):  # the worker processes take it with them
+                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                                 dashboard_address=":0", silence_logs=40)
                 self._client = Client(self._cluster)
                 self._client.register_plugin(OwnWorkers())
             else:

@@ -118,3 +118,18 @@ def test_a_bad_scheduler_is_one_line_and_changes_nothing(tmp_path, capsys) -> No
         assert code == 1 and err.startswith("brdfdb: ") and err.count("\n") == 1, err
         assert words in err
     assert store_state(path) == before
+
+
+def _profiler_enabled(_: int) -> bool:
+    import dask
+
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+
+def test_own_cluster_runs_without_the_statistical_profiler() -> None:
+    """The LocalCluster the command starts hands its settings to its worker processes."""
+    from brdfdb.jobs.dask_executor import DaskExecutor
+
+    with DaskExecutor(workers=1) as ex:
+        (result,) = [r for _, r, _ in ex.completed([ex.submit(_profiler_enabled, 0)])]
+    assert result is False
