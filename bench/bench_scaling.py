@@ -169,7 +169,7 @@ def main() -> None:
     import dask
     from dask.distributed import Client, LocalCluster
 
-    from brdfdb.jobs.dask_executor import OWN_CLUSTER_CONFIG
+    from brdfdb.jobs.dask_executor import own_cluster_config
 
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
@@ -182,7 +182,7 @@ def main() -> None:
         startup = {}
         for n in (1, 2):
             t = time.perf_counter()
-            with dask.config.set(OWN_CLUSTER_CONFIG), LocalCluster(  # as `--executor dask` starts it
+            with dask.config.set(own_cluster_config()), LocalCluster(  # as `--executor dask` starts it
                     n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                     silence_logs=40) as cluster, Client(cluster) as client:
                 startup[n] = time.perf_counter() - t

@@ -27,7 +27,16 @@ RETRIES = 1
 #: samples every thread's stack every 10 ms under the GIL: it took 5-10% of each fit's time on
 #: this project's 2-core machine (the dashboard's Profile tab stays empty; a user's own cluster
 #: keeps its settings, ``distributed.worker.profile.enabled`` in its Dask configuration).
-OWN_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False}
+OWN_CLUSTER_CONFIG: dict[str, object] = {"distributed.worker.profile.enabled": False}
+
+
+def own_cluster_config() -> dict[str, object]:
+    """:data:`OWN_CLUSTER_CONFIG`, and the workers' environment without Dask's fixed
+    ``MALLOC_TRIM_THRESHOLD_``: a fixed threshold turns off glibc's adaptive mmap threshold, so
+    every large numpy temporary of a fit is a fresh mapping, page-faulted in again each time."""
+    environ = dict(dask.config.get("distributed.nanny.pre-spawn-environ", {}))
+    environ.pop("MALLOC_TRIM_THRESHOLD_", None)
+    return {**OWN_CLUSTER_CONFIG, "distributed.nanny.pre-spawn-environ": environ}
 
 
 class OwnWorkers(WorkerPlugin):
@@ -58,7 +67,7 @@ class DaskExecutor(Executor):
         try:
             if scheduler is None:
                 n = workers or os.cpu_count() or 1
-                with dask.config.set(OWN_CLUSTER_CONFIG):  # the worker processes take it with them
+                with dask.config.set(own_cluster_config()):  # the worker processes take it with them
                     self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                                  dashboard_address=":0", silence_logs=40)
                 self._client = Client(self._cluster)

@@ -120,16 +120,17 @@ def test_a_bad_scheduler_is_one_line_and_changes_nothing(tmp_path, capsys) -> No
     assert store_state(path) == before
 
 
-def _profiler_enabled(_: int) -> bool:
+def _worker_settings(_: int) -> tuple[bool, str | None]:
     import dask
 
-    return bool(dask.config.get("distributed.worker.profile.enabled"))
+    profiling = bool(dask.config.get("distributed.worker.profile.enabled"))
+    return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
-def test_own_cluster_runs_without_the_statistical_profiler() -> None:
+def test_own_cluster_runs_without_the_profiler_and_the_fixed_trim_threshold() -> None:
     """The LocalCluster the command starts hands its settings to its worker processes."""
     from brdfdb.jobs.dask_executor import DaskExecutor
 
     with DaskExecutor(workers=1) as ex:
-        (result,) = [r for _, r, _ in ex.completed([ex.submit(_profiler_enabled, 0)])]
-    assert result is False
+        (result,) = [r for _, r, _ in ex.completed([ex.submit(_worker_settings, 0)])]
+    assert result == (False, None)
