@@ -120,17 +120,37 @@ def test_a_bad_scheduler_is_one_line_and_changes_nothing(tmp_path, capsys) -> No
     assert store_state(path) == before
 
 
-def _worker_settings(_: int) -> tuple[bool, str | None]:
-    import dask
 
+#: Run in a process of its own: a second LocalCluster beside the module's would share its loop.
+_SETTINGS_SCRIPT = """
+import os
+import dask
+from brdfdb.jobs.dask_executor import DaskExecutor
+
+def settings(_):
     profiling = bool(dask.config.get("distributed.worker.profile.enabled"))
     return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
-
-def test_own_cluster_runs_without_the_profiler_and_the_fixed_trim_threshold() -> None:
-    """The LocalCluster the command starts hands its settings to its worker processes."""
-    from brdfdb.jobs.dask_executor import DaskExecutor
-
+if __name__ == "__main__":
     with DaskExecutor(workers=1) as ex:
-        (result,) = [r for _, r, _ in ex.completed([ex.submit(_worker_settings, 0)])]
-    assert result == (False, None)
+        print([r for _, r, _ in ex.completed([ex.submit(settings, 0)])][0])
+"""
+
+
+def test_own_cluster_runs_without_the_profiler_and_the_fixed_trim_threshold(tmp_path: Path) -> None:
+    """The LocalCluster the command starts hands its settings to its worker processes."""
+    import subprocess
+    import sys
+
+    from tests import procs
+
+    script = tmp_path / "settings.py"
+    script.write_text(_SETTINGS_SCRIPT)
+    env = procs.env()
+    # the module's LocalCluster put Dask's value into this process's environment (its nannies live
+    # here): the command's own environment would not have it
+    env.pop("MALLOC_TRIM_THRESHOLD_", None)
+    ran = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
+                         timeout=procs.RUN_TIMEOUT_S)
+    assert ran.returncode == 0, ran.stderr
+    assert ran.stdout.strip().splitlines()[-1] == "(False, None)"
