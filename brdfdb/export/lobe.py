@@ -192,3 +192,17 @@ def _height_correlated_ratio(wi: FloatArray, wo: FloatArray, alpha_u: float, alp
     """G_pbrt / G_separable = (1 + Li)(1 + Lo) / (1 + Li + Lo) for GGX (G1 = 1 / (1 + Lambda))."""
     li, lo = _ggx_lambda(wi, alpha_u, alpha_v, rotation), _ggx_lambda(wo, alpha_u, alpha_v, rotation)
     return (1.0 + li) * (1.0 + lo) / (1.0 + li + lo)
+
+
+#: Turns (radians) closer than this to 0 or a quarter turn are none: a quarter turn is the swap
+#: of alpha_u and alpha_v that the canonical lobe has made already.
+ROTATION_TOL = 1e-9
+
+
+def shape_rotation(lobe: Lobe) -> float:
+    """The turn (radians) the shape's tangent (dp_du) needs about its normal for the canonical
+    lobe, or 0 (the targets that take the anisotropy's frame from the shape: Mitsuba, pbrt-v4)."""
+    lobe = lobe.canonical()
+    if lobe.isotropic or lobe.form == "diffuse" or lobe.rotation < ROTATION_TOL:
+        return 0.0
+    return lobe.rotation if 0.5 * np.pi - lobe.rotation >= ROTATION_TOL else 0.0

@@ -38,7 +38,7 @@ import numpy as np
 
 from brdfdb.export.convert import schlick_as_conductor
 from brdfdb.export.files import comment_safe, note_written_name, write_text
-from brdfdb.export.lobe import Lobe
+from brdfdb.export.lobe import Lobe, shape_rotation
 from brdfdb.export.material import ExportMaterial
 from brdfdb.export.refine import Space, lobe_space
 from brdfdb.export.scene import fill_mitsuba, mitsuba_references
@@ -89,18 +89,6 @@ def form_note(lobe: Lobe) -> str:
                  "sample shape written beside this file (<stem>_sample.xml), or apply <rotate z=\"1\" "
                  f"angle=\"{np.degrees(lobe.rotation):.6g}\"/> to the uv tangent of the scene's shape")
     return note
-
-
-#: Rotations closer than this to 0 (mod pi/2, radians) need no turned shape.
-ROTATION_TOL = 1e-9
-
-
-def shape_rotation(lobe: Lobe) -> float:
-    """The turn (radians) the shape's tangent needs about its normal for the canonical lobe, or 0."""
-    lobe = lobe.canonical()
-    if lobe.isotropic or lobe.form == "diffuse" or lobe.rotation < ROTATION_TOL:
-        return 0.0
-    return lobe.rotation if 0.5 * np.pi - lobe.rotation >= ROTATION_TOL else 0.0
 
 
 def _form_note(lobe: Lobe) -> str:

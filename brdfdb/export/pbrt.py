@@ -36,7 +36,7 @@ import numpy as np
 
 from brdfdb.export.convert import schlick_as_conductor
 from brdfdb.export.files import comment_safe, note_written_name, write_text
-from brdfdb.export.lobe import Lobe
+from brdfdb.export.lobe import Lobe, shape_rotation
 from brdfdb.export.material import ExportMaterial
 from brdfdb.export.refine import Space, lobe_space
 from brdfdb.export.targets import Target
@@ -142,18 +142,6 @@ def _conductor_params(lobe: Lobe) -> list[str]:
         au, av = lobe.alphas
         rough = [f'"float uroughness" [ {float(au)!r} ]', f'"float vroughness" [ {float(av)!r} ]']
     return [*rough, '"bool remaproughness" [ false ]', f'"rgb eta" {_rgb(eta)}', f'"rgb k" {_rgb(k)}']
-
-
-#: Rotations closer than this to 0 (radians, after the quarter-turn swap) need no turned shape.
-ROTATION_TOL = 1e-9
-
-
-def shape_rotation(lobe: Lobe) -> float:
-    """The turn (radians) the shape's dpdu needs about its normal for the canonical lobe, or 0."""
-    lobe = lobe.canonical()
-    if lobe.isotropic or lobe.form == "diffuse" or lobe.rotation < ROTATION_TOL:
-        return 0.0
-    return lobe.rotation if 0.5 * np.pi - lobe.rotation >= ROTATION_TOL else 0.0
 
 
 def rotation_comment(mat: ExportMaterial, literal: str) -> str:
