@@ -7,8 +7,10 @@ Both files are written by the project's own tabulators (``brdfdb.io.utia.tabulat
 ``brdfdb.io.rgl.tabulate``, each tested against Mitsuba 3 or the published layout) from a known
 anisotropic GGX material (alpha_u 0.1, alpha_v 0.3, tangent rotated by 25 deg) plus 1% noise,
 then read back by the readers, so the fit sees what a user's file would give. The baseline is as
-in ``bench_fit``: every parameter at once, numerical Jacobian, from the model's defaults. The
-figures are the best of ``REPEATS`` (the machine is shared); the recovered rotation and
+in ``bench_fit``: every parameter at once, numerical Jacobian, from the model's defaults. Each
+fit gets freshly prepared data, so its time includes the one-time geometry work (distinct
+directions, slopes, grouped sums); the figure is the best of ``REPEATS`` (the machine is shared)
+with the first beside it; the recovered rotation and
 roughnesses are printed beside the truth.
 """
 
@@ -54,18 +56,22 @@ def _baseline(problem: Problem) -> tuple[float, float]:
 
 
 def _one(label: str, m) -> None:
-    data = prepare_data(m)
-    best, result = np.inf, None
-    for _ in range(REPEATS):
+    best, result, cold = np.inf, None, 0.0
+    for k in range(REPEATS):
+        data = prepare_data(m)  # fresh: each fit pays its geometry's one-time preparation
+        t = time.perf_counter()
         r = fit(data, MODEL, FitOptions(uncertainty=False))
-        if r.wall_time_s < best:
-            best, result = r.wall_time_s, r
+        wall = time.perf_counter() - t
+        cold = wall if k == 0 else cold
+        if wall < best:
+            best, result = wall, r
     problem = Problem(get_model(MODEL), data, get_metric("l2"))
     with single_threaded_blas():
         t_base, e_base = _baseline(problem)
     p = result.params
     rot = np.degrees(float(p["rotation"])) % 180.0
-    print(f"  {label}: {data.n:,} pairs x {len(m.channels.names)}: fit {best:.2f} s (target <= 1 s), error "
+    print(f"  {label}: {data.n:,} pairs x {len(m.channels.names)}: fit {best:.2f} s (target <= 1 s; first "
+          f"of {REPEATS}: {cold:.2f} s), error "
           f"{result.error:.5g}; least_squares baseline {t_base:.2f} s, error {e_base:.5g} "
           f"(speed-up {t_base / best:.1f}x)")
     print(f"    recovered alpha_u {float(p['alpha_u']):.4g}, alpha_v {float(p['alpha_v']):.4g}, rotation "

@@ -62,6 +62,55 @@ def above_horizon(wi: ArrayLike, wo: ArrayLike) -> np.ndarray:
     return (np.asarray(wi)[..., 2] > COS_EPSILON) & (np.asarray(wo)[..., 2] > COS_EPSILON)
 
 
+def _mix64(h: np.ndarray) -> np.ndarray:
+    """SplitMix64's finaliser (Steele, Lea & Flood, OOPSLA 2014): a bijection of uint64 in which
+    every input bit reaches every output bit (a sign flip must not cancel between coordinates)."""
+    h = h ^ (h >> np.uint64(30))
+    h *= np.uint64(0xBF58476D1CE4E5B9)
+    h ^= h >> np.uint64(27)
+    h *= np.uint64(0x94D049BB133111EB)
+    return h ^ (h >> np.uint64(31))
+
+
+#: Rows of the probe that rules out a set of mostly distinct directions before the full sort.
+_PROBE_ROWS = 4096
+
+
+def _mostly_distinct(w: FloatArray) -> bool:
+    """True when an evenly spread probe of the rows is almost all distinct (a MERL-like set)."""
+    if w.shape[0] <= 4 * _PROBE_ROWS:
+        return False
+    probe = w[:: w.shape[0] // _PROBE_ROWS]
+    return np.unique(probe, axis=0).shape[0] > 0.95 * probe.shape[0]
+
+
+def distinct_rows(w: FloatArray) -> tuple[FloatArray, np.ndarray] | None:
+    """(distinct rows (U, 3), inverse (N,)) of directions w (N, 3), or None when fewer than half
+    of the rows repeat (a gather would then cost more than it saves).
+
+    Goniometric sets hold few incidences (and often one outgoing grid), so a per-direction
+    quantity (Smith's G1) need only be computed once per distinct direction. The rows are sorted
+    by a 64-bit hash of their bit patterns (one integer sort, not a row-wise sort) and the
+    result is checked exactly: rows sharing a key but differing give None, never a wrong map.
+    """
+    w = np.ascontiguousarray(w, dtype=np.float64)
+    n = w.shape[0]
+    if n < 2 or _mostly_distinct(w):
+        return None
+    bits = w.view(np.uint64)
+    key = _mix64(bits[:, 0])
+    for k in (1, 2):
+        key = _mix64(key ^ bits[:, k])
+    uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    if 2 * uniq.size > n:
+        return None
+    values = w[first]
+    inverse = inverse.reshape(-1).astype(np.intp)
+    if not np.array_equal(values[inverse], w):
+        return None
+    return values, inverse
+
+
 #: The sign flips of a mirror reflection about +z.
 _MIRROR = np.array([-1.0, -1.0, 1.0])
 

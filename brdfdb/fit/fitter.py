@@ -180,8 +180,10 @@ def _search(problem: Problem, spec: OptimizerSpec, rng: np.random.Generator,
     data = problem.data
     large = data.y.size > SUBSAMPLE_ABOVE and data.n > SUBSAMPLE_ROWS
     # With grouped Gram sums (a LinearForm) a trial reads the U distinct values, not the samples:
-    # when U is small the search runs on all data, exactly, and needs no subsample.
-    few = problem.form is not None and problem.form.q.size <= GROUPED_EXACT_MAX
+    # when U is small the search runs on all data, exactly, and needs no subsample. A per-pair
+    # form (anisotropic Schlick models) reads every pair per trial and is subsampled as a model is.
+    form = problem.form
+    few = form is not None and not form.per_pair and form.q.size <= GROUPED_EXACT_MAX
     if not (subsample and problem.searched and large) or few:
         _, _, stages = search_shape(problem, spec)
         return 0, stages

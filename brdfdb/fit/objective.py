@@ -283,16 +283,28 @@ class GroupedSums:
 
     def gram(self, shapes: tuple[FloatArray | float, ...]) -> GramSums | None:
         """Gram sums for the shapes (each (U,) or a constant); None if not finite."""
-        s = [np.asarray(v, dtype=np.float64) for v in shapes]
-        if not all(np.all(np.isfinite(v)) for v in s):
-            return None
-        s = [v if v.ndim == 0 else np.where(np.abs(v) < TINY_SHAPE, 0.0, v) for v in s]
+        # A shape given twice (Schlick's two coefficients share one lobe) is cleaned, and its
+        # products formed, once.
+        same = [next(j for j in range(k + 1) if shapes[j] is v) for k, v in enumerate(shapes)]
+        cleaned: dict[int, FloatArray] = {}
+        for k in sorted(set(same)):
+            v = np.asarray(shapes[k], dtype=np.float64)
+            if not np.all(np.isfinite(v)):
+                return None
+            cleaned[k] = v if v.ndim == 0 else np.where(np.abs(v) < TINY_SHAPE, 0.0, v)
+        s = [cleaned[j] for j in same]
         c, k = self.Y.shape[0], len(s)
         G = np.empty((self.H.shape[0], k, k))
+        products: dict[tuple[int, int], FloatArray] = {}
         for p, (i, j) in enumerate(self.pairs):
             si, sj = s[i], s[j]
-            both_const = si.ndim == 0 and sj.ndim == 0
-            val = si * sj * self.H_total[:, p] if both_const else self.H[:, p] @ (si * sj)
+            if si.ndim == 0 and sj.ndim == 0:
+                val = si * sj * self.H_total[:, p]
+            else:
+                key = (same[i], same[j])
+                if key not in products:
+                    products[key] = si * sj
+                val = self.H[:, p] @ products[key]
             G[:, i, j] = G[:, j, i] = val
         b = np.empty((c, k))
         for i, si in enumerate(s):

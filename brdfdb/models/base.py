@@ -142,6 +142,8 @@ class LinearForm:
     ``to_params`` maps (..., K) coefficients back, ``coefficients`` maps parameter values
     (dict of (..., C) arrays) to them. Feasible coefficients are ``lower <= a <= upper`` and
     ``rows @ a <= limits`` (extra linear constraints), the image of the parameters' bounds.
+    ``per_pair``: the shapes act on the whole direction pair (q is the pair index), so a trial
+    costs a model evaluation per pair: the form saves search dimensions, not work per trial.
     """
 
     names: tuple[str, ...]
@@ -156,6 +158,7 @@ class LinearForm:
     coefficients: Callable[[Mapping[str, FloatArray]], FloatArray]
     rows: tuple[tuple[float, ...], ...] = ()
     limits: tuple[float, ...] = ()
+    per_pair: bool = False
 
 
 def plain_coefficients(names: tuple[str, ...]) -> tuple[Callable, Callable]:

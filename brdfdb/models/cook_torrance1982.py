@@ -52,7 +52,6 @@ F0     1     [0, 1]      0.04     ``_schlick`` only, per channel, replaces eta/k
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import ClassVar
 
 import mpmath
@@ -70,6 +69,7 @@ from brdfdb.models.microfacet import (
     M,
     MicrofacetGeometry,
     MicrofacetModel,
+    schlick_form,
 )
 from brdfdb.models.reference import DISTRIBUTIONS_MP, MpGeometry, vgroove_g_mp
 from brdfdb.safemath import FloatArray
@@ -97,38 +97,19 @@ class _CookTorrance(MicrofacetModel):
         return spec
 
     def linear_form(self, geom: Geometry) -> LinearForm | None:
-        """Schlick variants: ks F = ks F0 + ks (1 - F0) (1 - c)^5 is linear in (a, b) = (ks F0, ks (1 - F0)),
-
-        so f = kd (mask/pi) + a S + b S (1 - c)^5 with S = D(tan^2 theta_h; m) G / (pi ci co)
-        (published; / 4 Walter): one non-linear parameter m (Schlick 1994 eq. 15). The bounds
-        ks in [0, 1], F0 in [0, 1] map onto a, b >= 0, a + b <= 1; ks = a + b and F0 = a / (a + b)
-        come back exactly (F0 is undetermined at ks = 0 and reported as 0 there).
-        """
+        """Schlick variants: :func:`~brdfdb.models.microfacet.schlick_form` grouped by tan^2 theta_h:
+        S = D(tan^2 theta_h; m) G / (pi ci co) (published; / 4 Walter), one non-linear parameter m."""
         if self.fresnel != "schlick":
             return None
         g = self._geom(geom)
         lut = g.lut_h
-        s = g.vgroove_cc * self._scale
         dist = DISTRIBUTIONS[self.distribution]
 
         def shapes(params: ParamValues, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
             d = dist(q, shared(params, "m"))
             return 1.0, d, d
 
-        def to_params(a: np.ndarray) -> dict[str, np.ndarray]:
-            ks = a[..., 1] + a[..., 2]
-            f0 = np.divide(a[..., 1], ks, out=np.zeros_like(ks), where=ks > 0)
-            return {"kd": a[..., 0], "ks": ks, "F0": f0}
-
-        def coefficients(v: Mapping[str, np.ndarray]) -> np.ndarray:
-            ks, f0 = np.asarray(v["ks"], np.float64), np.asarray(v["F0"], np.float64)
-            return np.stack([np.asarray(v["kd"], np.float64), ks * f0, ks * (1.0 - f0)], axis=-1)
-
-        return LinearForm(names=("kd", "a", "b"), replaces=("kd", "ks", "F0"), lower=(KD.lower, 0.0, 0.0),
-                          upper=(KD.upper, KS.upper, KS.upper), q=lut.values, inverse=lut.inverse,
-                          h=np.column_stack([g.diffuse_basis[:, 0], s, s * g.one_minus_cos_d**5]),
-                          shapes=shapes, to_params=to_params, coefficients=coefficients,
-                          rows=((0.0, 1.0, 1.0),), limits=(KS.upper,))
+        return schlick_form(g, g.vgroove_cc * self._scale, lut.values, lut.inverse, shapes)
 
     def specular_mp(self, params: ParamValues, geo: MpGeometry) -> mpmath.mpf:
         m = shared(params, "m")

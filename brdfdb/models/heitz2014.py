@@ -87,8 +87,8 @@ class _Anisotropic(MicrofacetModel):
         g = self._geom(geom)
         au, av, rot = shared(params, "alpha_u"), shared(params, "alpha_v"), shared(params, "rotation")
         spec = ANISOTROPIC_DISTRIBUTIONS[self.distribution](*g.half_slopes(rot), au, av)
-        spec *= smith_g1_anisotropic(self.g1, *g.direction_slopes("i", rot), au, av)
-        spec *= smith_g1_anisotropic(self.g1, *g.direction_slopes("o", rot), au, av)
+        for side in "io":  # G1 once per distinct direction of each side
+            spec *= g.expand(side, smith_g1_anisotropic(self.g1, *g.direction_slopes(side, rot), au, av))
         spec *= g.inv_4cc
         return spec
 

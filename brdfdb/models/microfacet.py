@@ -22,7 +22,7 @@ grid has about 21,000 and 7,900 of them) and gathered back.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from functools import cached_property
 from typing import ClassVar
 
@@ -30,7 +30,7 @@ import mpmath
 import numpy as np
 from numpy.typing import ArrayLike
 
-from brdfdb.models.base import Geometry, Model, Param, ParamValues, UniqueLut
+from brdfdb.models.base import Geometry, LinearForm, Model, Param, ParamValues, UniqueLut
 from brdfdb.models.channel_values import per_channel, shared
 from brdfdb.models.diffuse import KD_SPECULAR
 from brdfdb.models.distributions import ALPHA_MIN
@@ -197,6 +197,34 @@ def fresnel_on(kind: str, params: ParamValues, x: FloatArray) -> FloatArray:
     return reflectance(kind, c, eta=shared(params, "eta")) * np.ones((1, 1))
 
 
+SchlickShapes = Callable[[ParamValues, FloatArray], tuple[float, FloatArray, FloatArray]]
+
+
+def schlick_form(g: MicrofacetGeometry, scale: FloatArray, q: FloatArray, inverse: np.ndarray | None,
+                 shapes: SchlickShapes, per_pair: bool = False) -> LinearForm:
+    """ks F S with Schlick's F as a form linear in (kd, a, b) = (kd, ks F0, ks (1 - F0)).
+
+    Schlick 1994 eq. (15): ks F = ks F0 + ks (1 - F0) (1 - c)^5, so f = kd (mask/pi) + a S +
+    b S (1 - c)^5 with S = shape(q) * scale (``shapes`` gives (1, shape, shape)); c = cos theta_d.
+    The bounds ks in [0, 1], F0 in [0, 1] map onto a, b >= 0, a + b <= 1; ks = a + b and
+    F0 = a / (a + b) come back exactly (F0 is undetermined at ks = 0 and reported as 0 there).
+    """
+    def to_params(a: np.ndarray) -> dict[str, np.ndarray]:
+        ks = a[..., 1] + a[..., 2]
+        f0 = np.divide(a[..., 1], ks, out=np.zeros_like(ks), where=ks > 0)
+        return {"kd": a[..., 0], "ks": ks, "F0": f0}
+
+    def coefficients(v: Mapping[str, np.ndarray]) -> np.ndarray:
+        ks, f0 = np.asarray(v["ks"], np.float64), np.asarray(v["F0"], np.float64)
+        return np.stack([np.asarray(v["kd"], np.float64), ks * f0, ks * (1.0 - f0)], axis=-1)
+
+    return LinearForm(names=("kd", "a", "b"), replaces=("kd", "ks", "F0"), lower=(KD.lower, 0.0, 0.0),
+                      upper=(KD.upper, KS.upper, KS.upper), q=q, inverse=inverse,
+                      h=np.column_stack([g.diffuse_basis[:, 0], scale, scale * g.one_minus_cos_d**5]),
+                      shapes=shapes, to_params=to_params, coefficients=coefficients,
+                      rows=((0.0, 1.0, 1.0),), limits=(KS.upper,), per_pair=per_pair)
+
+
 class MicrofacetModel(Model):
     """f = kd/pi + ks F(cos_d) S, with S the channel-free part D G / (denominator).
 
@@ -225,6 +253,21 @@ class MicrofacetModel(Model):
         """F per channel and pair, (C, N)."""
         lut = self.fresnel_lut(geom)
         return lut.expand(fresnel_on(self.fresnel, params, lut.values))
+
+    def linear_form(self, geom: Geometry) -> LinearForm | None:
+        """Schlick variants: :func:`schlick_form` with S = :meth:`specular` per pair (q is the pair
+        index: the shape parameters act on the whole direction pair), so the search leaves out F0.
+        Models whose S depends on one grouped quantity give a grouped form instead."""
+        if self.fresnel != "schlick":
+            return None
+        g = self._geom(geom)
+
+        def shapes(params: ParamValues, q: np.ndarray) -> tuple[float, FloatArray, FloatArray]:
+            spec = self.specular(params, g)
+            return 1.0, spec, spec
+
+        return schlick_form(g, g.mask.astype(np.float64), np.arange(g.n, dtype=np.float64), None, shapes,
+                            per_pair=True)
 
     def lobes(self, params: ParamValues, geom: Geometry) -> dict[str | None, FloatArray]:
         g = self._geom(geom)

@@ -20,14 +20,16 @@ triple to the one with r in [0, pi/2).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
+from brdfdb.geometry import distinct_rows
 from brdfdb.models.base import Geometry, Param
 from brdfdb.models.distributions import ALPHA_MIN
 from brdfdb.models.microfacet import MicrofacetGeometry
-from brdfdb.safemath import FloatArray
+from brdfdb.safemath import COS_EPSILON, FloatArray
 
 ROTATION = Param(
     name="rotation", unit="rad", lower=0.0, upper=float(np.pi), default=0.0, per_channel=False,
@@ -61,10 +63,26 @@ def canonical_rotation(alpha_u: float, alpha_v: float, rotation: float) -> tuple
     return alpha_u, alpha_v, r
 
 
+def rotated_slopes(slopes: tuple[FloatArray, FloatArray], rotation: float) -> tuple[FloatArray, FloatArray]:
+    """Slopes (s_x, s_y) = (w_x, w_y) / w_z turned into the frame of ``rotation``: (s_u, s_v).
+
+    The same as the rotated components divided by w_z (the rotation is linear), each product
+    rounded once as in :func:`rotated_xy`.
+    """
+    c, s = np.cos(rotation), np.sin(rotation)
+    sx, sy = slopes
+    su = c * sx
+    su += s * sy
+    sv = c * sy
+    sv -= s * sx
+    return su, sv
+
+
 class TangentGeometry(Geometry):
     """Geometry of anisotropic models: the unnormalised half vector and the horizon mask as floats.
 
-    The rotated components depend on the fitted rotation, so they are formed per call.
+    The slopes of the half vector and of each direction in the unturned frame are cached; a call
+    only turns them by the fitted rotation (two products and a sum per component).
     """
 
     @cached_property
@@ -77,18 +95,50 @@ class TangentGeometry(Geometry):
         """h_z, 1 where masked (h_z > 2e-12 above the horizon): a divisor that is never 0."""
         return np.where(self.mask, self.half_raw[:, 2], 1.0)
 
+    @cached_property
+    def slopes_h(self) -> tuple[FloatArray, FloatArray]:
+        """(h_x / h_z, h_y / h_z), 0 where masked."""
+        h, z = self.half_raw, self.hz_safe
+        return np.where(self.mask, h[:, 0] / z, 0.0), np.where(self.mask, h[:, 1] / z, 0.0)
+
+    @cached_property
+    def sides(self) -> dict[str, DirectionSlopes]:
+        """The slopes of wi ("i") and wo ("o"), each over its distinct directions."""
+        return {"i": DirectionSlopes.of(self.wi), "o": DirectionSlopes.of(self.wo)}
+
     def half_slopes(self, rotation: float) -> tuple[FloatArray, FloatArray]:
         """(h_u / h_z, h_v / h_z): the half vector's slopes along the rotated axes, 0 where masked."""
-        hu, hv = rotated_xy(self.half_raw, rotation)
-        z = self.hz_safe
-        return np.where(self.mask, hu / z, 0.0), np.where(self.mask, hv / z, 0.0)
+        return rotated_slopes(self.slopes_h, rotation)
 
     def direction_slopes(self, side: str, rotation: float) -> tuple[FloatArray, FloatArray]:
-        """(w_u / w_z, w_v / w_z) of wi (side "i") or wo ("o"), 0 where masked."""
-        w = self.wi if side == "i" else self.wo
-        wu, wv = rotated_xy(w, rotation)
-        z = np.where(self.mask, w[:, 2], 1.0)
-        return np.where(self.mask, wu / z, 0.0), np.where(self.mask, wv / z, 0.0)
+        """(w_u / w_z, w_v / w_z) of wi (side "i") or wo ("o") over that side's distinct
+        directions (:meth:`DirectionSlopes.expand` maps a quantity of them back to the pairs); 0
+        below the horizon."""
+        return rotated_slopes(self.sides[side].slopes, rotation)
+
+    def expand(self, side: str, values: FloatArray) -> FloatArray:
+        """A quantity of ``side``'s distinct directions, per pair."""
+        return self.sides[side].expand(values)
+
+
+@dataclass(frozen=True)
+class DirectionSlopes:
+    """Slopes (w_x / w_z, w_y / w_z) of one side's distinct directions (0 for w_z <= COS_EPSILON:
+    every pair they belong to is masked) and the map back to the pairs (None: one per pair)."""
+
+    slopes: tuple[FloatArray, FloatArray]
+    inverse: np.ndarray | None
+
+    @classmethod
+    def of(cls, w: FloatArray) -> DirectionSlopes:
+        distinct = distinct_rows(w)
+        rows, inverse = (w, None) if distinct is None else distinct
+        up = rows[:, 2] > COS_EPSILON
+        z = np.where(up, rows[:, 2], 1.0)
+        return cls((np.where(up, rows[:, 0] / z, 0.0), np.where(up, rows[:, 1] / z, 0.0)), inverse)
+
+    def expand(self, values: FloatArray) -> FloatArray:
+        return values if self.inverse is None else np.take(values, self.inverse)
 
 
 class AnisotropicMicrofacetGeometry(MicrofacetGeometry, TangentGeometry):

@@ -26,6 +26,11 @@ FORMS = {
     "cook_torrance1982:beckmann_schlick": {"kd": [0.3, 0.1], "ks": [0.5, 0.9], "m": 0.05, "F0": [0.04, 0.8]},
     "cook_torrance1982:walter_gaussian_schlick": {"kd": [0.3, 0.1], "ks": [0.5, 0.9], "m": 0.3,
                                                   "F0": [0.04, 0.8]},
+    "walter2007:ggx_schlick": {"kd": [0.3, 0.1], "ks": [0.5, 0.9], "m": 0.2, "F0": [0.04, 0.8]},
+    "heitz2014:ggx_schlick": {"kd": [0.3, 0.1], "ks": [0.5, 0.9], "alpha_u": 0.05, "alpha_v": 0.3,
+                              "rotation": 0.6, "F0": [0.04, 0.8]},
+    "heitz2014:beckmann_schlick": {"kd": [0.3, 0.1], "ks": [0.5, 0.9], "alpha_u": 0.4, "alpha_v": 0.02,
+                                   "rotation": 2.0, "F0": [0.04, 0.8]},
 }
 
 
