@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from brdfdb import geometry
 from brdfdb.geometry import (
     above_horizon,
     angles_to_directions,
     directions_to_angles,
+    distinct_rows,
     from_half_diff,
     normalize,
+    spherical_to_vector,
     to_half_diff,
 )
 
@@ -122,3 +125,43 @@ def test_scaled_dot_keeps_its_digits_where_the_terms_cancel() -> None:
     assert max(rel) < 1e-15
     naive = (u * v) @ np.array(c)
     assert np.max(np.abs(naive - np.array(ref, dtype=float)) / np.abs(np.array(ref, dtype=float))) > 1e-12
+
+
+def _grid_directions() -> np.ndarray:
+    theta, phi = np.meshgrid(np.radians(np.arange(0, 90, 15.0)), np.radians(np.arange(-180, 180, 30.0)))
+    return spherical_to_vector(theta.ravel(), phi.ravel())
+
+
+def test_distinct_rows_maps_a_goniometric_set_back_exactly() -> None:
+    """72 grid directions, each used 50 times in shuffled order: the map must give every row back
+    bit for bit (the reference is the set itself)."""
+    grid = _grid_directions()
+    idx = np.random.default_rng(5).permutation(np.repeat(np.arange(len(grid)), 50))
+    w = grid[idx]
+    values, inverse = distinct_rows(w)
+    assert len(values) == len({r.tobytes() for r in w})  # bitwise: -0.0 and 0.0 are two rows
+    assert np.array_equal(values[inverse], w)
+
+
+def test_distinct_rows_keeps_rows_whose_signs_differ_apart() -> None:
+    """(x, y, z) and (-x, -y, z) differ only in two sign bits: a hash that adds the coordinates'
+    bit patterns times constants would give both the same key."""
+    grid = _grid_directions()
+    turned = grid * np.array([-1.0, -1.0, 1.0])
+    w = np.vstack([grid, turned, grid, turned])
+    values, inverse = distinct_rows(w)
+    assert np.array_equal(values[inverse], w)
+
+
+def test_distinct_rows_declines_sets_that_hardly_repeat(rng) -> None:
+    w = rng.normal(size=(30_000, 3))
+    assert distinct_rows(w) is None  # a MERL-like set: the probe rules it out
+    assert distinct_rows(np.vstack([w[:100]] * 3)) is not None
+
+
+def test_distinct_rows_refuses_a_colliding_hash(monkeypatch) -> None:
+    """Rows sharing a key but differing are caught by the exact check (forced here by a hash
+    that maps everything to one key): None, never a wrong map."""
+    monkeypatch.setattr(geometry, "_mix64", lambda h: np.zeros_like(h))
+    w = np.vstack([_grid_directions()] * 3)
+    assert distinct_rows(w) is None

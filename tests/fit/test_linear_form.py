@@ -15,6 +15,7 @@ from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.fit.uncertainty import independence_move
 from brdfdb.measurement import Channels
 from brdfdb.models import get_model
+from brdfdb.models.tangent import canonical_rotation
 from tests.directions import random_directions
 
 FORMS = {
@@ -92,19 +93,36 @@ def test_constrained_solve_matches_slsqp(seed: int) -> None:
     assert quad_cost(g, a[None])[0] <= cost(ref.x) * (1 + 1e-9) + 1e-12
 
 
-def test_reparameterised_cook_torrance_reaches_the_original_optimum() -> None:
-    """Searching m alone with (kd, ks F0, ks (1 - F0)) solved in closed form gives the optimum
-    of the original search over m and F0 (error equal to 1e-6, or lower)."""
-    model = get_model("cook_torrance1982:beckmann_schlick")
+REPARAMETERISED = {
+    "cook_torrance1982:beckmann_schlick": {"kd": [0.2, 0.05], "ks": [0.6, 0.3], "m": 0.15, "F0": [0.05, 0.3]},
+    "heitz2014:ggx_schlick": {"kd": [0.2, 0.05], "ks": [0.6, 0.3], "alpha_u": 0.08, "alpha_v": 0.25,
+                              "rotation": 1.1, "F0": [0.05, 0.3]},
+}
+
+
+def _shape(params: dict) -> dict[str, float]:
+    """The shape parameters, an anisotropic lobe's written with its rotation in [0, pi/2)
+    ((alpha_u, alpha_v, r) and (alpha_v, alpha_u, r + pi/2) are one BRDF)."""
+    if "rotation" not in params:
+        return {"m": params["m"]}
+    au, av, r = canonical_rotation(params["alpha_u"], params["alpha_v"], params["rotation"])
+    return {"alpha_u": au, "alpha_v": av, "rotation": r}
+
+
+@pytest.mark.parametrize("key", sorted(REPARAMETERISED))
+def test_reparameterised_schlick_reaches_the_original_optimum(key: str) -> None:
+    """Searching the shape alone with (kd, ks F0, ks (1 - F0)) solved in closed form gives the
+    optimum of the original search over the shape and F0 (error equal to 1e-6, or lower)."""
+    model, truth = get_model(key), REPARAMETERISED[key]
     rng = np.random.default_rng(11)
     wi, wo = random_directions(4000, rng)
-    truth = {"kd": [0.2, 0.05], "ks": [0.6, 0.3], "m": 0.15, "F0": [0.05, 0.3]}
     m = synthetic_measurement(model, truth, wi, wo, 0.01, rng, channels=Channels(names=("a", "b")))
     new = fit(m, model, FitOptions(uncertainty=False))
     old = fit(m, model, FitOptions(uncertainty=False, linear_form=False))
     assert new.error <= old.error * (1 + 1e-6)
     assert old.error <= new.error * (1 + 1e-6)
-    assert new.params["m"] == pytest.approx(old.params["m"], rel=1e-3)
+    for name, value in _shape(new.params).items():
+        assert value == pytest.approx(_shape(old.params)[name], rel=1e-3)
     np.testing.assert_allclose(new.params["F0"], old.params["F0"], rtol=1e-2, atol=1e-4)
     assert new.n_evals < old.n_evals
 

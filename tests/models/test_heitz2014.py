@@ -185,3 +185,19 @@ def test_matches_mitsuba_roughconductor(dist: str, au: float, av: float, rotatio
     rel = np.abs(ours[big] / theirs[big] - 1)
     assert rel.max() <= 1e-4, rel.max()
     assert np.all(np.abs(ours[~big] - theirs[~big]) <= 2e-4 * theirs.max())
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_a_goniometric_set_gives_what_each_pair_gives_alone(key: str) -> None:
+    """G1 is computed once per distinct direction of a set that repeats them (few incidences,
+    one outgoing grid): each pair evaluated on its own (nothing to share) is the reference."""
+    model, params = get_model(key), _params(key)
+    theta, phi = np.meshgrid(np.radians(np.arange(0.0, 90.0, 10.0)), np.radians(np.arange(-180.0, 180.0, 30.0)))
+    grid = spherical_to_vector(theta.ravel(), phi.ravel())
+    wi = np.repeat(grid[::11], len(grid), axis=0)
+    wo = np.tile(grid, (len(grid[::11]), 1))
+    geom = model.prepare(wi, wo)
+    assert geom.sides["i"].inverse is not None and geom.sides["o"].inverse is not None
+    together = model.eval_prepared(params, geom)
+    alone = np.vstack([model.eval(params, a[None], b[None]) for a, b in zip(wi, wo, strict=True)])
+    np.testing.assert_allclose(together, alone, rtol=1e-13, atol=0.0)
