@@ -192,7 +192,7 @@ def test_a_goniometric_set_gives_what_each_pair_gives_alone(key: str) -> None:
     """G1 is computed once per distinct direction of a set that repeats them (few incidences,
     one outgoing grid): each pair evaluated on its own (nothing to share) is the reference."""
     model, params = get_model(key), _params(key)
-    theta, phi = np.meshgrid(np.radians(np.arange(0.0, 90.0, 10.0)), np.radians(np.arange(-180.0, 180.0, 30.0)))
+    theta, phi = np.meshgrid(np.radians(np.arange(0.0, 90.0, 10.0)), np.radians(np.arange(-180.0, 180, 30.0)))
     grid = spherical_to_vector(theta.ravel(), phi.ravel())
     wi = np.repeat(grid[::11], len(grid), axis=0)
     wo = np.tile(grid, (len(grid[::11]), 1))
