@@ -15,10 +15,17 @@ and (alpha_v, alpha_u, r + pi/2) are the same BRDF). Seen (seed 7): rotation at 
 off, alphas within 0.5%. The rotation needs no scan of its own: the global stage (DIRECT) spans
 its whole range [0, pi] with the other shape parameters.
 
-Not checked here: the emcee intervals. On these sets (4,352 pairs, 7 parameters plus the mixed
-noise model's a and b) the chains had not converged after 60 s, and their medians sat up to 2.7
-posterior standard deviations from the truth while the optimum was within 0.01%: an interval
-test would test an unconverged chain (open work, docs/fitting.md).
+Intervals (``test_intervals_cover_the_truth``), a coverage check as in
+tests/fit/test_uncertainty.py: 100 synthetic sets of 150 random direction pairs from
+heitz2014:ggx_schlick (itself checked against Mitsuba's roughconductor in
+tests/models/test_heitz2014.py; Mitsuba has no Schlick conductor), additive normal noise 0.02 on
+f cos(theta_i), fitted with the default noise model and the sampler's default limits. The 68%
+interval must hold the truth (in its representation nearest the fit) in 54-82% of sets and the
+95% interval in 88.5-100%: 3 binomial standard deviations at 100 sets. Seen (seeds 30,000-30,099):
+62-67% and 92-98% for the six parameters, 3 chains short of convergence (at most 5 pass; each flagged
+``mcmc-short``). Why not the conductor variant: with one band, ks, eta and kappa trade against
+each other along a curved ridge, and 13 of 20 chains hit the sampler's time limit (flagged, never
+silent); their intervals are not a calibration.
 """
 
 from __future__ import annotations
@@ -27,8 +34,11 @@ import numpy as np
 import pytest
 
 from brdfdb.fit import FitOptions, fit
+from brdfdb.fit.synthetic import synthetic_measurement
 from brdfdb.geometry import directions_to_angles, spherical_to_vector
 from brdfdb.measurement import Channels, Measurement, SourceInfo
+from brdfdb.models import get_model
+from tests.directions import random_directions
 from tests.mitsuba_eval import mitsuba_f
 
 mi = pytest.importorskip("mitsuba")
@@ -97,3 +107,30 @@ def test_anisotropic_fit_recovers_roughness_and_rotation(dist: str, au: float, a
     assert abs(p["rotation"] - tr) <= ROTATION_TOL, (p, np.degrees(tr))
     assert p["alpha_u"] == pytest.approx(ta, rel=ALPHA_RTOL), p
     assert p["alpha_v"] == pytest.approx(tb, rel=ALPHA_RTOL), p
+
+
+COVERAGE_SETS = 100
+COVERAGE_TRUTH = {"kd": [0.3], "ks": [0.5], "alpha_u": 0.1, "alpha_v": 0.3, "rotation": 0.5, "F0": [0.05]}
+
+
+@pytest.mark.slow
+def test_intervals_cover_the_truth() -> None:
+    model, params = get_model("heitz2014:ggx_schlick"), COVERAGE_TRUTH
+    hits68, hits95, short = [], [], 0
+    for s in range(COVERAGE_SETS):
+        rng = np.random.default_rng(30_000 + s)
+        wi, wo = random_directions(150, rng)
+        m = synthetic_measurement(model, params, wi, wo, 0.02, rng, channels=Channels(names=("v",)))
+        r = fit(m, model, FitOptions(seed=s))
+        assert r.mcmc is not None
+        if not r.mcmc["converged"]:
+            short += 1
+            assert "mcmc-short" in {w.code for w in r.warnings}, r.warnings
+        ta, tb, tr = nearest_representation(0.1, 0.3, 0.5, r.params["rotation"])
+        truth = {"kd": 0.3, "ks": 0.5, "alpha_u": ta, "alpha_v": tb, "rotation": tr, "F0": 0.05}
+        hits68.append([e.percentiles["16"] <= truth[e.name] <= e.percentiles["84"] for e in r.estimates])
+        hits95.append([e.percentiles["2.5"] <= truth[e.name] <= e.percentiles["97.5"] for e in r.estimates])
+    cover68, cover95 = np.mean(hits68, axis=0), np.mean(hits95, axis=0)
+    assert short <= 5, short
+    assert np.all((cover68 >= 0.54) & (cover68 <= 0.82)), cover68
+    assert np.all(cover95 >= 0.885), cover95
