@@ -26,6 +26,7 @@ import numpy as np
 
 from brdfdb.errors import BrdfdbError
 from brdfdb.geometry import mirror, spherical_to_vector
+from brdfdb.reports.anisotropy import View, lobe_views, shows_anisotropy
 from brdfdb.reports.data import Material, luminance
 from brdfdb.safemath import FloatArray
 
@@ -56,6 +57,9 @@ MODEL_COLOURS = ("#e6550d", "#3182bd", "#31a354", "#756bb1", "#d6616b", "#e7ba52
 #: The measurement's colour wherever fits are drawn in their model colours (no model colour is a
 #: grey, and a value colour map would share hues with them: viridis holds the green of a model).
 MEASURED_GREY = (0.78, 0.78, 0.78)
+#: The measurement's tangent, a line across the disc of anisotropic pages (darker than the light's
+#: lines, #444444, and no model's colour).
+TANGENT_COLOUR = "#000000"
 
 
 @dataclass
@@ -75,10 +79,18 @@ class Lobe:
 class LobeSet:
     """Every lobe of a material, and the scales the page's colour bars need."""
 
-    incidence_deg: list[float]
+    incidence_deg: list[float]  # theta_i of each view
     lobes: list[Lobe] = field(default_factory=list)
     peaks: dict[str, list[float]] = field(default_factory=dict)  # radius mode -> peak per incidence
     residual_range: dict[str, list[float]] = field(default_factory=dict)
+    views: list[View] = field(default_factory=list)  # the light of each incidence index
+    anisotropic: bool = False  # views at several azimuths from the tangent
+    tangent_phi: float = 0.0  # the measurement's tangent, radians in its angles
+
+    @property
+    def labels(self) -> list[str]:
+        """Each view's title (theta_i, and on anisotropic pages its azimuth from the tangent)."""
+        return [v.label(self.anisotropic) for v in self.views]
 
 
 #: A lobe as a function: outgoing directions (N, 3) -> luminance (N,), sr^-1.
@@ -94,8 +106,8 @@ def _directions(theta: FloatArray, phi: FloatArray) -> FloatArray:
     return spherical_to_vector(tt, pp).reshape(-1, 3)
 
 
-def find_peak(value: LobeValue, theta_i: float) -> tuple[float, float, float]:
-    """(theta, phi, value) of a lobe's maximum over the outgoing hemisphere (light at phi = 0).
+def find_peak(value: LobeValue, theta_i: float, phi_i: float = 0.0) -> tuple[float, float, float]:
+    """(theta, phi, value) of a lobe's maximum over the outgoing hemisphere (light at azimuth phi_i).
 
     Seeds: the base grid, a fine scan of the plane of incidence and the mirror direction; then
     PEAK_STEPS zooms of a small local grid around the best point, so a lobe narrower than the
@@ -103,13 +115,14 @@ def find_peak(value: LobeValue, theta_i: float) -> tuple[float, float, float]:
     """
     scan = np.arange(0.0, THETA_MAX, PLANE_SCAN_STEP)
     seeds = [(t, p) for t in np.linspace(0.0, THETA_MAX, N_THETA) for p in np.linspace(0, 2 * np.pi, N_PHI)]
-    seeds += [(t, p) for t in scan for p in (0.0, np.pi)] + [(min(theta_i, THETA_MAX), np.pi)]
+    seeds += [(t, p + phi_i) for t in scan for p in (0.0, np.pi)] + [(min(theta_i, THETA_MAX), np.pi + phi_i)]
     st, sp = np.array(seeds).T
     v = value(spherical_to_vector(st, sp))
     k = int(np.argmax(v))
     best_t, best_p, best_v = float(st[k]), float(sp[k]), float(v[k])
     dt, dp = THETA_MAX / (N_THETA - 1), 2 * np.pi / (N_PHI - 1)
-    dt, dp = min(dt, 4 * PLANE_SCAN_STEP) if best_p in (0.0, np.pi) else dt, dp
+    in_plane = any(abs(best_p - phi_i - p) < 1e-12 for p in (0.0, np.pi))  # on the plane scan: its spacing
+    dt, dp = min(dt, 4 * PLANE_SCAN_STEP) if in_plane else dt, dp
     for _ in range(PEAK_STEPS):
         ts = np.clip(best_t + np.linspace(-dt, dt, PEAK_POINTS), 0.0, THETA_MAX)
         ps = best_p + np.linspace(-dp, dp, PEAK_POINTS)
@@ -131,13 +144,13 @@ def _half_width(value: LobeValue, t0: float, p0: float, peak: float, base: float
     return float(offsets[inside[0]]) if inside.size else float(offsets[-1])
 
 
-def lobe_grid(value: LobeValue, theta_i: float) -> tuple[FloatArray, FloatArray]:
+def lobe_grid(value: LobeValue, theta_i: float, phi_i: float = 0.0) -> tuple[FloatArray, FloatArray]:
     """Polar and azimuthal nodes (radians) of a lobe's mesh: the base grid, plus nodes that close in
     geometrically on the lobe's peak until its half width holds several of them, so a lobe of any
     width is drawn through its true peak (the peak itself is a node)."""
     theta = np.linspace(0.0, THETA_MAX, N_THETA)
     phi = np.linspace(0.0, 2 * np.pi, N_PHI)
-    t0, p0, peak = find_peak(value, theta_i)
+    t0, p0, peak = find_peak(value, theta_i, phi_i)
     base = THETA_MAX / (N_THETA - 1)
     width = _half_width(value, t0, p0, peak, base)
     # a lobe at least a base step wide is drawn well enough by the base grid and its peak node
@@ -157,12 +170,17 @@ def lobe_grid(value: LobeValue, theta_i: float) -> tuple[FloatArray, FloatArray]
 
 
 def compute_lobes(mat: Material) -> LobeSet:
-    """Measured and fitted lobes at the page's incidence angles, in both radius modes."""
-    out = LobeSet(incidence_deg=list(mat.incidence_deg))
+    """Measured and fitted lobes for the page's views (:func:`~brdfdb.reports.anisotropy.lobe_views`:
+    each incidence angle, and on anisotropic pages each azimuth from the tangent), in both radius
+    modes."""
+    views = lobe_views(mat)
+    out = LobeSet(incidence_deg=[v.theta_deg for v in views], views=views, anisotropic=shows_anisotropy(mat),
+                  tangent_phi=mat.measurement.tangent_phi)
     for mode in RADIUS_MODES:
         out.peaks[mode], out.residual_range[mode] = [], []
-    for k, ti in enumerate(mat.incidence_deg):
-        wi0 = spherical_to_vector(np.radians(ti), 0.0)
+    for k, view in enumerate(views):
+        ti, phi_i = view.theta_deg, view.phi_abs
+        wi0 = spherical_to_vector(np.radians(ti), phi_i)
 
         def at(wo: FloatArray, wi0: FloatArray = wi0) -> FloatArray:
             return np.broadcast_to(wi0, wo.shape)
@@ -172,9 +190,9 @@ def compute_lobes(mat: Material) -> LobeSet:
 
         # one grid per lobe, refined around the peak of f (f cos theta_o peaks there too, or is
         # broad enough for the base grid)
-        grids = {f.id: lobe_grid(lambda wo, f=f: luminance(f.eval(at(wo), wo), f.bands), np.radians(ti))
-                 for f in mat.fits}
-        grids["measured"] = lobe_grid(measured, np.radians(ti))
+        grids = {f.id: lobe_grid(lambda wo, f=f: luminance(f.eval(at(wo), wo), f.bands), np.radians(ti),
+                                 phi_i) for f in mat.fits}
+        grids["measured"] = lobe_grid(measured, np.radians(ti), phi_i)
         for mode in RADIUS_MODES:
             w = (lambda wo: np.clip(wo[:, 2], 0, None)) if mode == "fcos" else (lambda wo: 1.0)
             grid = grids["measured"]
@@ -229,14 +247,23 @@ def _mesh(lobe: Lobe):
     return grid.extract_surface(algorithm=None)
 
 
-def _context_meshes(ti_deg: float):
+def _context_meshes(view: View):
     """The surface (a disc) and the incident and mirror directions (lines)."""
     import pyvista as pv
 
-    wi = spherical_to_vector(np.radians(ti_deg), 0.0)
+    wi = spherical_to_vector(np.radians(view.theta_deg), view.phi_abs)
     disc = pv.Disc(inner=0.0, outer=1.1, c_res=48)
     lines = pv.Line((0, 0, 0), tuple(1.3 * wi)) + pv.Line((0, 0, 0), tuple(1.3 * mirror(wi)))
     return disc, lines
+
+
+def _tangent_line(tangent_phi: float):
+    """The measurement's tangent as a line across the disc, just above it (so the disc does not hide it)."""
+    import pyvista as pv
+
+    t = 1.1 * np.array([np.cos(tangent_phi), np.sin(tangent_phi), 0.0])
+    lift = np.array([0.0, 0.0, 0.004])
+    return pv.Line(tuple(lift - t), tuple(lift + t))
 
 
 def _camera(plotter) -> None:
@@ -275,12 +302,15 @@ def build_scene(mat: Material, lobes: LobeSet) -> tuple[bytes, list[dict]]:
     plotter = _plotter(window_size=(720, 520))
     plotter.set_background("white")
     entries: list[tuple[object, dict]] = []
-    for k, ti in enumerate(lobes.incidence_deg):
-        disc, lines = _context_meshes(ti)
+    for k, view in enumerate(lobes.views):
+        disc, lines = _context_meshes(view)
         a = plotter.add_mesh(disc, color="#d9d2c3", opacity=1.0, lighting=False)
         entries.append((a, {"kind": "context", "inc": k}))
         a = plotter.add_mesh(lines, color="#444444", line_width=3)
         entries.append((a, {"kind": "context", "inc": k}))
+        if lobes.anisotropic:
+            a = plotter.add_mesh(_tangent_line(lobes.tangent_phi), color=TANGENT_COLOUR, line_width=5)
+            entries.append((a, {"kind": "context", "inc": k}))
     for lobe in lobes.lobes:
         peak = lobes.peaks[lobe.radius][lobe.incidence]
         rr = lobes.residual_range[lobe.radius][lobe.incidence]
@@ -362,25 +392,47 @@ def scene_base64(data: bytes) -> str:
 STATIC_VIEW = (480, 420)
 
 
+#: Pixels above each row of the static PNG for its titles.
+TITLE_PX = 32
+
+
+def static_rows(lobes: LobeSet) -> list[list[int]]:
+    """View indices of each row of the static PNG: one row on isotropic pages, one row per azimuth
+    from the tangent (the incidences side by side) on anisotropic ones."""
+    if not lobes.anisotropic:
+        return [list(range(len(lobes.views)))]
+    azimuths = sorted({v.phi_deg for v in lobes.views})
+    return [[k for k, v in enumerate(lobes.views) if v.phi_deg == a] for a in azimuths]
+
+
 def render_png(mat: Material, lobes: LobeSet, path: Path, fits: list[str]) -> None:
-    """Static lobes (radius f) at every incidence: the measurement as a grey surface, ``fits`` as
+    """Static lobes (radius f) at every view: the measurement as a grey surface, ``fits`` as
     wireframes in their model colours; titled in the page's figure font."""
     import matplotlib.pyplot as plt
 
-    views = [_static_view(mat, lobes, k, fits) for k in range(len(lobes.incidence_deg))]
-    height = max(v.shape[0] for v in views)
-    # white above the shorter views: the surfaces stand on one line and the titles share a row
-    views = [np.pad(v, ((height - v.shape[0], 0), (0, 0), (0, 0)), constant_values=255) for v in views]
-    widths = [v.shape[1] for v in views]
+    rows = static_rows(lobes)
+    images = {k: _static_view(mat, lobes, k, fits) for row in rows for k in row}
+    heights = [max(images[k].shape[0] for k in row) for row in rows]
+    # white above the shorter views: the surfaces of a row stand on one line and its titles share a row
+    for row, height in zip(rows, heights, strict=True):
+        for k in row:
+            pad = ((height - images[k].shape[0], 0), (0, 0), (0, 0))
+            images[k] = np.pad(images[k], pad, constant_values=255)
+    width = max(sum(images[k].shape[1] for k in row) for row in rows)
+    total = sum(heights) + TITLE_PX * len(rows)
     dpi = 100
-    fig = plt.figure(figsize=(sum(widths) / dpi, height / dpi + 0.32), dpi=dpi)
-    x = 0.0
-    for view, w, ti in zip(views, widths, lobes.incidence_deg, strict=True):
-        ax = fig.add_axes((x / sum(widths), 0.0, w / sum(widths), height / (height + 32)))
-        ax.imshow(view, interpolation="none")
-        ax.set_axis_off()
-        ax.set_title(f"θi = {ti:g}°", fontsize=10, pad=3)
-        x += w
+    fig = plt.figure(figsize=(width / dpi, total / dpi), dpi=dpi)
+    bottom = total
+    for row, height in zip(rows, heights, strict=True):
+        bottom -= height + TITLE_PX
+        x = 0.0
+        for k in row:
+            w = images[k].shape[1]
+            ax = fig.add_axes((x / width, bottom / total, w / width, height / total))
+            ax.imshow(images[k], interpolation="none")
+            ax.set_axis_off()
+            ax.set_title(lobes.labels[k], fontsize=10, pad=3)
+            x += w
     fig.savefig(path, format="png", dpi=dpi)
     plt.close(fig)
 
@@ -391,9 +443,11 @@ def _static_view(mat: Material, lobes: LobeSet, k: int, fits: list[str]) -> np.n
     colours = model_colours(mat)
     plotter = _plotter(window_size=STATIC_VIEW)
     plotter.set_background("white")
-    disc, lines = _context_meshes(lobes.incidence_deg[k])
+    disc, lines = _context_meshes(lobes.views[k])
     plotter.add_mesh(disc, color="#d9d2c3", lighting=False)
     plotter.add_mesh(lines, color="#444444", line_width=3)
+    if lobes.anisotropic:
+        plotter.add_mesh(_tangent_line(lobes.tangent_phi), color=TANGENT_COLOUR, line_width=5)
     framed = [disc, lines]
     for lobe in lobes.lobes:
         if lobe.incidence != k or lobe.radius != "f" or not (lobe.model == "measured" or lobe.model in fits):

@@ -7,6 +7,7 @@ model keeps one colour (its index in the page's fit list) across figures.
 from __future__ import annotations
 
 import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -20,6 +21,7 @@ from matplotlib.ticker import Formatter, MaxNLocator
 
 from brdfdb.geometry import above_horizon, from_half_diff, isotropic_embedding, spherical_to_vector
 from brdfdb.records import ParamEstimate
+from brdfdb.reports.anisotropy import AZIMUTHS_DEG, frame_text, shows_anisotropy
 from brdfdb.reports.data import FitView, Material, luminance
 from brdfdb.reports.lobes import MODEL_COLOURS
 from brdfdb.safemath import FloatArray
@@ -96,17 +98,20 @@ def coverage_figure(mat: Material) -> Figure:
     return fig
 
 
-def _cut_directions(ti_deg: float, perpendicular: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """(signed theta_o degrees, wi, wo) along a cut: + toward the mirror side (or +90° azimuth)."""
+def _cut_directions(ti_deg: float, perpendicular: bool,
+                    phi_i: float = 0.0) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """(signed theta_o degrees, wi, wo) along a cut with the light at azimuth ``phi_i`` (radians): +
+    toward the mirror side (or +90° azimuth from the light)."""
     # geometric steps down to 0.001° round the mirror direction (the normal in the perpendicular
     # plane), where a needle lobe peaks: a uniform 1° grid steps over it
     near = np.logspace(-3, 0.5, 40)
     centre = 0.0 if perpendicular else ti_deg
     s = np.linspace(-89.0, 89.0, CURVE_POINTS)
     s = np.unique(np.clip(np.concatenate([s, [centre], centre + near, centre - near]), -89.0, 89.0))
-    phi = np.where(s >= 0, np.pi / 2 if perpendicular else np.pi, -np.pi / 2 if perpendicular else 0.0)
+    side = np.where(s >= 0, np.pi / 2 if perpendicular else np.pi, -np.pi / 2 if perpendicular else 0.0)
+    phi = side + phi_i
     wo = spherical_to_vector(np.radians(np.abs(s)), phi)
-    wi = np.broadcast_to(spherical_to_vector(np.radians(ti_deg), 0.0), wo.shape)
+    wi = np.broadcast_to(spherical_to_vector(np.radians(ti_deg), phi_i), wo.shape)
     return s, wi, wo
 
 
@@ -125,6 +130,68 @@ def _cut_samples(mat: Material, ti_deg: float, perpendicular: bool) -> tuple[Flo
     sel = near_inc & valid & (pos | neg | on_axis)
     signed = np.where(pos[sel], a[sel, 2], -a[sel, 2])
     return signed, luminance(m.values[sel], None, m.channels.rgb_space)
+
+
+#: Below this theta (degrees) a direction's azimuth has no meaning: it lies in every plane.
+AXIS_DEG = 1.0
+
+
+def _azimuth_gap_deg(a: FloatArray, b: float) -> FloatArray:
+    """|a - b| of azimuths in degrees, wrapped to [0, 180]."""
+    return np.abs(np.mod(a - b + 180.0, 360.0) - 180.0)
+
+
+def cut_samples_absolute(mat: Material, ti_deg: float, phi_i: float) -> tuple[FloatArray, FloatArray]:
+    """Measured samples on the plane of incidence of light at azimuth ``phi_i`` (radians, in the
+    measurement's angles): (signed theta_o degrees, + on the mirror side; luminance sr^-1).
+
+    Anisotropic data depends on both azimuths, so each is matched on its own: the sample's phi_i
+    near the cut's and its phi_o near the plane (phi_i + 180° on the mirror side, phi_i behind
+    the light), not phi_o - phi_i, which would take light from any azimuth.
+    """
+    m = mat.colour
+    a = np.degrees(m.angles)
+    cut = float(np.degrees(phi_i))
+    near_inc = np.abs(a[:, 0] - ti_deg) <= INC_TOL_DEG
+    light_in_plane = (_azimuth_gap_deg(a[:, 1], cut) <= CUT_TOL_DEG) | (a[:, 0] <= AXIS_DEG)
+    pos = _azimuth_gap_deg(a[:, 3], cut + 180.0) <= CUT_TOL_DEG
+    neg = _azimuth_gap_deg(a[:, 3], cut) <= CUT_TOL_DEG
+    on_axis = a[:, 2] <= AXIS_DEG
+    sel = near_inc & light_in_plane & m.valid.all(axis=1) & (pos | neg | on_axis)
+    signed = np.where(pos[sel], a[sel, 2], -a[sel, 2])
+    return signed, luminance(m.values[sel], None, m.channels.rgb_space)
+
+
+@dataclass(frozen=True)
+class Cut:
+    """One panel of the polar cuts: the light (theta_i degrees, azimuth radians in the measurement's
+    angles), which plane through it, and the panel's words for it."""
+
+    theta_deg: float
+    phi_i: float
+    perpendicular: bool
+    words: str
+    absolute: bool = False  # samples matched by both azimuths (anisotropic pages)
+
+    def directions(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        return _cut_directions(self.theta_deg, self.perpendicular, self.phi_i)
+
+    def samples(self, mat: Material) -> tuple[FloatArray, FloatArray]:
+        if self.absolute:
+            return cut_samples_absolute(mat, self.theta_deg, self.phi_i)
+        return _cut_samples(mat, self.theta_deg, self.perpendicular)
+
+
+def polar_cut_rows(mat: Material) -> list[tuple[Cut, Cut]]:
+    """Two panels per incidence: the plane of incidence and the perpendicular plane (isotropic
+    pages), or the planes of incidence along the tangent and across it (anisotropic pages)."""
+    if not shows_anisotropy(mat):
+        return [(Cut(ti, 0.0, False, "plane of incidence (+: mirror side)"),
+                 Cut(ti, 0.0, True, "perpendicular plane (φo − φi = ±90°)")) for ti in mat.incidence_deg]
+    tp = mat.measurement.tangent_phi
+    return [(Cut(ti, tp, False, "along the tangent (φi = 0°)", absolute=True),
+             Cut(ti, tp + np.pi / 2, False, "across the tangent (φi = 90°)", absolute=True))
+            for ti in mat.incidence_deg]
 
 
 def polar_cuts(mat: Material, log_path: Path, linear_path: Path) -> None:
@@ -150,38 +217,54 @@ def polar_figure(mat: Material, log: bool = True) -> Figure:
     middle of it, so each box is placed by hand: the box's empty quarters lie over the title and
     the neighbouring rows, and the figure holds no empty half panels.
     """
-    inc = mat.incidence_deg
-    rows = len(inc)
+    cuts = polar_cut_rows(mat)
+    rows = len(cuts)
     legend_in = 0.2 + 0.2 * -(-(2 + len(mat.fits)) // 3)  # inches below the panels for the legend
+    frame = _frame_lines(mat)
+    frame_in = FRAME_LINE_IN * len(frame) + (0.1 if frame else 0.0)  # the frame's words, above the legend
     row_in = POLAR_ABOVE + POLAR_W / 2 + POLAR_BELOW
-    width, height = 8.4, rows * row_in + legend_in
+    width, height = 8.4, rows * row_in + legend_in + frame_in
     fig = plt.figure(figsize=(width, height))
-    fig._brdfdb_polar = {"peaks": {}, "inc": inc, "axes": {}}
-    for row, ti in enumerate(inc):
+    fig._brdfdb_polar = {"peaks": {}, "arrow": {}, "axes": {}}
+    for row, pair in enumerate(cuts):
         y0 = height - (row + 1) * row_in + POLAR_BELOW  # bottom of the half disc, inches
-        for col, perp in enumerate((False, True)):
+        for col, cut in enumerate(pair):
             ax = fig.add_axes((POLAR_X0[col] / width, (y0 - POLAR_W / 4) / height, POLAR_W / width,
                                POLAR_W / height),
                               projection="polar")
             fig._brdfdb_polar["axes"][row, col] = ax
-            fig._brdfdb_polar["peaks"][row, col] = _polar_panel(ax, mat, ti, perp)
+            fig._brdfdb_polar["peaks"][row, col] = _polar_panel(ax, mat, cut)
+            # the light's arrow where the panel is a plane of incidence (not in the perpendicular one)
+            fig._brdfdb_polar["arrow"][row, col] = None if cut.perpendicular else cut.theta_deg
+    if frame:
+        fig.text(0.5, (legend_in + 0.05) / height, "\n".join(frame), ha="center", va="bottom", fontsize=8)
     handles, labels = fig._brdfdb_polar["axes"][0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, frameon=False)
     set_polar_scale(fig, log)
     return fig
 
 
+#: Height of one line of the frame's words under the anisotropic cuts (inches), and its width in
+#: characters at that size across the figure.
+FRAME_LINE_IN, FRAME_LINE_CHARS = 0.17, 120
+
+
+def _frame_lines(mat: Material) -> list[str]:
+    """The frame of the anisotropic cuts in words (the measurement's tangent, each fit's u axis)."""
+    return textwrap.wrap(frame_text(mat), FRAME_LINE_CHARS) if shows_anisotropy(mat) else []
+
+
 def set_polar_scale(fig: Figure, log: bool) -> None:
     info = fig._brdfdb_polar
     for (row, col), peak in info["peaks"].items():
-        _radial_scale(info["axes"][row, col], peak, log, arrow_ti=None if col else info["inc"][row])
+        _radial_scale(info["axes"][row, col], peak, log, arrow_ti=info["arrow"][row, col])
 
 
-def _polar_panel(ax, mat: Material, ti: float, perp: bool) -> float:
+def _polar_panel(ax, mat: Material, cut: Cut) -> float:
     """Draw one cut; returns the peak value the radial scale is set from."""
-    s, wi, wo = _cut_directions(ti, perp)
+    s, wi, wo = cut.directions()
     meas = luminance(mat.measured(wi, wo), None)
-    xs, ys = _cut_samples(mat, ti, perp)
+    xs, ys = cut.samples(mat)
     # the scale holds every curve: a fit that overshoots the measurement is shown doing so
     peak = max(float(meas.max()), float(ys.max()) if ys.size else 0.0, 1e-6)
     if xs.size:
@@ -197,10 +280,9 @@ def _polar_panel(ax, mat: Material, ti: float, perp: bool) -> float:
     ax.set_thetamax(90)
     ax.set_xticks(np.radians([-90, -60, -30, 0, 30, 60, 90]))
     ax.tick_params(axis="y", labelsize=7)
-    side = "perpendicular plane (φo − φi = ±90°)" if perp else "plane of incidence (+: mirror side)"
     # the half disc fills the middle half of the (square) axes box: a title at the box's top would
     # float far above it
-    ax.text(0.5, 0.75 + 0.36 / POLAR_W, f"θi = {ti:g}°, {side}", ha="center", va="bottom",
+    ax.text(0.5, 0.75 + 0.36 / POLAR_W, f"θi = {cut.theta_deg:g}°, {cut.words}", ha="center", va="bottom",
             fontsize=plt.rcParams["axes.titlesize"], transform=ax.transAxes)
     ax.text(0.5, 0.56, "radius: f (sr⁻¹)", fontsize=7, ha="center", va="bottom", color="#444",
             transform=ax.transAxes)
@@ -229,48 +311,62 @@ def _radial_scale(ax, peak: float, log: bool, arrow_ti: float | None) -> None:
 
 #: Most samples the coverage test looks up (a k-d tree of more is slow to build and adds nothing).
 COVERAGE_MAX_SAMPLES = 400_000
+#: For anisotropic data, pairs farther than this from every sample in (wi, wo) (R^6, unit vectors)
+#: are not covered: about half the diagonal of a 15° x 15° cell in both directions at once (UTIA's
+#: theta step is 15°, its phi step 7.5°), so a grid's own gaps are covered and an azimuth of the
+#: light that was never measured is not.
+COVERAGE_4D = 0.2
+
+
+def _embedding(m, wi: FloatArray, wo: FloatArray) -> FloatArray:
+    """Isotropic data: the half/diff embedding (phi_o - phi_i is all it depends on). Anisotropic
+    data: the direction pair itself, since the embedding would count a sample at one light
+    azimuth as covering every other."""
+    return isotropic_embedding(wi, wo) if m.isotropic else np.hstack([wi, wo])
 
 
 def coverage_mask(mat: Material, wi: FloatArray, wo: FloatArray) -> np.ndarray:
-    """True where the half/diff point is near a valid measured sample, in the empirical model's
-    embedding (so "covered" means what the interpolation has to go on). Dense grids are not
-    thinned below COVERAGE_MAX_SAMPLES: random thinning left holes, isolated no-data pixels."""
+    """True where (wi, wo) is near a valid measured sample: in the half/diff embedding for isotropic
+    data (the empirical model's, so "covered" means what the interpolation has to go on), in the
+    4D direction pair for anisotropic data. Dense grids are not thinned below
+    COVERAGE_MAX_SAMPLES: random thinning left holes, isolated no-data pixels."""
     from scipy.spatial import cKDTree
 
     m = mat.measurement
     keep = m.valid.any(axis=1)
     mi, mo = m.directions()
-    pts = isotropic_embedding(mi[keep], mo[keep])
+    pts = _embedding(m, mi[keep], mo[keep])
     idx = _thin(len(pts), COVERAGE_MAX_SAMPLES)
-    dist, _ = cKDTree(pts[idx]).query(isotropic_embedding(wi, wo), k=1)
-    return (dist <= COVERAGE_RAD) & above_horizon(wi, wo)
+    dist, _ = cKDTree(pts[idx]).query(_embedding(m, wi, wo), k=1)
+    return (dist <= (COVERAGE_RAD if m.isotropic else COVERAGE_4D)) & above_horizon(wi, wo)
 
 
 def residual_maps(mat: Material, path: Path, n: int = 90) -> None:
     _save(residual_figure(mat, n), path)
 
 
-def residual_figure(mat: Material, n: int = 90) -> Figure:
-    """Measured log10 f and each fit's log2(fit / measured) over theta_h x theta_d at phi_d = 90°."""
+def _half_diff_slice(mat: Material, n: int, phi_h: float) -> tuple[FloatArray, FloatArray, np.ndarray]:
+    """(wi, wo, covered) over theta_h x theta_d (rows: theta_d) at phi_d = 90° and this phi_h."""
     th = np.radians((np.arange(n) + 0.5) * 90.0 / n)
     td = np.radians((np.arange(n) + 0.5) * 90.0 / n)
     TH, TD = np.meshgrid(th, td, indexing="xy")  # rows: theta_d, columns: theta_h
-    wi, wo = from_half_diff(TH.ravel(), 0.0, TD.ravel(), np.pi / 2)
-    mask = coverage_mask(mat, wi, wo)
+    wi, wo = from_half_diff(TH.ravel(), phi_h, TD.ravel(), np.pi / 2)
+    return wi, wo, coverage_mask(mat, wi, wo)
+
+
+def _residual_panels(fig: Figure, axes: list, mat: Material, n: int, phi_h: float, suffix: str = "") -> None:
+    """Measured log10 f on ``axes[0]``, each fit's log2(fit / measured) on the next, at ``phi_h``."""
+    wi, wo, mask = _half_diff_slice(mat, n, phi_h)
     meas = luminance(mat.measured(wi, wo), None)
     peak = max(float(meas[mask].max()) if mask.any() else 0.0, 1e-12)
-    panels = 1 + len(mat.fits)
-    cols = min(panels, 3)
-    rows = -(-panels // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.8 * cols, 3.0 * rows), squeeze=False)
     ext = (0, 90, 0, 90)
     img = np.where(mask, np.log10(np.maximum(meas, peak * 1e-4)), np.nan).reshape(n, n)
-    ax = axes[0, 0]
+    ax = axes[0]
     im = ax.imshow(img, origin="lower", extent=ext, cmap="viridis", aspect="equal")
     fig.colorbar(im, ax=ax, shrink=0.85, label="log10 f (f in sr⁻¹)")
-    ax.set_title("measured")
+    ax.set_title("measured" + suffix)
     for k, f in enumerate(mat.fits):
-        ax = axes[(k + 1) // cols, (k + 1) % cols]
+        ax = axes[k + 1]
         ref = meas if f.bands is None else luminance(mat.measured(wi, wo, f.bands), f.bands)
         val = luminance(f.eval(wi, wo), f.bands)
         floor = peak * RATIO_FLOOR_REL
@@ -278,14 +374,44 @@ def residual_figure(mat: Material, n: int = 90) -> Figure:
         im = ax.imshow(np.where(mask, ratio, np.nan).reshape(n, n), origin="lower", extent=ext,
                        cmap="RdBu_r", vmin=-2, vmax=2, aspect="equal")
         fig.colorbar(im, ax=ax, shrink=0.85, label="log2(fit / measured)")
-        ax.set_title(f.short, color=colour(k))
-    for k in range(panels, rows * cols):
-        axes[k // cols, k % cols].axis("off")
+        ax.set_title(f.short + suffix, color=colour(k))
+
+
+def _residual_axes_labels(axes: np.ndarray, panels: int, cols: int) -> None:
+    for k in range(panels, axes.size):
+        axes.ravel()[k].axis("off")
     for k, ax in enumerate(axes.ravel()[:panels]):
         ax.set_xlabel("θh (degrees)")
         if k % cols == 0:  # one y label per row: beside a colour bar it would collide with its label
             ax.set_ylabel("θd (degrees)")
         ax.set_facecolor("#eeeeee")
+
+
+def residual_figure(mat: Material, n: int = 90) -> Figure:
+    """Measured log10 f and each fit's log2(fit / measured) over theta_h x theta_d at phi_d = 90°:
+    at phi_h = 0 (isotropic pages), or one row per azimuth of the half vector from the tangent
+    (anisotropic pages, :data:`~brdfdb.reports.anisotropy.AZIMUTHS_DEG`)."""
+    if shows_anisotropy(mat):
+        return _residual_figure_per_azimuth(mat, n)
+    panels = 1 + len(mat.fits)
+    cols = min(panels, 3)
+    rows = -(-panels // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.8 * cols, 3.0 * rows), squeeze=False)
+    _residual_panels(fig, [axes[k // cols, k % cols] for k in range(panels)], mat, n, 0.0)
+    _residual_axes_labels(axes, panels, cols)
+    fig.tight_layout()
+    return fig
+
+
+def _residual_figure_per_azimuth(mat: Material, n: int) -> Figure:
+    """One row per phi_h from the tangent: measured, then each fit (no picture averages over azimuth)."""
+    cols = 1 + len(mat.fits)
+    fig, axes = plt.subplots(len(AZIMUTHS_DEG), cols, figsize=(3.8 * cols, 3.2 * len(AZIMUTHS_DEG)),
+                             squeeze=False)
+    tp = mat.measurement.tangent_phi
+    for row, a in enumerate(AZIMUTHS_DEG):
+        _residual_panels(fig, list(axes[row]), mat, n, tp + np.radians(a), f"\nφh = {a:g}° from the tangent")
+    _residual_axes_labels(axes, axes.size, cols)
     fig.tight_layout()
     return fig
 

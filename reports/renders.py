@@ -36,17 +36,22 @@ BACKGROUND = 40
 NO_DATA = (70, 70, 110)
 
 
+def surface_frames(x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """World (t, b, n), each (M, 3), of the sphere's surface seen at screen points (x, y) inside the
+    unit disc: the local frame every BRDF on the sphere is evaluated in (local +x is t)."""
+    n = np.stack([x, y, np.sqrt(np.clip(1 - (x * x + y * y), 0.0, None))], axis=-1)
+    # tangent frame: t perpendicular to n in the plane of n and the world y axis (never parallel
+    # on the visible hemisphere except at its rim, where cos theta_o = 0 anyway)
+    t = normalize(np.cross(np.array([0.0, 1.0, 0.0]), n))
+    return t, np.cross(n, t), n
+
+
 def sphere_geometry(size: int = SIZE) -> tuple[np.ndarray, FloatArray, FloatArray]:
     """Mask (size, size) of sphere pixels and local (wi, wo) (M, 3) at them."""
     c = (np.arange(size) + 0.5) / size * 2 - 1
     x, y = np.meshgrid(c, -c)
-    r2 = x * x + y * y
-    mask = r2 < 1.0
-    n = np.stack([x[mask], y[mask], np.sqrt(1 - r2[mask])], axis=-1)
-    # tangent frame: t perpendicular to n in the plane of n and the world y axis (never parallel
-    # on the visible hemisphere except at its rim, where cos theta_o = 0 anyway)
-    t = normalize(np.cross(np.array([0.0, 1.0, 0.0]), n))
-    b = np.cross(n, t)
+    mask = x * x + y * y < 1.0
+    t, b, n = surface_frames(x[mask], y[mask])
     view = np.array([0.0, 0.0, 1.0])
 
     def local(w: FloatArray) -> FloatArray:
@@ -107,6 +112,51 @@ def sphere_mask(size: int) -> tuple[int, np.ndarray]:
 def difference(a: FloatArray, b: FloatArray) -> FloatArray:
     """|a - b| per channel, linear."""
     return np.abs(np.asarray(a, np.float32) - np.asarray(b, np.float32))
+
+
+#: Tangent strokes on the PNG of an anisotropic sphere: spacing of their centres (pixels), half
+#: length of a stroke lying in the image plane (pixels; a stroke leaning away is foreshortened as
+#: the surface is), and the colours of its core and its dark edge (visible on a highlight and on black).
+STROKE_SPACING, STROKE_HALF = 20, 6.0
+STROKE_COLOUR, STROKE_EDGE = (0, 229, 255), (10, 10, 10)
+#: No strokes centred beyond this radius (the sphere's is 1): the frame turns fast near the rim.
+STROKE_RIM = 0.9
+
+
+def tangent_strokes(phi: float, size: int = SIZE) -> FloatArray:
+    """(K, 2, 2) stroke endpoints (column, row) in pixels: at points of a grid over the sphere, the
+    screen projection of the surface direction at azimuth ``phi`` in the local frame the BRDF is
+    evaluated in (:func:`surface_frames`), cos(phi) t + sin(phi) b."""
+    centres = np.arange(STROKE_SPACING / 2, size, STROKE_SPACING)
+    cols, rows = (a.ravel() for a in np.meshgrid(centres, centres))
+    x, y = (cols + 0.5) / size * 2 - 1, -((rows + 0.5) / size * 2 - 1)  # pixel centres, as sphere_geometry
+    keep = x * x + y * y < STROKE_RIM**2
+    x, y, cols, rows = x[keep], y[keep], cols[keep], rows[keep]
+    t, b, _ = surface_frames(x, y)
+    d = np.cos(phi) * t + np.sin(phi) * b
+    step = STROKE_HALF * np.column_stack([d[:, 0], -d[:, 1]])  # screen y is up, rows go down
+    centre = np.column_stack([cols, rows])
+    return np.stack([centre - step, centre + step], axis=1)
+
+
+def draw_strokes(rgb8: np.ndarray, strokes: FloatArray) -> np.ndarray:
+    """A copy of the image with the strokes drawn: a dark edge, then the core, one pixel wide."""
+    out = rgb8.copy()
+    h, w = out.shape[:2]
+    pts = []
+    for (c0, r0), (c1, r1) in strokes:
+        n = int(np.ceil(2 * max(abs(c1 - c0), abs(r1 - r0)))) + 1
+        s = np.linspace(0.0, 1.0, n)
+        pts.append(np.column_stack([np.rint(r0 + s * (r1 - r0)), np.rint(c0 + s * (c1 - c0))]).astype(int))
+    if not pts:
+        return out
+    core = np.concatenate(pts)
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            r, c = np.clip(core[:, 0] + dr, 0, h - 1), np.clip(core[:, 1] + dc, 0, w - 1)
+            out[r, c] = STROKE_EDGE
+    out[core[:, 0], core[:, 1]] = STROKE_COLOUR
+    return out
 
 
 def write_exr(path: Path, img: FloatArray) -> None:

@@ -38,7 +38,7 @@ from brdfdb import __version__
 from brdfdb.errors import BrdfdbError
 from brdfdb.evaluation.select import RANK_METRIC
 from brdfdb.export.targets import all_targets
-from brdfdb.reports import lobes, planning, plots, renders
+from brdfdb.reports import anisotropy, lobes, planning, plots, renders
 from brdfdb.reports.data import Material, to_display_rgb
 from brdfdb.reports.words import explain, param_rows
 from brdfdb.safeio import Manifest, OutputRoot, remove_stale_stages
@@ -242,7 +242,8 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
         "lobe_info": {"manifest": manifest, "incidence": lobe_set.incidence_deg, "peaks": lobe_set.peaks,
                       "residual": lobe_set.residual_range, "models": models,
                       "default_models": ["measured", *shown], "decades": lobes.VALUE_DECADES,
-                      "gradients": lobes.gradients()},
+                      "gradients": lobes.gradients(),
+                      **({"labels": lobe_set.labels} if lobe_set.anisotropic else {})},
         "static_models": [dict(m, reach=_reach(lobe_set, m["id"])) for m in models if m["id"] in shown],
         "metrics": _metric_columns(fits),
         "fit_rows": [_fit_row(f, k, best, kept) for k, f in enumerate(fits)],
@@ -250,7 +251,16 @@ def _page_context(mat: Material, folder: Path, rel: str) -> dict[str, Any]:
         "renders": _renders(mat, folder, rel), "next": planning.next_measurements(mat, folder, rel),
         "kept": kept, "kept_why": why, "best": best,
         "rank_metric": RANK_METRIC, "version": __version__,
+        "aniso": _anisotropy(mat, lobe_set),
     }
+
+
+def _anisotropy(mat: Material, lobe_set: lobes.LobeSet) -> dict[str, Any] | None:
+    """What the page says about its anisotropic views; None on an isotropic page."""
+    if not lobe_set.anisotropic:
+        return None
+    return {"views": lobe_set.views, "why": anisotropy.reason(mat), "frame": anisotropy.frame_text(mat),
+            "azimuths": ", ".join(f"{a:g}°" for a in anisotropy.AZIMUTHS_DEG)}
 
 
 def _write_figures(mat: Material, folder: Path, shown: list[str]) -> tuple[lobes.LobeSet, bytes, list[dict]]:
@@ -273,8 +283,11 @@ REACH_NOTE = 1.5
 
 def _reach(lobe_set: lobes.LobeSet, model: str) -> str:
     """'' or which incidences the fit's lobe runs out of the static frame at, and how far."""
-    parts = [f"{lobe_set.incidence_deg[k]:g}°: {r:.3g}×" for k, r in
-             enumerate(lobes.peak_ratios(lobe_set, model)) if r > REACH_NOTE]
+    ratios = lobes.peak_ratios(lobe_set, model)
+    if lobe_set.anisotropic:  # each view named in full: theta_i and its azimuth from the tangent
+        parts = [f"{lobe_set.labels[k]}: {r:.3g}×" for k, r in enumerate(ratios) if r > REACH_NOTE]
+        return "" if not parts else "peak over the measured peak, beyond the frame at " + "; ".join(parts)
+    parts = [f"{lobe_set.incidence_deg[k]:g}°: {r:.3g}×" for k, r in enumerate(ratios) if r > REACH_NOTE]
     return "" if not parts else "peak over the measured peak, beyond the frame at θi = " + ", ".join(parts)
 
 
@@ -352,19 +365,32 @@ def _renders(mat: Material, folder: Path, rel: str) -> list[dict[str, Any]]:
     fitted = {f.id: renders.render(lambda wi, wo, f=f: to_display_rgb(f.eval(wi, wo), f.bands, all_bands))
               for f in mat.fits}
     exposure = renders.exposure_for(*measured.values())  # a fit far off the data shows as such
+    tp = mat.measurement.tangent_phi
+    tangent = None if mat.measurement.isotropic else (tp, "strokes: the measurement's tangent")
     out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured[None], exposure,
-                         None, no_data)]
+                         None, no_data, tangent)]
     for bands, img in measured.items():
         if bands is not None:
             tag = "measured-" + "-".join(f"{b:g}" for b in bands)
             out.append(_write_render(folder, rel, tag, f"Measurement {_bands_text(bands, all_bands)}", img,
-                                     exposure, None, no_data))
+                                     exposure, None, no_data, tangent))
     for f in mat.fits:
         diff = renders.difference(fitted[f.id], measured[f.bands])
         diff[no_data] = 0.0
         title = f.short if f.bands is None else f"{f.short} (against the measurement {_bands_text(f.bands)})"
-        out.append(_write_render(folder, rel, str(f.id), title, fitted[f.id], exposure, diff, no_data))
+        out.append(_write_render(folder, rel, str(f.id), title, fitted[f.id], exposure, diff, no_data,
+                                 _fit_strokes(f, tp)))
     return out
+
+
+def _fit_strokes(f, tangent_phi: float) -> tuple[float, str] | None:
+    """An anisotropic fit's u axis (azimuth in the measurement's angles) and its caption; None
+    for a fit with no tangent frame."""
+    u = anisotropy.fit_u_phi(f)
+    if u is None:
+        return None
+    turn = anisotropy.wrap_deg(np.degrees(u - tangent_phi))
+    return u, f"strokes: its u axis (fitted tangent), {turn:.1f}° from the measurement's tangent"
 
 
 def _bands_text(bands: tuple[float, ...], all_bands: tuple[float, ...] | None = None) -> str:
@@ -377,12 +403,16 @@ def _bands_text(bands: tuple[float, ...], all_bands: tuple[float, ...] | None = 
 
 
 def _write_render(folder: Path, rel: str, tag: str, title: str, img, exposure: float, diff,
-                  no_data) -> dict[str, Any]:
+                  no_data, strokes: tuple[float, str] | None = None) -> dict[str, Any]:
+    """A render's EXR (the numbers only) and PNG, and its difference's; ``strokes`` (an azimuth in
+    the measurement's angles and its caption) are drawn on the PNG of the render."""
     renders.write_exr(folder / f"render-{tag}.exr", img)
-    renders.write_png(folder / f"render-{tag}.png",
-                      renders.tone_map(img, exposure, no_data if tag.startswith("measured") else None))
+    png = renders.tone_map(img, exposure, no_data if tag.startswith("measured") else None)
+    if strokes is not None:
+        png = renders.draw_strokes(png, renders.tangent_strokes(strokes[0], png.shape[0]))
+    renders.write_png(folder / f"render-{tag}.png", png)
     item = {"title": title, "png": f"{rel}render-{tag}.png", "exr": f"{rel}render-{tag}.exr",
-            "diff_png": None, "diff_exr": None}
+            "diff_png": None, "diff_exr": None, "tangent": strokes[1] if strokes else ""}
     if diff is not None:
         renders.write_exr(folder / f"diff-{tag}.exr", diff)
         renders.write_png(folder / f"diff-{tag}.png", renders.tone_map(diff, exposure, no_data))

@@ -100,7 +100,9 @@
     $(".bar", box).style.background = grad;
     ticks.forEach((t, i) => { t.textContent = labels[i]; });
     $(".caption", box).textContent = caption;
-    $("#lobe-peak").textContent = `Measured peak at θi = ${info.incidence[st.inc]}°: ${fmt(peak)} sr⁻¹ (radius 1).`;
+    // anisotropic pages name each view in full (theta_i and the light's azimuth from the tangent)
+    const where = info.labels ? info.labels[st.inc] : `θi = ${info.incidence[st.inc]}°`;
+    $("#lobe-peak").textContent = `Measured peak at ${where}: ${fmt(peak)} sr⁻¹ (radius 1).`;
   }
 
   /* The synchronised scene brings its own renderer besides the viewer's empty default one. */
