@@ -22,8 +22,8 @@ import numpy as np
 
 from brdfdb.reports.data import FitView, Material
 
-__all__ = ["AZIMUTHS_DEG", "View", "fit_u_phi", "frame_text", "lobe_views", "reason", "shows_anisotropy",
-           "wrap_deg"]
+__all__ = ["AZIMUTHS_DEG", "View", "axis_values", "fit_u_phi", "frame_text", "lobe_views", "reason",
+           "shows_anisotropy", "wrap_deg"]
 
 #: Light azimuths of the anisotropic lobes and residual maps, degrees from the tangent: along it,
 #: half way, across it (with the pi symmetry these span every distinct azimuth's extremes).
@@ -73,6 +73,20 @@ def fit_u_phi(fit: FitView) -> float | None:
     if fit.model.isotropic or "rotation" not in fit.record.params:
         return None
     return float(np.ravel(fit.record.params["rotation"])[0])
+
+
+#: Names of the two roughness (or exponent) parameters of each tangent frame, u axis first.
+AXIS_PARAMS = (("alpha_u", "alpha_v", "α"), ("n_u", "n_v", "n"))
+
+
+def axis_values(fit: FitView) -> str:
+    """The fit's roughness along its u axis and across it, in words ('' if it has none)."""
+    p = fit.record.params
+    for u, v, symbol in AXIS_PARAMS:
+        if u in p and v in p:
+            along, across = float(np.ravel(p[u])[0]), float(np.ravel(p[v])[0])
+            return f"{symbol}_u = {along:.3g} along it, {symbol}_v = {across:.3g} across"
+    return ""
 
 
 def wrap_deg(angle_deg: float, period: float = 180.0) -> float:

@@ -390,7 +390,9 @@ def _fit_strokes(f, tangent_phi: float) -> tuple[float, str] | None:
     if u is None:
         return None
     turn = anisotropy.wrap_deg(np.degrees(u - tangent_phi))
-    return u, f"strokes: its u axis (fitted tangent), {turn:.1f}° from the measurement's tangent"
+    values = anisotropy.axis_values(f)
+    return u, (f"strokes: its u axis (fitted tangent{'; ' + values if values else ''}), {turn:.1f}° from the "
+               "measurement's tangent")
 
 
 def _bands_text(bands: tuple[float, ...], all_bands: tuple[float, ...] | None = None) -> str:
