@@ -28,6 +28,9 @@ __all__ = ["AZIMUTHS_DEG", "View", "axis_values", "fit_u_phi", "frame_text", "lo
 #: Light azimuths of the anisotropic lobes and residual maps, degrees from the tangent: along it,
 #: half way, across it (with the pi symmetry these span every distinct azimuth's extremes).
 AZIMUTHS_DEG = (0.0, 45.0, 90.0)
+#: Light this close to the normal (degrees) has no azimuth: one view of it (the lobe's own shape
+#: still shows the anisotropy).
+NORMAL_DEG = 1.0
 
 
 @dataclass(frozen=True)
@@ -42,7 +45,9 @@ class View:
     def label(self, anisotropic: bool) -> str:
         """The view's title: the isotropic pages' "θi = 30°", or with the azimuth from the tangent."""
         head = f"θi = {self.theta_deg:g}°"
-        return f"{head}, φi = {self.phi_deg:g}° from the tangent" if anisotropic else head
+        if not anisotropic or self.theta_deg <= NORMAL_DEG:  # normal incidence has no azimuth
+            return head
+        return f"{head}, φi = {self.phi_deg:g}° from the tangent"
 
 
 def shows_anisotropy(mat: Material) -> bool:
@@ -64,7 +69,8 @@ def lobe_views(mat: Material) -> list[View]:
     if not shows_anisotropy(mat):
         return [View(ti, 0.0, 0.0) for ti in mat.incidence_deg]
     tp = mat.measurement.tangent_phi
-    return [View(ti, a, tp + np.radians(a)) for ti in mat.incidence_deg for a in AZIMUTHS_DEG]
+    return [View(ti, a, tp + np.radians(a)) for ti in mat.incidence_deg
+            for a in (AZIMUTHS_DEG[:1] if ti <= NORMAL_DEG else AZIMUTHS_DEG)]
 
 
 def fit_u_phi(fit: FitView) -> float | None:
@@ -85,7 +91,7 @@ def axis_values(fit: FitView) -> str:
     for u, v, symbol in AXIS_PARAMS:
         if u in p and v in p:
             along, across = float(np.ravel(p[u])[0]), float(np.ravel(p[v])[0])
-            return f"{symbol}_u = {along:.3g} along it, {symbol}_v = {across:.3g} across"
+            return f"{symbol}u {along:.3g} along it, {symbol}v {across:.3g} across"
     return ""
 
 

@@ -396,13 +396,16 @@ STATIC_VIEW = (480, 420)
 TITLE_PX = 32
 
 
-def static_rows(lobes: LobeSet) -> list[list[int]]:
-    """View indices of each row of the static PNG: one row on isotropic pages, one row per azimuth
-    from the tangent (the incidences side by side) on anisotropic ones."""
+def static_rows(lobes: LobeSet) -> list[list[int | None]]:
+    """View indices of the static PNG, row by row: one row on isotropic pages; on anisotropic ones
+    one row per azimuth from the tangent and one column per incidence (None: no view there, as
+    normal incidence has one view only)."""
     if not lobes.anisotropic:
         return [list(range(len(lobes.views)))]
+    thetas = list(dict.fromkeys(v.theta_deg for v in lobes.views))
     azimuths = sorted({v.phi_deg for v in lobes.views})
-    return [[k for k, v in enumerate(lobes.views) if v.phi_deg == a] for a in azimuths]
+    at = {(v.phi_deg, v.theta_deg): k for k, v in enumerate(lobes.views)}
+    return [[at.get((a, t)) for t in thetas] for a in azimuths]
 
 
 def render_png(mat: Material, lobes: LobeSet, path: Path, fits: list[str]) -> None:
@@ -411,27 +414,30 @@ def render_png(mat: Material, lobes: LobeSet, path: Path, fits: list[str]) -> No
     import matplotlib.pyplot as plt
 
     rows = static_rows(lobes)
-    images = {k: _static_view(mat, lobes, k, fits) for row in rows for k in row}
-    heights = [max(images[k].shape[0] for k in row) for row in rows]
+    images = {k: _static_view(mat, lobes, k, fits) for row in rows for k in row if k is not None}
+    heights = [max(images[k].shape[0] for k in row if k is not None) for row in rows]
+    # one width per column (the widest view in it), centred: the incidences stand in columns
+    widths = [max(images[k].shape[1] for k in col if k is not None) for col in zip(*rows, strict=True)]
     # white above the shorter views: the surfaces of a row stand on one line and its titles share a row
     for row, height in zip(rows, heights, strict=True):
-        for k in row:
-            pad = ((height - images[k].shape[0], 0), (0, 0), (0, 0))
-            images[k] = np.pad(images[k], pad, constant_values=255)
-    width = max(sum(images[k].shape[1] for k in row) for row in rows)
-    total = sum(heights) + TITLE_PX * len(rows)
+        for k, w in zip(row, widths, strict=True):
+            if k is not None:
+                left = (w - images[k].shape[1]) // 2
+                pad = ((height - images[k].shape[0], 0), (left, w - images[k].shape[1] - left), (0, 0))
+                images[k] = np.pad(images[k], pad, constant_values=255)
+    width, total = sum(widths), sum(heights) + TITLE_PX * len(rows)
     dpi = 100
     fig = plt.figure(figsize=(width / dpi, total / dpi), dpi=dpi)
     bottom = total
     for row, height in zip(rows, heights, strict=True):
         bottom -= height + TITLE_PX
         x = 0.0
-        for k in row:
-            w = images[k].shape[1]
-            ax = fig.add_axes((x / width, bottom / total, w / width, height / total))
-            ax.imshow(images[k], interpolation="none")
-            ax.set_axis_off()
-            ax.set_title(lobes.labels[k], fontsize=10, pad=3)
+        for k, w in zip(row, widths, strict=True):
+            if k is not None:
+                ax = fig.add_axes((x / width, bottom / total, w / width, height / total))
+                ax.imshow(images[k], interpolation="none")
+                ax.set_axis_off()
+                ax.set_title(lobes.labels[k], fontsize=10, pad=3)
             x += w
     fig.savefig(path, format="png", dpi=dpi)
     plt.close(fig)

@@ -260,7 +260,8 @@ def _anisotropy(mat: Material, lobe_set: lobes.LobeSet) -> dict[str, Any] | None
     if not lobe_set.anisotropic:
         return None
     return {"views": lobe_set.views, "why": anisotropy.reason(mat), "frame": anisotropy.frame_text(mat),
-            "azimuths": ", ".join(f"{a:g}°" for a in anisotropy.AZIMUTHS_DEG)}
+            "azimuths": ", ".join(f"{a:g}°" for a in anisotropy.AZIMUTHS_DEG),
+            "normal_deg": anisotropy.NORMAL_DEG}
 
 
 def _write_figures(mat: Material, folder: Path, shown: list[str]) -> tuple[lobes.LobeSet, bytes, list[dict]]:
@@ -366,7 +367,7 @@ def _renders(mat: Material, folder: Path, rel: str) -> list[dict[str, Any]]:
               for f in mat.fits}
     exposure = renders.exposure_for(*measured.values())  # a fit far off the data shows as such
     tp = mat.measurement.tangent_phi
-    tangent = None if mat.measurement.isotropic else (tp, "strokes: the measurement's tangent")
+    tangent = None if mat.measurement.isotropic else (tp, "strokes: the measurement's tangent", "")
     out = [_write_render(folder, rel, "measured", "Measurement (interpolated)", measured[None], exposure,
                          None, no_data, tangent)]
     for bands, img in measured.items():
@@ -383,16 +384,14 @@ def _renders(mat: Material, folder: Path, rel: str) -> list[dict[str, Any]]:
     return out
 
 
-def _fit_strokes(f, tangent_phi: float) -> tuple[float, str] | None:
-    """An anisotropic fit's u axis (azimuth in the measurement's angles) and its caption; None
-    for a fit with no tangent frame."""
+def _fit_strokes(f, tangent_phi: float) -> tuple[float, str, str] | None:
+    """An anisotropic fit's u axis (azimuth in the measurement's angles) and its caption's two
+    lines; None for a fit with no tangent frame."""
     u = anisotropy.fit_u_phi(f)
     if u is None:
         return None
     turn = anisotropy.wrap_deg(np.degrees(u - tangent_phi))
-    values = anisotropy.axis_values(f)
-    return u, (f"strokes: its u axis (fitted tangent{'; ' + values if values else ''}), {turn:.1f}° from the "
-               "measurement's tangent")
+    return u, f"strokes: its u axis, {turn:.1f}° from the tangent", anisotropy.axis_values(f)
 
 
 def _bands_text(bands: tuple[float, ...], all_bands: tuple[float, ...] | None = None) -> str:
@@ -405,16 +404,16 @@ def _bands_text(bands: tuple[float, ...], all_bands: tuple[float, ...] | None = 
 
 
 def _write_render(folder: Path, rel: str, tag: str, title: str, img, exposure: float, diff,
-                  no_data, strokes: tuple[float, str] | None = None) -> dict[str, Any]:
+                  no_data, strokes: tuple[float, str, str] | None = None) -> dict[str, Any]:
     """A render's EXR (the numbers only) and PNG, and its difference's; ``strokes`` (an azimuth in
-    the measurement's angles and its caption) are drawn on the PNG of the render."""
+    the measurement's angles and its caption's two lines) are drawn on the PNG of the render."""
     renders.write_exr(folder / f"render-{tag}.exr", img)
     png = renders.tone_map(img, exposure, no_data if tag.startswith("measured") else None)
     if strokes is not None:
         png = renders.draw_strokes(png, renders.tangent_strokes(strokes[0], png.shape[0]))
     renders.write_png(folder / f"render-{tag}.png", png)
     item = {"title": title, "png": f"{rel}render-{tag}.png", "exr": f"{rel}render-{tag}.exr",
-            "diff_png": None, "diff_exr": None, "tangent": strokes[1] if strokes else ""}
+            "diff_png": None, "diff_exr": None, "tangent": strokes[1:] if strokes else ()}
     if diff is not None:
         renders.write_exr(folder / f"diff-{tag}.exr", diff)
         renders.write_png(folder / f"diff-{tag}.png", renders.tone_map(diff, exposure, no_data))
