@@ -91,7 +91,7 @@ def axis_values(fit: FitView) -> str:
     for u, v, symbol in AXIS_PARAMS:
         if u in p and v in p:
             along, across = float(np.ravel(p[u])[0]), float(np.ravel(p[v])[0])
-            return f"{symbol}u {along:.3g} along it, {symbol}v {across:.3g} across"
+            return f"{symbol}_u {along:.3g} along it, {symbol}_v {across:.3g} across"
     return ""
 
 

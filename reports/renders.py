@@ -123,19 +123,24 @@ STROKE_COLOUR, STROKE_EDGE = (0, 229, 255), (10, 10, 10)
 STROKE_RIM = 0.9
 
 
+def tangent_on_screen(phi: float, x: FloatArray, y: FloatArray) -> FloatArray:
+    """(M, 2) screen projection (x right, y up) of the surface direction at azimuth ``phi`` in the
+    local frame the BRDF is evaluated in (:func:`surface_frames`), cos(phi) t + sin(phi) b, at
+    screen points (x, y) of the unit sphere: its length is the foreshortening."""
+    t, b, _ = surface_frames(np.asarray(x, np.float64), np.asarray(y, np.float64))
+    return (np.cos(phi) * t + np.sin(phi) * b)[:, :2]
+
+
 def tangent_strokes(phi: float, size: int = SIZE) -> FloatArray:
-    """(K, 2, 2) stroke endpoints (column, row) in pixels: at points of a grid over the sphere, the
-    screen projection of the surface direction at azimuth ``phi`` in the local frame the BRDF is
-    evaluated in (:func:`surface_frames`), cos(phi) t + sin(phi) b."""
+    """(K, 2, 2) stroke endpoints (column, row) in pixels, centred on a grid over the sphere, along
+    :func:`tangent_on_screen`."""
     centres = np.arange(STROKE_SPACING / 2, size, STROKE_SPACING)
     cols, rows = (a.ravel() for a in np.meshgrid(centres, centres))
     x, y = (cols + 0.5) / size * 2 - 1, -((rows + 0.5) / size * 2 - 1)  # pixel centres, as sphere_geometry
     keep = x * x + y * y < STROKE_RIM**2
-    x, y, cols, rows = x[keep], y[keep], cols[keep], rows[keep]
-    t, b, _ = surface_frames(x, y)
-    d = np.cos(phi) * t + np.sin(phi) * b
+    d = tangent_on_screen(phi, x[keep], y[keep])
     step = STROKE_HALF * np.column_stack([d[:, 0], -d[:, 1]])  # screen y is up, rows go down
-    centre = np.column_stack([cols, rows])
+    centre = np.column_stack([cols[keep], rows[keep]])
     return np.stack([centre - step, centre + step], axis=1)
 
 

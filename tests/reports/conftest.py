@@ -64,3 +64,33 @@ def built_site(report_store: Path, tmp_path_factory) -> Path:
     with Store(report_store, read_only=True) as store:
         build_report(store.path, store.names(), out)
     return out
+
+
+#: Fits of the anisotropic material: the model its data came from, and an isotropic one beside it.
+ANISO_MODELS = ("heitz2014:ggx_schlick", "lambert1760:default")
+
+
+@pytest.fixture(scope="session")
+def aniso_store(tmp_path_factory) -> Path:
+    """A store holding one anisotropic measurement of known truth (tests/reports/aniso_data.py),
+    fitted with the anisotropic model it came from and with Lambert."""
+    from tests.reports.aniso_data import anisotropic_measurement
+
+    path = tmp_path_factory.mktemp("aniso-store") / "brdfdb.sqlite"
+    m = anisotropic_measurement()
+    with Store(path) as store:
+        store.ingest(m)
+        for key in ANISO_MODELS:
+            result = fit(m, key, FitOptions(uncertainty=False, seed=1))
+            store.save_fit(m.name, result.to_record(), result.arrays())
+    return path
+
+
+@pytest.fixture(scope="session")
+def aniso_site(aniso_store: Path, tmp_path_factory) -> Path:
+    from brdfdb.jobs.report import build_report
+
+    out = tmp_path_factory.mktemp("aniso-site")
+    with Store(aniso_store, read_only=True) as store:
+        build_report(store.path, store.names(), out)
+    return out
