@@ -176,3 +176,110 @@ def test_convergence_without_any_trace_says_so() -> None:
     texts = [t.get_text() for t in fig.axes[0].texts]
     assert texts == ["no convergence trace recorded"]
     assert fig.axes[0].get_yscale() == "linear"
+
+
+# -- anisotropic pages -------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def aniso_material(aniso_store: Path) -> Material:
+    with Store(aniso_store, read_only=True) as store:
+        return load_material(store, store.names()[0])
+
+
+def _cut_probe(pairs_deg: list[tuple[float, float, float, float]]) -> Material:
+    """An anisotropic measurement of the given (theta_i, phi_i, theta_o, phi_o) samples, valued by
+    their row number (so a selected sample says which it was)."""
+    from brdfdb.measurement import Channels, Measurement, SourceInfo
+
+    n = len(pairs_deg)
+    values = np.repeat(np.arange(1.0, n + 1)[:, None], 3, axis=1)
+    m = Measurement(name="probe", angles=np.radians(pairs_deg), values=values, valid=np.ones((n, 3), bool),
+                    channels=Channels.rgb(), source=SourceInfo(file_name="probe.csv", format="synthetic"),
+                    isotropic=False, isotropy_basis="values")
+    return Material(name="probe", summary={}, metadata={}, measurement=m)
+
+
+def test_anisotropic_cut_takes_samples_by_their_absolute_azimuths() -> None:
+    """The cut with the light at phi_i = 0 (along the tangent) takes the samples whose light is at
+    phi_i = 0 and whose detector lies in that plane; a sample lit from phi_i = 90° with phi_o -
+    phi_i = 180° is not on it, though the isotropic rule (phi_o - phi_i alone) takes it."""
+    mat = _cut_probe([(30, 0, 30, 180),    # 1: along, mirror side (+30)
+                      (30, 0, 20, 0),      # 2: along, behind the light (-20)
+                      (30, 90, 40, 270),   # 3: light across the tangent, mirror side of its own plane
+                      (30, 90, 50, 90),    # 4: light across, behind it
+                      (30, 3, 60, 182),    # 5: within the 4° tolerance of both azimuths (+60)
+                      (30, 0, 70, 90),     # 6: light along, detector across: on neither plane
+                      (30, 0, 0.5, 123)])  # 7: detector at the normal: in every plane of its light
+    signed, values = plots.cut_samples_absolute(mat, 30.0, 0.0)
+    found = sorted(zip(values.round(6), signed.round(6), strict=True))
+    assert found == [(1, 30), (2, -20), (5, 60), (7, -0.5)]
+    across, values = plots.cut_samples_absolute(mat, 30.0, np.pi / 2)
+    assert sorted(zip(values.round(6), across.round(6), strict=True)) == [(3, 40), (4, -50)]
+    _, old_values = plots._cut_samples(mat, 30.0, perpendicular=False)  # the rule of isotropic pages
+    assert {3.0, 4.0} <= set(old_values.round(6))  # it would put the across-lit samples on this cut
+
+
+def test_anisotropic_cuts_are_along_and_across_the_tangent(aniso_material: Material) -> None:
+    """Titles in words, the frame named under the panels with the fit's turned tangent in degrees,
+    the light's arrow in both columns (both are planes of incidence), and each fit's curve is the
+    model at the absolute directions of its plane."""
+    mat = aniso_material
+    fig = plots.polar_figure(mat, log=True)
+    _assert_clean(fig, "anisotropic polar cuts")
+    info = fig._brdfdb_polar
+    aniso_fit = next(f for f in mat.fits if not f.model.isotropic)
+    turn = np.mod(np.degrees(float(np.ravel(aniso_fit.record.params["rotation"])[0])), 180.0)
+    frame = " ".join(t.get_text() for t in fig.texts)
+    assert "Azimuths from the measurement's tangent (φ = 0° in its angles)" in frame
+    assert f"{turn:.1f}°" in frame.replace("\n", " ")
+    for (row, col), ax in info["axes"].items():
+        title = next(t.get_text() for t in ax.texts if t.get_text().startswith("θi"))
+        words = "along the tangent (φi = 0°)" if col == 0 else "across the tangent (φi = 90°)"
+        assert title == f"θi = {mat.incidence_deg[row]:g}°, {words}"
+        assert len(ax._light_arrows) == 1
+        line = next(ln for ln in ax.get_lines() if ln.get_label() == aniso_fit.short)
+        s = np.degrees(line.get_xdata())
+        phi_i = col * np.pi / 2
+        ti = np.radians(mat.incidence_deg[row])
+        wi = np.broadcast_to(np.array([np.sin(ti) * np.cos(phi_i), np.sin(ti) * np.sin(phi_i), np.cos(ti)]),
+                             (s.size, 3))
+        phi_o = np.where(s >= 0, phi_i + np.pi, phi_i)  # + on the mirror side of the light
+        to = np.radians(np.abs(s))
+        wo = np.column_stack([np.sin(to) * np.cos(phi_o), np.sin(to) * np.sin(phi_o), np.cos(to)])
+        from brdfdb.reports.data import luminance
+
+        assert np.allclose(line.get_ydata(), luminance(aniso_fit.eval(wi, wo), None), rtol=1e-9)
+
+
+def test_anisotropic_coverage_uses_the_direction_pair() -> None:
+    """Samples lit only from phi_i = 0: a pair with the same half/difference angles lit from
+    phi_i = 90° is not covered (the isotropic embedding would say it is); the same pairs of an
+    isotropic measurement are covered."""
+    from brdfdb.geometry import spherical_to_vector
+
+    pairs = [(ti, 0.0, to, po) for ti in (20, 40, 60) for to in range(0, 81, 5) for po in range(0, 360, 15)]
+    mat = _cut_probe(pairs)
+    ti, to, dphi = np.radians(40.0), np.radians(42.0), np.radians(172.0)
+    for phi_i, covered in ((0.0, True), (np.pi / 2, False)):
+        wi = spherical_to_vector(ti, phi_i)[None]
+        wo = spherical_to_vector(to, phi_i + dphi)[None]
+        assert bool(plots.coverage_mask(mat, wi, wo)[0]) is covered, phi_i
+        mat.measurement.isotropic = True
+        assert bool(plots.coverage_mask(mat, wi, wo)[0])  # isotropic data: every azimuth alike
+        mat.measurement.isotropic = False
+
+
+def test_anisotropic_residual_maps_are_one_row_per_half_vector_azimuth(aniso_material: Material) -> None:
+    """No map of anisotropic data averages over azimuth: each row is one phi_h from the tangent, and
+    its titles say which."""
+    from brdfdb.reports.anisotropy import AZIMUTHS_DEG
+
+    mat = aniso_material
+    fig = plots.residual_figure(mat, n=40)
+    _assert_clean(fig, "anisotropic residual maps")
+    images = [ax for ax in fig.axes if ax.images and ax.get_xlabel() == "θh (degrees)"]
+    assert len(images) == len(AZIMUTHS_DEG) * (1 + len(mat.fits))
+    for k, ax in enumerate(images):
+        a = AZIMUTHS_DEG[k // (1 + len(mat.fits))]
+        assert ax.get_title().endswith(f"φh = {a:g}° from the tangent"), ax.get_title()
