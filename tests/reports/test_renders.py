@@ -119,3 +119,64 @@ def test_no_isolated_no_data_pixels(sample: str) -> None:
     m = read_measurement(Path(__file__).parents[2] / "samples" / sample, "auto", None)
     covered = renders.covered_pixels(lambda wi, wo: coverage_mask(Material("m", {}, {}, m), wi, wo))
     assert _isolated_holes(covered) == 0
+
+
+# -- tangent strokes on anisotropic spheres ----------------------------------------------------
+
+
+def test_strokes_at_the_sphere_centre_point_along_the_azimuth() -> None:
+    """Facing the camera the local frame is the world's (t = +x, b = +y: the sphere's normal is +z),
+    so a stroke there points at phi counter-clockwise from the image's right, foreshortened by
+    nothing: analytic."""
+    for phi in np.radians([0.0, 30.0, 90.0, 150.0]):
+        d = renders.tangent_on_screen(phi, np.array([0.0]), np.array([0.0]))[0]
+        assert np.allclose(d, [np.cos(phi), np.sin(phi)], atol=1e-12)
+    # off the centre the surface leans away: the stroke along x shortens as cos of the lean (analytic:
+    # at screen (x, 0) the tangent t = (n_z, 0, -n_x) projects to length n_z)
+    x = np.array([0.6])
+    assert np.allclose(renders.tangent_on_screen(0.0, x, np.zeros(1)), [[np.sqrt(1 - 0.36), 0.0]])
+
+
+def test_strokes_follow_the_frame_the_brdf_was_evaluated_in() -> None:
+    """An anisotropic GGX with a smooth u axis (alpha_u 0.03) and a rough v axis (0.4) turned by
+    r: its highlight on the sphere is a streak across u, along v (the half vector's u slope must
+    stay near 0, its v slope is free). The highlight's long axis (second moments of its pixels)
+    is perpendicular, within 10°, to the stroke drawn for r at the highlight's centre. Drawn
+    for -r instead (a sign error) the angle is off by 60° for r = 30°."""
+    from brdfdb.models import get_model
+
+    model = get_model("heitz2014:ggx_schlick")
+    for r_deg in (30.0, 75.0, 120.0):
+        p = {"kd": np.zeros(3), "ks": np.ones(3), "alpha_u": np.array(0.03), "alpha_v": np.array(0.4),
+             "rotation": np.array(np.radians(r_deg)), "F0": np.ones(3)}
+        img = renders.render(lambda wi, wo, p=p: model.eval(p, wi, wo)).mean(axis=-1)
+        rows, cols = np.nonzero(img >= 0.3 * img.max())
+        w = img[rows, cols]
+        c0, r0 = np.average(cols, weights=w), np.average(rows, weights=w)
+        cov = np.cov(np.vstack([cols - c0, r0 - rows]), aweights=w)  # screen y up
+        major = np.linalg.eigh(cov)[1][:, 1]
+        x, y = (c0 + 0.5) / renders.SIZE * 2 - 1, 1 - (r0 + 0.5) / renders.SIZE * 2
+        stroke = renders.tangent_on_screen(np.radians(r_deg), np.array([x]), np.array([y]))[0]
+        cos = abs(stroke @ major) / np.linalg.norm(stroke)
+        assert np.degrees(np.arccos(cos)) > 80.0, r_deg
+
+
+def test_drawn_strokes_are_in_the_png_along_their_direction() -> None:
+    """The stroke-coloured pixels round each stroke's centre lie on its segment (within half a
+    pixel's diagonal of the line) and run its whole length; 4 pixels to its side the picture is
+    kept."""
+    grey = np.full((renders.SIZE, renders.SIZE, 3), 128, np.uint8)
+    strokes = renders.tangent_strokes(np.radians(30.0))
+    out = renders.draw_strokes(grey, strokes)
+    rows, cols = np.nonzero(np.all(out == renders.STROKE_COLOUR, axis=-1))
+    for (c0, r0), (c1, r1) in strokes:
+        centre, d = np.array([(c0 + c1) / 2, (r0 + r1) / 2]), np.array([c1 - c0, r1 - r0])
+        length = np.hypot(*d)
+        unit, normal = d / length, np.array([-d[1], d[0]]) / length
+        rel = np.column_stack([cols, rows]) - centre
+        mine = np.hypot(*rel.T) <= length / 2 + 1.5
+        assert np.abs(rel[mine] @ normal).max() <= np.sqrt(0.5) + 1e-9
+        along = rel[mine] @ unit
+        assert along.min() <= -length / 2 + 1 and along.max() >= length / 2 - 1
+        side = np.rint(centre + 4 * normal).astype(int)
+        assert tuple(out[side[1], side[0]]) == (128, 128, 128)
