@@ -114,3 +114,57 @@ def test_static_png_is_filled_and_titled_in_the_page_font(tmp_path) -> None:
     lobes.render_png(mat, lobe_set, path, ["7"])
     rows, cols = figcheck.empty_share(image.imread(str(path)))
     assert rows <= figcheck.MAX_EMPTY and cols <= figcheck.MAX_EMPTY, (rows, cols)
+
+
+# -- anisotropic pages -------------------------------------------------------------------------
+
+
+def test_peak_search_follows_the_light_azimuth() -> None:
+    """Phong classic n = 1e5 lit from (40°, phi_i = 1 rad) peaks at its mirror direction (40°,
+    1 + pi): analytic, whatever the light's azimuth."""
+    model = get_model("phong1975:classic")
+    params = {"kd": np.zeros(3), "ks": np.ones(3), "n": np.array([1e5])}
+    ti, phi_i = np.radians(40.0), 1.0
+    wi = np.array([np.sin(ti) * np.cos(phi_i), np.sin(ti) * np.sin(phi_i), np.cos(ti)])
+
+    def value(wo: np.ndarray) -> np.ndarray:
+        return model.eval(params, np.broadcast_to(wi, wo.shape), wo)[:, 0]
+
+    t, p, _ = lobes.find_peak(value, ti, phi_i)
+    assert np.isclose(t, ti, atol=1e-5) and np.isclose(p, phi_i + np.pi, atol=1e-5)
+
+
+def _aniso_material(aniso_store) -> Material:
+    from brdfdb.jobs.report import load_material
+    from brdfdb.store import Store
+
+    with Store(aniso_store, read_only=True) as store:
+        return load_material(store, store.names()[0])
+
+
+def test_anisotropic_lobes_are_lit_from_each_azimuth(aniso_store) -> None:
+    """Every fit lobe holds the fit evaluated with the light at its view's azimuth (in the
+    measurement's angles), the views are labelled with it, and the static PNG has one row per
+    azimuth and one column per incidence."""
+    from brdfdb.reports.data import luminance
+
+    mat = _aniso_material(aniso_store)
+    lobe_set = lobes.compute_lobes(mat)
+    assert lobe_set.anisotropic and len(lobe_set.views) == 7
+    assert lobe_set.labels[1] == "θi = 30°, φi = 0° from the tangent"
+    fits = {str(f.id): f for f in mat.fits}
+    for lobe in lobe_set.lobes:
+        if lobe.model == "measured" or lobe.radius != "f":
+            continue
+        view = lobe_set.views[lobe.incidence]
+        r = np.linalg.norm(lobe.points, axis=1)
+        wo = lobe.points[r > 0] / r[r > 0, None]
+        ti = np.radians(view.theta_deg)
+        wi = np.broadcast_to([np.sin(ti) * np.cos(view.phi_abs), np.sin(ti) * np.sin(view.phi_abs), np.cos(ti)],
+                             wo.shape)
+        f = fits[lobe.model]
+        assert np.allclose(lobe.value[r > 0], luminance(f.eval(wi, wo), f.bands), rtol=1e-6)
+    assert lobes.static_rows(lobe_set) == [[0, 1, 4], [None, 2, 5], [None, 3, 6]]
+    data, manifest = lobes.build_scene(mat, lobe_set)
+    context = [e for e in manifest if e["kind"] == "context"]
+    assert len(context) == 3 * len(lobe_set.views)  # disc, the light's lines, the tangent
