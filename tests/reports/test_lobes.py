@@ -160,11 +160,11 @@ def test_anisotropic_lobes_are_lit_from_each_azimuth(aniso_store) -> None:
         r = np.linalg.norm(lobe.points, axis=1)
         wo = lobe.points[r > 0] / r[r > 0, None]
         ti = np.radians(view.theta_deg)
-        wi = np.broadcast_to([np.sin(ti) * np.cos(view.phi_abs), np.sin(ti) * np.sin(view.phi_abs), np.cos(ti)],
-                             wo.shape)
+        light = [np.sin(ti) * np.cos(view.phi_abs), np.sin(ti) * np.sin(view.phi_abs), np.cos(ti)]
+        wi = np.broadcast_to(light, wo.shape)
         f = fits[lobe.model]
         assert np.allclose(lobe.value[r > 0], luminance(f.eval(wi, wo), f.bands), rtol=1e-6)
     assert lobes.static_rows(lobe_set) == [[0, 1, 4], [None, 2, 5], [None, 3, 6]]
-    data, manifest = lobes.build_scene(mat, lobe_set)
+    _, manifest = lobes.build_scene(mat, lobe_set)
     context = [e for e in manifest if e["kind"] == "context"]
     assert len(context) == 3 * len(lobe_set.views)  # disc, the light's lines, the tangent

@@ -120,3 +120,73 @@ def test_a_band_fit_is_rendered_beside_the_measurement_on_its_band(band_site: Pa
     assert lit.any() and np.allclose(grey[lit][:, 0], grey[lit][:, 2])  # grey: R = G = B
     colour = read_exr(folder / "render-measured.exr")
     assert not np.allclose(colour[lit][:, 0], colour[lit][:, 2], rtol=0.05)  # garnet red is red
+
+
+# -- anisotropic pages -------------------------------------------------------------------------
+
+#: The notes an anisotropic page adds, one per section it changes.
+ANISO_NOTES = ('id="lobes-aniso"', 'id="polar-aniso"', 'id="residual-aniso"', 'id="renders-aniso"')
+
+
+def _stroke_share(png: np.ndarray, phi: float) -> float:
+    """Share of the strokes drawn for ``phi`` whose middle and quarter points hold the stroke colour."""
+    hits = []
+    for (c0, r0), (c1, r1) in renders.tangent_strokes(phi, png.shape[0]):
+        for s in (0.25, 0.5, 0.75):
+            r, c = int(np.rint(r0 + s * (r1 - r0))), int(np.rint(c0 + s * (c1 - c0)))
+            hits.append(bool(np.all(png[max(r - 1, 0):r + 2, max(c - 1, 0):c + 2] == renders.STROKE_COLOUR,
+                                    axis=-1).any()))
+    return float(np.mean(hits))
+
+
+def _png8(path: Path) -> np.ndarray:
+    from matplotlib import image
+
+    return (image.imread(str(path))[..., :3] * 255 + 0.5).astype(np.uint8)
+
+
+def test_anisotropic_page_says_what_its_views_show(aniso_site: Path) -> None:
+    html = (aniso_site / "materials" / "brushed.html").read_text(encoding="utf-8")
+    for note in ANISO_NOTES:
+        assert note in html
+    assert "light: θi, and φi from the tangent" in html and "30°, φi 45°" in html
+    assert "the measurement is anisotropic" in html
+    assert "strokes: the measurement&#39;s tangent" in html
+
+
+def test_fit_sphere_strokes_lie_along_the_fits_rotation(aniso_store: Path, aniso_site: Path) -> None:
+    """The anisotropic fit's PNG carries the strokes of its u axis (its rotation, in the
+    measurement's angles) and not those a quarter turn off; the measurement's PNG those of its
+    tangent; the isotropic fit's none; the EXR holds the radiance alone."""
+    from brdfdb.jobs.report import load_material
+    from brdfdb.store import Store
+
+    with Store(aniso_store, read_only=True) as store:
+        mat = load_material(store, "brushed")
+    folder = aniso_site / "materials" / "brushed"
+    html = (aniso_site / "materials" / "brushed.html").read_text(encoding="utf-8")
+    for f in mat.fits:
+        png = _png8(folder / f"render-{f.id}.png")
+        if f.model.isotropic:
+            assert not np.all(png == renders.STROKE_COLOUR, axis=-1).any()
+            continue
+        rot = float(np.ravel(f.record.params["rotation"])[0])
+        assert _stroke_share(png, rot) == 1.0
+        assert _stroke_share(png, rot + np.pi / 2) < 0.5
+        assert f"strokes: its u axis, {np.mod(np.degrees(rot), 180.0):.1f}° from the tangent" in html
+        exr = read_exr(folder / f"render-{f.id}.exr")
+        assert np.allclose(exr, renders.render(f.eval), rtol=1e-6, atol=1e-7)
+    measured = _png8(folder / "render-measured.png")
+    assert _stroke_share(measured, mat.measurement.tangent_phi) == 1.0
+
+
+def test_isotropic_pages_have_no_anisotropic_views(built_site: Path) -> None:
+    """The isotropic materials keep the page they had: no anisotropic note or control, the
+    incidence control by theta_i alone, no view labels in the 3D viewer's data, no strokes."""
+    for page in sorted((built_site / "materials").glob("*.html")):
+        html = page.read_text(encoding="utf-8")
+        assert not any(note in html for note in ANISO_NOTES), page.name
+        assert "<legend>incidence θi</legend>" in html and "from the tangent" not in html
+        assert '"labels"' not in re.search(r'id="lobe-info">(.*?)</script>', html, re.S)[1]
+        for png in (built_site / "materials" / page.stem).glob("render-*.png"):
+            assert not np.all(_png8(png) == renders.STROKE_COLOUR, axis=-1).any(), png.name
