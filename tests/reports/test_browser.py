@@ -157,3 +157,30 @@ def test_fit_table_fits_a_1400_px_page(built_site: Path) -> None:
                            f"{table}.scrollWidth, {table}.clientWidth]", 1400)
     page_client, page_scroll, table_scroll, table_client = sizes
     assert page_scroll <= page_client and table_scroll <= table_client, sizes
+
+
+def test_anisotropic_page_shows_its_views_in_the_browser(aniso_site: Path, tmp_path: Path) -> None:
+    """The anisotropic page loads with no console output; its light control lists each incidence
+    at 0, 45 and 90 degrees from the tangent (normal incidence once); picking a view from the
+    control (``&inc=K``, as a click) shows that view's actors, names the light's azimuth under
+    the viewer and changes the picture; the along/across cuts and their note are on the page."""
+    page = aniso_site / "materials" / "brushed.html"
+    _, err = _chromium(page.as_uri(), SWIFTSHADER, "--dump-dom")
+    assert not _console_lines(err), _console_lines(err)
+    # in "#only-lobes" mode SwiftShader logs its own "GPU stall due to ReadPixels" notices (as on the
+    # isotropic pages): not the page's output, so only errors are checked there
+    dom, err = _chromium(f"{page.as_uri()}#only-lobes&inc=5", SWIFTSHADER, "--dump-dom")
+    assert not _console_errors(err), _console_errors(err)
+    assert re.search(r'<body[^>]*data-viewer="ready"', dom)
+    labels = re.findall(r'<input type="radio" name="inc" value="\d+"[^>]*> ([^<]*)</label>', dom)
+    assert [s.strip() for s in labels] == ["0°", "30°, φi 0°", "30°, φi 45°", "30°, φi 90°", "60°, φi 0°",
+                                           "60°, φi 45°", "60°, φi 90°"]
+    viewer = re.search(r'<div id="lobe-viewer"[^>]*>', dom)[0]
+    assert 'data-state="inc=5 ' in viewer
+    peak = re.search(r'<p id="lobe-peak"[^>]*>(.*?)</p>', dom, re.S)[1]
+    assert peak.startswith("Measured peak at θi = 60°, φi = 45° from the tangent:"), peak
+    assert "along the tangent" in dom and "across the tangent" in dom
+    first = _screenshot(f"{page.as_uri()}#only-lobes&inc=4", tmp_path / "a.png")
+    turned = _screenshot(f"{page.as_uri()}#only-lobes&inc=6", tmp_path / "b.png")
+    assert first.std() > 0.02, "the 3D viewer is blank"
+    assert np.abs(first - turned).mean() > 1e-3, "the light's azimuth did not change the picture"
