@@ -21,6 +21,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.plan.candidates import hemisphere_grid
 from brdfdb.plan.planner import Plan, plan
 from brdfdb.plan.posterior import posterior_for
+from brdfdb.reports.anisotropy import shows_anisotropy
 from brdfdb.reports.data import FitView, Material
 from brdfdb.safemath import FloatArray
 
@@ -50,7 +51,8 @@ def next_measurements(mat: Material, folder: Path, rel: str) -> dict[str, Any] |
         p = plan(post, hemisphere_grid(MAX_THETA_DEG, GRID_PHI_STEP, 0.0, GRID_THETA_STEP), REPORT_BUDGET)
     except BrdfdbError as exc:
         return {"title": f.title, "error": str(exc)}
-    figure(p, folder / "plan.png")
+    anisotropic = shows_anisotropy(mat)
+    figure(p, folder / "plan.png", mirrored=not anisotropic)
     deg = np.degrees(p.chosen.angles)
     rows = [{"k": k + 1, "angles": [f"{v:.0f}" for v in deg[k]],
              "predicted": " ".join(f"{v:.4g}" for v in p.predicted[k]),
@@ -60,7 +62,7 @@ def next_measurements(mat: Material, folder: Path, rel: str) -> dict[str, Any] |
     return {"title": f.title, "error": "", "png": f"{rel}plan.png", "rows": rows, "shrink": shrink,
             "channels": ", ".join(post.channels), "budget": REPORT_BUDGET, "n_candidates": p.candidates.n,
             "seconds": f"{p.seconds:.2f}", "command": f"brdfdb plan {mat.name} --model {f.key} --budget 16 "
-            "-o next.csv"}
+            "-o next.csv", "anisotropic": anisotropic}
 
 
 #: Resolution of the figure (the labels of crowded pairs need more than matplotlib's 100).
@@ -163,7 +165,17 @@ def _clear(c: FloatArray, half: FloatArray, markers: FloatArray,
     return all(np.any(np.abs(c - oc) >= half + oh) for oc, oh in placed)
 
 
-def figure(p: Plan, path: Path) -> None:
+def figure(p: Plan, path: Path, mirrored: bool = True) -> None:
+    import matplotlib.pyplot as plt
+
+    fig = plan_figure(p, mirrored)
+    fig.savefig(path, format="png", dpi=FIGURE_DPI)
+    plt.close(fig)
+
+
+def plan_figure(p: Plan, mirrored: bool = True):
+    """The candidates' predicted sd and the planned pairs on the disc of viewing directions;
+    ``mirrored`` draws the half phi_o - phi_i in [0, 180] twice, which only isotropic BRDFs allow."""
     import matplotlib.pyplot as plt
     from matplotlib import patheffects
     from matplotlib.colors import LogNorm
@@ -176,9 +188,10 @@ def figure(p: Plan, path: Path) -> None:
     np.maximum.at(sd, inv.ravel(), p.map_sd)
     # isotropic data is symmetric in phi_o - phi_i -> -(phi_o - phi_i): draw both halves, so that
     # the plane of incidence is a diameter and no planned pair sits on the frame
-    ang = np.concatenate([uniq[:, 1], 360.0 - uniq[:, 1]])
-    rad = np.concatenate([uniq[:, 0], uniq[:, 0]])
-    val = np.concatenate([sd, sd])
+    halves = 2 if mirrored else 1  # an anisotropic BRDF differs on the other side: not drawn
+    ang = np.concatenate([uniq[:, 1], 360.0 - uniq[:, 1]][:halves])
+    rad = np.concatenate([uniq[:, 0], uniq[:, 0]][:halves])
+    val = np.concatenate([sd, sd][:halves])
     fig = plt.figure(figsize=(6.4, 5.6))
     ax = fig.add_subplot(1, 1, 1, projection="polar")
     pos = val > 0
@@ -205,8 +218,7 @@ def figure(p: Plan, path: Path) -> None:
         fig.colorbar(pts, ax=ax, pad=0.08, shrink=0.5, location="bottom", label="θi of a planned pair (°)")
     ax.set_rlim(0, 90)
     ax.set_rticks([30, 60, 90])
-    ax.set_title("planned pairs, numbered in the order chosen\nradius θo, angle φo − φi (mirrored)",
-                 fontsize=9)
+    angle = "φo − φi (mirrored)" if mirrored else "φo − φi, light at φi = 0 (not mirrored: anisotropic)"
+    ax.set_title(f"planned pairs, numbered in the order chosen\nradius θo, angle {angle}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, format="png", dpi=FIGURE_DPI)
-    plt.close(fig)
+    return fig

@@ -58,3 +58,33 @@ def test_crowded_pairs_get_markers_and_labels_clear_of_each_other() -> None:
         assert np.hypot(*(near - xy).T).min() >= MARKER_R  # no label over a marker
         for j in range(k):
             assert np.any(np.abs(c - spots[j]) >= h + half[j])  # no label over another
+
+
+
+def test_anisotropic_plan_map_is_not_mirrored(aniso_store: Path, tmp_path: Path) -> None:
+    """An anisotropic BRDF at phi_i = 0 differs between phi_o - phi_i and its negative, so the map
+    shows only the half the grid holds (0-180°) and its title says why (isotropic maps draw it
+    twice). The chain is made as tests/reports/conftest.py does."""
+    import matplotlib.pyplot as plt
+
+    from brdfdb.reports import planning
+    from tests.reports.conftest import _with_posterior
+
+    with Store(aniso_store, read_only=True) as store:
+        mat = load_material(store, "brushed")
+    fit = next(f for f in mat.fits if not f.model.isotropic)
+    arrays: dict = {}
+    _with_posterior(fit.record, arrays, np.random.default_rng(3))
+    fit.chain, mat.fits = arrays["chain"], [fit]
+    ctx = next_measurements(mat, tmp_path, "x/")
+    assert ctx is not None and not ctx["error"] and ctx["anisotropic"], ctx
+    post = planning.posterior_for(mat.name, mat.measurement, {**fit.record.to_json(), "id": fit.id},
+                                  {"chain": fit.chain}, 4)
+    p = planning.plan(post, planning.hemisphere_grid(80.0, planning.GRID_PHI_STEP, 0.0, 10.0), 2)
+    for mirrored in (True, False):
+        fig = planning.plan_figure(p, mirrored)
+        ax = fig.axes[0]
+        angles = np.degrees(ax.collections[0].get_offsets()[:, 0]) % 360.0
+        assert bool(angles.max() > 180.0) is mirrored
+        assert ("(not mirrored: anisotropic)" in ax.get_title()) is not mirrored
+        plt.close(fig)
