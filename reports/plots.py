@@ -79,8 +79,9 @@ def coverage_figure(mat: Material) -> Figure:
     idx = _thin(int(keep.sum()), MAX_SCATTER)
     a = a[keep][idx]
     dphi = np.mod(a[:, 3] - a[:, 1], 360.0)
-    fig = plt.figure(figsize=(7.2, 3.8))
-    ax = fig.add_subplot(1, 2, 1, projection="polar")
+    panels = 2 if mat.measurement.isotropic else 3  # anisotropic data: which light azimuths, too
+    fig = plt.figure(figsize=(7.2 if panels == 2 else 10.8, 3.8))
+    ax = fig.add_subplot(1, panels, 1, projection="polar")
     sc = ax.scatter(np.radians(dphi), a[:, 2], c=a[:, 0], s=4, cmap="plasma", vmin=0, vmax=90)
     ax.set_rlim(0, 90)
     ax.set_rticks([30, 60, 90])
@@ -88,14 +89,36 @@ def coverage_figure(mat: Material) -> Figure:
     ax.set_rlabel_position(112)  # between the angle labels, clear of the points
     ax.set_title("θo (radius) against φo − φi (angle)", pad=16)
     fig.colorbar(sc, ax=ax, pad=0.12, shrink=0.85, label="θi (degrees)")
-    ax2 = fig.add_subplot(1, 2, 2)
+    ax2 = fig.add_subplot(1, panels, 2)
     ax2.hist(np.degrees(mat.measurement.angles[:, 0]), bins=np.arange(0, 92, 2), color="#555")
     ax2.set_xlabel("θi (degrees)")
     ax2.set_ylabel("samples")
     n, masked = mat.measurement.n_samples, masked_samples(mat)
     ax2.set_title(f"{n:,} samples\n{masked:,} masked ({masked / max(n, 1):.0%})")
+    if panels == 3:
+        _light_azimuths(fig.add_subplot(1, 3, 3), mat)
     fig.tight_layout()
     return fig
+
+
+#: Width of the light-azimuth histogram's bins, degrees.
+AZIMUTH_BIN = 5.0
+
+
+def _light_azimuths(ax, mat: Material) -> None:
+    """Histogram of the light's azimuth from the tangent, over samples lit off the normal (at the
+    normal the light has no azimuth)."""
+    m = mat.measurement
+    a = np.degrees(m.angles)
+    lit = a[:, 0] > AXIS_DEG
+    # bins centred on whole multiples of 5° (measured azimuths sit on them, give or take rounding)
+    phi = np.mod(a[lit, 1] - np.degrees(m.tangent_phi) + AZIMUTH_BIN / 2, 360.0) - AZIMUTH_BIN / 2
+    ax.hist(phi, bins=np.arange(-AZIMUTH_BIN / 2, 360.0, AZIMUTH_BIN), color="#555")
+    ax.set_xlim(-AZIMUTH_BIN / 2, 360.0)
+    ax.set_xticks([0, 90, 180, 270, 360])
+    ax.set_xlabel("φi from the tangent (degrees)")
+    ax.set_ylabel("samples")
+    ax.set_title(f"light azimuths\n{int(lit.sum()):,} samples lit at θi > {AXIS_DEG:g}°")
 
 
 def _cut_directions(ti_deg: float, perpendicular: bool,

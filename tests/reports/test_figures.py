@@ -283,3 +283,19 @@ def test_anisotropic_residual_maps_are_one_row_per_half_vector_azimuth(aniso_mat
     for k, ax in enumerate(images):
         a = AZIMUTHS_DEG[k // (1 + len(mat.fits))]
         assert ax.get_title().endswith(f"φh = {a:g}° from the tangent"), ax.get_title()
+
+
+def test_anisotropic_coverage_shows_the_light_azimuths(aniso_material: Material) -> None:
+    """A third panel counts the samples at each light azimuth from the tangent: the data's four
+    (tests/reports/aniso_data.py), over every sample lit off the normal."""
+    from tests.reports.aniso_data import PHI_I_DEG
+
+    mat = aniso_material
+    fig = plots.coverage_figure(mat)
+    _assert_clean(fig, "anisotropic coverage")
+    hist = fig.axes[-1]
+    assert hist.get_xlabel() == "φi from the tangent (degrees)"
+    lit = int((mat.measurement.angles[:, 0] > np.radians(plots.AXIS_DEG)).sum())
+    assert sum(p.get_height() for p in hist.patches) == lit and f"{lit:,} samples" in hist.get_title()
+    filled = sorted(p.get_x() + p.get_width() / 2 for p in hist.patches if p.get_height() > 0)
+    assert np.allclose(filled, PHI_I_DEG)
