@@ -102,7 +102,7 @@ def coverage_figure(mat: Material) -> Figure:
 
 
 #: Width of the light-azimuth histogram's bins, degrees.
-AZIMUTH_BIN = 5.0
+AZIMUTH_BIN = 2.5
 
 
 def _light_azimuths(ax, mat: Material) -> None:
@@ -111,7 +111,7 @@ def _light_azimuths(ax, mat: Material) -> None:
     m = mat.measurement
     a = np.degrees(m.angles)
     lit = a[:, 0] > AXIS_DEG
-    # bins centred on whole multiples of 5° (measured azimuths sit on them, give or take rounding)
+    # bins centred on multiples of 2.5° (grids step phi by 7.5°, 15°, 45°...: each azimuth in its own bin)
     phi = np.mod(a[lit, 1] - np.degrees(m.tangent_phi) + AZIMUTH_BIN / 2, 360.0) - AZIMUTH_BIN / 2
     ax.hist(phi, bins=np.arange(-AZIMUTH_BIN / 2, 360.0, AZIMUTH_BIN), color="#555")
     ax.set_xlim(-AZIMUTH_BIN / 2, 360.0)
