@@ -40,8 +40,9 @@ def surface_frames(x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray
     """World (t, b, n), each (M, 3), of the sphere's surface seen at screen points (x, y) inside the
     unit disc: the local frame every BRDF on the sphere is evaluated in (local +x is t)."""
     n = np.stack([x, y, np.sqrt(np.clip(1 - (x * x + y * y), 0.0, None))], axis=-1)
-    # tangent frame: t perpendicular to n in the plane of n and the world y axis (never parallel
-    # on the visible hemisphere except at its rim, where cos theta_o = 0 anyway)
+    # tangent frame: t = y x n, perpendicular to n and to the world y axis (the image's rows: at the
+    # centre t is +x), so b = n x t runs up the sphere; degenerate only where n is parallel to y,
+    # at the top and bottom of the rim, where cos theta_o = 0 anyway
     t = normalize(np.cross(np.array([0.0, 1.0, 0.0]), n))
     return t, np.cross(n, t), n
 
