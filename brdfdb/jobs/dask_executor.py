@@ -23,11 +23,22 @@ from brdfdb.jobs.executors import Executor
 
 #: Retries of a task whose worker was lost (or that raised): once, on another worker.
 RETRIES = 1
-#: Dask settings of the LocalCluster brdfdb starts. Without the statistical profiler, which
+#: Dask settings of the LocalCluster brdfdb starts (a user's own cluster keeps its settings: the
+#: same keys in its Dask configuration, docs/scaling.md). Without the statistical profiler, which
 #: samples every thread's stack every 10 ms under the GIL: it took 5-10% of each fit's time on
-#: this project's 2-core machine (the dashboard's Profile tab stays empty; a user's own cluster
-#: keeps its settings, ``distributed.worker.profile.enabled`` in its Dask configuration).
-OWN_CLUSTER_CONFIG: dict[str, object] = {"distributed.worker.profile.enabled": False}
+#: this project's 2-core machine (the dashboard's Profile tab stays empty). The monitors poll
+#: less often: the event-loop health tick (20 ms by default; a blocked loop is still reported
+#: after 3 s), the system monitor behind the dashboard's resource plots (500 ms) and each
+#: worker's memory check for its spill, pause and terminate thresholds (100 ms; new data is
+#: still checked as it arrives). On the 2-core machine their polling took 4% of a core in the
+#: main process (scheduler and nannies) and 2% in each worker while idle (1% and 0.7% now), and a
+#: 104-material batch on 2 workers took 6.0-6.3 s instead of 7.2-7.6 s.
+OWN_CLUSTER_CONFIG: dict[str, object] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "200ms",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "500ms",
+}
 
 
 def own_cluster_config() -> dict[str, object]:

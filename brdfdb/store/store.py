@@ -457,7 +457,14 @@ class Store:
             return Identity.of(row, self._array_rows(int(row["id"])))
 
     def _array_rows(self, mid: int) -> list[sqlite3.Row]:
-        return self._array_cursor(mid).fetchall()
+        """A measurement's array rows as :func:`_digest` reads them: the bytes only of a row without
+        its own checksum (none since schema v4 fills them), so checking a fit's measurement before
+        saving the fit reads a few hundred bytes, not the arrays (100 MB for a MERL measurement)."""
+        if self.version < schema.CHECKSUM_VERSION:  # read as it is (a read-only open of an old store)
+            return self._array_cursor(mid).fetchall()
+        return self._conn.execute(
+            "SELECT name, dtype, shape, codec, sha256, CASE WHEN sha256 IS NULL THEN data END AS data"
+            " FROM sample_arrays WHERE measurement_id = ? ORDER BY name", (mid,)).fetchall()
 
     def _array_cursor(self, mid: int) -> Iterable[sqlite3.Row]:
         """A measurement's array rows in name order, read as they are iterated."""

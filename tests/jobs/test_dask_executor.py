@@ -128,8 +128,11 @@ import dask
 from brdfdb.jobs.dask_executor import DaskExecutor
 
 def settings(_):
+    from distributed import get_worker
+
     profiling = bool(dask.config.get("distributed.worker.profile.enabled"))
-    return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_")
+    monitor = get_worker().memory_manager.memory_monitor_interval
+    return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get("distributed.admin.tick.interval"), monitor
 
 if __name__ == "__main__":
     with DaskExecutor(workers=1) as ex:
@@ -137,7 +140,7 @@ if __name__ == "__main__":
 """
 
 
-def test_own_cluster_runs_without_the_profiler_and_the_fixed_trim_threshold(tmp_path: Path) -> None:
+def test_own_cluster_runs_without_the_profiler_and_the_fixed_trim_threshold_and_polls_less(tmp_path: Path) -> None:
     """The LocalCluster the command starts hands its settings to its worker processes."""
     import subprocess
     import sys
@@ -153,4 +156,5 @@ def test_own_cluster_runs_without_the_profiler_and_the_fixed_trim_threshold(tmp_
     ran = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, env=env,
                          timeout=procs.RUN_TIMEOUT_S)
     assert ran.returncode == 0, ran.stderr
-    assert ran.stdout.strip().splitlines()[-1] == "(False, None)"
+    # 0.5 s: the memory manager's interval in seconds, as the worker read it from the setting
+    assert ran.stdout.strip().splitlines()[-1] == "(False, None, '200ms', 0.5)"
