@@ -132,7 +132,8 @@ def settings(_):
 
     profiling = bool(dask.config.get("distributed.worker.profile.enabled"))
     monitor = get_worker().memory_manager.memory_monitor_interval
-    return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_"), dask.config.get("distributed.admin.tick.interval"), monitor
+    tick = dask.config.get("distributed.admin.tick.interval")
+    return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_"), tick, monitor
 
 if __name__ == "__main__":
     with DaskExecutor(workers=1) as ex:
@@ -140,7 +141,7 @@ if __name__ == "__main__":
 """
 
 
-def test_own_cluster_runs_without_the_profiler_and_the_fixed_trim_threshold_and_polls_less(tmp_path: Path) -> None:
+def test_own_cluster_runs_without_profiler_and_fixed_trim_threshold_and_polls_less(tmp_path: Path) -> None:
     """The LocalCluster the command starts hands its settings to its worker processes."""
     import subprocess
     import sys
