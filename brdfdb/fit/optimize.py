@@ -28,6 +28,7 @@ from brdfdb.errors import BrdfdbError
 from brdfdb.evaluation.data import FitData
 from brdfdb.fit.fresnel_scan import refine_conductor
 from brdfdb.fit.objective import Problem
+from brdfdb.models.base import Model
 from brdfdb.safemath import FloatArray
 
 #: Entries (samples x channels) above which the search stages use a subsample.
@@ -249,11 +250,16 @@ def _starts(visited: list[tuple[float, FloatArray]], lo: FloatArray, hi: FloatAr
     return chosen
 
 
-def _global_stages(alg: str, lobes: int) -> tuple[str, ...]:
-    """The global stages: ``alg``; for several lobes after DIRECT, CRS2 too (its random population
-    reaches basins that DIRECT's box division, spread over a copy of each basin per ordering of
-    the lobes, leaves between its samples; the local starts are drawn from both stages' points)."""
-    return (alg, "GN_CRS2_LM") if lobes > 1 and alg == "GN_DIRECT_L" else (alg,)
+def _global_stages(alg: str, model: Model) -> tuple[str, ...]:
+    """The global stages: ``alg``; after DIRECT, CRS2 too for a model whose search space holds each
+    BRDF more than once: several lobes (a copy of each basin per ordering of the lobes) or a
+    tangent rotation (rotation and rotation + pi, and the quarter turn with the two roughnesses
+    swapped, are one BRDF). CRS2's random population reaches basins that DIRECT's box division,
+    spread over the copies, leaves between its samples (a dense scan found DIRECT alone 8-660%
+    above the optimum of anisotropic Beckmann fits, tests/fit/test_dense_scan.py); the local
+    starts are drawn from both stages' points."""
+    copies = model.specular_lobes > 1 or not model.isotropic
+    return (alg, "GN_CRS2_LM") if copies and alg == "GN_DIRECT_L" else (alg,)
 
 
 def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = None,
@@ -269,7 +275,7 @@ def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = 
     s(start)
     starts = [start] if polish_only else []
     if spec.global_alg and not polish_only:
-        for k, alg in enumerate(_global_stages(spec.global_alg, problem.model.specular_lobes)):
+        for k, alg in enumerate(_global_stages(spec.global_alg, problem.model)):
             mark = len(s.visited) if k else 0
             res = _nlopt_minimize(alg, s, start, s.lo, s.hi, spec.global_evals_per_dim * d)
             stages.append(alg + _stops_note([res.stopped] if res.stopped else []))

@@ -15,10 +15,13 @@ kept samples are subsampled (every k-th kept sample, weights unchanged) and the 
 see the same subsample; conductor grids (m x eta x kappa) are coarser than the others.
 Coverage: every registered isotropic model on three data sets of different kinds (conductor
 models, the slowest, on one), and the default models on every data set. The anisotropic models
-(a tangent rotation and two roughnesses or exponents besides the Fresnel parameters: 5-7 searched
-dimensions) are left out: a grid fine enough to bound their optimum has millions of points per
-level; their search is checked against known truths instead (Mitsuba 3 data,
-tests/fit/test_anisotropic_recovery.py).
+with three searched dimensions (a tangent rotation and two roughnesses: Ward's, and heitz2014's
+Schlick variants, whose F0 is solved in closed form) on the same three data sets; their scan goes
+through the model's linear form (``use_form``: F0 exact, not on a grid; the scan's other
+dimensions as above, the rotation over [0, pi] in 37 steps). The other anisotropic models (the
+Fresnel parameters searched besides: 5-7 dimensions) are left out: a grid fine enough to bound
+their optimum has millions of points per level; their search is checked against known truths
+instead (Mitsuba 3 data, tests/fit/test_anisotropic_recovery.py).
 """
 
 from __future__ import annotations
@@ -46,7 +49,8 @@ MAX_ROWS = 800
 TOL = 2e-3
 #: Grid sizes: level 0 over the whole search box; the zoom levels add 9 per parameter.
 POINTS = {"n": 61, "m": 41, "F0": 21, "eta": 21, "alpha": 41, "sigma": 21, "Rs": 21, "psi": 25,
-          "n1": 31, "n2": 31, "psi1": 17, "psi2": 17, "m1": 25, "m2": 25}
+          "n1": 31, "n2": 31, "psi1": 17, "psi2": 17, "m1": 25, "m2": 25,
+          "alpha_u": 41, "alpha_v": 41, "rotation": 37}
 CONDUCTOR_POINTS = {"m": 25, "eta": 9, "kappa": 9}
 
 DATA = {
@@ -73,9 +77,13 @@ def _conductor(key: str) -> bool:
     return "kappa" in {p.name for p in get_model(key).params}
 
 
+#: Anisotropic models with three searched dimensions (scanned through their linear form).
+ANISOTROPIC_SCANNED = ("ward1992:anisotropic", "heitz2014:ggx_schlick", "heitz2014:beckmann_schlick")
+
 CASES = sorted({(d, m.key) for d in EVERY_MODEL_ON for m in all_models()
                 if m.isotropic and (d in CONDUCTORS_ON or not _conductor(m.key))}
-               | {(d, get_model(k).key) for d in DATA for k in DEFAULT_MODELS})
+               | {(d, get_model(k).key) for d in DATA for k in DEFAULT_MODELS}
+               | {(d, k) for d in EVERY_MODEL_ON for k in ANISOTROPIC_SCANNED})
 
 _cache: dict[str, FitData] = {}
 
@@ -99,7 +107,13 @@ def _points(key: str) -> dict[str, int]:
 #: is fixed; strict, so a fix shows up as an unexpected pass. (The two-lobe misses of 2026-12-16,
 #: Lafortune on blue_plastic and Ngan's Beckmann pair on paper_white, were fixed by the second,
 #: CRS2 global stage of two-lobe models.)
-KNOWN_MISSES: dict[tuple[str, str], str] = {}
+KNOWN_MISSES: dict[tuple[str, str], str] = {
+    ("blue_plastic", "heitz2014:beckmann_schlick"): (
+        "0.026421 against the scan's 0.025009 (2026-12-17): another basin of a lobe that data lit from "
+        "one azimuth cannot pin down (alpha_u 3.8e-4, alpha_v 1 against 1, 0.032; flagged "
+        "anisotropy-unsampled). DIRECT then CRS2, 6 local starts; DIRECT alone also missed acryl_blue "
+        "by 7.6x"),
+}
 CASE_PARAMS = [pytest.param(d, k, id=f"{d}-{k}",
                             marks=[pytest.mark.xfail(strict=True, reason=KNOWN_MISSES[d, k])]
                             if (d, k) in KNOWN_MISSES else []) for d, k in CASES]
@@ -110,7 +124,7 @@ CASE_PARAMS = [pytest.param(d, k, id=f"{d}-{k}",
 def test_fit_reaches_the_dense_scan_optimum(data_name: str, key: str) -> None:
     data = _data(data_name)
     r = fit(data, key, FitOptions(uncertainty=False))
-    scan = dense_scan(key, data, points=_points(key))
+    scan = dense_scan(key, data, points=_points(key), use_form=key in ANISOTROPIC_SCANNED)
     assert r.error <= scan.error * (1 + TOL), (
         f"{key} on {data_name}: fit {r.error:.6g} {r.params}, dense scan {scan.error:.6g} {scan.params()}")
 
