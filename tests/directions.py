@@ -32,3 +32,19 @@ def random_directions(n: int, rng: np.random.Generator, specular_share: float = 
         ok = cand[:, 2] >= cmin
         wo[:k][ok] = cand[ok]
     return wi, wo
+
+
+#: A goniometer's detector azimuths relative to the plane of incidence (degrees): dense near the
+#: mirror side (180), then across and back.
+DETECTOR_DPHI_DEG = (180.0, 170.0, 160.0, 145.0, 120.0, 90.0, 45.0, 0.0)
+
+
+def goniometer_pairs(theta_i_deg: tuple[float, ...] = tuple(np.arange(0.0, 71.0, 10.0)),
+                     phi_i_deg: tuple[float, ...] = (0.0, 45.0, 90.0, 135.0),
+                     theta_o_step_deg: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
+    """A goniometer-like set for anisotropic data: every incidence theta_i at every light azimuth
+    phi_i (from the tangent), the detector from 0 to 80 deg at each of DETECTOR_DPHI_DEG."""
+    theta_o = np.radians(np.arange(0.0, 80.0 + 1e-9, theta_o_step_deg))
+    ti, pi_, to, dp = (a.ravel() for a in np.meshgrid(np.radians(theta_i_deg), np.radians(phi_i_deg), theta_o,
+                                                      np.radians(DETECTOR_DPHI_DEG), indexing="ij"))
+    return spherical_to_vector(ti, pi_), spherical_to_vector(to, pi_ + dp)

@@ -29,11 +29,11 @@ from brdfdb.cli.main import main
 from brdfdb.export import ExportGateError, Samples, export_material
 from brdfdb.export.gltf_brdf import PbrParams, anisotropic_ggx, pbr_from_lobe
 from brdfdb.export.lobe import Lobe
-from brdfdb.geometry import directions_to_angles, spherical_to_vector
+from brdfdb.geometry import directions_to_angles
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.models import get_model
 from brdfdb.store import Store
-from tests.directions import random_directions
+from tests.directions import goniometer_pairs, random_directions
 from tests.export.conftest import record
 from tests.mitsuba_eval import mitsuba_f
 
@@ -52,15 +52,6 @@ FLOAT32_RTOL = 2e-5
 @pytest.fixture(scope="module", autouse=True)
 def _variant() -> None:
     mi.set_variant("scalar_rgb")
-
-
-def goniometer_pairs() -> tuple[np.ndarray, np.ndarray]:
-    theta_i = np.radians(np.arange(0.0, 71.0, 10.0))
-    phi_i = np.radians([0.0, 45.0, 90.0, 135.0])
-    theta_o = np.radians(np.arange(0.0, 80.1, 5.0))
-    dphi = np.radians([180.0, 170.0, 160.0, 145.0, 120.0, 90.0, 45.0, 0.0])
-    ti, pi_, to, dp = (a.ravel() for a in np.meshgrid(theta_i, phi_i, theta_o, dphi, indexing="ij"))
-    return spherical_to_vector(ti, pi_), spherical_to_vector(to, pi_ + dp)
 
 
 def truth(dist: str, au: float, av: float, rotation: float) -> tuple[str, dict]:

@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from brdfdb.geometry import directions_to_angles, spherical_to_vector
+from brdfdb.geometry import directions_to_angles
 from brdfdb.measurement import Channels, Measurement, SourceInfo
 from brdfdb.models import get_model
+from tests.directions import goniometer_pairs
 
 KEY = "heitz2014:ggx_schlick"
 ROTATION = np.radians(30.0)
@@ -25,21 +26,12 @@ TRUTH = {"kd": [0.05] * 3, "ks": [1.0] * 3, "alpha_u": 0.08, "alpha_v": 0.3, "ro
 PHI_I_DEG = (0.0, 45.0, 90.0, 135.0)
 
 
-def goniometer_pairs() -> tuple[np.ndarray, np.ndarray]:
-    theta_i = np.radians([0.0, 30.0, 60.0])
-    phi_i = np.radians(PHI_I_DEG)
-    theta_o = np.radians(np.arange(0.0, 80.1, 5.0))
-    dphi = np.radians([180.0, 170.0, 160.0, 145.0, 120.0, 90.0, 45.0, 0.0])
-    ti, pi_, to, dp = (a.ravel() for a in np.meshgrid(theta_i, phi_i, theta_o, dphi, indexing="ij"))
-    return spherical_to_vector(ti, pi_), spherical_to_vector(to, pi_ + dp)
-
-
 def truth_params() -> dict[str, np.ndarray]:
     return {k: np.asarray(v, dtype=np.float64) for k, v in TRUTH.items()}
 
 
 def anisotropic_measurement(name: str = "brushed") -> Measurement:
-    wi, wo = goniometer_pairs()
+    wi, wo = goniometer_pairs((0.0, 30.0, 60.0), PHI_I_DEG)
     f = np.asarray(get_model(KEY).eval(truth_params(), wi, wo), dtype=np.float64)
     return Measurement(name=name, angles=directions_to_angles(wi, wo), values=f,
                        valid=np.ones(f.shape, dtype=bool), channels=Channels.rgb(),
