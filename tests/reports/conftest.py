@@ -56,14 +56,18 @@ def report_store(tmp_path_factory) -> Path:
     return path
 
 
-@pytest.fixture(scope="session")
-def built_site(report_store: Path, tmp_path_factory) -> Path:
+def _site_of(store_path: Path, out: Path) -> Path:
+    """The report of every material of a store, built into ``out``."""
     from brdfdb.jobs.report import build_report
 
-    out = tmp_path_factory.mktemp("site")
-    with Store(report_store, read_only=True) as store:
+    with Store(store_path, read_only=True) as store:
         build_report(store.path, store.names(), out)
     return out
+
+
+@pytest.fixture(scope="session")
+def built_site(report_store: Path, tmp_path_factory) -> Path:
+    return _site_of(report_store, tmp_path_factory.mktemp("site"))
 
 
 #: Fits of the anisotropic material: the model its data came from, and an isotropic one beside it.
@@ -88,9 +92,4 @@ def aniso_store(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def aniso_site(aniso_store: Path, tmp_path_factory) -> Path:
-    from brdfdb.jobs.report import build_report
-
-    out = tmp_path_factory.mktemp("aniso-site")
-    with Store(aniso_store, read_only=True) as store:
-        build_report(store.path, store.names(), out)
-    return out
+    return _site_of(aniso_store, tmp_path_factory.mktemp("aniso-site"))
