@@ -23,8 +23,11 @@ kept steps / tau); and the noise model with its a and b (:func:`brdfdb.fit.likel
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import emcee
 import numpy as np
@@ -300,11 +303,35 @@ def _advance(sampler: emcee.EnsembleSampler, state: emcee.State, steps: int, pos
     raised here, after the step it interrupted.
     """
     last = state
-    for last in sampler.sample(state, iterations=max(steps, 1), progress=False):
-        _raise_if_interrupted(post)
-        if clock() >= deadline:
-            return last, True
+    with _sigint_held(post):
+        for last in sampler.sample(state, iterations=max(steps, 1), progress=False):
+            if post.interrupted:
+                break
+            if clock() >= deadline:
+                return last, True
+    _raise_if_interrupted(post)
     return last, False
+
+
+@contextlib.contextmanager
+def _sigint_held(post: Posterior) -> Iterator[None]:
+    """Ctrl-C during the chain only sets ``post.interrupted``; :func:`_advance` raises it after
+    the step. Raised where the signal lands it could pass through emcee's wrapper of the log
+    probability, which prints a traceback of any exception on its way out. Only in the main
+    thread and over Python's own handler (a handler someone else set, or SIG_IGN, is kept)."""
+    if (threading.current_thread() is not threading.main_thread()
+            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+        yield
+        return
+
+    def hold(signum: int, frame: object) -> None:
+        post.interrupted = True
+
+    previous = signal.signal(signal.SIGINT, hold)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _noise_problem(problem: Problem, x: FloatArray, noise: str, rng: np.random.Generator,

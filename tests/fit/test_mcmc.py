@@ -7,6 +7,7 @@ import warnings
 
 import emcee
 import numpy as np
+import pytest
 
 from brdfdb.evaluation.data import prepare_data
 from brdfdb.evaluation.metrics import get_metric
@@ -179,3 +180,34 @@ def test_no_time_for_one_step_gives_laplace_intervals_and_says_so() -> None:
     for k in p:
         assert abs(p[k] - q[k]) < 0.05 * width, (k, p, q)
     assert quick.mcmc["noise"]["a_percentiles"]["16"] < quick.mcmc["noise"]["a"]
+
+
+def test_ctrl_c_in_the_chain_raises_after_the_step_without_a_traceback(capfd, monkeypatch) -> None:
+    """A SIGINT that lands while emcee evaluates the posterior: KeyboardInterrupt comes out of the
+    fit, and nothing is printed (emcee's wrapper prints a traceback of any exception it sees)."""
+    import os
+    import signal
+
+    from brdfdb.fit.likelihood import Posterior
+
+    model = get_model("blinn1977:classic")
+    rng = np.random.default_rng(4)
+    wi, wo = random_directions(150, rng)
+    m = synthetic_measurement(model, {"kd": [0.3], "ks": [2.0], "n": 100.0}, wi, wo, 0.02, rng,
+                              channels=Channels(names=("v",)))
+    calls = {"n": 0}
+    original = Posterior.__call__
+
+    def interrupted_on_the_fifth(self, theta):
+        out = original(self, theta)
+        calls["n"] += 1
+        if calls["n"] == 5:  # after the posterior's own guard: the signal lands on its way back to emcee
+            os.kill(os.getpid(), signal.SIGINT)
+        return out
+
+    monkeypatch.setattr(Posterior, "__call__", interrupted_on_the_fifth)
+    with pytest.raises(KeyboardInterrupt):
+        fit(m, model, FitOptions(seed=0))
+    out, err = capfd.readouterr()
+    assert "Traceback" not in err and "emcee" not in out + err, (out, err)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
