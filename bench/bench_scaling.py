@@ -7,9 +7,12 @@ The corpus is synthetic (``brdfdb.fit.synthetic``), from known Blinn-Phong mater
 noise: Cornell-sized materials (1,672 scattered RGB pairs, as the ASTM files) and MERL-grid
 materials (1,458,000 pairs), each fitted with Lambert and Blinn-Phong without the posterior.
 ``BENCH_SCALING_MATERIALS`` and ``BENCH_SCALING_MERL`` set the corpus (default 200 and 8, the
-corpus the scaling figures of docs/scaling.md are for), ``BENCH_SCALING_REPEATS`` the runs of
-each configuration (default 1: the corpus is minutes of work). Each configuration starts from a
-copy of the same store; cluster start-up is timed apart from the fits.
+corpus the scaling figures of docs/scaling.md are for), ``BENCH_SCALING_REPEATS`` the rounds
+(default 3). A round runs local 1 and 2 processes and Dask 1 and 2 workers one after another, so
+that a slow spell of the machine falls on all four and not on one configuration's every run; each
+figure is the best of its rounds (noise only adds time), and each round's efficiencies are
+printed too. Each run starts from a copy of the same store; cluster start-up is timed apart from
+the fits.
 """
 
 from __future__ import annotations
@@ -65,21 +68,20 @@ def _corpus(path: Path) -> list[str]:
     return names
 
 
-#: Runs of each configuration; the best is reported (the machine is shared: the others are noise).
-REPEATS = int(os.environ.get("BENCH_SCALING_REPEATS", "1"))
+#: Rounds of the four configurations; each figure is the best of its rounds.
+REPEATS = int(os.environ.get("BENCH_SCALING_REPEATS", "3"))
 
 
 def _timed(template: Path, tmp: Path, tag: str, names: list[str], **batch) -> float:
-    """Best of REPEATS corpus fits, each from a fresh copy of the store."""
-    best = float("inf")
-    for k in range(REPEATS):
-        path = tmp / f"{tag}-{k}.sqlite"
-        shutil.copy(template, path)
-        t = time.perf_counter()
-        report = run_batch(path, names, MODELS, OPTIONS, **batch)
-        best = min(best, time.perf_counter() - t)
-        assert not report.failures and len(report.rows) == len(names) * len(MODELS), report.failures
-    return best
+    """Seconds of one corpus fit, from a fresh copy of the store."""
+    path = tmp / f"{tag}.sqlite"
+    shutil.copy(template, path)
+    t = time.perf_counter()
+    report = run_batch(path, names, MODELS, OPTIONS, **batch)
+    seconds = time.perf_counter() - t
+    assert not report.failures and len(report.rows) == len(names) * len(MODELS), report.failures
+    path.unlink()
+    return seconds
 
 
 def _noop(k: int) -> int:
@@ -165,63 +167,86 @@ def _dask_maker(address: str) -> Callable:
     return lambda n: DaskExecutor(address)
 
 
-def main() -> None:
+def _dask_round(template: Path, tmp: Path, names: list[str], n: int, k: int, rows: dict[str, list[float]],
+                startup: dict[int, float], extras: dict[str, float]) -> None:
+    """One timed corpus fit on a fresh LocalCluster of ``n`` workers (as `--executor dask` starts
+    it), after a warm-up of each worker's first fits (imports); the first round also times the
+    scattered transfer and the no-op overhead on 2 workers."""
     import dask
     from dask.distributed import Client, LocalCluster
 
     from brdfdb.jobs.dask_executor import own_cluster_config
 
+    t = time.perf_counter()
+    with dask.config.set(own_cluster_config()), LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+            silence_logs=40) as cluster, Client(cluster) as client:
+        startup[n] = time.perf_counter() - t
+        make = _dask_maker(cluster.scheduler_address)
+        _timed(template, tmp, f"warm{n}", names[:2 * n], executor=make)
+        rows.setdefault(f"dask, {n} worker{'s' * (n > 1)}, load on worker", []).append(
+            _timed(template, tmp, f"d{n}-{k}", names, executor=make))
+        if n == 2 and k == 0:
+            extras["dask, 2 workers, scatter"] = _timed(template, tmp, "d2s", names, transfer="send",
+                                                        executor=make)
+            extras["dask overhead"] = _overhead_dask(client)
+
+
+def main() -> None:
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         template = tmp / "corpus.sqlite"
         names = _corpus(template)
-        rows: dict[str, float] = {}
+        rows: dict[str, list[float]] = {}
+        startup: dict[int, float] = {}
+        extras: dict[str, float] = {}
         _timed(template, tmp, "warm", names[:2], jobs=1)  # this process's first fits: imports, caches
-        rows["local, 1 process"] = _timed(template, tmp, "l1", names, jobs=1)
-        rows["local, 2 processes"] = _timed(template, tmp, "l2", names, jobs=2)
-        startup = {}
-        for n in (1, 2):
-            t = time.perf_counter()
-            with dask.config.set(own_cluster_config()), LocalCluster(  # as `--executor dask` starts it
-                    n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                    silence_logs=40) as cluster, Client(cluster) as client:
-                startup[n] = time.perf_counter() - t
-                _timed(template, tmp, f"warm{n}", names[:2 * n],  # each worker's first fits: imports
-                       executor=_dask_maker(cluster.scheduler_address))
-                rows[f"dask, {n} worker{'s' * (n > 1)}, load on worker"] = _timed(
-                    template, tmp, f"d{n}", names, executor=_dask_maker(cluster.scheduler_address))
-                if n == 2:
-                    rows["dask, 2 workers, scatter"] = _timed(template, tmp, "d2s", names, transfer="send",
-                                                              executor=_dask_maker(cluster.scheduler_address))
-                    dask_overhead = _overhead_dask(client)
+        for k in range(REPEATS):
+            rows.setdefault("local, 1 process", []).append(_timed(template, tmp, f"l1-{k}", names, jobs=1))
+            rows.setdefault("local, 2 processes", []).append(_timed(template, tmp, f"l2-{k}", names, jobs=2))
+            for n in (1, 2):
+                _dask_round(template, tmp, names, n, k, rows, startup, extras)
         local_overhead = _overhead_local()
         pool_start = _pool_startup()
         args, measurement, result = _task_bytes(template, names[0])
         bare_names = names[:: max(1, len(names) // BARE_TASKS)]  # Cornell-sized and MERL-grid alike
         bare_one, bare_eff = _bare_efficiency(template, bare_names)
+    _print(rows, extras, startup, local_overhead, pool_start, (args, measurement, result),
+           (len(bare_names), bare_one, bare_eff))
+
+
+def _print(rows: dict[str, list[float]], extras: dict[str, float], startup: dict[int, float],
+           local_overhead: float, pool_start: float, sizes: tuple[int, int, int],
+           bare: tuple[int, float, float]) -> None:
+    best = {label: min(times) for label, times in rows.items()}
+    n_materials = MATERIALS + MERL_MATERIALS
     print(f"scaling: load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores at the end; best of "
-          f"{REPEATS} runs each; the local pool's times include starting its workers")
+          f"{REPEATS} rounds each; the local pool's times include starting its workers")
     print(f"scaling: {MATERIALS} Cornell-sized materials ({PAIRS:,} RGB pairs) and {MERL_MATERIALS} "
           f"MERL-grid materials x {len(MODELS)} models, no posterior; one task = one material")
-    for label, seconds in rows.items():
-        per = seconds / (MATERIALS + MERL_MATERIALS) * 1e3
-        print(f"  {label:34s} {seconds:7.2f} s  ({per:6.0f} ms per material)")
+    for label, seconds in [*best.items(), ("dask, 2 workers, scatter (first round)",
+                                           extras["dask, 2 workers, scatter"])]:
+        runs = " / ".join(f"{t:.2f}" for t in rows.get(label, []))
+        print(f"  {label:38s} {seconds:7.2f} s  ({seconds / n_materials * 1e3:6.0f} ms per material)"
+              + (f"  rounds: {runs} s" if len(rows.get(label, [])) > 1 else ""))
     for kind, one, two in (("local", "local, 1 process", "local, 2 processes"),
                            ("dask", "dask, 1 worker, load on worker", "dask, 2 workers, load on worker")):
-        print(f"  parallel efficiency on 2 {kind} workers: {rows[one] / (2 * rows[two]):.0%} "
-              f"(speed-up {rows[one] / rows[two]:.2f}x)")
-    print(f"  ceiling of this machine: the same fits ({len(bare_names)} materials, {bare_one:.2f} s alone) "
+        each = " / ".join(f"{a / (2 * b):.0%}" for a, b in zip(rows[one], rows[two], strict=True))
+        print(f"  parallel efficiency on 2 {kind} workers: {best[one] / (2 * best[two]):.0%} "
+              f"(speed-up {best[one] / best[two]:.2f}x; round by round {each})")
+    n_bare, bare_one, bare_eff = bare
+    print(f"  ceiling of this machine: the same fits ({n_bare} materials, {bare_one:.2f} s alone) "
           f"in two bare processes at once: efficiency {bare_eff:.0%} (no executor, writer or imports)")
-    fits_only = rows["local, 2 processes"] - pool_start
+    fits_only = best["local, 2 processes"] - pool_start
     print(f"  local, 2 processes without the pool's start-up ({pool_start:.1f} s): {fits_only:.2f} s, "
-          f"efficiency {rows['local, 1 process'] / (2 * fits_only):.0%}")
+          f"efficiency {best['local, 1 process'] / (2 * fits_only):.0%}")
     print(f"  LocalCluster start-up: 1 worker {startup[1]:.1f} s, 2 workers {startup[2]:.1f} s "
           "(not in the times)")
-    print(f"  overhead per task (no-op round trip): dask {dask_overhead * 1e3:.2f} ms, "
+    print(f"  overhead per task (no-op round trip): dask {extras['dask overhead'] * 1e3:.2f} ms, "
           f"local pool {local_overhead * 1e3:.2f} ms")
+    args, measurement, result = sizes
     print(f"  bytes per task: arguments {args:,} B (load on worker), measurement {measurement:,} B "
           f"(scatter), result {result:,} B (records and arrays back to the writer)")
-
 
 if __name__ == "__main__":
     main()

@@ -32,12 +32,17 @@ RETRIES = 1
 #: worker's memory check for its spill, pause and terminate thresholds (100 ms; new data is
 #: still checked as it arrives). On the 2-core machine their polling took 4% of a core in the
 #: main process (scheduler and nannies) and 2% in each worker while idle (1% and 0.7% now), and a
-#: 104-material batch on 2 workers took 6.0-6.3 s instead of 7.2-7.6 s.
+#: 104-material batch on 2 workers took 6.0-6.3 s instead of 7.2-7.6 s. Without work stealing:
+#: the scheduler queues tasks and hands a worker one only when it has room (worker-saturation),
+#: so there is nothing to rebalance, and the stealing extension's 100 ms balancing pass and its
+#: per-task bookkeeping cost the command's process 5 ms of CPU a second while idle and more under
+#: load, taken from the fits' cores. A lost worker's tasks are still rescheduled (retries).
 OWN_CLUSTER_CONFIG: dict[str, object] = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "200ms",
     "distributed.admin.system-monitor.interval": "2s",
     "distributed.worker.memory.monitor-interval": "500ms",
+    "distributed.scheduler.work-stealing": False,
 }
 
 

@@ -135,14 +135,19 @@ def settings(_):
     tick = dask.config.get("distributed.admin.tick.interval")
     return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_"), tick, monitor
 
+def stealing(dask_scheduler):
+    return "stealing" in dask_scheduler.extensions
+
 if __name__ == "__main__":
     with DaskExecutor(workers=1) as ex:
         print([r for _, r, _ in ex.completed([ex.submit(settings, 0)])][0])
+        print("stealing", ex._client.run_on_scheduler(stealing))
 """
 
 
 def test_own_cluster_runs_without_profiler_and_fixed_trim_threshold_and_polls_less(tmp_path: Path) -> None:
-    """The LocalCluster the command starts hands its settings to its worker processes."""
+    """The LocalCluster the command starts hands its settings to its worker processes, and its
+    scheduler runs without work stealing."""
     import subprocess
     import sys
 
@@ -158,4 +163,4 @@ def test_own_cluster_runs_without_profiler_and_fixed_trim_threshold_and_polls_le
                          timeout=procs.RUN_TIMEOUT_S)
     assert ran.returncode == 0, ran.stderr
     # 0.5 s: the memory manager's interval in seconds, as the worker read it from the setting
-    assert ran.stdout.strip().splitlines()[-1] == "(False, None, '200ms', 0.5)"
+    assert ran.stdout.strip().splitlines()[-2:] == ["(False, None, '200ms', 0.5)", "stealing False"]
