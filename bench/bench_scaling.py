@@ -9,10 +9,11 @@ materials (1,458,000 pairs), each fitted with Lambert and Blinn-Phong without th
 ``BENCH_SCALING_MATERIALS`` and ``BENCH_SCALING_MERL`` set the corpus (default 200 and 8, the
 corpus the scaling figures of docs/scaling.md are for), ``BENCH_SCALING_REPEATS`` the rounds
 (default 3). A round runs local 1 and 2 processes and Dask 1 and 2 workers one after another, so
-that a slow spell of the machine falls on all four and not on one configuration's every run; each
-figure is the best of its rounds (noise only adds time), and each round's efficiencies are
-printed too. Each run starts from a copy of the same store; cluster start-up is timed apart from
-the fits.
+that a slow spell of the machine falls on all four and not on one configuration's every run. Each
+time printed is the best of its rounds (noise only adds time); the parallel efficiency is each
+round's own (its 1-worker time over twice its 2-worker time: a pair measured minutes apart, not a
+quarter of an hour), their median headlined, and the best-against-best ratio beside it. Each
+run starts from a copy of the same store; cluster start-up is timed apart from the fits.
 """
 
 from __future__ import annotations
@@ -231,9 +232,11 @@ def _print(rows: dict[str, list[float]], extras: dict[str, float], startup: dict
               + (f"  rounds: {runs} s" if len(rows.get(label, [])) > 1 else ""))
     for kind, one, two in (("local", "local, 1 process", "local, 2 processes"),
                            ("dask", "dask, 1 worker, load on worker", "dask, 2 workers, load on worker")):
-        each = " / ".join(f"{a / (2 * b):.0%}" for a, b in zip(rows[one], rows[two], strict=True))
-        print(f"  parallel efficiency on 2 {kind} workers: {best[one] / (2 * best[two]):.0%} "
-              f"(speed-up {best[one] / best[two]:.2f}x; round by round {each})")
+        each = [a / (2 * b) for a, b in zip(rows[one], rows[two], strict=True)]
+        rounds = " / ".join(f"{e:.0%}" for e in each)
+        print(f"  parallel efficiency on 2 {kind} workers: {np.median(each):.0%}, the median of the rounds' "
+              f"({rounds}); best against best {best[one] / (2 * best[two]):.0%} "
+              f"(speed-up {best[one] / best[two]:.2f}x)")
     n_bare, bare_one, bare_eff = bare
     print(f"  ceiling of this machine: the same fits ({n_bare} materials, {bare_one:.2f} s alone) "
           f"in two bare processes at once: efficiency {bare_eff:.0%} (no executor, writer or imports)")
