@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from brdfdb.models.tangent import AXIS_PAIRS
 from brdfdb.reports.data import FitView, Material
 
 __all__ = ["AZIMUTHS_DEG", "View", "axis_values", "fit_u_phi", "frame_text", "lobe_views", "reason",
@@ -81,15 +82,16 @@ def fit_u_phi(fit: FitView) -> float | None:
     return float(np.ravel(fit.record.params["rotation"])[0])
 
 
-#: Names of the two roughness (or exponent) parameters of each tangent frame, u axis first.
-AXIS_PARAMS = (("alpha_u", "alpha_v", "α"), ("n_u", "n_v", "n"))
+#: How the report writes each tangent-frame parameter pair's quantity (by its name before "_u").
+AXIS_SYMBOLS = {"alpha": "α", "n": "n"}
 
 
 def axis_values(fit: FitView) -> str:
     """The fit's roughness along its u axis and across it, in words ('' if it has none)."""
     p = fit.record.params
-    for u, v, symbol in AXIS_PARAMS:
+    for u, v in AXIS_PAIRS:
         if u in p and v in p:
+            symbol = AXIS_SYMBOLS.get(u.removesuffix("_u"), u.removesuffix("_u"))
             along, across = float(np.ravel(p[u])[0]), float(np.ravel(p[v])[0])
             return f"{symbol}_u {along:.3g} along it, {symbol}_v {across:.3g} across"
     return ""

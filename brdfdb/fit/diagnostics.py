@@ -297,13 +297,42 @@ def _rounded_theta_h(tan2: FloatArray) -> FloatArray:
     return np.unique(np.round(np.arctan(np.sqrt(tan2)) / THETA_H_TOL)) * THETA_H_TOL
 
 
+#: Candidates kept by the dot-product preselection of :func:`_scan_spacing`, whose exact angles
+#: are then compared: far more than the ties that rounding of a dot product can reorder.
+SPACING_CANDIDATES = 16
+
+
 def _scan_spacing(wi: FloatArray, out: FloatArray) -> float:
     """Median angle from the LOBE_NEAREST outgoing directions nearest wi's mirror to their nearest
-    other outgoing direction, for one incidence ``wi`` (3,) and its outgoing directions (M, 3)."""
-    near = out[np.argsort(_angle(out, mirror(wi)[None]))[:LOBE_NEAREST]]
-    gaps = _angle(near[:, None, :], out[None, :, :])
+    other outgoing direction, for one incidence ``wi`` (3,) and its outgoing directions (M, 3).
+
+    The angle to a unit vector falls as the dot product rises, so the nearest directions are
+    preselected by dot products (one matrix product) and only those candidates' angles are taken
+    exactly (atan2 form); a sample whose candidates are all itself or its duplicates (within
+    1e-9 rad) is measured against every direction, as before the preselection.
+    """
+    near = out[_nearest_by_angle(out, mirror(wi)[None], LOBE_NEAREST)[:, 0]]
+    cand = _nearest_by_angle(out, near, SPACING_CANDIDATES)  # (k, LOBE_NEAREST) indices into out
+    gaps = _angle(near[None, :, :], out[cand])
     gaps[gaps <= 1e-9] = np.inf  # the sample itself (and exact duplicates)
-    return float(np.median(gaps.min(axis=1)))
+    nearest = gaps.min(axis=0)
+    for j in np.flatnonzero(~np.isfinite(nearest)):  # only duplicates among the candidates
+        every = _angle(near[j][None], out)
+        every[every <= 1e-9] = np.inf
+        nearest[j] = every.min()
+    return float(np.median(nearest))
+
+
+def _nearest_by_angle(out: FloatArray, to: FloatArray, k: int) -> np.ndarray:
+    """Indices (k, len(to)) of the k rows of ``out`` nearest each row of ``to`` (all rows when
+    fewer), ordered by exact angle: preselected by dot product (2k), then sorted by angle."""
+    dots = out @ to.T  # (M, T)
+    pre = min(2 * k, out.shape[0])
+    idx = np.argpartition(-dots, pre - 1, axis=0)[:pre] if pre < out.shape[0] else \
+        np.broadcast_to(np.arange(out.shape[0])[:, None], dots.shape)
+    angles = _angle(out[idx], to[None, :, :])
+    order = np.argsort(angles, axis=0, kind="stable")[:min(k, pre)]
+    return np.take_along_axis(idx, order, axis=0)
 
 
 def _sampling(d: FitData, geom: Geometry) -> tuple[np.ndarray, FloatArray, FloatArray, float]:

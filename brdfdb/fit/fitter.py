@@ -21,6 +21,7 @@ from brdfdb.fit.diagnostics import fit_checks, posterior_warnings
 from brdfdb.fit.likelihood import DEFAULT_NOISE, check_noise
 from brdfdb.fit.objective import Problem
 from brdfdb.fit.optimize import (
+    POLISH_FTOL_REL,
     SUBSAMPLE_ABOVE,
     SUBSAMPLE_ROWS,
     OptimizerSpec,
@@ -191,7 +192,7 @@ def _search(problem: Problem, spec: OptimizerSpec, rng: np.random.Generator,
                   use_form=problem.form is not None)
     sub.t0 = problem.t0
     u, _, stages = search_shape(sub, spec)
-    _, _, polish = search_shape(problem, spec, u0=u, polish_only=True)
+    _, _, polish = search_shape(problem, spec, u0=u, polish_only=True, ftol_rel=POLISH_FTOL_REL)
     stages = [f"subsample of {sub.data.n} rows: {s}" for s in stages] + [f"all data: {s}" for s in polish]
     return sub.n_evals, stages
 

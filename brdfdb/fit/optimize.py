@@ -41,6 +41,13 @@ SUBSAMPLE_UNIFORM_SHARE = 0.5
 #: Evaluations per searched dimension of the all-data polish after a subsampled search: it starts
 #: at the subsample's optimum, which is close, and each evaluation reads every sample.
 POLISH_EVALS_PER_DIM = 10
+#: Relative error change at which that polish stops (the search stages use 1e-12). Its start is
+#: already a few 1e-4 of the error from the all-data optimum; past a gain of 1e-7 of the error a
+#: step moves the reported error in its seventh digit and the parameters far inside their
+#: uncertainty (a repeat measurement with 1% noise moves the error by ~1e-3 of itself), while
+#: each step costs an evaluation of every sample: on an anisotropic RGL file's 1.12M pairs the
+#: polish went from 40 evaluations (1.9 s) to about 20.
+POLISH_FTOL_REL = 1e-7
 #: Minimum distance (in the unit box of the searched parameters) between two local starts.
 START_SEPARATION = 0.05
 
@@ -134,8 +141,10 @@ class Minimum:
 
 
 def _nlopt_minimize(alg: str, func: Callable[[FloatArray], float], u0: FloatArray, lo: FloatArray,
-                    hi: FloatArray, maxeval: int, step: FloatArray | None = None) -> Minimum:
-    """Minimise func over the box with one nlopt algorithm; the best point seen.
+                    hi: FloatArray, maxeval: int, step: FloatArray | None = None,
+                    ftol_rel: float = 1e-12) -> Minimum:
+    """Minimise func over the box with one nlopt algorithm; the best point seen (a local
+    algorithm stops at ``ftol_rel``, or where a step moves the point by 1e-9 of the box).
 
     An exception raised by func itself is re-raised as it is (never taken for an nlopt stop);
     an nlopt stop from :data:`NLOPT_STOPS` keeps the best point seen (it is a visited point, not a
@@ -174,7 +183,7 @@ def _nlopt_minimize(alg: str, func: Callable[[FloatArray], float], u0: FloatArra
         opt.set_local_optimizer(local)
     if alg.startswith("L"):
         opt.set_xtol_abs(1e-9 * np.maximum(hi - lo, 1e-300))
-        opt.set_ftol_rel(1e-12)
+        opt.set_ftol_rel(ftol_rel)
         if step is not None:
             opt.set_initial_step(step)
     try:
@@ -263,8 +272,10 @@ def _global_stages(alg: str, model: Model) -> tuple[str, ...]:
 
 
 def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = None,
-                 polish_only: bool = False) -> tuple[FloatArray, float, list[str]]:
-    """Global + multi-start local search on the projected objective; (u, error, stages)."""
+                 polish_only: bool = False, ftol_rel: float = 1e-12) -> tuple[FloatArray, float, list[str]]:
+    """Global + multi-start local search on the projected objective; (u, error, stages). The local
+    stages stop at ``ftol_rel`` (:data:`POLISH_FTOL_REL` for the all-data polish of a subsampled
+    search)."""
     s = _Searched(problem)
     d = len(s.idx)
     start = u0 if u0 is not None else s.search_coords(problem.layout.defaults())
@@ -289,7 +300,8 @@ def search_shape(problem: Problem, spec: OptimizerSpec, u0: FloatArray | None = 
     stops: list[str] = []
     for u in starts:
         budget = POLISH_EVALS_PER_DIM * d + 10 if polish_only else spec.local_evals_per_dim * d + 10
-        res = _nlopt_minimize(spec.local_alg, s, u, s.lo, s.hi, budget, step=frac * (s.hi - s.lo))
+        res = _nlopt_minimize(spec.local_alg, s, u, s.lo, s.hi, budget, step=frac * (s.hi - s.lo),
+                              ftol_rel=ftol_rel)
         if res.stopped:
             stops.append(res.stopped)
         if res.value < best_err:

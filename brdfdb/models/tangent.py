@@ -31,6 +31,10 @@ from brdfdb.models.distributions import ALPHA_MIN
 from brdfdb.models.microfacet import MicrofacetGeometry
 from brdfdb.safemath import COS_EPSILON, FloatArray
 
+#: The parameter pairs of a tangent frame, u axis first, that a quarter turn of the rotation swaps
+#: (module notes): the roughnesses of the microfacet and Ward models, Ashikhmin-Shirley's exponents.
+AXIS_PAIRS: tuple[tuple[str, str], ...] = (("alpha_u", "alpha_v"), ("n_u", "n_v"))
+
 ROTATION = Param(
     name="rotation", unit="rad", lower=0.0, upper=float(np.pi), default=0.0, per_channel=False,
     log_scale=False, linear=False,

@@ -95,6 +95,36 @@ def test_sample_spacing_of_known_grids() -> None:
     assert np.degrees(specular_spacing(wi, wo)) == pytest.approx(1.0, rel=1e-6)
 
 
+def _every_pair_spacing(wi: np.ndarray, out: np.ndarray) -> float:
+    """The scan spacing by its definition: the angle of every outgoing direction to wi's mirror
+    and to every other one (arccos of the clipped dot product, rounding 1e-8 rad at worst)."""
+    mir = np.array([-wi[0], -wi[1], wi[2]])
+    to_mirror = np.arccos(np.clip(out @ mir, -1.0, 1.0))
+    near = out[np.argsort(to_mirror, kind="stable")[:LOBE_NEAREST]]
+    gaps = np.arccos(np.clip(near @ out.T, -1.0, 1.0))
+    gaps[gaps <= 1e-7] = np.inf  # itself and its duplicates
+    return float(np.median(gaps.min(axis=1)))
+
+
+def test_scan_spacing_preselection_finds_what_every_pair_finds() -> None:
+    """The spacing of a scan preselects neighbours by dot product: on random scans, with
+    duplicated samples (more than its candidates, for some) and coarsely rounded directions, it
+    agrees with the definition taken over every pair."""
+    rng = np.random.default_rng(7)
+    for trial in range(200):
+        m = int(rng.integers(LOBE_NEAREST + 2, 300))
+        out = rng.normal(size=(m, 3))
+        out[:, 2] = np.abs(out[:, 2])
+        if trial % 4 == 1:
+            out = np.round(out, 1)
+            out[:, 2] += 0.1
+        out /= np.linalg.norm(out, axis=1)[:, None]
+        if trial % 3 == 0:  # duplicates, some samples 40 times over
+            out = np.concatenate([out, np.repeat(out[:3], 40, axis=0), out[rng.integers(0, m, m)]])
+        wi = np.array([np.sin(0.6), 0.0, np.cos(0.6)])
+        got = specular_spacing(np.tile(wi, (out.shape[0], 1)), out)
+        assert got == pytest.approx(_every_pair_spacing(wi, out), rel=1e-6, abs=1e-7), trial
+
 
 def test_pooled_spacing_of_the_merl_grid_is_the_definition() -> None:
     """The MERL grid repeats no incidence, and its smallest half-vector angles are shared by tens of
