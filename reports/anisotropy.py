@@ -91,7 +91,8 @@ def axis_values(fit: FitView) -> str:
     p = fit.record.params
     for u, v in AXIS_PAIRS:
         if u in p and v in p:
-            symbol = AXIS_SYMBOLS.get(u.removesuffix("_u"), u.removesuffix("_u"))
+            quantity = u.removesuffix("_u")
+            symbol = AXIS_SYMBOLS.get(quantity, quantity)
             along, across = float(np.ravel(p[u])[0]), float(np.ravel(p[v])[0])
             return f"{symbol}_u {along:.3g} along it, {symbol}_v {across:.3g} across"
     return ""

@@ -297,9 +297,9 @@ def _rounded_theta_h(tan2: FloatArray) -> FloatArray:
     return np.unique(np.round(np.arctan(np.sqrt(tan2)) / THETA_H_TOL)) * THETA_H_TOL
 
 
-#: Candidates kept by the dot-product preselection of :func:`_scan_spacing`, whose exact angles
-#: are then compared: far more than the ties that rounding of a dot product can reorder.
-SPACING_CANDIDATES = 16
+#: Outgoing directions preselected by dot product for each sample of :func:`_scan_spacing`, whose
+#: exact angles are then compared: far more than the ties that rounding of a dot product reorders.
+SPACING_CANDIDATES = 32
 
 
 def _scan_spacing(wi: FloatArray, out: FloatArray) -> float:
@@ -311,9 +311,9 @@ def _scan_spacing(wi: FloatArray, out: FloatArray) -> float:
     exactly (atan2 form); a sample whose candidates are all itself or its duplicates (within
     1e-9 rad) is measured against every direction, as before the preselection.
     """
-    near = out[_nearest_by_angle(out, mirror(wi)[None], LOBE_NEAREST)[:, 0]]
-    cand = _nearest_by_angle(out, near, SPACING_CANDIDATES)  # (k, LOBE_NEAREST) indices into out
-    gaps = _angle(near[None, :, :], out[cand])
+    idx, _ = _nearest_candidates(out, mirror(wi)[None], 2 * LOBE_NEAREST)
+    near = out[idx[:LOBE_NEAREST, 0]]
+    _, gaps = _nearest_candidates(out, near, SPACING_CANDIDATES)
     gaps[gaps <= 1e-9] = np.inf  # the sample itself (and exact duplicates)
     nearest = gaps.min(axis=0)
     for j in np.flatnonzero(~np.isfinite(nearest)):  # only duplicates among the candidates
@@ -323,16 +323,17 @@ def _scan_spacing(wi: FloatArray, out: FloatArray) -> float:
     return float(np.median(nearest))
 
 
-def _nearest_by_angle(out: FloatArray, to: FloatArray, k: int) -> np.ndarray:
-    """Indices (k, len(to)) of the k rows of ``out`` nearest each row of ``to`` (all rows when
-    fewer), ordered by exact angle: preselected by dot product (2k), then sorted by angle."""
+def _nearest_candidates(out: FloatArray, to: FloatArray, k: int) -> tuple[np.ndarray, FloatArray]:
+    """(indices into ``out``, exact angles), each (k, len(to)): the k rows of ``out`` of largest
+    dot product with each row of ``to`` (every row when there are fewer), sorted by exact angle."""
     dots = out @ to.T  # (M, T)
-    pre = min(2 * k, out.shape[0])
-    idx = np.argpartition(-dots, pre - 1, axis=0)[:pre] if pre < out.shape[0] else \
-        np.broadcast_to(np.arange(out.shape[0])[:, None], dots.shape)
+    if k < out.shape[0]:
+        idx = np.argpartition(-dots, k - 1, axis=0)[:k]
+    else:
+        idx = np.broadcast_to(np.arange(out.shape[0])[:, None], dots.shape)
     angles = _angle(out[idx], to[None, :, :])
-    order = np.argsort(angles, axis=0, kind="stable")[:min(k, pre)]
-    return np.take_along_axis(idx, order, axis=0)
+    order = np.argsort(angles, axis=0, kind="stable")
+    return np.take_along_axis(idx, order, axis=0), np.take_along_axis(angles, order, axis=0)
 
 
 def _sampling(d: FitData, geom: Geometry) -> tuple[np.ndarray, FloatArray, FloatArray, float]:

@@ -46,7 +46,7 @@ POLISH_EVALS_PER_DIM = 10
 #: step moves the reported error in its seventh digit and the parameters far inside their
 #: uncertainty (a repeat measurement with 1% noise moves the error by ~1e-3 of itself), while
 #: each step costs an evaluation of every sample: on an anisotropic RGL file's 1.12M pairs the
-#: polish went from 40 evaluations (1.9 s) to about 20.
+#: polish went from 40 evaluations (1.9 s) to 23.
 POLISH_FTOL_REL = 1e-7
 #: Minimum distance (in the unit box of the searched parameters) between two local starts.
 START_SEPARATION = 0.05
