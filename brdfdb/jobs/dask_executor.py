@@ -11,6 +11,7 @@ that ran twice is still saved once (the store's natural key).
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
@@ -55,10 +56,29 @@ def own_cluster_config() -> dict[str, object]:
     return {**OWN_CLUSTER_CONFIG, "distributed.nanny.pre-spawn-environ": environ}
 
 
+class ClosingHeartbeatFilter(logging.Filter):
+    """Drops the worker's "Failed to communicate with scheduler during heartbeat" record once
+    the worker is closing: Dask's own close shuts the worker's connections while a heartbeat may
+    be in flight (dask/distributed#7105), and the traceback it logs then, on every Ctrl-C or
+    batch end that meets one, is no failure. A running worker's failed heartbeat still shows."""
+
+    def __init__(self, worker: Any) -> None:
+        super().__init__()
+        self._worker = worker
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        from distributed.core import Status
+
+        closing = self._worker.status in (Status.closing, Status.closing_gracefully, Status.closed)
+        return not (closing and record.getMessage().startswith("Failed to communicate with scheduler"))
+
+
 class OwnWorkers(WorkerPlugin):
     """Worker plugin of the LocalCluster this process starts: its worker processes are this
     process's children, so, as the local pool's, they leave Ctrl-C to this process (a terminal
-    sends it to the whole process group) and die with it, however it ends."""
+    sends it to the whole process group) and die with it, however it ends. Their close logs no
+    heartbeat traceback (:class:`ClosingHeartbeatFilter`, left in place: the plugin's teardown
+    runs early in the worker's close, before the race)."""
 
     name = "brdfdb-own-workers"
 
@@ -71,6 +91,7 @@ class OwnWorkers(WorkerPlugin):
         with contextlib.suppress(ValueError):  # not the process's main thread: Ctrl-C stays as it was
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         die_with_parent(None)
+        logging.getLogger("distributed.worker").addFilter(ClosingHeartbeatFilter(worker))
 
 
 class DaskExecutor(Executor):

@@ -4,9 +4,11 @@ the other worker; every fit saved once)."""
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -138,16 +140,22 @@ def settings(_):
 def stealing(dask_scheduler):
     return "stealing" in dask_scheduler.extensions
 
+def quiet_close():
+    import logging
+    from brdfdb.jobs.dask_executor import ClosingHeartbeatFilter
+    return any(isinstance(f, ClosingHeartbeatFilter) for f in logging.getLogger("distributed.worker").filters)
+
 if __name__ == "__main__":
     with DaskExecutor(workers=1) as ex:
         print([r for _, r, _ in ex.completed([ex.submit(settings, 0)])][0])
         print("stealing", ex._client.run_on_scheduler(stealing))
+        print("quiet close", list(ex._client.run(quiet_close).values()))
 """
 
 
 def test_own_cluster_runs_without_profiler_and_fixed_trim_threshold_and_polls_less(tmp_path: Path) -> None:
-    """The LocalCluster the command starts hands its settings to its worker processes, and its
-    scheduler runs without work stealing."""
+    """The LocalCluster the command starts hands its settings to its worker processes, its
+    scheduler runs without work stealing, and its workers close without a heartbeat traceback."""
     import subprocess
     import sys
 
@@ -163,4 +171,31 @@ def test_own_cluster_runs_without_profiler_and_fixed_trim_threshold_and_polls_le
                          timeout=procs.RUN_TIMEOUT_S)
     assert ran.returncode == 0, ran.stderr
     # 0.5 s: the memory manager's interval in seconds, as the worker read it from the setting
-    assert ran.stdout.strip().splitlines()[-2:] == ["(False, None, '200ms', 0.5)", "stealing False"]
+    assert ran.stdout.strip().splitlines()[-3:] == ["(False, None, '200ms', 0.5)", "stealing False",
+                                                    "quiet close [True]"]
+
+
+def _heartbeat_record(message: str) -> logging.LogRecord:
+    return logging.LogRecord("distributed.worker", logging.ERROR, "worker.py", 1, message, None, None)
+
+
+@pytest.mark.parametrize("status", ["closing", "closing_gracefully", "closed"])
+def test_a_closing_worker_logs_no_heartbeat_traceback(status: str) -> None:
+    """Dask's close shuts a worker's connections under an in-flight heartbeat (its #7105): that
+    record is dropped once the worker is closing; its other records are kept."""
+    from distributed.core import Status
+
+    from brdfdb.jobs.dask_executor import ClosingHeartbeatFilter
+
+    quiet = ClosingHeartbeatFilter(SimpleNamespace(status=Status[status]))
+    assert not quiet.filter(_heartbeat_record("Failed to communicate with scheduler during heartbeat."))
+    assert quiet.filter(_heartbeat_record("Unexpected exception during heartbeat. Closing worker."))
+
+
+def test_a_running_worker_still_logs_a_failed_heartbeat() -> None:
+    from distributed.core import Status
+
+    from brdfdb.jobs.dask_executor import ClosingHeartbeatFilter
+
+    running = ClosingHeartbeatFilter(SimpleNamespace(status=Status.running))
+    assert running.filter(_heartbeat_record("Failed to communicate with scheduler during heartbeat."))
