@@ -5,7 +5,10 @@ machine's own ceiling: the same fits in two bare processes at once, with no exec
 
 The corpus is synthetic (``brdfdb.fit.synthetic``), from known Blinn-Phong materials with 1%
 noise: Cornell-sized materials (1,672 scattered RGB pairs, as the ASTM files) and MERL-grid
-materials (1,458,000 pairs), each fitted with Lambert and Blinn-Phong without the posterior.
+materials (1,458,000 pairs), each fitted with Lambert and Blinn-Phong without the posterior
+(0.1 s a Cornell-sized task); in each Dask round, the first ``BENCH_SCALING_DEFAULT_FIT``
+(default 12) Cornell-sized ones are also fitted as ``brdfdb fit --all`` fits with no options (the
+default models and the posterior: tasks of about 5 s, the size a task was planned as).
 ``BENCH_SCALING_MATERIALS`` and ``BENCH_SCALING_MERL`` set the corpus (default 200 and 8, the
 corpus the scaling figures of docs/scaling.md are for), ``BENCH_SCALING_REPEATS`` the rounds
 (default 3). A round runs local 1 and 2 processes and Dask 1 and 2 workers one after another, so
@@ -30,8 +33,8 @@ import numpy as np
 
 from brdfdb.fit.fitter import FitOptions
 from brdfdb.fit.synthetic import merl_measurement, synthetic_measurement
-from brdfdb.jobs.fit_batch import Job, fit_task, run_batch
-from brdfdb.models import get_model
+from brdfdb.jobs.fit_batch import DEFAULT_MODELS, Job, fit_task, run_batch
+from brdfdb.models import get_model, resolve_models
 from brdfdb.store import Store
 from tests.directions import random_directions
 
@@ -45,6 +48,11 @@ OPTIONS = FitOptions(uncertainty=False)
 OVERHEAD_TASKS = 400
 #: Materials of the corpus (evenly spread) fitted by bare processes for the machine's ceiling.
 BARE_TASKS = 24
+#: Cornell-sized materials of the corpus also fitted as ``brdfdb fit --all`` fits with no options
+#: (its default models and the posterior): tasks of about 5 s, against the light fit's 0.1 s,
+#: where Dask's per-task cost in the command's process is no longer a share of the fits' cores.
+DEFAULT_FIT_MATERIALS = int(os.environ.get("BENCH_SCALING_DEFAULT_FIT", "12"))
+DEFAULT_FIT = (list(resolve_models(DEFAULT_MODELS)), FitOptions())
 
 
 def _corpus(path: Path) -> list[str]:
@@ -73,14 +81,15 @@ def _corpus(path: Path) -> list[str]:
 REPEATS = int(os.environ.get("BENCH_SCALING_REPEATS", "3"))
 
 
-def _timed(template: Path, tmp: Path, tag: str, names: list[str], **batch) -> float:
+def _timed(template: Path, tmp: Path, tag: str, names: list[str], models: list[str] = MODELS,
+           options: FitOptions = OPTIONS, **batch) -> float:
     """Seconds of one corpus fit, from a fresh copy of the store."""
     path = tmp / f"{tag}.sqlite"
     shutil.copy(template, path)
     t = time.perf_counter()
-    report = run_batch(path, names, MODELS, OPTIONS, **batch)
+    report = run_batch(path, names, models, options, **batch)
     seconds = time.perf_counter() - t
-    assert not report.failures and len(report.rows) == len(names) * len(MODELS), report.failures
+    assert not report.failures and len(report.rows) == len(names) * len(models), report.failures
     path.unlink()
     return seconds
 
@@ -171,8 +180,9 @@ def _dask_maker(address: str) -> Callable:
 def _dask_round(template: Path, tmp: Path, names: list[str], n: int, k: int, rows: dict[str, list[float]],
                 startup: dict[int, float], extras: dict[str, float]) -> None:
     """One timed corpus fit on a fresh LocalCluster of ``n`` workers (as `--executor dask` starts
-    it), after a warm-up of each worker's first fits (imports); the first round also times the
-    scattered transfer and the no-op overhead on 2 workers."""
+    it), after a warm-up of each worker's first fits (imports), then the default fit of the first
+    Cornell-sized materials; the first round also times the scattered transfer and the no-op
+    overhead on 2 workers."""
     import dask
     from dask.distributed import Client, LocalCluster
 
@@ -185,8 +195,13 @@ def _dask_round(template: Path, tmp: Path, names: list[str], n: int, k: int, row
         startup[n] = time.perf_counter() - t
         make = _dask_maker(cluster.scheduler_address)
         _timed(template, tmp, f"warm{n}", names[:2 * n], executor=make)
-        rows.setdefault(f"dask, {n} worker{'s' * (n > 1)}, load on worker", []).append(
+        label = f"dask, {n} worker{'s' * (n > 1)}"
+        rows.setdefault(f"{label}, load on worker", []).append(
             _timed(template, tmp, f"d{n}-{k}", names, executor=make))
+        heavy = names[:DEFAULT_FIT_MATERIALS]
+        _timed(template, tmp, f"warm-default{n}", heavy[:n], *DEFAULT_FIT, executor=make)  # posterior imports
+        rows.setdefault(f"{label}, default fit", []).append(
+            _timed(template, tmp, f"dd{n}-{k}", heavy, *DEFAULT_FIT, executor=make))
         if n == 2 and k == 0:
             extras["dask, 2 workers, scatter"] = _timed(template, tmp, "d2s", names, transfer="send",
                                                         executor=make)
@@ -225,8 +240,9 @@ def _print(rows: dict[str, list[float]], extras: dict[str, float], startup: dict
           f"{REPEATS} rounds each; the local pool's times include starting its workers")
     print(f"scaling: {MATERIALS} Cornell-sized materials ({PAIRS:,} RGB pairs) and {MERL_MATERIALS} "
           f"MERL-grid materials x {len(MODELS)} models, no posterior; one task = one material")
-    for label, seconds in [*best.items(), ("dask, 2 workers, scatter (first round)",
-                                           extras["dask, 2 workers, scatter"])]:
+    light = {label: t for label, t in best.items() if not label.endswith("default fit")}
+    for label, seconds in [*light.items(), ("dask, 2 workers, scatter (first round)",
+                                            extras["dask, 2 workers, scatter"])]:
         runs = " / ".join(f"{t:.2f}" for t in rows.get(label, []))
         print(f"  {label:38s} {seconds:7.2f} s  ({seconds / n_materials * 1e3:6.0f} ms per material)"
               + (f"  rounds: {runs} s" if len(rows.get(label, [])) > 1 else ""))
@@ -237,6 +253,7 @@ def _print(rows: dict[str, list[float]], extras: dict[str, float], startup: dict
         print(f"  parallel efficiency on 2 {kind} workers: {np.median(each):.0%}, the median of the rounds' "
               f"({rounds}); best against best {best[one] / (2 * best[two]):.0%} "
               f"(speed-up {best[one] / best[two]:.2f}x)")
+    _print_default_fit(rows)
     n_bare, bare_one, bare_eff = bare
     print(f"  ceiling of this machine: the same fits ({n_bare} materials, {bare_one:.2f} s alone) "
           f"in two bare processes at once: efficiency {bare_eff:.0%} (no executor, writer or imports)")
@@ -250,6 +267,18 @@ def _print(rows: dict[str, list[float]], extras: dict[str, float], startup: dict
     args, measurement, result = sizes
     print(f"  bytes per task: arguments {args:,} B (load on worker), measurement {measurement:,} B "
           f"(scatter), result {result:,} B (records and arrays back to the writer)")
+
+
+def _print_default_fit(rows: dict[str, list[float]]) -> None:
+    """The Dask figures of the default fit: its times, and its efficiency as the light fit's."""
+    one, two = rows["dask, 1 worker, default fit"], rows["dask, 2 workers, default fit"]
+    each = [a / (2 * b) for a, b in zip(one, two, strict=True)]
+    print(f"  default fit (`brdfdb fit --all`: {len(DEFAULT_FIT[0])} models and the posterior) of "
+          f"{DEFAULT_FIT_MATERIALS} Cornell-sized materials on Dask: 1 worker {min(one):.2f} s "
+          f"({min(one) / DEFAULT_FIT_MATERIALS:.2f} s per task), 2 workers {min(two):.2f} s; rounds: "
+          + ", ".join(f"{a:.1f}/{b:.1f} s" for a, b in zip(one, two, strict=True)))
+    print(f"  parallel efficiency on 2 dask workers, default fit: {np.median(each):.0%}, the median of "
+          f"the rounds' ({' / '.join(f'{e:.0%}' for e in each)})")
 
 if __name__ == "__main__":
     main()
