@@ -6,9 +6,10 @@ machine's own ceiling: the same fits in two bare processes at once, with no exec
 The corpus is synthetic (``brdfdb.fit.synthetic``), from known Blinn-Phong materials with 1%
 noise: Cornell-sized materials (1,672 scattered RGB pairs, as the ASTM files) and MERL-grid
 materials (1,458,000 pairs), each fitted with Lambert and Blinn-Phong without the posterior
-(0.1 s a Cornell-sized task); in each Dask round, the first ``BENCH_SCALING_DEFAULT_FIT``
-(default 12) Cornell-sized ones are also fitted as ``brdfdb fit --all`` fits with no options (the
-default models and the posterior: tasks of about 5 s, the size a task was planned as).
+(0.1 s a Cornell-sized task). In each round, the first ``BENCH_SCALING_DEFAULT_FIT`` (default
+12) Cornell-sized ones are also fitted as ``brdfdb fit --all`` fits with no options (the default
+models and the posterior: tasks of about 5 s, the size a task was planned as) on Dask, 1 and 2
+workers on clusters of their own, in turn first (so a drift of the machine's speed cancels).
 ``BENCH_SCALING_MATERIALS`` and ``BENCH_SCALING_MERL`` set the corpus (default 200 and 8, the
 corpus the scaling figures of docs/scaling.md are for), ``BENCH_SCALING_REPEATS`` the rounds
 (default 3). A round runs local 1 and 2 processes and Dask 1 and 2 workers one after another, so
@@ -21,13 +22,15 @@ run starts from a copy of the same store; cluster start-up is timed apart from t
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import shutil
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -55,12 +58,13 @@ DEFAULT_FIT_MATERIALS = int(os.environ.get("BENCH_SCALING_DEFAULT_FIT", "12"))
 DEFAULT_FIT = (list(resolve_models(DEFAULT_MODELS)), FitOptions())
 
 
-def _corpus(path: Path) -> list[str]:
+def _corpus(path: Path, materials: int = MATERIALS, merl_materials: int = MERL_MATERIALS) -> list[str]:
+    """The corpus' store; its first Cornell-sized materials are the same whatever the counts."""
     rng = np.random.default_rng(2026)
     model = get_model("blinn1977:classic")
     names = []
     with Store(path) as s:
-        for i in range(MATERIALS):
+        for i in range(materials):
             wi, wo = random_directions(PAIRS, rng)
             kd = list(rng.uniform(0.05, 0.5, 3))
             ks = list(rng.uniform(0.2, 3.0, 3))
@@ -68,7 +72,7 @@ def _corpus(path: Path) -> list[str]:
                                       0.01, rng, name=f"c{i:03d}")
             s.ingest(m)
             names.append(m.name)
-        for i in range(MERL_MATERIALS):
+        for i in range(merl_materials):
             params = {"kd": list(rng.uniform(0.05, 0.5, 3)), "ks": list(rng.uniform(0.2, 3.0, 3)),
                       "n": float(rng.uniform(5, 400))}
             m = merl_measurement(model, params, 0.01, rng, name=f"merl{i:02d}")
@@ -177,12 +181,10 @@ def _dask_maker(address: str) -> Callable:
     return lambda n: DaskExecutor(address)
 
 
-def _dask_round(template: Path, tmp: Path, names: list[str], n: int, k: int, rows: dict[str, list[float]],
-                startup: dict[int, float], extras: dict[str, float]) -> None:
-    """One timed corpus fit on a fresh LocalCluster of ``n`` workers (as `--executor dask` starts
-    it), after a warm-up of each worker's first fits (imports), then the default fit of the first
-    Cornell-sized materials; the first round also times the scattered transfer and the no-op
-    overhead on 2 workers."""
+@contextlib.contextmanager
+def _own_cluster(n: int) -> Iterator[tuple[Any, Any, float]]:
+    """A fresh LocalCluster of ``n`` workers as `--executor dask` starts it, its client and its
+    start-up time."""
     import dask
     from dask.distributed import Client, LocalCluster
 
@@ -192,20 +194,39 @@ def _dask_round(template: Path, tmp: Path, names: list[str], n: int, k: int, row
     with dask.config.set(own_cluster_config()), LocalCluster(
             n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
             silence_logs=40) as cluster, Client(cluster) as client:
-        startup[n] = time.perf_counter() - t
+        yield cluster, client, time.perf_counter() - t
+
+
+def _label(n: int) -> str:
+    return f"dask, {n} worker{'s' * (n > 1)}"
+
+
+def _dask_round(template: Path, tmp: Path, names: list[str], n: int, k: int, rows: dict[str, list[float]],
+                startup: dict[int, float], extras: dict[str, float]) -> None:
+    """One timed corpus fit on a fresh LocalCluster of ``n`` workers, after a warm-up of each
+    worker's first fits (imports); the first round also times the scattered transfer and the
+    no-op overhead on 2 workers."""
+    with _own_cluster(n) as (cluster, client, startup[n]):
         make = _dask_maker(cluster.scheduler_address)
         _timed(template, tmp, f"warm{n}", names[:2 * n], executor=make)
-        label = f"dask, {n} worker{'s' * (n > 1)}"
-        rows.setdefault(f"{label}, load on worker", []).append(
+        rows.setdefault(f"{_label(n)}, load on worker", []).append(
             _timed(template, tmp, f"d{n}-{k}", names, executor=make))
-        heavy = names[:DEFAULT_FIT_MATERIALS]
-        _timed(template, tmp, f"warm-default{n}", heavy[:n], *DEFAULT_FIT, executor=make)  # posterior imports
-        rows.setdefault(f"{label}, default fit", []).append(
-            _timed(template, tmp, f"dd{n}-{k}", heavy, *DEFAULT_FIT, executor=make))
         if n == 2 and k == 0:
             extras["dask, 2 workers, scatter"] = _timed(template, tmp, "d2s", names, transfer="send",
                                                         executor=make)
             extras["dask overhead"] = _overhead_dask(client)
+
+
+def _default_fit_round(template: Path, tmp: Path, names: list[str], n: int, k: int,
+                       rows: dict[str, list[float]]) -> None:
+    """The default fit of ``names`` on a fresh LocalCluster of ``n`` workers (of its own: not a
+    worker that fitted the MERL grids before), after one warm-up task per worker (the
+    posterior's imports)."""
+    with _own_cluster(n) as (cluster, _, _):
+        make = _dask_maker(cluster.scheduler_address)
+        _timed(template, tmp, f"warm-default{n}", names[:n], *DEFAULT_FIT, executor=make)
+        rows.setdefault(f"{_label(n)}, default fit", []).append(
+            _timed(template, tmp, f"dd{n}-{k}", names, *DEFAULT_FIT, executor=make))
 
 
 def main() -> None:
@@ -213,6 +234,9 @@ def main() -> None:
         tmp = Path(tmp_name)
         template = tmp / "corpus.sqlite"
         names = _corpus(template)
+        heavy_template = tmp / "default-fit.sqlite"  # the same first Cornell-sized materials, alone
+        heavy = _corpus(heavy_template, DEFAULT_FIT_MATERIALS, 0)
+        assert heavy == names[:DEFAULT_FIT_MATERIALS]
         rows: dict[str, list[float]] = {}
         startup: dict[int, float] = {}
         extras: dict[str, float] = {}
@@ -222,6 +246,8 @@ def main() -> None:
             rows.setdefault("local, 2 processes", []).append(_timed(template, tmp, f"l2-{k}", names, jobs=2))
             for n in (1, 2):
                 _dask_round(template, tmp, names, n, k, rows, startup, extras)
+            for n in (1, 2) if k % 2 == 0 else (2, 1):  # a drift of the machine's speed cancels
+                _default_fit_round(heavy_template, tmp, heavy, n, k, rows)
         local_overhead = _overhead_local()
         pool_start = _pool_startup()
         args, measurement, result = _task_bytes(template, names[0])
