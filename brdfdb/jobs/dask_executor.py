@@ -33,16 +33,20 @@ RETRIES = 1
 #: worker's memory check for its spill, pause and terminate thresholds (100 ms; new data is
 #: still checked as it arrives). On the 2-core machine their polling took 4% of a core in the
 #: main process (scheduler and nannies) and 2% in each worker while idle (1% and 0.7% now), and a
-#: 104-material batch on 2 workers took 6.0-6.3 s instead of 7.2-7.6 s. Without work stealing:
-#: the scheduler queues tasks and hands a worker one only when it has room (worker-saturation),
-#: so there is nothing to rebalance, and the stealing extension's 100 ms balancing pass and its
-#: per-task bookkeeping cost the command's process 5 ms of CPU a second while idle and more under
-#: load, taken from the fits' cores. A lost worker's tasks are still rescheduled (retries).
+#: 104-material batch on 2 workers took 6.0-6.3 s instead of 7.2-7.6 s. The scheduler queues the
+#: tasks and hands each single-threaded worker one at a time (worker-saturation 1.0; Dask's 1.1
+#: rounds up to two per worker, and at a batch's end one worker could then sit idle while its
+#: second task waited behind the other's: up to a whole task, seconds for the default fit; 12
+#: default fits on 2 workers took 32.3-34.9 s against 33.5-37.1 s). So there is nothing for work
+#: stealing to rebalance, and it is off: its 100 ms balancing pass and per-task bookkeeping cost
+#: the command's process 5 ms of CPU a second while idle and more under load, taken from the
+#: fits' cores. A lost worker's tasks are still rescheduled (retries).
 OWN_CLUSTER_CONFIG: dict[str, object] = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "200ms",
     "distributed.admin.system-monitor.interval": "2s",
     "distributed.worker.memory.monitor-interval": "500ms",
+    "distributed.scheduler.worker-saturation": 1.0,
     "distributed.scheduler.work-stealing": False,
 }
 

@@ -138,7 +138,7 @@ def settings(_):
     return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_"), tick, monitor
 
 def stealing(dask_scheduler):
-    return "stealing" in dask_scheduler.extensions
+    return "stealing" in dask_scheduler.extensions, dask_scheduler.WORKER_SATURATION
 
 def quiet_close():
     import logging
@@ -155,7 +155,8 @@ if __name__ == "__main__":
 
 def test_own_cluster_runs_without_profiler_and_fixed_trim_threshold_and_polls_less(tmp_path: Path) -> None:
     """The LocalCluster the command starts hands its settings to its worker processes, its
-    scheduler runs without work stealing, and its workers close without a heartbeat traceback."""
+    scheduler hands each worker one task at a time without work stealing, and its workers close
+    without a heartbeat traceback."""
     import subprocess
     import sys
 
@@ -171,7 +172,7 @@ def test_own_cluster_runs_without_profiler_and_fixed_trim_threshold_and_polls_le
                          timeout=procs.RUN_TIMEOUT_S)
     assert ran.returncode == 0, ran.stderr
     # 0.5 s: the memory manager's interval in seconds, as the worker read it from the setting
-    assert ran.stdout.strip().splitlines()[-3:] == ["(False, None, '200ms', 0.5)", "stealing False",
+    assert ran.stdout.strip().splitlines()[-3:] == ["(False, None, '200ms', 0.5)", "stealing (False, 1.0)",
                                                     "quiet close [True]"]
 
 
