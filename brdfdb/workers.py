@@ -58,6 +58,7 @@ def stop_pool(pool: Any, grace_s: float | None = None) -> None:
     worker can clean up, and SIGKILL for any still alive after ``grace_s`` seconds.
     """
     processes = list((getattr(pool, "_processes", None) or {}).values())  # no public API for this
+    results = getattr(pool, "_result_queue", None)  # shutdown forgets it
     pool.shutdown(wait=False, cancel_futures=True)
     for proc in processes:
         with contextlib.suppress(Exception):
@@ -72,6 +73,22 @@ def stop_pool(pool: Any, grace_s: float | None = None) -> None:
                 proc.kill()
                 proc.join()  # bounded: SIGKILL cannot be caught or ignored
             wait_reaped(proc)
+    release_result_reader(results)
+
+
+def release_result_reader(results: Any) -> None:
+    """Close this process's write end of a pool's result pipe (``results``: the pool's result
+    queue), once its workers are gone.
+
+    A worker killed while it wrote a result (a fit record with its chain is megabytes, far over a
+    pipe's buffer) leaves part of a message in the pipe. The pool's manager thread then waits for
+    the rest forever, and the interpreter's exit waits for that thread: ``kill PID`` of a
+    ``fit --jobs 2`` run hung at exit. This process holds the pipe's only other write end, so
+    closing it gives that read an end of file, which the thread takes as a broken pool, and ends.
+    """
+    writer = getattr(results, "_writer", None)  # no public API for this
+    with contextlib.suppress(OSError, AttributeError):
+        writer.close()
 
 
 #: How long :func:`wait_reaped` waits for a SIGKILLed worker's exit status to be recorded (s).
